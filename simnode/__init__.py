@@ -1,0 +1,1 @@
+"""The simulation node: entry physics, scenarios and the fixed-rate loop."""

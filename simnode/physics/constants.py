@@ -1,0 +1,25 @@
+"""Physical constants and the unit conversions used at the display edge.
+
+SI everywhere inside; the lecture's imperial figures (ft, mph, slug, psf, °R)
+are converted here and only here.
+"""
+
+G0_MPS2 = 9.80665            # standard gravity: load factor is in Earth-surface g
+SIGMA_SB = 5.670374419e-8    # Stefan-Boltzmann, W/(m² K⁴)
+
+FT_M = 0.3048
+MILE_M = 1609.344
+NMI_M = 1852.0
+MPH_MPS = MILE_M / 3600.0
+SLUG_KG = 14.5939029
+LBF_N = 4.4482216152605
+PSF_PA = LBF_N / FT_M**2
+SLUGPFT3_KGPM3 = SLUG_KG / FT_M**3
+
+
+def rankine_to_k(t_r: float) -> float:
+    return t_r * 5.0 / 9.0
+
+
+def k_to_f(t_k: float) -> float:
+    return t_k * 9.0 / 5.0 - 459.67

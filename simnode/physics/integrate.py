@@ -1,0 +1,344 @@
+"""Fixed-step integration with events, one trajectory or a batch.
+
+RK4 (classical, fixed step): deterministic and cheap, and the step is a
+parameter, so the sim node (0.01 s) and the guidance predictor (1 s) step the
+very same kernel. tests/validation/test_convergence.py compares both steps
+against scipy's DOP853 at tight tolerance.
+
+Each step: (1) the attitude actuator moves the actual α, σ toward the
+command within the vehicle's rate and acceleration limits; (2) one RK4 step
+with the attitude held; (3) events: every event function that changes sign
+over the step is located inside it (Illinois regula falsi on the RK4
+sub-step from the step's start, to 1e-7 of a step); a terminal event
+(end of entry, skip-out, ground impact) ends the trajectory at the located
+state, other events (limits, first dip, match point) are logged with their
+located time and the step goes on unchanged, so that finding an event never
+changes the trajectory.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .dynamics import deriv, observe
+from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTACHED, C_BANK,
+                     EV_END_OF_ENTRY, EV_ENTRY_INTERFACE, EV_FIRST_DIP, EV_GROUND_IMPACT,
+                     EV_HEAT_LIMIT_END, EV_HEAT_LIMIT_START, EV_JETTISON, EV_LOAD_LIMIT_END,
+                     EV_LOAD_LIMIT_START, EV_MATCH_POINT, EV_SKIP_OUT, EV_TIMEOUT,
+                     JETTISON_MATCH_POINT, K_ATTACHED, K_DIP_ALT, K_DIP_FOUND, K_ENTERED,
+                     K_HEAT_OVER, K_HEAT_OVER_MAX_S, K_HEAT_OVER_S, K_HEAT_OVER_T0,
+                     K_JETT_PENDING, K_LOAD_OVER, K_LOAD_OVER_MAX_S, K_LOAD_OVER_S,
+                     K_LOAD_OVER_T0, K_LOAD_PREV1, K_LOAD_PREV2, K_NEV, K_OUTCOME, K_PEAK_LOAD,
+                     K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS, K_STEP, K_T, K_T_DIP, K_T_JETTISON,
+                     K_T_PEAK_LOAD, K_T_PEAK_Q, NX, O_ALT, O_FPA, O_LIFT_RESID, O_LOAD, O_Q,
+                     O_SPEED, O_TRAD, O_TS, OUT_FLYING, OUT_GROUND_IMPACT, OUT_LANDED,
+                     OUT_SKIPPED_OUT, OUT_TIMEOUT, P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN,
+                     P_ALPHA_RATE_MAX, P_BANK_ACC_MAX, P_BANK_MAX, P_BANK_RATE_MAX, P_H_EI,
+                     P_H_END, P_HEAT_LIMIT, P_JETTISON_MODE, P_LOAD_LIMIT, P_T_MAX, P_V_END)
+
+SCRATCH_SHAPE = (12, 16)
+
+# event-function kinds for `_value`
+F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = range(8)
+
+
+@njit(cache=True)
+def rk4(x, alpha, bank, att, p, lnrho, aero, dt, out, w):
+    """One classical RK4 step of dt from x into out (w: scratch rows 6..10)."""
+    k1, k2, k3, k4, xt = w[6], w[7], w[8], w[9], w[10]
+    deriv(x, alpha, bank, att, p, lnrho, aero, k1)
+    for j in range(NX):
+        xt[j] = x[j] + 0.5 * dt * k1[j]
+    deriv(xt, alpha, bank, att, p, lnrho, aero, k2)
+    for j in range(NX):
+        xt[j] = x[j] + 0.5 * dt * k2[j]
+    deriv(xt, alpha, bank, att, p, lnrho, aero, k3)
+    for j in range(NX):
+        xt[j] = x[j] + dt * k3[j]
+    deriv(xt, alpha, bank, att, p, lnrho, aero, k4)
+    for j in range(NX):
+        out[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@njit(cache=True)
+def _track(pos, rate, target, vmax, amax, dt):
+    """Time-optimal move of pos toward target under |rate| ≤ vmax, |d rate/dt| ≤ amax.
+
+    A limit ≤ 0 means none. The rate is aimed at the largest value from which
+    the axis can still stop at the target (√(2 a |e|)), so it arrives without
+    overshoot; a step that would cross the target lands on it at rest.
+    """
+    e = target - pos
+    if amax <= 0.0 and vmax <= 0.0:
+        return target, 0.0
+    v_des = math.copysign(math.sqrt(2.0 * amax * abs(e)), e) if amax > 0.0 else e / dt
+    if vmax > 0.0 and abs(v_des) > vmax:
+        v_des = math.copysign(vmax, v_des)
+    dv = v_des - rate
+    if amax > 0.0:
+        lim = amax * dt
+        if dv > lim:
+            dv = lim
+        elif dv < -lim:
+            dv = -lim
+    new_rate = rate + dv
+    new_pos = pos + 0.5 * (rate + new_rate) * dt
+    if (target - new_pos) * e <= 0.0:
+        return target, 0.0
+    return new_pos, new_rate
+
+
+@njit(cache=True)
+def actuate(a, c, p, dt):
+    """Move the actual attitude a toward the command c within the vehicle's limits."""
+    tgt = min(max(c[C_ALPHA], p[P_ALPHA_MIN]), p[P_ALPHA_MAX])
+    a[A_ALPHA], a[A_ALPHA_RATE] = _track(a[A_ALPHA], a[A_ALPHA_RATE], tgt,
+                                         p[P_ALPHA_RATE_MAX], p[P_ALPHA_ACC_MAX], dt)
+    tgt = min(max(c[C_BANK], -p[P_BANK_MAX]), p[P_BANK_MAX])
+    a[A_BANK], a[A_BANK_RATE] = _track(a[A_BANK], a[A_BANK_RATE], tgt,
+                                       p[P_BANK_RATE_MAX], p[P_BANK_ACC_MAX], dt)
+
+
+@njit(cache=True)
+def _value(kind, o, p):
+    if kind == F_ALT_EI:
+        return o[O_ALT] - p[P_H_EI]
+    if kind == F_ALT_END:
+        return o[O_ALT] - p[P_H_END]
+    if kind == F_SPEED_END:
+        return o[O_SPEED] - p[P_V_END]
+    if kind == F_ALT_GROUND:
+        return o[O_ALT]
+    if kind == F_LOAD:
+        return o[O_LOAD] - p[P_LOAD_LIMIT]
+    if kind == F_HEAT:
+        return o[O_Q] - p[P_HEAT_LIMIT]
+    if kind == F_VR:
+        return o[O_SPEED] * math.sin(o[O_FPA])
+    return o[O_LIFT_RESID]
+
+
+@njit(cache=True)
+def _locate(kind, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w):
+    """τ in (0, dt] where event function `kind` crosses zero on the RK4 sub-step from x0."""
+    xs, os = w[4], w[5]
+    a, b, fa, fb = 0.0, dt, f0, f1
+    side = 0
+    tau = dt
+    for _ in range(60):
+        if fb == fa:
+            break
+        tau = (a * fb - b * fa) / (fb - fa)
+        if tau <= a or tau >= b:
+            tau = 0.5 * (a + b)
+        rk4(x0, al, bk, att, p, lnrho, aero, tau, xs, w)
+        observe(xs, al, bk, att, p, lnrho, aero, os)
+        ft = _value(kind, os, p)
+        if ft * fb > 0.0:
+            b, fb = tau, ft
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa = tau, ft
+            if side == 1:
+                fb *= 0.5
+            side = 1
+        if b - a <= 1e-7 * dt or ft == 0.0:
+            break
+    return tau
+
+
+@njit(cache=True)
+def _emit(k, ev, code, t, value):
+    n = int(k[K_NEV])
+    if n < ev.shape[0]:
+        ev[n, 0] = code
+        ev[n, 1] = t
+        ev[n, 2] = value
+        k[K_NEV] = n + 1
+
+
+@njit(cache=True)
+def _crossed(f0, f1, rising):
+    if rising:
+        return f0 < 0.0 <= f1
+    return f0 > 0.0 >= f1
+
+
+@njit(cache=True)
+def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
+    """Advance one trajectory by up to nsteps steps of dt, in place.
+
+    x state, a actuator, c command, k tracker (layout), ev event buffer (m, 3).
+    Returns the number of steps taken: fewer than nsteps when the trajectory
+    ended (k[K_OUTCOME] set) or the event buffer filled up (drain it, reset
+    k[K_NEV], call again).
+    """
+    x0, o0, x1, o1 = w[0], w[1], w[2], w[3]
+    for s in range(nsteps):
+        if k[K_OUTCOME] != OUT_FLYING or k[K_NEV] >= ev.shape[0]:
+            return s
+        t0 = k[K_T]
+        if k[K_ATTACHED] > 0.0 and (c[C_ATTACHED] < 0.5 or k[K_JETT_PENDING] > 0.0):
+            k[K_ATTACHED] = 0.0
+            k[K_T_JETTISON] = t0
+            _emit(k, ev, EV_JETTISON, t0, 0.0)
+        actuate(a, c, p, dt)
+        al, bk, att = a[A_ALPHA], a[A_BANK], k[K_ATTACHED]
+        for j in range(NX):
+            x0[j] = x[j]
+        observe(x0, al, bk, att, p, lnrho, aero, o0)
+        rk4(x0, al, bk, att, p, lnrho, aero, dt, x1, w)
+        observe(x1, al, bk, att, p, lnrho, aero, o1)
+
+        # --- terminal events: the earliest one located in the step ends it
+        entered = k[K_ENTERED] > 0.0
+        tau_end = 2.0 * dt
+        outcome = OUT_FLYING
+        code = -1
+        if not entered:
+            f0, f1 = _value(F_ALT_EI, o0, p), _value(F_ALT_EI, o1, p)
+            if _crossed(f0, f1, False):
+                tau = _locate(F_ALT_EI, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+                k[K_ENTERED] = 1.0
+                _emit(k, ev, EV_ENTRY_INTERFACE, t0 + tau, o1[O_SPEED])
+        else:
+            f0, f1 = _value(F_ALT_EI, o0, p), _value(F_ALT_EI, o1, p)
+            if _crossed(f0, f1, True):
+                tau = _locate(F_ALT_EI, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+                if tau < tau_end:
+                    tau_end, outcome, code = tau, OUT_SKIPPED_OUT, EV_SKIP_OUT
+            if p[P_H_END] > 0.0:
+                f0, f1 = _value(F_ALT_END, o0, p), _value(F_ALT_END, o1, p)
+                if _crossed(f0, f1, False):
+                    tau = _locate(F_ALT_END, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+                    if tau < tau_end:
+                        tau_end, outcome, code = tau, OUT_LANDED, EV_END_OF_ENTRY
+            if p[P_V_END] > 0.0:
+                f0, f1 = _value(F_SPEED_END, o0, p), _value(F_SPEED_END, o1, p)
+                if _crossed(f0, f1, False):
+                    tau = _locate(F_SPEED_END, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+                    if tau < tau_end:
+                        tau_end, outcome, code = tau, OUT_LANDED, EV_END_OF_ENTRY
+        f0, f1 = _value(F_ALT_GROUND, o0, p), _value(F_ALT_GROUND, o1, p)
+        if _crossed(f0, f1, False):
+            tau = _locate(F_ALT_GROUND, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+            if tau < tau_end:
+                tau_end, outcome, code = tau, OUT_GROUND_IMPACT, EV_GROUND_IMPACT
+        if outcome != OUT_FLYING:
+            rk4(x0, al, bk, att, p, lnrho, aero, tau_end, x1, w)
+            observe(x1, al, bk, att, p, lnrho, aero, o1)
+        h = tau_end if outcome != OUT_FLYING else dt
+        t_stop = t0 + h
+
+        # --- logged events inside [t0, t_stop]
+        if entered:
+            f0, f1 = _value(F_LOAD, o0, p), _value(F_LOAD, o1, p)
+            if p[P_LOAD_LIMIT] > 0.0 and (_crossed(f0, f1, True) or _crossed(f0, f1, False)):
+                tau = _locate(F_LOAD, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
+                if k[K_LOAD_OVER] == 0.0:
+                    k[K_LOAD_OVER], k[K_LOAD_OVER_T0] = 1.0, t0 + tau
+                    _emit(k, ev, EV_LOAD_LIMIT_START, t0 + tau, p[P_LOAD_LIMIT])
+                else:
+                    d = t0 + tau - k[K_LOAD_OVER_T0]
+                    k[K_LOAD_OVER] = 0.0
+                    k[K_LOAD_OVER_S] += d
+                    k[K_LOAD_OVER_MAX_S] = max(k[K_LOAD_OVER_MAX_S], d)
+                    _emit(k, ev, EV_LOAD_LIMIT_END, t0 + tau, d)
+            f0, f1 = _value(F_HEAT, o0, p), _value(F_HEAT, o1, p)
+            if p[P_HEAT_LIMIT] > 0.0 and (_crossed(f0, f1, True) or _crossed(f0, f1, False)):
+                tau = _locate(F_HEAT, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
+                if k[K_HEAT_OVER] == 0.0:
+                    k[K_HEAT_OVER], k[K_HEAT_OVER_T0] = 1.0, t0 + tau
+                    _emit(k, ev, EV_HEAT_LIMIT_START, t0 + tau, p[P_HEAT_LIMIT])
+                else:
+                    d = t0 + tau - k[K_HEAT_OVER_T0]
+                    k[K_HEAT_OVER] = 0.0
+                    k[K_HEAT_OVER_S] += d
+                    k[K_HEAT_OVER_MAX_S] = max(k[K_HEAT_OVER_MAX_S], d)
+                    _emit(k, ev, EV_HEAT_LIMIT_END, t0 + tau, d)
+            if k[K_DIP_FOUND] == 0.0:
+                f0, f1 = _value(F_VR, o0, p), _value(F_VR, o1, p)
+                if _crossed(f0, f1, True):
+                    tau = _locate(F_VR, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
+                    k[K_DIP_FOUND], k[K_T_DIP], k[K_DIP_ALT] = 1.0, t0 + tau, w[5][O_ALT]
+                    _emit(k, ev, EV_FIRST_DIP, t0 + tau, w[5][O_ALT])
+            if p[P_JETTISON_MODE] == JETTISON_MATCH_POINT and att > 0.0 and k[K_JETT_PENDING] == 0.0:
+                f0, f1 = _value(F_LIFT, o0, p), _value(F_LIFT, o1, p)
+                if _crossed(f0, f1, True):
+                    tau = _locate(F_LIFT, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
+                    k[K_JETT_PENDING] = 1.0
+                    _emit(k, ev, EV_MATCH_POINT, t0 + tau, w[5][O_ALT])
+
+        # --- commit the step
+        for j in range(NX):
+            x[j] = x1[j]
+        k[K_T] = t_stop
+        k[K_STEP] += 1.0
+        _peaks(k, o1, t_stop, dt)
+        if outcome != OUT_FLYING:
+            _close_limits(k, t_stop)
+            k[K_OUTCOME] = outcome
+            _emit(k, ev, code, t_stop, o1[O_SPEED])
+            return s + 1
+        if p[P_T_MAX] > 0.0 and k[K_T] >= p[P_T_MAX]:
+            _close_limits(k, t_stop)
+            k[K_OUTCOME] = OUT_TIMEOUT
+            _emit(k, ev, EV_TIMEOUT, t_stop, 0.0)
+            return s + 1
+    return nsteps
+
+
+@njit(cache=True)
+def _close_limits(k, t):
+    if k[K_LOAD_OVER] > 0.0:
+        d = t - k[K_LOAD_OVER_T0]
+        k[K_LOAD_OVER_S] += d
+        k[K_LOAD_OVER_MAX_S] = max(k[K_LOAD_OVER_MAX_S], d)
+    if k[K_HEAT_OVER] > 0.0:
+        d = t - k[K_HEAT_OVER_T0]
+        k[K_HEAT_OVER_S] += d
+        k[K_HEAT_OVER_MAX_S] = max(k[K_HEAT_OVER_MAX_S], d)
+
+
+@njit(cache=True)
+def _peaks(k, o, t, dt):
+    """Running peaks; the load peak refined by a parabola through the last three samples."""
+    y0, y1, y2 = k[K_LOAD_PREV2], k[K_LOAD_PREV1], o[O_LOAD]
+    if y2 > k[K_PEAK_LOAD]:
+        k[K_PEAK_LOAD], k[K_T_PEAK_LOAD] = y2, t
+    if y1 >= y0 and y1 > y2 and y1 > 0.0:
+        den = y0 - 2.0 * y1 + y2
+        if den < 0.0:
+            d = 0.5 * (y0 - y2) / den
+            peak = y1 - 0.25 * (y0 - y2) * d
+            if peak >= k[K_PEAK_LOAD]:
+                k[K_PEAK_LOAD], k[K_T_PEAK_LOAD] = peak, t - dt + d * dt
+    k[K_LOAD_PREV2], k[K_LOAD_PREV1] = y1, y2
+    if o[O_Q] > k[K_PEAK_Q]:
+        k[K_PEAK_Q], k[K_T_PEAK_Q] = o[O_Q], t
+    k[K_PEAK_TRAD] = max(k[K_PEAK_TRAD], o[O_TRAD])
+    k[K_PEAK_TS] = max(k[K_PEAK_TS], o[O_TS])
+
+
+@njit(cache=True)
+def propagate_batch(X, A, C, K, P, lnrho, aero, dt, max_steps):
+    """Fly every trajectory of the batch to its end (or max_steps), in place.
+
+    X (N, NX), A (N, NA), C (N, NC), K (N, NK), P (N, NP). Events are not
+    kept (the trackers hold what they imply); returns the steps taken per row.
+    """
+    n = X.shape[0]
+    steps = np.zeros(n, dtype=np.int64)
+    w = np.empty(SCRATCH_SHAPE)
+    ev = np.empty((16, 3))
+    for i in range(n):
+        done = 0
+        while done < max_steps and K[i, K_OUTCOME] == OUT_FLYING:
+            K[i, K_NEV] = 0.0
+            done += advance(X[i], A[i], C[i], K[i], P[i], lnrho, aero, dt, max_steps - done, ev, w)
+        steps[i] = done
+    return steps

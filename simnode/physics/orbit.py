@@ -1,0 +1,80 @@
+"""Vacuum orbits: perigee of a state, and the coast from a deorbit burn to the entry interface.
+
+Lecture Fig. 19: a vehicle in a circular orbit fires a retro-rocket; errors in
+the impulse's size and direction become range errors. The coast is flown
+with the same kernel (atmosphere off, the entry interface as the end
+condition), so that rotation and gravity are treated exactly as in entry.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .atmosphere import VACUUM
+from .frames import from_flight, to_flight
+from .layout import K_ENTERED, K_OUTCOME, NX, OUT_LANDED, P_OMEGA, X_TS
+
+
+def inertial_velocity(x6, omega):
+    """Planet-fixed velocity + Ω×r (Ω along z)."""
+    r, v = np.asarray(x6[:3]), np.asarray(x6[3:6])
+    return v + np.cross([0.0, 0.0, omega], r)
+
+
+def perigee_alt_m(x6, model) -> float:
+    """Keplerian perigee altitude of the state (inertial velocity), ∞ if hyperbolic and outbound."""
+    omega = model.params()[P_OMEGA]
+    r = np.asarray(x6[:3], float)
+    v = inertial_velocity(x6, omega)
+    mu = model.planet.mu_m3ps2
+    rn = np.linalg.norm(r)
+    h = np.cross(r, v)
+    e_vec = np.cross(v, h) / mu - r / rn
+    e = np.linalg.norm(e_vec)
+    energy = 0.5 * v @ v - mu / rn
+    p = (h @ h) / mu
+    rp = p / (1.0 + e)
+    if energy >= 0.0 and r @ v >= 0.0:
+        return math.inf
+    return rp - model.planet.radius_m
+
+
+def coast_to_interface(model, orbit_alt_m, lat_deg, lon_deg, heading_deg, dv_mps, pitch_deg,
+                       dt_s: float = 1.0):
+    """Entry state at the interface after a retro burn from a circular orbit.
+
+    The burn point is on a circular orbit of the given inertial heading. The
+    impulse dv points against the inertial velocity, tilted by pitch_deg
+    toward the planet (positive pitch: part of it pushes the vehicle down).
+    Returns (alt_m, lat_deg, lon_deg, speed_mps, fpa_deg, heading_deg)
+    planet-relative, or None if the orbit never reaches the interface.
+    """
+    from .integrate import propagate_batch
+
+    pl = model.planet
+    p = model.params()
+    omega = p[P_OMEGA]
+    r0 = pl.radius_m + orbit_alt_m
+    vc = math.sqrt(pl.mu_m3ps2 / r0)
+    unit = from_flight(orbit_alt_m, lat_deg, lon_deg, 1.0, 0.0, heading_deg, pl.radius_m)
+    r = unit[:3]
+    that = unit[3:6]
+    up = r / np.linalg.norm(r)
+    pt = math.radians(pitch_deg)
+    v_in = vc * that + dv_mps * (-math.cos(pt) * that - math.sin(pt) * up)
+    v_rel = v_in - np.cross([0.0, 0.0, omega], r)
+
+    coast = model.with_(atmosphere=VACUUM, end_alt_m=model.ei_alt_m, end_speed_mps=0.0,
+                        t_max_s=3 * 2 * math.pi * math.sqrt(r0**3 / pl.mu_m3ps2))
+    x, a, c, k = coast.initial(orbit_alt_m, lat_deg, lon_deg, 1.0, 0.0, heading_deg, 0.0, 0.0,
+                               attached=False)
+    x[:3], x[3:6] = r, v_rel
+    k[K_ENTERED] = 1.0
+    X, A, C, K = (np.array([x]), np.array([a]), np.array([c]), np.array([k]))
+    propagate_batch(X, A, C, K, np.array([coast.params()]), coast.lnrho, coast.aero, dt_s,
+                    10**7)
+    if K[0, K_OUTCOME] != OUT_LANDED:
+        return None
+    alt, lat, lon, v, fpa, hdg = to_flight(X[0], pl.radius_m)
+    return (alt, math.degrees(lat), math.degrees(lon), v, math.degrees(fpa), math.degrees(hdg))

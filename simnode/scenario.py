@@ -1,0 +1,453 @@
+"""Scenario files (TOML) → a validated Model, initial state, trim and destination.
+
+Every way a file can be wrong ends in one `ScenarioError` whose message names
+the file, the key, the value found and what is allowed. The schema is the
+msgspec Structs below; presets fill what the file leaves out.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal, Optional
+
+import msgspec
+import numpy as np
+
+from .physics import atmosphere as atm
+from .physics.constants import FT_M
+from .physics.frames import from_flight
+from .physics.model import DEFAULT_END_ALT_M, Model
+from .physics.orbit import coast_to_interface, perigee_alt_m
+from .physics.planets import PLANETS
+from .physics.vehicles import VEHICLES, DragBody, Vehicle
+from .physics.layout import AERO_CONSTANT, AERO_TABLE
+
+Pos = Annotated[float, msgspec.Meta(gt=0)]
+NonNeg = Annotated[float, msgspec.Meta(ge=0)]
+Lat = Annotated[float, msgspec.Meta(ge=-90, le=90)]
+Lon = Annotated[float, msgspec.Meta(ge=-180, le=360)]
+Heading = Annotated[float, msgspec.Meta(ge=0, lt=360)]
+Frac = Annotated[float, msgspec.Meta(gt=0, le=1)]
+
+
+class _S(msgspec.Struct, forbid_unknown_fields=True, omit_defaults=True):
+    pass
+
+
+class PlanetSection(_S):
+    name: Literal["venus", "earth", "mars", "jupiter"] = "earth"
+    atmosphere: Optional[Literal["etkin1961", "modern", "us1976", "exponential"]] = None
+    rho0_kgpm3: Optional[Pos] = None
+    scale_height_m: Optional[Pos] = None
+    radius_m: Optional[Pos] = None
+    mu_m3ps2: Optional[Pos] = None
+    rotating: bool = True
+    gravity: Literal["inverse_square", "constant", "none"] = "inverse_square"
+    entry_interface_m: Optional[Pos] = None
+
+
+class DragBodySection(_S):
+    cd_area_m2: Pos
+    mass_kg: NonNeg = 0.0
+    jettison: Literal["command", "match_point"] = "command"
+
+
+class VehicleSection(_S):
+    preset: Literal["etkin-glider", "capsule", "ballistic", "custom"] = "etkin-glider"
+    mass_kg: Optional[Pos] = None
+    area_m2: Optional[Pos] = None
+    cd: Optional[Pos] = None
+    cl: Optional[NonNeg] = None
+    aero_table: Optional[list[Annotated[list[float], msgspec.Meta(min_length=3, max_length=3)]]] = None
+    nose_radius_m: Optional[Pos] = None
+    emissivity: Optional[Frac] = None
+    heatsink_mass_fraction: Optional[Frac] = None
+    heatsink_cp_jpkgk: Optional[Pos] = None
+    heatsink_area_m2: Optional[Pos] = None
+    heatsink_q_fraction: Optional[Frac] = None
+    initial_temp_k: Optional[Pos] = None
+    alpha_min_deg: Optional[Annotated[float, msgspec.Meta(ge=-180, le=180)]] = None
+    alpha_max_deg: Optional[Annotated[float, msgspec.Meta(ge=-180, le=180)]] = None
+    bank_max_deg: Optional[Annotated[float, msgspec.Meta(ge=0, le=180)]] = None
+    bank_rate_dps: Optional[NonNeg] = None
+    bank_accel_dps2: Optional[NonNeg] = None
+    alpha_rate_dps: Optional[NonNeg] = None
+    alpha_accel_dps2: Optional[NonNeg] = None
+    drag_body: Optional[DragBodySection] = None
+
+
+class EntrySection(_S):
+    speed_mps: Pos
+    fpa_deg: Annotated[float, msgspec.Meta(ge=-90, le=90)]
+    altitude_m: Optional[Pos] = None
+    heading_deg: Heading = 90.0
+    lat_deg: Lat = 0.0
+    lon_deg: Lon = 0.0
+
+
+class OrbitSection(_S):
+    altitude_m: Pos
+    lat_deg: Lat = 0.0
+    lon_deg: Lon = 0.0
+    heading_deg: Heading = 90.0
+
+
+class DeorbitSection(_S):
+    dv_mps: Pos
+    pitch_deg: Annotated[float, msgspec.Meta(ge=-90, le=90)] = 0.0
+    dv_error_mps: float = 0.0
+    pitch_error_deg: float = 0.0
+
+
+class ControlSection(_S):
+    alpha_deg: Optional[Annotated[float, msgspec.Meta(ge=-180, le=180)]] = None
+    bank_deg: Annotated[float, msgspec.Meta(ge=-180, le=180)] = 0.0
+
+
+class DestinationSection(_S):
+    lat_deg: Lat
+    lon_deg: Lon
+    name: str = ""
+
+
+class EndSection(_S):
+    altitude_m: Optional[NonNeg] = None
+    speed_mps: Optional[NonNeg] = None
+
+
+class LimitsSection(_S):
+    load_g: Pos = 10.0
+    heat_rate_wpm2: Optional[Pos] = None
+
+
+class DispersionsSection(_S):
+    density_factor: Annotated[float, msgspec.Meta(ge=0.1, le=10)] = 1.0
+    wind_mps: Annotated[float, msgspec.Meta(ge=0, le=300)] = 0.0
+    wind_from_deg: Heading = 270.0
+    seed: Annotated[int, msgspec.Meta(ge=0)] = 0
+
+
+class SimSection(_S):
+    rate_hz: Annotated[float, msgspec.Meta(gt=0, le=10_000)] = 50.0
+    dt_max_s: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.01
+    t_max_s: Annotated[float, msgspec.Meta(gt=0, le=86_400)] = 4 * 3600.0
+
+
+class MetaSection(_S):
+    name: str = ""
+    description: str = ""
+
+
+class ScenarioFile(_S):
+    planet: PlanetSection = msgspec.field(default_factory=PlanetSection)
+    vehicle: VehicleSection = msgspec.field(default_factory=VehicleSection)
+    entry: Optional[EntrySection] = None
+    orbit: Optional[OrbitSection] = None
+    deorbit: Optional[DeorbitSection] = None
+    control: ControlSection = msgspec.field(default_factory=ControlSection)
+    destination: Optional[DestinationSection] = None
+    end: EndSection = msgspec.field(default_factory=EndSection)
+    limits: LimitsSection = msgspec.field(default_factory=LimitsSection)
+    dispersions: DispersionsSection = msgspec.field(default_factory=DispersionsSection)
+    sim: SimSection = msgspec.field(default_factory=SimSection)
+    meta: MetaSection = msgspec.field(default_factory=MetaSection)
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be flown; the message says where and why."""
+
+
+@dataclass(frozen=True)
+class Start:
+    alt_m: float
+    lat_deg: float
+    lon_deg: float
+    speed_mps: float
+    fpa_deg: float
+    heading_deg: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    path: str
+    name: str
+    spec: ScenarioFile
+    model: Model
+    start: Start
+    alpha_deg: float
+    bank_deg: float
+    destination: tuple[float, float] | None
+    rate_hz: float
+    dt_s: float           # physics step: the largest ≤ dt_max_s that divides the tick
+    substeps: int
+    seed: int
+    toml_text: str
+
+    def initial(self):
+        s = self.start
+        return self.model.initial(s.alt_m, s.lat_deg, s.lon_deg, s.speed_mps, s.fpa_deg,
+                                  s.heading_deg, self.alpha_deg, self.bank_deg)
+
+    def to_dict(self) -> dict:
+        return msgspec.to_builtins(self.spec)
+
+
+# ---------------------------------------------------------------------------
+def _describe(ti) -> str:
+    """What a msgspec type admits, in words."""
+    i = msgspec.inspect
+    if isinstance(ti, i.UnionType):
+        parts = [_describe(t) for t in ti.types if not isinstance(t, i.NoneType)]
+        return " or ".join(parts)
+    if isinstance(ti, i.LiteralType):
+        return "one of " + ", ".join(repr(v) for v in ti.values)
+    if isinstance(ti, (i.FloatType, i.IntType)):
+        kind = "a number" if isinstance(ti, i.FloatType) else "a whole number"
+        bounds = []
+        for attr, sym in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤")):
+            v = getattr(ti, attr)
+            if v is not None:
+                bounds.append(f"{sym} {v:g}")
+        return kind + (" " + " and ".join(bounds) if bounds else "")
+    if isinstance(ti, i.BoolType):
+        return "true or false"
+    if isinstance(ti, i.StrType):
+        return "a string"
+    if isinstance(ti, i.StructType):
+        return "a table with keys " + ", ".join(f.name for f in ti.fields)
+    if isinstance(ti, i.ListType):
+        return "a list"
+    return str(ti)
+
+
+def _field_type(path: list[str]):
+    ti = msgspec.inspect.type_info(ScenarioFile)
+    for name in path:
+        while isinstance(ti, msgspec.inspect.UnionType):
+            ti = next(t for t in ti.types if not isinstance(t, msgspec.inspect.NoneType))
+        if not isinstance(ti, msgspec.inspect.StructType):
+            return ti
+        f = {f.name: f for f in ti.fields}.get(name)
+        if f is None:
+            return None
+        ti = f.type
+    return ti
+
+
+def _lookup(raw, path):
+    cur = raw
+    for k in path:
+        if isinstance(cur, dict) and k in cur:
+            cur = cur[k]
+        elif isinstance(cur, list) and k.isdigit() and int(k) < len(cur):
+            cur = cur[int(k)]
+        else:
+            return None
+    return cur
+
+
+def _validation_message(src: str, raw: dict, err: msgspec.ValidationError) -> str:
+    text = str(err)
+    where = text.split(" - at `$", 1)
+    path = [p for p in where[1].rstrip("`").replace("[", ".").replace("]", "").split(".") if p] \
+        if len(where) == 2 else []
+    what = where[0]
+    if what.startswith("Object contains unknown field"):
+        name = what.split("`")[1]
+        full = path + [name]
+        parent = _field_type(path) if path else msgspec.inspect.type_info(ScenarioFile)
+        allowed = _describe(parent) if parent is not None else "?"
+        return (f"{src}: unknown key `{'.'.join(full)}` = {_lookup(raw, full)!r}; "
+                f"allowed here: {allowed.removeprefix('a table with keys ')}")
+    if what.startswith("Object missing required field"):
+        name = what.split("`")[1]
+        full = path + [name]
+        ti = _field_type(full)
+        return (f"{src}: missing key `{'.'.join(full)}` (required: "
+                f"{_describe(ti) if ti is not None else 'a value'})")
+    ti = _field_type(path)
+    allowed = _describe(ti) if ti is not None else what
+    return (f"{src}: key `{'.'.join(path)}` = {_lookup(raw, path)!r} is not allowed; "
+            f"expected {allowed}")
+
+
+def _err(src, key, value, allowed) -> ScenarioError:
+    return ScenarioError(f"{src}: key `{key}` = {value!r} is not allowed; expected {allowed}")
+
+
+def _vehicle(src: str, v: VehicleSection) -> Vehicle:
+    if v.preset == "custom":
+        for key in ("mass_kg", "area_m2"):
+            if getattr(v, key) is None:
+                raise ScenarioError(f"{src}: missing key `vehicle.{key}` (required for preset "
+                                    f"'custom': a number > 0)")
+        if v.cd is None and v.aero_table is None:
+            raise ScenarioError(f"{src}: missing key `vehicle.cd` (preset 'custom' needs "
+                                f"`cd` (and `cl`) or an `aero_table` of [alpha_deg, cl, cd] rows)")
+        base = Vehicle("custom", v.mass_kg, v.area_m2,
+                       AERO_TABLE if v.aero_table else AERO_CONSTANT, cl=v.cl or 0.0,
+                       cd=v.cd or 0.0, alpha_min_deg=0.0, alpha_max_deg=0.0)
+    else:
+        base = VEHICLES[v.preset]
+        if v.aero_table is not None or v.cl is not None:
+            if base.aero_mode != AERO_CONSTANT and v.aero_table is None:
+                raise _err(src, "vehicle.cl", v.cl, f"no `cl` for preset {v.preset!r} (its "
+                           f"lift comes from its aero model; use preset 'custom')")
+    over = {k: getattr(v, k) for k in (
+        "mass_kg", "area_m2", "nose_radius_m", "emissivity", "heatsink_mass_fraction",
+        "heatsink_cp_jpkgk", "heatsink_area_m2", "heatsink_q_fraction", "initial_temp_k",
+        "alpha_min_deg", "alpha_max_deg", "bank_max_deg", "bank_rate_dps", "bank_accel_dps2",
+        "alpha_rate_dps", "alpha_accel_dps2") if getattr(v, k) is not None}
+    if v.cd is not None:
+        over["cd"] = v.cd
+    if v.cl is not None and base.aero_mode == AERO_CONSTANT:
+        over["cl"] = v.cl
+    if v.aero_table is not None:
+        rows = [tuple(r) for r in v.aero_table]
+        alphas = [r[0] for r in rows]
+        if len(rows) < 2 or any(b <= a for a, b in zip(alphas, alphas[1:])):
+            raise _err(src, "vehicle.aero_table", v.aero_table,
+                       "at least two [alpha_deg, cl, cd] rows with alpha increasing")
+        if any(r[2] <= 0 for r in rows):
+            raise _err(src, "vehicle.aero_table", v.aero_table, "cd > 0 in every row")
+        over.update(aero_mode=AERO_TABLE, aero_table=tuple(rows))
+        if v.alpha_min_deg is None:
+            over["alpha_min_deg"] = alphas[0]
+        if v.alpha_max_deg is None:
+            over["alpha_max_deg"] = alphas[-1]
+    if v.drag_body is not None:
+        over["drag_body"] = DragBody(v.drag_body.cd_area_m2, v.drag_body.mass_kg,
+                                     v.drag_body.jettison)
+    veh = base.with_(**over)
+    if veh.alpha_min_deg > veh.alpha_max_deg:
+        raise _err(src, "vehicle.alpha_min_deg", veh.alpha_min_deg,
+                   f"a number ≤ vehicle.alpha_max_deg ({veh.alpha_max_deg:g})")
+    return veh
+
+
+def parse(text: str, src: str = "<scenario>") -> Scenario:
+    """Validate TOML text into a Scenario, or raise ScenarioError."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{src}: not valid TOML: {e}") from None
+    try:
+        spec = msgspec.convert(raw, ScenarioFile)
+    except msgspec.ValidationError as e:
+        raise ScenarioError(_validation_message(src, raw, e)) from None
+
+    pl = spec.planet
+    planet = PLANETS[pl.name]
+    if pl.radius_m is not None or pl.mu_m3ps2 is not None:
+        from dataclasses import replace
+        planet = replace(planet, radius_m=pl.radius_m or planet.radius_m,
+                         mu_m3ps2=pl.mu_m3ps2 or planet.mu_m3ps2)
+    aname = pl.atmosphere or ("us1976" if pl.name == "earth" else "modern")
+    if aname == "exponential":
+        for key in ("rho0_kgpm3", "scale_height_m"):
+            if getattr(pl, key) is None:
+                raise ScenarioError(f"{src}: missing key `planet.{key}` (required with "
+                                    f"atmosphere = 'exponential': a number > 0)")
+        atmos = atm.exponential(pl.rho0_kgpm3, pl.scale_height_m)
+    else:
+        if pl.rho0_kgpm3 is not None or pl.scale_height_m is not None:
+            key = "rho0_kgpm3" if pl.rho0_kgpm3 is not None else "scale_height_m"
+            raise _err(src, f"planet.{key}", getattr(pl, key),
+                       "no value unless planet.atmosphere = 'exponential'")
+        try:
+            atmos = atm.preset(pl.name, aname)
+        except ValueError:
+            raise _err(src, "planet.atmosphere", aname,
+                       "'etkin1961', 'modern' or 'exponential' for "
+                       f"{pl.name} ('us1976' is Earth's only)") from None
+    veh = _vehicle(src, spec.vehicle)
+    end_alt = spec.end.altitude_m if spec.end.altitude_m is not None else (
+        DEFAULT_END_ALT_M if spec.end.speed_mps is None else 0.0)
+    lim = spec.limits
+    disp = spec.dispersions
+    model = Model(planet, atmos, veh, rotating=pl.rotating, gravity=pl.gravity,
+                  entry_interface_m=pl.entry_interface_m, end_alt_m=end_alt,
+                  end_speed_mps=spec.end.speed_mps or 0.0, load_limit_g=lim.load_g,
+                  heat_limit_wpm2=lim.heat_rate_wpm2 or 0.0,
+                  density_factor=disp.density_factor, wind_mps=disp.wind_mps,
+                  wind_from_deg=disp.wind_from_deg, t_max_s=spec.sim.t_max_s)
+
+    if spec.entry is not None and (spec.orbit is not None or spec.deorbit is not None):
+        raise _err(src, "orbit", msgspec.to_builtins(spec.orbit or spec.deorbit),
+                   "either [entry] or [orbit] with [deorbit], not both")
+    if spec.entry is not None:
+        e = spec.entry
+        start = Start(e.altitude_m if e.altitude_m is not None else model.ei_alt_m,
+                      e.lat_deg, e.lon_deg, e.speed_mps, e.fpa_deg, e.heading_deg)
+    elif spec.orbit is not None and spec.deorbit is not None:
+        o, d = spec.orbit, spec.deorbit
+        if o.altitude_m <= model.ei_alt_m:
+            raise _err(src, "orbit.altitude_m", o.altitude_m,
+                       f"a number > the entry interface ({model.ei_alt_m:.0f} m)")
+        st = coast_to_interface(model, o.altitude_m, o.lat_deg, o.lon_deg, o.heading_deg,
+                                d.dv_mps + d.dv_error_mps, d.pitch_deg + d.pitch_error_deg)
+        if st is None:
+            raise _err(src, "deorbit.dv_mps", d.dv_mps,
+                       "a burn that brings the vacuum perigee below the entry interface "
+                       f"({model.ei_alt_m:.0f} m): this one never reaches the atmosphere")
+        start = Start(*st)
+    else:
+        missing = "entry" if spec.orbit is None and spec.deorbit is None else (
+            "deorbit" if spec.deorbit is None else "orbit")
+        raise ScenarioError(f"{src}: missing table `[{missing}]` (a scenario needs [entry] "
+                            f"with speed_mps and fpa_deg, or [orbit] with [deorbit])")
+
+    if start.alt_m <= end_alt:
+        raise _err(src, "entry.altitude_m", start.alt_m,
+                   f"a start above the end-of-entry altitude ({end_alt:.0f} m)")
+    x6 = from_flight(start.alt_m, start.lat_deg, start.lon_deg, start.speed_mps,
+                     start.fpa_deg, start.heading_deg, planet.radius_m)
+    perigee = perigee_alt_m(x6, model)
+    if perigee > model.ei_alt_m and start.alt_m >= model.ei_alt_m:
+        raise _err(src, "entry.fpa_deg", start.fpa_deg,
+                   f"an entry that reaches the atmosphere: this one's vacuum perigee is "
+                   f"{perigee / 1000:.1f} km, above the entry interface "
+                   f"({model.ei_alt_m / 1000:.1f} km)")
+
+    v = veh
+    alpha = spec.control.alpha_deg if spec.control.alpha_deg is not None else (
+        v.default_alpha_deg if v.alpha_min_deg <= v.default_alpha_deg <= v.alpha_max_deg
+        else v.alpha_min_deg)
+    if not v.alpha_min_deg <= alpha <= v.alpha_max_deg:
+        raise _err(src, "control.alpha_deg", alpha,
+                   f"a number from {v.alpha_min_deg:g} to {v.alpha_max_deg:g} "
+                   f"(the range of vehicle {v.name!r})")
+    if abs(spec.control.bank_deg) > v.bank_max_deg:
+        raise _err(src, "control.bank_deg", spec.control.bank_deg,
+                   f"a number from {-v.bank_max_deg:g} to {v.bank_max_deg:g} "
+                   f"(the bank limit of vehicle {v.name!r})")
+    dest = (spec.destination.lat_deg, spec.destination.lon_deg) if spec.destination else None
+    rate = spec.sim.rate_hz
+    substeps = max(1, math.ceil(1.0 / (rate * spec.sim.dt_max_s) - 1e-9))
+    return Scenario(src, spec.meta.name or Path(src).stem, spec, model, start, alpha,
+                    spec.control.bank_deg, dest, rate, 1.0 / (rate * substeps), substeps,
+                    disp.seed, text)
+
+
+def load(path: str | Path) -> Scenario:
+    """A scenario by file path or by the name of a shipped preset."""
+    p = Path(path)
+    if not p.exists():
+        preset = resources.files("simnode.scenarios").joinpath(f"{path}.toml")
+        if preset.is_file():
+            return parse(preset.read_text(), f"{path}.toml")
+        raise ScenarioError(f"{path}: no such file, and no preset of that name "
+                            f"(presets: {', '.join(preset_names())})")
+    try:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"{path}: cannot read: {e}") from None
+    return parse(text, str(path))
+
+
+def preset_names() -> list[str]:
+    d = resources.files("simnode.scenarios")
+    return sorted(f.name[:-5] for f in d.iterdir() if f.name.endswith(".toml"))

@@ -1,0 +1,1 @@
+"""Shipped scenario presets (TOML); `reentry scenarios` lists them."""
