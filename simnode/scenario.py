@@ -219,7 +219,12 @@ def _describe(ti) -> str:
     if isinstance(ti, i.StructType):
         return "a table with keys " + ", ".join(f.name for f in ti.fields)
     if isinstance(ti, i.ListType):
-        return "a list"
+        n0, n1 = ti.min_length, ti.max_length
+        size = (f" of exactly {n0} items" if n0 is not None and n0 == n1 else
+                f" of at least {n0} items" if n0 is not None and n1 is None else
+                f" of at most {n1} items" if n1 is not None and n0 is None else
+                f" of {n0} to {n1} items" if n0 is not None else "")
+        return f"a list{size}, each {_describe(ti.item_type)}"
     return str(ti)
 
 
@@ -228,6 +233,9 @@ def _field_type(path: list[str]):
     for name in path:
         while isinstance(ti, msgspec.inspect.UnionType):
             ti = next(t for t in ti.types if not isinstance(t, msgspec.inspect.NoneType))
+        if isinstance(ti, msgspec.inspect.ListType) and name.isdigit():
+            ti = ti.item_type
+            continue
         if not isinstance(ti, msgspec.inspect.StructType):
             return ti
         f = {f.name: f for f in ti.fields}.get(name)
@@ -235,6 +243,18 @@ def _field_type(path: list[str]):
             return None
         ti = f.type
     return ti
+
+
+def _non_finite(raw, path=()):
+    """(dotted path, value) of every NaN or ±inf in the parsed TOML."""
+    if isinstance(raw, float) and not math.isfinite(raw):
+        yield list(path), raw
+    elif isinstance(raw, dict):
+        for k, v in raw.items():
+            yield from _non_finite(v, path + (str(k),))
+    elif isinstance(raw, list):
+        for n, v in enumerate(raw):
+            yield from _non_finite(v, path + (str(n),))
 
 
 def _lookup(raw, path):
@@ -334,6 +354,13 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{src}: not valid TOML: {e}") from None
+    for path, value in _non_finite(raw):
+        ti = _field_type(path)
+        if ti is not None:      # an unknown key is reported as such by msgspec below
+            allowed = _describe(ti)
+            raise _err(src, ".".join(path), value,
+                       allowed.replace("a number", "a finite number") if "a number" in allowed
+                       else allowed)
     try:
         spec = msgspec.convert(raw, ScenarioFile)
     except msgspec.ValidationError as e:
@@ -376,7 +403,8 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
                   wind_from_deg=disp.wind_from_deg, t_max_s=spec.sim.t_max_s)
 
     if spec.entry is not None and (spec.orbit is not None or spec.deorbit is not None):
-        raise _err(src, "orbit", msgspec.to_builtins(spec.orbit or spec.deorbit),
+        raise _err(src, "orbit" if spec.orbit is not None else "deorbit",
+                   msgspec.to_builtins(spec.orbit or spec.deorbit),
                    "either [entry] or [orbit] with [deorbit], not both")
     if spec.entry is not None:
         e = spec.entry
@@ -390,9 +418,11 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
         st = coast_to_interface(model, o.altitude_m, o.lat_deg, o.lon_deg, o.heading_deg,
                                 d.dv_mps + d.dv_error_mps, d.pitch_deg + d.pitch_error_deg)
         if st is None:
+            errs = "".join(f" with deorbit.{k} = {getattr(d, k)!r}"
+                           for k in ("dv_error_mps", "pitch_error_deg") if getattr(d, k))
             raise _err(src, "deorbit.dv_mps", d.dv_mps,
                        "a burn that brings the vacuum perigee below the entry interface "
-                       f"({model.ei_alt_m:.0f} m): this one never reaches the atmosphere")
+                       f"({model.ei_alt_m:.0f} m): this one{errs} never reaches the atmosphere")
         start = Start(*st)
     else:
         missing = "entry" if spec.orbit is None and spec.deorbit is None else (
@@ -406,6 +436,13 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
     x6 = from_flight(start.alt_m, start.lat_deg, start.lon_deg, start.speed_mps,
                      start.fpa_deg, start.heading_deg, planet.radius_m)
     perigee = perigee_alt_m(x6, model)
+    at_ei = abs(start.alt_m - model.ei_alt_m) <= 1e-3
+    if at_ei and (start.fpa_deg > 0.0 or perigee >= model.ei_alt_m - 1.0):
+        # counted as entered at once, then outbound: a skip-out at t = 0
+        raise _err(src, "entry.fpa_deg", start.fpa_deg,
+                   f"a number < 0 at the entry interface ({model.ei_alt_m / 1000:.1f} km): "
+                   f"this entry {'climbs' if start.fpa_deg > 0.0 else 'grazes'} out at once "
+                   f"and never reaches the atmosphere")
     if perigee > model.ei_alt_m and start.alt_m >= model.ei_alt_m:
         raise _err(src, "entry.fpa_deg", start.fpa_deg,
                    f"an entry that reaches the atmosphere: this one's vacuum perigee is "

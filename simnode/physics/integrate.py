@@ -342,3 +342,18 @@ def propagate_batch(X, A, C, K, P, lnrho, aero, dt, max_steps):
             done += advance(X[i], A[i], C[i], K[i], P[i], lnrho, aero, dt, max_steps - done, ev, w)
         steps[i] = done
     return steps
+
+
+def fly_rows(model, rows, dt, max_steps=10**8, params=None):
+    """Fly start rows [(x, a, c, k), ...] of one model to their ends.
+
+    params: an optional (N, NP) array (e.g. per-row dispersions); default the
+    model's. Returns (X, A, K) final states, actuators and trackers.
+    """
+    X = np.array([r[0] for r in rows], dtype=float)
+    A = np.array([r[1] for r in rows], dtype=float)
+    C = np.array([r[2] for r in rows], dtype=float)
+    K = np.array([r[3] for r in rows], dtype=float)
+    P = params if params is not None else np.tile(model.params(), (len(rows), 1))
+    propagate_batch(X, A, C, K, P, model.lnrho, model.aero, dt, max_steps)
+    return X, A, K
