@@ -126,6 +126,9 @@ def _toml_rows(path, text: str) -> list[tuple[str, dict]]:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ProfileError(f"{path}: not valid TOML: {e}") from None
+    if not doc:
+        raise ProfileError(f"{path}: empty file: expected [[command]] tables with keys "
+                           f"{', '.join(_COLUMNS)}")
     unknown = sorted(set(doc) - {"command"})
     if unknown:
         raise ProfileError(f"{path}: unknown key(s) {unknown}; allowed: [[command]] tables")
