@@ -67,22 +67,27 @@ def _track(pos, rate, target, vmax, amax, dt):
     """Time-optimal move of pos toward target under |rate| ≤ vmax, |d rate/dt| ≤ amax.
 
     A limit ≤ 0 means none. The rate is aimed at the largest value from which
-    the axis can still stop at the target (√(2 a |e|)), so it arrives without
-    overshoot; a step that would cross the target lands on it at rest.
+    the discrete axis can still stop at the target, v with e = v²/(2a) + v dt/2
+    (braking a dt per step, trapezoidal position), so it arrives without
+    overshoot and with a rate of at most a dt; a step that would cross the
+    target lands on it at rest.
     """
     e = target - pos
     if amax <= 0.0 and vmax <= 0.0:
         return target, 0.0
-    v_des = math.copysign(math.sqrt(2.0 * amax * abs(e)), e) if amax > 0.0 else e / dt
+    if amax > 0.0:
+        adt = amax * dt
+        v_des = math.copysign(adt * (math.sqrt(0.25 + 2.0 * abs(e) / (adt * dt)) - 0.5), e)
+    else:
+        v_des = e / dt
     if vmax > 0.0 and abs(v_des) > vmax:
         v_des = math.copysign(vmax, v_des)
     dv = v_des - rate
     if amax > 0.0:
-        lim = amax * dt
-        if dv > lim:
-            dv = lim
-        elif dv < -lim:
-            dv = -lim
+        if dv > adt:
+            dv = adt
+        elif dv < -adt:
+            dv = -adt
     new_rate = rate + dv
     new_pos = pos + 0.5 * (rate + new_rate) * dt
     if (target - new_pos) * e <= 0.0:

@@ -1,0 +1,158 @@
+"""The 3-DOF dynamics against Vinh's spherical equations; poles, vertical
+flight, the attitude actuator, event location, determinism."""
+import math
+
+import numpy as np
+import pytest
+
+from simnode.physics import atmosphere as atm
+from simnode.physics.dynamics import derivatives, forces, vinh_rates
+from simnode.physics.frames import from_flight, to_flight
+from simnode.physics.integrate import SCRATCH_SHAPE, advance, fly_rows
+from simnode.physics.layout import (EV_END_OF_ENTRY, EV_LOAD_LIMIT_END, EV_LOAD_LIMIT_START,
+                                    K_LOAD_OVER_S, K_NEV, K_OUTCOME, K_PEAK_LOAD, K_T,
+                                    OUT_FLYING, OUT_LANDED, X_Q)
+from simnode.physics.model import Model
+from simnode.physics.planets import PLANETS
+from simnode.physics.vehicles import VEHICLES
+from simnode.scenario import load
+from simnode.sim import Simulation
+
+
+def _model(rotating=True, vehicle="etkin-glider", **kw):
+    return Model(PLANETS["earth"], atm.us1976(), VEHICLES[vehicle], rotating=rotating, **kw)
+
+
+@pytest.mark.parametrize("lat,hdg,bank", [(40.0, 30.0, 35.0), (-62.0, 250.0, -70.0),
+                                          (5.0, 90.0, 0.0)])
+def test_cartesian_derivative_equals_vinh_equations(lat, hdg, bank):
+    """The planet-fixed Cartesian form is Vinh's system: the rates of
+    (r, θ, φ, V, γ, ψ) from a central difference of the Cartesian flow agree
+    with Vinh's right-hand sides to 1e-7 relative (difference step 1e-3 s:
+    truncation ~1e-10, rounding ~1e-9)."""
+    m = _model()
+    p = m.params()
+    x = np.zeros(8)
+    x[:6] = from_flight(60_000.0, lat, 20.0, 6500.0, -1.5, hdg, m.planet.radius_m)
+    x[7] = 300.0
+    u = np.array([[math.radians(40.0), math.radians(bank), 0.0]])
+    dx = derivatives(x, u, p, m.lnrho, m.aero)[0]
+    eps = 1e-3
+
+    def flight(xx):
+        alt, la, lo, v, g, h = to_flight(xx, m.planet.radius_m)
+        return np.array([alt, lo, la, v, g, h])
+    num = (flight(x + eps * dx) - flight(x - eps * dx)) / (2 * eps)
+    *_, l_m, d_m = forces(x, u[0, 0], u[0, 1], 0.0, p, m.lnrho, m.aero)
+    alt, la, lo, v, g, h = to_flight(x, m.planet.radius_m)
+    ref = np.array(vinh_rates(alt + m.planet.radius_m, lo, la, v, g, h, l_m, d_m,
+                              u[0, 1], m.planet.mu_m3ps2, m.planet.omega_radps))
+    floor = np.array([1e-6, 1e-13, 1e-13, 1e-9, 1e-13, 1e-13])   # m/s, rad/s, m/s²
+    assert np.all(np.abs(num - ref) <= 1e-7 * np.abs(ref) + floor), (num, ref)
+
+
+def test_flight_over_the_pole_is_the_same_as_over_the_equator():
+    """A non-rotating spherical planet has no preferred direction: a glider
+    flown due north over the pole has the same altitude, speed and load
+    history as one flown due east along the equator (1e-7 relative; Vinh's
+    form would divide by cos φ = 0 here)."""
+    m = _model(rotating=False)
+    rows = [m.initial(m.ei_alt_m, 70.0, 10.0, 7800.0, -2.0, 0.0, 50.0, 0.0),
+            m.initial(m.ei_alt_m, 0.0, 0.0, 7800.0, -2.0, 90.0, 50.0, 0.0)]
+    X, A, K = fly_rows(m, rows, 0.05)
+    assert K[0, K_OUTCOME] == K[1, K_OUTCOME] == OUT_LANDED
+    assert K[0, K_T] == pytest.approx(K[1, K_T], rel=1e-7)
+    assert K[0, K_PEAK_LOAD] == pytest.approx(K[1, K_PEAK_LOAD], rel=1e-7)
+    f0, f1 = to_flight(X[0], m.planet.radius_m), to_flight(X[1], m.planet.radius_m)
+    assert f0[3] == pytest.approx(f1[3], rel=1e-7)
+    # the polar one went over the top: it comes down heading south
+    assert abs(math.degrees(f0[5]) - 180.0) < 1e-3
+
+
+def test_vertical_plunge_with_lift_is_finite():
+    """γ = −90°: no vertical plane to bank in; the lift reference falls back to
+    north and nothing becomes NaN (a glider at α 45° dropped straight down)."""
+    m = _model(rotating=True)
+    X, A, K = fly_rows(m, [m.initial(m.ei_alt_m, 89.99, 0.0, 3000.0, -90.0, 0.0, 45.0, 30.0)], 0.01)
+    assert np.all(np.isfinite(X)) and K[0, K_OUTCOME] == OUT_LANDED
+
+
+def test_bank_actuator_limits_rate_and_acceleration():
+    """A 0 → 60° bank command with 20°/s and 10°/s²: the time-optimal move takes
+    5 s (2 s accelerating, 1 s at 20°/s, 2 s braking), never exceeds the rate
+    limit nor the acceleration limit before the last step, and stops on 60°
+    without overshoot. The last step lands the axis on the target at rest:
+    the rate it drops there is under 2°/s (a tenth of the rate limit), as a
+    real rate loop settles inside its deadband."""
+    from simnode.physics.integrate import _track
+    sc = load("lunar-return-capsule")
+    sim = Simulation(sc)
+    sim.reset_trim(None, 0.0)
+    sim.command(bank_deg=60.0)
+    banks = [0.0]
+    while sim.t_s < 8.0:
+        sim.tick()
+        banks.append(sim.observe()["bank_deg"])
+    b = np.array(banks)
+    dt = 1.0 / sc.rate_hz
+    assert (np.diff(b) / dt).max() <= 20.0 + 1e-9
+    assert b.max() <= 60.0 + 1e-12
+    assert np.argmax(b >= 60.0 - 1e-9) * dt == pytest.approx(5.0, abs=0.2)
+    # the actuator's own rate, step by step (the sim's physics step)
+    a, v, h = math.radians(10.0), math.radians(20.0), sc.dt_s
+    pos, rate, rates = 0.0, 0.0, [0.0]
+    for _ in range(int(8.0 / h)):
+        pos, rate = _track(pos, rate, math.radians(60.0), v, a, h)
+        rates.append(rate)
+    r = np.degrees(rates)
+    jumps = np.abs(np.diff(r)) / h
+    arrive = int(np.argmax(r[1:] == 0.0))          # the step that lands on the target
+    assert jumps[:arrive].max() <= 10.0 * (1 + 1e-9)
+    assert r[arrive] < 2.0
+
+
+def test_events_are_located_inside_the_step():
+    """End of entry lands on the end speed (1 mm/s) with a 0.5 s step; the load
+    limit crossings of a plunge found with a 0.5 s step agree with a 0.005 s
+    run to 0.02 s (event location is on the RK4 sub-step, not the grid)."""
+    m = _model(rotating=False, vehicle="ballistic", load_limit_g=10.0, end_alt_m=0.0,
+               end_speed_mps=300.0)
+    row = m.initial(m.ei_alt_m, 0, 0, 7800.0, -30.0, 90.0, 0.0, 0.0)
+    res = {}
+    for dt in (0.5, 0.005):
+        x, a, c, k = (np.array(v) for v in row)
+        ev = np.zeros((32, 3))
+        w = np.empty(SCRATCH_SHAPE)
+        advance(x, a, c, k, m.params(), m.lnrho, m.aero, dt, 10**7, ev, w)
+        n = int(k[K_NEV])
+        res[dt] = {int(code): t for code, t, _ in ev[:n]}
+        res[dt]["over"] = k[K_LOAD_OVER_S]
+        assert to_flight(x, m.planet.radius_m)[3] == pytest.approx(m.end_speed_mps, abs=1e-3)
+    for code in (EV_LOAD_LIMIT_START, EV_LOAD_LIMIT_END, EV_END_OF_ENTRY):
+        assert res[0.5][code] == pytest.approx(res[0.005][code], abs=0.02)
+    assert res[0.5]["over"] == pytest.approx(res[0.005]["over"], abs=0.02)
+
+
+def test_heat_load_is_the_integral_of_the_heat_rate():
+    """Q = ∫q dt: the integrated state against the trapezoid sum of the
+    per-tick heat rates of the same run (0.2 %: the trapezoid's own error)."""
+    sim = Simulation(load("etkin-glider-earth"))
+    t, q = [0.0], [sim.observe()["heat_rate_wpm2"]]
+    while not sim.done:
+        sim.tick()
+        o = sim.observe()
+        t.append(o["t_s"])
+        q.append(o["heat_rate_wpm2"])
+    assert sim.x[X_Q] == pytest.approx(np.trapezoid(q, t), rel=2e-3)
+
+
+def test_same_inputs_same_trajectory_bit_for_bit():
+    """Determinism: two runs of the same scenario and inputs are identical."""
+    a = Simulation(load("etkin-glider-earth"))
+    b = Simulation(load("etkin-glider-earth"))
+    for s in (a, b):
+        for i in range(3000):
+            if i == 500:
+                s.command(bank_deg=30.0)
+            s.tick()
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.k, b.k)
