@@ -1,0 +1,99 @@
+"""`reentry trajectory`: the headless command, as a user runs it (a real process)."""
+import csv
+import json
+import subprocess
+
+import pytest
+
+from simnode.profile import Profile
+from simnode.scenario import load
+from simnode.sim import Simulation
+from simnode.trajectory import fly
+from tests.conftest import BIN
+
+KEYS = ("outcome", "limits_exceeded", "peak_load_g", "t_peak_load_s", "peak_heat_rate_wpm2",
+        "peak_rad_eq_temp_k", "heat_load_jpm2", "first_dip_alt_m", "time_of_flight_s",
+        "range_m", "landing_lat_deg", "landing_lon_deg", "miss_m")
+
+
+def _run(*args):
+    return subprocess.run([BIN, "trajectory", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_json_summary_and_csv(tmp_path):
+    out = tmp_path / "t.csv"
+    r = _run("etkin-glider-earth", "--json", "--csv", str(out))
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert all(k in s for k in KEYS)
+    assert s["outcome"] == "landed" and s["limits_exceeded"] == {}
+    assert 2.0 < s["peak_load_g"] < 2.5 and s["first_dip_alt_m"] > 70_000
+    rows = list(csv.DictReader(out.open()))
+    # one row per 50 Hz tick of 2 sub-steps (the last tick ends at the located end), plus t = 0
+    assert len(rows) == -(-s["steps"] // 2) + 1
+    assert float(rows[-1]["alt_m"]) == pytest.approx(30_480.0, abs=0.01)
+    assert float(rows[-1]["lon_deg"]) == pytest.approx(s["landing_lon_deg"], abs=1e-9)
+
+
+def test_plunge_reports_the_load_limit_and_its_duration():
+    s = json.loads(_run("ballistic-plunge", "--json").stdout)
+    assert s["outcome"] == "landed" and s["first_dip_alt_m"] is None
+    lim = s["limits_exceeded"]["load_g"]
+    assert lim["limit"] == 10.0 and 5.0 < lim["duration_s"] < 30.0
+    assert 150 < s["peak_load_g"] < 175
+
+
+def test_alpha_and_bank_overrides_change_the_flight():
+    base = json.loads(_run("etkin-glider-earth", "--json").stdout)
+    banked = json.loads(_run("etkin-glider-earth", "--json", "--bank-deg", "30").stdout)
+    steep = json.loads(_run("etkin-glider-earth", "--json", "--alpha-deg", "90").stdout)
+    assert banked["landing_lat_deg"] < base["landing_lat_deg"] - 0.5      # σ > 0 turns right: heading east, to the south
+    assert steep["range_m"] < 0.5 * base["range_m"]                        # L/D = 0 at 90°
+
+
+def test_profile_is_sampled_at_tick_starts(tmp_path):
+    """The command profile holds each row from its t_s (zero-order hold at the
+    tick): the command-line result equals a Simulation fed the same commands."""
+    prof = tmp_path / "p.csv"
+    prof.write_text("t_s,alpha_deg,bank_deg,jettison\n0,63,0,0\n100.0,63,40,0\n300.01,50,-40,0\n")
+    s = json.loads(_run("etkin-glider-earth", "--json", "--profile", str(prof)).stdout)
+    sim = Simulation(load("etkin-glider-earth"))
+    while not sim.done:
+        t = sim.t_s
+        if t >= 300.01 - 1e-9:
+            sim.command(50.0, -40.0)
+        elif t >= 100.0 - 1e-9:
+            sim.command(63.0, 40.0)
+        sim.tick()
+    ref = sim.summary()
+    assert s["landing_lat_deg"] == ref["landing_lat_deg"]
+    assert s["landing_lon_deg"] == ref["landing_lon_deg"]
+    assert s["time_of_flight_s"] == ref["time_of_flight_s"]
+
+
+def test_utia_transition_jettisons_at_the_match_point():
+    """Figs. 23-27: the drag body goes at the match point (lift + centrifugal =
+    weight); afterwards the glider flies on at its clean L/D, and the heat
+    load on the vehicle is lower than flying the same path without the body
+    all the way at L/D 0.5 (the lecture's point: the body takes the energy)."""
+    sc = load("utia-transition")
+    s, rows = fly(sc, record=True)
+    assert s["outcome"] == "landed" and s["jettison_t_s"] is not None
+    names = [e["event"] for e in s["events"]]
+    assert names.index("match_point") < names.index("jettison")
+    before = [r for r in rows if r["t_s"] < s["jettison_t_s"]]
+    after = [r for r in rows if r["t_s"] > s["jettison_t_s"] + 1]
+    assert all(r["drag_body_attached"] for r in before)
+    assert not any(r["drag_body_attached"] for r in after)
+    assert 1.0 < s["peak_load_g"] < 10.0
+
+
+def test_bad_arguments_are_clear_errors(tmp_path):
+    r = _run("no-such-scenario")
+    assert r.returncode == 2 and "no such file" in r.stderr and "Traceback" not in r.stderr
+    r = _run("etkin-glider-earth", "--bank-deg", "nan")
+    assert r.returncode == 2 and "finite" in r.stderr
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,alpha_deg\n0,abc\n")
+    r = _run("etkin-glider-earth", "--profile", str(bad))
+    assert r.returncode == 2 and "row 1" in r.stderr and "Traceback" not in r.stderr

@@ -1,0 +1,67 @@
+"""Convergence: the fixed-step RK4 against scipy's DOP853 at tight tolerance.
+
+The issue's criterion: with the default step, landing point within 50 m and
+peak load within 0.1 % of DOP853 (rtol 1e-11), on the glider and capsule
+presets. We check the sim node's step (0.01 s) and the guidance step (1 s).
+The reference integrates the very same compiled right-hand side, with a
+terminal event at the end-of-entry altitude.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from simnode.physics.dynamics import deriv, observe
+from simnode.physics.frames import great_circle_m, to_flight
+from simnode.physics.integrate import fly_rows
+from simnode.physics.layout import A_ALPHA, A_BANK, K_ATTACHED, K_OUTCOME, K_PEAK_LOAD, NO, O_LOAD, OUT_LANDED
+from simnode.scenario import load
+
+pytestmark = pytest.mark.validation
+
+
+def _reference(sc):
+    m = sc.model
+    p = m.params()
+    x0, a, c, k = sc.initial()
+    al, bk, att = a[A_ALPHA], a[A_BANK], float(k[K_ATTACHED])
+    dx = np.empty(8)
+    o = np.empty(NO)
+
+    def rhs(t, x):
+        deriv(x, al, bk, att, p, m.lnrho, m.aero, dx)
+        return dx.copy()
+
+    def end(t, x):
+        return to_flight(x, m.planet.radius_m)[0] - m.end_alt_m
+    end.terminal, end.direction = True, -1
+    sol = solve_ivp(rhs, (0.0, 20_000.0), x0, method="DOP853", rtol=1e-11, atol=1e-6,
+                    events=end, dense_output=True)
+    assert sol.status == 1
+    t_end = sol.t_events[0][0]
+    ts = np.linspace(0.0, t_end, 40_001)
+    loads = []
+    for xi in sol.sol(ts).T:
+        observe(xi, al, bk, att, p, m.lnrho, m.aero, o)
+        loads.append(o[O_LOAD])
+    i = int(np.argmax(loads))
+    # refine the sampled peak by the parabola through its neighbours
+    y0, y1, y2 = loads[i - 1], loads[i], loads[i + 1]
+    peak = y1 - 0.125 * (y0 - y2) ** 2 / (y0 - 2 * y1 + y2)
+    alt, lat, lon, *_ = to_flight(sol.y_events[0][0], m.planet.radius_m)
+    return math.degrees(lat), math.degrees(lon), peak
+
+
+@pytest.mark.parametrize("preset", ["etkin-glider-earth", "lunar-return-capsule"])
+@pytest.mark.parametrize("dt", [0.01, 1.0])
+def test_rk4_converges_to_dop853(preset, dt):
+    sc = load(preset)
+    lat, lon, peak = _reference(sc)
+    X, A, K = fly_rows(sc.model, [sc.initial()], dt)
+    assert K[0, K_OUTCOME] == OUT_LANDED
+    alt, la, lo, *_ = to_flight(X[0], sc.model.planet.radius_m)
+    miss = great_circle_m(lat, lon, math.degrees(la), math.degrees(lo), sc.model.planet.radius_m)
+    print(f"{preset} dt={dt}: miss {miss:.3f} m, peak {K[0, K_PEAK_LOAD]:.5f} vs {peak:.5f} g")
+    assert miss < 50.0
+    assert K[0, K_PEAK_LOAD] == pytest.approx(peak, rel=1e-3)
