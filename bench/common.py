@@ -53,10 +53,10 @@ def fmt(v: float | None) -> str:
     if a == 0:
         return "0"
     if a >= 1e6 or a < 1e-3:
-        return f"{v:.3g}"
+        return f"{v:#.3g}"
     if a >= 100:
         return f"{v:.0f}"
-    return f"{v:.3g}"
+    return f"{v:#.3g}"
 
 
 def print_table(title: str, rows: list[Row], notes: list[str] = ()) -> None:

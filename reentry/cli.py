@@ -46,6 +46,13 @@ def cmd_trajectory(args) -> int:
         v = getattr(args, name)
         if v is not None and not math.isfinite(v):
             return _fail(f"--{name.replace('_', '-')} must be a finite number, not {v}")
+    veh = sc.model.vehicle
+    if args.alpha_deg is not None and not veh.alpha_min_deg <= args.alpha_deg <= veh.alpha_max_deg:
+        return _fail(f"--alpha-deg {args.alpha_deg:g} is outside vehicle {veh.name!r}'s range "
+                     f"{veh.alpha_min_deg:g} to {veh.alpha_max_deg:g}")
+    if args.bank_deg is not None and abs(args.bank_deg) > veh.bank_max_deg:
+        return _fail(f"--bank-deg {args.bank_deg:g} is outside vehicle {veh.name!r}'s range "
+                     f"±{veh.bank_max_deg:g}")
     summary, rows = fly(sc, args.alpha_deg, args.bank_deg, prof, record=bool(args.csv))
     if args.csv:
         with open(args.csv, "w", newline="") as f:

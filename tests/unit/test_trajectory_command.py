@@ -93,6 +93,8 @@ def test_bad_arguments_are_clear_errors(tmp_path):
     assert r.returncode == 2 and "no such file" in r.stderr and "Traceback" not in r.stderr
     r = _run("etkin-glider-earth", "--bank-deg", "nan")
     assert r.returncode == 2 and "finite" in r.stderr
+    r = _run("etkin-glider-earth", "--alpha-deg", "5")
+    assert r.returncode == 2 and "10 to 90" in r.stderr
     bad = tmp_path / "bad.csv"
     bad.write_text("t_s,alpha_deg\n0,abc\n")
     r = _run("etkin-glider-earth", "--profile", str(bad))
