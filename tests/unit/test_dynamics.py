@@ -156,3 +156,28 @@ def test_same_inputs_same_trajectory_bit_for_bit():
                 s.command(bank_deg=30.0)
             s.tick()
     assert np.array_equal(a.x, b.x) and np.array_equal(a.k, b.k)
+
+
+def test_gravity_modes():
+    """inverse_square: μ/r²; constant: μ/R² at every height; none: 0 (vacuum, 100 km up)."""
+    from simnode.physics.atmosphere import VACUUM
+    for mode, expect in (("inverse_square", lambda r, R, mu: mu / r**2),
+                         ("constant", lambda r, R, mu: mu / R**2),
+                         ("none", lambda r, R, mu: 0.0)):
+        m = Model(PLANETS["earth"], VACUUM, VEHICLES["ballistic"], rotating=False, gravity=mode)
+        x = np.zeros(8)
+        x[:6] = from_flight(100_000.0, 10.0, 20.0, 0.0, 0.0, 0.0, m.planet.radius_m)
+        dx = derivatives(x, [[0.0, 0.0, 0.0]], m.params(), m.lnrho, m.aero)[0]
+        R, mu = m.planet.radius_m, m.planet.mu_m3ps2
+        assert np.linalg.norm(dx[3:6]) == pytest.approx(expect(R + 100_000.0, R, mu), rel=1e-12)
+
+
+def test_wind_acts_through_the_air_relative_velocity():
+    """A 50 m/s headwind shortens a glide and a tailwind lengthens it; with
+    no wind the dispersion fields change nothing."""
+    ranges = {}
+    for label, speed, frm in (("head", 50.0, 90.0), ("tail", 50.0, 270.0), ("calm", 0.0, 0.0)):
+        m = _model(rotating=False, wind_mps=speed, wind_from_deg=frm)
+        X, A, K = fly_rows(m, [m.initial(m.ei_alt_m, 0, 0, 7800.0, -2.0, 90.0, 40.0, 0.0)], 0.1)
+        ranges[label] = math.degrees(to_flight(X[0], m.planet.radius_m)[2])
+    assert ranges["head"] < ranges["calm"] < ranges["tail"]
