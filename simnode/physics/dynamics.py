@@ -1,7 +1,6 @@
 """3-DOF point-mass entry dynamics over a spherical, optionally rotating planet.
 
-The equations are those of Vinh, Busemann & Culp (1980) quoted in
-shared/reference/entry-physics.md, written in the planet-fixed Cartesian
+The equations are those of Vinh, Busemann & Culp (1980, ch. 2), written in the planet-fixed Cartesian
 frame to avoid their singularities at the poles and at γ = ±90°:
 
     dr/dt = v

@@ -183,6 +183,9 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
     k[K_NEV], call again).
     """
     x0, o0, x1, o1 = w[0], w[1], w[2], w[3]
+    # the observables at a step's start are the last step's end ones when the
+    # attitude did not move: saves one of the six force evaluations per step
+    prev_al, prev_bk, prev_att = math.nan, math.nan, math.nan
     for s in range(nsteps):
         if k[K_OUTCOME] != OUT_FLYING or k[K_NEV] >= ev.shape[0]:
             return s
@@ -195,7 +198,12 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
         al, bk, att = a[A_ALPHA], a[A_BANK], k[K_ATTACHED]
         for j in range(NX):
             x0[j] = x[j]
-        observe(x0, al, bk, att, p, lnrho, aero, o0)
+        if al == prev_al and bk == prev_bk and att == prev_att:
+            for j in range(o0.shape[0]):
+                o0[j] = o1[j]
+        else:
+            observe(x0, al, bk, att, p, lnrho, aero, o0)
+        prev_al, prev_bk, prev_att = al, bk, att
         rk4(x0, al, bk, att, p, lnrho, aero, dt, x1, w)
         observe(x1, al, bk, att, p, lnrho, aero, o1)
 
@@ -283,7 +291,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             x[j] = x1[j]
         k[K_T] = t_stop
         k[K_STEP] += 1.0
-        _peaks(k, o1, t_stop, dt)
+        _peaks(k, o1, t_stop, dt, h == dt)
         if outcome != OUT_FLYING:
             _close_limits(k, t_stop)
             k[K_OUTCOME] = outcome
@@ -310,12 +318,13 @@ def _close_limits(k, t):
 
 
 @njit(cache=True)
-def _peaks(k, o, t, dt):
-    """Running peaks; the load peak refined by a parabola through the last three samples."""
+def _peaks(k, o, t, dt, even):
+    """Running peaks; the load peak refined by a parabola through the last three
+    samples when they are evenly spaced (not on a trajectory's shortened last step)."""
     y0, y1, y2 = k[K_LOAD_PREV2], k[K_LOAD_PREV1], o[O_LOAD]
     if y2 > k[K_PEAK_LOAD]:
         k[K_PEAK_LOAD], k[K_T_PEAK_LOAD] = y2, t
-    if y1 >= y0 and y1 > y2 and y1 > 0.0:
+    if even and y1 >= y0 and y1 > y2 and y1 > 0.0:
         den = y0 - 2.0 * y1 + y2
         if den < 0.0:
             d = 0.5 * (y0 - y2) / den

@@ -2,7 +2,7 @@
 
 The issue's criterion: with the default step, landing point within 50 m and
 peak load within 0.1 % of DOP853 (rtol 1e-11), on the glider and capsule
-presets. We check the sim node's step (0.01 s) and the guidance step (1 s).
+presets. We check the sim node's step (0.01 s) and the candidate guidance steps (1 s, 2 s).
 The reference integrates the very same compiled right-hand side, with a
 terminal event at the end-of-entry altitude.
 """
@@ -54,7 +54,7 @@ def _reference(sc):
 
 
 @pytest.mark.parametrize("preset", ["etkin-glider-earth", "lunar-return-capsule"])
-@pytest.mark.parametrize("dt", [0.01, 1.0])
+@pytest.mark.parametrize("dt", [0.01, 1.0, 2.0])
 def test_rk4_converges_to_dop853(preset, dt):
     sc = load(preset)
     lat, lon, peak = _reference(sc)
