@@ -249,30 +249,16 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
 
         # --- logged events inside [t0, t_stop]
         if entered:
-            f0, f1 = _value(F_LOAD, o0, p), _value(F_LOAD, o1, p)
-            if p[P_LOAD_LIMIT] > 0.0 and (_crossed(f0, f1, True) or _crossed(f0, f1, False)):
-                tau = _locate(F_LOAD, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
-                if k[K_LOAD_OVER] == 0.0:
-                    k[K_LOAD_OVER], k[K_LOAD_OVER_T0] = 1.0, t0 + tau
-                    _emit(k, ev, EV_LOAD_LIMIT_START, t0 + tau, p[P_LOAD_LIMIT])
-                else:
-                    d = t0 + tau - k[K_LOAD_OVER_T0]
-                    k[K_LOAD_OVER] = 0.0
-                    k[K_LOAD_OVER_S] += d
-                    k[K_LOAD_OVER_MAX_S] = max(k[K_LOAD_OVER_MAX_S], d)
-                    _emit(k, ev, EV_LOAD_LIMIT_END, t0 + tau, d)
-            f0, f1 = _value(F_HEAT, o0, p), _value(F_HEAT, o1, p)
-            if p[P_HEAT_LIMIT] > 0.0 and (_crossed(f0, f1, True) or _crossed(f0, f1, False)):
-                tau = _locate(F_HEAT, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
-                if k[K_HEAT_OVER] == 0.0:
-                    k[K_HEAT_OVER], k[K_HEAT_OVER_T0] = 1.0, t0 + tau
-                    _emit(k, ev, EV_HEAT_LIMIT_START, t0 + tau, p[P_HEAT_LIMIT])
-                else:
-                    d = t0 + tau - k[K_HEAT_OVER_T0]
-                    k[K_HEAT_OVER] = 0.0
-                    k[K_HEAT_OVER_S] += d
-                    k[K_HEAT_OVER_MAX_S] = max(k[K_HEAT_OVER_MAX_S], d)
-                    _emit(k, ev, EV_HEAT_LIMIT_END, t0 + tau, d)
+            for kind, slot, code0, lim in ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
+                                           (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT)):
+                f0, f1 = _value(kind, o0, p), _value(kind, o1, p)
+                if p[lim] > 0.0 and (_crossed(f0, f1, True) or _crossed(f0, f1, False)):
+                    tau = _locate(kind, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
+                    if k[slot] == 0.0:
+                        k[slot], k[slot + 1] = 1.0, t0 + tau
+                        _emit(k, ev, code0, t0 + tau, p[lim])
+                    else:
+                        _emit(k, ev, code0 + 1, t0 + tau, _close_interval(k, slot, t0 + tau))
             if k[K_DIP_FOUND] == 0.0:
                 f0, f1 = _value(F_VR, o0, p), _value(F_VR, o1, p)
                 if _crossed(f0, f1, True):
@@ -306,15 +292,21 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
 
 
 @njit(cache=True)
+def _close_interval(k, slot, t):
+    """End the over-limit interval of tracker slot (K_LOAD_OVER or K_HEAT_OVER,
+    followed by its start time, total and longest) at t; returns its length."""
+    d = t - k[slot + 1]
+    k[slot] = 0.0
+    k[slot + 2] += d
+    k[slot + 3] = max(k[slot + 3], d)
+    return d
+
+
+@njit(cache=True)
 def _close_limits(k, t):
-    if k[K_LOAD_OVER] > 0.0:
-        d = t - k[K_LOAD_OVER_T0]
-        k[K_LOAD_OVER_S] += d
-        k[K_LOAD_OVER_MAX_S] = max(k[K_LOAD_OVER_MAX_S], d)
-    if k[K_HEAT_OVER] > 0.0:
-        d = t - k[K_HEAT_OVER_T0]
-        k[K_HEAT_OVER_S] += d
-        k[K_HEAT_OVER_MAX_S] = max(k[K_HEAT_OVER_MAX_S], d)
+    for slot in (K_LOAD_OVER, K_HEAT_OVER):
+        if k[slot] > 0.0:
+            _close_interval(k, slot, t)
 
 
 @njit(cache=True)

@@ -50,6 +50,9 @@ JETTISON_COMMAND, JETTISON_MATCH_POINT = 0, 1
  K_LAT0, K_LON0) = range(29)
 NK = 29
 
+# each over-limit slot (K_LOAD_OVER, K_HEAT_OVER) is followed by its start time,
+# total and longest duration; each limit's END event code is its START code + 1.
+
 # outcomes (K_OUTCOME)
 OUT_FLYING, OUT_LANDED, OUT_SKIPPED_OUT, OUT_GROUND_IMPACT, OUT_TIMEOUT = range(5)
 OUTCOME_NAMES = ("flying", "landed", "skipped_out", "ground_impact", "timeout")
