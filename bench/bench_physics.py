@@ -15,13 +15,24 @@ circular speed, -3 deg at the entry interface, flown to the end of entry at
    large nsteps) and per call from Python (`advance` with nsteps = 1, as the
    sim node's tick does, call overhead included). Target: about 2 us, the
    JSBSim C++ step measured on this machine.
-4. The baseline: scipy.integrate.solve_ivp on the same equations (the
-   compiled `dynamics.deriv` through a small Python rhs(t, x), attitude held
-   constant, which is what the kernel's actuator does when the command is
-   the initial trim), from the same state to the same terminal event
-   (altitude = end of entry), RK45 at rtol 1e-8 and DOP853 at rtol 1e-10.
-   Reported: scipy time / our time per trajectory (target >= 50x), and the
-   landing-point distance of each solution from DOP853's, so that the speed
+4. The baselines: scipy.integrate.solve_ivp on the same equations,
+   attitude held constant (which is what the kernel's actuator does when the
+   command is the initial trim), from the same state to the same terminal
+   event (altitude = end of entry), RK45 at rtol 1e-8 and DOP853 at rtol
+   1e-10, with two right-hand sides:
+   a. pure-Python rhs, same source: the issue's target (>= 50x scipy per
+      trajectory) is against scipy on the equations as a user would
+      otherwise write them, in plain Python. Not a second copy of the
+      physics: `bench.scipy_pure` runs in a subprocess with
+      NUMBA_DISABLE_JIT=1, so the very same `simnode.physics` source runs
+      uncompiled, through the same `solve_scipy` as (b). Timed once, and
+      repeated only when under 1 s. Its landing points are compared with
+      our RK4's and with (b)'s (same equations: should agree to round-off).
+   b. scipy + our compiled rhs: the compiled `dynamics.deriv` through a
+      small Python rhs(t, x). The stricter comparison (scipy's own overhead
+      only); the same >= 50x is reported against it too.
+   Reported: scipy time / our time per trajectory, and the landing-point
+   distance of each solution from DOP853's (compiled rhs), so that the speed
    ratio is read at equal (or known) accuracy. DOP853 itself is checked
    against DOP853 at rtol 1e-13.
 5. `propagate_batch` for N = 1, 16, 256, 1024 trims: time per step and per
@@ -35,7 +46,11 @@ the same run are what to compare between runs, not the seconds.
 from __future__ import annotations
 
 import collections
+import json
 import math
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -139,6 +154,17 @@ def solve_scipy(pb, x0, alpha, bank, attached, method, rtol, atol):
     return sol
 
 
+def scipy_pure_python(timeout_s=120.0):
+    """The JSON of `python -m bench.scipy_pure` run with NUMBA_DISABLE_JIT=1 (see there)."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    proc = subprocess.run([sys.executable, "-m", "bench.scipy_pure"], cwd=root, env=env,
+                          capture_output=True, text=True, timeout=timeout_s)
+    if proc.returncode != 0:
+        raise RuntimeError(f"bench.scipy_pure failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def _scipy_end(sol):
     """(outcome, t_end, x_end) of a solve_ivp result."""
     if sol.status == 1 and len(sol.t_events[0]):
@@ -152,7 +178,8 @@ def main() -> None:
     print(machine_line())
     pb = Problem()
     # sections, printed in this order whatever order they are measured in
-    sec = {name: [] for name in ("warm", "batch", "single", "step", "scipy", "landing", "scale")}
+    sec = {name: [] for name in ("warm", "batch", "single", "step", "pure", "scipy", "landing",
+                                 "scale")}
     notes: list[str] = []
 
     def add(section, *row):
@@ -201,14 +228,47 @@ def main() -> None:
                         outcome=OUTCOME_NAMES[outcome] if outcome >= 0 else sol.message)
     rk45, dop, ref = sp["RK45"], sp["DOP853"], sp["ref"]
     for name, rtol, s in (("RK45", RK45_RTOL, rk45), ("DOP853", DOP853_RTOL, dop)):
-        add("scipy", f"1 trajectory, scipy {name} rtol {rtol:g}", s["t"] * 1e3, "ms",
-            f"{s['steps']} steps, {s['nfev']} rhs calls")
+        add("scipy", f"1 trajectory, scipy {name} rtol {rtol:g} (scipy + our compiled rhs)",
+            s["t"] * 1e3, "ms", f"{s['steps']} steps, {s['nfev']} rhs calls")
     for oname, o in (("dt 1 s", s1), ("dt 0.01 s", s2)):
         for sname, s in (("RK45", rk45), ("DOP853", dop)):
             r = s["t"] / o["t"]
-            add("scipy", f"speed-up {sname} / RK4 {oname}", r, "x",
+            add("scipy", f"speed-up vs scipy + our compiled rhs {sname} / RK4 {oname}", r, "x",
+                f"{s['t'] * 1e3:.3g} ms / {o['t'] * 1e3:.3g} ms",
+                f">= {SPEEDUP_TARGET:g}x (stricter)", r >= SPEEDUP_TARGET)
+
+    # ---- 4a. the same, pure-Python rhs (same source, NUMBA_DISABLE_JIT=1 subprocess)
+    t0 = time.perf_counter()
+    pj = scipy_pure_python()
+    t_sub = time.perf_counter() - t0
+    if not pj["jit_disabled"]:
+        notes.append(f"pure-Python scipy: deriv is a {pj['rhs_type']}, the JIT was NOT disabled")
+    for sname, rtol in (("RK45", RK45_RTOL), ("DOP853", DOP853_RTOL)):
+        s, c = pj[sname], sp[sname]
+        s["x"] = np.array(s["x"])
+        add("pure", f"1 trajectory, scipy {sname} rtol {rtol:g} (pure-Python rhs, same source)",
+            s["t"] * 1e3, "ms",
+            f"{s['steps']} steps, {s['nfev']} rhs calls; {s['t'] / c['t']:.3g}x compiled rhs; "
+            f"best of {len(s['times'])}")
+    for oname, o in (("dt 1 s", s1), ("dt 0.01 s", s2)):
+        for sname in ("RK45", "DOP853"):
+            s = pj[sname]
+            r = s["t"] / o["t"]
+            add("pure", f"speed-up vs pure-Python scipy {sname} / RK4 {oname}", r, "x",
                 f"{s['t'] * 1e3:.3g} ms / {o['t'] * 1e3:.3g} ms",
                 f">= {SPEEDUP_TARGET:g}x", r >= SPEEDUP_TARGET)
+    for sname in ("RK45", "DOP853"):
+        s = pj[sname]
+        for oname, o in (("RK4 dt 1 s", s1), ("RK4 dt 0.01 s", s2)):
+            add("pure", f"landing diff {oname} vs pure-Python scipy {sname}",
+                pb.distance_m(o["x"], s["x"]), "m",
+                f"end time diff {(o['t_end'] - s['t_end']) * 1e6:+.3g} us")
+        add("pure", f"landing diff pure-Python vs compiled-rhs scipy {sname}",
+            pb.distance_m(s["x"], sp[sname]["x"]), "m",
+            f"same equations; {s['nfev']} vs {sp[sname]['nfev']} rhs calls")
+    notes.append(f"pure-Python scipy: `python -m bench.scipy_pure` with NUMBA_DISABLE_JIT=1 "
+                 f"(deriv is a plain {pj['rhs_type']}), same solve_scipy, tolerances and events; "
+                 f"subprocess took {t_sub:.2g} s incl. imports")
 
     # landing points against DOP853's: the accuracy at which to read the speed-ups
     d_rk45 = pb.distance_m(rk45["x"], dop["x"])
@@ -222,7 +282,8 @@ def main() -> None:
     add("landing", f"landing diff DOP853 vs DOP853 rtol {REF_RTOL:g}",
         pb.distance_m(dop["x"], ref["x"]), "m",
         f"check of the reference; took {ref['t'] * 1e3:.3g} ms")
-    outcomes = {s1["outcome"], s2["outcome"], rk45["outcome"], dop["outcome"], ref["outcome"]}
+    outcomes = {s1["outcome"], s2["outcome"], rk45["outcome"], dop["outcome"], ref["outcome"],
+                pj["RK45"]["outcome"], pj["DOP853"]["outcome"]}
     if outcomes != {"landed"}:
         notes.append(f"single-trajectory outcomes differ or are not 'landed': {outcomes}")
 
@@ -239,7 +300,7 @@ def main() -> None:
     rk45_step = rk45["t"] / rk45["steps"]
     step_target = f"<= {STEP_TARGET_US:g} us (JSBSim C++)"
     add("step", f"RK4 step in compiled loop (advance, {n_loop} steps)", step_loop * 1e6, "us",
-        f"scipy RK45 step {rk45_step * 1e6:.3g} us = {rk45_step / step_loop:.3g}x",
+        f"scipy+compiled-rhs RK45 step {rk45_step * 1e6:.3g} us = {rk45_step / step_loop:.3g}x",
         step_target, step_loop * 1e6 <= STEP_TARGET_US)
 
     def per_call(x, a, c, k):
@@ -270,7 +331,7 @@ def main() -> None:
         sp_out[_scipy_end(sol)[0]] += 1
     t_sp256 = time.perf_counter() - t0
     add("batch", "batch 256 trims, RK4 dt 1 s, to end of entry", best256, "s",
-        f"scipy RK45 same 256: {t_sp256:.3g} s = {t_sp256 / best256:.3g}x",
+        f"scipy+compiled-rhs RK45 same 256: {t_sp256:.3g} s = {t_sp256 / best256:.3g}x",
         f"< {BATCH_TARGET_S:g} s", best256 < BATCH_TARGET_S)
     ours_out = collections.Counter(int(o) for o in K256[:, K_OUTCOME])
 
@@ -279,7 +340,8 @@ def main() -> None:
                          for o, n in sorted(cnt.items()))
     notes.append(f"256 trims alpha {ALPHA_DEG[0]:g}..{ALPHA_DEG[1]:g} deg x bank "
                  f"{BANK_DEG[0]:g}..{BANK_DEG[1]:g} deg: ours {outcomes_text(ours_out)}; "
-                 f"scipy {outcomes_text(sp_out)}; {int(steps256.sum())} steps in all "
+                 f"scipy (compiled rhs) {outcomes_text(sp_out)}; "
+                 f"{int(steps256.sum())} steps in all "
                  f"({steps256.min()}..{steps256.max()} per trajectory)")
 
     # ---- 5. scaling with N, per step (the trims differ in flight length)
@@ -298,7 +360,8 @@ def main() -> None:
             f"{ps / per_step_1:.3g}x N=1's; {t / n * 1e3:.3g} ms/trajectory")
     notes.append("N=1 is the scenario's trim (alpha 63, bank 0); N=16, 256, 1024 are "
                  "4x4, 16x16, 32x32 trim grids, hence per step, not per trajectory")
-    notes.append("scipy rhs: the compiled deriv through a Python wrapper; atol r 1e-3 m, "
+    notes.append("'scipy + our compiled rhs': the compiled deriv through a Python wrapper; "
+                 "both baselines: atol r 1e-3 m, "
                  "v 1e-6 m/s (RK45), 1e-5 m, 1e-8 m/s (DOP853), 1e-8 m (ref)")
 
     rows = [r for part in sec.values() for r in part]
