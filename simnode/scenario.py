@@ -14,10 +14,8 @@ from pathlib import Path
 from typing import Annotated, Literal, Optional
 
 import msgspec
-import numpy as np
 
 from .physics import atmosphere as atm
-from .physics.constants import FT_M
 from .physics.frames import from_flight
 from .physics.model import DEFAULT_END_ALT_M, Model
 from .physics.orbit import coast_to_interface, perigee_alt_m
@@ -186,10 +184,13 @@ class Scenario:
     seed: int
     toml_text: str
 
-    def initial(self):
+    def initial(self, alpha_deg: float | None = None, bank_deg: float | None = None):
+        """(x, a, c, k) rows at the start, at the scenario's trim or the one given."""
         s = self.start
         return self.model.initial(s.alt_m, s.lat_deg, s.lon_deg, s.speed_mps, s.fpa_deg,
-                                  s.heading_deg, self.alpha_deg, self.bank_deg)
+                                  s.heading_deg,
+                                  self.alpha_deg if alpha_deg is None else alpha_deg,
+                                  self.bank_deg if bank_deg is None else bank_deg)
 
     def to_dict(self) -> dict:
         return msgspec.to_builtins(self.spec)

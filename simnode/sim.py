@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .physics.frames import great_circle_m, to_flight
+from .physics.frames import great_circle_m
 from .physics.integrate import SCRATCH_SHAPE, advance
 from .physics.layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, EVENT_NAMES,
                              K_ATTACHED, K_DIP_ALT, K_DIP_FOUND, K_ENTERED, K_HEAT_OVER_MAX_S,
@@ -19,7 +19,7 @@ from .physics.layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, EVENT
                              K_NEV, K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS,
                              K_STEP, K_T, K_T_JETTISON, K_T_PEAK_LOAD, NO, O_ALT, O_FPA,
                              O_HEADING, O_LAT, O_LOAD, O_LON, O_Q, O_QDYN, O_QLOAD, O_RHO,
-                             O_SPEED, O_TRAD, O_TS, OUT_FLYING, OUTCOME_NAMES, EV_ENTRY_INTERFACE)
+                             O_SPEED, O_TRAD, O_TS, OUT_FLYING, OUTCOME_NAMES)
 from .physics.dynamics import observe
 from .scenario import Scenario
 
@@ -40,22 +40,14 @@ class Simulation:
         self._o = np.empty(NO)
         self.reset()
 
-    def reset(self) -> None:
-        self.x, self.a, self.c, self.k = self.scenario.initial()
+    def reset(self, alpha_deg: float | None = None, bank_deg: float | None = None) -> None:
+        """Start over, at the scenario's trim or another one (the attitude at rest there)."""
+        self.x, self.a, self.c, self.k = self.scenario.initial(alpha_deg, bank_deg)
         self.tick_index = 0
         self.events: list[dict] = []
         if self.k[K_ENTERED] > 0:
             self.events.append({"event": "entry_interface", "t_s": 0.0,
                                 "value": self.scenario.start.speed_mps})
-
-    def reset_trim(self, alpha_deg: float | None, bank_deg: float | None) -> None:
-        """Start over with another initial trim (the attitude starts there, at rest)."""
-        s = self.scenario
-        st = s.start
-        self.x, self.a, self.c, self.k = self.model.initial(
-            st.alt_m, st.lat_deg, st.lon_deg, st.speed_mps, st.fpa_deg, st.heading_deg,
-            s.alpha_deg if alpha_deg is None else alpha_deg,
-            s.bank_deg if bank_deg is None else bank_deg)
 
     # -- commands ------------------------------------------------------------
     def command(self, alpha_deg: float | None = None, bank_deg: float | None = None,

@@ -19,8 +19,7 @@ def fly(scenario: Scenario, alpha_deg: float | None = None, bank_deg: float | No
         profile: Profile | None = None, record: bool = False, on_tick=None):
     """Fly to the end; returns (summary dict, list of per-tick state dicts if record)."""
     sim = Simulation(scenario)
-    if alpha_deg is not None or bank_deg is not None:
-        sim.reset_trim(alpha_deg, bank_deg)
+    sim.reset(alpha_deg, bank_deg)
     rows = [sim.observe()] if record else []
     while not sim.done:
         if profile is not None:

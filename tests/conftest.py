@@ -3,10 +3,8 @@ import math
 import os
 import sys
 
-import pytest
-
 from simnode.physics import atmosphere as atm
-from simnode.physics.constants import FT_M, MPH_MPS, SLUG_KG
+from simnode.physics.constants import FT_M, SLUG_KG
 from simnode.physics.model import Model
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES

@@ -13,7 +13,7 @@ import numpy as np
 
 from .atmosphere import VACUUM
 from .frames import from_flight, to_flight
-from .layout import K_ENTERED, K_OUTCOME, NX, OUT_LANDED, P_OMEGA, X_TS
+from .layout import K_ENTERED, K_OUTCOME, OUT_LANDED, P_OMEGA
 
 
 def inertial_velocity(x6, omega):

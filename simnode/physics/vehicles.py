@@ -20,7 +20,7 @@ model, set per vehicle: the lecture does not give it).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 

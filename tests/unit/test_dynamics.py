@@ -11,7 +11,7 @@ from simnode.physics.frames import from_flight, to_flight
 from simnode.physics.integrate import SCRATCH_SHAPE, advance, fly_rows
 from simnode.physics.layout import (EV_END_OF_ENTRY, EV_LOAD_LIMIT_END, EV_LOAD_LIMIT_START,
                                     K_LOAD_OVER_S, K_NEV, K_OUTCOME, K_PEAK_LOAD, K_T,
-                                    OUT_FLYING, OUT_LANDED, X_Q)
+                                    OUT_LANDED, X_Q)
 from simnode.physics.model import Model
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES
@@ -87,7 +87,7 @@ def test_bank_actuator_limits_rate_and_acceleration():
     from simnode.physics.integrate import _track
     sc = load("lunar-return-capsule")
     sim = Simulation(sc)
-    sim.reset_trim(None, 0.0)
+    sim.reset(bank_deg=0.0)
     sim.command(bank_deg=60.0)
     banks = [0.0]
     while sim.t_s < 8.0:

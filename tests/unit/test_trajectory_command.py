@@ -5,7 +5,6 @@ import subprocess
 
 import pytest
 
-from simnode.profile import Profile
 from simnode.scenario import load
 from simnode.sim import Simulation
 from simnode.trajectory import fly

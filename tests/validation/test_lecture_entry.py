@@ -12,7 +12,6 @@ from simnode.physics.constants import FT_M, G0_MPS2, MPH_MPS
 from simnode.physics.integrate import fly_rows
 from simnode.physics.layout import (K_DIP_ALT, K_DIP_FOUND, K_OUTCOME, K_PEAK_LOAD,
                                     OUT_LANDED, OUT_SKIPPED_OUT)
-from simnode.physics.model import Model
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES
 from tests.conftest import flat_model, lecture_glider, lecture_model
@@ -148,8 +147,7 @@ def test_lecture_fig9_speed_at_first_bottom(alpha):
     """Fig. 9: V_b = V_E exp(−γ_E / (L/D)), exact in the flat no-gravity limit
     (dV/dγ = V D/L): 1e-5 relative (RK4 + event location)."""
     from simnode.physics.integrate import advance, SCRATCH_SHAPE
-    from simnode.physics.layout import EV_FIRST_DIP, K_NEV
-    from simnode.physics.frames import to_flight
+    from simnode.physics.layout import K_NEV
     m = flat_model()
     x, a, c, k = m.initial(m.ei_alt_m, 0, 0, 7900.0, -3.0, 90.0, alpha, 0.0)
     p = m.params()
@@ -192,7 +190,6 @@ def test_lecture_fig14_wing_loading_is_an_altitude_scale():
 def _history(model, row, dt):
     """(t, alt, speed, load) every step, through the kernel one step at a time."""
     from simnode.physics.integrate import advance, SCRATCH_SHAPE
-    from simnode.physics.dynamics import observables
     from simnode.physics.layout import K_NEV, K_OUTCOME, OUT_FLYING, O_ALT, O_SPEED, O_LOAD
     x, a, c, k = (np.array(v, float) for v in row)
     p = model.params()
