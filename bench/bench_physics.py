@@ -5,10 +5,10 @@ circular speed, -3 deg at the entry interface, flown to the end of entry at
 100,000 ft), and why:
 
 1. A 256-trajectory batch (16 alpha x 16 bank trims) to the end of entry with
-   `propagate_batch` at the guidance step dt = 1 s, single core. This is what
+   `propagate_batch` at the guidance step (GUIDANCE_DT_S, 2 s), single core. This is what
    one guidance predictor cycle costs; target < 0.1 s. Same-run baseline:
    scipy's RK45 flying the same 256 trims.
-2. One trajectory to the end of entry, same kernel, at dt = 1 s (guidance)
+2. One trajectory to the end of entry, same kernel, at the guidance step
    and dt = 0.01 s (the sim node's default step).
 3. The cost of one RK4 step (with the actuator, the observables and every
    event check) of one vehicle: inside the compiled loop (`advance` with a
@@ -59,14 +59,14 @@ from scipy.integrate import solve_ivp
 from bench.common import Row, best_of, machine_line, print_table
 from simnode.physics.dynamics import deriv
 from simnode.physics.frames import great_circle_m, to_flight
-from simnode.physics.integrate import SCRATCH_SHAPE, advance, propagate_batch
+from simnode.physics.integrate import GUIDANCE_DT_S, SCRATCH_SHAPE, advance, propagate_batch
 from simnode.physics.layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, K_ATTACHED,
                                     K_NEV, K_OUTCOME, K_T, OUT_FLYING, OUT_LANDED,
                                     OUT_SKIPPED_OUT, OUTCOME_NAMES, P_RADIUS)
 from simnode.scenario import load
 
 SCENARIO = "etkin-glider-earth"
-DT_GUIDANCE = 1.0
+DT_GUIDANCE = GUIDANCE_DT_S
 DT_SIM = 0.01
 MAX_STEPS = 10**8
 ALPHA_DEG = (20.0, 90.0)
@@ -210,7 +210,7 @@ def main() -> None:
         single[dt] = dict(t=best, steps=int(steps[0]), x=X[0].copy(), t_end=K[0, K_T],
                           outcome=OUTCOME_NAMES[int(K[0, K_OUTCOME])])
     s1, s2 = single[DT_GUIDANCE], single[DT_SIM]
-    for name, s in (("dt 1 s", s1), ("dt 0.01 s", s2)):
+    for name, s in ((f"dt {DT_GUIDANCE:g} s", s1), ("dt 0.01 s", s2)):
         add("single", f"1 trajectory, RK4 {name}", s["t"] * 1e3, "ms",
             f"{s['steps']} steps, {s['t'] / s['steps'] * 1e6:.3g} us/step")
 
@@ -230,7 +230,7 @@ def main() -> None:
     for name, rtol, s in (("RK45", RK45_RTOL, rk45), ("DOP853", DOP853_RTOL, dop)):
         add("scipy", f"1 trajectory, scipy {name} rtol {rtol:g} (scipy + our compiled rhs)",
             s["t"] * 1e3, "ms", f"{s['steps']} steps, {s['nfev']} rhs calls")
-    for oname, o in (("dt 1 s", s1), ("dt 0.01 s", s2)):
+    for oname, o in ((f"dt {DT_GUIDANCE:g} s", s1), ("dt 0.01 s", s2)):
         for sname, s in (("RK45", rk45), ("DOP853", dop)):
             r = s["t"] / o["t"]
             add("scipy", f"speed-up vs scipy + our compiled rhs {sname} / RK4 {oname}", r, "x",
@@ -250,7 +250,7 @@ def main() -> None:
             s["t"] * 1e3, "ms",
             f"{s['steps']} steps, {s['nfev']} rhs calls; {s['t'] / c['t']:.3g}x compiled rhs; "
             f"best of {len(s['times'])}")
-    for oname, o in (("dt 1 s", s1), ("dt 0.01 s", s2)):
+    for oname, o in ((f"dt {DT_GUIDANCE:g} s", s1), ("dt 0.01 s", s2)):
         for sname in ("RK45", "DOP853"):
             s = pj[sname]
             r = s["t"] / o["t"]
@@ -259,7 +259,7 @@ def main() -> None:
                 f">= {SPEEDUP_TARGET:g}x", r >= SPEEDUP_TARGET)
     for sname in ("RK45", "DOP853"):
         s = pj[sname]
-        for oname, o in (("RK4 dt 1 s", s1), ("RK4 dt 0.01 s", s2)):
+        for oname, o in ((f"RK4 dt {DT_GUIDANCE:g} s", s1), ("RK4 dt 0.01 s", s2)):
             add("pure", f"landing diff {oname} vs pure-Python scipy {sname}",
                 pb.distance_m(o["x"], s["x"]), "m",
                 f"end time diff {(o['t_end'] - s['t_end']) * 1e6:+.3g} us")
@@ -272,7 +272,7 @@ def main() -> None:
 
     # landing points against DOP853's: the accuracy at which to read the speed-ups
     d_rk45 = pb.distance_m(rk45["x"], dop["x"])
-    for name, s in (("RK4 dt 1 s", s1), ("RK4 dt 0.01 s", s2)):
+    for name, s in ((f"RK4 dt {DT_GUIDANCE:g} s", s1), ("RK4 dt 0.01 s", s2)):
         d = pb.distance_m(s["x"], dop["x"])
         add("landing", f"landing diff {name} vs DOP853", d, "m",
             f"end time diff {(s['t_end'] - dop['t_end']) * 1e6:+.3g} us",
@@ -330,7 +330,7 @@ def main() -> None:
                           "RK45", RK45_RTOL, _atol(1e-3))
         sp_out[_scipy_end(sol)[0]] += 1
     t_sp256 = time.perf_counter() - t0
-    add("batch", "batch 256 trims, RK4 dt 1 s, to end of entry", best256, "s",
+    add("batch", f"batch 256 trims, RK4 dt {DT_GUIDANCE:g} s, to end of entry", best256, "s",
         f"scipy+compiled-rhs RK45 same 256: {t_sp256:.3g} s = {t_sp256 / best256:.3g}x",
         f"< {BATCH_TARGET_S:g} s", best256 < BATCH_TARGET_S)
     ours_out = collections.Counter(int(o) for o in K256[:, K_OUTCOME])
@@ -356,7 +356,7 @@ def main() -> None:
     per_step_1 = s1["t"] / s1["steps"]
     for n, t, steps in scale:
         ps = t / steps
-        add("scale", f"batch N={n}, dt 1 s: time per step", ps * 1e6, "us",
+        add("scale", f"batch N={n}, dt {DT_GUIDANCE:g} s: time per step", ps * 1e6, "us",
             f"{ps / per_step_1:.3g}x N=1's; {t / n * 1e3:.3g} ms/trajectory")
     notes.append("N=1 is the scenario's trim (alpha 63, bank 0); N=16, 256, 1024 are "
                  "4x4, 16x16, 32x32 trim grids, hence per step, not per trajectory")

@@ -29,18 +29,26 @@ from .frames import local_basis, to_flight
 from .heating import heatsink_temp_rate, radiation_equilibrium_temp, stagnation_heat_rate
 from .layout import (GRAV_CONSTANT, GRAV_INVERSE_SQUARE, NO, O_ALT, O_FPA, O_HEADING, O_LAT,
                      O_LIFT_RESID, O_LOAD, O_LON, O_Q, O_QDYN, O_QLOAD, O_RHO, O_SPEED, O_TRAD,
-                     O_TS, P_AREA, P_DB_CDA, P_DB_MASS, P_G_CONST, P_GRAV_MODE, P_MASS, P_MU,
+                     O_TS, O_VR, P_AREA, P_DB_CDA, P_DB_MASS, P_G_CONST, P_GRAV_MODE, P_MASS, P_MU,
                      P_OMEGA, P_RADIUS, P_WIND_E, P_WIND_N, X_Q, X_TS)
 
 
 @njit(cache=True)
 def forces(x, alpha, bank, attached, p, lnrho, aero):
-    """Accelerations (m/s²) and heating terms at state x.
+    """Accelerations (m/s²) and heating terms at state x under attitude (α, σ).
 
     Returns (gx, gy, gz, ax, ay, az, rho, va, q_stag, lift_over_m, drag_over_m):
     gravity, aerodynamic acceleration, density, air speed, stagnation heat
     rate, and the magnitudes L/m, D/m.
     """
+    cl, cd = coefficients(alpha, p, aero)
+    return _forces(x, cl, cd, math.cos(bank), math.sin(bank), attached, p, lnrho)
+
+
+@njit(cache=True)
+def _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho):
+    """`forces` with the attitude already turned into CL, CD, cos σ, sin σ: the
+    integrator holds the attitude over a step and evaluates these once."""
     rx, ry, rz, vx, vy, vz = x[0], x[1], x[2], x[3], x[4], x[5]
     r2 = rx * rx + ry * ry + rz * rz
     r = math.sqrt(r2)
@@ -56,16 +64,19 @@ def forces(x, alpha, bank, attached, p, lnrho, aero):
         gx, gy, gz = 0.0, 0.0, 0.0
 
     rho = density(h, p, lnrho)
-    ux, uy, uz, ex, ey, ez, nx, ny, nz = local_basis(rx, ry, rz)
     we, wn = p[P_WIND_E], p[P_WIND_N]
-    wax = vx - (we * ex + wn * nx)
-    way = vy - (we * ey + wn * ny)
-    waz = vz - (we * ez + wn * nz)
+    if we != 0.0 or wn != 0.0:
+        ux, uy, uz, ex, ey, ez, nx, ny, nz = local_basis(rx, ry, rz)
+        wax = vx - (we * ex + wn * nx)
+        way = vy - (we * ey + wn * ny)
+        waz = vz - (we * ez + wn * nz)
+    else:  # the east and north vectors are only needed for a wind
+        ux, uy, uz = rx / r, ry / r, rz / r
+        wax, way, waz = vx, vy, vz
     va = math.sqrt(wax * wax + way * way + waz * waz)
     if rho <= 0.0 or va <= 0.0:
         return gx, gy, gz, 0.0, 0.0, 0.0, rho, va, 0.0, 0.0, 0.0
 
-    cl, cd = coefficients(alpha, p, aero)
     mass = p[P_MASS] + attached * p[P_DB_MASS]
     qbar = 0.5 * rho * va * va
     d_m = qbar * (cd * p[P_AREA] + attached * p[P_DB_CDA]) / mass
@@ -76,6 +87,7 @@ def forces(x, alpha, bank, attached, p, lnrho, aero):
     lx, ly, lz = ux - c * tx, uy - c * ty, uz - c * tz
     ln = math.sqrt(lx * lx + ly * ly + lz * lz)
     if ln < 1e-9:  # vertical flight: no vertical plane; take north as "up"
+        ux, uy, uz, ex, ey, ez, nx, ny, nz = local_basis(rx, ry, rz)
         c = nx * tx + ny * ty + nz * tz
         lx, ly, lz = nx - c * tx, ny - c * ty, nz - c * tz
         ln = math.sqrt(lx * lx + ly * ly + lz * lz)
@@ -84,10 +96,9 @@ def forces(x, alpha, bank, attached, p, lnrho, aero):
     bx = ty * lz - tz * ly
     by = tz * lx - tx * lz
     bz = tx * ly - ty * lx
-    cs, sn = math.cos(bank), math.sin(bank)
-    ax = -d_m * tx + l_m * (cs * lx + sn * bx)
-    ay = -d_m * ty + l_m * (cs * ly + sn * by)
-    az = -d_m * tz + l_m * (cs * lz + sn * bz)
+    ax = -d_m * tx + l_m * (cos_bank * lx + sin_bank * bx)
+    ay = -d_m * ty + l_m * (cos_bank * ly + sin_bank * by)
+    az = -d_m * tz + l_m * (cos_bank * lz + sin_bank * bz)
     q = stagnation_heat_rate(rho, va, p)
     return gx, gy, gz, ax, ay, az, rho, va, q, l_m, d_m
 
@@ -95,7 +106,20 @@ def forces(x, alpha, bank, attached, p, lnrho, aero):
 @njit(cache=True)
 def deriv(x, alpha, bank, attached, p, lnrho, aero, dx):
     """dx/dt of state x under attitude (α, σ) and drag-body flag, into dx."""
-    gx, gy, gz, ax, ay, az, rho, va, q, l_m, d_m = forces(x, alpha, bank, attached, p, lnrho, aero)
+    cl, cd = coefficients(alpha, p, aero)
+    _deriv(x, cl, cd, math.cos(bank), math.sin(bank), attached, p, lnrho, dx)
+
+
+@njit(cache=True)
+def _deriv(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho, dx):
+    f = _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho)
+    _rates(x, f, p, dx)
+
+
+@njit(cache=True)
+def _rates(x, f, p, dx):
+    """dx/dt from the forces tuple f of `_forces`."""
+    gx, gy, gz, ax, ay, az, rho, va, q, l_m, d_m = f
     w = p[P_OMEGA]
     rx, ry, vx, vy = x[0], x[1], x[3], x[4]
     dx[0] = x[3]
@@ -110,27 +134,59 @@ def deriv(x, alpha, bank, attached, p, lnrho, aero, dx):
 
 
 @njit(cache=True)
-def observe(x, alpha, bank, attached, p, lnrho, aero, o):
-    """Derived quantities of state x into o (layout O_*): what sim/state publishes."""
-    alt, lat, lon, v, fpa, hdg = to_flight(x, p[P_RADIUS])
-    gx, gy, gz, ax, ay, az, rho, va, q, l_m, d_m = forces(x, alpha, bank, attached, p, lnrho, aero)
-    o[O_ALT] = alt
-    o[O_LAT] = lat
-    o[O_LON] = lon
+def _event_observables(x, f, cos_bank, p, o):
+    """What the event functions and running peaks read, into o: altitude, speed,
+    vertical speed, load, heat rate, heat-sink temperature, lift residual.
+
+    The integrator fills this on every step, so it leaves out what only a
+    display needs (latitude, longitude, heading, angles: asin and atan2).
+    """
+    gx, gy, gz, ax, ay, az, rho, va, q, l_m, d_m = f
+    rx, ry, rz, vx, vy, vz = x[0], x[1], x[2], x[3], x[4], x[5]
+    r = math.sqrt(rx * rx + ry * ry + rz * rz)
+    v = math.sqrt(vx * vx + vy * vy + vz * vz)
+    vr = (rx * vx + ry * vy + rz * vz) / r
+    o[O_ALT] = r - p[P_RADIUS]
     o[O_SPEED] = v
-    o[O_FPA] = fpa
-    o[O_HEADING] = hdg
+    o[O_VR] = vr
     o[O_LOAD] = math.sqrt(ax * ax + ay * ay + az * az) / G0_MPS2
     o[O_Q] = q
-    o[O_TRAD] = radiation_equilibrium_temp(q, p)
     o[O_TS] = x[X_TS]
     o[O_QLOAD] = x[X_Q]
     o[O_RHO] = rho
     o[O_QDYN] = 0.5 * rho * va * va
     # lift-equation residual (L/m) cos σ − (g − V²/r) cos γ: zero on an equilibrium glide
-    r = alt + p[P_RADIUS]
+    cos_fpa = math.sqrt(max(0.0, 1.0 - (vr / v) ** 2)) if v > 0.0 else 1.0
     g = math.sqrt(gx * gx + gy * gy + gz * gz)
-    o[O_LIFT_RESID] = l_m * math.cos(bank) - (g - v * v / r) * math.cos(fpa)
+    o[O_LIFT_RESID] = l_m * cos_bank - (g - v * v / r) * cos_fpa
+
+
+@njit(cache=True)
+def deriv_observe(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho, dx, o):
+    """dx/dt and the event observables from one evaluation of the forces."""
+    f = _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho)
+    _rates(x, f, p, dx)
+    _event_observables(x, f, cos_bank, p, o)
+
+
+@njit(cache=True)
+def observe_events(x, alpha, bank, attached, p, lnrho, aero, o):
+    """The event observables (see `_event_observables`) of state x into o."""
+    cl, cd = coefficients(alpha, p, aero)
+    cs = math.cos(bank)
+    _event_observables(x, _forces(x, cl, cd, cs, math.sin(bank), attached, p, lnrho), cs, p, o)
+
+
+@njit(cache=True)
+def observe(x, alpha, bank, attached, p, lnrho, aero, o):
+    """Every derived quantity of state x into o (layout O_*): what sim/state publishes."""
+    observe_events(x, alpha, bank, attached, p, lnrho, aero, o)
+    alt, lat, lon, v, fpa, hdg = to_flight(x, p[P_RADIUS])
+    o[O_LAT] = lat
+    o[O_LON] = lon
+    o[O_FPA] = fpa
+    o[O_HEADING] = hdg
+    o[O_TRAD] = radiation_equilibrium_temp(o[O_Q], p)
 
 
 @njit(cache=True)

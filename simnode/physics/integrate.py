@@ -22,20 +22,28 @@ import math
 import numpy as np
 from numba import njit
 
-from .dynamics import deriv, observe
+from .aero import coefficients
+from .dynamics import _deriv, _event_observables, _forces, deriv_observe
+from .heating import radiation_equilibrium_temp
 from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTACHED, C_BANK,
                      EV_END_OF_ENTRY, EV_ENTRY_INTERFACE, EV_FIRST_DIP, EV_GROUND_IMPACT,
                      EV_HEAT_LIMIT_START, EV_JETTISON, EV_LOAD_LIMIT_START, EV_MATCH_POINT, EV_SKIP_OUT, EV_TIMEOUT,
                      JETTISON_MATCH_POINT, K_ATTACHED, K_DIP_ALT, K_DIP_FOUND, K_ENTERED,
                      K_HEAT_OVER, K_JETT_PENDING, K_LOAD_OVER, K_LOAD_PREV1, K_LOAD_PREV2, K_NEV, K_OUTCOME, K_PEAK_LOAD,
                      K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS, K_STEP, K_T, K_T_DIP, K_T_JETTISON,
-                     K_T_PEAK_LOAD, K_T_PEAK_Q, NX, O_ALT, O_FPA, O_LIFT_RESID, O_LOAD, O_Q,
-                     O_SPEED, O_TRAD, O_TS, OUT_FLYING, OUT_GROUND_IMPACT, OUT_LANDED,
+                     K_T_PEAK_LOAD, K_T_PEAK_Q, NX, O_ALT, O_LIFT_RESID, O_LOAD, O_Q,
+                     O_SPEED, O_TS, O_VR, OUT_FLYING, OUT_GROUND_IMPACT, OUT_LANDED,
                      OUT_SKIPPED_OUT, OUT_TIMEOUT, P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN,
                      P_ALPHA_RATE_MAX, P_BANK_ACC_MAX, P_BANK_MAX, P_BANK_RATE_MAX, P_H_EI,
                      P_H_END, P_HEAT_LIMIT, P_JETTISON_MODE, P_LOAD_LIMIT, P_T_MAX, P_V_END)
 
-SCRATCH_SHAPE = (12, 16)
+SCRATCH_SHAPE = (14, 16)   # rows: see advance, _locate, rk4
+
+# The step of the guidance predictor: tests/validation/test_convergence.py
+# measures its landing point within 0.06 m of DOP853 at rtol 1e-11 on the
+# glider and capsule presets (the criterion is 50 m); 1 s is no better in
+# practice and costs twice as much.
+GUIDANCE_DT_S = 2.0
 
 # event-function kinds for `_value`
 F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = range(8)
@@ -44,17 +52,27 @@ F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = r
 @njit(cache=True)
 def rk4(x, alpha, bank, att, p, lnrho, aero, dt, out, w):
     """One classical RK4 step of dt from x into out (w: scratch rows 6..10)."""
-    k1, k2, k3, k4, xt = w[6], w[7], w[8], w[9], w[10]
-    deriv(x, alpha, bank, att, p, lnrho, aero, k1)
+    cl, cd = coefficients(alpha, p, aero)
+    cs, sn = math.cos(bank), math.sin(bank)
+    k1 = w[6]
+    _deriv(x, cl, cd, cs, sn, att, p, lnrho, k1)
+    _rk4_from(x, k1, cl, cd, cs, sn, att, p, lnrho, dt, out, w)
+
+
+@njit(cache=True)
+def _rk4_from(x, k1, cl, cd, cs, sn, att, p, lnrho, dt, out, w):
+    """RK4 from x given its derivative k1, the attitude held as (CL, CD, cos σ,
+    sin σ) over the step: the integrator has k1 from the last step's end."""
+    k2, k3, k4, xt = w[7], w[8], w[9], w[10]
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k1[j]
-    deriv(xt, alpha, bank, att, p, lnrho, aero, k2)
+    _deriv(xt, cl, cd, cs, sn, att, p, lnrho, k2)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k2[j]
-    deriv(xt, alpha, bank, att, p, lnrho, aero, k3)
+    _deriv(xt, cl, cd, cs, sn, att, p, lnrho, k3)
     for j in range(NX):
         xt[j] = x[j] + dt * k3[j]
-    deriv(xt, alpha, bank, att, p, lnrho, aero, k4)
+    _deriv(xt, cl, cd, cs, sn, att, p, lnrho, k4)
     for j in range(NX):
         out[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
@@ -70,7 +88,7 @@ def _track(pos, rate, target, vmax, amax, dt):
     target lands on it at rest.
     """
     e = target - pos
-    if amax <= 0.0 and vmax <= 0.0:
+    if (e == 0.0 and rate == 0.0) or (amax <= 0.0 and vmax <= 0.0):
         return target, 0.0
     if amax > 0.0:
         adt = amax * dt
@@ -118,13 +136,14 @@ def _value(kind, o, p):
     if kind == F_HEAT:
         return o[O_Q] - p[P_HEAT_LIMIT]
     if kind == F_VR:
-        return o[O_SPEED] * math.sin(o[O_FPA])
+        return o[O_VR]
     return o[O_LIFT_RESID]
 
 
 @njit(cache=True)
-def _locate(kind, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w):
-    """τ in (0, dt] where event function `kind` crosses zero on the RK4 sub-step from x0."""
+def _locate(kind, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w):
+    """τ in (0, dt] where event function `kind` crosses zero on the RK4 sub-step
+    from x0 (whose derivative is k0)."""
     xs, os = w[4], w[5]
     a, b, fa, fb = 0.0, dt, f0, f1
     side = 0
@@ -135,8 +154,8 @@ def _locate(kind, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w):
         tau = (a * fb - b * fa) / (fb - fa)
         if tau <= a or tau >= b:
             tau = 0.5 * (a + b)
-        rk4(x0, al, bk, att, p, lnrho, aero, tau, xs, w)
-        observe(xs, al, bk, att, p, lnrho, aero, os)
+        _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau, xs, w)
+        _event_observables(xs, _forces(xs, cl, cd, cs, sn, att, p, lnrho), cs, p, os)
         ft = _value(kind, os, p)
         if ft * fb > 0.0:
             b, fb = tau, ft
@@ -179,10 +198,11 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
     ended (k[K_OUTCOME] set) or the event buffer filled up (drain it, reset
     k[K_NEV], call again).
     """
-    x0, o0, x1, o1 = w[0], w[1], w[2], w[3]
-    # the observables at a step's start are the last step's end ones when the
-    # attitude did not move: saves one of the six force evaluations per step
+    x0, o0, x1, o1, k0, dx1 = w[0], w[1], w[2], w[3], w[11], w[12]
+    # the derivative and observables at a step's start are the last step's end
+    # ones when the attitude did not move: four force evaluations a step, not six
     prev_al, prev_bk, prev_att = math.nan, math.nan, math.nan
+    cl, cd, cs, sn = 0.0, 0.0, 1.0, 0.0
     for s in range(nsteps):
         if k[K_OUTCOME] != OUT_FLYING or k[K_NEV] >= ev.shape[0]:
             return s
@@ -196,13 +216,17 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
         for j in range(NX):
             x0[j] = x[j]
         if al == prev_al and bk == prev_bk and att == prev_att:
+            for j in range(NX):
+                k0[j] = dx1[j]
             for j in range(o0.shape[0]):
                 o0[j] = o1[j]
         else:
-            observe(x0, al, bk, att, p, lnrho, aero, o0)
-        prev_al, prev_bk, prev_att = al, bk, att
-        rk4(x0, al, bk, att, p, lnrho, aero, dt, x1, w)
-        observe(x1, al, bk, att, p, lnrho, aero, o1)
+            cl, cd = coefficients(al, p, aero)
+            cs, sn = math.cos(bk), math.sin(bk)
+            deriv_observe(x0, cl, cd, cs, sn, att, p, lnrho, k0, o0)
+            prev_al, prev_bk, prev_att = al, bk, att
+        _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, dt, x1, w)
+        deriv_observe(x1, cl, cd, cs, sn, att, p, lnrho, dx1, o1)
 
         # --- terminal events: the earliest one located in the step ends it
         entered = k[K_ENTERED] > 0.0
@@ -212,35 +236,35 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
         if not entered:
             f0, f1 = _value(F_ALT_EI, o0, p), _value(F_ALT_EI, o1, p)
             if _crossed(f0, f1, False):
-                tau = _locate(F_ALT_EI, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+                tau = _locate(F_ALT_EI, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
                 k[K_ENTERED] = 1.0
                 _emit(k, ev, EV_ENTRY_INTERFACE, t0 + tau, o1[O_SPEED])
         else:
             f0, f1 = _value(F_ALT_EI, o0, p), _value(F_ALT_EI, o1, p)
             if _crossed(f0, f1, True):
-                tau = _locate(F_ALT_EI, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+                tau = _locate(F_ALT_EI, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
                 if tau < tau_end:
                     tau_end, outcome, code = tau, OUT_SKIPPED_OUT, EV_SKIP_OUT
             if p[P_H_END] > 0.0:
                 f0, f1 = _value(F_ALT_END, o0, p), _value(F_ALT_END, o1, p)
                 if _crossed(f0, f1, False):
-                    tau = _locate(F_ALT_END, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+                    tau = _locate(F_ALT_END, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
                     if tau < tau_end:
                         tau_end, outcome, code = tau, OUT_LANDED, EV_END_OF_ENTRY
             if p[P_V_END] > 0.0:
                 f0, f1 = _value(F_SPEED_END, o0, p), _value(F_SPEED_END, o1, p)
                 if _crossed(f0, f1, False):
-                    tau = _locate(F_SPEED_END, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+                    tau = _locate(F_SPEED_END, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
                     if tau < tau_end:
                         tau_end, outcome, code = tau, OUT_LANDED, EV_END_OF_ENTRY
         f0, f1 = _value(F_ALT_GROUND, o0, p), _value(F_ALT_GROUND, o1, p)
         if _crossed(f0, f1, False):
-            tau = _locate(F_ALT_GROUND, x0, f0, f1, dt, al, bk, att, p, lnrho, aero, w)
+            tau = _locate(F_ALT_GROUND, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
             if tau < tau_end:
                 tau_end, outcome, code = tau, OUT_GROUND_IMPACT, EV_GROUND_IMPACT
         if outcome != OUT_FLYING:
-            rk4(x0, al, bk, att, p, lnrho, aero, tau_end, x1, w)
-            observe(x1, al, bk, att, p, lnrho, aero, o1)
+            _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau_end, x1, w)
+            _event_observables(x1, _forces(x1, cl, cd, cs, sn, att, p, lnrho), cs, p, o1)
         h = tau_end if outcome != OUT_FLYING else dt
         t_stop = t0 + h
 
@@ -250,7 +274,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                                            (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT)):
                 f0, f1 = _value(kind, o0, p), _value(kind, o1, p)
                 if p[lim] > 0.0 and (_crossed(f0, f1, True) or _crossed(f0, f1, False)):
-                    tau = _locate(kind, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
+                    tau = _locate(kind, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     if k[slot] == 0.0:
                         k[slot], k[slot + 1] = 1.0, t0 + tau
                         _emit(k, ev, code0, t0 + tau, p[lim])
@@ -259,13 +283,13 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             if k[K_DIP_FOUND] == 0.0:
                 f0, f1 = _value(F_VR, o0, p), _value(F_VR, o1, p)
                 if _crossed(f0, f1, True):
-                    tau = _locate(F_VR, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
+                    tau = _locate(F_VR, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     k[K_DIP_FOUND], k[K_T_DIP], k[K_DIP_ALT] = 1.0, t0 + tau, w[5][O_ALT]
                     _emit(k, ev, EV_FIRST_DIP, t0 + tau, w[5][O_ALT])
             if p[P_JETTISON_MODE] == JETTISON_MATCH_POINT and att > 0.0 and k[K_JETT_PENDING] == 0.0:
                 f0, f1 = _value(F_LIFT, o0, p), _value(F_LIFT, o1, p)
                 if _crossed(f0, f1, True):
-                    tau = _locate(F_LIFT, x0, f0, f1, h, al, bk, att, p, lnrho, aero, w)
+                    tau = _locate(F_LIFT, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     k[K_JETT_PENDING] = 1.0
                     _emit(k, ev, EV_MATCH_POINT, t0 + tau, w[5][O_ALT])
 
@@ -274,7 +298,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             x[j] = x1[j]
         k[K_T] = t_stop
         k[K_STEP] += 1.0
-        _peaks(k, o1, t_stop, dt, h == dt)
+        _peaks(k, o1, p, t_stop, dt, h == dt)
         if outcome != OUT_FLYING:
             _close_limits(k, t_stop)
             k[K_OUTCOME] = outcome
@@ -307,7 +331,7 @@ def _close_limits(k, t):
 
 
 @njit(cache=True)
-def _peaks(k, o, t, dt, even):
+def _peaks(k, o, p, t, dt, even):
     """Running peaks; the load peak refined by a parabola through the last three
     samples when they are evenly spaced (not on a trajectory's shortened last step)."""
     y0, y1, y2 = k[K_LOAD_PREV2], k[K_LOAD_PREV1], o[O_LOAD]
@@ -323,7 +347,8 @@ def _peaks(k, o, t, dt, even):
     k[K_LOAD_PREV2], k[K_LOAD_PREV1] = y1, y2
     if o[O_Q] > k[K_PEAK_Q]:
         k[K_PEAK_Q], k[K_T_PEAK_Q] = o[O_Q], t
-    k[K_PEAK_TRAD] = max(k[K_PEAK_TRAD], o[O_TRAD])
+    # T_rad grows with q alone: its peak is the peak heat rate's
+    k[K_PEAK_TRAD] = radiation_equilibrium_temp(k[K_PEAK_Q], p)
     k[K_PEAK_TS] = max(k[K_PEAK_TS], o[O_TS])
 
 

@@ -68,5 +68,5 @@ NEV_FIELDS = 3
 
 # observables o (derived from state and attitude; what sim/state publishes)
 (O_ALT, O_LAT, O_LON, O_SPEED, O_FPA, O_HEADING, O_LOAD, O_Q, O_TRAD,
- O_TS, O_QLOAD, O_RHO, O_QDYN, O_LIFT_RESID) = range(14)
-NO = 14
+ O_TS, O_QLOAD, O_RHO, O_QDYN, O_LIFT_RESID, O_VR) = range(15)
+NO = 15
