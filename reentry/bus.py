@@ -1,0 +1,55 @@
+"""Zenoh configuration for a session: peer mode on loopback by default.
+
+The embedded default needs no router: every node is a zenoh peer with
+multicast scouting off; the launcher's sim node listens on a free loopback
+port and the other nodes connect to it (peers gossip, so one link finds the
+rest). `--listen` / `--connect` take any zenoh endpoint, so nodes on other
+hosts, a router (zenohd) or an outside tool join the same way.
+"""
+from __future__ import annotations
+
+import json
+import socket
+
+import zenoh
+
+DEFAULT_LEASE_MS = 10_000
+
+
+def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
+    """A loopback endpoint on a port the OS says is free now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return f"tcp/{host}:{s.getsockname()[1]}"
+
+
+def config(listen: list[str] | None = None, connect: list[str] | None = None,
+           lease_ms: int | None = None, extra_json5: dict | None = None) -> zenoh.Config:
+    """A peer config: the given endpoints, no multicast scouting, fast reconnect."""
+    c = zenoh.Config()
+    c.insert_json5("mode", json.dumps("peer"))
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("listen/endpoints", json.dumps(list(listen or [])))
+    c.insert_json5("connect/endpoints", json.dumps(list(connect or [])))
+    # connect to a listener that starts later, retrying every 100 ms (stack-notes)
+    c.insert_json5("connect/retry", json.dumps({"period_init_ms": 100, "period_max_ms": 1000,
+                                                "period_increase_factor": 2}))
+    if lease_ms is not None:
+        c.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+        c.insert_json5("transport/link/tx/keep_alive", "4")
+    for k, v in (extra_json5 or {}).items():
+        c.insert_json5(k, json.dumps(v))
+    return c
+
+
+def open_session(listen=None, connect=None, lease_ms=None) -> zenoh.Session:
+    return zenoh.open(config(listen, connect, lease_ms))
+
+
+def add_bus_args(ap) -> None:
+    """--listen / --connect / --session for every command that joins a session."""
+    ap.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                    help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                    help="zenoh endpoint to connect to (repeatable)")
+    ap.add_argument("--session", default="default", help="session id (topics reentry/<id>/...)")

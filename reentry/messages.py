@@ -1,0 +1,239 @@
+"""The wire contract: every topic, its key expression, its message type, its version.
+
+All keys live under `reentry/<session>/` so that sessions sharing a zenoh
+network never cross. Messages are msgspec Structs encoded as JSON; the JSON
+Schema of each comes from the type itself (`schema_of`). Every message carries
+`schema_version`; a receiver refuses other versions with a clear reason
+(`MessageError`), and the flight log upgrades old ones where it can.
+
+The simulator owns time: `t_ns` is the integer sim time of the state a
+message refers to, `step` the control tick it belongs to.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, Optional
+
+import msgspec
+
+PREFIX = "reentry"
+
+
+class _Msg(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    schema_version: int
+
+
+class SimState(_Msg):
+    """sim/state, every tick: the vehicle as the simulator has it."""
+    step: int
+    t_ns: int
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    speed_mps: float
+    fpa_deg: float
+    heading_deg: float
+    alpha_deg: float
+    bank_deg: float
+    alpha_cmd_deg: float
+    bank_cmd_deg: float
+    load_g: float
+    heat_rate_wpm2: float
+    rad_eq_temp_k: float
+    heatsink_temp_k: float
+    heat_load_jpm2: float
+    density_kgpm3: float
+    dyn_pressure_pa: float
+    range_m: float
+    range_to_go_m: Optional[float]
+    phase: Literal["exo", "entry", "ended"]
+    drag_body_attached: bool
+    paused: bool = False
+
+
+class SimEvent(_Msg):
+    """sim/event: something happened, at a located sim time."""
+    step: int
+    t_ns: int
+    event: str          # entry_interface, skip_out, load_limit_start, ..., pilot_joined,
+                        # pilot_lost, control_rejected, control_clamped, pause, resume, reset
+    value: float = 0.0
+    detail: str = ""
+
+
+class SimStatus(_Msg):
+    """sim/status, about 1 Hz: how the loop is keeping up."""
+    step: int
+    t_ns: int
+    clock: str                  # realtime | scaled:N | lockstep
+    rate_hz: float
+    paused: bool
+    overruns: int
+    jitter_p50_ms: float
+    jitter_p99_ms: float
+    jitter_max_ms: float
+    real_time_factor: float
+    controls_accepted: int
+    controls_rejected: int
+    controls_clamped: int
+    rejected_by_reason: dict[str, int]
+    pilot_id: Optional[str]     # who holds control authority
+    pilots: list[str]           # pilots whose liveliness token is up
+    pilot_silent: bool          # holding the last command: the pilot said nothing in time
+
+
+class ScenarioInfo(_Msg):
+    """sim/scenario (queryable): the scenario, so other nodes configure from the bus."""
+    name: str
+    toml: str
+    epoch_ns: int               # wall-clock ns of sim time 0: MCAP log_time = epoch + t_ns
+    planet: str
+    vehicle: str
+    rate_hz: float
+    dt_s: float
+    seed: int
+    destination_lat_deg: Optional[float]
+    destination_lon_deg: Optional[float]
+    load_limit_g: float
+    heat_limit_wpm2: Optional[float]
+    alpha_min_deg: float
+    alpha_max_deg: float
+    bank_max_deg: float
+
+
+class PilotControl(_Msg):
+    """pilot/control: the attitude command. `step` is the sim step it answers
+    (lockstep waits for it), or -1."""
+    pilot_id: str
+    seq: int
+    step: int = -1
+    alpha_deg: Optional[float] = None
+    bank_deg: Optional[float] = None
+    jettison: bool = False
+
+
+class SimCommand(_Msg):
+    """sim/command: pause, resume, reset, single step, stop, hand-over of control."""
+    action: Literal["pause", "resume", "reset", "step", "stop", "handover"]
+    pilot_id: str
+    seq: int = 0
+    target: str = ""            # handover: the pilot that takes control
+
+
+class GuidanceFootprint(_Msg):
+    """guidance/footprint: reserved for the guidance node (issue 4)."""
+    step: int
+    t_ns: int
+    boundary: list[tuple[float, float]]
+    destination_inside: bool
+
+
+class GuidanceCommand(_Msg):
+    """guidance/command: reserved for the guidance node (issue 4)."""
+    step: int
+    t_ns: int
+    alpha_deg: float
+    bank_deg: float
+    mode: str
+    reachable: bool
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str                   # key below reentry/<session>/
+    type: type
+    version: int
+    doc: str
+
+    def key(self, session: str) -> str:
+        return f"{PREFIX}/{session}/{self.name}"
+
+
+TOPICS: dict[str, Topic] = {t.name: t for t in (
+    Topic("sim/state", SimState, 1, "vehicle state, every tick"),
+    Topic("sim/event", SimEvent, 1, "events, at their located time"),
+    Topic("sim/status", SimStatus, 1, "loop health, ~1 Hz"),
+    Topic("sim/scenario", ScenarioInfo, 1, "queryable: the scenario"),
+    Topic("sim/command", SimCommand, 1, "pause / resume / reset / step / stop / handover"),
+    Topic("pilot/control", PilotControl, 1, "attitude command"),
+    Topic("guidance/footprint", GuidanceFootprint, 1, "reachable area (issue 4)"),
+    Topic("guidance/command", GuidanceCommand, 1, "recommended attitude (issue 4)"),
+)}
+BY_TYPE = {t.type: t for t in TOPICS.values()}
+
+
+def alive_key(session: str, role: str, node_id: str) -> str:
+    """Liveliness token of a node: reentry/<session>/alive/<role>/<id>."""
+    return f"{PREFIX}/{session}/alive/{role}/{node_id}"
+
+
+def topic_of_key(key: str) -> tuple[str, str] | None:
+    """(session, topic name) of a key expression, None if not ours."""
+    parts = str(key).split("/")
+    if len(parts) < 3 or parts[0] != PREFIX:
+        return None
+    return parts[1], "/".join(parts[2:])
+
+
+class MessageError(ValueError):
+    """A payload that is not a valid message of its topic; str() is the reason."""
+
+    def __init__(self, reason: str, detail: str = ""):
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+        self.reason = reason
+
+
+_enc = msgspec.json.Encoder()
+_decoders = {t.name: msgspec.json.Decoder(t.type) for t in TOPICS.values()}
+_version_probe = msgspec.json.Decoder(dict)
+MAX_PAYLOAD_BYTES = 64 * 1024
+
+
+def make(cls, **fields):
+    """A message with its topic's schema version filled in."""
+    return cls(schema_version=BY_TYPE[cls].version, **fields)
+
+
+def encode(msg) -> bytes:
+    return _enc.encode(msg)
+
+
+def decode(topic: str, payload: bytes):
+    """Decode a payload of `topic`, or raise MessageError with a short reason
+    (oversized, malformed_json, wrong_type, schema_version, non_finite)."""
+    if len(payload) > MAX_PAYLOAD_BYTES:
+        raise MessageError("oversized", f"{len(payload)} bytes > {MAX_PAYLOAD_BYTES}")
+    t = TOPICS[topic]
+    try:
+        msg = _decoders[topic].decode(payload)
+    except msgspec.ValidationError as e:
+        ver = _peek_version(payload)
+        if ver is not None and ver != t.version:
+            raise MessageError("schema_version",
+                               f"{topic} v{ver}, this node speaks v{t.version}") from None
+        raise MessageError("wrong_type", str(e)) from None
+    except msgspec.DecodeError as e:
+        raise MessageError("malformed_json", str(e)) from None
+    if msg.schema_version != t.version:
+        raise MessageError("schema_version",
+                           f"{topic} v{msg.schema_version}, this node speaks v{t.version}")
+    for name in msg.__struct_fields__:
+        v = getattr(msg, name)
+        if isinstance(v, float) and not math.isfinite(v):
+            raise MessageError("non_finite", f"{name} = {v}")
+    return msg
+
+
+def _peek_version(payload: bytes):
+    try:
+        d = _version_probe.decode(payload)
+    except (msgspec.DecodeError, msgspec.ValidationError):
+        return None
+    v = d.get("schema_version")
+    return v if isinstance(v, int) else None
+
+
+def schema_of(topic: str) -> dict:
+    """JSON Schema (Draft 2020-12) of a topic's message type."""
+    return msgspec.json.schema(TOPICS[topic].type)
