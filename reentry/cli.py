@@ -38,7 +38,7 @@ def cmd_trajectory(args) -> int:
     from simnode.scenario import ScenarioError, load
     from simnode.trajectory import CSV_COLUMNS, fly
     try:
-        sc = load(args.scenario)
+        sc = load(args.scenario).with_rate(args.rate_hz)
         prof = Profile.load(args.profile) if args.profile else None
     except (ScenarioError, ProfileError) as e:
         return _fail(str(e))
@@ -85,8 +85,32 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--csv", help="write the time history here")
     t.add_argument("--json", action="store_true", help="print one JSON object")
     t.set_defaults(func=cmd_trajectory)
+    t.add_argument("--rate-hz", type=float, help="control rate, as the sim node's (default 50)")
     s = sub.add_parser("scenarios", help="list the shipped scenario presets")
     s.set_defaults(func=cmd_scenarios)
+
+    from simnode import node as simnode_node
+    s = sub.add_parser("sim", help="the sim node")
+    simnode_node.add_args(s)
+    s.set_defaults(func=simnode_node.main)
+
+    from pilot_console import node as pilot_node
+    s = sub.add_parser("pilot", help="a scripted pilot node (hold, profile:FILE)")
+    pilot_node.add_args(s)
+    s.set_defaults(func=pilot_node.main)
+
+    s = sub.add_parser("record", help="record a session to MCAP (and Rerun)")
+    try:
+        from reentry.flightlog import recorder
+        recorder.add_args(s)
+        s.set_defaults(func=recorder.main)
+    except ImportError as e:           # the flight log is optional to the other commands
+        s.set_defaults(func=lambda a, e=e: _fail(f"record unavailable: {e}"))
+
+    from . import launch
+    s = sub.add_parser("run", help="sim + recorder + pilot as processes on one zenoh network")
+    launch.add_args(s)
+    s.set_defaults(func=launch.run)
     return ap
 
 

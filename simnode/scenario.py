@@ -192,6 +192,16 @@ class Scenario:
                                   self.alpha_deg if alpha_deg is None else alpha_deg,
                                   self.bank_deg if bank_deg is None else bank_deg)
 
+    def with_rate(self, rate_hz: float | None) -> "Scenario":
+        """The same scenario ticked at another control rate (physics step re-derived)."""
+        if rate_hz is None or rate_hz == self.rate_hz:
+            return self
+        if not (0 < rate_hz <= 10_000):
+            raise ScenarioError(f"rate {rate_hz!r} Hz: expected a number > 0 and ≤ 10000")
+        from dataclasses import replace
+        n = _substeps(rate_hz, self.spec.sim.dt_max_s)
+        return replace(self, rate_hz=rate_hz, substeps=n, dt_s=1.0 / (rate_hz * n))
+
     def to_dict(self) -> dict:
         return msgspec.to_builtins(self.spec)
 
@@ -464,10 +474,15 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
                    f"(the bank limit of vehicle {v.name!r})")
     dest = (spec.destination.lat_deg, spec.destination.lon_deg) if spec.destination else None
     rate = spec.sim.rate_hz
-    substeps = max(1, math.ceil(1.0 / (rate * spec.sim.dt_max_s) - 1e-9))
+    substeps = _substeps(rate, spec.sim.dt_max_s)
     return Scenario(src, spec.meta.name or Path(src).stem, spec, model, start, alpha,
                     spec.control.bank_deg, dest, rate, 1.0 / (rate * substeps), substeps,
                     disp.seed, text)
+
+
+def _substeps(rate_hz: float, dt_max_s: float) -> int:
+    """Physics steps per control tick: the fewest that keep the step ≤ dt_max_s."""
+    return max(1, math.ceil(1.0 / (rate_hz * dt_max_s) - 1e-9))
 
 
 def load(path: str | Path) -> Scenario:

@@ -1,0 +1,101 @@
+"""The scripted pilot node: answers every sim/state with a pilot/control.
+
+It answers from zenoh's callback thread (the lowest latency: lockstep waits
+on this round trip), holds a liveliness token, and ends with the entry.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+
+import zenoh
+
+from reentry import bus
+from reentry import messages as M
+
+from .pilots import from_spec
+
+
+class PilotNode:
+    def __init__(self, pilot, session="default", pilot_id="pilot-1", listen=(), connect=(),
+                 lease_ms=None):
+        self.pilot = pilot
+        self.pilot_id = pilot_id
+        self.session_id = session
+        self.seq = 0
+        self.done = threading.Event()
+        self.sim_seen = threading.Event()
+        self.answered = 0
+        self.last_state_wall = time.monotonic()
+        self._z = bus.open_session(list(listen), list(connect), lease_ms)
+        self._pub = self._z.declare_publisher(M.TOPICS["pilot/control"].key(session),
+                                              congestion_control=zenoh.CongestionControl.BLOCK,
+                                              express=True)
+        self._sub = self._z.declare_subscriber(M.TOPICS["sim/state"].key(session), self._on_state)
+        self._alive = self._z.liveliness().declare_subscriber(
+            f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True)
+        # the token last: whoever sees it can count on our subscription being there
+        self._token = self._z.liveliness().declare_token(M.alive_key(session, "pilot", pilot_id))
+
+    def _on_sim_alive(self, sample):
+        if sample.kind == zenoh.SampleKind.PUT:
+            self.sim_seen.set()
+        elif self.sim_seen.is_set():
+            self.done.set()
+
+    def _on_state(self, sample):
+        try:
+            st = M.decode("sim/state", sample.payload.to_bytes())
+        except M.MessageError:
+            return
+        self.last_state_wall = time.monotonic()
+        if st.phase == "ended":
+            self.done.set()
+            return
+        a, b, j = self.pilot.command(st)
+        self.seq += 1
+        self._pub.put(M.encode(M.make(M.PilotControl, pilot_id=self.pilot_id, seq=self.seq,
+                                      step=st.step, alpha_deg=a, bank_deg=b, jettison=j)))
+        self.answered += 1
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        return self.done.wait(timeout_s)
+
+    def close(self):
+        self._token.undeclare()
+        self._z.close()
+
+
+def main(args) -> int:
+    from simnode.profile import ProfileError
+    try:
+        pilot = from_spec(args.pilot)
+    except (ProfileError, ValueError) as e:
+        print(f"reentry pilot: {e}", file=sys.stderr)
+        return 2
+    node = PilotNode(pilot, args.session, args.pilot_id, args.listen, args.connect, args.lease_ms)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *a: stop.set())
+    signal.signal(signal.SIGINT, lambda *a: stop.set())
+    try:
+        while not stop.is_set() and not node.wait(0.1):
+            pass
+    finally:
+        node.close()
+    return 0
+
+
+def add_args(ap) -> None:
+    ap.add_argument("--pilot", default="hold", help="hold | profile:FILE")
+    ap.add_argument("--pilot-id", default="pilot-1")
+    ap.add_argument("--lease-ms", type=int)
+    bus.add_bus_args(ap)
+
+
+if __name__ == "__main__":
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m pilot_console.node")
+    add_args(ap)
+    sys.exit(main(ap.parse_args()))

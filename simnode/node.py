@@ -1,0 +1,364 @@
+"""The sim node: a fixed-rate loop that steps `Simulation` and talks zenoh.
+
+Thin by design: it parses its config, wires the topics of reentry.messages,
+and runs the loop; the physics is `simnode.sim.Simulation`, the control rules
+`simnode.control.ControlGate`, the clock `simnode.clock.TickClock`.
+
+Per tick: apply the latest accepted control (it applies from the next step),
+advance one tick (or not, when paused), publish the located events and the
+state. In lockstep the node publishes state k and steps only when the pilot's
+control answering k has arrived (deterministic, as fast as the loop allows);
+a missing reply is a clear error, not a hang.
+"""
+from __future__ import annotations
+
+import collections
+import json
+import queue
+import signal
+import sys
+import threading
+import time
+import uuid
+
+import zenoh
+
+from reentry import bus
+from reentry import messages as M
+
+from .clock import TickClock, parse_clock
+from .control import ControlGate
+from .scenario import Scenario
+from .sim import Simulation
+
+TERMINAL_EVENTS = {"end_of_entry", "skip_out", "ground_impact", "timeout"}
+EVENTS_PER_S_MAX = 20          # rejected/clamped control events published at most this often
+
+
+class SimNode:
+    def __init__(self, scenario: Scenario, session: str = "default", clock: str = "realtime",
+                 listen=(), connect=(), authority: str | None = None, wait_for=(),
+                 wait_timeout_s: float = 20.0, pilot_timeout_s: float = 1.0,
+                 lockstep_timeout_s: float = 10.0, lease_ms: int | None = None,
+                 node_id: str | None = None, log=print):
+        self.scenario = scenario
+        self.session_id = session
+        self.clock_text = clock
+        self.mode, self.factor = parse_clock(clock)
+        self.sim = Simulation(scenario)
+        v = scenario.model.vehicle
+        self.gate = ControlGate((v.alpha_min_deg, v.alpha_max_deg), v.bank_max_deg, authority)
+        self.wait_for = [w for w in wait_for if w]
+        self.wait_timeout_s = wait_timeout_s
+        self.pilot_timeout_s = pilot_timeout_s
+        self.lockstep_timeout_s = lockstep_timeout_s
+        self.node_id = node_id or uuid.uuid4().hex[:8]
+        self.log = log
+        self.epoch_ns = time.time_ns()
+        self._lock = threading.Condition()
+        self._answered_step = -1
+        self._last_control_wall = time.monotonic()
+        self._pending_events: collections.deque = collections.deque()
+        self._commands: queue.Queue = queue.Queue()
+        self._alive: dict[str, set[str]] = collections.defaultdict(set)
+        self._event_budget = [time.monotonic(), 0]
+        self._stop = threading.Event()
+        self.paused = False
+        self._single_step = False
+        self.pilot_silent = False
+        self._applied_seq = None
+        self._z = bus.open_session(list(listen), list(connect), lease_ms)
+        self._declare()
+
+    # -- wiring ----------------------------------------------------------------
+    def _declare(self):
+        s, z = self.session_id, self._z
+        block = zenoh.CongestionControl.BLOCK
+        self._pub = {name: z.declare_publisher(M.TOPICS[name].key(s), congestion_control=block)
+                     for name in ("sim/state", "sim/event", "sim/status")}
+        self._subs = [
+            z.declare_subscriber(M.TOPICS["pilot/control"].key(s), self._on_control),
+            z.declare_subscriber(M.TOPICS["sim/command"].key(s), self._on_command),
+            z.liveliness().declare_subscriber(f"{M.PREFIX}/{s}/alive/**", self._on_alive,
+                                              history=True),
+        ]
+        self._queryable = z.declare_queryable(M.TOPICS["sim/scenario"].key(s), self._on_query)
+        self._token = z.liveliness().declare_token(M.alive_key(s, "sim", self.node_id))
+
+    def _on_query(self, query):
+        sc = self.scenario
+        m, v = sc.model, sc.model.vehicle
+        info = M.make(M.ScenarioInfo, name=sc.name, toml=sc.toml_text, epoch_ns=self.epoch_ns,
+                      planet=m.planet.name, vehicle=v.name, rate_hz=sc.rate_hz, dt_s=sc.dt_s,
+                      seed=sc.seed,
+                      destination_lat_deg=sc.destination[0] if sc.destination else None,
+                      destination_lon_deg=sc.destination[1] if sc.destination else None,
+                      load_limit_g=m.load_limit_g,
+                      heat_limit_wpm2=m.heat_limit_wpm2 or None,
+                      alpha_min_deg=v.alpha_min_deg, alpha_max_deg=v.alpha_max_deg,
+                      bank_max_deg=v.bank_max_deg)
+        query.reply(query.key_expr, M.encode(info))
+
+    def _on_control(self, sample):
+        payload = sample.payload.to_bytes()
+        with self._lock:
+            d = self.gate.submit(payload, self.sim.tick_index if self.mode == "lockstep" else None)
+            if d.accepted:
+                self._answered_step = max(self._answered_step, d.msg.step)
+                self._last_control_wall = time.monotonic()
+                self._lock.notify_all()
+        if not d.accepted:
+            self._note("control_rejected", detail=f"{d.reason}: {d.detail}"[:300], limited=True)
+        elif d.reason == "clamped":
+            self._note("control_clamped", detail=d.detail, limited=True)
+
+    def _on_command(self, sample):
+        try:
+            cmd = M.decode("sim/command", sample.payload.to_bytes())
+        except M.MessageError as e:
+            self._note("command_rejected", detail=str(e)[:300], limited=True)
+            return
+        self._commands.put(cmd)
+
+    def _on_alive(self, sample):
+        parts = str(sample.key_expr).split("/")
+        if len(parts) < 5:
+            return
+        role, nid = parts[3], parts[4]
+        joined = sample.kind == zenoh.SampleKind.PUT
+        with self._lock:
+            (self._alive[role].add if joined else self._alive[role].discard)(nid)
+            self._lock.notify_all()
+        if role == "sim":
+            return
+        self._note(f"{role}_{'joined' if joined else 'lost'}", detail=nid)
+        if role == "pilot" and not joined and nid == self.gate.authority:
+            # the holder left: the last command holds (the console issue adds a fallback)
+            self._note("control_held", detail=f"pilot {nid} lost; holding its last command")
+
+    def _note(self, event: str, value: float = 0.0, detail: str = "", limited: bool = False):
+        if limited:
+            now = time.monotonic()
+            t0, n = self._event_budget
+            if now - t0 >= 1.0:
+                self._event_budget[:] = [now, 0]
+            elif n >= EVENTS_PER_S_MAX:
+                return            # still counted in the gate and in sim/status
+            self._event_budget[1] += 1
+        self._pending_events.append((event, value, detail))
+
+    # -- publishing ------------------------------------------------------------
+    def _t_ns(self) -> int:
+        return round(self.sim.t_s * 1e9)
+
+    def _publish_state(self):
+        d = self.sim.observe()
+        d.pop("t_s")
+        msg = M.make(M.SimState, t_ns=self._t_ns(), paused=self.paused, **d)
+        self._pub["sim/state"].put(M.encode(msg))
+
+    def _publish_event(self, event, value=0.0, detail="", t_ns=None):
+        msg = M.make(M.SimEvent, step=self.sim.tick_index,
+                     t_ns=self._t_ns() if t_ns is None else t_ns,
+                     event=event, value=float(value), detail=detail)
+        self._pub["sim/event"].put(M.encode(msg))
+
+    def _flush_notes(self):
+        while self._pending_events:
+            self._publish_event(*self._pending_events.popleft())
+
+    def _publish_status(self, clock: TickClock, wall0: float):
+        p50, p99, mx = clock.jitter_ms()
+        wall = time.perf_counter() - wall0
+        g = self.gate
+        with self._lock:
+            pilots = sorted(self._alive.get("pilot", ()))
+        msg = M.make(M.SimStatus, step=self.sim.tick_index, t_ns=self._t_ns(),
+                     clock=self.clock_text, rate_hz=self.scenario.rate_hz, paused=self.paused,
+                     overruns=clock.overruns, jitter_p50_ms=p50, jitter_p99_ms=p99,
+                     jitter_max_ms=mx, real_time_factor=self.sim.t_s / wall if wall > 0 else 0.0,
+                     controls_accepted=g.accepted, controls_rejected=g.rejected,
+                     controls_clamped=g.clamped, rejected_by_reason=dict(g.rejected_by_reason),
+                     pilot_id=g.authority, pilots=pilots, pilot_silent=self.pilot_silent)
+        self._pub["sim/status"].put(M.encode(msg))
+        return msg
+
+    # -- the loop --------------------------------------------------------------
+    def _wait_for_nodes(self) -> bool:
+        deadline = time.monotonic() + self.wait_timeout_s
+        with self._lock:
+            while not all(self._alive.get(r) for r in self.wait_for):
+                left = deadline - time.monotonic()
+                if left <= 0 or self._stop.is_set():
+                    return False
+                self._lock.wait(min(left, 0.1))
+        time.sleep(0.05)    # let their subscriptions settle on our side
+        return True
+
+    def _handle_commands(self):
+        while True:
+            try:
+                cmd = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            if cmd.pilot_id not in (self.gate.authority, "operator"):
+                self._note("command_rejected",
+                           detail=f"{cmd.action} from {cmd.pilot_id!r}: no authority", limited=True)
+                continue
+            if cmd.action == "pause":
+                self.paused = True
+            elif cmd.action == "resume":
+                self.paused = False
+            elif cmd.action == "step":
+                self._single_step = True
+            elif cmd.action == "reset":
+                with self._lock:
+                    self.sim.reset()
+                    self._answered_step = -1
+                    self.gate._last_seq.clear()
+                    self.gate.latest = None
+                    self._applied_seq = None
+            elif cmd.action == "stop":
+                self._stop.set()
+            elif cmd.action == "handover":
+                self.gate.handover(cmd.target or None)
+            self._note(cmd.action, detail=f"by {cmd.pilot_id}" + (
+                f" to {cmd.target}" if cmd.action == "handover" else ""))
+
+    def _apply_control(self):
+        with self._lock:
+            msg = self.gate.latest
+        if msg is None or msg.seq == self._applied_seq and msg.pilot_id == self._applied_id:
+            return
+        self._applied_seq, self._applied_id = msg.seq, msg.pilot_id
+        self.sim.command(msg.alpha_deg, msg.bank_deg, msg.jettison)
+
+    _applied_id = None
+
+    def run(self) -> int:
+        """Fly to the end. Returns the exit code (0 done, 3 nodes missing, 4 lockstep timeout)."""
+        if self.wait_for and not self._wait_for_nodes():
+            with self._lock:
+                missing = [r for r in self.wait_for if not self._alive.get(r)]
+            self.log(f"sim: {', '.join(missing)} did not join session {self.session_id!r} "
+                     f"within {self.wait_timeout_s:g} s", file=sys.stderr)
+            return 3
+        lockstep = self.mode == "lockstep"
+        clock = TickClock(self.scenario.rate_hz, self.factor, lockstep)
+        wall0 = time.perf_counter()
+        next_status = wall0 + 1.0
+        for e in self.sim.events:
+            self._publish_event(e["event"], e["value"], t_ns=round(e["t_s"] * 1e9))
+        self._publish_state()
+        code = 0
+        while not self._stop.is_set():
+            self._handle_commands()
+            stepping = not self.paused or self._single_step
+            if lockstep and stepping:
+                k = self.sim.tick_index
+                deadline = time.monotonic() + self.lockstep_timeout_s
+                with self._lock:
+                    while self._answered_step < k and not self._stop.is_set():
+                        left = deadline - time.monotonic()
+                        if left <= 0:
+                            break
+                        self._lock.wait(min(left, 0.05))
+                    answered = self._answered_step >= k
+                if not answered:
+                    if self._stop.is_set():
+                        break
+                    self.log(f"sim: lockstep: no control for step {k} from pilot "
+                             f"{self.gate.authority!r} within {self.lockstep_timeout_s:g} s",
+                             file=sys.stderr)
+                    self._publish_event("lockstep_timeout", k)
+                    code = 4
+                    break
+            elif not lockstep:
+                clock.wait()
+                silent = (self.gate.authority is not None and
+                          time.monotonic() - self._last_control_wall > self.pilot_timeout_s)
+                if silent != self.pilot_silent:
+                    self.pilot_silent = silent
+                    self._note("pilot_silent" if silent else "pilot_heard",
+                               detail=f"pilot {self.gate.authority}: "
+                                      + ("holding the last command" if silent else "commanding"))
+            self._apply_control()
+            if stepping:
+                self._single_step = False
+                for e in self.sim.tick():
+                    self._publish_event(e["event"], e["value"], t_ns=round(e["t_s"] * 1e9))
+            elif lockstep:
+                time.sleep(0.005)
+            self._flush_notes()
+            self._publish_state()
+            now = time.perf_counter()
+            if now >= next_status:
+                self._publish_status(clock, wall0)
+                next_status = now + 1.0
+            if self.sim.done:
+                break
+        self._flush_notes()
+        self.final_status = self._publish_status(clock, wall0)
+        time.sleep(0.2)     # let the last samples leave before the session closes
+        return code
+
+    def close(self):
+        try:
+            self._token.undeclare()
+        finally:
+            self._z.close()
+
+
+def main(args) -> int:
+    from .scenario import ScenarioError, load
+    try:
+        sc = load(args.scenario).with_rate(args.rate_hz)
+        parse_clock(args.clock)
+    except (ScenarioError, ValueError) as e:
+        print(f"reentry sim: {e}", file=sys.stderr)
+        return 2
+    node = SimNode(sc, args.session, args.clock, args.listen, args.connect,
+                   authority=args.authority or None,
+                   wait_for=[w for w in (args.wait_for or "").split(",") if w],
+                   wait_timeout_s=args.wait_timeout_s, pilot_timeout_s=args.pilot_timeout_s,
+                   lockstep_timeout_s=args.lockstep_timeout_s, lease_ms=args.lease_ms)
+    signal.signal(signal.SIGTERM, lambda *a: node._stop.set())
+    signal.signal(signal.SIGINT, lambda *a: node._stop.set())
+    try:
+        code = node.run()
+    finally:
+        node.close()
+    if args.json:
+        s = node.sim.summary()
+        s["status"] = {k: v for k, v in msgspec_builtins(node.final_status).items()
+                       if k != "schema_version"} if hasattr(node, "final_status") else None
+        print(json.dumps(s))
+    return code
+
+
+def msgspec_builtins(msg):
+    import msgspec
+    return msgspec.to_builtins(msg)
+
+
+def add_args(ap) -> None:
+    ap.add_argument("scenario", help="scenario file or preset name")
+    ap.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's, 50)")
+    ap.add_argument("--clock", default="realtime", help="realtime | scaled:N | lockstep")
+    bus.add_bus_args(ap)
+    ap.add_argument("--authority", default="pilot-1",
+                    help="pilot id that holds control authority ('' for none)")
+    ap.add_argument("--wait-for", default="", help="roles to wait for before t=0, e.g. pilot,recorder")
+    ap.add_argument("--wait-timeout-s", type=float, default=20.0)
+    ap.add_argument("--pilot-timeout-s", type=float, default=1.0,
+                    help="real time: a pilot silent this long is flagged; its last command holds")
+    ap.add_argument("--lockstep-timeout-s", type=float, default=10.0)
+    ap.add_argument("--lease-ms", type=int, help="zenoh link lease: how fast a frozen peer is seen gone")
+    ap.add_argument("--json", action="store_true", help="print the summary as JSON at the end")
+
+
+if __name__ == "__main__":
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m simnode.node")
+    add_args(ap)
+    sys.exit(main(ap.parse_args()))
