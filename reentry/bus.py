@@ -1,9 +1,10 @@
 """Zenoh configuration for a session: peer mode on loopback by default.
 
 The embedded default needs no router: every node is a zenoh peer with
-multicast scouting off; the launcher's sim node listens on a free loopback
-port and the other nodes connect to it (peers gossip, so one link finds the
-rest). `--listen` / `--connect` take any zenoh endpoint, so nodes on other
+multicast scouting off, listening on a loopback port; the launcher gives each
+node its own port and has it connect to all the others, a full mesh (zenoh
+peers do not forward for each other: a message from the pilot reaches the
+recorder only over a link between those two). `--listen` / `--connect` take any zenoh endpoint, so nodes on other
 hosts, a router (zenohd) or an outside tool join the same way.
 """
 from __future__ import annotations
@@ -29,7 +30,9 @@ def config(listen: list[str] | None = None, connect: list[str] | None = None,
     c = zenoh.Config()
     c.insert_json5("mode", json.dumps("peer"))
     c.insert_json5("scouting/multicast/enabled", "false")
-    c.insert_json5("listen/endpoints", json.dumps(list(listen or [])))
+    # every peer listens (an ephemeral loopback port unless told otherwise): peers do not
+    # route for each other, so the gossiped mesh needs a listener on each of them
+    c.insert_json5("listen/endpoints", json.dumps(list(listen or ["tcp/127.0.0.1:0"])))
     c.insert_json5("connect/endpoints", json.dumps(list(connect or [])))
     # connect to a listener that starts later, retrying every 100 ms (stack-notes)
     c.insert_json5("connect/retry", json.dumps({"period_init_ms": 100, "period_max_ms": 1000,

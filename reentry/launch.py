@@ -37,28 +37,32 @@ def run(args) -> int:
         print(f"reentry run: {e}", file=sys.stderr)
         return 2
     session = args.session or f"run-{uuid.uuid4().hex[:8]}"
-    listen = args.listen or [bus.free_tcp_endpoint()]
-    connect = listen + list(args.connect)
-    net = [a for ep in connect for a in ("--connect", ep)]
     recording = bool(args.mcap or args.rrd)
-    wait_for = ["pilot"] + (["recorder"] if recording else [])
+    roles = ["sim"] + (["recorder"] if recording else []) + ["pilot"]
+    # a full mesh on loopback: each node listens on its own port, connects to the others
+    eps = {r: ([*args.listen] if r == "sim" and args.listen else [bus.free_tcp_endpoint()])
+           for r in roles}
+
+    def net(role):
+        out = [a for ep in eps[role] for a in ("--listen", ep)]
+        peers = [ep for r in roles if r != role for ep in eps[r]] + list(args.connect)
+        return out + [a for ep in peers for a in ("--connect", ep)]
+    wait_for = [r for r in roles if r != "sim"]
 
     sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
-               "--authority", "pilot-1", "--wait-for", ",".join(wait_for), "--json"]
-    sim_cmd += [a for ep in listen for a in ("--listen", ep)]
-    sim_cmd += [a for ep in args.connect for a in ("--connect", ep)]
+               "--authority", "pilot-1", "--wait-for", ",".join(wait_for), "--json", *net("sim")]
     if args.rate_hz:
         sim_cmd += ["--rate-hz", str(args.rate_hz)]
     procs: dict[str, subprocess.Popen] = {"sim": _spawn(sim_cmd, stdout=subprocess.PIPE)}
     if recording:
-        rec = ["reentry.flightlog.recorder", "--session", session, *net]
+        rec = ["reentry.flightlog.recorder", "--session", session, *net("recorder")]
         if args.mcap:
             rec += ["--mcap", args.mcap]
         if args.rrd:
             rec += ["--rrd", args.rrd]
         procs["recorder"] = _spawn(rec)
     procs["pilot"] = _spawn(["pilot_console.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
-                             "--session", session, *net])
+                             "--session", session, *net("pilot")])
     stopped_by_us: set[str] = set()
     interrupted = False
     try:

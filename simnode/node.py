@@ -46,6 +46,8 @@ class SimNode:
         self.clock_text = clock
         self.mode, self.factor = parse_clock(clock)
         self.sim = Simulation(scenario)
+        # load the compiled kernels now, not on the first tick of the clock
+        Simulation(scenario).tick()
         v = scenario.model.vehicle
         self.gate = ControlGate((v.alpha_min_deg, v.alpha_max_deg), v.bank_max_deg, authority)
         self.wait_for = [w for w in wait_for if w]

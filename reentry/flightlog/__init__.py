@@ -1,0 +1,13 @@
+"""Flight log: the MCAP recorder (`reentry record`), its reader, the Rerun views.
+
+- recorder.py  every topic of a session → MCAP (+ Foxglove well-known types) and Rerun
+- reader.py    read_mcap(): decoded messages back, recovering files whose writer was killed
+- views.py     the Rerun views, fed decoded messages (live and replay alike)
+- foxglove.py  JSON Schemas and builders of foxglove.LocationFix / GeoJSON / Log
+"""
+
+# sim/event names that end an entry (the recorder stops after them and a short quiet)
+END_EVENTS = frozenset({"end_of_entry", "skip_out", "ground_impact", "timeout"})
+# sim/event names shown as warnings (Rerun TextLog level WARN, foxglove.Log WARNING)
+WARN_EVENTS = frozenset({"skip_out", "ground_impact", "timeout", "load_limit_start",
+                         "heat_limit_start", "control_rejected", "pilot_lost"})

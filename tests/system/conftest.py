@@ -1,0 +1,86 @@
+"""Real processes on a real zenoh network (loopback), for the system tests."""
+import os
+import subprocess
+import sys
+import threading
+import time
+import uuid
+
+import pytest
+
+from reentry import bus
+from reentry import messages as M
+
+
+class Proc:
+    """A node process; killed at the end of the test whatever happens."""
+
+    def __init__(self, *args, stdout=subprocess.PIPE):
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        self.p = subprocess.Popen([sys.executable, "-m", *args], stdout=stdout,
+                                  stderr=subprocess.PIPE, env=env)
+
+    def wait(self, timeout):
+        out, err = self.p.communicate(timeout=timeout)
+        self.out = (out or b"").decode()
+        self.err = (err or b"").decode()
+        return self.p.returncode
+
+    def kill(self):
+        if self.p.poll() is None:
+            self.p.kill()
+            self.p.wait()
+
+
+@pytest.fixture
+def procs():
+    started = []
+
+    def start(*args, **kw):
+        pr = Proc(*args, **kw)
+        started.append(pr)
+        return pr
+    yield start
+    for pr in started:
+        pr.kill()
+
+
+class Observer:
+    """A test's own zenoh peer: records every message of a session, in order,
+    and holds a liveliness token of role 'observer' (the sim can wait for it)."""
+
+    def __init__(self, session, connect):
+        self.session = session
+        self.z = bus.open_session(connect=[connect])
+        self.lock = threading.Lock()
+        self.msgs: list[tuple[float, str, object]] = []
+        self.sub = self.z.declare_subscriber(f"{M.PREFIX}/{session}/**", self._on)
+        self.token = self.z.liveliness().declare_token(M.alive_key(session, "observer", "test"))
+
+    def _on(self, sample):
+        key = M.topic_of_key(sample.key_expr)
+        if key is None or key[1] not in M.TOPICS:
+            return
+        try:
+            msg = M.decode(key[1], sample.payload.to_bytes())
+        except M.MessageError:
+            msg = None
+        with self.lock:
+            self.msgs.append((time.monotonic(), key[1], msg))
+
+    def of(self, topic):
+        with self.lock:
+            return [(t, m) for t, tp, m in self.msgs if tp == topic]
+
+    def put(self, topic, msg):
+        self.z.put(M.TOPICS[topic].key(self.session), M.encode(msg))
+
+    def close(self):
+        self.token.undeclare()
+        self.z.close()
+
+
+@pytest.fixture
+def session_net():
+    """(session id, loopback endpoint the sim will listen on)."""
+    return f"t-{uuid.uuid4().hex[:8]}", bus.free_tcp_endpoint()

@@ -1,0 +1,107 @@
+"""The sim node over zenoh, with real processes: lockstep equals `reentry
+trajectory`, real-time rate, a pilot killed mid-run."""
+import json
+import signal
+import time
+
+import pytest
+
+from reentry import messages as M
+from simnode.profile import Profile
+from simnode.scenario import load
+from simnode.trajectory import fly
+from tests.system.conftest import Observer
+
+pytestmark = pytest.mark.system
+
+PROFILE = "t_s,alpha_deg,bank_deg\n0,63,0\n120,63,35\n300.05,50,-35\n"
+STATE_FIELDS = [f for f in M.SimState.__struct_fields__
+                if f not in ("schema_version", "t_ns", "paused")]
+
+
+def test_lockstep_run_equals_the_trajectory_command(tmp_path, procs, session_net):
+    """Lockstep sim + profile pilot as processes: every published state equals
+    the one `reentry trajectory --profile` computes for that tick, bit for bit
+    (same Simulation.tick, same command sampling)."""
+    session, ep = session_net
+    prof = tmp_path / "p.csv"
+    prof.write_text(PROFILE)
+    obs = Observer(session, ep)
+    try:
+        sim = procs("simnode", "etkin-glider-earth", "--clock", "lockstep", "--rate-hz", "10",
+                    "--session", session, "--listen", ep, "--wait-for", "pilot,observer", "--json")
+        pilot = procs("pilot_console.node", "--pilot", f"profile:{prof}", "--session", session,
+                      "--connect", ep)
+        assert sim.wait(120) == 0, sim.err
+        assert pilot.wait(20) == 0, pilot.err
+        time.sleep(0.3)
+        states = [m for _, m in obs.of("sim/state")]
+    finally:
+        obs.close()
+    sc = load("etkin-glider-earth").with_rate(10)
+    summary, rows = fly(sc, profile=Profile.load(prof), record=True)
+    assert len(states) == len(rows) == summary["steps"] // 10 + 2 - (summary["steps"] % 10 == 0)
+    for st, row in zip(states, rows):
+        assert st.step == row["step"] and st.t_ns == round(row["t_s"] * 1e9)
+        for f in STATE_FIELDS:
+            assert getattr(st, f) == row[f], (st.step, f)
+    s = json.loads(sim.out.strip().splitlines()[-1])
+    assert s["landing_lon_deg"] == summary["landing_lon_deg"]
+    assert s["status"]["controls_rejected"] == 0
+
+
+def test_realtime_50hz_for_5s(procs, session_net):
+    """Real time at 50 Hz: 250 ± 2 states in 5 s of wall time, overruns counted
+    in sim/status; stopped through the bus."""
+    session, ep = session_net
+    obs = Observer(session, ep)
+    try:
+        sim = procs("simnode", "etkin-glider-earth", "--clock", "realtime", "--session", session,
+                    "--listen", ep, "--wait-for", "pilot,observer", "--json")
+        procs("pilot_console.node", "--pilot", "hold", "--session", session, "--connect", ep)
+        deadline = time.monotonic() + 30
+        while not obs.of("sim/state") and time.monotonic() < deadline:
+            time.sleep(0.01)
+        t0 = obs.of("sim/state")[0][0]
+        time.sleep(6.5)
+        obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
+        assert sim.wait(20) == 0, sim.err
+        states = obs.of("sim/state")
+        status = [m for _, m in obs.of("sim/status")]
+    finally:
+        obs.close()
+    in5 = [m for t, m in states if t0 <= t < t0 + 5.0]
+    assert abs(len(in5) - 250) <= 2
+    steps = [m.step for _, m in states]
+    assert steps == list(range(steps[0], steps[0] + len(steps)))       # none missing
+    assert status and all(s.overruns >= 0 and s.clock == "realtime" for s in status)
+    assert status[-1].jitter_p99_ms < 20.0
+    assert status[-1].controls_accepted > 0
+
+
+def test_killed_pilot_leaves_the_sim_running(procs, session_net):
+    """SIGKILL the pilot: the sim goes on (states keep coming), says the pilot
+    is lost and that it holds the last command."""
+    session, ep = session_net
+    obs = Observer(session, ep)
+    try:
+        sim = procs("simnode", "etkin-glider-earth", "--clock", "realtime", "--session", session,
+                    "--listen", ep, "--wait-for", "pilot,observer", "--pilot-timeout-s", "0.5")
+        pilot = procs("pilot_console.node", "--pilot", "hold", "--session", session,
+                      "--connect", ep)
+        deadline = time.monotonic() + 30
+        while len(obs.of("sim/state")) < 50 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        pilot.p.send_signal(signal.SIGKILL)
+        pilot.p.wait()
+        n_at_kill = len(obs.of("sim/state"))
+        time.sleep(2.0)
+        n_after = len(obs.of("sim/state"))
+        events = [m.event for _, m in obs.of("sim/event")]
+        obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
+        assert sim.wait(20) == 0, sim.err
+    finally:
+        obs.close()
+    assert n_after - n_at_kill >= 90                 # ~100 states in 2 s at 50 Hz
+    assert "pilot_joined" in events and "pilot_lost" in events
+    assert "pilot_silent" in events and "control_held" in events
