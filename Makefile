@@ -18,7 +18,12 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	@mkdir -p out
-	$(VENV)/bin/reentry trajectory etkin-glider-earth --csv out/demo.csv
+	$(VENV)/bin/reentry run etkin-glider-earth --clock lockstep --rate-hz 10 --pilot hold \
+		--mcap out/demo.mcap --rrd out/demo.rrd
+	@echo
+	@echo "flight log:  out/demo.mcap  (Foxglove: open the file; a Map panel shows foxglove/vehicle)"
+	@echo "Rerun:       out/demo.rrd   (rerun out/demo.rrd, or .venv/bin/rerun --serve-web out/demo.rrd)"
+	@echo "inspect:     .venv/bin/rerun mcap info out/demo.mcap"
 
 test: $(STAMP)
 	$(PY) -m pytest -q
