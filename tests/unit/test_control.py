@@ -1,0 +1,56 @@
+"""ControlGate: what the sim accepts from pilot/control (no bus needed)."""
+import pytest
+
+from reentry import messages as M
+from simnode.control import ControlGate
+
+
+def ctl(**kw):
+    kw.setdefault("pilot_id", "p1")
+    kw.setdefault("seq", 1)
+    return M.encode(M.make(M.PilotControl, **kw))
+
+
+@pytest.fixture
+def gate():
+    return ControlGate((10.0, 90.0), 80.0, authority="p1")
+
+
+def test_accepts_and_keeps_the_latest(gate):
+    assert gate.submit(ctl(seq=1, bank_deg=10.0)).accepted
+    assert gate.submit(ctl(seq=2, bank_deg=20.0)).accepted
+    assert gate.latest.bank_deg == 20.0 and gate.accepted == 2 and gate.rejected == 0
+
+
+@pytest.mark.parametrize("payload,reason", [
+    (b"\x00\xff garbage", "malformed_json"),
+    (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "bank_deg": "left"}', "wrong_type"),
+    (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "bank_deg": 1e999}', "wrong_type"),
+    (b'{"schema_version": 9, "pilot_id": "p1", "seq": 1}', "schema_version"),
+    (b'{"schema_version": 1, "pilot_id": "p1"}', "wrong_type"),
+    (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "extra": 3}', "wrong_type"),
+    (b"[" * 70000, "oversized"),
+])
+def test_rejects_garbage_with_a_reason(gate, payload, reason):
+    d = gate.submit(payload)
+    assert not d.accepted and d.reason == reason
+    assert gate.rejected_by_reason[reason] == 1 and gate.latest is None
+
+
+def test_rejects_without_authority_and_stale(gate):
+    assert gate.submit(ctl(pilot_id="intruder", bank_deg=60.0)).reason == "no_authority"
+    assert gate.submit(ctl(seq=5)).accepted
+    assert gate.submit(ctl(seq=5)).reason == "stale_seq"
+    assert gate.submit(ctl(seq=4)).reason == "stale_seq"
+    assert gate.submit(ctl(seq=6, step=3), current_step=7).reason == "stale_step"
+    gate.handover("p2")
+    assert gate.submit(ctl(seq=7)).reason == "no_authority"
+    assert gate.submit(ctl(pilot_id="p2", seq=1)).accepted
+    assert ControlGate((0, 1), 1, None).submit(ctl()).reason == "no_authority"
+
+
+def test_clamps_out_of_range_and_says_so(gate):
+    d = gate.submit(ctl(alpha_deg=120.0, bank_deg=-95.0))
+    assert d.accepted and d.reason == "clamped" and "alpha_deg 120" in d.detail
+    assert gate.latest.alpha_deg == 90.0 and gate.latest.bank_deg == -80.0
+    assert gate.clamped == 1
