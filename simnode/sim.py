@@ -106,12 +106,12 @@ class Simulation:
             "rad_eq_temp_k": float(o[O_TRAD]), "heatsink_temp_k": float(o[O_TS]),
             "heat_load_jpm2": float(o[O_QLOAD]), "density_kgpm3": float(o[O_RHO]),
             "dyn_pressure_pa": float(o[O_QDYN]),
-            "range_m": float(great_circle_m(k[K_LAT0], k[K_LON0], lat, lon, R)),
+            "range_m": great_circle_m(float(k[K_LAT0]), float(k[K_LON0]), lat, lon, R),
             "phase": PHASES[phase],
             "drag_body_attached": bool(k[K_ATTACHED] > 0),
         }
         dest = self.scenario.destination
-        st["range_to_go_m"] = (float(great_circle_m(lat, lon, dest[0], dest[1], R))
+        st["range_to_go_m"] = (great_circle_m(lat, lon, float(dest[0]), float(dest[1]), R)
                                if dest else None)
         return st
 

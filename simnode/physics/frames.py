@@ -60,7 +60,14 @@ def from_flight(alt_m, lat_deg, lon_deg, speed_mps, fpa_deg, heading_deg, radius
 
 
 def great_circle_m(lat1_deg, lon1_deg, lat2_deg, lon2_deg, radius_m):
-    """Great-circle distance (haversine), arrays welcome."""
+    """Great-circle distance (haversine), arrays welcome; plain floats take a
+    math-only path (the sim node calls this twice per tick: numpy on scalars
+    costs ~5 µs a call)."""
+    if all(isinstance(v, (float, int)) for v in (lat1_deg, lon1_deg, lat2_deg, lon2_deg)):
+        la1, la2 = math.radians(lat1_deg), math.radians(lat2_deg)
+        dlon = math.radians(lon2_deg - lon1_deg)
+        a = math.sin((la2 - la1) / 2) ** 2 + math.cos(la1) * math.cos(la2) * math.sin(dlon / 2) ** 2
+        return 2.0 * radius_m * math.asin(math.sqrt(min(max(a, 0.0), 1.0)))
     la1, la2 = np.radians(lat1_deg), np.radians(lat2_deg)
     dlat = la2 - la1
     dlon = np.radians(np.asarray(lon2_deg) - np.asarray(lon1_deg))
