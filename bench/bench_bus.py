@@ -700,21 +700,8 @@ def bench_lockstep(procs: Procs, tmp: str, add, notes) -> dict:
 
 # ---------------------------------------------------------------------------------------
 # 4. recorder throughput
-def scenario_info(epoch_ns: int) -> M.ScenarioInfo:
-    from simnode.scenario import load
-    sc = load(SCENARIO)
-    v, dest = sc.model.vehicle, sc.destination
-    return M.make(M.ScenarioInfo, name=sc.name, toml=sc.toml_text, epoch_ns=epoch_ns,
-                  planet=sc.model.planet.name, vehicle=v.name, rate_hz=sc.rate_hz, dt_s=sc.dt_s,
-                  seed=sc.seed, destination_lat_deg=dest[0] if dest else None,
-                  destination_lon_deg=dest[1] if dest else None,
-                  load_limit_g=sc.model.load_limit_g,
-                  heat_limit_wpm2=sc.model.heat_limit_wpm2 or None,
-                  alpha_min_deg=v.alpha_min_deg, alpha_max_deg=v.alpha_max_deg,
-                  bank_max_deg=v.bank_max_deg)
-
-
 def bench_recorder(procs: Procs, tmp: str, pool, add, notes) -> None:
+    from simnode.scenario import load
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
     from reentry.flightlog.reader import ReadReport, read_mcap
@@ -771,7 +758,7 @@ def bench_recorder(procs: Procs, tmp: str, pool, add, notes) -> None:
             t_gone[0] = time.perf_counter()
             gone.set()
     try:
-        info = M.encode(scenario_info(epoch))
+        info = M.encode(load(SCENARIO).info(epoch))
         qbl = z.declare_queryable(M.TOPICS["sim/scenario"].key(sid),
                                   lambda q: q.reply(q.key_expr, info))
         alive = z.liveliness().declare_subscriber(M.alive_key(sid, "recorder", "bench"),

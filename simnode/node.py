@@ -88,18 +88,7 @@ class SimNode:
         self._token = z.liveliness().declare_token(M.alive_key(s, "sim", self.node_id))
 
     def _on_query(self, query):
-        sc = self.scenario
-        m, v = sc.model, sc.model.vehicle
-        info = M.make(M.ScenarioInfo, name=sc.name, toml=sc.toml_text, epoch_ns=self.epoch_ns,
-                      planet=m.planet.name, vehicle=v.name, rate_hz=sc.rate_hz, dt_s=sc.dt_s,
-                      seed=sc.seed,
-                      destination_lat_deg=sc.destination[0] if sc.destination else None,
-                      destination_lon_deg=sc.destination[1] if sc.destination else None,
-                      load_limit_g=m.load_limit_g,
-                      heat_limit_wpm2=m.heat_limit_wpm2 or None,
-                      alpha_min_deg=v.alpha_min_deg, alpha_max_deg=v.alpha_max_deg,
-                      bank_max_deg=v.bank_max_deg)
-        query.reply(query.key_expr, M.encode(info))
+        query.reply(query.key_expr, M.encode(self.scenario.info(self.epoch_ns)))
 
     def _on_control(self, sample):
         payload = sample.payload.to_bytes()
@@ -154,10 +143,7 @@ class SimNode:
         return round(self.sim.t_s * 1e9)
 
     def _publish_state(self):
-        d = self.sim.observe()
-        d.pop("t_s")
-        msg = M.make(M.SimState, t_ns=self._t_ns(), paused=self.paused, **d)
-        self._pub["sim/state"].put(M.encode(msg))
+        self._pub["sim/state"].put(M.encode(self.sim.state_message(self.paused)))
 
     def _publish_event(self, event, value=0.0, detail="", t_ns=None):
         msg = M.make(M.SimEvent, step=self.sim.tick_index,

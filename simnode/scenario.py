@@ -202,6 +202,19 @@ class Scenario:
         n = _substeps(rate_hz, self.spec.sim.dt_max_s)
         return replace(self, rate_hz=rate_hz, substeps=n, dt_s=1.0 / (rate_hz * n))
 
+    def info(self, epoch_ns: int):
+        """The sim/scenario message: what other nodes configure themselves from."""
+        from reentry import messages as M
+        m, v, dest = self.model, self.model.vehicle, self.destination
+        return M.make(M.ScenarioInfo, name=self.name, toml=self.toml_text, epoch_ns=epoch_ns,
+                      planet=m.planet.name, vehicle=v.name, rate_hz=self.rate_hz,
+                      dt_s=self.dt_s, seed=self.seed,
+                      destination_lat_deg=dest[0] if dest else None,
+                      destination_lon_deg=dest[1] if dest else None,
+                      load_limit_g=m.load_limit_g, heat_limit_wpm2=m.heat_limit_wpm2 or None,
+                      alpha_min_deg=v.alpha_min_deg, alpha_max_deg=v.alpha_max_deg,
+                      bank_max_deg=v.bank_max_deg)
+
     def to_dict(self) -> dict:
         return msgspec.to_builtins(self.spec)
 

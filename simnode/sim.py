@@ -115,6 +115,13 @@ class Simulation:
                                if dest else None)
         return st
 
+    def state_message(self, paused: bool = False):
+        """The sim/state message of the current tick (t_ns: sim time, integer ns)."""
+        from reentry import messages as M
+        d = self.observe()
+        t_ns = round(d.pop("t_s") * 1e9)
+        return M.make(M.SimState, t_ns=t_ns, paused=paused, **d)
+
     def summary(self) -> dict:
         """The outcome and figures of `reentry trajectory --json`."""
         k = self.k

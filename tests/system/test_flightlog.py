@@ -38,37 +38,18 @@ OUR_TOPICS = ("sim/state", "sim/event", "sim/status", "pilot/control", "sim/comm
 
 
 # -- the sim side --------------------------------------------------------------------
-def state_msg(d: dict) -> m.SimState:
-    d = dict(d)
-    t_ns = round(d.pop("t_s") * 1e9)
-    return m.make(m.SimState, t_ns=t_ns, **d)
-
-
-def scenario_info(sc, epoch_ns: int) -> m.ScenarioInfo:
-    v = sc.model.vehicle
-    dest = sc.destination
-    return m.make(m.ScenarioInfo, name=sc.name, toml=sc.toml_text, epoch_ns=epoch_ns,
-                  planet=sc.model.planet.name, vehicle=v.name, rate_hz=sc.rate_hz, dt_s=sc.dt_s,
-                  seed=sc.seed, destination_lat_deg=dest[0] if dest else None,
-                  destination_lon_deg=dest[1] if dest else None,
-                  load_limit_g=sc.model.load_limit_g,
-                  heat_limit_wpm2=sc.model.heat_limit_wpm2 or None,
-                  alpha_min_deg=v.alpha_min_deg, alpha_max_deg=v.alpha_max_deg,
-                  bank_max_deg=v.bank_max_deg)
-
-
 def flight(every: int = 100):
     """A whole real entry: every `every`-th state, every event, as (topic, message)."""
     sc = load(SCENARIO)
     sim = Simulation(sc)
-    out = [("sim/state", state_msg(sim.observe()))]
+    out = [("sim/state", sim.state_message())]
     while not sim.done:
         for e in sim.tick():
             out.append(("sim/event", m.make(m.SimEvent, step=sim.tick_index,
                                             t_ns=round(e["t_s"] * 1e9), event=e["event"],
                                             value=e["value"])))
         if sim.tick_index % every == 0 or sim.done:
-            out.append(("sim/state", state_msg(sim.observe())))
+            out.append(("sim/state", sim.state_message()))
     return sc, sim, out
 
 
@@ -152,7 +133,7 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
     n_states = sum(1 for t, _ in seq if t == "sim/state")
     assert 300 < n_states < 600 and any(e.event == "end_of_entry" for t, e in seq if t == "sim/event")
     epoch = time.time_ns() - 5_000_000_000
-    info = scenario_info(sc, epoch)
+    info = sc.info(epoch)
     sid, ep = new_session_id(), bus.free_tcp_endpoint()
     mcap_path, rrd_path = str(tmp_path / "flight.mcap"), str(tmp_path / "flight.rrd")
     garbage = b'{"schema_version": 1, "step": "not a number"'
@@ -322,14 +303,14 @@ def test_sigkill_leaves_a_file_recovered_up_to_the_last_second(tmp_path):
     sent, sent_wall = [], []
     with recorder(tmp_path, sid, ep, "--mcap", mcap_path) as proc, zenoh_session(ep) as z:
         token = z.liveliness().declare_token(m.alive_key(sid, "sim", "test"))
-        queryable = serve_scenario(z, sid, scenario_info(sc, epoch))
+        queryable = serve_scenario(z, sid, sc.info(epoch))
         wait_for_token(z, m.alive_key(sid, "recorder", "t"), proc, tmp_path)
         pub = publishers(z, sid)["sim/state"]
         period = 1.0 / sc.rate_hz
         t0 = time.monotonic()
         for i in range(int(3.0 * sc.rate_hz)):        # 3 s at 50 Hz, on absolute deadlines
             sim.tick()
-            st = state_msg(sim.observe())
+            st = sim.state_message()
             pub.put(m.encode(st))
             sent.append(st)
             sent_wall.append(time.monotonic())
@@ -359,12 +340,12 @@ def test_recorder_closes_cleanly_when_the_sim_goes_or_on_sigterm(tmp_path, how):
     sent = []
     with recorder(tmp_path, sid, ep, "--mcap", mcap_path) as proc, zenoh_session(ep) as z:
         token = z.liveliness().declare_token(m.alive_key(sid, "sim", "test"))
-        queryable = serve_scenario(z, sid, scenario_info(sc, time.time_ns()))
+        queryable = serve_scenario(z, sid, sc.info(time.time_ns()))
         wait_for_token(z, m.alive_key(sid, "recorder", "t"), proc, tmp_path)
         pub = publishers(z, sid)["sim/state"]
         for _ in range(20):
             sim.tick()
-            st = state_msg(sim.observe())
+            st = sim.state_message()
             pub.put(m.encode(st))
             sent.append(st)
         time.sleep(0.3)
