@@ -107,6 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
     except ImportError as e:           # the flight log is optional to the other commands
         s.set_defaults(func=lambda a, e=e: _fail(f"record unavailable: {e}"))
 
+    from guidance_node import cli as guidance_cli
+    s = sub.add_parser("footprint", help="landing area of constant trims (Figs. 21-22)")
+    guidance_cli.add_args(s)
+    s.set_defaults(func=guidance_cli.footprint_main)
+
     from . import launch
     s = sub.add_parser("run", help="sim + recorder + pilot as processes on one zenoh network")
     launch.add_args(s)

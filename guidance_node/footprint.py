@@ -1,0 +1,561 @@
+"""The footprint: where constant trims (α, σ) land from the current state (Figs. 21-22).
+
+Wingrove & Coate's display (NASA TN D-787, the lecture's Fig. 22): a grid of
+constant trims, α across the vehicle's range × σ across ±bank_max (at most
+±90° by default, see `grid_axes`), each flown
+by the predictor to the end of entry; the landing points drawn as contour
+lines of constant α and constant σ over the map, the destination marked, the
+reachable area outlined.
+
+Valid trims are those that land (end of entry) without skipping out and
+without exceeding the load or the heating limit. Every grid edge between a
+valid and an invalid trim is bisected `refine` times (default once) toward
+the invalid end, keeping the last valid trim: an edge point where the limit
+or the skip-out begins. The reachable area is the union of each grid cell's
+valid part — its valid corners and edge points (marching squares), mapped
+to the map through their landing points and fanned into triangles — and of
+the valid contour segments (a row of valid trims whose neighbours all break
+a limit still lands where it lands: a thin strip). The map from (α, σ) to
+the landing point folds (σ and −σ mirror each other; near the skip-out
+boundary the range grows and turns back), so the outline is not the image
+of the grid's outer ring: it is traced on a raster of the union
+(`resolution` pixels across, contourpy), simplified to a pixel, specks of
+fewer than 6 pixels dropped, and returned as one polygon of [lat, lon] (the
+largest outer ring; `boundaries` has every outer ring). `destination_inside`
+is exact for the union of the cells' triangles (not the traced outline).
+
+Its edges, as the lecture's Fig. 21:
+
+- short range: the steepest paths that still keep within the load factor or
+  the heat-rate limit: high α (most drag, L/D → 0) and large bank; the trims
+  beyond are flagged over_load_limit / over_heat_limit. Boundary for
+  acceleration or heating limit.
+- long range: σ = 0 at the α of maximum L/D, as long as that path does not
+  skip out; for a vehicle whose best L/D skips out of this entry (the glider
+  at α ≈ 20° from 3°), the trims just short of the skip-out boundary: the
+  overshoot side of the corridor. Trim for maximum L/D.
+- sides: the largest bank, σ = ±bank_max, at moderate α: the maximum
+  manoeuvre boundary. Turning to the right (σ > 0) lands to the right of the
+  ground track.
+
+`edges` names the four extreme valid trims (shortest, longest, leftmost,
+rightmost along and across the current ground track) and what bounds each
+in the grid (load_limit, heat_limit, skip_out, bank_limit, alpha_min,
+alpha_max). Longitudes of the trims are in [-180, 180]; those of the
+boundary, contours and edges are unwrapped around the middle of the
+landing points, so that the polygon is continuous across ±180.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .predictor import Prediction, Predictor, current_trim, initial_state
+
+# --------------------------------------------------------------------------- geometry
+
+
+def unwrap_lon(lon_deg, lon0_deg):
+    """Longitudes within ±180° of lon0 (continuous around it)."""
+    return lon0_deg + (np.asarray(lon_deg, float) - lon0_deg + 180.0) % 360.0 - 180.0
+
+
+def _unit(lat_deg, lon_deg):
+    la, lo = np.radians(lat_deg), np.radians(lon_deg)
+    return np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1)
+
+
+class TrackFrame:
+    """Along-track / cross-track coordinates (m) relative to the great circle through
+    a position with a heading (the vehicle's ground track now). Cross-track is
+    positive to the right of the track (where σ > 0 turns)."""
+
+    def __init__(self, lat_deg: float, lon_deg: float, heading_deg: float, radius_m: float):
+        self.radius_m = radius_m
+        self.p0 = _unit(lat_deg, lon_deg)
+        la, lo, h = math.radians(lat_deg), math.radians(lon_deg), math.radians(heading_deg)
+        east = np.array([-math.sin(lo), math.cos(lo), 0.0])
+        north = np.array([-math.sin(la) * math.cos(lo), -math.sin(la) * math.sin(lo),
+                          math.cos(la)])
+        self.t0 = math.cos(h) * north + math.sin(h) * east
+        self.n = np.cross(self.p0, self.t0)          # left of the track
+
+    @classmethod
+    def of_state(cls, state, radius_m: float) -> "TrackFrame":
+        from .predictor import _get
+        return cls(float(_get(state, "lat_deg")), float(_get(state, "lon_deg")),
+                   float(_get(state, "heading_deg")), radius_m)
+
+    def coords(self, lat_deg, lon_deg):
+        """(along, cross) in m; along from −45° to 315° of arc ahead (an entry may fly more
+        than halfway round the planet)."""
+        q = _unit(lat_deg, lon_deg)
+        ang = np.arctan2(q @ self.t0, q @ self.p0)
+        along = self.radius_m * ((ang + 0.25 * math.pi) % (2.0 * math.pi) - 0.25 * math.pi)
+        cross = -self.radius_m * np.arcsin(np.clip(q @ self.n, -1.0, 1.0))
+        return along, cross
+
+
+def east_north_m(lat_deg, lon_deg, lat0_deg, lon0_deg, radius_m):
+    """Local east/north offsets (m) of points from (lat0, lon0): small-distance residuals."""
+    dlon = (np.asarray(lon_deg, float) - lon0_deg + 180.0) % 360.0 - 180.0
+    e = radius_m * math.cos(math.radians(lat0_deg)) * np.radians(dlon)
+    n = radius_m * np.radians(np.asarray(lat_deg, float) - lat0_deg)
+    return e, n
+
+
+def _tri_contains(tris, pt, eps=1e-12):
+    """Which triangles (T, 3, 2) contain point pt (2,) (edges included)."""
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+
+    def cross(o, p, q):
+        return (p[..., 0] - o[..., 0]) * (q[..., 1] - o[..., 1]) - \
+               (p[..., 1] - o[..., 1]) * (q[..., 0] - o[..., 0])
+    area = cross(a, b, c)
+    d1, d2, d3 = cross(a, b, pt), cross(b, c, pt), cross(c, a, pt)
+    s = np.sign(area)
+    tol = eps * np.abs(area)
+    return (np.abs(area) > 0) & (d1 * s >= -tol) & (d2 * s >= -tol) & (d3 * s >= -tol)
+
+
+def _strips(segs, width):
+    """Two triangles per segment (S, 2, 2): a strip `width` wide around it."""
+    p, q = segs[:, 0], segs[:, 1]
+    d = q - p
+    L = np.hypot(d[:, 0], d[:, 1])
+    L[L == 0] = 1.0
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / L[:, None] * (0.5 * width)
+    a, b, c, e = p + nrm, q + nrm, q - nrm, p - nrm
+    return np.concatenate([np.stack([a, b, c], axis=1), np.stack([a, c, e], axis=1)])
+
+
+def _rasterize(tris, res, segs=None):
+    """Boolean raster of the union of triangles (T, 3, 2) and of strips 1.5 pixels wide
+    around segments (S, 2, 2); and its pixel-centre axes."""
+    pts = np.concatenate([tris.reshape(-1, 2)] + ([segs.reshape(-1, 2)] if segs is not None
+                                                  and len(segs) else []))
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pix = max(float(np.max(hi - lo)), 1e-9) / res
+    if segs is not None and len(segs):
+        tris = np.concatenate([tris.reshape(-1, 3, 2), _strips(segs, 1.5 * pix)])
+    lo = lo - 2.5 * pix
+    nx, ny = (np.ceil((hi - lo) / pix).astype(int) + 3)
+    xs = lo[0] + (np.arange(nx) + 0.5) * pix
+    ys = lo[1] + (np.arange(ny) + 0.5) * pix
+    mask = np.zeros((ny, nx), bool)
+    for t in tris:
+        ab = t[1] - t[0]
+        ac = t[2] - t[0]
+        area = ab[0] * ac[1] - ab[1] * ac[0]
+        if area == 0.0:
+            continue
+        i0, j0 = np.floor((t.min(axis=0) - lo) / pix - 0.5).astype(int)
+        i1, j1 = np.ceil((t.max(axis=0) - lo) / pix - 0.5).astype(int) + 1
+        i0, j0 = max(i0, 0), max(j0, 0)
+        X, Y = xs[None, i0:i1], ys[j0:j1, None]
+        s = 1.0 if area > 0 else -1.0
+        tol = -1e-9 * abs(area)
+        inside = np.ones((len(Y), X.shape[1]), bool)
+        for k in range(3):
+            o, q = t[k], t[(k + 1) % 3]
+            inside &= s * ((q[0] - o[0]) * (Y - o[1]) - (q[1] - o[1]) * (X - o[0])) >= tol
+        mask[j0:j1, i0:i1] |= inside
+    return mask, xs, ys, pix
+
+
+def _rdp(pts, eps):
+    """Ramer-Douglas-Peucker simplification of an open polyline (n, 2)."""
+    n = len(pts)
+    if n < 3:
+        return pts
+    keep = np.zeros(n, bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        a, b = pts[i], pts[j]
+        ab = b - a
+        L = math.hypot(ab[0], ab[1])
+        seg = pts[i + 1:j] - a
+        if L == 0.0:
+            d = np.hypot(seg[:, 0], seg[:, 1])
+        else:
+            d = np.abs(ab[0] * seg[:, 1] - ab[1] * seg[:, 0]) / L
+        k = int(np.argmax(d))
+        if d[k] > eps:
+            m = i + 1 + k
+            keep[m] = True
+            stack.append((i, m))
+            stack.append((m, j))
+    return pts[keep]
+
+
+def _shoelace(p):
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def outer_rings(tris, res=400, segs=None, min_px=6.0, eps_px=1.0):
+    """Outer rings (list of (n, 2), counter-clockwise, not closed) of the union of
+    triangles (T, 3, 2) and thin strips around segments (S, 2, 2), largest first."""
+    if len(tris) == 0 and (segs is None or len(segs) == 0):
+        return []
+    import contourpy
+    mask, xs, ys, pix = _rasterize(np.asarray(tris, float).reshape(-1, 3, 2), res, segs)
+    gen = contourpy.contour_generator(x=xs, y=ys, z=mask.astype(float),
+                                      line_type=contourpy.LineType.Separate)
+    rings = []
+    for line in gen.lines(0.5):
+        a = _shoelace(line)
+        if len(line) < 4 or abs(a) < min_px * pix * pix:
+            continue                           # specks: slivers thinner than the raster
+        rings.append((a, line))
+    if not rings:
+        return []
+    # contourpy orients outer rings and holes oppositely: the largest is outer
+    big_sign = math.copysign(1.0, max(rings, key=lambda r: abs(r[0]))[0])
+    out = []
+    for a, line in sorted(rings, key=lambda r: -abs(r[0])):
+        if a * big_sign <= 0:
+            continue                           # a hole
+        ring = line if a > 0 else line[::-1]
+        closed = np.allclose(ring[0], ring[-1])
+        body = ring[:-1] if closed else ring
+        # simplify: split at the farthest point from the start so both halves are open
+        k = int(np.argmax(np.hypot(*(body - body[0]).T)))
+        eps = eps_px * pix
+        simp = np.vstack([_rdp(body[:k + 1], eps)[:-1],
+                          _rdp(np.vstack([body[k:], body[:1]]), eps)[:-1]])
+        out.append(simp)
+    return out
+
+
+def point_in_polygon(pt, poly) -> bool:
+    """Even-odd rule; poly (n, 2) without the closing vertex."""
+    x, y = pt
+    px, py = poly[:, 0], poly[:, 1]
+    qx, qy = np.roll(px, -1), np.roll(py, -1)
+    cond = (py > y) != (qy > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xint = px + (y - py) * (qx - px) / (qy - py)
+    return bool(np.count_nonzero(cond & (x < xint)) % 2)
+
+
+def nearest_on_polygon(pt, poly):
+    """The point of the polygon's outline (n, 2) nearest to pt, plane coordinates."""
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    ab = b - a
+    L2 = np.sum(ab * ab, axis=1)
+    t = np.where(L2 > 0, np.sum((pt - a) * ab, axis=1) / np.where(L2 > 0, L2, 1.0), 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    q = a + t[:, None] * ab
+    d = np.hypot(*(q - pt).T)
+    return q[int(np.argmin(d))]
+
+
+class MapPlane:
+    """Lat/lon to a plane for the geometry: u = (lon − lon0) cos(lat0), v = lat − lat0
+    (degrees, lon unwrapped around lon0). Polygons drawn straight in lat/lon stay
+    straight here, so inside tests agree with the map."""
+
+    def __init__(self, lat0_deg: float, lon0_deg: float):
+        self.lat0, self.lon0 = lat0_deg, lon0_deg
+        self.c = max(math.cos(math.radians(lat0_deg)), 0.05)
+
+    def to(self, lat_deg, lon_deg):
+        lat = np.asarray(lat_deg, float)
+        lon = unwrap_lon(lon_deg, self.lon0)
+        return np.stack([(lon - self.lon0) * self.c, lat - self.lat0], axis=-1)
+
+    def back(self, uv):
+        uv = np.asarray(uv, float)
+        return uv[..., 1] + self.lat0, uv[..., 0] / self.c + self.lon0   # lat, lon (unwrapped)
+
+
+# --------------------------------------------------------------------------- the footprint
+
+
+@dataclass
+class Footprint:
+    alphas_deg: np.ndarray              # grid axes
+    banks_deg: np.ndarray
+    grid: Prediction                    # n_alpha × n_bank rows, α-major
+    current: dict                       # the current trim's prediction (Prediction.row)
+    current_trim: tuple[float, float]
+    boundary: list[list[float]]         # [[lat, lon], ...] of the largest outer ring
+    boundaries: list[list[list[float]]]
+    contours_alpha: list[dict]          # {"alpha_deg": a, "lines": [[[lat, lon], ...], ...]}
+    contours_bank: list[dict]           # {"bank_deg": s, "lines": [...]}
+    edges: dict                         # short / long / left / right extreme valid trims
+    edge_trims: list[dict]              # the refined trims at the edges of validity
+    destination: tuple[float, float] | None
+    destination_inside: bool | None
+    density_factor: float
+    trajectories: int
+    compute_ms: float
+    plane: MapPlane = field(repr=False)
+    frame: TrackFrame = field(repr=False)
+    cells: np.ndarray = field(repr=False)   # valid triangles (T, 3, 2) in plane coordinates
+    cell_trims: np.ndarray = field(repr=False)  # their corners' (α, σ) (T, 3, 2)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return len(self.alphas_deg), len(self.banks_deg)
+
+    def trims(self) -> list[dict]:
+        return [self.grid.row(i) for i in range(len(self.grid))]
+
+    def to_dict(self) -> dict:
+        return {
+            "alphas_deg": [float(a) for a in self.alphas_deg],
+            "banks_deg": [float(b) for b in self.banks_deg],
+            "trims": self.trims(),
+            "boundary": self.boundary,
+            "boundaries": self.boundaries,
+            "contours": {"alpha": self.contours_alpha, "bank": self.contours_bank},
+            "edges": self.edges,
+            "edge_trims": self.edge_trims,
+            "destination": list(self.destination) if self.destination else None,
+            "destination_inside": self.destination_inside,
+            "current": self.current,
+            "density_factor": self.density_factor,
+            "trajectories": self.trajectories,
+            "compute_ms": self.compute_ms,
+        }
+
+
+DEFAULT_BANK_SPAN_DEG = 90.0
+
+
+def grid_axes(vehicle, n_alpha: int, n_bank: int, bank_span_deg: float | None = None):
+    """α across the vehicle's range; σ across ±bank_max, at most ±90° unless
+    bank_span_deg says otherwise (up to ±bank_max).
+
+    Beyond ±90° the lift points down: such a trim flies steeper and lands shorter
+    than the trim for L/D = 0 (α = 90° for the glider, 0° for the capsule), which
+    is already the short-range side of the lecture's Fig. 22, and harder on the
+    load limit; for a vehicle that can roll all the way (the capsule, bank_max
+    180°) ±90° also keeps the 13 columns where the valid trims are."""
+    a0, a1 = vehicle.alpha_min_deg, vehicle.alpha_max_deg
+    alphas = np.linspace(a0, a1, n_alpha) if a1 > a0 else np.array([a0])
+    span = (min(vehicle.bank_max_deg, DEFAULT_BANK_SPAN_DEG) if bank_span_deg is None
+            else min(bank_span_deg, vehicle.bank_max_deg))
+    banks = np.linspace(-span, span, n_bank) if span > 0 else np.array([0.0])
+    return alphas, banks
+
+
+def _reasons(grid: Prediction, k: int) -> list[str]:
+    """Why grid trim k is not valid."""
+    why = []
+    if grid.skipped_out[k]:
+        why.append("skip_out")
+    if grid.over_load[k]:
+        why.append("load_limit")
+    if grid.over_heat[k]:
+        why.append("heat_limit")
+    if not grid.landed[k] and not grid.skipped_out[k]:
+        why.append(grid.outcome_name(k))
+    return why
+
+
+def _limited_by(grid: Prediction, shape, i, j):
+    """What bounds grid trim (i, j): its invalid neighbours' reasons, or the grid's edges."""
+    na, nb = shape
+    why = []
+    for di, dj in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+        ii, jj = i + di, j + dj
+        if not (0 <= ii < na):
+            why.append("alpha_min" if ii < 0 else "alpha_max")
+            continue
+        if not (0 <= jj < nb):
+            why.append("bank_limit")
+            continue
+        k = ii * nb + jj
+        if not grid.valid[k]:
+            why += _reasons(grid, k)
+    return sorted(set(why))
+
+
+def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 13,
+              destination: tuple[float, float] | None = None,
+              bank_span_deg: float | None = None, slew: bool | None = None,
+              refine: int = 1, resolution: int = 400) -> Footprint:
+    """The footprint of constant trims from `state` (default: the scenario's start).
+
+    destination: (lat, lon), default the scenario's. slew: see `Predictor`; at
+    the scenario's start (state None) the trims start at rest, as
+    `reentry trajectory --alpha-deg --bank-deg` does.
+    """
+    t0 = time.perf_counter()
+    sc = predictor.scenario
+    if state is None:
+        if sc is None:
+            raise ValueError("footprint: no state and no scenario to start from")
+        state = initial_state(sc)
+        if slew is None:
+            slew = False
+    if destination is None and sc is not None:
+        destination = sc.destination
+    v = predictor.vehicle
+    R = predictor.model.planet.radius_m
+    alphas, banks = grid_axes(v, n_alpha, n_bank, bank_span_deg)
+    na, nb = len(alphas), len(banks)
+    cur = current_trim(state)
+    trims = np.array([(a, b) for a in alphas for b in banks] + [cur])
+    pred = predictor.predict(state, trims, slew=slew)
+    n = na * nb
+    grid = Prediction(**{k: (getattr(pred, k)[:n] if isinstance(getattr(pred, k), np.ndarray)
+                             else getattr(pred, k)) for k in pred.__dataclass_fields__})
+    current = pred.row(n)
+
+    ok = grid.valid.copy()
+    # longitudes of the outline and contours unwrapped around the landing point halfway
+    # along the footprint (which may span more than 180° of longitude)
+    frame = TrackFrame.of_state(state, R)
+    sel = np.flatnonzero(ok) if ok.any() else np.arange(n)
+    g_along = frame.coords(grid.lat_deg[sel], grid.lon_deg[sel])[0]
+    mid_k = sel[np.argmin(np.abs(g_along - 0.5 * (g_along.min() + g_along.max())))]
+    from .predictor import _get
+    lon_v, hdg = float(_get(state, "lon_deg")), math.radians(float(_get(state, "heading_deg")))
+    lon0 = float(unwrap_lon(grid.lon_deg[mid_k], lon_v))
+    if math.sin(hdg) > 0.0 and lon0 < lon_v:       # eastward: east of the vehicle
+        lon0 += 360.0
+    elif math.sin(hdg) < 0.0 and lon0 > lon_v:     # westward: west of it
+        lon0 -= 360.0
+    A2 = np.stack(np.meshgrid(alphas, banks, indexing="ij"), axis=-1).reshape(-1, 2)
+
+    # refine every grid edge between a valid and an invalid trim: bisect toward the invalid
+    # end, keeping the last valid trim (where the limit, the skip-out or ... begins)
+    def flat(i, j):
+        return i * nb + j
+    mixed = []
+    for i in range(na):
+        for j in range(nb):
+            for i2, j2 in ((i, j + 1), (i + 1, j)):
+                if i2 < na and j2 < nb and ok[flat(i, j)] != ok[flat(i2, j2)]:
+                    a, b = flat(i, j), flat(i2, j2)
+                    mixed.append((a, b) if ok[a] else (b, a))
+    edge_of = {frozenset(e): m for m, e in enumerate(mixed)}
+    M = len(mixed)
+    lo_t = A2[[a for a, b in mixed]].astype(float).reshape(M, 2)
+    hi_t = A2[[b for a, b in mixed]].astype(float).reshape(M, 2)
+    e_lat = grid.lat_deg[[a for a, b in mixed]].astype(float)
+    e_lon = grid.lon_deg[[a for a, b in mixed]].astype(float)
+    e_load = grid.peak_load_g[[a for a, b in mixed]].astype(float)
+    n_traj = len(pred)
+    for _ in range(refine if M else 0):
+        mid = 0.5 * (lo_t + hi_t)
+        pm = predictor.predict(state, mid, slew=slew)
+        n_traj += len(pm)
+        good = pm.valid
+        lo_t[good], hi_t[~good] = mid[good], mid[~good]
+        e_lat[good], e_lon[good], e_load[good] = (pm.lat_deg[good], pm.lon_deg[good],
+                                                  pm.peak_load_g[good])
+    # points: grid nodes 0..n-1, then edge points n..n+M-1
+    P_trim = np.vstack([A2, lo_t]) if M else A2
+    P_lat = np.concatenate([grid.lat_deg, e_lat])
+    P_lon = np.concatenate([grid.lon_deg, e_lon])
+    P_ok = np.concatenate([ok, np.ones(M, bool)])
+    lat_v = P_lat[P_ok] if P_ok.any() else P_lat
+    plane = MapPlane(float(np.mean(lat_v)), lon0)
+    P_uv = plane.to(P_lat, P_lon)
+
+    # each cell's valid part (marching squares on the valid corners and the edge points),
+    # fanned into triangles
+    tris, tri_trims = [], []
+    for i in range(na - 1):
+        for j in range(nb - 1):
+            c = [flat(i, j), flat(i, j + 1), flat(i + 1, j + 1), flat(i + 1, j)]
+            poly = []
+            for q in range(4):
+                a, b = c[q], c[(q + 1) % 4]
+                if ok[a]:
+                    poly.append(a)
+                m = edge_of.get(frozenset((a, b)))
+                if m is not None:
+                    poly.append(n + m)
+            for q in range(1, len(poly) - 1):
+                t = (poly[0], poly[q], poly[q + 1])
+                tris.append(P_uv[list(t)])
+                tri_trims.append(P_trim[list(t)])
+    tris = np.array(tris, float).reshape(-1, 3, 2)
+    tri_trims = np.array(tri_trims, float).reshape(-1, 3, 2)
+
+    # contour lines: runs of valid trims along each α row and σ column, out to the edge points
+    P_lonu = unwrap_lon(P_lon, lon0)
+    segs: list[tuple[int, int]] = []
+
+    def runs(nodes):
+        lines, curr = [], []
+        for q, a in enumerate(nodes):
+            if ok[a]:
+                curr.append(a)
+            if q + 1 < len(nodes):
+                m = edge_of.get(frozenset((a, nodes[q + 1])))
+                if m is not None:
+                    if ok[a]:
+                        curr.append(n + m)
+                        lines.append(curr)
+                        curr = []
+                    else:
+                        curr = [n + m]
+        lines.append(curr)
+        lines = [ln for ln in lines if len(ln) >= 2]
+        for ln in lines:
+            segs.extend(zip(ln, ln[1:]))
+        return [[[float(P_lat[k]), float(P_lonu[k])] for k in ln] for ln in lines]
+    contours_alpha = [{"alpha_deg": float(alphas[i]),
+                       "lines": runs([flat(i, j) for j in range(nb)])} for i in range(na)]
+    contours_bank = [{"bank_deg": float(banks[j]),
+                      "lines": runs([flat(i, j) for i in range(na)])} for j in range(nb)]
+
+    # the outline: the cells' valid parts and every valid contour segment (a valid row of
+    # trims whose neighbour row skips out or breaks a limit still lands where it lands)
+    seg_uv = P_uv[np.array(segs, int).reshape(-1, 2)] if segs else np.zeros((0, 2, 2))
+    rings = outer_rings(tris, resolution, seg_uv)
+    boundaries = []
+    for r in rings:
+        la, lo = plane.back(r)
+        boundaries.append([[float(a), float(b)] for a, b in zip(la, lo)])
+    boundary = boundaries[0] if boundaries else []
+
+    edges = {}
+    if P_ok.any():
+        along, cross = frame.coords(P_lat, P_lon)
+        idx = np.flatnonzero(P_ok)
+        for name, k in (("short", idx[np.argmin(along[idx])]),
+                        ("long", idx[np.argmax(along[idx])]),
+                        ("left", idx[np.argmin(cross[idx])]),
+                        ("right", idx[np.argmax(cross[idx])])):
+            k = int(k)
+            if k < n:
+                i, j = divmod(k, nb)
+                why = _limited_by(grid, (na, nb), i, j)
+                load = float(grid.peak_load_g[k])
+            else:
+                why = _reasons(grid, mixed[k - n][1])
+                load = float(e_load[k - n])
+            edges[name] = {"alpha_deg": float(P_trim[k, 0]), "bank_deg": float(P_trim[k, 1]),
+                           "lat_deg": float(P_lat[k]), "lon_deg": float(P_lonu[k]),
+                           "along_track_m": float(along[k]), "cross_track_m": float(cross[k]),
+                           "peak_load_g": load, "limited_by": why}
+    edge_trims = [{"alpha_deg": float(lo_t[m, 0]), "bank_deg": float(lo_t[m, 1]),
+                   "landing_lat_deg": float(e_lat[m]), "landing_lon_deg": float(e_lon[m]),
+                   "peak_load_g": float(e_load[m]), "beyond": _reasons(grid, mixed[m][1])}
+                  for m in range(M)]
+
+    inside = None
+    if destination is not None:
+        d = plane.to(destination[0], destination[1])
+        inside = bool(len(tris) and _tri_contains(tris, d).any())
+
+    return Footprint(alphas, banks, grid, current, cur, boundary, boundaries, contours_alpha,
+                     contours_bank, edges, edge_trims, tuple(destination) if destination else None,
+                     inside, pred.density_factor, n_traj, (time.perf_counter() - t0) * 1e3,
+                     plane, frame, tris, tri_trims)

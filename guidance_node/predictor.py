@@ -1,0 +1,316 @@
+"""Landing-point predictor: constant trims flown to the end of entry, from a live state.
+
+The predictor is the simulator's own kernel (`propagate_batch`, RK4 with
+located events) at the guidance step `GUIDANCE_DT_S` (2 s:
+tests/validation/test_convergence.py puts its landing points within 50 m of
+DOP853 over a whole footprint grid). A batch of trims is one call: every row
+starts from the same live state and holds its own command (α, σ) to the end.
+
+What it knows and what it does not (as real entry guidance):
+
+- the model: planet, vehicle, nominal atmosphere, limits — the scenario's,
+  but without its dispersions. The true density factor and wind of a
+  scenario are the world's, not the vehicle's: the predictor's parameter rows
+  start from `density_factor = 1`, no wind.
+- the density: estimated from the sensed drag. On every state fed to
+  `update`, the measured load factor (`load_g`, what an accelerometer gives)
+  is divided by the model's load at the same state, attitude and drag-body
+  configuration with density factor 1 (`simnode.physics.dynamics.observe`):
+  aerodynamic forces are linear in ρ, so the ratio is the density factor the
+  vehicle is flying in. The ratio is filtered to first order (time constant
+  `tau_s`, 10 s) and only taken when the dynamic pressure means something
+  (`load_g > min_load_g`, 0.05 g). The estimate is written into every
+  prediction row (`P_DENS_FACTOR`), so the whole remaining path is flown in
+  the scaled atmosphere.
+
+Start rows: `Model.initial` at the state's position, velocity and drag-body
+flag, then the integrated heat load and the heat-sink temperature of the
+state (`x[X_Q]`, `x[X_TS]`), the entered flag from the state's phase ("entry"
+or below the entry interface), the clock at the state's time (so `t_max`
+counts as in the sim). With `slew=True` (the default for a live state) the
+actuator starts at the state's actual α, σ, at rest, and the trim is the
+command it moves to under the vehicle's rate and acceleration limits, as the
+sim's actuator will; with `slew=False` the attitude starts at the trim,
+which is what `Scenario.initial(alpha, bank)` and `reentry trajectory
+--alpha-deg --bank-deg` do at the start of a scenario.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from simnode.physics.dynamics import observe
+from simnode.physics.integrate import GUIDANCE_DT_S, propagate_batch
+from simnode.physics.layout import (A_ALPHA, A_BANK, K_ATTACHED, K_ENTERED, K_OUTCOME, K_PEAK_LOAD,
+                                    K_PEAK_Q, K_T, NO, O_LOAD, OUT_LANDED, OUT_SKIPPED_OUT,
+                                    OUTCOME_NAMES, P_DENS_FACTOR, X_Q, X_TS)
+
+DEFAULT_TAU_S = 10.0        # density filter time constant
+MIN_LOAD_G = 0.05           # below this the drag is too small to say anything about ρ
+
+_MISSING = object()
+
+
+def _get(state, *names, default=_MISSING):
+    """The first of `names` found on a state (attribute or mapping key)."""
+    for n in names:
+        if isinstance(state, dict):
+            if n in state and state[n] is not None:
+                return state[n]
+        else:
+            v = getattr(state, n, None)
+            if v is not None:
+                return v
+    if default is _MISSING:
+        raise KeyError(f"state has none of {', '.join(names)}")
+    return default
+
+
+def state_time_s(state) -> float:
+    """Sim time of a state: `t_s`, `t`, or `t_ns` (SimState) / 1e9."""
+    t = _get(state, "t_s", "t", default=None)
+    if t is not None:
+        return float(t)
+    t_ns = _get(state, "t_ns", default=None)
+    return float(t_ns) * 1e-9 if t_ns is not None else 0.0
+
+
+def current_trim(state) -> tuple[float, float]:
+    """The trim the vehicle is flying now: the command if the state says it, else the attitude."""
+    return (float(_get(state, "alpha_cmd_deg", "alpha_deg")),
+            float(_get(state, "bank_cmd_deg", "bank_deg")))
+
+
+def initial_state(scenario, alpha_deg: float | None = None, bank_deg: float | None = None) -> dict:
+    """The scenario's start as a state dict (the fields of SimState the predictor reads)."""
+    s, v = scenario.start, scenario.model.vehicle
+    a = scenario.alpha_deg if alpha_deg is None else alpha_deg
+    b = scenario.bank_deg if bank_deg is None else bank_deg
+    return {"t_s": 0.0, "lat_deg": s.lat_deg, "lon_deg": s.lon_deg, "alt_m": s.alt_m,
+            "speed_mps": s.speed_mps, "fpa_deg": s.fpa_deg, "heading_deg": s.heading_deg,
+            "alpha_deg": a, "bank_deg": b, "alpha_cmd_deg": a, "bank_cmd_deg": b,
+            "drag_body_attached": v.drag_body is not None, "heat_load_jpm2": 0.0,
+            "heatsink_temp_k": v.initial_temp_k, "load_g": 0.0}
+
+
+@dataclass
+class Prediction:
+    """Per-trim results of one batch, arrays of one row per trim."""
+    alpha_deg: np.ndarray           # the trim flown (clamped to the vehicle's range)
+    bank_deg: np.ndarray
+    lat_deg: np.ndarray             # where the trajectory ended (for a skip-out: where it left)
+    lon_deg: np.ndarray             # in [-180, 180]
+    outcome: np.ndarray             # OUT_* codes
+    peak_load_g: np.ndarray         # peaks over the predicted path (from the state on)
+    peak_heat_rate_wpm2: np.ndarray
+    t_end_s: np.ndarray             # sim time at the end
+    time_to_go_s: np.ndarray
+    heat_load_jpm2: np.ndarray      # at the end (the state's plus the path's)
+    load_limit_g: float
+    heat_limit_wpm2: float          # 0: none
+    density_factor: float           # the one the rows were flown with (their mean if several)
+    compute_ms: float
+    X: np.ndarray = field(repr=False)   # final states, actuators, trackers (the kernel's rows)
+    K: np.ndarray = field(repr=False)
+
+    def __len__(self) -> int:
+        return len(self.alpha_deg)
+
+    @property
+    def landed(self) -> np.ndarray:
+        return self.outcome == OUT_LANDED
+
+    @property
+    def skipped_out(self) -> np.ndarray:
+        return self.outcome == OUT_SKIPPED_OUT
+
+    @property
+    def over_load(self) -> np.ndarray:
+        return self.peak_load_g > self.load_limit_g
+
+    @property
+    def over_heat(self) -> np.ndarray:
+        if self.heat_limit_wpm2 <= 0.0:
+            return np.zeros(len(self), bool)
+        return self.peak_heat_rate_wpm2 > self.heat_limit_wpm2
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Landed at the end of entry without breaking the load or heat limit."""
+        return self.landed & ~self.over_load & ~self.over_heat
+
+    def outcome_name(self, i: int) -> str:
+        return OUTCOME_NAMES[int(self.outcome[i])]
+
+    def row(self, i: int) -> dict:
+        return {"alpha_deg": float(self.alpha_deg[i]), "bank_deg": float(self.bank_deg[i]),
+                "landing_lat_deg": float(self.lat_deg[i]),
+                "landing_lon_deg": float(self.lon_deg[i]),
+                "outcome": self.outcome_name(i),
+                "peak_load_g": float(self.peak_load_g[i]),
+                "peak_heat_rate_wpm2": float(self.peak_heat_rate_wpm2[i]),
+                "t_end_s": float(self.t_end_s[i]),
+                "time_to_go_s": float(self.time_to_go_s[i]),
+                "skipped_out": bool(self.skipped_out[i]),
+                "over_load_limit": bool(self.over_load[i]),
+                "over_heat_limit": bool(self.over_heat[i]),
+                "valid": bool(self.valid[i])}
+
+
+def landing_lat_lon(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Geocentric latitude and longitude (deg) of final states, as `frames.to_flight`."""
+    r = np.sqrt(np.sum(X[:, :3] ** 2, axis=1))
+    lat = np.degrees(np.arcsin(np.clip(X[:, 2] / r, -1.0, 1.0)))
+    lon = np.degrees(np.arctan2(X[:, 1], X[:, 0]))
+    return lat, lon
+
+
+class Predictor:
+    """Fly batches of constant trims from live states; estimate the density factor.
+
+    `scenario`: a `simnode.scenario.Scenario` (or a bare `Model`). Counters:
+    `trajectories` (rows integrated so far), `batches`.
+    """
+
+    def __init__(self, scenario, dt_s: float = GUIDANCE_DT_S, tau_s: float = DEFAULT_TAU_S,
+                 min_load_g: float = MIN_LOAD_G, slew: bool = True,
+                 density_prior: float = 1.0):
+        model = getattr(scenario, "model", scenario)
+        self.scenario = scenario if model is not scenario else None
+        # the world's dispersions are not the vehicle's to know
+        self.model = model.with_(density_factor=1.0, wind_mps=0.0)
+        self.vehicle = self.model.vehicle
+        self.dt_s = float(dt_s)
+        self.tau_s = float(tau_s)
+        self.min_load_g = float(min_load_g)
+        self.slew = slew
+        self.p = self.model.params()
+        self.lnrho = self.model.lnrho
+        self.aero = self.model.aero
+        self._o = np.empty(NO)
+        self.trajectories = 0
+        self.batches = 0
+        self.density_prior = float(density_prior)
+        self.reset_density()
+
+    # -- density estimate --------------------------------------------------------
+    def reset_density(self, value: float | None = None) -> None:
+        self._rho_est = self.density_prior if value is None else float(value)
+        self._t_prev: float | None = None
+        self.density_samples = 0
+        self.last_ratio: float | None = None
+
+    @property
+    def density_factor(self) -> float:
+        """The current estimate of ρ_true / ρ_model (1 until the drag says otherwise)."""
+        return float(self._rho_est)
+
+    def _start_x(self, state, alpha_deg: float, bank_deg: float):
+        """(x, a, c, k) of one row at the state, flying the trim (α, σ) (degrees)."""
+        m = self.model
+        attached = bool(_get(state, "drag_body_attached", default=m.vehicle.drag_body is not None))
+        alt = float(_get(state, "alt_m"))
+        x, a, c, k = m.initial(alt, float(_get(state, "lat_deg")), float(_get(state, "lon_deg")),
+                               float(_get(state, "speed_mps")), float(_get(state, "fpa_deg")),
+                               float(_get(state, "heading_deg")), alpha_deg, bank_deg,
+                               attached=attached)
+        x[X_Q] = float(_get(state, "heat_load_jpm2", default=0.0))
+        x[X_TS] = float(_get(state, "heatsink_temp_k", default=m.vehicle.initial_temp_k))
+        phase = _get(state, "phase", default=None)
+        if phase is not None:
+            k[K_ENTERED] = 1.0 if phase != "exo" else 0.0
+        k[K_T] = state_time_s(state)
+        return x, a, c, k
+
+    def measured_ratio(self, state) -> float | None:
+        """Sensed load over the model's load (density factor 1) at the same state and
+        attitude; None when the load is too small (≤ min_load_g) to tell."""
+        load = float(_get(state, "load_g", default=0.0))
+        if not load > self.min_load_g:
+            return None
+        v = self.vehicle
+        al = min(max(float(_get(state, "alpha_deg")), v.alpha_min_deg), v.alpha_max_deg)
+        x, a, c, k = self._start_x(state, al, float(_get(state, "bank_deg")))
+        p = self.p.copy()
+        p[P_DENS_FACTOR] = 1.0
+        observe(x, a[A_ALPHA], math.radians(float(_get(state, "bank_deg"))), k[K_ATTACHED],
+                p, self.lnrho, self.aero, self._o)
+        model_load = self._o[O_LOAD]
+        if not model_load > 1e-12:
+            return None
+        return float(load / model_load)
+
+    def update(self, state) -> float:
+        """Feed one sensed state (in time order); returns the density estimate.
+
+        A state earlier than the last one (a sim reset) restarts the estimate."""
+        t = state_time_s(state)
+        if self._t_prev is not None and t < self._t_prev:
+            self.reset_density()
+        ratio = self.measured_ratio(state)
+        if ratio is not None:
+            self.last_ratio = ratio
+            # the first state seen has no interval to weigh it by: it only starts the clock
+            gain = (0.0 if self._t_prev is None
+                    else 1.0 - math.exp(-max(0.0, t - self._t_prev) / self.tau_s))
+            self._rho_est += gain * (ratio - self._rho_est)
+            self.density_samples += 1
+        self._t_prev = t
+        return self._rho_est
+
+    # -- prediction ------------------------------------------------------------------
+    def start_rows(self, state, trims, slew: bool | None = None,
+                   density_factor=None):
+        """Kernel rows (X, A, C, K, P) for flying each trim (α, σ) (deg) from the state."""
+        trims = np.atleast_2d(np.asarray(trims, dtype=float))
+        n = trims.shape[0]
+        slew = self.slew if slew is None else slew
+        x0, a0, c0, k0 = self._start_x(state, float(trims[0, 0]), float(trims[0, 1]))
+        X = np.tile(x0, (n, 1))
+        A = np.tile(a0, (n, 1))
+        C = np.tile(c0, (n, 1))
+        K = np.tile(k0, (n, 1))
+        v = self.vehicle
+        al = np.radians(np.clip(trims[:, 0], v.alpha_min_deg, v.alpha_max_deg))
+        bk = np.radians(np.clip(trims[:, 1], -v.bank_max_deg, v.bank_max_deg))
+        C[:, 0], C[:, 1] = al, bk
+        if slew:
+            A[:, A_ALPHA] = math.radians(min(max(float(_get(state, "alpha_deg")),
+                                                 v.alpha_min_deg), v.alpha_max_deg))
+            A[:, A_BANK] = math.radians(min(max(float(_get(state, "bank_deg")),
+                                                -v.bank_max_deg), v.bank_max_deg))
+        else:
+            A[:, A_ALPHA], A[:, A_BANK] = al, bk
+        P = np.tile(self.p, (n, 1))
+        P[:, P_DENS_FACTOR] = self._rho_est if density_factor is None else density_factor
+        return X, A, C, K, P
+
+    def predict(self, state, trims, slew: bool | None = None, density_factor=None) -> Prediction:
+        """Fly every trim (rows of (α, σ), degrees) from `state` to the end of entry.
+
+        density_factor: override the estimate (a number, or one per row)."""
+        t0 = time.perf_counter()
+        X, A, C, K, P = self.start_rows(state, trims, slew, density_factor)
+        t_start = float(K[0, K_T])
+        max_steps = int(max(0.0, self.model.t_max_s - t_start) / self.dt_s) + 10
+        propagate_batch(X, A, C, K, P, self.lnrho, self.aero, self.dt_s, max_steps)
+        self.trajectories += len(X)
+        self.batches += 1
+        lat, lon = landing_lat_lon(X)
+        v = self.vehicle
+        trims = np.atleast_2d(np.asarray(trims, dtype=float))
+        return Prediction(
+            alpha_deg=np.clip(trims[:, 0], v.alpha_min_deg, v.alpha_max_deg),
+            bank_deg=np.clip(trims[:, 1], -v.bank_max_deg, v.bank_max_deg),
+            lat_deg=lat, lon_deg=lon, outcome=K[:, K_OUTCOME].astype(int),
+            peak_load_g=K[:, K_PEAK_LOAD].copy(), peak_heat_rate_wpm2=K[:, K_PEAK_Q].copy(),
+            t_end_s=K[:, K_T].copy(), time_to_go_s=K[:, K_T] - t_start,
+            heat_load_jpm2=X[:, X_Q].copy(), load_limit_g=self.model.load_limit_g,
+            heat_limit_wpm2=self.model.heat_limit_wpm2,
+            density_factor=(float(P[0, P_DENS_FACTOR]) if np.all(P[:, P_DENS_FACTOR] ==
+                                                                  P[0, P_DENS_FACTOR])
+                            else float(np.mean(P[:, P_DENS_FACTOR]))),
+            compute_ms=(time.perf_counter() - t0) * 1e3, X=X, K=K)

@@ -1,0 +1,475 @@
+"""Steering: the constant trim (α, σ) whose predicted landing point is the destination.
+
+Two modes (`mode="auto"` picks by vehicle):
+
+- "alpha_bank" (the glider, any vehicle flown in α and σ): start from the
+  footprint grid — the grid triangles whose landing points enclose the
+  destination give a start by barycentric (piecewise-linear) inversion, else
+  the nearest valid trim — then Newton on the predictor: the residual is the
+  landing point minus the destination in along-track / cross-track metres of
+  the vehicle's current ground track; the 2 × 2 Jacobian by finite
+  differences, the base trim and its two perturbations flown in one batch.
+  Steps are limited (10° in α, 20° in σ), clamped to the vehicle's range and
+  damped Levenberg-Marquardt style when a step lands farther or on an
+  invalid trim (skip-out, load or heat limit).
+- "bank_only" (the capsule: it flies at its trim α and steers with the lift
+  vector): α held at the current trim, σ found by a 1-D search on the
+  along-track error — a scan of |σ| over [0, bank_max] for both signs in one
+  batch, a bracket of valid trims, then regula falsi (Illinois), both signs
+  in one batch per iteration — and the sign of σ chosen for the cross-track:
+  the one whose landing is nearer the destination. The cross-track residual
+  of a constant bank is what bank reversals (the closed loop re-steering)
+  take out; it is reported as cross_track_miss_m.
+
+Out of reach: the nearest reachable point (the best valid trim's landing),
+`reachable = False` and the reason:
+  too_short  the destination is short of every valid landing (Fig. 21: the
+             short-range edge is the load / heating limit),
+  too_long   beyond every valid landing (the long-range edge: max L/D, skip-out),
+  sideways   within the along-track span but beyond the maximum manoeuvre
+             boundary (or, bank_only, off the constant-bank line),
+  limits     landing there is possible only by breaking the load or heat limit.
+`reachable` is `predicted_miss_m <= tol_m`.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from simnode.physics.frames import great_circle_m
+
+from .footprint import (TrackFrame, _limited_by, _tri_contains, footprint as make_footprint,
+                        nearest_on_polygon)
+from .predictor import Predictor, current_trim, initial_state
+
+MAX_D_ALPHA_DEG = 10.0
+MAX_D_BANK_DEG = 20.0
+H_ALPHA_DEG = 0.05          # finite-difference steps
+H_BANK_DEG = 0.1
+
+
+@dataclass
+class Steering:
+    mode: str                       # alpha_bank | bank_only
+    alpha_deg: float                # the recommended constant trim
+    bank_deg: float
+    predicted_lat_deg: float
+    predicted_lon_deg: float
+    predicted_miss_m: float         # great circle, predicted landing to destination
+    along_track_miss_m: float       # landing − destination along the current ground track
+    cross_track_miss_m: float       # and across it (positive: landing right of the destination)
+    peak_load_g: float              # on the recommended path
+    peak_heat_rate_wpm2: float
+    outcome: str
+    time_to_go_s: float
+    reachable: bool
+    converged: bool
+    reason: str | None              # None, too_short, too_long, sideways, limits
+    detail: str
+    nearest_reachable: tuple[float, float] | None   # (lat, lon) when out of reach
+    destination: tuple[float, float]
+    iterations: int
+    trajectories: int
+    residual_m: tuple[float, float]  # (along, cross) of the last evaluation
+    density_factor: float
+    compute_ms: float
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        for k in ("nearest_reachable", "destination", "residual_m"):
+            if d[k] is not None:
+                d[k] = [float(v) for v in d[k]]
+        return d
+
+
+def auto_mode(vehicle) -> str:
+    """bank_only for vehicles flown at their trim α (the capsule, fixed-α vehicles)."""
+    if vehicle.name == "capsule" or vehicle.alpha_max_deg <= vehicle.alpha_min_deg:
+        return "bank_only"
+    return "alpha_bank"
+
+
+class _Eval:
+    """Predictor calls with the residual in track coordinates."""
+
+    def __init__(self, predictor: Predictor, state, slew, dest, frame: TrackFrame):
+        self.pr, self.state, self.slew, self.frame = predictor, state, slew, frame
+        self.dest = dest
+        self.aim(dest)
+        self.n = 0
+        self.batches = 0
+
+    def aim(self, target):
+        """Residuals from now on relative to `target` (lat, lon)."""
+        self.da, self.dc = (float(v) for v in self.frame.coords(target[0], target[1]))
+
+    def __call__(self, trims):
+        p = self.pr.predict(self.state, trims, slew=self.slew)
+        self.n += len(p)
+        self.batches += 1
+        a, c = self.frame.coords(p.lat_deg, p.lon_deg)
+        return p, np.stack([a - self.da, c - self.dc], axis=-1)
+
+
+def _result(mode, ev: _Eval, p, i, res, reachable_tol, t0, iterations, converged,
+            reason=None, detail="", nearest=None) -> Steering:
+    """Steering from row i of prediction p; res its (along, cross) residual."""
+    R = ev.pr.model.planet.radius_m
+    miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], ev.dest[0], ev.dest[1], R))
+    reachable = bool(p.valid[i]) and miss <= reachable_tol
+    return Steering(mode, float(p.alpha_deg[i]), float(p.bank_deg[i]), float(p.lat_deg[i]),
+                    float(p.lon_deg[i]), miss, float(res[0]), float(res[1]),
+                    float(p.peak_load_g[i]), float(p.peak_heat_rate_wpm2[i]), p.outcome_name(i),
+                    float(p.time_to_go_s[i]), reachable, converged,
+                    None if reachable else reason, "" if reachable else detail,
+                    None if reachable else nearest, tuple(ev.dest), iterations, ev.n,
+                    (float(res[0]), float(res[1])), p.density_factor,
+                    (time.perf_counter() - t0) * 1e3)
+
+
+# --------------------------------------------------------------------------- α and σ
+
+
+def _newton(ev: _Eval, p0, vehicle, tol_m, max_iter):
+    """Damped Newton from trim p0. Returns (prediction, residuals, iterations, converged,
+    trim) of the best valid point met (its row 0 is the trim, rows 1-2 the perturbations)."""
+    amin, amax, bmax = vehicle.alpha_min_deg, vehicle.alpha_max_deg, vehicle.bank_max_deg
+
+    def batch(p):
+        ha = H_ALPHA_DEG if p[0] + H_ALPHA_DEG <= amax else -H_ALPHA_DEG
+        hb = H_BANK_DEG if p[1] + H_BANK_DEG <= bmax else -H_BANK_DEG
+        pr, r = ev([p, (p[0] + ha, p[1]), (p[0], p[1] + hb)])
+        J = np.stack([(r[1] - r[0]) / ha, (r[2] - r[0]) / hb], axis=1)
+        return pr, r, J
+
+    p = np.array([min(max(p0[0], amin), amax), min(max(p0[1], -bmax), bmax)])
+    pr, r, J = batch(p)
+    best = (pr, r, p.copy())
+    f = float(np.hypot(*r[0])) if pr.valid[0] else math.inf
+    lam = 0.0
+    it = 0
+    converged = False
+    while it < max_iter:
+        if pr.valid[0] and f <= tol_m:
+            converged = True
+            break
+        it += 1
+        JtJ = J.T @ J
+        g = J.T @ r[0]
+        try:
+            d = -np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ) + 1e-12), g)
+        except np.linalg.LinAlgError:
+            d = -np.linalg.lstsq(J, r[0], rcond=None)[0]
+        s = max(abs(d[0]) / MAX_D_ALPHA_DEG, abs(d[1]) / MAX_D_BANK_DEG, 1.0)
+        d = d / s
+        pn = np.array([min(max(p[0] + d[0], amin), amax), min(max(p[1] + d[1], -bmax), bmax)])
+        if np.max(np.abs(pn - p)) < 1e-6:
+            break                                   # pinned at a bound or a limit
+        prn, rn, Jn = batch(pn)
+        fn = float(np.hypot(*rn[0])) if prn.valid[0] else math.inf
+        if fn < f or not math.isfinite(f):
+            p, pr, r, J, f = pn, prn, rn, Jn, fn
+            if math.isfinite(fn):
+                best = (pr, r, p.copy())
+            lam = 0.0 if lam < 1e-3 else lam / 10.0
+        else:
+            lam = 1e-2 if lam == 0.0 else lam * 10.0
+            if lam > 1e6:
+                break
+    return best[0], best[1], it, converged and best[0].valid[0], best[2]
+
+
+def _starts(fp, dest, n=3):
+    """Start trims: barycentric inversion in the grid triangles that hold the destination,
+    then the nearest valid grid trims."""
+    out = []
+    d = fp.plane.to(dest[0], dest[1])
+    if len(fp.cells):
+        hit = np.flatnonzero(_tri_contains(fp.cells, d))
+        for k in hit:
+            t, tr = fp.cells[k], fp.cell_trims[k]
+            M = np.array([[t[0, 0] - t[2, 0], t[1, 0] - t[2, 0]],
+                          [t[0, 1] - t[2, 1], t[1, 1] - t[2, 1]]])
+            try:
+                w01 = np.linalg.solve(M, d - t[2])
+            except np.linalg.LinAlgError:
+                continue
+            w = np.array([w01[0], w01[1], 1.0 - w01.sum()])
+            out.append(tuple(w @ tr))
+    g = fp.grid
+    idx = np.flatnonzero(g.valid)
+    if len(idx):
+        uv = fp.plane.to(g.lat_deg[idx], g.lon_deg[idx])
+        order = idx[np.argsort(np.hypot(*(uv - d).T))]
+        out += [(float(g.alpha_deg[k]), float(g.bank_deg[k])) for k in order[:n]]
+    uniq = []
+    for s in out:
+        if all(abs(s[0] - u[0]) > 0.5 or abs(s[1] - u[1]) > 1.0 for u in uniq):
+            uniq.append(s)
+    return uniq[:n]
+
+
+def _why_2d(fp, dest, frame: TrackFrame):
+    """(reason, detail) for a destination out of reach of the grid's valid trims."""
+    g = fp.grid
+    na, nb = fp.shape
+    uv = fp.plane.to(g.lat_deg, g.lon_deg).reshape(na, nb, 2)
+    landed = g.landed.reshape(na, nb)
+    tris = []
+    for i in range(na - 1):
+        for j in range(nb - 1):
+            c = [(i, j), (i, j + 1), (i + 1, j + 1), (i + 1, j)]
+            if all(landed[q] for q in c):
+                tris += [[uv[c[0]], uv[c[1]], uv[c[2]]], [uv[c[0]], uv[c[2]], uv[c[3]]]]
+    d = fp.plane.to(dest[0], dest[1])
+    idx = np.flatnonzero(g.valid)
+    if tris and _tri_contains(np.array(tris), d).any():
+        lim = []
+        if g.over_load.any():
+            lim.append(f"load > {g.load_limit_g:g} g")
+        if g.over_heat.any():
+            lim.append(f"heat rate > {g.heat_limit_wpm2:g} W/m²")
+        return "limits", "only trims over a limit land there (" + ", ".join(lim) + ")"
+    if not len(idx):
+        return "limits", "no trim of the grid lands within the limits"
+    along, cross = frame.coords(g.lat_deg[idx], g.lon_deg[idx])
+    da, dc = frame.coords(dest[0], dest[1])
+    k = idx[np.argmin(np.hypot(along - da, cross - dc))]
+    i, j = divmod(int(k), nb)
+    bounded = ", ".join(_limited_by(g, (na, nb), i, j)) or "the grid"
+    if da < along.min():
+        return "too_short", (f"{(along.min() - da) / 1000:.0f} km short of the shortest valid "
+                             f"landing (short-range edge: load / heating limit; nearest trim "
+                             f"bounded by {bounded})")
+    if da > along.max():
+        return "too_long", (f"{(da - along.max()) / 1000:.0f} km beyond the longest valid "
+                            f"landing (long-range edge: max L/D, skip-out; nearest trim bounded "
+                            f"by {bounded})")
+    return "sideways", (f"beyond the maximum manoeuvre boundary ({dc / 1000:+.0f} km across the "
+                        f"track; nearest trim bounded by {bounded})")
+
+
+def _descend(ev, fp, target, vehicle, tol_m, max_iter, n_starts):
+    """Newton toward `target` from up to n_starts grid starts. Returns ((miss to target,
+    prediction, converged) of the best valid end or None, iterations)."""
+    ev.aim(target)
+    best, iters = None, 0
+    for s in _starts(fp, target, n_starts):
+        pr, r, it, conv, p = _newton(ev, s, vehicle, tol_m, max_iter)
+        iters += it
+        f = float(np.hypot(*r[0])) if pr.valid[0] else math.inf
+        if math.isfinite(f) and (best is None or f < best[0]):
+            best = (f, pr, conv)
+        if conv:
+            break
+    return best, iters
+
+
+def _steer_2d(ev, fp, vehicle, tol_m, max_iter, t0):
+    dest = ev.dest
+    R = ev.pr.model.planet.radius_m
+    # inside: from the triangles that hold it; outside: one descent from the nearest valid
+    # trim straight at it (it may end past the outline, which is drawn at grid resolution)
+    best, iters = _descend(ev, fp, dest, vehicle, tol_m, max_iter,
+                           3 if fp.destination_inside else 1)
+    if best is None or not best[2]:
+        # out of reach (or Newton failed): aim at the nearest point of the reachable
+        # area's outline, from the valid trims nearest to it
+        ring = np.array(fp.boundary, float) if fp.boundary else None
+        if ring is not None and len(ring) >= 3:
+            uv = fp.plane.to(ring[:, 0], ring[:, 1])
+            q = nearest_on_polygon(fp.plane.to(dest[0], dest[1]), uv)
+            qlat, qlon = fp.plane.back(q)
+            b2, it2 = _descend(ev, fp, (float(qlat), float(qlon)), vehicle, tol_m, max_iter, 1)
+            iters += it2
+            if b2 is not None:
+                m2 = great_circle_m(b2[1].lat_deg[0], b2[1].lon_deg[0], dest[0], dest[1], R)
+                m1 = (great_circle_m(best[1].lat_deg[0], best[1].lon_deg[0], dest[0], dest[1], R)
+                      if best is not None else math.inf)
+                if m2 < m1:
+                    best = (m2, b2[1], False)
+    ev.aim(dest)
+    if best is None:
+        g = fp.grid
+        k = int(np.argmax(g.valid)) if g.valid.any() else 0
+        pr, r = ev([(g.alpha_deg[k], g.bank_deg[k])])
+        best = (math.inf, pr, False)
+    _, pr, conv = best
+    a, c = ev.frame.coords(pr.lat_deg[:1], pr.lon_deg[:1])
+    res = (float(a[0] - ev.da), float(c[0] - ev.dc))
+    reason, detail, nearest = None, "", None
+    miss = float(great_circle_m(pr.lat_deg[0], pr.lon_deg[0], dest[0], dest[1], R))
+    if not (pr.valid[0] and miss <= tol_m):
+        reason, detail = _why_2d(fp, dest, ev.frame)
+        if fp.destination_inside and reason == "sideways":
+            detail = "inside the grid's footprint, but Newton did not converge: " + detail
+        nearest = (float(pr.lat_deg[0]), float(pr.lon_deg[0])) if pr.valid[0] else None
+    return _result("alpha_bank", ev, pr, 0, res, tol_m, t0, iters, bool(conv), reason, detail,
+                   nearest)
+
+
+# --------------------------------------------------------------------------- σ only
+
+
+def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0):
+    bmax = vehicle.bank_max_deg
+    mags = np.linspace(0.0, bmax, n_scan) if bmax > 0 else np.array([0.0])
+    trims = [(alpha, 0.0)] + [(alpha, m) for m in mags[1:]] + [(alpha, -m) for m in mags[1:]]
+    pr, r = ev(trims)
+    m1 = len(mags) - 1
+    sides = {+1: [0] + list(range(1, 1 + m1)), -1: [0] + list(range(1 + m1, 1 + 2 * m1))}
+    tol_along = 0.25 * tol_m
+    cands = []            # (total miss, prediction, row, residuals, converged)
+    iters = 0
+    brackets = {}
+    for sgn, rows in sides.items():
+        for a, b in zip(rows, rows[1:]):
+            if pr.valid[a] and pr.valid[b] and r[a, 0] * r[b, 0] <= 0.0:
+                # the bracket nearest the destination across the track
+                key = min(abs(r[a, 1]), abs(r[b, 1]))
+                if sgn not in brackets or key < brackets[sgn][0]:
+                    brackets[sgn] = (key, mags[rows.index(a)], r[a, 0], mags[rows.index(b)],
+                                     r[b, 0])
+    # Illinois regula falsi, both signs in one batch per iteration
+    state = {s: list(v[1:]) + [0] for s, v in brackets.items()}   # m0, f0, m1, f1, side
+    last = {}
+    for it in range(max_iter):
+        live = [s for s in list(state) if s not in last or abs(last[s][2][0, 0]) > tol_along]
+        live = [s for s in live if abs(state[s][2] - state[s][0]) > 1e-7]
+        if not live:
+            break
+        iters += 1
+        ms = []
+        for s in live:
+            m0, f0, m1_, f1, _ = state[s]
+            m = m1_ - f1 * (m1_ - m0) / (f1 - f0) if f1 != f0 else 0.5 * (m0 + m1_)
+            if not (min(m0, m1_) < m < max(m0, m1_)):
+                m = 0.5 * (m0 + m1_)
+            ms.append(m)
+        p2, r2 = ev([(alpha, s * m) for s, m in zip(live, ms)])
+        for k, (s, m) in enumerate(zip(live, ms)):
+            if not p2.valid[k]:      # an invalid hole inside the bracket: give this side up
+                del state[s]
+                continue
+            last[s] = (p2, k, r2[k:k + 1])
+            m0, f0, m1_, f1, side = state[s]
+            f = r2[k, 0]
+            if f * f1 > 0:
+                state[s] = [m0, f0 * (0.5 if side == -1 else 1.0), m, f, -1]
+            else:
+                state[s] = [m1_, f1, m, f, 1]        # m1 retained for the first time
+    for s, (p2, k, rr) in last.items():
+        cands.append((float(np.hypot(*rr[0])), p2, k, rr, abs(rr[0, 0]) <= tol_along))
+    for s, br in brackets.items():     # the bracket's own ends, should the search fail
+        for m in (br[1], br[3]):
+            k = trims.index((alpha, s * m)) if m > 0 else 0
+            cands.append((float(np.hypot(*r[k])), pr, k, r[k:k + 1], abs(r[k, 0]) <= tol_along))
+    if cands:
+        f, p2, k, rr, conv = min(cands, key=lambda c: c[0])
+        R = ev.pr.model.planet.radius_m
+        miss = float(great_circle_m(p2.lat_deg[k], p2.lon_deg[k], ev.dest[0], ev.dest[1], R))
+        reason = detail = None
+        if miss > tol_m:
+            reason = "sideways"
+            detail = (f"along-track matched; a constant bank of either sign lands "
+                      f"{rr[0, 1] / 1000:+.1f} km across the track from the destination "
+                      f"(bank reversals take it out)")
+        return _result("bank_only", ev, p2, k, rr[0], tol_m, t0, iters, conv, reason, detail,
+                       (float(p2.lat_deg[k]), float(p2.lon_deg[k])))
+    # no valid bracket: out of reach along the track
+    valid = np.flatnonzero(pr.valid)
+    landed = np.flatnonzero(pr.landed)
+    if len(landed) and np.any(r[landed, 0] > 0) and np.any(r[landed, 0] < 0) and (
+            not len(valid) or np.all(r[valid, 0] > 0) or np.all(r[valid, 0] < 0)):
+        reason = "limits"
+        detail = "only banks over the load / heat limit land at this range"
+    elif len(valid) and np.all(r[valid, 0] > 0):
+        reason, detail = "too_short", ("every valid bank lands beyond the destination (the "
+                                       "short-range edge: load / heating limit)")
+    elif len(valid):
+        reason, detail = "too_long", ("every valid bank lands short of the destination (the "
+                                      "long-range edge: max L/D, skip-out)")
+    else:
+        reason, detail = "limits", "no bank at this α lands within the limits"
+    if not len(valid):
+        k = 0
+        return _result("bank_only", ev, pr, k, r[k], tol_m, t0, iters, False, reason, detail,
+                       None)
+    # refine the extreme valid bank toward the invalid neighbour (bisection on validity)
+    k = valid[np.argmin(np.hypot(r[valid, 0], r[valid, 1]))]
+    sgn = 1 if k in sides[1] else -1
+    rows = sides[sgn]
+    pos = rows.index(k)
+    nb_rows = [rows[q] for q in (pos - 1, pos + 1) if 0 <= q < len(rows) and not pr.valid[rows[q]]]
+    best = (pr, k, r[k:k + 1])
+    if nb_rows:
+        m_ok, m_bad = mags[pos], mags[rows.index(nb_rows[0])]
+        for _ in range(8):
+            iters += 1
+            m = 0.5 * (m_ok + m_bad)
+            p2, r2 = ev([(alpha, sgn * m)])
+            if p2.valid[0]:
+                m_ok = m
+                if np.hypot(*r2[0]) < np.hypot(*best[2][0]):
+                    best = (p2, 0, r2)
+            else:
+                m_bad = m
+    p2, k2, rr = best
+    return _result("bank_only", ev, p2, k2, rr[0], tol_m, t0, iters, False, reason, detail,
+                   (float(p2.lat_deg[k2]), float(p2.lon_deg[k2])))
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def steer(predictor: Predictor, state=None, destination: tuple[float, float] | None = None,
+          footprint=None, tol_m: float = 100.0, max_iter: int = 15, mode: str = "auto",
+          slew: bool | None = None, n_scan: int = 37, fixed_alpha_deg: float | None = None,
+          n_alpha: int = 9, n_bank: int = 13,
+          start: tuple[float, float] | None = None) -> Steering:
+    """The recommended constant trim to the destination from `state` (default the
+    scenario's start, trims at rest there; see `Predictor` for slew).
+
+    footprint: a `Footprint` of this state to start from (alpha_bank); computed
+    if not given (its trajectories then count in `trajectories`).
+    fixed_alpha_deg: the α of bank_only (default the current trim's).
+    start: a trim to try Newton from first (alpha_bank; the last guidance cycle's
+    answer): the footprint is flown only if that does not converge.
+    """
+    t0 = time.perf_counter()
+    sc = predictor.scenario
+    if state is None:
+        state = initial_state(sc)
+        if slew is None:
+            slew = False
+    if destination is None:
+        destination = sc.destination if sc is not None else None
+    if destination is None:
+        raise ValueError("steer: no destination")
+    v = predictor.vehicle
+    if mode == "auto":
+        mode = auto_mode(v)
+    if mode not in ("alpha_bank", "bank_only"):
+        raise ValueError(f"steer: mode {mode!r}: alpha_bank, bank_only or auto")
+    frame = TrackFrame.of_state(state, predictor.model.planet.radius_m)
+    ev = _Eval(predictor, state, slew, tuple(destination), frame)
+    if mode == "bank_only":
+        alpha = current_trim(state)[0] if fixed_alpha_deg is None else fixed_alpha_deg
+        alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
+        return _steer_bank(ev, alpha, v, tol_m, max_iter, n_scan, t0)
+    iters = 0
+    if start is not None:
+        # warm start (the last cycle's answer): Newton from it, the grid only if that fails
+        pr, r, iters, conv, p = _newton(ev, start, v, tol_m, max_iter)
+        if conv:
+            return _result("alpha_bank", ev, pr, 0, r[0], tol_m, t0, iters, True)
+    if footprint is None:
+        footprint = make_footprint(predictor, state, n_alpha, n_bank, tuple(destination),
+                                   slew=slew)
+        ev.n += footprint.trajectories
+    out = _steer_2d(ev, footprint, v, tol_m, max_iter, t0)
+    out.iterations += iters
+    return out

@@ -1,0 +1,317 @@
+"""Guidance logic (issue 4), no bus: predictor, density estimate, footprint, steering, CLI."""
+import argparse
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from guidance_node import Predictor, initial_state, steer
+from guidance_node import cli as guidance_cli
+from guidance_node.footprint import footprint, point_in_polygon
+from simnode.physics.frames import great_circle_m
+from simnode.physics.integrate import GUIDANCE_DT_S, fly_rows
+from simnode.physics.layout import (K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, OUT_LANDED,
+                                    OUT_SKIPPED_OUT, OUTCOME_NAMES, P_DENS_FACTOR)
+from simnode.scenario import load
+from simnode.sim import Simulation
+from simnode.trajectory import fly
+
+PRESETS = ("etkin-glider-earth", "lunar-return-capsule")
+
+# destinations the steering reaches to < 1 km (the capsule's lie on its constant-bank
+# lines at its trim α = 20°: σ = +70° and −70° from the scenario's start)
+REACHABLE = {"etkin-glider-earth": [(1.5, 33.0), (5.0, 60.0), (-8.0, 45.0)],
+             "lunar-return-capsule": [(0.111, -152.476), (4.672, -156.146)]}
+
+
+def _at_guidance_step(sc):
+    """The scenario with the sim stepping at the guidance step (one step a tick)."""
+    return dataclasses.replace(sc, dt_s=GUIDANCE_DT_S, substeps=1)
+
+
+@pytest.fixture(scope="module")
+def fps():
+    out = {}
+    for name in PRESETS:
+        sc = load(name)
+        pr = Predictor(sc)
+        out[name] = (sc, pr, footprint(pr))
+    return out
+
+
+# --------------------------------------------------------------------------- predictor
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_footprint_landing_points_are_the_sims(fps, name):
+    """Same code: every grid trim lands where fly_rows puts it at the guidance step, and a
+    sample of them where `reentry trajectory`'s fly() does (the sim ticking at that step)."""
+    sc, pr, fp = fps[name]
+    g = fp.grid
+    trims = list(zip(g.alpha_deg, g.bank_deg))
+    X, A, K = fly_rows(sc.model, [sc.initial(a, b) for a, b in trims], GUIDANCE_DT_S)
+    from guidance_node.predictor import landing_lat_lon
+    lat, lon = landing_lat_lon(X)
+    assert np.array_equal(g.outcome, K[:, K_OUTCOME].astype(int))
+    assert np.array_equal(g.lat_deg, lat) and np.array_equal(g.lon_deg, lon)
+    assert np.array_equal(g.peak_load_g, K[:, K_PEAK_LOAD])
+    assert np.array_equal(g.peak_heat_rate_wpm2, K[:, K_PEAK_Q])
+    sc2 = _at_guidance_step(sc)
+    for k in range(0, len(trims), 13):
+        s, _ = fly(sc2, float(g.alpha_deg[k]), float(g.bank_deg[k]))
+        assert s["outcome"] == OUTCOME_NAMES[g.outcome[k]]
+        assert s["landing_lat_deg"] == pytest.approx(g.lat_deg[k], abs=1e-9)
+        assert s["landing_lon_deg"] == pytest.approx(g.lon_deg[k], abs=1e-9)
+        assert s["peak_load_g"] == pytest.approx(g.peak_load_g[k], rel=1e-12)
+
+
+def test_footprint_flags_follow_the_trackers(fps):
+    for sc, pr, fp in fps.values():
+        g = fp.grid
+        assert np.array_equal(g.skipped_out, g.outcome == OUT_SKIPPED_OUT)
+        assert np.array_equal(g.over_load, g.peak_load_g > sc.model.load_limit_g)
+        assert np.array_equal(g.valid, (g.outcome == OUT_LANDED) & ~g.over_load & ~g.over_heat)
+        row = fp.trims()[0]
+        assert set(row) >= {"alpha_deg", "bank_deg", "landing_lat_deg", "landing_lon_deg",
+                            "outcome", "peak_load_g", "peak_heat_rate_wpm2", "skipped_out",
+                            "over_load_limit", "over_heat_limit"}
+
+
+@pytest.mark.parametrize("name,t_state", [("etkin-glider-earth", 120.0),
+                                          ("lunar-return-capsule", 40.0)])
+def test_prediction_from_a_live_state_is_the_sims_future(name, t_state):
+    """Start rows from a sim state (heat load, heat-sink temperature, entered flag, clock)
+    and the slew of the actuator from the current attitude to the new trim: the
+    prediction is what the sim does from there when commanded that trim."""
+    sc = _at_guidance_step(load(name))
+    sim = Simulation(sc)
+    while sim.t_s < t_state - 1e-9:
+        sim.tick()
+    obs = sim.observe()
+    assert obs["phase"] == "entry" and obs["heat_load_jpm2"] > 0
+    trim = (sc.alpha_deg - 5.0, -40.0)
+    pr = Predictor(sc)
+    p = pr.predict(obs, [trim])
+    sim.command(*trim)
+    while not sim.done:
+        sim.tick()
+    s = sim.summary()
+    R = sc.model.planet.radius_m
+    assert s["outcome"] == p.outcome_name(0)
+    assert great_circle_m(s["landing_lat_deg"], s["landing_lon_deg"], p.lat_deg[0],
+                          p.lon_deg[0], R) < 1.0
+    assert s["time_of_flight_s"] == pytest.approx(p.t_end_s[0], abs=1e-6)
+    assert s["heat_load_jpm2"] == pytest.approx(p.heat_load_jpm2[0], rel=1e-6)
+    # without the slew (attitude at the trim at once) it lands elsewhere
+    q = pr.predict(obs, [trim], slew=False)
+    assert great_circle_m(q.lat_deg[0], q.lon_deg[0], p.lat_deg[0], p.lon_deg[0], R) > 100.0
+
+
+def test_predictor_reads_sim_state_messages():
+    """A SimState off the bus (t_ns, attributes) predicts as the observe() dict does."""
+    sc = _at_guidance_step(load("lunar-return-capsule"))
+    sim = Simulation(sc)
+    for _ in range(30):
+        sim.tick()
+    msg, obs = sim.state_message(), sim.observe()
+    pr = Predictor(sc)
+    trims = [(20.0, 60.0), (20.0, -80.0)]
+    a, b = pr.predict(msg, trims), pr.predict(obs, trims)
+    assert np.array_equal(a.lat_deg, b.lat_deg) and np.array_equal(a.lon_deg, b.lon_deg)
+    assert a.t_end_s[0] == pytest.approx(b.t_end_s[0], abs=1e-6)
+    assert pr.measured_ratio(msg) == pytest.approx(1.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("name,factor", [("etkin-glider-earth", 1.2),
+                                         ("lunar-return-capsule", 0.8)])
+def test_density_estimate_recovers_the_true_factor(name, factor):
+    """The world flies at density_factor ≠ 1; the predictor only sees the sensed load and
+    recovers the factor from it, and with it predicts where the vehicle really lands."""
+    sc = load(name).with_rate(1.0)
+    sc = dataclasses.replace(sc, model=sc.model.with_(density_factor=factor))
+    pr = Predictor(sc)
+    assert pr.model.density_factor == 1.0 and pr.p[P_DENS_FACTOR] == 1.0   # not told
+    sim = Simulation(sc)
+    t_end = {"etkin-glider-earth": 300.0, "lunar-return-capsule": 120.0}[name]
+    assert pr.update(sim.observe()) == 1.0          # no drag yet: the prior
+    while sim.t_s < t_end:
+        sim.tick()
+        pr.update(sim.observe())
+    assert pr.density_samples > 30
+    assert pr.last_ratio == pytest.approx(factor, rel=1e-9)    # the raw ratio is exact
+    assert pr.density_factor == pytest.approx(factor, rel=0.02)
+    obs = sim.observe()
+    trim = (sc.alpha_deg, sc.bank_deg)
+    est = pr.predict(obs, [trim])
+    nominal = pr.predict(obs, [trim], density_factor=1.0)
+    while not sim.done:
+        sim.tick()
+    s = sim.summary()
+    R = sc.model.planet.radius_m
+    miss_est = great_circle_m(s["landing_lat_deg"], s["landing_lon_deg"], est.lat_deg[0],
+                              est.lon_deg[0], R)
+    miss_nom = great_circle_m(s["landing_lat_deg"], s["landing_lon_deg"], nominal.lat_deg[0],
+                              nominal.lon_deg[0], R)
+    assert miss_est < 0.1 * miss_nom and miss_est < 5_000.0
+
+
+def test_density_estimate_ignores_thin_air_and_restarts_on_reset():
+    sc = load("etkin-glider-earth")
+    pr = Predictor(sc, tau_s=10.0)
+    st = {**initial_state(sc), "alt_m": 70_000.0}
+    for t in (0.0, 1.0, 2.0):
+        pr.update({**st, "t_s": t, "load_g": 0.04})     # below 0.05 g: no information
+    assert pr.density_samples == 0 and pr.density_factor == 1.0
+    model_load = 0.5 / pr.measured_ratio({**st, "load_g": 0.5})
+    assert 1.5 * model_load > 0.05
+    pr.update({**st, "t_s": 3.0, "load_g": 1.5 * model_load})
+    pr.update({**st, "t_s": 13.0, "load_g": 1.5 * model_load})   # one time constant later
+    e1 = 1.0 + (1.0 - math.exp(-0.1)) * 0.5           # 1 s after the last state seen
+    e2 = e1 + (1.0 - math.exp(-1.0)) * (1.5 - e1)
+    assert pr.density_samples == 2
+    assert pr.density_factor == pytest.approx(e2, rel=1e-9)
+    pr.update({**st, "t_s": 0.0, "load_g": 0.0})        # time went back: a reset
+    assert pr.density_factor == 1.0 and pr.density_samples == 0
+
+
+# --------------------------------------------------------------------------- footprint
+
+
+def test_footprint_geometry(fps):
+    for name, (sc, pr, fp) in fps.items():
+        d = fp.to_dict()
+        assert len(d["trims"]) == 117 and d["compute_ms"] > 0
+        b = np.array(d["boundary"])
+        assert b.ndim == 2 and b.shape[1] == 2 and len(b) >= 4
+        assert d["destination_inside"] is True
+        # every valid landing point lies inside (or on) an outline
+        rings = [fp.plane.to(np.array(r)[:, 0], np.array(r)[:, 1]) for r in fp.boundaries]
+        g = fp.grid
+        pts = fp.plane.to(g.lat_deg[g.valid], g.lon_deg[g.valid])
+        tol = 3 * np.max(np.ptp(np.vstack(rings), axis=0)) / 400      # 3 raster pixels
+        inside = [any(point_in_polygon(p, uv) or _near_outline(p, uv, tol) for uv in rings)
+                  for p in pts]
+        assert all(inside), name
+        # contours: one per α and σ of the grid, made of valid landing points
+        assert len(d["contours"]["alpha"]) == 9 and len(d["contours"]["bank"]) == 13
+        assert any(c["lines"] for c in d["contours"]["alpha"])
+        assert set(d["edges"]) == {"short", "long", "left", "right"}
+    # the glider's edges as Fig. 21: the short one by the load limit, the long one at
+    # small bank (max L/D side), the sides at large bank
+    e = fps["etkin-glider-earth"][2].edges
+    assert "load_limit" in e["short"]["limited_by"]
+    assert abs(e["long"]["bank_deg"]) < 20.0
+    assert e["left"]["bank_deg"] < -40.0 and e["right"]["bank_deg"] > 40.0
+    assert e["left"]["cross_track_m"] < -1e6 < 1e6 < e["right"]["cross_track_m"]
+
+
+def _near_outline(p, poly, tol):
+    from guidance_node.footprint import nearest_on_polygon
+    return float(np.hypot(*(nearest_on_polygon(p, poly) - p))) < tol
+
+
+def test_footprint_from_a_live_state_uses_the_estimate():
+    sc = load("etkin-glider-earth")
+    pr = Predictor(sc)
+    pr.reset_density(1.3)
+    fp = footprint(pr, initial_state(sc), n_alpha=3, n_bank=3, refine=0)
+    assert fp.density_factor == 1.3 and fp.trajectories == 10
+    assert fp.current["alpha_deg"] == sc.alpha_deg
+
+
+# --------------------------------------------------------------------------- steering
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_steering_reaches_destinations_inside(fps, name):
+    sc, pr, _ = fps[name]
+    R = sc.model.planet.radius_m
+    for dest in REACHABLE[name]:
+        fp = footprint(pr, destination=dest)
+        assert fp.destination_inside, dest
+        st = steer(pr, destination=dest, footprint=fp)
+        assert st.reachable and st.converged and st.reason is None, (dest, st)
+        assert st.predicted_miss_m < 1_000.0
+        assert st.mode == ("bank_only" if name == "lunar-return-capsule" else "alpha_bank")
+        # flown by the sim at the guidance step, the recommended trim lands there
+        s, _ = fly(_at_guidance_step(sc), st.alpha_deg, st.bank_deg)
+        assert great_circle_m(s["landing_lat_deg"], s["landing_lon_deg"], *dest, R) < 1_000.0
+        assert s["peak_load_g"] == pytest.approx(st.peak_load_g, rel=1e-9)
+        assert st.trajectories > 0 and st.iterations >= 1
+
+
+def test_capsule_flies_its_trim_and_picks_the_side():
+    sc = load("lunar-return-capsule")
+    pr = Predictor(sc)
+    right = steer(pr, destination=REACHABLE["lunar-return-capsule"][0])
+    left = steer(pr, destination=REACHABLE["lunar-return-capsule"][1])
+    assert right.alpha_deg == left.alpha_deg == sc.alpha_deg
+    assert right.bank_deg == pytest.approx(70.0, abs=0.5)
+    assert left.bank_deg == pytest.approx(-70.0, abs=0.5)
+    # the scenario's own destination is off the constant-bank lines: along-track matched,
+    # the cross-track residual flagged
+    own = steer(pr)
+    assert abs(own.along_track_miss_m) < 100.0 and not own.reachable
+    assert own.reason == "sideways" and 10_000 < abs(own.cross_track_miss_m) < 60_000
+
+
+@pytest.mark.parametrize("name,dest,reason", [
+    ("etkin-glider-earth", (40.0, 60.0), "sideways"),
+    ("etkin-glider-earth", (0.5, 12.0), "too_short"),
+    ("lunar-return-capsule", (20.0, -100.0), "too_long"),
+    ("lunar-return-capsule", (-20.0, -160.0), "too_short"),
+    ("lunar-return-capsule", (-4.0, -163.0), "limits"),
+])
+def test_steering_flags_destinations_out_of_reach(fps, name, dest, reason):
+    sc, pr, _ = fps[name]
+    fp = footprint(pr, destination=dest)
+    assert not fp.destination_inside
+    st = steer(pr, destination=dest, footprint=fp)
+    assert not st.reachable and st.reason == reason and st.detail
+    assert st.nearest_reachable is not None
+    # the nearest reachable point is a valid landing, nearer than the trims of the grid
+    if st.mode == "alpha_bank":                 # no worse than the grid's best trim
+        g = fp.grid
+        R = sc.model.planet.radius_m
+        grid_best = np.min(great_circle_m(g.lat_deg[g.valid], g.lon_deg[g.valid], *dest, R))
+        assert st.predicted_miss_m <= grid_best + 1.0
+    assert st.peak_load_g <= sc.model.load_limit_g and st.outcome == "landed"
+    assert tuple(st.nearest_reachable) == (st.predicted_lat_deg, st.predicted_lon_deg)
+
+
+def test_warm_start_skips_the_grid():
+    sc = load("etkin-glider-earth")
+    pr = Predictor(sc)
+    first = steer(pr)
+    again = steer(pr, start=(first.alpha_deg, first.bank_deg))
+    assert again.reachable and again.trajectories == 3 and again.iterations == 0
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def test_cli_json_and_png(tmp_path, capsys):
+    ap = argparse.ArgumentParser()
+    guidance_cli.add_args(ap)
+    png = tmp_path / "fp.png"
+    rc = guidance_cli.footprint_main(ap.parse_args(["etkin-glider-earth", "--json", "--png",
+                                                    str(png)]))
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert {"trims", "boundary", "destination_inside", "recommended", "compute_ms"} <= set(d)
+    assert {"alpha_deg", "bank_deg", "landing_lat_deg", "landing_lon_deg", "outcome",
+            "peak_load_g"} <= set(d["trims"][0])
+    assert d["destination_inside"] is True
+    r = d["recommended"]
+    assert r["predicted_miss_m"] < 1_000.0 and {"alpha_deg", "bank_deg"} <= set(r)
+    assert png.stat().st_size > 20_000 and png.read_bytes()[:4] == b"\x89PNG"
+    rc = guidance_cli.footprint_main(ap.parse_args(["lunar-return-capsule",
+                                                    "--destination", "20,-100"]))
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "outside the footprint" in out and "too_long" in out
+    assert guidance_cli.footprint_main(ap.parse_args(["nope"])) == 2
+    assert guidance_cli.footprint_main(ap.parse_args(["etkin-glider-earth",
+                                                      "--destination", "x"])) == 2
