@@ -18,7 +18,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	@mkdir -p out
-	$(VENV)/bin/reentry run etkin-glider-earth --clock lockstep --rate-hz 10 --pilot hold \
+	$(VENV)/bin/reentry run etkin-glider-earth --clock lockstep --rate-hz 10 --pilot autopilot \
 		--mcap out/demo.mcap --rrd out/demo.rrd
 	@echo
 	@echo "flight log:  out/demo.mcap  (Foxglove: open the file; a Map panel shows foxglove/vehicle)"

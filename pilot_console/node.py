@@ -5,6 +5,7 @@ on this round trip), holds a liveliness token, and ends with the entry.
 """
 from __future__ import annotations
 
+import queue
 import signal
 import sys
 import threading
@@ -33,6 +34,12 @@ class PilotNode:
         self._pub = self._z.declare_publisher(M.TOPICS["pilot/control"].key(session),
                                               congestion_control=zenoh.CongestionControl.BLOCK,
                                               express=True)
+        self._work: queue.Queue | None = None
+        if getattr(pilot, "threaded", False):
+            self._work = queue.Queue()
+            threading.Thread(target=self._worker, daemon=True).start()
+        self._extra = [self._z.declare_subscriber(M.TOPICS[t].key(session), self._on_extra(t))
+                       for t in getattr(pilot, "subscriptions", ())]
         self._sub = self._z.declare_subscriber(M.TOPICS["sim/state"].key(session), self._on_state)
         self._alive = self._z.liveliness().declare_subscriber(
             f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True)
@@ -45,6 +52,14 @@ class PilotNode:
         elif self.sim_seen.is_set():
             self.done.set()
 
+    def _on_extra(self, topic):
+        def cb(sample):
+            try:
+                self.pilot.on_message(topic, M.decode(topic, sample.payload.to_bytes()))
+            except M.MessageError:
+                pass
+        return cb
+
     def _on_state(self, sample):
         try:
             st = M.decode("sim/state", sample.payload.to_bytes())
@@ -54,10 +69,21 @@ class PilotNode:
         if st.phase == "ended":
             self.done.set()
             return
+        if self._work is not None:
+            self._work.put(st)
+        else:
+            self._answer(st)
+
+    def _worker(self):
+        while True:
+            self._answer(self._work.get())
+
+    def _answer(self, st):
         a, b, j = self.pilot.command(st)
         self.seq += 1
         self._pub.put(M.encode(M.make(M.PilotControl, pilot_id=self.pilot_id, seq=self.seq,
-                                      step=st.step, alpha_deg=a, bank_deg=b, jettison=j)))
+                                      step=st.step, alpha_deg=a, bank_deg=b, jettison=j,
+                                      source=getattr(self.pilot, "source", self.pilot.name))))
         self.answered += 1
 
     def wait(self, timeout_s: float | None = None) -> bool:
@@ -71,7 +97,8 @@ class PilotNode:
 def main(args) -> int:
     from simnode.profile import ProfileError
     try:
-        pilot = from_spec(args.pilot)
+        pilot = from_spec(args.pilot, args.every_steps,
+                          log=lambda msg: print(msg, file=sys.stderr, flush=True))
     except (ProfileError, ValueError) as e:
         print(f"reentry pilot: {e}", file=sys.stderr)
         return 2
@@ -88,9 +115,11 @@ def main(args) -> int:
 
 
 def add_args(ap) -> None:
-    ap.add_argument("--pilot", default="hold", help="hold | profile:FILE")
+    ap.add_argument("--pilot", default="hold", help="hold | profile:FILE | autopilot")
     ap.add_argument("--pilot-id", default="pilot-1")
     ap.add_argument("--lease-ms", type=int)
+    ap.add_argument("--every-steps", type=int,
+                    help="autopilot in lockstep: guidance answers every N-th step; wait for it")
     bus.add_bus_args(ap)
 
 

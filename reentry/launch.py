@@ -56,7 +56,9 @@ def run(args) -> int:
         return 2
     session = args.session or f"run-{uuid.uuid4().hex[:8]}"
     recording = bool(args.mcap or args.rrd)
-    roles = ["sim"] + (["recorder"] if recording else []) + ["pilot"]
+    guided = args.pilot == "autopilot"
+    roles = ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) \
+        + ["pilot"]
     # a full mesh on loopback: each node listens on its own port, connects to the others
     eps = {r: ([*args.listen] if r == "sim" and args.listen else [bus.free_tcp_endpoint()])
            for r in roles}
@@ -80,8 +82,19 @@ def run(args) -> int:
         if args.rrd:
             rec += ["--rrd", args.rrd]
         procs["recorder"] = _spawn(rec, cpus=other_cpus)
-    procs["pilot"] = _spawn(["pilot_console.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
-                             "--session", session, *net("pilot")], cpus=other_cpus)
+    pilot_cmd = ["pilot_console.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
+                 "--session", session, *net("pilot")]
+    if guided:
+        g_cmd = ["guidance_node.node", "--session", session, *net("guidance")]
+        if parse_clock(args.clock)[0] == "lockstep":
+            # deterministic: a command every 2 s of sim time, a footprint every 20 s
+            rate = args.rate_hz or load(args.scenario).rate_hz
+            every = max(1, round(2.0 * rate))
+            g_cmd += ["--lockstep", "--every-steps", str(every),
+                      "--footprint-every-steps", str(10 * every)]
+            pilot_cmd += ["--every-steps", str(every)]
+        procs["guidance"] = _spawn(g_cmd, cpus=other_cpus)
+    procs["pilot"] = _spawn(pilot_cmd, cpus=other_cpus)
     stopped_by_us: set[str] = set()
     interrupted = False
     try:
@@ -93,7 +106,7 @@ def run(args) -> int:
                 p.send_signal(signal.SIGINT)
         out, _ = procs["sim"].communicate()
     # the recorder ends by itself on the end of entry; the pilot with the sim
-    for name, grace in (("recorder", 15.0), ("pilot", 3.0)):
+    for name, grace in (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0)):
         p = procs.get(name)
         if p is None:
             continue
@@ -131,7 +144,8 @@ def run(args) -> int:
 
 def add_args(ap) -> None:
     ap.add_argument("scenario", help="scenario file or preset name")
-    ap.add_argument("--pilot", default="hold", help="hold | profile:FILE")
+    ap.add_argument("--pilot", default="hold",
+                    help="hold | profile:FILE | autopilot (flies the guidance node's command)")
     ap.add_argument("--clock", default="realtime", help="realtime | scaled:N | lockstep")
     ap.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's, 50)")
     ap.add_argument("--session", help="session id (default: a fresh one)")

@@ -111,6 +111,7 @@ class PilotControl(_Msg):
     alpha_deg: Optional[float] = None
     bank_deg: Optional[float] = None
     jettison: bool = False
+    source: str = ""                     # e.g. "profile", "autopilot", "autopilot:holding"
 
 
 class SimCommand(_Msg):
@@ -122,21 +123,50 @@ class SimCommand(_Msg):
 
 
 class GuidanceFootprint(_Msg):
-    """guidance/footprint: reserved for the guidance node (issue 4)."""
+    """guidance/footprint: the landing area of constant trims from the state of
+    `step` (Wingrove & Coate; lecture Fig. 22). The grid is α-major: trim i is
+    (alphas_deg[i // len(banks_deg)], banks_deg[i % len(banks_deg)]); constant-α
+    and constant-σ lines are its rows and columns."""
     step: int
     t_ns: int
-    boundary: list[tuple[float, float]]
-    destination_inside: bool
+    alphas_deg: list[float]
+    banks_deg: list[float]
+    landing_lat_deg: list[float]
+    landing_lon_deg: list[float]
+    peak_load_g: list[float]
+    flags: list[int]            # per trim: 1 skipped out, 2 over load, 4 over heat, 8 no landing
+    boundary: list[tuple[float, float]]     # (lat_deg, lon_deg) of the reachable area
+    destination_lat_deg: Optional[float]
+    destination_lon_deg: Optional[float]
+    destination_inside: Optional[bool]
+    current_lat_deg: float      # where the current trim lands
+    current_lon_deg: float
+    density_factor: float       # the predictor's estimate from the sensed drag
+    trajectories: int
+    compute_ms: float
 
 
 class GuidanceCommand(_Msg):
-    """guidance/command: reserved for the guidance node (issue 4)."""
+    """guidance/command: the recommended constant trim to the destination."""
     step: int
     t_ns: int
     alpha_deg: float
     bank_deg: float
-    mode: str
+    mode: str                   # alpha_bank | bank_only
     reachable: bool
+    converged: bool
+    reason: Optional[str]       # out of reach: too_short | too_long | sideways | limits
+    detail: str
+    predicted_lat_deg: float
+    predicted_lon_deg: float
+    predicted_miss_m: float
+    peak_load_g: float
+    peak_heat_rate_wpm2: float
+    time_to_go_s: float
+    density_factor: float
+    iterations: int
+    trajectories: int
+    compute_ms: float
 
 
 @dataclass(frozen=True)
@@ -157,8 +187,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic("sim/scenario", ScenarioInfo, 1, "queryable: the scenario"),
     Topic("sim/command", SimCommand, 1, "pause / resume / reset / step / stop / handover"),
     Topic("pilot/control", PilotControl, 1, "attitude command"),
-    Topic("guidance/footprint", GuidanceFootprint, 1, "reachable area (issue 4)"),
-    Topic("guidance/command", GuidanceCommand, 1, "recommended attitude (issue 4)"),
+    Topic("guidance/footprint", GuidanceFootprint, 1, "reachable area of constant trims"),
+    Topic("guidance/command", GuidanceCommand, 1, "recommended constant trim"),
 )}
 BY_TYPE = {t.type: t for t in TOPICS.values()}
 

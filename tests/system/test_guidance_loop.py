@@ -1,0 +1,78 @@
+"""Guidance on the bus: the autopilot closes the loop to the destination;
+guidance killed mid-run → the sim and the autopilot go on, holding; guidance
+restarted → resumes."""
+import json
+import signal
+import subprocess
+import time
+
+import pytest
+
+from reentry import messages as M
+from tests.conftest import BIN
+from tests.system.conftest import Observer
+
+pytestmark = pytest.mark.system
+
+
+def _run(*extra):
+    r = subprocess.run([BIN, "run", "etkin-glider-earth", "--clock", "lockstep", "--rate-hz",
+                        "10", "--pilot", "autopilot", "--json", *extra],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_autopilot_lands_on_the_destination_deterministically():
+    """Nominal glider, destination inside the footprint: miss < 1 km (measured
+    2 m), load never above the limit; two lockstep runs are identical."""
+    a, b = _run(), _run()
+    assert a["outcome"] == "landed" and a["miss_m"] < 1000.0
+    assert a["peak_load_g"] < 10.0 and a["limits_exceeded"] == {}
+    for k in ("miss_m", "landing_lat_deg", "landing_lon_deg", "peak_load_g", "time_of_flight_s"):
+        assert a[k] == b[k], k
+
+
+def test_guidance_killed_and_restarted(procs, session_net):
+    session, ep = session_net
+    obs = Observer(session, ep)
+    try:
+        sim = procs("simnode", "etkin-glider-earth", "--clock", "scaled:10", "--session", session,
+                    "--listen", ep, "--wait-for", "pilot,guidance,observer")
+        guidance = procs("guidance_node.node", "--session", session, "--connect", ep)
+        procs("pilot_console.node", "--pilot", "autopilot", "--session", session,
+              "--connect", ep)
+
+        def sources(since):
+            return {m.source for t, m in obs.of("pilot/control") if t >= since}
+        deadline = time.monotonic() + 40
+        while not obs.of("guidance/command") and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert obs.of("guidance/command"), "no guidance command"
+        time.sleep(2.0)
+        assert sources(time.monotonic() - 1.0) == {"autopilot"}
+
+        guidance.p.send_signal(signal.SIGKILL)
+        guidance.p.wait()
+        t_kill = time.monotonic()
+        time.sleep(5.0)
+        assert "autopilot:holding" in sources(t_kill)
+        n = len(obs.of("sim/state"))
+        time.sleep(1.0)
+        assert len(obs.of("sim/state")) - n > 300            # the sim goes on (500 states/s)
+        events = [m.event for _, m in obs.of("sim/event")]
+        assert "guidance_lost" in events
+
+        procs("guidance_node.node", "--session", session, "--connect", ep)
+        t_back = time.monotonic()
+        deadline = t_back + 30
+        while not [1 for t, _ in obs.of("guidance/command") if t > t_back] \
+                and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(1.0)
+        assert sources(time.monotonic() - 0.5) == {"autopilot"}
+        assert "guidance_joined" in [m.event for _, m in obs.of("sim/event")][len(events):]
+        obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
+        assert sim.wait(20) == 0, sim.err
+    finally:
+        obs.close()
