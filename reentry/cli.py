@@ -112,6 +112,11 @@ def build_parser() -> argparse.ArgumentParser:
     guidance_cli.add_args(s)
     s.set_defaults(func=guidance_cli.footprint_main)
 
+    from guidance_node import corridor
+    s = sub.add_parser("corridor", help="the entry corridor: overshoot to undershoot (Fig. 20)")
+    corridor.add_args(s)
+    s.set_defaults(func=corridor.corridor_main)
+
     from . import launch
     s = sub.add_parser("run", help="sim + recorder + pilot as processes on one zenoh network")
     launch.add_args(s)
