@@ -56,22 +56,25 @@ def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
                   boundary=[(float(a), float(b)) for a, b in fp.boundary],
                   destination_lat_deg=dest[0] if dest else None,
                   destination_lon_deg=dest[1] if dest else None,
-                  destination_inside=fp.destination_inside,
-                  current_lat_deg=fp.current["landing_lat_deg"],
-                  current_lon_deg=fp.current["landing_lon_deg"],
-                  density_factor=fp.density_factor, trajectories=fp.trajectories,
-                  compute_ms=fp.compute_ms)
+                  destination_inside=(None if fp.destination_inside is None
+                                      else bool(fp.destination_inside)),
+                  current_lat_deg=float(fp.current["landing_lat_deg"]),
+                  current_lon_deg=float(fp.current["landing_lon_deg"]),
+                  density_factor=float(fp.density_factor), trajectories=int(fp.trajectories),
+                  compute_ms=float(fp.compute_ms))
 
 
 def command_message(s, step: int, t_ns: int) -> M.GuidanceCommand:
-    return M.make(M.GuidanceCommand, step=step, t_ns=t_ns, alpha_deg=s.alpha_deg,
-                  bank_deg=s.bank_deg, mode=s.mode, reachable=s.reachable,
-                  converged=s.converged, reason=s.reason, detail=s.detail,
-                  predicted_lat_deg=s.predicted_lat_deg, predicted_lon_deg=s.predicted_lon_deg,
-                  predicted_miss_m=s.predicted_miss_m, peak_load_g=s.peak_load_g,
-                  peak_heat_rate_wpm2=s.peak_heat_rate_wpm2, time_to_go_s=s.time_to_go_s,
-                  density_factor=s.density_factor, iterations=s.iterations,
-                  trajectories=s.trajectories, compute_ms=s.compute_ms)
+    f = float
+    return M.make(M.GuidanceCommand, step=step, t_ns=t_ns, alpha_deg=f(s.alpha_deg),
+                  bank_deg=f(s.bank_deg), mode=str(s.mode), reachable=bool(s.reachable),
+                  converged=bool(s.converged), reason=s.reason and str(s.reason),
+                  detail=str(s.detail), predicted_lat_deg=f(s.predicted_lat_deg),
+                  predicted_lon_deg=f(s.predicted_lon_deg),
+                  predicted_miss_m=f(s.predicted_miss_m), peak_load_g=f(s.peak_load_g),
+                  peak_heat_rate_wpm2=f(s.peak_heat_rate_wpm2), time_to_go_s=f(s.time_to_go_s),
+                  density_factor=f(s.density_factor), iterations=int(s.iterations),
+                  trajectories=int(s.trajectories), compute_ms=f(s.compute_ms))
 
 
 class GuidanceNode:
@@ -101,6 +104,7 @@ class GuidanceNode:
                                                                      self.node_id))
         self._last: tuple[float, float] | None = None
         self.cycles = 0
+        self.failures = 0
 
     def _on_state(self, sample):
         try:
@@ -121,6 +125,14 @@ class GuidanceNode:
         fp = make_footprint(self.predictor, st, destination=self.destination)
         self._pub_fp.put(M.encode(footprint_message(fp, st.step, st.t_ns)))
 
+    def _cycle(self, what, fn, st):
+        try:
+            fn(st)
+        except Exception as e:          # noqa: BLE001 - one bad cycle must not end guidance
+            self.failures += 1
+            print(f"guidance: {what} for step {st.step} failed: {type(e).__name__}: {e}",
+                  file=sys.stderr, flush=True)
+
     def run(self, stop: threading.Event) -> int:
         next_cmd = next_fp = 0.0
         while not stop.is_set():
@@ -135,18 +147,18 @@ class GuidanceNode:
                 continue
             if self.lockstep:
                 if st.step % self.every == 0:
-                    self._command(st)
+                    self._cycle("command", self._command, st)
                 if st.step % self.fp_every == 0:
-                    self._footprint(st)
+                    self._cycle("footprint", self._footprint, st)
                 continue
             if not self._states.empty():
                 continue            # behind: feed the estimate, answer the latest state
             now = time.monotonic()
             if now >= next_cmd:
-                self._command(st)
+                self._cycle("command", self._command, st)
                 next_cmd = now + self.command_period_s
             if now >= next_fp:
-                self._footprint(st)
+                self._cycle("footprint", self._footprint, st)
                 next_fp = time.monotonic() + self.footprint_period_s
         return 0
 

@@ -15,8 +15,8 @@ from tests.system.conftest import Observer
 pytestmark = pytest.mark.system
 
 
-def _run(*extra):
-    r = subprocess.run([BIN, "run", "etkin-glider-earth", "--clock", "lockstep", "--rate-hz",
+def _run(*extra, scenario="etkin-glider-earth"):
+    r = subprocess.run([BIN, "run", scenario, "--clock", "lockstep", "--rate-hz",
                         "10", "--pilot", "autopilot", "--json", *extra],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
@@ -31,6 +31,16 @@ def test_autopilot_lands_on_the_destination_deterministically():
     assert a["peak_load_g"] < 10.0 and a["limits_exceeded"] == {}
     for k in ("miss_m", "landing_lat_deg", "landing_lon_deg", "peak_load_g", "time_of_flight_s"):
         assert a[k] == b[k], k
+
+
+def test_autopilot_lands_the_capsule_on_its_destination():
+    """The capsule flies at trim α and steers by bank alone (Wingrove mode:
+    constant |σ|, the sign chosen each cycle): to its preset destination
+    (a point of its constant-trim footprint) miss < 1 km (measured 21 m),
+    within 10 g."""
+    c = _run(scenario="lunar-return-capsule")
+    assert c["outcome"] == "landed" and c["miss_m"] < 1000.0
+    assert c["limits_exceeded"] == {}
 
 
 def test_guidance_killed_and_restarted(procs, session_net):

@@ -250,11 +250,14 @@ def test_capsule_flies_its_trim_and_picks_the_side():
     assert right.alpha_deg == left.alpha_deg == sc.alpha_deg
     assert right.bank_deg == pytest.approx(70.0, abs=0.5)
     assert left.bank_deg == pytest.approx(-70.0, abs=0.5)
-    # the scenario's own destination is off the constant-bank lines: along-track matched,
-    # the cross-track residual flagged
+    # a point off the constant-bank lines: along-track matched, the cross-track residual
+    # flagged
+    off = steer(pr, destination=(0.5, -151.0))
+    assert abs(off.along_track_miss_m) < 100.0 and not off.reachable
+    assert off.reason == "sideways" and 10_000 < abs(off.cross_track_miss_m) < 60_000
+    # the scenario's own destination is on one (σ ≈ −75°)
     own = steer(pr)
-    assert abs(own.along_track_miss_m) < 100.0 and not own.reachable
-    assert own.reason == "sideways" and 10_000 < abs(own.cross_track_miss_m) < 60_000
+    assert own.reachable and own.predicted_miss_m < 100.0
 
 
 @pytest.mark.parametrize("name,dest,reason", [

@@ -1,0 +1,587 @@
+"""`reentry montecarlo SCENARIO --runs N`: dispersed closed-loop runs of the guidance.
+
+Each run flies the scenario to the end of entry with the guidance in the
+loop, as `reentry run SCENARIO --clock lockstep --pilot autopilot` does, but
+in this process:
+
+- the truth is `simnode.sim.Simulation`, the object the sim node steps
+  (`tick()`, `command()`, `state_message()`, `summary()`), on a dispersed
+  copy of the scenario;
+- the guidance is the guidance node's: one `Predictor` per run, fed every
+  state (`Predictor.update`, the sensed-drag density estimate) except the
+  final one, and `steer(predictor, state, destination, start=last)` with the
+  node's warm start (the last answer that converged or was reachable) on the
+  states whose step is a multiple of the guidance period, while in the entry
+  phase (as the node in lockstep, `--every-steps`);
+- the pilot is `AutopilotPilot`'s lockstep semantics: the command for state k
+  is the one computed at the last guidance step at or before k; it is given
+  to the Simulation before the tick that follows state k, so it applies from
+  the next tick on (as the sim node's `_apply_control` then `tick`).
+  Between guidance steps, and when the guidance raises, the last command is
+  held.
+
+Runs are in-process because a run over the bus is serial across real
+processes (the sim waits on the pilot, which waits on the guidance, at every
+guidance step): it would cost wall time and add nothing to the physics or the
+guidance being measured. The bus path itself is tested by
+tests/system/test_guidance_loop.py (the same nominal glider lands within a few
+metres there and here).
+
+Dispersions, per run, from `numpy.random.Generator(PCG64(seed))` drawn in run
+order (five numbers per run: run i's dispersion depends only on the seed and
+i, not on how many runs there are), all uniform:
+
+- density factor 0.7 to 1.3: the truth's `Model.density_factor`. The guidance
+  is not told: its predictor flies density factor 1 until the sensed drag
+  says otherwise (its estimate, as the live node's).
+- entry flight-path angle ±0.2° about the scenario's (the state at the start;
+  the guidance reads it from the states, as it does live).
+- α bias ±1°: the vehicle flies the commanded α + bias (the biased value is
+  what is commanded to the Simulation, and where it starts at rest), while
+  the guidance believes it flies what it commanded: the states it sees report
+  α and the α command minus the bias. The bias shows up only through the
+  sensed drag (in the density estimate) and the landing.
+- wind 0 to 50 m/s from a direction uniform over 0-360° (the truth's
+  `Model.wind_mps`, `wind_from_deg`; the predictor has no wind).
+
+They replace whatever the scenario's [dispersions] table says (the seed
+defaults to its `seed`). Everything is deterministic: the same seed gives
+identical runs, whatever `--workers`.
+
+`--mode`: `wingrove` (the footprint of constant trims and the constant-trim
+steering of `guidance_node.steering`, re-flown every guidance period) is the
+only one implemented; `predictor-corrector` is refused until it exists.
+
+The lead wires the command into reentry/cli.py:
+
+    from guidance_node import montecarlo
+    s = sub.add_parser("montecarlo", help="dispersed closed-loop runs of the guidance")
+    montecarlo.add_args(s)
+    s.set_defaults(func=montecarlo.main)
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+MODES = ("wingrove", "predictor-corrector")
+IMPLEMENTED_MODES = ("wingrove",)
+TARGET_MISS_M = 5000.0          # the issue's target: p95 miss < 5 km
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The dispersion ranges (all drawn uniform)."""
+    density_factor: tuple[float, float] = (0.7, 1.3)
+    fpa_deg: float = 0.2            # ± about the scenario's entry flight-path angle
+    alpha_bias_deg: float = 1.0     # ±
+    wind_max_mps: float = 50.0      # 0 .. this, from any direction
+
+    def to_dict(self) -> dict:
+        return {"density_factor": list(self.density_factor), "fpa_deg": [-self.fpa_deg,
+                                                                         self.fpa_deg],
+                "alpha_bias_deg": [-self.alpha_bias_deg, self.alpha_bias_deg],
+                "wind_mps": [0.0, self.wind_max_mps], "wind_from_deg": [0.0, 360.0]}
+
+
+BOUNDS = Bounds()
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    run: int
+    density_factor: float
+    fpa_delta_deg: float
+    alpha_bias_deg: float
+    wind_mps: float
+    wind_from_deg: float
+
+    @classmethod
+    def nominal(cls, run: int = 0) -> "Dispersion":
+        return cls(run, 1.0, 0.0, 0.0, 0.0, 270.0)
+
+
+def draw(n: int, seed: int, bounds: Bounds = BOUNDS) -> list[Dispersion]:
+    """n dispersions from Generator(PCG64(seed)), five uniform numbers per run in run order."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    out = []
+    lo, hi = bounds.density_factor
+    for i in range(n):
+        u = rng.random(5)
+        out.append(Dispersion(
+            run=i,
+            density_factor=float(lo + (hi - lo) * u[0]),
+            fpa_delta_deg=float(bounds.fpa_deg * (2.0 * u[1] - 1.0)),
+            alpha_bias_deg=float(bounds.alpha_bias_deg * (2.0 * u[2] - 1.0)),
+            wind_mps=float(bounds.wind_max_mps * u[3]),
+            wind_from_deg=float(360.0 * u[4])))
+    return out
+
+
+def truth_scenario(scenario, d: Dispersion):
+    """The world of run d: the scenario with its density factor, wind and entry angle."""
+    model = scenario.model.with_(density_factor=d.density_factor, wind_mps=d.wind_mps,
+                                 wind_from_deg=d.wind_from_deg % 360.0)
+    start = replace(scenario.start, fpa_deg=scenario.start.fpa_deg + d.fpa_delta_deg)
+    return replace(scenario, model=model, start=start)
+
+
+def every_steps(scenario, guidance_period_s: float) -> int:
+    """Ticks between guidance commands (as `reentry run` derives --every-steps)."""
+    return max(1, round(guidance_period_s * scenario.rate_hz))
+
+
+def _sensed(st, bias: float):
+    """The state as the guidance sees it: α and α command without the bias."""
+    if bias == 0.0:
+        return st
+    import msgspec
+    return msgspec.structs.replace(st, alpha_deg=st.alpha_deg - bias,
+                                   alpha_cmd_deg=st.alpha_cmd_deg - bias)
+
+
+def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
+        on_cycle=None) -> dict:
+    """One closed-loop run of `scenario` (the nominal one: the guidance's view) in the
+    world of dispersion d (default none). Returns its row of the per-run table.
+
+    on_cycle(state, steering): called after every guidance cycle (the state as the
+    guidance saw it), e.g. to keep states or timings; it must not change them."""
+    from simnode.sim import Simulation
+
+    from .footprint import east_north_m
+    from .predictor import Predictor
+    from .steering import steer
+
+    d = d or Dispersion.nominal()
+    t_wall = time.perf_counter()
+    dest = scenario.destination
+    if dest is None:
+        raise ValueError(f"{scenario.name}: no [destination] to guide to")
+    truth = truth_scenario(scenario, d)
+    sim = Simulation(truth)
+    bias = d.alpha_bias_deg
+    sim.reset(alpha_deg=scenario.alpha_deg + bias, bank_deg=scenario.bank_deg)
+    pred = Predictor(scenario)                 # density factor 1, no wind: its own estimate
+    every = every_steps(scenario, guidance_period_s)
+    last = None                                # the warm start, as GuidanceNode._last
+    cycles = unconverged = errors = 0
+    first_error = None
+    steer_ms: list[float] = []
+    s = None
+    while True:
+        st = _sensed(sim.state_message(), bias)
+        if st.phase == "ended":
+            break
+        pred.update(st)
+        if st.phase == "entry" and st.step % every == 0:
+            try:
+                s = steer(pred, st, dest, start=last)
+            except Exception as e:          # the node would die; the autopilot holds
+                errors += 1
+                first_error = first_error or f"t {st.t_ns * 1e-9:.1f} s: {e!r}"
+                s = None
+            else:
+                cycles += 1
+                steer_ms.append(s.compute_ms)
+                if s.converged or s.reachable:
+                    last = (s.alpha_deg, s.bank_deg)
+                else:
+                    unconverged += 1
+                # the autopilot's command, flown from the next tick (with the vehicle's bias)
+                sim.command(s.alpha_deg + bias, s.bank_deg)
+                if on_cycle is not None:
+                    on_cycle(st, s)
+        sim.tick()
+    sm = sim.summary()
+    R = truth.model.planet.radius_m
+    e, n = east_north_m(sm["landing_lat_deg"], sm["landing_lon_deg"], dest[0], dest[1], R)
+    ms = np.array(steer_ms) if steer_ms else np.zeros(1)
+    return {
+        "run": d.run,
+        "dispersion": {**{k: v for k, v in asdict(d).items() if k != "run"},
+                       "entry_fpa_deg": truth.start.fpa_deg},
+        "outcome": sm["outcome"],
+        "miss_m": sm["miss_m"],
+        "east_km": float(e) / 1000.0,
+        "north_km": float(n) / 1000.0,
+        "landing_lat_deg": sm["landing_lat_deg"],
+        "landing_lon_deg": sm["landing_lon_deg"],
+        "peak_load_g": sm["peak_load_g"],
+        "peak_heat_rate_wpm2": sm["peak_heat_rate_wpm2"],
+        "limits_exceeded": sm["limits_exceeded"],
+        "time_of_flight_s": sm["time_of_flight_s"],
+        "guidance": {
+            "steer_mode": s.mode if s is not None else None,
+            "cycles": cycles,
+            "unconverged_cycles": unconverged,
+            "errors": errors,
+            "first_error": first_error,
+            "last_predicted_miss_m": s.predicted_miss_m if s is not None else None,
+            "last_reason": s.reason if s is not None else None,
+            "density_estimate": pred.density_factor,
+        },
+        # wall-clock figures: the only part of a row that differs between identical runs
+        "timing": {"wall_s": time.perf_counter() - t_wall,
+                   "steer_ms_mean": float(ms.mean()), "steer_ms_p95":
+                   float(np.percentile(ms, 95)), "steer_ms_max": float(ms.max())},
+    }
+
+
+# --------------------------------------------------------------------------- many runs
+
+_WORKER: dict = {}
+
+
+def _init_worker(scenario, guidance_period_s):
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    _WORKER.update(scenario=scenario, period=guidance_period_s)
+
+
+def _fly_in_worker(d: Dispersion) -> dict:
+    return fly(_WORKER["scenario"], d, _WORKER["period"])
+
+
+def _warm(scenario) -> None:
+    """Load the compiled kernels once (numba cache) before timing or forking."""
+    from simnode.sim import Simulation
+
+    from .predictor import Predictor, initial_state
+    Simulation(scenario).tick()
+    Predictor(scenario).predict(initial_state(scenario), [(scenario.alpha_deg,
+                                                           scenario.bank_deg)])
+
+
+class Progress:
+    """A progress line on stderr: rich's bar on a terminal if rich is installed, else a
+    carriage-return line; off a terminal, a line at every tenth of the runs."""
+
+    def __init__(self, total: int, label: str = "montecarlo", stream=None,
+                 enabled: bool = True):
+        self.total, self.label, self.n = total, label, 0
+        self.stream = stream or sys.stderr
+        self.enabled = enabled and total > 0
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self.misses: list[float] = []
+        self._rich = None
+
+    def start(self) -> None:
+        """Show the bar (rich starts a refresh thread: after any fork, not before)."""
+        self.t0 = time.perf_counter()
+        if not (self.enabled and self.tty) or self._rich is not None:
+            return
+        try:
+            from rich.console import Console
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress as RP,
+                                       TextColumn, TimeElapsedColumn, TimeRemainingColumn)
+        except ImportError:
+            return
+        self._rich = RP(TextColumn(self.label), BarColumn(), MofNCompleteColumn(),
+                        TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
+                        TextColumn("{task.fields[info]}"),
+                        console=Console(file=self.stream), transient=True)
+        self._task = self._rich.add_task(self.label, total=self.total, info="")
+        self._rich.start()
+
+    def _info(self) -> str:
+        m = [x for x in self.misses if x is not None and math.isfinite(x)]
+        if not m:
+            return ""
+        return f"miss p50 {np.percentile(m, 50) / 1e3:.2f} km, max {max(m) / 1e3:.2f} km"
+
+    def advance(self, row: dict) -> None:
+        self.n += 1
+        self.misses.append(row.get("miss_m"))
+        if not self.enabled:
+            return
+        if self._rich is not None:
+            self._rich.update(self._task, advance=1, info=self._info())
+            return
+        el = time.perf_counter() - self.t0
+        eta = el / self.n * (self.total - self.n)
+        line = (f"{self.label}: {self.n}/{self.total} runs, {el:.0f} s, eta {eta:.0f} s"
+                + (f"; {self._info()}" if self._info() else ""))
+        if self.tty:
+            w = 30
+            k = round(w * self.n / self.total)
+            self.stream.write(f"\r[{'#' * k}{'.' * (w - k)}] {line}\033[K")
+            self.stream.flush()
+        elif self.n == self.total or self.n % max(1, self.total // 10) == 0:
+            print(line, file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if not self.enabled:
+            return
+        if self._rich is not None:
+            self._rich.stop()
+        elif self.tty:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Miss p50/p95/max, peak load p50/max, limits exceeded, outcomes of a per-run table."""
+    miss = np.array([r["miss_m"] if r["miss_m"] is not None else math.inf for r in rows], float)
+    load = np.array([r["peak_load_g"] for r in rows], float)
+    limits = Counter(k for r in rows for k in r["limits_exceeded"])
+
+    def pct(a, q):
+        return float(np.percentile(a, q)) if len(a) else None
+    p95 = pct(miss, 95)
+    return {
+        "miss_m": {"p50": pct(miss, 50), "p95": p95, "max": float(miss.max()) if len(miss)
+                   else None, "mean": float(miss.mean()) if len(miss) else None},
+        "within_target": int(np.sum(miss < TARGET_MISS_M)),
+        "target_miss_m": TARGET_MISS_M,
+        "p95_within_target": bool(p95 is not None and p95 < TARGET_MISS_M),
+        "peak_load_g": {"p50": pct(load, 50), "max": float(load.max()) if len(load) else None},
+        "limits_exceeded": sum(1 for r in rows if r["limits_exceeded"]),
+        "limits": dict(sorted(limits.items())),
+        "outcomes": dict(sorted(Counter(r["outcome"] for r in rows).items())),
+        "guidance_errors": sum(r["guidance"]["errors"] for r in rows),
+    }
+
+
+def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float = 2.0,
+        workers: int = 1, mode: str = "wingrove", bounds: Bounds = BOUNDS,
+        progress: bool | Progress = False) -> dict:
+    """`runs` dispersed closed-loop runs of `scenario` (its rate as given: see
+    `Scenario.with_rate`). Returns the result: settings, summary, per-run table."""
+    if mode not in IMPLEMENTED_MODES:
+        raise ValueError(refusal(mode))
+    if scenario.destination is None:
+        raise ValueError(f"{scenario.name}: no [destination] to guide to")
+    seed = scenario.seed if seed is None else int(seed)
+    t0 = time.perf_counter()
+    disp = draw(runs, seed, bounds)
+    _warm(scenario)
+    bar = progress if isinstance(progress, Progress) else Progress(runs, enabled=bool(progress))
+    rows: list[dict] = []
+    try:
+        if workers <= 1 or runs <= 1:
+            bar.start()
+            for d in disp:
+                rows.append(fly(scenario, d, guidance_period_s))
+                bar.advance(rows[-1])
+        else:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+            ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+            with ProcessPoolExecutor(min(workers, runs), mp_context=ctx,
+                                     initializer=_init_worker,
+                                     initargs=(scenario, guidance_period_s)) as ex:
+                futs = [ex.submit(_fly_in_worker, d) for d in disp]
+                bar.start()                 # the workers are forked by now
+                for f in as_completed(futs):
+                    rows.append(f.result())
+                    bar.advance(rows[-1])
+            rows.sort(key=lambda r: r["run"])
+    finally:
+        bar.close()
+    every = every_steps(scenario, guidance_period_s)
+    return {
+        "scenario": scenario.name,
+        "mode": mode,
+        "seed": seed,
+        "n_runs": runs,
+        "guidance_period_s": every / scenario.rate_hz,
+        "rate_hz": scenario.rate_hz,
+        "every_steps": every,
+        "destination": list(scenario.destination),
+        "dispersions": bounds.to_dict(),
+        "load_limit_g": scenario.model.load_limit_g,
+        "heat_limit_wpm2": scenario.model.heat_limit_wpm2 or None,
+        "summary": summarize(rows),
+        "runs": rows,
+        "workers": max(1, min(workers, runs)),
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
+def refusal(mode: str) -> str:
+    if mode == "predictor-corrector":
+        return ("--mode predictor-corrector: not implemented yet (to come); the only mode "
+                "now is wingrove (footprint of constant trims, constant-trim steering)")
+    return f"--mode {mode!r}: expected one of {', '.join(IMPLEMENTED_MODES)}"
+
+
+# --------------------------------------------------------------------------- the map
+
+OUTCOME_COLORS = {"landed": "#27ae60", "skipped_out": "#c0392b", "ground_impact": "#8e44ad",
+                  "timeout": "#7f8c8d", "flying": "#7f8c8d"}
+
+
+def draw_png(result: dict, path: str) -> None:
+    """Landing points around the destination, east/north in km, colored by outcome; runs
+    over a load or heat limit ringed; the 5 km circle."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = result["runs"]
+    sm = result["summary"]
+    fig, ax = plt.subplots(figsize=(7.5, 7.0))
+    r_km = TARGET_MISS_M / 1000.0
+    th = np.linspace(0.0, 2.0 * math.pi, 361)
+    ax.plot(r_km * np.cos(th), r_km * np.sin(th), color="#1f3b73", lw=1.2, ls="--",
+            label=f"{r_km:g} km")
+
+    def points(a, legend=True):
+        a.plot(0.0, 0.0, "+", color="black", ms=14, mew=1.2, zorder=1,
+               label="destination" if legend else None)
+        for outcome in sorted({r["outcome"] for r in rows}):
+            sel = [r for r in rows if r["outcome"] == outcome]
+            a.plot([r["east_km"] for r in sel], [r["north_km"] for r in sel], "o", ms=5,
+                   color=OUTCOME_COLORS.get(outcome, "black"), alpha=0.75, mec="none", zorder=3,
+                   label=f"{outcome} ({len(sel)})" if legend else None)
+        over = [r for r in rows if r["limits_exceeded"]]
+        if over:
+            a.plot([r["east_km"] for r in over], [r["north_km"] for r in over], "o", ms=10,
+                   mfc="none", mec="#e67e22", mew=1.5, zorder=4,
+                   label=f"limit exceeded ({len(over)})" if legend else None)
+    points(ax)
+    spread = max([max(abs(r["east_km"]), abs(r["north_km"])) for r in rows] + [1e-3])
+    if spread < 0.2 * r_km:
+        # all well inside the circle: a close-up of the cluster
+        ins = ax.inset_axes([0.04, 0.04, 0.34, 0.34])
+        points(ins, legend=False)
+        ins.set_xlim(-1.2 * spread, 1.2 * spread)
+        ins.set_ylim(-1.2 * spread, 1.2 * spread)
+        ins.set_aspect("equal", adjustable="box")
+        ins.tick_params(labelsize=6)
+        ins.grid(True, lw=0.3, color="0.85")
+        ins.set_title(f"close-up, ±{1.2 * spread:.2g} km", fontsize=7)
+    ax.set_aspect("equal", adjustable="box")
+    pts = [max(abs(r["east_km"]), abs(r["north_km"])) for r in rows] + [r_km]
+    lim = 1.15 * max(pts)
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.axhline(0.0, color="0.85", lw=0.6, zorder=0)
+    ax.axvline(0.0, color="0.85", lw=0.6, zorder=0)
+    ax.grid(True, lw=0.3, color="0.85")
+    ax.set_xlabel("east of the destination (km)")
+    ax.set_ylabel("north of the destination (km)")
+    m = sm["miss_m"]
+    ax.set_title(f"{result['scenario']}: {result['n_runs']} dispersed runs, mode "
+                 f"{result['mode']}, seed {result['seed']}\nmiss p50 {m['p50'] / 1e3:.2f} km, "
+                 f"p95 {m['p95'] / 1e3:.2f} km, max {m['max'] / 1e3:.2f} km; guidance every "
+                 f"{result['guidance_period_s']:g} s", fontsize=10)
+    ax.legend(fontsize=8, loc="upper right", framealpha=0.9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def add_args(ap) -> None:
+    ap.add_argument("scenario", help="scenario file or preset name (see `reentry scenarios`)")
+    ap.add_argument("--runs", type=int, required=True, help="number of dispersed runs")
+    ap.add_argument("--mode", default="wingrove", choices=MODES,
+                    help="guidance: wingrove (footprint + constant-trim steering); "
+                         "predictor-corrector is not implemented yet")
+    ap.add_argument("--seed", type=int,
+                    help="dispersion seed (default the scenario's [dispersions] seed)")
+    ap.add_argument("--json", action="store_true",
+                    help="print one JSON object (settings, summary, per-run table)")
+    ap.add_argument("--png", metavar="OUT", help="draw the landing dispersion map")
+    ap.add_argument("--guidance-period-s", type=float, default=2.0,
+                    help="sim time between guidance commands (default 2 s)")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="processes flying runs side by side (default 1; results identical)")
+    ap.add_argument("--rate-hz", type=float,
+                    help="the sim's control rate (default the scenario's, as the sim node)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+
+
+def _fail(msg: str, code: int = 2) -> int:
+    print(f"reentry: {msg}", file=sys.stderr)
+    return code
+
+
+def _km(m) -> str:
+    return "-" if m is None or not math.isfinite(m) else f"{m / 1000:.2f} km"
+
+
+def _print(res: dict) -> None:
+    sm = res["summary"]
+    m = sm["miss_m"]
+    b = res["dispersions"]
+    print(f"scenario            {res['scenario']} (mode {res['mode']}, seed {res['seed']})")
+    print(f"runs                {res['n_runs']}, guidance every {res['guidance_period_s']:g} s "
+          f"of sim time, sim at {res['rate_hz']:g} Hz, {res['workers']} worker(s), "
+          f"{res['wall_s']:.1f} s")
+    print(f"dispersions         density factor {b['density_factor'][0]:g}-"
+          f"{b['density_factor'][1]:g}, entry angle ±{b['fpa_deg'][1]:g}°, α bias "
+          f"±{b['alpha_bias_deg'][1]:g}°, wind 0-{b['wind_mps'][1]:g} m/s from anywhere")
+    print("outcomes            " + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items()))
+    tgt = sm["target_miss_m"] / 1000.0
+    print(f"miss                p50 {_km(m['p50'])}, p95 {_km(m['p95'])}, max {_km(m['max'])}; "
+          f"{sm['within_target']} of {res['n_runs']} within {tgt:g} km "
+          f"(p95 target < {tgt:g} km: "
+          f"{'PASS' if sm['p95_within_target'] else 'MISS'})")
+    pl = sm["peak_load_g"]
+    print(f"peak load           p50 {pl['p50']:.2f} g, max {pl['max']:.2f} g "
+          f"(limit {res['load_limit_g']:g} g)")
+    lim = ", ".join(f"{k} {v}" for k, v in sm["limits"].items())
+    print(f"limits exceeded     {sm['limits_exceeded']} run(s)" + (f" ({lim})" if lim else ""))
+    if sm["guidance_errors"]:
+        print(f"guidance errors     {sm['guidance_errors']} cycle(s) raised (command held)")
+    worst = sorted(res["runs"], key=lambda r: -(r["miss_m"] or math.inf))[:5]
+    print("worst runs          run  density  Δfpa°   α bias°  wind m/s  from°  outcome      "
+          "miss     peak g")
+    for r in worst:
+        d = r["dispersion"]
+        print(f"                    {r['run']:3d}  {d['density_factor']:7.3f}  "
+              f"{d['fpa_delta_deg']:+.3f}  {d['alpha_bias_deg']:+7.3f}  {d['wind_mps']:8.1f}  "
+              f"{d['wind_from_deg']:5.0f}  {r['outcome']:11s}  {_km(r['miss_m']):>8s}  "
+              f"{r['peak_load_g']:6.2f}")
+
+
+def main(args) -> int:
+    from simnode.scenario import ScenarioError, load
+    if args.mode not in IMPLEMENTED_MODES:
+        return _fail(refusal(args.mode))
+    if args.runs < 1:
+        return _fail(f"--runs {args.runs}: at least 1")
+    if args.workers < 1:
+        return _fail(f"--workers {args.workers}: at least 1")
+    if not (math.isfinite(args.guidance_period_s) and args.guidance_period_s > 0):
+        return _fail(f"--guidance-period-s {args.guidance_period_s}: a number > 0")
+    if args.seed is not None and args.seed < 0:
+        return _fail(f"--seed {args.seed}: a whole number ≥ 0")
+    try:
+        sc = load(args.scenario).with_rate(args.rate_hz)
+    except ScenarioError as e:
+        return _fail(str(e))
+    if sc.destination is None:
+        return _fail(f"{args.scenario}: no [destination] to guide to")
+    res = run(sc, args.runs, args.seed, args.guidance_period_s, args.workers, args.mode,
+              progress=not args.no_progress)
+    if args.png:
+        try:
+            draw_png(res, args.png)
+        except OSError as e:
+            return _fail(f"--png {args.png}: {e}")
+    if args.json:
+        print(json.dumps(res))
+    else:
+        _print(res)
+    return 0
+
+
+if __name__ == "__main__":
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m guidance_node.montecarlo",
+                                 description=__doc__.splitlines()[0])
+    add_args(ap)
+    sys.exit(main(ap.parse_args()))
