@@ -17,15 +17,17 @@ in this process:
   is the one computed at the last guidance step at or before k; it is given
   to the Simulation before the tick that follows state k, so it applies from
   the next tick on (as the sim node's `_apply_control` then `tick`).
-  Between guidance steps, and when the guidance raises, the last command is
-  held.
+  Between guidance steps, and after a guidance cycle that raised (the node
+  reports it and goes on), the last command is held.
 
 Runs are in-process because a run over the bus is serial across real
 processes (the sim waits on the pilot, which waits on the guidance, at every
 guidance step): it would cost wall time and add nothing to the physics or the
 guidance being measured. The bus path itself is tested by
-tests/system/test_guidance_loop.py (the same nominal glider lands within a few
-metres there and here).
+tests/system/test_guidance_loop.py; the nominal glider there (`reentry run
+etkin-glider-earth --clock lockstep --rate-hz 10 --pilot autopilot`) and here
+(`fly` at 10 Hz, a command every 2 s) gave identical summaries (miss 2.136 m,
+same landing point, peak load and time of flight to the last digit).
 
 Dispersions, per run, from `numpy.random.Generator(PCG64(seed))` drawn in run
 order (five numbers per run: run i's dispersion depends only on the seed and
@@ -63,7 +65,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import time
 from collections import Counter
@@ -172,7 +173,8 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
     pred = Predictor(scenario)                 # density factor 1, no wind: its own estimate
     every = every_steps(scenario, guidance_period_s)
     last = None                                # the warm start, as GuidanceNode._last
-    cycles = unconverged = errors = 0
+    cycles = unconverged = errors = reversals = 0
+    sign = 0.0
     first_error = None
     steer_ms: list[float] = []
     s = None
@@ -183,18 +185,23 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         pred.update(st)
         if st.phase == "entry" and st.step % every == 0:
             try:
-                s = steer(pred, st, dest, start=last)
-            except Exception as e:          # the node would die; the autopilot holds
+                s_new = steer(pred, st, dest, start=last)
+            except Exception as e:          # noqa: BLE001
+                # as the node: the cycle is reported, not fatal; the autopilot, with no
+                # command for this step, holds its last one
                 errors += 1
                 first_error = first_error or f"t {st.t_ns * 1e-9:.1f} s: {e!r}"
-                s = None
             else:
+                s = s_new
                 cycles += 1
                 steer_ms.append(s.compute_ms)
                 if s.converged or s.reachable:
                     last = (s.alpha_deg, s.bank_deg)
                 else:
                     unconverged += 1
+                if s.bank_deg != 0.0:
+                    reversals += int(sign != 0.0 and math.copysign(1.0, s.bank_deg) != sign)
+                    sign = math.copysign(1.0, s.bank_deg)
                 # the autopilot's command, flown from the next tick (with the vehicle's bias)
                 sim.command(s.alpha_deg + bias, s.bank_deg)
                 if on_cycle is not None:
@@ -224,7 +231,11 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
             "unconverged_cycles": unconverged,
             "errors": errors,
             "first_error": first_error,
+            "bank_reversals": reversals,
+            # the last cycle's prediction: its miss, along / across the ground track then
             "last_predicted_miss_m": s.predicted_miss_m if s is not None else None,
+            "last_along_track_m": s.along_track_miss_m if s is not None else None,
+            "last_cross_track_m": s.cross_track_miss_m if s is not None else None,
             "last_reason": s.reason if s is not None else None,
             "density_estimate": pred.density_factor,
         },
@@ -241,7 +252,6 @@ _WORKER: dict = {}
 
 
 def _init_worker(scenario, guidance_period_s):
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     _WORKER.update(scenario=scenario, period=guidance_period_s)
 
 

@@ -117,6 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
     corridor.add_args(s)
     s.set_defaults(func=corridor.corridor_main)
 
+    from guidance_node import montecarlo
+    s = sub.add_parser("montecarlo", help="dispersed closed-loop runs of the guidance")
+    montecarlo.add_args(s)
+    s.set_defaults(func=montecarlo.main)
+
     from . import launch
     s = sub.add_parser("run", help="sim + recorder + pilot as processes on one zenoh network")
     launch.add_args(s)

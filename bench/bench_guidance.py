@@ -1,0 +1,248 @@
+"""Guidance benchmark: the footprint, the command cycle and the dispersed closed loop.
+
+On one core (bench/__init__.py pins numba and BLAS to one thread), best of
+repeats; every time is read against a baseline timed in the same run.
+
+1. Footprint (`guidance_node.footprint.footprint`, the default 9 α × 13 σ =
+   117 trims plus the current one, each flown to the end of entry, then one
+   bisection of every valid/invalid grid edge) on etkin-glider-earth and
+   lunar-return-capsule, from the scenario's start (trims at rest, as
+   `reentry footprint`) and from a mid-flight state (the state the guidance
+   saw halfway through the nominal closed-loop run, trims slewing from the
+   live attitude, as the guidance node's footprint). Target < 100 ms.
+   Baseline: the raw `propagate_batch` of the same 118 trims from the same
+   state (rows built outside the timing), and `Predictor.predict` of them
+   (the kernel plus building the rows and the Prediction): the ratios are
+   the footprint's cost over the bare kernel. The footprint also flies its
+   edge bisections (a second batch): that is kernel time too, counted in it.
+2. Command cycle: `steer(predictor, state, destination, start=last)` as the
+   guidance node calls it, warm-started from the last cycle's answer.
+   a. Every cycle of the nominal closed-loop run (a command every 2 s of sim
+      time, the in-process loop of `guidance_node.montecarlo.fly`): p50, p95
+      (target < 20 ms) and max of `Steering.compute_ms`; the first cycle
+      (no warm start: footprint + Newton) reported apart.
+   b. At the mid-flight state, best of repeats; baseline: the raw kernel on
+      the trims steer flies there (the glider's Newton batch of 3: the trim
+      and its two finite-difference neighbours; the capsule's bank scan of
+      73, bank_only ignoring the warm start).
+3. Monte Carlo (`guidance_node.montecarlo.run`, mode wingrove): dispersed
+   closed-loop runs, a command every 2 s of sim time, the sim at 10 Hz (as
+   tests/system/test_guidance_loop.py and `make demo`: the rate changes the
+   miss by centimetres), one worker. 100 runs per scenario do not fit the
+   module's ~60 s; the run count is in the table. Target: p95 miss < 5 km.
+   Baselines from the same run: the nominal closed loop (no dispersion), and
+   open loop: the same dispersed worlds flown holding the trim the guidance
+   recommends at the nominal start (what the dispersions do without
+   guidance).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from bench.common import Row, best_of, machine_line, print_table
+from guidance_node import montecarlo as mc
+from guidance_node.footprint import footprint
+from guidance_node.predictor import Predictor, current_trim, initial_state
+from guidance_node.steering import H_ALPHA_DEG, H_BANK_DEG, steer
+from simnode.physics.integrate import propagate_batch
+from simnode.physics.layout import K_T
+from simnode.scenario import load
+from simnode.sim import Simulation
+
+SCENARIOS = ("etkin-glider-earth", "lunar-return-capsule")
+FOOTPRINT_TARGET_MS = 100.0
+CYCLE_TARGET_MS = 20.0
+MISS_TARGET_M = mc.TARGET_MISS_M
+MC_RATE_HZ = 10.0
+MC_PERIOD_S = 2.0
+MC_SEED = 0
+MC_RUNS = {"etkin-glider-earth": 20, "lunar-return-capsule": 6}
+
+
+def raw_kernel(pred: Predictor, state, trims, slew):
+    """(best s, rows) of propagate_batch alone on the trims from the state."""
+    rows = pred.start_rows(state, trims, slew)
+    t_start = float(rows[3][0, K_T])
+    max_steps = int(max(0.0, pred.model.t_max_s - t_start) / pred.dt_s) + 10
+    best, _, _ = best_of(lambda X, A, C, K, P: propagate_batch(X, A, C, K, P, pred.lnrho,
+                                                               pred.aero, pred.dt_s, max_steps),
+                         lambda: tuple(r.copy() for r in rows), repeats=7, budget_s=2.0)
+    return best, len(rows[0])
+
+
+def nominal_loop(sc):
+    """The nominal closed loop: its row, every cycle's (state, steering, warm start)."""
+    cycles = []
+    last = [None]
+
+    def on_cycle(st, s):
+        cycles.append((st, s, last[0]))
+        if s.converged or s.reachable:
+            last[0] = (s.alpha_deg, s.bank_deg)
+    row = mc.fly(sc, None, MC_PERIOD_S, on_cycle=on_cycle)
+    return row, cycles
+
+
+def open_loop(sc, disp, trim):
+    """Misses (m) of the dispersed worlds flown holding `trim` (α biased as in mc.fly)."""
+    out = []
+    for d in disp:
+        sim = Simulation(mc.truth_scenario(sc, d))
+        sim.reset(trim[0] + d.alpha_bias_deg, trim[1])
+        while not sim.done:
+            sim.tick()
+        out.append(sim.summary()["miss_m"])
+    return np.array(out)
+
+
+def main() -> None:
+    print(machine_line())
+    t_all = time.perf_counter()
+    sec = {k: [] for k in ("warm", "fp", "cycle", "mc")}
+    notes: list[str] = []
+    tables = []
+
+    def add(section, *row):
+        sec[section].append(Row(*row))
+
+    for name in SCENARIOS:
+        sc = load(name).with_rate(MC_RATE_HZ)
+        short = name.split("-")[1] if name.startswith("etkin") else name.split("-")[-1]
+        t0 = time.perf_counter()
+        mc._warm(sc)
+        pred = Predictor(sc)
+        footprint(pred)                                    # first call: the rest of the JIT
+        if name == SCENARIOS[0]:
+            add("warm", "warm-up: numba cache load, first footprint", time.perf_counter() - t0,
+                "s", "in no timing below")
+
+        # ---- the nominal closed loop: cycle times, the mid-flight state
+        row, cycles = nominal_loop(sc)
+        ms = np.array([s.compute_ms for _, s, _ in cycles[1:]])
+        mid_st, mid_s, mid_warm = min(cycles, key=lambda c: abs(
+            c[0].t_ns * 1e-9 - 0.5 * row["time_of_flight_s"]))
+        t_mid = mid_st.t_ns * 1e-9
+        dest = sc.destination
+
+        # ---- 1. footprint from the start and from mid-flight
+        for where, state, slew in (("start", None, False), (f"t={t_mid:.0f} s", mid_st, True)):
+            p = Predictor(sc)
+            best, fp, _ = best_of(lambda: footprint(p, state, destination=dest), repeats=7,
+                                  budget_s=3.0)
+            st = initial_state(sc) if state is None else state
+            trims = np.array([(a, b) for a in fp.alphas_deg for b in fp.banks_deg]
+                             + [current_trim(st)])
+            t_raw, n = raw_kernel(p, st, trims, slew)
+            t_pred, _, _ = best_of(lambda: p.predict(st, trims, slew=slew), repeats=7,
+                                   budget_s=2.0)
+            add("fp", f"{short}: footprint from {where} ({len(trims) - 1}+1 trims, "
+                f"{fp.trajectories} flown)", best * 1e3, "ms",
+                f"raw propagate_batch {n} trims {t_raw * 1e3:.3g} ms = {best / t_raw:.3g}x; "
+                f"predict {t_pred * 1e3:.3g} ms = {best / t_pred:.3g}x",
+                f"< {FOOTPRINT_TARGET_MS:g} ms", best * 1e3 < FOOTPRINT_TARGET_MS)
+            notes.append(f"{short} footprint from {where}: {int(fp.grid.valid.sum())} of "
+                         f"{len(fp.grid)} grid trims valid, destination "
+                         f"{'inside' if fp.destination_inside else 'outside'}, "
+                         f"{fp.trajectories - n} edge bisections")
+
+        # ---- 2a. every cycle of the nominal closed loop
+        first = cycles[0][1]
+        add("cycle", f"{short}: command cycle p50, nominal closed loop ({len(ms)} cycles)",
+            float(np.percentile(ms, 50)), "ms",
+            f"first cycle (cold: footprint + {first.iterations} iterations) "
+            f"{first.compute_ms:.3g} ms")
+        p95 = float(np.percentile(ms, 95))
+        add("cycle", f"{short}: command cycle p95, nominal closed loop", p95, "ms",
+            f"max {ms.max():.3g} ms; {int(np.sum(ms >= CYCLE_TARGET_MS))} of {len(ms)} cycles "
+            f">= {CYCLE_TARGET_MS:g} ms", f"< {CYCLE_TARGET_MS:g} ms", p95 < CYCLE_TARGET_MS)
+
+        # ---- 2b. one warm-started cycle at the mid-flight state, against the bare kernel
+        p = Predictor(sc)
+        best, s, _ = best_of(lambda: steer(p, mid_st, dest, start=mid_warm), repeats=7,
+                             budget_s=2.0)
+        if s.mode == "alpha_bank":
+            a, b = s.alpha_deg, s.bank_deg
+            trims = [(a, b), (a + H_ALPHA_DEG, b), (a, b + H_BANK_DEG)]
+            what = f"Newton batch of 3, {s.iterations} iterations"
+        else:
+            trims = [(s.alpha_deg, 0.0)] + [(s.alpha_deg, m) for m in np.linspace(
+                0.0, p.vehicle.bank_max_deg, 37)[1:]] + [(s.alpha_deg, -m) for m in np.linspace(
+                    0.0, p.vehicle.bank_max_deg, 37)[1:]]
+            what = f"bank scan of {len(trims)}, {s.iterations} regula falsi iterations"
+        t_raw, n = raw_kernel(p, mid_st, trims, True)
+        add("cycle", f"{short}: command cycle at t={t_mid:.0f} s, warm start ({s.mode})",
+            best * 1e3, "ms", f"raw propagate_batch ({what}) {t_raw * 1e3:.3g} ms = "
+            f"{best / t_raw:.3g}x; {s.trajectories} trajectories", f"< {CYCLE_TARGET_MS:g} ms",
+            best * 1e3 < CYCLE_TARGET_MS)
+
+        # ---- 3. Monte Carlo
+        n_runs = MC_RUNS[name]
+        res = mc.run(sc, n_runs, MC_SEED, MC_PERIOD_S, workers=1)
+        sm = res["summary"]
+        m = sm["miss_m"]
+        disp = mc.draw(n_runs, MC_SEED)
+        s0 = steer(Predictor(sc), None, dest)          # the trim recommended at the start
+        ol = open_loop(sc, disp, (s0.alpha_deg, s0.bank_deg))
+        add("mc", f"{short}: Monte Carlo {n_runs} runs, miss p50", m["p50"], "m",
+            f"nominal closed loop {row['miss_m']:.3g} m; open loop p50 "
+            f"{np.percentile(ol, 50):.4g} m")
+        add("mc", f"{short}: Monte Carlo {n_runs} runs, miss p95", m["p95"], "m",
+            f"open loop (trim held) p95 {np.percentile(ol, 95):.4g} m = "
+            f"{np.percentile(ol, 95) / m['p95']:.3g}x", f"< {MISS_TARGET_M:g} m",
+            m["p95"] < MISS_TARGET_M)
+        add("mc", f"{short}: Monte Carlo {n_runs} runs, miss max", m["max"], "m",
+            f"open loop max {ol.max():.4g} m; {sm['within_target']} of {n_runs} within "
+            f"{MISS_TARGET_M / 1e3:g} km")
+        add("mc", f"{short}: Monte Carlo {n_runs} runs, peak load p50 / max",
+            sm["peak_load_g"]["max"], "g", f"p50 {sm['peak_load_g']['p50']:.3g} g; limit "
+            f"{res['load_limit_g']:g} g; nominal {row['peak_load_g']:.3g} g")
+        add("mc", f"{short}: Monte Carlo {n_runs} runs, runs over a limit",
+            sm["limits_exceeded"], "runs",
+            ", ".join(f"{k} {v}" for k, v in sm["limits"].items()) or "none",
+            "0", sm["limits_exceeded"] == 0)
+        tables.append((name, res, ol))
+        notes.append(f"{short} Monte Carlo: {n_runs} runs (seed {MC_SEED}) in "
+                     f"{res['wall_s']:.1f} s, outcomes "
+                     + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items())
+                     + f"; {sum(r['guidance']['unconverged_cycles'] for r in res['runs'])} "
+                     f"unconverged cycles of "
+                     f"{sum(r['guidance']['cycles'] for r in res['runs'])}")
+        g = [r["guidance"] for r in res["runs"]]
+        along = np.abs([x["last_along_track_m"] for x in g])
+        cross = np.abs([x["last_cross_track_m"] for x in g])
+        modes = sorted({x["steer_mode"] for x in g})
+        notes.append(f"{short} Monte Carlo, the last cycle's predicted miss: |along-track| p50 "
+                     f"{np.percentile(along, 50) / 1e3:.3g} km, max {along.max() / 1e3:.3g} km; "
+                     f"|cross-track| p50 {np.percentile(cross, 50) / 1e3:.3g} km, max "
+                     f"{cross.max() / 1e3:.3g} km; steering {', '.join(modes)}, "
+                     f"{sum(x['bank_reversals'] for x in g)} bank reversals in all")
+        if "bank_only" in modes:
+            notes.append(f"{short}: bank_only matches the range with |σ| and takes, each cycle, "
+                         f"the sign whose constant-bank landing is nearer: no lateral control "
+                         f"(no reversal logic), so the cross-track a dispersion leaves stays; "
+                         f"the residual above is cross-track")
+    rows = [r for part in sec.values() for r in part]
+    notes.append(f"Monte Carlo dispersions: density factor 0.7-1.3 (unknown to guidance), entry "
+                 f"angle ±0.2°, α bias ±1° (unseen by guidance), wind 0-50 m/s from anywhere; "
+                 f"command every {MC_PERIOD_S:g} s of sim time, sim at {MC_RATE_HZ:g} Hz, one "
+                 f"worker; open loop: the start's recommended trim held in the same worlds")
+    notes.append(f"module wall time {time.perf_counter() - t_all:.1f} s")
+    print_table("guidance: footprint, command cycle, Monte Carlo (single core, best of "
+                "repeats)", rows, notes)
+    for name, res, ol in tables:
+        print()
+        print(f"Monte Carlo per run: {name}, {res['n_runs']} runs, seed {res['seed']}")
+        print("run  density  dfpa_deg  abias_deg  wind_mps  from_deg  outcome      miss_m   "
+              "open_loop_m  peak_g  rho_est")
+        for r, o in zip(res["runs"], ol):
+            d = r["dispersion"]
+            print(f"{r['run']:3d}  {d['density_factor']:7.3f}  {d['fpa_delta_deg']:+8.3f}  "
+                  f"{d['alpha_bias_deg']:+9.3f}  {d['wind_mps']:8.1f}  {d['wind_from_deg']:8.0f}"
+                  f"  {r['outcome']:11s}  {r['miss_m']:7.0f}  {o:11.0f}  "
+                  f"{r['peak_load_g']:6.2f}  {r['guidance']['density_estimate']:7.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,173 @@
+"""Monte Carlo of the closed loop (guidance_node.montecarlo): a few dispersed runs of the
+glider land on the destination, the same seed gives the same runs (whatever the number of
+workers), the JSON has its keys, the PNG is a PNG.
+
+Kept fast: the sim at 10 Hz (as tests/system/test_guidance_loop.py) and a command every
+10 s of sim time instead of 2 s; four runs take ~3 s.
+"""
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from guidance_node import montecarlo as mc
+from simnode.scenario import load
+
+SCENARIO = "etkin-glider-earth"
+RUNS, SEED, PERIOD_S, RATE_HZ = 4, 1, 10.0, 10.0
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load(SCENARIO).with_rate(RATE_HZ)
+
+
+@pytest.fixture(scope="module")
+def result(scenario):
+    return mc.run(scenario, RUNS, SEED, PERIOD_S)
+
+
+def _physics(rows):
+    """The rows without their wall-clock figures."""
+    return [{k: v for k, v in r.items() if k != "timing"} for r in rows]
+
+
+def test_dispersed_runs_land_on_the_destination(result):
+    rows = result["runs"]
+    assert [r["run"] for r in rows] == list(range(RUNS))
+    for r in rows:
+        assert r["outcome"] == "landed", r
+        assert r["miss_m"] < 5000.0, r
+        assert r["limits_exceeded"] == {}, r
+        assert r["guidance"]["errors"] == 0 and r["guidance"]["cycles"] > 50
+        assert math.isclose(math.hypot(r["east_km"], r["north_km"]), r["miss_m"] / 1000.0,
+                            rel_tol=0.02)
+    sm = result["summary"]
+    assert sm["outcomes"] == {"landed": RUNS}
+    assert sm["within_target"] == RUNS and sm["p95_within_target"]
+    assert sm["miss_m"]["p50"] <= sm["miss_m"]["p95"] <= sm["miss_m"]["max"] < 5000.0
+    assert sm["peak_load_g"]["max"] == max(r["peak_load_g"] for r in rows)
+    assert sm["limits_exceeded"] == 0
+
+
+def test_the_runs_are_dispersed_and_guidance_estimates_the_density(result):
+    for r in result["runs"]:
+        d = r["dispersion"]
+        assert 0.7 <= d["density_factor"] <= 1.3
+        assert abs(d["fpa_delta_deg"]) <= 0.2 and abs(d["alpha_bias_deg"]) <= 1.0
+        assert 0.0 <= d["wind_mps"] <= 50.0 and 0.0 <= d["wind_from_deg"] < 360.0
+        assert d["entry_fpa_deg"] == pytest.approx(-3.0 + d["fpa_delta_deg"])
+        # told nothing, the predictor's estimate moved from 1 toward the truth (the α bias
+        # and the wind are in the sensed drag too, so not onto it)
+        assert r["guidance"]["density_estimate"] != 1.0
+        assert abs(r["guidance"]["density_estimate"] - d["density_factor"]) < 0.35
+    assert len({r["landing_lat_deg"] for r in result["runs"]}) == RUNS
+
+
+def test_same_seed_same_runs_whatever_the_workers(scenario, result):
+    again = mc.run(scenario, RUNS, SEED, PERIOD_S, workers=2)
+    assert again["workers"] == 2
+    assert _physics(again["runs"]) == _physics(result["runs"])
+    assert again["summary"] == result["summary"]
+
+
+def test_dispersions_from_the_seed():
+    a, b = mc.draw(50, 7), mc.draw(50, 7)
+    assert a == b
+    c = mc.draw(50, 8)
+    assert all(x != y for x, y in zip(a, c))
+    assert mc.draw(5, 7) == a[:5]              # run i depends on the seed and i only
+    d = np.array([[x.density_factor, x.fpa_delta_deg, x.alpha_bias_deg, x.wind_mps,
+                   x.wind_from_deg] for x in mc.draw(2000, 3)])
+    lo, hi = d.min(axis=0), d.max(axis=0)
+    assert 0.7 <= lo[0] < 0.72 and 1.28 < hi[0] <= 1.3
+    assert -0.2 <= lo[1] < -0.19 and 0.19 < hi[1] <= 0.2
+    assert -1.0 <= lo[2] < -0.98 and 0.98 < hi[2] <= 1.0
+    assert 0.0 <= lo[3] < 1.0 and 49.0 < hi[3] <= 50.0
+    assert 0.0 <= lo[4] < 5.0 and 355.0 < hi[4] < 360.0
+
+
+def test_truth_and_guidance_views(scenario):
+    """The truth flies the dispersions; guidance neither knows the density and wind nor
+    sees the α bias (its states say α = what it commanded)."""
+    d = mc.Dispersion(0, 1.25, -0.15, 0.8, 40.0, 120.0)
+    t = mc.truth_scenario(scenario, d)
+    assert (t.model.density_factor, t.model.wind_mps, t.model.wind_from_deg) == (1.25, 40.0,
+                                                                                  120.0)
+    assert t.start.fpa_deg == pytest.approx(scenario.start.fpa_deg - 0.15)
+    assert scenario.model.density_factor == 1.0 and scenario.start.fpa_deg == -3.0
+
+    seen = []
+
+    class Enough(Exception):
+        pass
+
+    def on_cycle(st, s):
+        seen.append((st.alpha_deg, st.alpha_cmd_deg, st.t_ns, s.alpha_deg, s.density_factor))
+        if len(seen) == 4:
+            raise Enough
+
+    with pytest.raises(Enough):
+        mc.fly(scenario, d, 2.0, on_cycle=on_cycle)
+    assert seen[0][0] == pytest.approx(scenario.alpha_deg)       # starts at rest, biased
+    for prev, cur in zip(seen, seen[1:]):
+        assert cur[1] == pytest.approx(prev[3], abs=1e-9)         # command seen unbiased
+        assert cur[2] - prev[2] == 2_000_000_000                  # every 2 s of sim time
+
+
+def test_json_keys_and_png(result, tmp_path):
+    out = json.loads(json.dumps(result))
+    assert {"scenario", "mode", "seed", "n_runs", "guidance_period_s", "rate_hz",
+            "every_steps", "destination", "dispersions", "summary", "runs",
+            "workers", "wall_s"} <= set(out)
+    assert out["mode"] == "wingrove" and out["n_runs"] == RUNS and out["seed"] == SEED
+    assert out["guidance_period_s"] == PERIOD_S and out["every_steps"] == 100
+    assert {"p50", "p95", "max"} <= set(out["summary"]["miss_m"])
+    assert {"p50", "max"} <= set(out["summary"]["peak_load_g"])
+    assert {"limits_exceeded", "outcomes", "within_target"} <= set(out["summary"])
+    assert {"run", "dispersion", "outcome", "miss_m", "east_km", "north_km", "peak_load_g",
+            "limits_exceeded", "guidance", "timing"} <= set(out["runs"][0])
+    assert set(out["runs"][0]["dispersion"]) == {"density_factor", "fpa_delta_deg",
+                                                 "alpha_bias_deg", "wind_mps",
+                                                 "wind_from_deg", "entry_fpa_deg"}
+    png = tmp_path / "mc.png"
+    mc.draw_png(result, str(png))
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    import matplotlib.image
+    img = matplotlib.image.imread(str(png))
+    assert img.shape[0] > 400 and img.shape[1] > 400
+
+
+def _args(*argv):
+    ap = argparse.ArgumentParser()
+    mc.add_args(ap)
+    return ap.parse_args(list(argv))
+
+
+def test_cli(tmp_path, capsys):
+    png = tmp_path / "cli.png"
+    code = mc.main(_args(SCENARIO, "--runs", "1", "--seed", "3", "--json", "--png", str(png),
+                         "--guidance-period-s", "10", "--rate-hz", "10", "--no-progress"))
+    assert code == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["n_runs"] == 1 and out["runs"][0]["outcome"] == "landed"
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert mc.main(_args(SCENARIO, "--runs", "3", "--mode", "predictor-corrector")) == 2
+    err = capsys.readouterr().err
+    assert "predictor-corrector" in err and "not implemented" in err
+    assert mc.main(_args(SCENARIO, "--runs", "0")) == 2
+    with pytest.raises(SystemExit):
+        _args(SCENARIO, "--runs", "3", "--mode", "nonsense")
+
+
+def test_nominal_closed_loop(scenario):
+    """No dispersion, a command every 2 s as the node in lockstep: lands on the destination
+    (over the bus the same run measured 2.136 m, the identical summary)."""
+    r = mc.fly(scenario, None, 2.0)
+    assert r["outcome"] == "landed" and r["miss_m"] < 10.0
+    assert r["limits_exceeded"] == {} and r["guidance"]["errors"] == 0
+    assert r["guidance"]["density_estimate"] == pytest.approx(1.0, abs=1e-6)
+    assert r["guidance"]["steer_mode"] == "alpha_bank"
