@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib
 import json
 import math
 import sys
@@ -74,6 +75,23 @@ def cmd_scenarios(args) -> int:
     return 0
 
 
+# the nodes and tools that bring their own arguments: (command, module, entry point, help)
+COMMANDS = (
+    ("sim", "simnode.node", "main", "the sim node"),
+    ("pilot", "pilot_console.node", "main", "a scripted pilot node (hold, profile:FILE, autopilot)"),
+    ("guidance", "guidance_node.node", "main", "the guidance node (footprint, recommended trim)"),
+    ("record", "reentry.flightlog.recorder", "main", "record a session to MCAP (and Rerun)"),
+    ("footprint", "guidance_node.cli", "footprint_main",
+     "landing area of constant trims (Figs. 21-22)"),
+    ("corridor", "guidance_node.corridor", "corridor_main",
+     "the entry corridor: overshoot to undershoot (Fig. 20)"),
+    ("montecarlo", "guidance_node.montecarlo", "main",
+     "dispersed closed-loop runs of the guidance"),
+    ("run", "reentry.launch", "run",
+     "sim + recorder + pilot (+ guidance) as processes on one zenoh network"),
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="reentry", description=__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -84,48 +102,16 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--profile", help="command profile (CSV t_s,alpha_deg,bank_deg[,jettison])")
     t.add_argument("--csv", help="write the time history here")
     t.add_argument("--json", action="store_true", help="print one JSON object")
-    t.set_defaults(func=cmd_trajectory)
     t.add_argument("--rate-hz", type=float, help="control rate, as the sim node's (default 50)")
+    t.set_defaults(func=cmd_trajectory)
     s = sub.add_parser("scenarios", help="list the shipped scenario presets")
     s.set_defaults(func=cmd_scenarios)
 
-    from simnode import node as simnode_node
-    s = sub.add_parser("sim", help="the sim node")
-    simnode_node.add_args(s)
-    s.set_defaults(func=simnode_node.main)
-
-    from pilot_console import node as pilot_node
-    s = sub.add_parser("pilot", help="a scripted pilot node (hold, profile:FILE)")
-    pilot_node.add_args(s)
-    s.set_defaults(func=pilot_node.main)
-
-    s = sub.add_parser("record", help="record a session to MCAP (and Rerun)")
-    try:
-        from reentry.flightlog import recorder
-        recorder.add_args(s)
-        s.set_defaults(func=recorder.main)
-    except ImportError as e:           # the flight log is optional to the other commands
-        s.set_defaults(func=lambda a, e=e: _fail(f"record unavailable: {e}"))
-
-    from guidance_node import cli as guidance_cli
-    s = sub.add_parser("footprint", help="landing area of constant trims (Figs. 21-22)")
-    guidance_cli.add_args(s)
-    s.set_defaults(func=guidance_cli.footprint_main)
-
-    from guidance_node import corridor
-    s = sub.add_parser("corridor", help="the entry corridor: overshoot to undershoot (Fig. 20)")
-    corridor.add_args(s)
-    s.set_defaults(func=corridor.corridor_main)
-
-    from guidance_node import montecarlo
-    s = sub.add_parser("montecarlo", help="dispersed closed-loop runs of the guidance")
-    montecarlo.add_args(s)
-    s.set_defaults(func=montecarlo.main)
-
-    from . import launch
-    s = sub.add_parser("run", help="sim + recorder + pilot as processes on one zenoh network")
-    launch.add_args(s)
-    s.set_defaults(func=launch.run)
+    for name, module, func, help_ in COMMANDS:
+        mod = importlib.import_module(module)
+        s = sub.add_parser(name, help=help_)
+        mod.add_args(s)
+        s.set_defaults(func=getattr(mod, func))
     return ap
 
 
