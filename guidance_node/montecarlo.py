@@ -51,8 +51,11 @@ defaults to its `seed`). Everything is deterministic: the same seed gives
 identical runs, whatever `--workers`.
 
 `--mode`: `wingrove` (the footprint of constant trims and the constant-trim
-steering of `guidance_node.steering`, re-flown every guidance period) is the
-only one implemented; `predictor-corrector` is refused until it exists.
+steering of `guidance_node.steering`, re-flown every guidance period) or
+`predictor-corrector` (`guidance_node.fnpeg`: a bank profile linear in speed
+corrected to zero range-to-go every guidance period, bank reversals from a
+heading-error corridor, σ reduced when the predicted load or heat rate is over
+its limit); the steering mode each maps to is `STEER_MODES`.
 
 The lead wires the command into reentry/cli.py:
 
@@ -73,7 +76,8 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 MODES = ("wingrove", "predictor-corrector")
-IMPLEMENTED_MODES = ("wingrove",)
+IMPLEMENTED_MODES = ("wingrove", "predictor-corrector")
+STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
 TARGET_MISS_M = 5000.0          # the issue's target: p95 miss < 5 km
 
 
@@ -149,18 +153,22 @@ def _sensed(st, bias: float):
 
 
 def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
-        on_cycle=None) -> dict:
+        on_cycle=None, mode: str = "wingrove") -> dict:
     """One closed-loop run of `scenario` (the nominal one: the guidance's view) in the
     world of dispersion d (default none). Returns its row of the per-run table.
 
     on_cycle(state, steering): called after every guidance cycle (the state as the
-    guidance saw it), e.g. to keep states or timings; it must not change them."""
+    guidance saw it), e.g. to keep states or timings; it must not change them.
+    mode: wingrove or predictor-corrector (`MODES`)."""
     from simnode.sim import Simulation
 
     from .footprint import east_north_m
     from .predictor import Predictor
     from .steering import steer
 
+    if mode not in IMPLEMENTED_MODES:
+        raise ValueError(refusal(mode))
+    steer_mode = STEER_MODES[mode]
     d = d or Dispersion.nominal()
     t_wall = time.perf_counter()
     dest = scenario.destination
@@ -185,7 +193,7 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         pred.update(st)
         if st.phase == "entry" and st.step % every == 0:
             try:
-                s_new = steer(pred, st, dest, start=last)
+                s_new = steer(pred, st, dest, start=last, mode=steer_mode)
             except Exception as e:          # noqa: BLE001
                 # as the node: the cycle is reported, not fatal; the autopilot, with no
                 # command for this step, holds its last one
@@ -251,12 +259,12 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
 _WORKER: dict = {}
 
 
-def _init_worker(scenario, guidance_period_s):
-    _WORKER.update(scenario=scenario, period=guidance_period_s)
+def _init_worker(scenario, guidance_period_s, mode="wingrove"):
+    _WORKER.update(scenario=scenario, period=guidance_period_s, mode=mode)
 
 
 def _fly_in_worker(d: Dispersion) -> dict:
-    return fly(_WORKER["scenario"], d, _WORKER["period"])
+    return fly(_WORKER["scenario"], d, _WORKER["period"], mode=_WORKER["mode"])
 
 
 def _warm(scenario) -> None:
@@ -379,7 +387,7 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
         if workers <= 1 or runs <= 1:
             bar.start()
             for d in disp:
-                rows.append(fly(scenario, d, guidance_period_s))
+                rows.append(fly(scenario, d, guidance_period_s, mode=mode))
                 bar.advance(rows[-1])
         else:
             import multiprocessing as mp
@@ -387,7 +395,7 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
             ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
             with ProcessPoolExecutor(min(workers, runs), mp_context=ctx,
                                      initializer=_init_worker,
-                                     initargs=(scenario, guidance_period_s)) as ex:
+                                     initargs=(scenario, guidance_period_s, mode)) as ex:
                 futs = [ex.submit(_fly_in_worker, d) for d in disp]
                 bar.start()                 # the workers are forked by now
                 for f in as_completed(futs):
@@ -417,9 +425,6 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
 
 
 def refusal(mode: str) -> str:
-    if mode == "predictor-corrector":
-        return ("--mode predictor-corrector: not implemented yet (to come); the only mode "
-                "now is wingrove (footprint of constant trims, constant-trim steering)")
     return f"--mode {mode!r}: expected one of {', '.join(IMPLEMENTED_MODES)}"
 
 
@@ -497,8 +502,8 @@ def add_args(ap) -> None:
     ap.add_argument("scenario", help="scenario file or preset name (see `reentry scenarios`)")
     ap.add_argument("--runs", type=int, required=True, help="number of dispersed runs")
     ap.add_argument("--mode", default="wingrove", choices=MODES,
-                    help="guidance: wingrove (footprint + constant-trim steering); "
-                         "predictor-corrector is not implemented yet")
+                    help="guidance: wingrove (footprint + constant-trim steering) or "
+                         "predictor-corrector (bank profile corrected every cycle)")
     ap.add_argument("--seed", type=int,
                     help="dispersion seed (default the scenario's [dispersions] seed)")
     ap.add_argument("--json", action="store_true",

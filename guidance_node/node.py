@@ -27,6 +27,8 @@ from .predictor import Predictor
 from .steering import steer
 
 FLAG_SKIP, FLAG_LOAD, FLAG_HEAT, FLAG_NO_LANDING = 1, 2, 4, 8
+# --mode: the steering mode of `steer` each guidance mode uses
+STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
 
 
 def scenario_from_bus(z, session: str, timeout_s: float = 30.0):
@@ -80,7 +82,10 @@ def command_message(s, step: int, t_ns: int) -> M.GuidanceCommand:
 class GuidanceNode:
     def __init__(self, session="default", listen=(), connect=(), lockstep=False,
                  every_steps=20, footprint_every_steps=200, command_period_s=0.5,
-                 footprint_period_s=1.0, lease_ms=None, node_id=None):
+                 footprint_period_s=1.0, lease_ms=None, node_id=None, mode="wingrove"):
+        if mode not in STEER_MODES:
+            raise ValueError(f"guidance mode {mode!r}: one of {', '.join(STEER_MODES)}")
+        self.mode = mode
         self.session_id = session
         self.lockstep = lockstep
         self.every = max(1, every_steps)
@@ -115,7 +120,8 @@ class GuidanceNode:
     def _command(self, st):
         if self.destination is None:
             return
-        s = steer(self.predictor, st, self.destination, start=self._last)
+        s = steer(self.predictor, st, self.destination, start=self._last,
+                  mode=STEER_MODES[self.mode])
         if s.converged or s.reachable:
             self._last = (s.alpha_deg, s.bank_deg)
         self._pub_cmd.put(M.encode(command_message(s, st.step, st.t_ns)))
@@ -170,7 +176,8 @@ class GuidanceNode:
 def main(args) -> int:
     try:
         node = GuidanceNode(args.session, args.listen, args.connect, args.lockstep,
-                            args.every_steps, args.footprint_every_steps, lease_ms=args.lease_ms)
+                            args.every_steps, args.footprint_every_steps, lease_ms=args.lease_ms,
+                            mode=getattr(args, "mode", "wingrove"))
     except TimeoutError as e:
         print(f"reentry guidance: {e}", file=sys.stderr)
         return 3
@@ -192,6 +199,10 @@ def add_args(ap) -> None:
     ap.add_argument("--footprint-every-steps", type=int, default=200,
                     help="lockstep: a footprint for every N-th step")
     ap.add_argument("--lease-ms", type=int)
+    ap.add_argument("--mode", default="wingrove", choices=tuple(STEER_MODES),
+                    help="guidance: wingrove (footprint + constant-trim steering, default) or "
+                         "predictor-corrector (bank profile corrected every cycle, "
+                         "guidance_node.fnpeg)")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Steering: the constant trim (α, σ) whose predicted landing point is the destination.
 
-Two modes (`mode="auto"` picks by vehicle):
+Two constant-trim modes (`mode="auto"` picks by vehicle):
 
 - "alpha_bank" (the glider, any vehicle flown in α and σ): start from the
   footprint grid — the grid triangles whose landing points enclose the
@@ -30,6 +30,13 @@ Out of reach: the nearest reachable point (the best valid trim's landing),
              boundary (or, bank_only, off the constant-bank line),
   limits     landing there is possible only by breaking the load or heat limit.
 `reachable` is `predicted_miss_m <= tol_m`.
+
+A third mode, "predictor_corrector" (never picked by "auto"): the numerical
+predictor-corrector of `guidance_node.fnpeg` — α at the current trim, a bank
+profile linear in speed corrected to zero along-track range-to-go every
+call, bank reversals from a predicted cross-track corridor, σ reduced when
+the predicted load or heat rate is over its limit; `bank_deg` is the profile
+at the current speed. `start` (the last answer) warm-starts its bracket.
 """
 from __future__ import annotations
 
@@ -53,7 +60,7 @@ H_BANK_DEG = 0.1
 
 @dataclass
 class Steering:
-    mode: str                       # alpha_bank | bank_only
+    mode: str                       # alpha_bank | bank_only | predictor_corrector
     alpha_deg: float                # the recommended constant trim
     bank_deg: float
     predicted_lat_deg: float
@@ -452,9 +459,16 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
     v = predictor.vehicle
     if mode == "auto":
         mode = auto_mode(v)
-    if mode not in ("alpha_bank", "bank_only"):
-        raise ValueError(f"steer: mode {mode!r}: alpha_bank, bank_only or auto")
+    if mode not in ("alpha_bank", "bank_only", "predictor_corrector"):
+        raise ValueError(f"steer: mode {mode!r}: alpha_bank, bank_only, predictor_corrector "
+                         f"or auto")
     frame = TrackFrame.of_state(state, predictor.model.planet.radius_m)
+    if mode == "predictor_corrector":
+        from .fnpeg import steer_predictor_corrector
+        alpha = current_trim(state)[0] if fixed_alpha_deg is None else fixed_alpha_deg
+        alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
+        return steer_predictor_corrector(predictor, state, destination, frame, alpha, tol_m,
+                                         max_iter, slew, start, t0)
     ev = _Eval(predictor, state, slew, tuple(destination), frame)
     if mode == "bank_only":
         alpha = current_trim(state)[0] if fixed_alpha_deg is None else fixed_alpha_deg

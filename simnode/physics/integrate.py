@@ -34,8 +34,10 @@ from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTA
                      K_T_PEAK_LOAD, K_T_PEAK_Q, NX, O_ALT, O_LIFT_RESID, O_LOAD, O_Q,
                      O_SPEED, O_TS, O_VR, OUT_FLYING, OUT_GROUND_IMPACT, OUT_LANDED,
                      OUT_SKIPPED_OUT, OUT_TIMEOUT, P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN,
-                     P_ALPHA_RATE_MAX, P_BANK_ACC_MAX, P_BANK_MAX, P_BANK_RATE_MAX, P_H_EI,
-                     P_H_END, P_HEAT_LIMIT, P_JETTISON_MODE, P_LOAD_LIMIT, P_T_MAX, P_V_END)
+                     P_ALPHA_RATE_MAX, P_BANK_ACC_MAX, P_BANK_LAW, P_BANK_MAX, P_BANK_RATE_MAX,
+                     P_H_EI, P_H_END, P_HEAT_LIMIT, P_JETTISON_MODE, P_LAW_SIG0, P_LAW_SIGF,
+                     P_LAW_SIGN, P_LAW_V0, P_LAW_VF, P_LOAD_LIMIT, P_T_MAX, P_V_END,
+                     X_VX, X_VY, X_VZ)
 
 SCRATCH_SHAPE = (14, 16)   # rows: see advance, _locate, rk4
 
@@ -119,6 +121,18 @@ def actuate(a, c, p, dt):
     tgt = min(max(c[C_BANK], -p[P_BANK_MAX]), p[P_BANK_MAX])
     a[A_BANK], a[A_BANK_RATE] = _track(a[A_BANK], a[A_BANK_RATE], tgt,
                                        p[P_BANK_RATE_MAX], p[P_BANK_ACC_MAX], dt)
+
+
+@njit(cache=True)
+def bank_law(x, p):
+    """The bank (rad) of the linear-in-speed profile (P_BANK_LAW = BANK_LAW_LINEAR) at
+    state x: sign · clip(σ0 + (σf − σ0)(V0 − V)/(V0 − Vf), 0, bank max)."""
+    v = math.sqrt(x[X_VX] * x[X_VX] + x[X_VY] * x[X_VY] + x[X_VZ] * x[X_VZ])
+    s0, sf, v0, vf = p[P_LAW_SIG0], p[P_LAW_SIGF], p[P_LAW_V0], p[P_LAW_VF]
+    dv = v0 - vf
+    u = (v0 - v) / dv if dv != 0.0 else 0.0
+    m = min(max(s0 + (sf - s0) * u, 0.0), p[P_BANK_MAX])
+    return m if p[P_LAW_SIGN] >= 0.0 else -m
 
 
 @njit(cache=True)
@@ -211,6 +225,8 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             k[K_ATTACHED] = 0.0
             k[K_T_JETTISON] = t0
             _emit(k, ev, EV_JETTISON, t0, 0.0)
+        if p[P_BANK_LAW] == 1.0:
+            c[C_BANK] = bank_law(x, p)
         actuate(a, c, p, dt)
         al, bk, att = a[A_ALPHA], a[A_BANK], k[K_ATTACHED]
         for j in range(NX):

@@ -32,8 +32,18 @@ NC = 3
  P_ALPHA_MIN, P_ALPHA_MAX, P_BANK_MAX,
  P_ALPHA_RATE_MAX, P_ALPHA_ACC_MAX, P_BANK_RATE_MAX, P_BANK_ACC_MAX,
  P_H_EI, P_H_END, P_V_END, P_LOAD_LIMIT, P_HEAT_LIMIT, P_T_MAX,
- P_JETTISON_MODE, P_H_TABLE0, P_H_TABLE_STEP) = range(40)
-NP = 40
+ P_JETTISON_MODE, P_H_TABLE0, P_H_TABLE_STEP,
+ P_BANK_LAW, P_LAW_SIG0, P_LAW_SIGF, P_LAW_V0, P_LAW_VF, P_LAW_SIGN) = range(46)
+NP = 46
+
+# P_BANK_LAW: the bank command a trajectory flies (integrate.advance).
+#   BANK_LAW_OFF     the command row's C_BANK, as set (the sim; the constant-trim predictor)
+#   BANK_LAW_LINEAR  |σ| linear in the planet-relative speed V, from P_LAW_SIG0 (rad) at
+#                    P_LAW_V0 to P_LAW_SIGF at P_LAW_VF (m/s), clipped to [0, bank max],
+#                    of sign P_LAW_SIGN (±1): the predictor-corrector's bank profile.
+#                    Written into C_BANK before every step's actuation, so the profile
+#                    is flown under the same actuator limits as any command.
+BANK_LAW_OFF, BANK_LAW_LINEAR = 0, 1
 
 GRAV_INVERSE_SQUARE, GRAV_CONSTANT, GRAV_NONE = 0, 1, 2
 ATM_EXPONENTIAL, ATM_TABLE, ATM_VACUUM = 0, 1, 2

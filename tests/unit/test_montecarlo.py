@@ -155,9 +155,11 @@ def test_cli(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["n_runs"] == 1 and out["runs"][0]["outcome"] == "landed"
     assert png.read_bytes()[:4] == b"\x89PNG"
-    assert mc.main(_args(SCENARIO, "--runs", "3", "--mode", "predictor-corrector")) == 2
-    err = capsys.readouterr().err
-    assert "predictor-corrector" in err and "not implemented" in err
+    assert mc.main(_args(SCENARIO, "--runs", "1", "--mode", "predictor-corrector", "--json",
+                         "--guidance-period-s", "10", "--rate-hz", "10", "--no-progress")) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["mode"] == "predictor-corrector"
+    assert out["runs"][0]["guidance"]["steer_mode"] == "predictor_corrector"
     assert mc.main(_args(SCENARIO, "--runs", "0")) == 2
     with pytest.raises(SystemExit):
         _args(SCENARIO, "--runs", "3", "--mode", "nonsense")

@@ -1,0 +1,325 @@
+"""Numerical predictor-corrector on the bank angle, FNPEG-like (`steer(mode="predictor_corrector")`).
+
+The modern alternative to the 1961 scheme of `guidance_node.steering` (a
+constant trim re-flown every cycle). Every guidance cycle, from the live state:
+
+- the bank magnitude is a profile linear in the planet-relative speed V,
+      |σ|(V) = clip(σ0 + (σf − σ0)(V0 − V)/(V0 − Vf), 0, bank max),
+  V0 the current speed (so |σ| now is σ0), Vf the end-of-entry speed estimate,
+  σf fixed. The predictor flies this profile in the kernel itself
+  (`P_BANK_LAW = BANK_LAW_LINEAR`, `simnode.physics.integrate.bank_law`): the
+  law writes the bank command before every step's actuation, so the profile
+  is flown under the vehicle's bank rate and acceleration limits, exactly as
+  the autopilot will fly the commands.
+- the corrector: σ0 in [0, bank max] such that the predicted landing is at
+  zero along-track range-to-go (landing − destination along the current
+  ground track). A warm bracket about the last cycle's σ0 (two rows, one
+  batch) or else a scan of σ0 over [0, bank max] (one batch) gives a sign
+  change, then regula falsi (Illinois). A skip-out counts as landing long,
+  a trajectory that does not land (ground impact, timeout) as short.
+- lateral: the sign of σ is kept (first cycle: the scenario's; wings level:
+  the sign turning toward the destination) unless the predicted cross-track
+  leaves a corridor. c_cur and c_opp are the predicted cross-track misses of
+  the solved profile flown to the end with the current sign and with the
+  other (one more row); the destination needs a fraction
+      λ = −c_opp / (c_cur − c_opp)
+  of the remaining flight on the current sign, and the sign reverses when
+  λ < 0.5 − CORRIDOR_HALF (0.25): the corridor, CORRIDOR_HALF · |c_cur − c_opp|
+  in metres, narrows with the lateral authority left, i.e. with speed (a
+  cross-range corridor in the predictor's own terms rather than Apollo's
+  heading-error table; the heading error to the destination only picks the
+  sign from wings level). After a reversal σ0 is re-solved with the new sign.
+  No reversal below V_LOCK_FACTOR · Vf (1.3 Vf, about 1500 m/s for the
+  capsule): a reversal then costs more range and heading than it can buy
+  back. The actuator's rate limits fly every reversal through wings level, in
+  the sim and in the predictor alike.
+- limits: if the predicted peak load factor (or heat rate, when the scenario
+  has a heat-rate limit) on the solution exceeds the limit, σ0 is reduced
+  (more lift up, the standard way a lifting entry holds load down: the
+  altitude rate the lift-up profile builds keeps the vehicle higher) by
+  bisection to the largest σ0 that keeps the predicted peaks inside the
+  limits; the result is flagged (`reason = "limits"`, not converged).
+
+σf: FNPEG fixes the final bank and solves for the initial one. σf =
+min(60°, 0.75 · bank max): cos 60° = 0.5 keeps half of the lift up at the end
+(the capsule's low-speed range authority in both directions: more or less
+lift up is a change of σ of either sign, well away from the 0° and 180° ends
+of the cos σ range where the range sensitivity vanishes) and sin 60° = 0.87
+of the lift sideways, which the reversals need to turn late in the entry.
+(Tried on the capsule: σf = 30-52° lands as well laterally but peaks nearer
+10 g; 75-120° runs out of range authority, misses of 2-85 km.) Vf: the predicted end-of-entry speed of the last cycle's solution
+(first cycle: VF_DEFAULT_MPS, about the capsule's speed at the 100,000 ft
+end of entry), held at least V_GAP_MPS under the current speed.
+
+The output is a `Steering` (mode "predictor_corrector") whose `bank_deg` is
+the profile at the current speed (sign · σ0, what the autopilot flies now)
+and whose `alpha_deg` is the current trim α; `converged` and `reachable`: the
+along-track range-to-go nulled within the limits (the predicted cross-track
+of the one-sign profile is what later reversals take out, not a miss).
+
+Not modelled: a separate altitude-rate (ḣ) feedback loop on the load — the
+load limit is enforced only through the predicted peaks of the profile. The
+constants were tuned by hand on the lunar-return capsule (nominal and the
+first dispersions of its seed), nowhere else.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from simnode.physics.frames import great_circle_m
+from simnode.physics.integrate import propagate_batch
+from simnode.physics.layout import (BANK_LAW_LINEAR, K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, K_T,
+                                    OUT_LANDED, OUT_SKIPPED_OUT, P_BANK_LAW, P_DENS_FACTOR,
+                                    P_LAW_SIG0, P_LAW_SIGF, P_LAW_SIGN, P_LAW_V0, P_LAW_VF, X_Q)
+
+from .predictor import Prediction, _get, landing_lat_lon
+
+SIGMA_F_DEG = 60.0
+VF_DEFAULT_MPS = 1200.0
+V_GAP_MPS = 300.0
+V_REF_MPS = 11000.0
+V_LOCK_FACTOR = 1.3           # below V_LOCK_FACTOR · Vf the sign is held: no more reversals
+CORRIDOR_HALF = 0.25          # reversal when the current sign is needed < 0.5 − half ...
+CORRIDOR_HALF_SLOPE = 0.0     # ... half = CORRIDOR_HALF + CORRIDOR_HALF_SLOPE · V / V_REF
+WARM_HALF_WIDTH_DEG = 4.0
+BIG_M = 1.0e8                 # along-track residual of a trajectory that does not land
+
+
+def sigma_f_deg(vehicle) -> float:
+    return min(SIGMA_F_DEG, 0.75 * vehicle.bank_max_deg)
+
+
+def corridor_half(speed_mps: float) -> float:
+    return min(0.45, CORRIDOR_HALF + CORRIDOR_HALF_SLOPE * speed_mps / V_REF_MPS)
+
+
+def bearing_deg(lat_deg, lon_deg, lat2_deg, lon2_deg) -> float:
+    """Initial great-circle bearing (deg from north, clockwise) from point 1 to point 2."""
+    p1, p2 = math.radians(lat_deg), math.radians(lat2_deg)
+    dl = math.radians(lon2_deg - lon_deg)
+    y = math.sin(dl) * math.cos(p2)
+    x = math.cos(p1) * math.sin(p2) - math.sin(p1) * math.cos(p2) * math.cos(dl)
+    return math.degrees(math.atan2(y, x))
+
+
+def heading_error_deg(state, dest) -> float:
+    """Heading − bearing to the destination, in (−180, 180]; > 0: the destination is left."""
+    b = bearing_deg(float(_get(state, "lat_deg")), float(_get(state, "lon_deg")),
+                    dest[0], dest[1])
+    return (float(_get(state, "heading_deg")) - b + 180.0) % 360.0 - 180.0
+
+
+def predict_profile(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
+                    slew=None) -> Prediction:
+    """Fly the linear-in-speed bank profile from `state`, one row per σ0 (deg)."""
+    t0 = time.perf_counter()
+    sig0 = np.atleast_1d(np.asarray(sig0_deg, float))
+    trims = np.stack([np.full(len(sig0), alpha_deg), sign * sig0], axis=1)
+    X, A, C, K, P = predictor.start_rows(state, trims, slew)
+    P[:, P_BANK_LAW] = BANK_LAW_LINEAR
+    P[:, P_LAW_SIG0] = np.radians(sig0)
+    P[:, P_LAW_SIGF] = math.radians(sigf_deg)
+    P[:, P_LAW_V0] = v0
+    P[:, P_LAW_VF] = vf
+    P[:, P_LAW_SIGN] = 1.0 if sign >= 0 else -1.0
+    t_start = float(K[0, K_T])
+    max_steps = int(max(0.0, predictor.model.t_max_s - t_start) / predictor.dt_s) + 10
+    propagate_batch(X, A, C, K, P, predictor.lnrho, predictor.aero, predictor.dt_s, max_steps)
+    predictor.trajectories += len(X)
+    predictor.batches += 1
+    lat, lon = landing_lat_lon(X)
+    v = predictor.vehicle
+    return Prediction(
+        alpha_deg=np.clip(trims[:, 0], v.alpha_min_deg, v.alpha_max_deg),
+        bank_deg=np.clip(trims[:, 1], -v.bank_max_deg, v.bank_max_deg),
+        lat_deg=lat, lon_deg=lon, outcome=K[:, K_OUTCOME].astype(int),
+        peak_load_g=K[:, K_PEAK_LOAD].copy(), peak_heat_rate_wpm2=K[:, K_PEAK_Q].copy(),
+        t_end_s=K[:, K_T].copy(), time_to_go_s=K[:, K_T] - t_start,
+        heat_load_jpm2=X[:, X_Q].copy(), load_limit_g=predictor.model.load_limit_g,
+        heat_limit_wpm2=predictor.model.heat_limit_wpm2,
+        density_factor=float(P[0, P_DENS_FACTOR]),
+        compute_ms=(time.perf_counter() - t0) * 1e3, X=X, K=K)
+
+
+class _PC:
+    """One cycle's evaluations: σ0 → (prediction row, along residual, end speed)."""
+
+    def __init__(self, predictor, state, dest, frame, alpha, sign, sigf, v0, vf, slew):
+        self.pr, self.state, self.dest, self.frame = predictor, state, dest, frame
+        self.alpha, self.sign, self.sigf, self.v0, self.vf, self.slew = (alpha, sign, sigf, v0,
+                                                                         vf, slew)
+        self.da, self.dc = (float(q) for q in frame.coords(dest[0], dest[1]))
+        self.n = 0
+        self.batches = 0
+        self.seen: dict[float, tuple] = {}
+
+    def __call__(self, sig0s):
+        sig0s = [float(s) for s in sig0s]
+        p = predict_profile(self.pr, self.state, self.alpha, sig0s, self.sign, self.sigf,
+                            self.v0, self.vf, self.slew)
+        self.n += len(p)
+        self.batches += 1
+        a, c = self.frame.coords(p.lat_deg, p.lon_deg)
+        out = []
+        for i, s in enumerate(sig0s):
+            if p.outcome[i] == OUT_LANDED:
+                f = float(a[i] - self.da)
+            elif p.outcome[i] == OUT_SKIPPED_OUT:
+                f = BIG_M                  # skips out: too long
+            else:
+                f = -BIG_M                 # does not reach the end of entry: too short
+            ok = bool(p.valid[i])
+            rec = (p, i, f, float(c[i] - self.dc), ok)
+            self.seen[s] = rec
+            out.append(rec)
+        return out
+
+
+def _solve(ev: _PC, bmax, tol_along, max_iter, warm):
+    """σ0 with zero along-track residual: (σ0, converged, iterations)."""
+    bracket = None
+    iters = 0
+    if warm is not None:
+        lo, hi = max(0.0, warm - WARM_HALF_WIDTH_DEG), min(bmax, warm + WARM_HALF_WIDTH_DEG)
+        r = ev([lo, hi])
+        if r[0][2] >= 0.0 >= r[1][2]:
+            bracket = [lo, r[0][2], hi, r[1][2]]
+    if bracket is None:
+        grid = np.linspace(0.0, bmax, 13) if bmax > 0 else np.array([0.0])
+        r = ev(grid)
+        fs = [q[2] for q in r]
+        for j in range(len(grid) - 1):
+            if fs[j] >= 0.0 >= fs[j + 1]:
+                bracket = [float(grid[j]), fs[j], float(grid[j + 1]), fs[j + 1]]
+                break
+        if bracket is None:
+            # no sign change: the best of the scan (all long: max bank; all short: lift up)
+            k = int(np.argmin(np.abs(fs)))
+            return float(grid[k]), False, iters
+    a, fa, b, fb = bracket
+    side = 0
+    best = a if abs(fa) < abs(fb) else b
+    if min(abs(fa), abs(fb)) <= tol_along:
+        return best, True, iters
+    for _ in range(max_iter):
+        iters += 1
+        if fa == fb:
+            break
+        m = (a * fb - b * fa) / (fb - fa)
+        if not (a < m < b):
+            m = 0.5 * (a + b)
+        _, _, f, _, _ = ev([m])[0]
+        if abs(f) < abs(ev.seen[best][2]):
+            best = m
+        if abs(f) <= tol_along or b - a < 1e-6:
+            return m, abs(f) <= tol_along, iters
+        if f > 0.0:        # still long: more bank
+            a, fa = m, f
+            if side == 1:
+                fb *= 0.5
+            side = 1
+        else:
+            b, fb = m, f
+            if side == -1:
+                fa *= 0.5
+            side = -1
+    return best, False, iters
+
+
+def _within(rec) -> bool:
+    """The predicted peaks of an evaluation within the load and heat-rate limits."""
+    p, i = rec[0], rec[1]
+    return not (p.over_load[i] or p.over_heat[i])
+
+
+def _limit(ev: _PC, sig0, iters):
+    """Reduce σ0 (more lift up) until the predicted peaks are within the limits: the
+    largest σ0 ≤ the range solution that keeps them (bisection). (σ0, limited, iters)."""
+    if _within(ev.seen[sig0]):
+        return sig0, False, iters
+    rec = ev.seen.get(0.0) or ev([0.0])[0]
+    if not _within(rec):
+        return 0.0, True, iters       # not even lift up keeps within: the least bad
+    good, bad = 0.0, sig0
+    for _ in range(10):
+        iters += 1
+        m = 0.5 * (good + bad)
+        if _within(ev([m])[0]):
+            good = m
+        else:
+            bad = m
+    return good, True, iters
+
+
+def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, tol_m=100.0,
+                              max_iter=15, slew=None, start=None, t0=None):
+    from .steering import Steering
+    t0 = time.perf_counter() if t0 is None else t0
+    v = predictor.vehicle
+    bmax = v.bank_max_deg
+    dest = tuple(destination)
+    speed = float(_get(state, "speed_mps"))
+    bank_now = float(_get(state, "bank_cmd_deg", "bank_deg"))
+    # the sign of the last command, or (wings level) the one turning toward the destination
+    dpsi = heading_error_deg(state, dest)
+    sign = math.copysign(1.0, bank_now) if bank_now != 0.0 else (-1.0 if dpsi > 0 else 1.0)
+    vf_est = getattr(predictor, "_pc_vf", None)
+    vf = min(vf_est if vf_est else VF_DEFAULT_MPS, speed - V_GAP_MPS)
+    sigf = sigma_f_deg(v)
+    warm = abs(float(start[1])) if start is not None else None
+    ev = _PC(predictor, state, dest, frame, alpha_deg, sign, sigf, speed, vf, slew)
+    sig0, conv, iters = _solve(ev, bmax, 0.25 * tol_m, max_iter, warm)
+    # lateral: the cross-track corridor. c_cur, c_opp: the predicted cross-track of the
+    # profile flown to the end with the current sign and with the other; the destination
+    # needs a fraction lam = −c_opp / (c_cur − c_opp) of the remaining flight on the
+    # current sign. Reverse when lam < 0.5 − CORRIDOR_HALF (the corridor in metres,
+    # CORRIDOR_HALF · |c_cur − c_opp|, narrows with the lateral authority left, i.e.
+    # with speed); no reversal below V_LOCK_FACTOR · Vf.
+    reversed_ = False
+    p0, i0, _, c_cur, _ = ev.seen[sig0]
+    v_lock = V_LOCK_FACTOR * (vf_est if vf_est else VF_DEFAULT_MPS)
+    if speed > v_lock and sig0 > 0.0 and p0.outcome[i0] == OUT_LANDED:
+        ev_o = _PC(predictor, state, dest, frame, alpha_deg, -sign, sigf, speed, vf, slew)
+        c_opp = ev_o([sig0])[0][3]
+        ev.n += ev_o.n
+        span = c_cur - c_opp
+        if abs(span) > 1.0:
+            lam = -c_opp / span
+            if lam < 0.5 - corridor_half(speed):
+                reversed_ = True
+                ev_r = _PC(predictor, state, dest, frame, alpha_deg, -sign, sigf, speed, vf,
+                           slew)
+                ev_r.n = ev.n
+                sign, ev = -sign, ev_r
+                sig0, conv, it2 = _solve(ev, bmax, 0.25 * tol_m, max_iter, sig0)
+                iters += it2
+    sig0, limited, iters = _limit(ev, sig0, iters)
+    p, i, f, c, ok = ev.seen[sig0]
+    if p.outcome[i] == OUT_LANDED:
+        predictor._pc_vf = float(np.linalg.norm(p.X[i, 3:6]))
+    R = predictor.model.planet.radius_m
+    miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], dest[0], dest[1], R))
+    reason, detail = None, ""
+    converged = conv and not limited and ok
+    f_solve = f
+    f = float(frame.coords(p.lat_deg[i], p.lon_deg[i])[0] - ev.da)   # the true residual
+    if limited:
+        reason = "limits"
+        detail = "σ0 reduced (more lift up) to hold the predicted load / heat-rate peak"
+    elif not conv:
+        reason = "too_long" if f_solve < 0 else "too_short"
+        detail = "no σ0 in [0, bank max] nulls the along-track range-to-go"
+    # reachable: along-track matched within the limits (the cross-track residual of the
+    # one-sign profile is the reversals' to take out, not a miss)
+    reachable = bool(ok) and converged
+    return Steering(
+        "predictor_corrector", float(alpha_deg), float(sign * sig0), float(p.lat_deg[i]),
+        float(p.lon_deg[i]), miss, float(f), float(c), float(p.peak_load_g[i]),
+        float(p.peak_heat_rate_wpm2[i]), p.outcome_name(i), float(p.time_to_go_s[i]),
+        reachable, converged, None if reachable else reason,
+        ("bank reversal" if reversed_ else "") if reachable else detail,
+        None if reachable else (float(p.lat_deg[i]), float(p.lon_deg[i])), dest, iters, ev.n,
+        (float(f), float(c)), p.density_factor, (time.perf_counter() - t0) * 1e3)
