@@ -85,7 +85,8 @@ def run(args) -> int:
     pilot_cmd = ["pilot_console.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
                  "--session", session, *net("pilot")]
     if guided:
-        g_cmd = ["guidance_node.node", "--session", session, *net("guidance")]
+        g_cmd = ["guidance_node.node", "--session", session, "--mode", args.guidance_mode,
+                 *net("guidance")]
         if parse_clock(args.clock)[0] == "lockstep":
             # deterministic: a command every 2 s of sim time, a footprint every 20 s
             rate = args.rate_hz or load(args.scenario).rate_hz
@@ -156,5 +157,8 @@ def add_args(ap) -> None:
     ap.add_argument("--mcap", help="write the flight log here")
     ap.add_argument("--rrd", help="write the Rerun recording here")
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    ap.add_argument("--guidance-mode", default="wingrove",
+                    choices=("wingrove", "predictor-corrector"),
+                    help="with --pilot autopilot: constant trims (1961) or the bank predictor-corrector")
     ap.add_argument("--no-pin", action="store_true",
                     help="do not pin the sim to one core and the other nodes to the rest")

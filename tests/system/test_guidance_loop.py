@@ -43,6 +43,16 @@ def test_autopilot_lands_the_capsule_on_its_destination():
     assert c["limits_exceeded"] == {}
 
 
+def test_predictor_corrector_over_the_bus():
+    """The bank predictor-corrector with its reversals, as processes in
+    lockstep: the capsule lands within 1 km (measured 308 m), within 10 g, and
+    the run is deterministic like the other mode."""
+    a = _run("--guidance-mode", "predictor-corrector", scenario="lunar-return-capsule")
+    assert a["outcome"] == "landed" and a["miss_m"] < 1000.0 and a["limits_exceeded"] == {}
+    b = _run("--guidance-mode", "predictor-corrector", scenario="lunar-return-capsule")
+    assert a["miss_m"] == b["miss_m"]
+
+
 def test_guidance_killed_and_restarted(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
