@@ -58,7 +58,8 @@ MISS_TARGET_M = mc.TARGET_MISS_M
 MC_RATE_HZ = 10.0
 MC_PERIOD_S = 2.0
 MC_SEED = 0
-MC_RUNS = {"etkin-glider-earth": 20, "lunar-return-capsule": 6}
+MC_RUNS = {"etkin-glider-earth": 12, "lunar-return-capsule": 8}
+MC_MODES = ("wingrove", "predictor-corrector")
 
 
 def raw_kernel(pred: Predictor, state, trims, slew):
@@ -179,50 +180,52 @@ def main() -> None:
 
         # ---- 3. Monte Carlo
         n_runs = MC_RUNS[name]
-        res = mc.run(sc, n_runs, MC_SEED, MC_PERIOD_S, workers=1)
-        sm = res["summary"]
-        m = sm["miss_m"]
         disp = mc.draw(n_runs, MC_SEED)
         s0 = steer(Predictor(sc), None, dest)          # the trim recommended at the start
         ol = open_loop(sc, disp, (s0.alpha_deg, s0.bank_deg))
-        add("mc", f"{short}: Monte Carlo {n_runs} runs, miss p50", m["p50"], "m",
-            f"nominal closed loop {row['miss_m']:.3g} m; open loop p50 "
-            f"{np.percentile(ol, 50):.4g} m")
-        add("mc", f"{short}: Monte Carlo {n_runs} runs, miss p95", m["p95"], "m",
-            f"open loop (trim held) p95 {np.percentile(ol, 95):.4g} m = "
-            f"{np.percentile(ol, 95) / m['p95']:.3g}x", f"< {MISS_TARGET_M:g} m",
-            m["p95"] < MISS_TARGET_M)
-        add("mc", f"{short}: Monte Carlo {n_runs} runs, miss max", m["max"], "m",
-            f"open loop max {ol.max():.4g} m; {sm['within_target']} of {n_runs} within "
-            f"{MISS_TARGET_M / 1e3:g} km")
-        add("mc", f"{short}: Monte Carlo {n_runs} runs, peak load p50 / max",
-            sm["peak_load_g"]["max"], "g", f"p50 {sm['peak_load_g']['p50']:.3g} g; limit "
-            f"{res['load_limit_g']:g} g; nominal {row['peak_load_g']:.3g} g")
-        add("mc", f"{short}: Monte Carlo {n_runs} runs, runs over a limit",
-            sm["limits_exceeded"], "runs",
-            ", ".join(f"{k} {v}" for k, v in sm["limits"].items()) or "none",
-            "0", sm["limits_exceeded"] == 0)
-        tables.append((name, res, ol))
-        notes.append(f"{short} Monte Carlo: {n_runs} runs (seed {MC_SEED}) in "
-                     f"{res['wall_s']:.1f} s, outcomes "
-                     + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items())
-                     + f"; {sum(r['guidance']['unconverged_cycles'] for r in res['runs'])} "
-                     f"unconverged cycles of "
-                     f"{sum(r['guidance']['cycles'] for r in res['runs'])}")
-        g = [r["guidance"] for r in res["runs"]]
-        along = np.abs([x["last_along_track_m"] for x in g])
-        cross = np.abs([x["last_cross_track_m"] for x in g])
-        modes = sorted({x["steer_mode"] for x in g})
-        notes.append(f"{short} Monte Carlo, the last cycle's predicted miss: |along-track| p50 "
-                     f"{np.percentile(along, 50) / 1e3:.3g} km, max {along.max() / 1e3:.3g} km; "
-                     f"|cross-track| p50 {np.percentile(cross, 50) / 1e3:.3g} km, max "
-                     f"{cross.max() / 1e3:.3g} km; steering {', '.join(modes)}, "
-                     f"{sum(x['bank_reversals'] for x in g)} bank reversals in all")
-        if "bank_only" in modes:
-            notes.append(f"{short}: bank_only matches the range with |σ| and takes, each cycle, "
-                         f"the sign whose constant-bank landing is nearer: no lateral control "
-                         f"(no reversal logic), so the cross-track a dispersion leaves stays; "
-                         f"the residual above is cross-track")
+        for mode in MC_MODES:
+          res = mc.run(sc, n_runs, MC_SEED, MC_PERIOD_S, workers=1, mode=mode)
+          sm = res["summary"]
+          m = sm["miss_m"]
+          tag = f"{short} {mode}"
+          add("mc", f"{tag}: Monte Carlo {n_runs} runs, miss p50", m["p50"], "m",
+              f"nominal closed loop {row['miss_m']:.3g} m; open loop p50 "
+              f"{np.percentile(ol, 50):.4g} m")
+          add("mc", f"{tag}: Monte Carlo {n_runs} runs, miss p95", m["p95"], "m",
+              f"open loop (trim held) p95 {np.percentile(ol, 95):.4g} m = "
+              f"{np.percentile(ol, 95) / m['p95']:.3g}x", f"< {MISS_TARGET_M:g} m",
+              m["p95"] < MISS_TARGET_M)
+          add("mc", f"{tag}: Monte Carlo {n_runs} runs, miss max", m["max"], "m",
+              f"open loop max {ol.max():.4g} m; {sm['within_target']} of {n_runs} within "
+              f"{MISS_TARGET_M / 1e3:g} km")
+          add("mc", f"{tag}: Monte Carlo {n_runs} runs, peak load p50 / max",
+              sm["peak_load_g"]["max"], "g", f"p50 {sm['peak_load_g']['p50']:.3g} g; limit "
+              f"{res['load_limit_g']:g} g; nominal {row['peak_load_g']:.3g} g")
+          add("mc", f"{tag}: Monte Carlo {n_runs} runs, runs over a limit",
+              sm["limits_exceeded"], "runs",
+              ", ".join(f"{k} {v}" for k, v in sm["limits"].items()) or "none",
+              "0", sm["limits_exceeded"] == 0)
+          tables.append((name, res, ol))
+          notes.append(f"{tag} Monte Carlo: {n_runs} runs (seed {MC_SEED}) in "
+                       f"{res['wall_s']:.1f} s, outcomes "
+                       + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items())
+                       + f"; {sum(r['guidance']['unconverged_cycles'] for r in res['runs'])} "
+                       f"unconverged cycles of "
+                       f"{sum(r['guidance']['cycles'] for r in res['runs'])}")
+          g = [r["guidance"] for r in res["runs"]]
+          along = np.abs([x["last_along_track_m"] for x in g])
+          cross = np.abs([x["last_cross_track_m"] for x in g])
+          modes = sorted({x["steer_mode"] for x in g})
+          notes.append(f"{tag} Monte Carlo, the last cycle's predicted miss: |along-track| p50 "
+                       f"{np.percentile(along, 50) / 1e3:.3g} km, max {along.max() / 1e3:.3g} km; "
+                       f"|cross-track| p50 {np.percentile(cross, 50) / 1e3:.3g} km, max "
+                       f"{cross.max() / 1e3:.3g} km; steering {', '.join(modes)}, "
+                       f"{sum(x['bank_reversals'] for x in g)} bank reversals in all")
+          if "bank_only" in modes:
+              notes.append(f"{tag}: bank_only matches the range with |σ| and takes, each cycle, "
+                           f"the sign whose constant-bank landing is nearer: no lateral control "
+                           f"(no reversal logic), so the cross-track a dispersion leaves stays; "
+                           f"the residual above is cross-track")
     rows = [r for part in sec.values() for r in part]
     notes.append(f"Monte Carlo dispersions: density factor 0.7-1.3 (unknown to guidance), entry "
                  f"angle ±0.2°, α bias ±1° (unseen by guidance), wind 0-50 m/s from anywhere; "
