@@ -70,12 +70,10 @@ import time
 import numpy as np
 
 from simnode.physics.frames import great_circle_m
-from simnode.physics.integrate import propagate_batch
-from simnode.physics.layout import (BANK_LAW_LINEAR, K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, K_T,
-                                    OUT_LANDED, OUT_SKIPPED_OUT, P_BANK_LAW, P_DENS_FACTOR,
-                                    P_LAW_SIG0, P_LAW_SIGF, P_LAW_SIGN, P_LAW_V0, P_LAW_VF, X_Q)
+from simnode.physics.layout import (BANK_LAW_LINEAR, OUT_LANDED, OUT_SKIPPED_OUT, P_BANK_LAW,
+                                    P_LAW_SIG0, P_LAW_SIGF, P_LAW_SIGN, P_LAW_V0, P_LAW_VF)
 
-from .predictor import Prediction, _get, landing_lat_lon
+from .predictor import Prediction, _get
 
 SIGMA_F_DEG = 60.0
 VF_DEFAULT_MPS = 1200.0
@@ -115,33 +113,17 @@ def heading_error_deg(state, dest) -> float:
 def predict_profile(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
                     slew=None) -> Prediction:
     """Fly the linear-in-speed bank profile from `state`, one row per σ0 (deg)."""
-    t0 = time.perf_counter()
     sig0 = np.atleast_1d(np.asarray(sig0_deg, float))
     trims = np.stack([np.full(len(sig0), alpha_deg), sign * sig0], axis=1)
-    X, A, C, K, P = predictor.start_rows(state, trims, slew)
-    P[:, P_BANK_LAW] = BANK_LAW_LINEAR
-    P[:, P_LAW_SIG0] = np.radians(sig0)
-    P[:, P_LAW_SIGF] = math.radians(sigf_deg)
-    P[:, P_LAW_V0] = v0
-    P[:, P_LAW_VF] = vf
-    P[:, P_LAW_SIGN] = 1.0 if sign >= 0 else -1.0
-    t_start = float(K[0, K_T])
-    max_steps = int(max(0.0, predictor.model.t_max_s - t_start) / predictor.dt_s) + 10
-    propagate_batch(X, A, C, K, P, predictor.lnrho, predictor.aero, predictor.dt_s, max_steps)
-    predictor.trajectories += len(X)
-    predictor.batches += 1
-    lat, lon = landing_lat_lon(X)
-    v = predictor.vehicle
-    return Prediction(
-        alpha_deg=np.clip(trims[:, 0], v.alpha_min_deg, v.alpha_max_deg),
-        bank_deg=np.clip(trims[:, 1], -v.bank_max_deg, v.bank_max_deg),
-        lat_deg=lat, lon_deg=lon, outcome=K[:, K_OUTCOME].astype(int),
-        peak_load_g=K[:, K_PEAK_LOAD].copy(), peak_heat_rate_wpm2=K[:, K_PEAK_Q].copy(),
-        t_end_s=K[:, K_T].copy(), time_to_go_s=K[:, K_T] - t_start,
-        heat_load_jpm2=X[:, X_Q].copy(), load_limit_g=predictor.model.load_limit_g,
-        heat_limit_wpm2=predictor.model.heat_limit_wpm2,
-        density_factor=float(P[0, P_DENS_FACTOR]),
-        compute_ms=(time.perf_counter() - t0) * 1e3, X=X, K=K)
+
+    def law(P):
+        P[:, P_BANK_LAW] = BANK_LAW_LINEAR
+        P[:, P_LAW_SIG0] = np.radians(sig0)
+        P[:, P_LAW_SIGF] = math.radians(sigf_deg)
+        P[:, P_LAW_V0] = v0
+        P[:, P_LAW_VF] = vf
+        P[:, P_LAW_SIGN] = 1.0 if sign >= 0 else -1.0
+    return predictor.predict(state, trims, slew, tune=law)
 
 
 class _PC:

@@ -288,12 +288,16 @@ class Predictor:
         P[:, P_DENS_FACTOR] = self._rho_est if density_factor is None else density_factor
         return X, A, C, K, P
 
-    def predict(self, state, trims, slew: bool | None = None, density_factor=None) -> Prediction:
+    def predict(self, state, trims, slew: bool | None = None, density_factor=None,
+                tune=None) -> Prediction:
         """Fly every trim (rows of (α, σ), degrees) from `state` to the end of entry.
 
-        density_factor: override the estimate (a number, or one per row)."""
+        density_factor: override the estimate (a number, or one per row).
+        tune(P): change the rows' parameters before they fly (e.g. a bank law)."""
         t0 = time.perf_counter()
         X, A, C, K, P = self.start_rows(state, trims, slew, density_factor)
+        if tune is not None:
+            tune(P)
         t_start = float(K[0, K_T])
         max_steps = int(max(0.0, self.model.t_max_s - t_start) / self.dt_s) + 10
         propagate_batch(X, A, C, K, P, self.lnrho, self.aero, self.dt_s, max_steps)
