@@ -21,6 +21,7 @@ import zenoh
 
 from reentry import bus
 from reentry import messages as M
+from reentry.health import InputHealth, StatusPublisher
 
 from .footprint import footprint as make_footprint
 from .predictor import Predictor
@@ -31,16 +32,22 @@ FLAG_SKIP, FLAG_LOAD, FLAG_HEAT, FLAG_NO_LANDING = 1, 2, 4, 8
 STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
 
 
-def scenario_from_bus(z, session: str, timeout_s: float = 30.0):
+def scenario_from_bus(z, session: str, timeout_s: float = 30.0, health=None):
     """The sim's scenario, asked of its queryable until it answers."""
-    from simnode.scenario import parse
+    from simnode.scenario import ScenarioError, parse
     key = M.TOPICS["sim/scenario"].key(session)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         for reply in z.get(key, timeout=1.0):
-            if reply.ok is not None:
+            if reply.ok is None:
+                continue
+            # any peer may answer: take the first answer that is a valid scenario
+            try:
                 info = M.decode("sim/scenario", reply.ok.payload.to_bytes())
                 return info, parse(info.toml, info.name).with_rate(info.rate_hz)
+            except (M.MessageError, ScenarioError) as e:
+                if health is not None:
+                    health.refuse("sim/scenario", getattr(e, "reason", "bad_scenario"), str(e))
         time.sleep(0.1)
     raise TimeoutError(f"no sim answered {key} within {timeout_s:g} s")
 
@@ -96,7 +103,9 @@ class GuidanceNode:
         self.done = threading.Event()
         self._states: queue.Queue = queue.Queue()
         self._z = bus.open_session(list(listen), list(connect), lease_ms)
-        self.info, self.scenario = scenario_from_bus(self._z, session)
+        self.health = InputHealth("guidance", self.node_id)
+        self.info, self.scenario = scenario_from_bus(self._z, session, health=self.health)
+        self._status = StatusPublisher(self._z, session, self.health)
         self.predictor = Predictor(self.scenario)
         self.destination = self.scenario.destination
         block = zenoh.CongestionControl.BLOCK
@@ -105,17 +114,34 @@ class GuidanceNode:
         self._pub_fp = self._z.declare_publisher(M.TOPICS["guidance/footprint"].key(session),
                                                  congestion_control=block)
         self._sub = self._z.declare_subscriber(M.TOPICS["sim/state"].key(session), self._on_state)
+        self._sim_seen = False
+        self._alive = self._z.liveliness().declare_subscriber(
+            f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True)
         self._token = self._z.liveliness().declare_token(M.alive_key(session, "guidance",
                                                                      self.node_id))
         self._last: tuple[float, float] | None = None
         self.cycles = 0
         self.failures = 0
 
+    def _on_sim_alive(self, sample):
+        """The sim gone (killed, or the end of the session) and not back within
+        bus.SIM_GONE_GRACE_S: guidance ends too (see pilot_console.node)."""
+        if sample.kind == zenoh.SampleKind.PUT:
+            self._sim_seen = True
+            self._sim_gone_at = None
+        elif self._sim_seen:
+            self._sim_gone_at = time.monotonic()
+
+    _sim_gone_at = None
+
+    def _sim_gone(self) -> bool:
+        gone = self._sim_gone_at
+        return gone is not None and time.monotonic() - gone > bus.SIM_GONE_GRACE_S
+
     def _on_state(self, sample):
-        try:
-            self._states.put(M.decode("sim/state", sample.payload.to_bytes()))
-        except M.MessageError:
-            pass
+        st = self.health.decode("sim/state", sample.payload.to_bytes())
+        if st is not None:
+            self._states.put(st)
 
     def _command(self, st):
         if self.destination is None:
@@ -141,7 +167,7 @@ class GuidanceNode:
 
     def run(self, stop: threading.Event) -> int:
         next_cmd = next_fp = 0.0
-        while not stop.is_set():
+        while not stop.is_set() and not self._sim_gone():
             try:
                 st = self._states.get(timeout=0.1)
             except queue.Empty:
@@ -169,6 +195,7 @@ class GuidanceNode:
         return 0
 
     def close(self):
+        self._status.close()
         self._token.undeclare()
         self._z.close()
 

@@ -15,6 +15,7 @@ import zenoh
 
 from reentry import bus
 from reentry import messages as M
+from reentry.health import InputHealth, StatusPublisher
 
 from .pilots import from_spec
 
@@ -31,6 +32,8 @@ class PilotNode:
         self.answered = 0
         self.last_state_wall = time.monotonic()
         self._z = bus.open_session(list(listen), list(connect), lease_ms)
+        self.health = InputHealth("pilot", pilot_id)
+        self._status = StatusPublisher(self._z, session, self.health)
         self._pub = self._z.declare_publisher(M.TOPICS["pilot/control"].key(session),
                                               congestion_control=zenoh.CongestionControl.BLOCK,
                                               express=True)
@@ -47,23 +50,25 @@ class PilotNode:
         self._token = self._z.liveliness().declare_token(M.alive_key(session, "pilot", pilot_id))
 
     def _on_sim_alive(self, sample):
+        # the sim's token gone: the session ended (or the sim was killed), unless it comes
+        # back within SIM_GONE_GRACE_S - as it does for a pilot that was frozen past its
+        # lease and is thawed: its links are rebuilt and it flies on
         if sample.kind == zenoh.SampleKind.PUT:
             self.sim_seen.set()
+            self._sim_gone_at = None
         elif self.sim_seen.is_set():
-            self.done.set()
+            self._sim_gone_at = time.monotonic()
 
     def _on_extra(self, topic):
         def cb(sample):
-            try:
-                self.pilot.on_message(topic, M.decode(topic, sample.payload.to_bytes()))
-            except M.MessageError:
-                pass
+            msg = self.health.decode(topic, sample.payload.to_bytes())
+            if msg is not None:
+                self.pilot.on_message(topic, msg)
         return cb
 
     def _on_state(self, sample):
-        try:
-            st = M.decode("sim/state", sample.payload.to_bytes())
-        except M.MessageError:
+        st = self.health.decode("sim/state", sample.payload.to_bytes())
+        if st is None:
             return
         self.last_state_wall = time.monotonic()
         if st.phase == "ended":
@@ -86,10 +91,16 @@ class PilotNode:
                                       source=getattr(self.pilot, "source", self.pilot.name))))
         self.answered += 1
 
+    _sim_gone_at = None
+
     def wait(self, timeout_s: float | None = None) -> bool:
+        gone = self._sim_gone_at
+        if gone is not None and time.monotonic() - gone > bus.SIM_GONE_GRACE_S:
+            self.done.set()
         return self.done.wait(timeout_s)
 
     def close(self):
+        self._status.close()
         self._token.undeclare()
         self._z.close()
 

@@ -69,7 +69,8 @@ class AutopilotPilot:
     def on_message(self, topic, msg):
         import time
         with self._cv:
-            self._cmds[msg.step] = msg
+            if self.every:              # lockstep looks commands up by step; real time
+                self._cmds[msg.step] = msg      # needs only the latest (no growth in a soak)
             if self._latest is None or msg.step >= self._latest.step:
                 self._latest = msg
                 self._latest_wall = time.monotonic()

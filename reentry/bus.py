@@ -15,6 +15,10 @@ import socket
 import zenoh
 
 DEFAULT_LEASE_MS = 10_000
+# a node that sees the sim's liveliness token go waits this long for it to come back
+# before it ends: a node frozen past its lease and thawed sees every peer "go" while its
+# links are rebuilt, and must fly on, not quit
+SIM_GONE_GRACE_S = 3.0
 
 
 def free_tcp_endpoint(host: str = "127.0.0.1") -> str:

@@ -87,6 +87,8 @@ COMMANDS = (
      "the entry corridor: overshoot to undershoot (Fig. 20)"),
     ("montecarlo", "guidance_node.montecarlo", "main",
      "dispersed closed-loop runs of the guidance"),
+    ("fuzz", "reentry.fuzz", "main",
+     "send hostile messages to every topic of a session (robustness testing)"),
     ("run", "reentry.launch", "run",
      "sim + recorder + pilot (+ guidance) as processes on one zenoh network"),
 )

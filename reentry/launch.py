@@ -67,7 +67,7 @@ def run(args) -> int:
         out = [a for ep in eps[role] for a in ("--listen", ep)]
         peers = [ep for r in roles if r != role for ep in eps[r]] + list(args.connect)
         return out + [a for ep in peers for a in ("--connect", ep)]
-    wait_for = [r for r in roles if r != "sim"]
+    wait_for = [r for r in roles if r != "sim"] + [r for r in args.wait_for if r not in roles]
 
     sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
                "--authority", "pilot-1", "--wait-for", ",".join(wait_for), "--json", *net("sim")]
@@ -160,5 +160,7 @@ def add_args(ap) -> None:
     ap.add_argument("--guidance-mode", default="wingrove",
                     choices=("wingrove", "predictor-corrector"),
                     help="with --pilot autopilot: constant trims (1961) or the bank predictor-corrector")
+    ap.add_argument("--wait-for", action="append", default=[], metavar="ROLE",
+                    help="also hold t = 0 until a node of this role joins (e.g. observer, fuzz)")
     ap.add_argument("--no-pin", action="store_true",
                     help="do not pin the sim to one core and the other nodes to the rest")

@@ -77,7 +77,7 @@ class SimStatus(_Msg):
     controls_accepted: int
     controls_rejected: int
     controls_clamped: int
-    rejected_by_reason: dict[str, int]
+    rejected_by_reason: dict[str, int]     # pilot/control reasons; "sim/command <reason>"
     pilot_id: Optional[str]     # who holds control authority
     pilots: list[str]           # pilots whose liveliness token is up
     pilot_silent: bool          # holding the last command: the pilot said nothing in time
@@ -169,6 +169,19 @@ class GuidanceCommand(_Msg):
     compute_ms: float
 
 
+class NodeStatus(_Msg):
+    """node/status, about 1 Hz from every node but the sim (which has sim/status):
+    what it received and what it refused, so that hostile or broken input is
+    visible on the bus and in the log, not only in a node's stderr."""
+    role: str                   # pilot | guidance | recorder | console | replay
+    node_id: str
+    uptime_s: float
+    received: int               # payloads taken off the bus
+    rejected: int
+    rejected_by_reason: dict[str, int]     # "<topic> <reason>" -> count
+    detail: str = ""
+
+
 @dataclass(frozen=True)
 class Topic:
     name: str                   # key below reentry/<session>/
@@ -182,13 +195,14 @@ class Topic:
 
 TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic("sim/state", SimState, 1, "vehicle state, every tick"),
-    Topic("sim/event", SimEvent, 1, "events, at their located time"),
+    Topic("sim/event", SimEvent, 1, "events, at their located time (queryable: the events so far)"),
     Topic("sim/status", SimStatus, 1, "loop health, ~1 Hz"),
     Topic("sim/scenario", ScenarioInfo, 1, "queryable: the scenario"),
     Topic("sim/command", SimCommand, 1, "pause / resume / reset / step / stop / handover"),
     Topic("pilot/control", PilotControl, 1, "attitude command"),
     Topic("guidance/footprint", GuidanceFootprint, 1, "reachable area of constant trims"),
     Topic("guidance/command", GuidanceCommand, 1, "recommended constant trim"),
+    Topic("node/status", NodeStatus, 1, "inputs received and refused by a node, ~1 Hz"),
 )}
 BY_TYPE = {t.type: t for t in TOPICS.values()}
 
@@ -229,9 +243,50 @@ def encode(msg) -> bytes:
     return _enc.encode(msg)
 
 
+# Value bounds, part of the contract: a well-typed message can still carry a value no
+# honest node sends (1e308 m of altitude, a latitude of 1000°, a step of -5). They are
+# refused at the edge as `out_of_range`, so a node never computes with them. The bounds
+# are wide (physical nonsense, not operating limits: α and σ beyond the vehicle's range
+# are the control gate's business, clamped and counted).
+FLOAT_ABS_MAX = 1e15                 # no field in SI of an entry comes near (heat load ~1e9 J/m²)
+INT_ABS_MAX = 2 ** 62                # epoch_ns ~1.8e18 fits; 2**63 and beyond do not
+_BOUNDS = {                          # field name -> (lo, hi), for every topic that has it
+    "lat_deg": (-90.0, 90.0), "lon_deg": (-360.0, 360.0),
+    "step": (-1, INT_ABS_MAX), "seq": (0, INT_ABS_MAX),
+}
+_SUFFIX_BOUNDS = {"_deg": (-720.0, 720.0), "lat_deg": (-90.0, 90.0), "lon_deg": (-360.0, 360.0)}
+
+
+def _bounds_of(name: str):
+    if name in _BOUNDS:
+        return _BOUNDS[name]
+    for suffix in ("lat_deg", "lon_deg", "_deg"):
+        if name.endswith(suffix):
+            return _SUFFIX_BOUNDS[suffix]
+    return None
+
+
+def _check_value(name: str, v) -> None:
+    if isinstance(v, bool) or v is None:
+        return
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise MessageError("non_finite", f"{name} = {v}")
+        if abs(v) > FLOAT_ABS_MAX:
+            raise MessageError("out_of_range", f"{name} = {v:g}")
+    elif isinstance(v, int):
+        if abs(v) > INT_ABS_MAX:
+            raise MessageError("out_of_range", f"{name} = {v}")
+    else:
+        return
+    b = _bounds_of(name)
+    if b is not None and not b[0] <= v <= b[1]:
+        raise MessageError("out_of_range", f"{name} = {v:g}, allowed {b[0]:g} to {b[1]:g}")
+
+
 def decode(topic: str, payload: bytes):
     """Decode a payload of `topic`, or raise MessageError with a short reason
-    (oversized, malformed_json, wrong_type, schema_version, non_finite)."""
+    (oversized, malformed_json, wrong_type, schema_version, non_finite, out_of_range)."""
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise MessageError("oversized", f"{len(payload)} bytes > {MAX_PAYLOAD_BYTES}")
     t = TOPICS[topic]
@@ -250,8 +305,18 @@ def decode(topic: str, payload: bytes):
                            f"{topic} v{msg.schema_version}, this node speaks v{t.version}")
     for name in msg.__struct_fields__:
         v = getattr(msg, name)
-        if isinstance(v, float) and not math.isfinite(v):
-            raise MessageError("non_finite", f"{name} = {v}")
+        if isinstance(v, list):
+            for x in v:
+                if isinstance(x, tuple):
+                    for y in x:
+                        _check_value(name, y)
+                else:
+                    _check_value(name, x)
+        elif isinstance(v, dict):
+            for x in v.values():
+                _check_value(name, x)
+        else:
+            _check_value(name, v)
     return msg
 
 

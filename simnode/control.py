@@ -55,6 +55,10 @@ class ControlGate:
             return self._reject("stale_seq", f"seq {msg.seq} after {last}")
         if current_step is not None and 0 <= msg.step < current_step:
             return self._reject("stale_step", f"answers step {msg.step}, sim is at {current_step}")
+        if current_step is not None and msg.step > current_step:
+            # lockstep: no honest pilot answers a state it has not been sent; taking it
+            # would let the sim run ahead of its pilot
+            return self._reject("future_step", f"answers step {msg.step}, sim is at {current_step}")
         self._last_seq[msg.pilot_id] = msg.seq
         notes = []
         a, b = msg.alpha_deg, msg.bank_deg
@@ -67,7 +71,7 @@ class ControlGate:
         if notes:
             msg = M.PilotControl(schema_version=msg.schema_version, pilot_id=msg.pilot_id,
                                  seq=msg.seq, step=msg.step, alpha_deg=a, bank_deg=b,
-                                 jettison=msg.jettison)
+                                 jettison=msg.jettison, source=msg.source)
             self.clamped += 1
         self.accepted += 1
         self.latest = msg

@@ -32,6 +32,7 @@ from .scenario import Scenario
 from .sim import Simulation
 
 TERMINAL_EVENTS = {"end_of_entry", "skip_out", "ground_impact", "timeout"}
+EVENT_HISTORY = 10_000         # events kept for late joiners (queryable sim/event)
 EVENTS_PER_S_MAX = 20          # rejected/clamped control events published at most this often
 
 
@@ -61,6 +62,8 @@ class SimNode:
         self._answered_step = -1
         self._last_control_wall = time.monotonic()
         self._pending_events: collections.deque = collections.deque()
+        self._commands_rejected: collections.Counter = collections.Counter()
+        self._event_log: collections.deque = collections.deque(maxlen=EVENT_HISTORY)
         self._commands: queue.Queue = queue.Queue()
         self._alive: dict[str, set[str]] = collections.defaultdict(set)
         self._event_budget = [time.monotonic(), 0]
@@ -85,10 +88,17 @@ class SimNode:
                                               history=True),
         ]
         self._queryable = z.declare_queryable(M.TOPICS["sim/scenario"].key(s), self._on_query)
+        # the events so far, for a node that (re)joins late: a restarted recorder logs the
+        # loss and the return of the one before it
+        self._history = z.declare_queryable(M.TOPICS["sim/event"].key(s), self._on_history_query)
         self._token = z.liveliness().declare_token(M.alive_key(s, "sim", self.node_id))
 
     def _on_query(self, query):
         query.reply(query.key_expr, M.encode(self.scenario.info(self.epoch_ns)))
+
+    def _on_history_query(self, query):
+        for payload in list(self._event_log):
+            query.reply(query.key_expr, payload)
 
     def _on_control(self, sample):
         payload = sample.payload.to_bytes()
@@ -107,6 +117,7 @@ class SimNode:
         try:
             cmd = M.decode("sim/command", sample.payload.to_bytes())
         except M.MessageError as e:
+            self._commands_rejected[e.reason] += 1
             self._note("command_rejected", detail=str(e)[:300], limited=True)
             return
         self._commands.put(cmd)
@@ -149,7 +160,9 @@ class SimNode:
         msg = M.make(M.SimEvent, step=self.sim.tick_index,
                      t_ns=self._t_ns() if t_ns is None else t_ns,
                      event=event, value=float(value), detail=detail)
-        self._pub["sim/event"].put(M.encode(msg))
+        payload = M.encode(msg)
+        self._event_log.append(payload)
+        self._pub["sim/event"].put(payload)
 
     def _flush_notes(self):
         while self._pending_events:
@@ -166,7 +179,9 @@ class SimNode:
                      overruns=clock.overruns, jitter_p50_ms=p50, jitter_p99_ms=p99,
                      jitter_max_ms=mx, real_time_factor=self.sim.t_s / wall if wall > 0 else 0.0,
                      controls_accepted=g.accepted, controls_rejected=g.rejected,
-                     controls_clamped=g.clamped, rejected_by_reason=dict(g.rejected_by_reason),
+                     controls_clamped=g.clamped,
+                     rejected_by_reason={**g.rejected_by_reason, **{
+                         f"sim/command {r}": n for r, n in self._commands_rejected.items()}},
                      pilot_id=g.authority, pilots=pilots, pilot_silent=self.pilot_silent)
         self._pub["sim/status"].put(M.encode(msg))
         return msg
@@ -190,6 +205,7 @@ class SimNode:
             except queue.Empty:
                 return
             if cmd.pilot_id not in (self.gate.authority, "operator"):
+                self._commands_rejected["no_authority"] += 1
                 self._note("command_rejected",
                            detail=f"{cmd.action} from {cmd.pilot_id!r}: no authority", limited=True)
                 continue

@@ -16,8 +16,10 @@ MCAP layout:
   jsonschema with `reentry.messages.schema_of(topic)` (schema name = the type's name),
   payloads as received;
 - `sim/scenario`: the ScenarioInfo the queryable answered, at log_time = epoch;
-- `<topic>/rejected`: payloads that do not decode (or of unknown topics), as received,
-  schemaless, encoding application/octet-stream; counted by reason;
+- `<topic>/rejected`: payloads that do not decode (or of unknown topics), as received
+  (their first 4 KiB), schemaless, encoding application/octet-stream; counted by reason;
+- `sim/event` also holds the events from before the recorder joined (asked of the sim's
+  event history), so a restarted recorder's file says what happened while none ran;
 - Foxglove well-known types for a map: `foxglove/vehicle` (foxglove.LocationFix from
   sim/state, ~5 Hz of sim time), `foxglove/destination` and `foxglove/footprint`
   (foxglove.GeoJSON), `foxglove/events` (foxglove.Log from sim/event);
@@ -60,6 +62,7 @@ from reentry.flightlog import foxglove as fx
 
 FIX_PERIOD_NS = 200_000_000          # foxglove.LocationFix at ~5 Hz of sim time
 REJECTED_ENCODING = "application/octet-stream"
+REJECTED_KEEP_BYTES = 4096           # of a refused payload, the head is kept in <topic>/rejected
 FOXGLOVE_TOPICS = {
     "foxglove/vehicle": "foxglove.LocationFix",
     "foxglove/destination": "foxglove.GeoJSON",
@@ -150,7 +153,8 @@ class Recorder:
     def __init__(self, session: str, mcap_path: str, *, listen=(), connect=(),
                  rrd: str | None = None, viewer: str | None = None, node_id: str | None = None,
                  quiet_s: float = 0.5, end_grace_s: float = 5.0, flush_s: float = 0.5,
-                 scenario_wait_s: float = 5.0, linger: bool = False, out=None, err=None):
+                 scenario_wait_s: float = 5.0, linger: bool = False, out=None, err=None,
+                 lease_ms: int | None = None):
         self.session = session
         self.mcap_path = mcap_path
         self.listen = list(listen or [])
@@ -163,6 +167,7 @@ class Recorder:
         self.flush_s = flush_s
         self.scenario_wait_s = scenario_wait_s
         self.linger = linger
+        self.lease_ms = lease_ms
         self.out = out or sys.stdout
         self.err = err or sys.stderr
         self._q: queue.SimpleQueue = queue.SimpleQueue()
@@ -188,6 +193,8 @@ class Recorder:
         self._sims: set[str] = set()
         self._had_sim = False
         self.rejected: Counter = Counter()       # (topic, reason) → count
+        self.rejected_bytes_cut = 0             # bytes of rejected payloads not kept
+        self._events_seen: set[bytes] = set()
         self._t0 = time.monotonic()
 
     # -- zenoh threads: queue only --------------------------------------------------
@@ -222,7 +229,7 @@ class Recorder:
                                                 viewer=self.viewer, say=self.say)
                 if self._rerun is not None:
                     self._views = views.FlightViews(self._rerun.rec)
-            z = bus.open_session(self.listen, self.connect)
+            z = bus.open_session(self.listen, self.connect, self.lease_ms)
             prefix = f"{m.PREFIX}/{self.session}"
             sub = z.declare_subscriber(f"{prefix}/**", self._on_sample)
             alive = z.liveliness().declare_subscriber(m.alive_key(self.session, "sim", "*"),
@@ -233,6 +240,7 @@ class Recorder:
             writer.start()
             self.say(f"recorder {self.node_id}: session {self.session!r} → {self.mcap_path}")
             self._query_scenario(z, f"{prefix}/sim/scenario", writer)
+            self._query_history(z, f"{prefix}/sim/event")
             while writer.is_alive():
                 writer.join(0.2)
             if self.linger and self._rerun is not None and self._rerun.child is not None \
@@ -292,6 +300,18 @@ class Recorder:
             except zenoh.ZError as e:
                 self.warn(f"sim/scenario query failed: {e}")
             self._stop.wait(0.25)
+
+    def _query_history(self, z: zenoh.Session, key: str) -> None:
+        """The events the sim published before we joined (a restarted recorder logs what
+        happened while none was running: the loss of the one before it, among others).
+        Duplicates of events also received live are dropped by the writer."""
+        try:
+            # every reply has the same key: without NONE, zenoh keeps only the last
+            for reply in z.get(key, timeout=2.0, consolidation=zenoh.ConsolidationMode.NONE):
+                if reply.ok is not None:
+                    self._q.put(("s", key, reply.ok.payload.to_bytes(), time.time_ns()))
+        except zenoh.ZError as e:
+            self.warn(f"sim/event history query failed: {e}")
 
     # -- writer thread -----------------------------------------------------------------
     def _write_loop(self) -> None:
@@ -373,6 +393,10 @@ class Recorder:
                     reason = e.reason
             else:
                 reason = "unknown_topic"
+            if name == "sim/event" and msg is not None:
+                if payload in self._events_seen:      # live and from the history query
+                    return
+                self._events_seen.add(payload)
             t_ns = getattr(msg, "t_ns", None)
             if name == "sim/state" and msg is not None:
                 self._last_state_t = t_ns
@@ -440,6 +464,10 @@ class Recorder:
         log_time = self.epoch_ns + t_ns
         lg = self._log
         if msg is None:
+            # hostile input is evidence, but not worth 64 KiB a message: keep the head
+            if len(payload) > REJECTED_KEEP_BYTES:
+                self.rejected_bytes_cut += len(payload) - REJECTED_KEEP_BYTES
+                payload = payload[:REJECTED_KEEP_BYTES]
             lg.add(f"{name}/rejected", log_time, recv_ns, payload)
             self.rejected[(name, reason)] += 1
             return
@@ -494,6 +522,7 @@ class Recorder:
             "stopped": self.stop_reason or "",
             "counts": json.dumps(dict(lg.counts)),
             "rejected": json.dumps({f"{t} {r}": n for (t, r), n in self.rejected.items()}),
+            "rejected_bytes_not_kept": self.rejected_bytes_cut,
             "rerun_view_errors": self.view_errors,
         })
         lg.close()
@@ -517,6 +546,8 @@ def add_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--scenario-wait-s", type=float, default=5.0,
                     help="hold messages this long for the sim/scenario answer, then take "
                          "log_time from receive time")
+    ap.add_argument("--lease-ms", type=int,
+                    help="zenoh link lease: how fast others see this recorder gone if frozen")
     ap.add_argument("--linger", action="store_true",
                     help="with --viewer web: keep serving after the flight until Ctrl-C")
 
@@ -536,7 +567,7 @@ def main(args: argparse.Namespace) -> int:
     rec = Recorder(args.session, args.mcap, listen=args.listen, connect=args.connect,
                    rrd=args.rrd, viewer=viewer, node_id=args.node_id, quiet_s=args.quiet_s,
                    end_grace_s=args.end_grace_s, scenario_wait_s=args.scenario_wait_s,
-                   linger=args.linger)
+                   linger=args.linger, lease_ms=args.lease_ms)
     previous = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
         previous[sig] = signal.signal(sig, lambda s, f: rec.stop(f"signal {signal.Signals(s).name}"))

@@ -1,0 +1,149 @@
+"""Node faults (issue 7), on a real session of real processes over zenoh:
+SIGKILL the pilot, the guidance and the recorder in turn mid-run, restart each;
+freeze (SIGSTOP) a pilot and see it detected within its lease; kill the sim and
+see the recorder close its file cleanly.
+
+What is asserted, for each fault: the others carry on (states keep coming at
+the clock's rate), the loss and the return are sim/event events (and in the
+MCAP), the restarted node is back (token seen, and working: controls accepted,
+commands published) within a second of joining, and every MCAP reads back.
+"""
+import signal
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from reentry import bus
+from reentry import messages as M
+from reentry.flightlog.reader import ReadReport, read_mcap
+from tests.system.conftest import Observer
+
+pytestmark = pytest.mark.system
+LEASE_MS = 1000
+
+
+def _wait(pred, timeout_s, what):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(0.01)
+    raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+
+
+def _event_after(obs, name, t_wall, detail=None):
+    for t, m in obs.of("sim/event"):
+        if t >= t_wall and m.event == name and (detail is None or detail in m.detail):
+            return t
+    return None
+
+
+def _states_flow(obs, seconds=1.0, rate_hz=50 * 4):
+    """States keep coming at (about) the clock's rate."""
+    n0 = len(obs.of("sim/state"))
+    time.sleep(seconds)
+    n = len(obs.of("sim/state")) - n0
+    assert n > 0.5 * rate_hz * seconds, f"{n} states in {seconds} s"
+
+
+def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
+    session, ep = "faults", bus.free_tcp_endpoint()
+    lease = ["--lease-ms", str(LEASE_MS)]
+    obs = Observer(session, ep)
+    net = lambda: ["--session", session, "--connect", ep, "--listen", bus.free_tcp_endpoint()]
+    try:
+        sim = procs("simnode", "etkin-glider-earth", "--clock", "scaled:4", "--listen", ep,
+                    "--session", session, "--wait-for", "pilot,recorder,guidance,observer",
+                    "--pilot-timeout-s", "0.5", *lease)
+        rec1 = procs("reentry.flightlog.recorder", *net(), "--mcap", str(tmp_path / "r1.mcap"),
+                     *lease)
+        guid = procs("guidance_node.node", *net(), *lease)
+        start_pilot = lambda: procs("pilot_console.node", "--pilot", "autopilot", *net(), *lease)
+        pilot = start_pilot()
+        _wait(lambda: len(obs.of("guidance/command")) >= 2, 60, "guidance commands")
+
+        # -- the pilot ---------------------------------------------------------
+        pilot.kill()
+        t_kill = time.monotonic()
+        assert _wait(lambda: _event_after(obs, "pilot_lost", t_kill), 2, "pilot_lost") \
+            - t_kill < 1.0
+        _states_flow(obs)                             # the sim holds the last command
+        pilot = start_pilot()
+        t_back = _wait(lambda: _event_after(obs, "pilot_joined", t_kill), 20, "pilot_joined")
+        # working again: its controls are accepted within a second of its return
+        t_ctl = _wait(lambda: next((t for t, m in obs.of("pilot/control") if t >= t_back), None),
+                      5, "a control from the new pilot")
+        assert t_ctl - t_back < 1.0
+        _wait(lambda: _event_after(obs, "pilot_heard", t_back), 2, "pilot_heard")
+
+        # -- the guidance ------------------------------------------------------
+        guid.kill()
+        t_kill = time.monotonic()
+        assert _wait(lambda: _event_after(obs, "guidance_lost", t_kill), 2, "guidance_lost") \
+            - t_kill < 1.0
+        _states_flow(obs)
+        guid = procs("guidance_node.node", *net(), *lease)
+        t_back = _wait(lambda: _event_after(obs, "guidance_joined", t_kill), 30,
+                       "guidance_joined")
+        t_cmd = _wait(lambda: next((t for t, m in obs.of("guidance/command") if t >= t_back),
+                                   None), 5, "a command from the new guidance")
+        assert t_cmd - t_back < 1.0
+        # the autopilot flies guidance again (not "holding")
+        _wait(lambda: any(t > t_cmd and m.source == "autopilot"
+                          for t, m in obs.of("pilot/control")), 5, "autopilot following")
+
+        # -- the recorder ------------------------------------------------------
+        rec1.kill()
+        t_kill = time.monotonic()
+        assert _wait(lambda: _event_after(obs, "recorder_lost", t_kill), 2, "recorder_lost") \
+            - t_kill < 1.0
+        _states_flow(obs)
+        rec2 = procs("reentry.flightlog.recorder", *net(), "--mcap", str(tmp_path / "r2.mcap"),
+                     *lease)
+        t_back = _wait(lambda: _event_after(obs, "recorder_joined", t_kill), 20,
+                       "recorder_joined")
+
+        # -- a frozen pilot: seen gone within its lease ------------------------
+        time.sleep(1.0)
+        pilot.p.send_signal(signal.SIGSTOP)
+        t_stop = time.monotonic()
+        t_lost = _wait(lambda: _event_after(obs, "pilot_lost", t_stop), 5, "frozen pilot lost")
+        # lease 1 s; zenoh checks it on its keep-alive period (lease / 4): allow one more
+        assert t_lost - t_stop < LEASE_MS / 1000 * 1.5, t_lost - t_stop
+        _states_flow(obs)
+        pilot.p.send_signal(signal.SIGCONT)
+        t_cont = time.monotonic()
+        _wait(lambda: _event_after(obs, "pilot_joined", t_cont), 10, "thawed pilot rejoins")
+
+        # -- the sim: the recorder closes its file cleanly ---------------------
+        time.sleep(0.5)
+        sim.kill()
+        assert rec2.wait(20) == 0, rec2.err
+        assert pilot.wait(10) == 0
+        assert guid.wait(10) == 0
+    finally:
+        obs.close()
+
+    # the killed recorder's file reads back up to what it wrote, and says what was lost
+    rep = ReadReport(str(tmp_path / "r1.mcap"))
+    states1 = [m for _, _, m in read_mcap(str(tmp_path / "r1.mcap"), "sim/state", report=rep,
+                                          warn=False)]
+    assert len(states1) > 100
+    events1 = [m.event for _, _, m in read_mcap(str(tmp_path / "r1.mcap"), "sim/event",
+                                                warn=False)]
+    assert {"pilot_lost", "pilot_joined", "guidance_lost", "guidance_joined"} <= set(events1)
+
+    # the second recorder's file is complete (a footer and summary: closed cleanly), and it
+    # holds the loss of the first recorder, from the sim's event history
+    with open(tmp_path / "r2.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics.message_count > 0
+    events2 = [(m.event, m.detail) for _, _, m in read_mcap(str(tmp_path / "r2.mcap"),
+                                                            "sim/event")]
+    names2 = [e for e, _ in events2]
+    assert "recorder_lost" in names2 and "recorder_joined" in names2
+    assert names2.count("pilot_lost") >= 2          # killed, then frozen
+    steps2 = [m.step for _, _, m in read_mcap(str(tmp_path / "r2.mcap"), "sim/state")]
+    assert steps2 == list(range(steps2[0], steps2[0] + len(steps2)))   # none missing
