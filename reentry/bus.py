@@ -10,6 +10,7 @@ hosts, a router (zenohd) or an outside tool join the same way.
 from __future__ import annotations
 
 import json
+import os
 import socket
 
 import zenoh
@@ -28,15 +29,46 @@ def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
         return f"tcp/{host}:{s.getsockname()[1]}"
 
 
+ZENOH_CONFIG_ENV = "REENTRY_ZENOH_CONFIG"
+
+
+class BusConfigError(ValueError):
+    """A zenoh configuration file that cannot be used; str() says which and why."""
+
+
+def _base(zenoh_config: str | None) -> tuple[zenoh.Config, bool]:
+    """(config, secure): the node's zenoh config file (`--zenoh-config`, else
+    $REENTRY_ZENOH_CONFIG, else none) and whether it sets up TLS links."""
+    path = zenoh_config or os.environ.get(ZENOH_CONFIG_ENV) or None
+    if path is None:
+        return zenoh.Config(), False
+    if not os.path.isfile(path):
+        raise BusConfigError(f"zenoh config {path}: no such file")
+    try:
+        c = zenoh.Config.from_file(path)
+    except Exception as e:          # noqa: BLE001 - zenoh raises its own error types
+        raise BusConfigError(f"zenoh config {path}: {e}") from None
+    try:
+        secure = c.get_json("transport/link/tls/root_ca_certificate") is not None
+    except Exception:               # noqa: BLE001
+        secure = False
+    return c, secure
+
+
 def config(listen: list[str] | None = None, connect: list[str] | None = None,
-           lease_ms: int | None = None, extra_json5: dict | None = None) -> zenoh.Config:
-    """A peer config: the given endpoints, no multicast scouting, fast reconnect."""
-    c = zenoh.Config()
+           lease_ms: int | None = None, extra_json5: dict | None = None,
+           zenoh_config: str | None = None) -> zenoh.Config:
+    """A peer config: the given endpoints, no multicast scouting, fast reconnect, on top
+    of the node's zenoh config file if it has one (TLS, authentication, ACL: see
+    reentry.security). With TLS set up there, the default listener is tls/ too."""
+    c, secure = _base(zenoh_config)
+    if listen is None or not list(listen):
+        listen = [f"{'tls' if secure else 'tcp'}/127.0.0.1:0"]
     c.insert_json5("mode", json.dumps("peer"))
     c.insert_json5("scouting/multicast/enabled", "false")
     # every peer listens (an ephemeral loopback port unless told otherwise): peers do not
     # route for each other, so the gossiped mesh needs a listener on each of them
-    c.insert_json5("listen/endpoints", json.dumps(list(listen or ["tcp/127.0.0.1:0"])))
+    c.insert_json5("listen/endpoints", json.dumps(list(listen)))
     c.insert_json5("connect/endpoints", json.dumps(list(connect or [])))
     # connect to a listener that starts later, retrying every 100 ms (stack-notes)
     c.insert_json5("connect/retry", json.dumps({"period_init_ms": 100, "period_max_ms": 1000,
@@ -49,8 +81,16 @@ def config(listen: list[str] | None = None, connect: list[str] | None = None,
     return c
 
 
-def open_session(listen=None, connect=None, lease_ms=None) -> zenoh.Session:
-    return zenoh.open(config(listen, connect, lease_ms))
+def open_session(listen=None, connect=None, lease_ms=None,
+                 zenoh_config: str | None = None) -> zenoh.Session:
+    return zenoh.open(config(listen, connect, lease_ms, zenoh_config=zenoh_config))
+
+
+def _use_zenoh_config(path: str) -> str:
+    """--zenoh-config: the file is this process's bus configuration, for every session it
+    opens (set through the environment, so the nodes need not pass it down)."""
+    os.environ[ZENOH_CONFIG_ENV] = path
+    return path
 
 
 def add_bus_args(ap) -> None:
@@ -60,3 +100,6 @@ def add_bus_args(ap) -> None:
     ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                     help="zenoh endpoint to connect to (repeatable)")
     ap.add_argument("--session", default="default", help="session id (topics reentry/<id>/...)")
+    ap.add_argument("--zenoh-config", metavar="FILE", default=None, type=_use_zenoh_config,
+                    help="a zenoh config file under ours: TLS, authentication, access control "
+                         f"(see `reentry secure-setup`; default ${ZENOH_CONFIG_ENV})")

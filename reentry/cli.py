@@ -89,6 +89,8 @@ COMMANDS = (
      "dispersed closed-loop runs of the guidance"),
     ("fuzz", "reentry.fuzz", "main",
      "send hostile messages to every topic of a session (robustness testing)"),
+    ("secure-setup", "reentry.security", "main",
+     "credentials and zenoh configs for a session over a network: TLS, passwords, ACL"),
     ("run", "reentry.launch", "run",
      "sim + recorder + pilot (+ guidance) as processes on one zenoh network"),
 )
