@@ -89,6 +89,11 @@ COMMANDS = (
      "dispersed closed-loop runs of the guidance"),
     ("run", "reentry.launch", "run",
      "sim + recorder + pilot (+ guidance) as processes on one zenoh network"),
+    ("replay", "reentry.flightlog.replay", "main",
+     "a flight log into Rerun (--rrd, --viewer) or back onto the bus (--bus)"),
+    ("resim", "reentry.flightlog.resim", "main",
+     "re-fly a flight log from its recorded inputs; the largest deviation"),
+    ("log", "reentry.flightlog.logtool", "main", "flight log info, export (CSV, Parquet)"),
 )
 
 

@@ -50,6 +50,11 @@ class SimState(_Msg):
     phase: Literal["exo", "entry", "ended"]
     drag_body_attached: bool
     paused: bool = False
+    # v2: the pilot/control whose command is in effect (alpha_cmd_deg, bank_cmd_deg): the
+    # one applied before the tick that led to this state, or while paused at it. It makes
+    # the inputs of a real-time session exact for `reentry resim`. -1 / "": none yet.
+    control_seq: int = -1
+    control_pilot_id: str = ""
 
 
 class SimEvent(_Msg):
@@ -181,7 +186,9 @@ class Topic:
 
 
 TOPICS: dict[str, Topic] = {t.name: t for t in (
-    Topic("sim/state", SimState, 1, "vehicle state, every tick"),
+    # sim/state v2 (control_seq, control_pilot_id); v1 logs are upgraded by
+    # reentry.flightlog.upgrade
+    Topic("sim/state", SimState, 2, "vehicle state, every tick"),
     Topic("sim/event", SimEvent, 1, "events, at their located time"),
     Topic("sim/status", SimStatus, 1, "loop health, ~1 Hz"),
     Topic("sim/scenario", ScenarioInfo, 1, "queryable: the scenario"),

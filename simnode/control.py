@@ -56,6 +56,16 @@ class ControlGate:
         if current_step is not None and 0 <= msg.step < current_step:
             return self._reject("stale_step", f"answers step {msg.step}, sim is at {current_step}")
         self._last_seq[msg.pilot_id] = msg.seq
+        msg, notes = self.clamp(msg)
+        if notes:
+            self.clamped += 1
+        self.accepted += 1
+        self.latest = msg
+        return Decision(True, "clamped" if notes else "", notes, msg)
+
+    def clamp(self, msg: M.PilotControl) -> tuple[M.PilotControl, str]:
+        """The control with α and σ inside the vehicle's range, and what was changed
+        ("" if nothing). Also what `reentry resim` applies of a recorded control."""
         notes = []
         a, b = msg.alpha_deg, msg.bank_deg
         if a is not None and not self.alpha_min <= a <= self.alpha_max:
@@ -68,10 +78,7 @@ class ControlGate:
             msg = M.PilotControl(schema_version=msg.schema_version, pilot_id=msg.pilot_id,
                                  seq=msg.seq, step=msg.step, alpha_deg=a, bank_deg=b,
                                  jettison=msg.jettison)
-            self.clamped += 1
-        self.accepted += 1
-        self.latest = msg
-        return Decision(True, "clamped" if notes else "", "; ".join(notes), msg)
+        return msg, "; ".join(notes)
 
     def handover(self, pilot_id: str | None) -> None:
         self.authority = pilot_id

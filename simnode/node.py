@@ -143,7 +143,9 @@ class SimNode:
         return round(self.sim.t_s * 1e9)
 
     def _publish_state(self):
-        self._pub["sim/state"].put(M.encode(self.sim.state_message(self.paused)))
+        seq = self._applied_seq if self._applied_seq is not None else -1
+        self._pub["sim/state"].put(M.encode(self.sim.state_message(
+            self.paused, seq, self._applied_id or "")))
 
     def _publish_event(self, event, value=0.0, detail="", t_ns=None):
         msg = M.make(M.SimEvent, step=self.sim.tick_index,
@@ -205,7 +207,7 @@ class SimNode:
                     self._answered_step = -1
                     self.gate._last_seq.clear()
                     self.gate.latest = None
-                    self._applied_seq = None
+                    self._applied_seq = self._applied_id = None
             elif cmd.action == "stop":
                 self._stop.set()
             elif cmd.action == "handover":
@@ -218,6 +220,8 @@ class SimNode:
             msg = self.gate.latest
         if msg is None or msg.seq == self._applied_seq and msg.pilot_id == self._applied_id:
             return
+        # recorded in every sim/state (control_seq, control_pilot_id): resim applies the
+        # very same message at the very same step
         self._applied_seq, self._applied_id = msg.seq, msg.pilot_id
         self.sim.command(msg.alpha_deg, msg.bank_deg, msg.jettison)
 

@@ -115,12 +115,15 @@ class Simulation:
                                if dest else None)
         return st
 
-    def state_message(self, paused: bool = False):
-        """The sim/state message of the current tick (t_ns: sim time, integer ns)."""
+    def state_message(self, paused: bool = False, control_seq: int = -1,
+                      control_pilot_id: str = ""):
+        """The sim/state message of the current tick (t_ns: sim time, integer ns);
+        control_*: which pilot/control set the command in effect (the node knows)."""
         from reentry import messages as M
         d = self.observe()
         t_ns = round(d.pop("t_s") * 1e9)
-        return M.make(M.SimState, t_ns=t_ns, paused=paused, **d)
+        return M.make(M.SimState, t_ns=t_ns, paused=paused, control_seq=control_seq,
+                      control_pilot_id=control_pilot_id, **d)
 
     def summary(self) -> dict:
         """The outcome and figures of `reentry trajectory --json`."""

@@ -20,7 +20,8 @@ from tests.conftest import BIN
 
 pytestmark = pytest.mark.system
 STATE_FIELDS = [f for f in M.SimState.__struct_fields__
-                if f not in ("schema_version", "t_ns", "paused")]
+                if f not in ("schema_version", "t_ns", "paused", "control_seq",
+                              "control_pilot_id")]
 
 
 def test_lockstep_run_logged_to_mcap_equals_the_trajectory(tmp_path):

@@ -16,7 +16,8 @@ pytestmark = pytest.mark.system
 
 PROFILE = "t_s,alpha_deg,bank_deg\n0,63,0\n120,63,35\n300.05,50,-35\n"
 STATE_FIELDS = [f for f in M.SimState.__struct_fields__
-                if f not in ("schema_version", "t_ns", "paused")]
+                if f not in ("schema_version", "t_ns", "paused", "control_seq",
+                              "control_pilot_id")]
 
 
 def test_lockstep_run_equals_the_trajectory_command(tmp_path, procs, session_net):

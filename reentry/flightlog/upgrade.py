@@ -1,0 +1,83 @@
+"""Old flight logs stay readable: the upgrade table of message schema versions.
+
+Every message carries `schema_version`; `reentry.messages.decode` accepts only the
+current one. A log written by an older reentry holds older versions: `decode`
+here upgrades them step by step (v1 → v2 → ... → current) with the functions of
+`UPGRADES`, one per (topic, from_version), each taking and returning the JSON
+object, and then decodes the result as a current message (so an upgrade that
+produces a wrong message is refused like any bad payload). A version newer than
+this reentry reads, or an old one without an upgrade, is refused with a
+MessageError (reason "schema_version") that says which and what to do.
+
+This is the one place to add an upgrade when a topic's version is bumped in
+reentry/messages.py.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import msgspec
+
+from reentry import messages as m
+
+Upgrade = Callable[[dict], dict]
+
+
+def _state_v1_to_v2(d: dict) -> dict:
+    """sim/state v2 names the control in effect; a v1 log does not know it."""
+    d.setdefault("control_seq", -1)
+    d.setdefault("control_pilot_id", "")
+    return d
+
+
+# (topic, from_version) → the function that makes it from_version + 1
+UPGRADES: dict[tuple[str, int], Upgrade] = {
+    ("sim/state", 1): _state_v1_to_v2,
+}
+
+_probe = msgspec.json.Decoder(dict)
+
+
+def version_of(data: bytes) -> int | None:
+    """The schema_version of a payload, None if it has none (or is not a JSON object)."""
+    try:
+        v = _probe.decode(data).get("schema_version")
+    except (msgspec.DecodeError, msgspec.ValidationError):
+        return None
+    return v if isinstance(v, int) and not isinstance(v, bool) else None
+
+
+def decode(topic: str, data: bytes, table: dict[tuple[str, int], Upgrade] | None = None):
+    """A current message of `topic` from a payload of any version this reentry knows;
+    MessageError otherwise. Returns (message, from_version) — from_version is the
+    payload's version when it was upgraded, None when it was current."""
+    table = UPGRADES if table is None else table
+    try:
+        return m.decode(topic, data), None
+    except m.MessageError as e:
+        if e.reason != "schema_version":
+            raise
+    current = m.TOPICS[topic].version
+    ver = version_of(data)
+    if ver is None:                                    # pragma: no cover - decode said so
+        raise m.MessageError("schema_version", f"{topic}: no schema_version")
+    if ver > current:
+        raise m.MessageError("schema_version",
+                             f"{topic} v{ver} is newer than this reentry reads (v{current}): "
+                             "read the log with the reentry that wrote it, or a newer one")
+    d = _probe.decode(data)
+    v = ver
+    while v < current:
+        fn = table.get((topic, v))
+        if fn is None:
+            raise m.MessageError("schema_version",
+                                 f"{topic} v{ver}: no upgrade from v{v} to v{v + 1} "
+                                 f"(this reentry reads v{current}; see "
+                                 "reentry/flightlog/upgrade.py)")
+        d = fn(dict(d))
+        v += 1
+        d["schema_version"] = v
+    try:
+        return m.decode(topic, msgspec.json.encode(d)), ver
+    except m.MessageError as e:
+        raise m.MessageError(e.reason, f"{topic} v{ver} upgraded to v{current}: {e}") from None
