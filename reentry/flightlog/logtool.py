@@ -103,12 +103,15 @@ def info(fl: Flight) -> dict:
     """Topics and counts, durations, scenario, clock, outcome, what was lost."""
     counts = Counter(r[0] for r in fl.records)
     states = fl.of("sim/state")
-    sim_s = 0.0                       # sim time flown, over every segment (resets)
+    sim_s = 0.0                       # sim time flown and ticks, over every flight (resets)
+    ticks = 0
     prev = None
     for s in states:
-        if prev is not None and s.t_ns > prev:
-            sim_s += (s.t_ns - prev) * 1e-9
-        prev = s.t_ns
+        if prev is not None and s.t_ns > prev.t_ns:
+            sim_s += (s.t_ns - prev.t_ns) * 1e-9
+        if prev is not None:
+            ticks += s.step - prev.step if s.step >= prev.step else s.step
+        prev = s
     pubs = [r[2] for r in fl.records]
     events = fl.of("sim/event")
     statuses = fl.of("sim/status")
@@ -134,7 +137,7 @@ def info(fl: Flight) -> dict:
         "clock": statuses[-1].clock if statuses else None,
         "topics": dict(sorted(counts.items())),
         "messages": len(fl.records),
-        "steps": states[-1].step if states else 0,
+        "steps": ticks,
         "sim_time_s": sim_s,
         "wall_time_s": (max(pubs) - min(pubs)) * 1e-9 if pubs else 0.0,
         "resets": sum(1 for e in events if e.event == "reset"),
