@@ -152,8 +152,8 @@ def info(fl: Flight) -> dict:
     }
 
 
-def print_info(d: dict, out=sys.stdout) -> None:
-    p = lambda *a: print(*a, file=out)
+def print_info(d: dict, out=None) -> None:
+    p = lambda *a: print(*a, file=out or sys.stdout)
     p(f"file            {d['file']}" + ("" if d["complete"] else "   (INCOMPLETE)"))
     sc = d["scenario"]
     if sc:

@@ -225,8 +225,8 @@ def resim(fl: Flight) -> ResimReport:
     return rep
 
 
-def print_report(r: ResimReport, out=sys.stdout) -> None:
-    p = lambda *a: print(*a, file=out)
+def print_report(r: ResimReport, out=None) -> None:
+    p = lambda *a: print(*a, file=out or sys.stdout)
     verdict = "EXACT (bit for bit)" if r.exact else "DIFFERS"
     p(f"resim           {r.file}: {r.scenario}, clock {r.clock or '?'}")
     p(f"result          {verdict}: {r.identical_states} of {r.states_compared} states identical "

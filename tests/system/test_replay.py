@@ -3,7 +3,8 @@
 Two sessions are recorded once per module with `reentry run` (real sim,
 pilot and recorder processes on zenoh):
 - lockstep: etkin-glider-earth at 5 Hz flown to the end by a profile pilot;
-- real time: the same glider at 50 Hz for ~5 s with a profile pilot that
+- real time: the glider inside the atmosphere (tests/unit/test_resim.py's
+  mid-entry scenario, from a TOML file) at 50 Hz for ~5 s with a profile pilot that
   changes α and σ every half second, paused and resumed and reset by an
   operator over the bus, then stopped with Ctrl-C.
 Both must re-simulate bit for bit (tolerance 0: the states name the control
@@ -30,6 +31,7 @@ from reentry import messages as M
 from reentry.flightlog.reader import read_mcap
 from tests.conftest import BIN
 from tests.system.conftest import Observer
+from tests.unit.test_resim import MID_ENTRY_TOML
 
 pytestmark = [pytest.mark.system, pytest.mark.timeout(300)]
 
@@ -74,8 +76,10 @@ def realtime_log(logs):
     rows = [f"{0.5 * i:g},{63 - 2 * (i % 5)},{(-1) ** i * 5 * i},0" for i in range(12)]
     prof.write_text("t_s,alpha_deg,bank_deg,jettison\n" + "\n".join(rows) + "\n")
     mcap = d / "realtime.mcap"
+    scenario = d / "mid-entry.toml"             # inside the atmosphere: the inputs move it
+    scenario.write_text(MID_ENTRY_TOML)
     session, ep = f"rt-{uuid.uuid4().hex[:8]}", bus.free_tcp_endpoint()
-    p = subprocess.Popen([BIN, "run", "etkin-glider-earth", "--session", session, "--listen", ep,
+    p = subprocess.Popen([BIN, "run", str(scenario), "--session", session, "--listen", ep,
                           "--pilot", f"profile:{prof}", "--mcap", str(mcap)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL)
     obs = Observer(session, ep)
@@ -123,7 +127,8 @@ def test_lockstep_session_resims_bit_for_bit(lockstep_log):
     assert rep["clock"] == "lockstep" and rep["notes"] == []
 
 
-def test_realtime_session_with_pause_and_reset_resims_bit_for_bit(realtime_log, tmp_path):
+def test_realtime_session_with_pause_and_reset_resims_bit_for_bit(realtime_log, tmp_path,
+                                                                   capsys):
     r = _run("resim", str(realtime_log), "--json")
     assert r.returncode == 0, r.stderr
     rep = json.loads(r.stdout)
@@ -149,17 +154,28 @@ def test_realtime_session_with_pause_and_reset_resims_bit_for_bit(realtime_log, 
     rc = json.loads(r.stdout)
     assert rc["exact"] and not rc["complete"] and 0 < rc["states_compared"] < len(states)
     assert any("no footer" in n and "recovered" in n for n in rc["notes"]), rc["notes"]
-    r = _run("log", "info", str(cut))
-    assert r.returncode == 0 and "INCOMPLETE" in r.stdout and "note:" in r.stdout
+
+    # the same, in-process through the CLI's main (a process each costs ~1 s of start-up)
+    from reentry.cli import main
+    assert main(["log", "info", str(cut)]) == 0
+    out = capsys.readouterr().out
+    assert "INCOMPLETE" in out and "note:" in out and "no footer" in out
 
     # a corrupted or foreign file: one clear line, no traceback
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"not an mcap file at all" * 100)
+    broken = tmp_path / "broken.mcap"                 # footer intact, a chunk damaged
+    broken.write_bytes(data[:2000] + bytes(b ^ 0x5A for b in data[2000:6000]) + data[6000:])
     for cmd in (("resim", str(bad)), ("replay", str(bad), "--rrd", str(tmp_path / "x.rrd")),
-                ("log", "info", str(bad)), ("resim", str(tmp_path / "missing.mcap"))):
-        r = _run(*cmd)
-        assert r.returncode == 2, (cmd, r.stdout, r.stderr)
-        assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+                ("log", "info", str(bad)), ("resim", str(tmp_path / "missing.mcap")),
+                ("replay", str(broken), "--bus", "--speed", "max")):
+        code = main(list(cmd))
+        err = capsys.readouterr().err
+        assert code == 2, (cmd, err)
+        assert len(err.strip().splitlines()) == 1 and err.startswith("reentry "), err
+    assert main(["resim", str(broken), "--json"]) in (0, 2)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
 
 
 def test_replay_into_rerun_has_the_live_entities(lockstep_log, tmp_path):
