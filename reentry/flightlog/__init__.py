@@ -4,6 +4,10 @@
 - reader.py    read_mcap(): decoded messages back, recovering files whose writer was killed
 - views.py     the Rerun views, fed decoded messages (live and replay alike)
 - foxglove.py  JSON Schemas and builders of foxglove.LocationFix / GeoJSON / Log
+- upgrade.py   the schema upgrade table: old logs stay readable
+- logtool.py   a log as one object (load); `reentry log info | export`
+- replay.py    `reentry replay`: a log into Rerun (the views above) or back onto the bus
+- resim.py     `reentry resim`: re-fly a log from its recorded inputs, compare bit for bit
 """
 
 # sim/event names that end an entry (the recorder stops after them and a short quiet)

@@ -351,10 +351,18 @@ def main(args: argparse.Namespace) -> int:
     for n in fl.notes():
         _say(f"replay: note: {n}", file=sys.stderr)
     if not args.bus:
+        def interrupt(*_):
+            raise KeyboardInterrupt
+        # SIGTERM as Ctrl-C: the web viewer child must go with us
+        previous = signal.signal(signal.SIGTERM, interrupt)
         try:
             r = to_rerun(fl, rrd=args.rrd, viewer=viewer, say=_say)
         except LogError as e:
             return fail(str(e))
+        except KeyboardInterrupt:
+            return 130
+        finally:
+            signal.signal(signal.SIGTERM, previous)
         _say(f"replayed {r['messages']} messages into Rerun in {r['seconds']:.2f} s"
              + (f" → {args.rrd}" if args.rrd else ""))
         return 0
