@@ -1,6 +1,6 @@
 """`reentry resim`: fly a recorded session again from its inputs and compare.
 
-    reentry resim FILE.mcap [--json]
+    reentry resim FILE.mcap [--json]      exit 0: bit for bit, 1: it differs, 2: unusable log
 
 The scenario is the TOML the log carries (sim/scenario, or the `scenario`
 metadata), at the recorded control rate. The inputs are the recorded pilot
@@ -258,4 +258,4 @@ def main(args: argparse.Namespace) -> int:
         print(json.dumps(r.to_dict()))
     else:
         print_report(r)
-    return 0
+    return 0 if r.exact else 1

@@ -173,7 +173,7 @@ def test_realtime_session_with_pause_and_reset_resims_bit_for_bit(realtime_log, 
         err = capsys.readouterr().err
         assert code == 2, (cmd, err)
         assert len(err.strip().splitlines()) == 1 and err.startswith("reentry "), err
-    assert main(["resim", str(broken), "--json"]) in (0, 2)
+    assert main(["resim", str(broken), "--json"]) in (0, 1, 2)
     err = capsys.readouterr().err
     assert "Traceback" not in err
 
