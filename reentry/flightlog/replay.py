@@ -145,6 +145,7 @@ class BusReplay:
         self._stepping = False
         self._stop = False
         self._pos = 0.0                 # log seconds at _wall (frozen while paused)
+        self._sent_offset = 0.0         # log seconds of the last message sent
         self._wall = time.monotonic()
         self._z = None
 
@@ -152,6 +153,8 @@ class BusReplay:
     def _position(self, now: float) -> float:
         if self._paused and not self._stepping:
             return self._pos
+        if math.isinf(self.speed):         # unpaced: as far as it got
+            return self._sent_offset
         return self._pos + (now - self._wall) * self.speed
 
     def command(self, action: str) -> None:
@@ -248,6 +251,7 @@ class BusReplay:
                 return False
             self._pubs[topic].put(payload)
             self.sent += 1
+            self._sent_offset = offset
             if self._stepping and topic == "sim/state":
                 with self._cv:             # one state on: paused again there
                     self._stepping = False

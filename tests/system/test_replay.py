@@ -200,7 +200,7 @@ def test_replay_into_rerun_has_the_live_entities(lockstep_log, tmp_path):
     assert RrdReader(str(out)).blueprints()
 
 
-def test_log_info_and_export(lockstep_log, tmp_path):
+def test_log_info_and_export(lockstep_log, tmp_path, capsys):
     mcap, _ = lockstep_log
     r = _run("log", "info", str(mcap), "--json")
     assert r.returncode == 0, r.stderr
@@ -211,10 +211,10 @@ def test_log_info_and_export(lockstep_log, tmp_path):
     assert info["scenario"]["name"] == "etkin-glider-earth" and info["scenario"]["rate_hz"] == 5
     assert abs(info["sim_time_s"] - 0.2 * (n_states - 1)) < 0.2 and info["complete"]
     csv_path, pq_path = tmp_path / "s.csv", tmp_path / "s.parquet"
-    assert _run("log", "export", str(mcap), "--topic", "sim/state", "--csv",
-                str(csv_path)).returncode == 0
-    assert _run("log", "export", str(mcap), "--topic", "sim/state", "--parquet",
-                str(pq_path)).returncode == 0
+    from reentry.cli import main                    # in-process: a process costs ~1 s
+    assert main(["log", "export", str(mcap), "--topic", "sim/state", "--csv", str(csv_path)]) == 0
+    assert main(["log", "export", str(mcap), "--topic", "sim/state", "--parquet",
+                 str(pq_path)]) == 0
     import csv
     import pyarrow.parquet as pq
     with open(csv_path) as f:
@@ -223,8 +223,8 @@ def test_log_info_and_export(lockstep_log, tmp_path):
     assert len(rows) == table.num_rows == n_states
     assert float(rows[-1]["alt_m"]) == table.column("alt_m")[-1].as_py()
     assert [int(r["step"]) for r in rows] == list(range(n_states))
-    r = _run("log", "export", str(mcap), "--topic", "no/such", "--csv", str(csv_path))
-    assert r.returncode == 2 and "expected one of" in r.stderr
+    assert main(["log", "export", str(mcap), "--topic", "no/such", "--csv", str(csv_path)]) == 2
+    assert "expected one of" in capsys.readouterr().err
 
 
 def _replayer(mcap, session, ep, *extra):

@@ -139,6 +139,8 @@ def test_a_changed_input_shows_as_a_deviation(tmp_path):
     assert not rep.exact and rep.max_position_deviation_m > 0.0
     assert rep.first_difference.startswith("step ") and rep.max_deviation_step > 20
     assert rep.identical_states >= 20             # up to the first tampered control
+    from reentry.cli import main
+    assert main(["resim", str(path)]) == 1
 
 
 def test_without_the_controls_the_states_commands_are_used_and_said(tmp_path):
