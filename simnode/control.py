@@ -60,6 +60,16 @@ class ControlGate:
             # would let the sim run ahead of its pilot
             return self._reject("future_step", f"answers step {msg.step}, sim is at {current_step}")
         self._last_seq[msg.pilot_id] = msg.seq
+        msg, notes = self.clamp(msg)
+        if notes:
+            self.clamped += 1
+        self.accepted += 1
+        self.latest = msg
+        return Decision(True, "clamped" if notes else "", notes, msg)
+
+    def clamp(self, msg: M.PilotControl) -> tuple[M.PilotControl, str]:
+        """The control with α and σ inside the vehicle's range, and what was changed
+        ("" if nothing). Also what `reentry resim` applies of a recorded control."""
         notes = []
         a, b = msg.alpha_deg, msg.bank_deg
         if a is not None and not self.alpha_min <= a <= self.alpha_max:
@@ -72,10 +82,7 @@ class ControlGate:
             msg = M.PilotControl(schema_version=msg.schema_version, pilot_id=msg.pilot_id,
                                  seq=msg.seq, step=msg.step, alpha_deg=a, bank_deg=b,
                                  jettison=msg.jettison, source=msg.source)
-            self.clamped += 1
-        self.accepted += 1
-        self.latest = msg
-        return Decision(True, "clamped" if notes else "", "; ".join(notes), msg)
+        return msg, "; ".join(notes)
 
     def handover(self, pilot_id: str | None) -> None:
         self.authority = pilot_id
