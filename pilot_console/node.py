@@ -2,6 +2,11 @@
 
 It answers from zenoh's callback thread (the lowest latency: lockstep waits
 on this round trip), holds a liveliness token, and ends with the entry.
+
+`--standby`: it stays silent until the sim hands it control (sim/event
+`authority` naming it, or sim/status `pilot_id`), then takes over bumplessly
+(`pilots.Bumpless`) and goes quiet again when control moves on: the standby
+autopilot of `reentry fly`.
 """
 from __future__ import annotations
 
@@ -16,13 +21,15 @@ import zenoh
 from reentry import bus
 from reentry import messages as M
 
-from .pilots import from_spec
+from .pilots import Bumpless, from_spec
 
 
 class PilotNode:
     def __init__(self, pilot, session="default", pilot_id="pilot-1", listen=(), connect=(),
-                 lease_ms=None):
-        self.pilot = pilot
+                 lease_ms=None, standby=False):
+        self.standby = standby
+        self.holds = not standby
+        self.pilot = Bumpless(pilot) if standby else pilot
         self.pilot_id = pilot_id
         self.session_id = session
         self.seq = 0
@@ -40,6 +47,10 @@ class PilotNode:
             threading.Thread(target=self._worker, daemon=True).start()
         self._extra = [self._z.declare_subscriber(M.TOPICS[t].key(session), self._on_extra(t))
                        for t in getattr(pilot, "subscriptions", ())]
+        if standby:
+            self._extra += [
+                self._z.declare_subscriber(M.TOPICS["sim/event"].key(session), self._on_event),
+                self._z.declare_subscriber(M.TOPICS["sim/status"].key(session), self._on_status)]
         self._sub = self._z.declare_subscriber(M.TOPICS["sim/state"].key(session), self._on_state)
         self._alive = self._z.liveliness().declare_subscriber(
             f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True)
@@ -60,6 +71,26 @@ class PilotNode:
                 pass
         return cb
 
+    def _set_holder(self, holder):
+        holds = holder == self.pilot_id
+        if holds and not self.holds:
+            self.pilot.engage()
+        self.holds = holds
+
+    def _on_event(self, sample):
+        try:
+            ev = M.decode("sim/event", sample.payload.to_bytes())
+        except M.MessageError:
+            return
+        if ev.event == "authority":
+            self._set_holder(ev.detail or None)
+
+    def _on_status(self, sample):
+        try:
+            self._set_holder(M.decode("sim/status", sample.payload.to_bytes()).pilot_id)
+        except M.MessageError:
+            pass
+
     def _on_state(self, sample):
         try:
             st = M.decode("sim/state", sample.payload.to_bytes())
@@ -68,6 +99,8 @@ class PilotNode:
         self.last_state_wall = time.monotonic()
         if st.phase == "ended":
             self.done.set()
+            return
+        if not self.holds:
             return
         if self._work is not None:
             self._work.put(st)
@@ -102,7 +135,8 @@ def main(args) -> int:
     except (ProfileError, ValueError) as e:
         print(f"reentry pilot: {e}", file=sys.stderr)
         return 2
-    node = PilotNode(pilot, args.session, args.pilot_id, args.listen, args.connect, args.lease_ms)
+    node = PilotNode(pilot, args.session, args.pilot_id, args.listen, args.connect, args.lease_ms,
+                     standby=args.standby)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *a: stop.set())
     signal.signal(signal.SIGINT, lambda *a: stop.set())
@@ -115,7 +149,10 @@ def main(args) -> int:
 
 
 def add_args(ap) -> None:
-    ap.add_argument("--pilot", default="hold", help="hold | profile:FILE | autopilot")
+    ap.add_argument("--pilot", default="hold",
+                    help="hold | profile:FILE | autopilot | human-model[:key=value,...]")
+    ap.add_argument("--standby", action="store_true",
+                    help="send nothing until the sim hands this pilot control; take over bumplessly")
     ap.add_argument("--pilot-id", default="pilot-1")
     ap.add_argument("--lease-ms", type=int)
     ap.add_argument("--every-steps", type=int,

@@ -6,6 +6,10 @@
   sampled at the state's time, exactly as `reentry trajectory --profile`
   samples it at the start of each tick.
 - AutopilotPilot: flies guidance/command (the sim's rate limits do the rest).
+- HumanModelPilot (humanpilot.py): follows guidance/command like a person
+  at the console: reaction delay, noise, finite rate.
+- Bumpless: wraps a pilot that takes control mid-flight (the standby
+  autopilot) so its command starts at what the sim was commanding.
 """
 from __future__ import annotations
 
@@ -33,14 +37,89 @@ class ProfilePilot:
 
 
 def from_spec(spec: str, every_steps: int | None = None, log=None):
-    """'hold' | 'profile:FILE' | 'autopilot' → a pilot (ProfileError / ValueError)."""
+    """'hold' | 'profile:FILE' | 'autopilot' | 'human-model[:k=v,...]' → a pilot
+    (ProfileError / ValueError)."""
     if spec == "hold":
         return HoldPilot()
     if spec.startswith("profile:"):
         return ProfilePilot(Profile.load(spec.split(":", 1)[1]))
     if spec == "autopilot":
         return AutopilotPilot(every_steps, log=log)
-    raise ValueError(f"pilot {spec!r}: expected hold, profile:FILE or autopilot")
+    if spec == "human-model" or spec.startswith("human-model:"):
+        from .humanpilot import HumanModelPilot
+        return HumanModelPilot.from_options(spec.partition(":")[2], every_steps, log=log)
+    raise ValueError(f"pilot {spec!r}: expected hold, profile:FILE, autopilot or "
+                     f"human-model[:key=value,...]")
+
+
+def needs_guidance(spec: str) -> bool:
+    """Does this pilot fly guidance/command (so a launcher must start guidance)?"""
+    return spec == "autopilot" or spec.split(":", 1)[0] == "human-model"
+
+
+class RateLimiter:
+    """A value that moves toward its target at most `rate_per_s` per second of
+    sim time (a person's hand, a bumpless ramp). Unseeded until the first value."""
+
+    def __init__(self, rate_per_s: float):
+        self.rate = rate_per_s
+        self.value: float | None = None
+        self.t_s: float | None = None
+
+    def seed(self, value: float | None, t_s: float) -> None:
+        self.value, self.t_s = value, t_s
+
+    def step(self, target: float | None, t_s: float) -> float | None:
+        if target is None:
+            self.t_s = t_s
+            return self.value
+        if self.value is None or self.t_s is None or t_s < self.t_s:
+            self.seed(target, t_s)         # first value, or the sim was reset
+            return target
+        room = self.rate * (t_s - self.t_s)
+        self.value = self.value + max(-room, min(room, target - self.value))
+        self.t_s = t_s
+        return self.value
+
+
+class Bumpless:
+    """A pilot taking control mid-flight without a jump: from `engage()` on, its
+    command starts at the one the sim is applying (the state's α and σ
+    commands) and ramps to the wrapped pilot's at finite rates; once there it
+    passes the wrapped pilot's commands through unchanged."""
+
+    def __init__(self, pilot, alpha_rate_dps: float = 5.0, bank_rate_dps: float = 10.0):
+        self.pilot = pilot
+        self.name = pilot.name
+        self.subscriptions = getattr(pilot, "subscriptions", ())
+        self.threaded = getattr(pilot, "threaded", False)
+        self._a, self._b = RateLimiter(alpha_rate_dps), RateLimiter(bank_rate_dps)
+        self.ramping = False
+
+    def on_message(self, topic, msg):
+        self.pilot.on_message(topic, msg)
+
+    @property
+    def source(self) -> str:
+        return getattr(self.pilot, "source", self.pilot.name)
+
+    def engage(self) -> None:
+        self.ramping = True
+        self._a.seed(None, 0.0)
+        self._b.seed(None, 0.0)
+
+    def command(self, state):
+        a, b, j = self.pilot.command(state)
+        if not self.ramping:
+            return a, b, j
+        t = state.t_ns * 1e-9
+        if self._a.value is None:
+            self._a.seed(state.alpha_cmd_deg, t)
+            self._b.seed(state.bank_cmd_deg, t)
+        a_out, b_out = self._a.step(a, t), self._b.step(b, t)
+        if (a is None or a_out == a) and (b is None or b_out == b):
+            self.ramping = False
+        return a_out, b_out, j
 
 
 class AutopilotPilot:

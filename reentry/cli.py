@@ -78,7 +78,8 @@ def cmd_scenarios(args) -> int:
 # the nodes and tools that bring their own arguments: (command, module, entry point, help)
 COMMANDS = (
     ("sim", "simnode.node", "main", "the sim node"),
-    ("pilot", "pilot_console.node", "main", "a scripted pilot node (hold, profile:FILE, autopilot)"),
+    ("pilot", "pilot_console.node", "main",
+     "a scripted pilot node (hold, profile:FILE, autopilot, human-model)"),
     ("guidance", "guidance_node.node", "main", "the guidance node (footprint, recommended trim)"),
     ("record", "reentry.flightlog.recorder", "main", "record a session to MCAP (and Rerun)"),
     ("footprint", "guidance_node.cli", "footprint_main",
@@ -89,6 +90,8 @@ COMMANDS = (
      "dispersed closed-loop runs of the guidance"),
     ("run", "reentry.launch", "run",
      "sim + recorder + pilot (+ guidance) as processes on one zenoh network"),
+    ("fly", "reentry.fly", "fly", "fly an entry yourself: sim, guidance, recorder and the console"),
+    ("console", "pilot_console.cli", "main", "attach a console to a running session"),
 )
 
 

@@ -1,9 +1,12 @@
 """`reentry run`: one session's nodes as separate processes on one zenoh network.
 
-The sim node listens on a free loopback port (peer mode, multicast scouting
-off); the recorder and the pilot connect to it. The sim waits for them
+Each node listens on a free loopback port (peer mode, multicast scouting
+off) and connects to all the others (`Mesh`). The sim waits for them
 before t = 0, so nothing is lost at the start. The run ends with the entry
-(or Ctrl-C); the exit code is non-zero if any node failed.
+(or Ctrl-C); the exit code is non-zero if any node failed. The helpers here
+(`spawn`, `cpu_plan`, `Mesh`, `stop`) are shared with `reentry fly`. While it
+runs, the session's endpoints are in its session file (reentry.sessions), so
+`reentry console --session ID` can watch it.
 """
 from __future__ import annotations
 
@@ -14,14 +17,17 @@ import subprocess
 import sys
 import uuid
 
-from . import bus
+from . import bus, sessions
 
 PY = sys.executable
 
 
-def _spawn(args: list[str], stdout=None, cpus: set[int] | None = None) -> subprocess.Popen:
+def spawn(args: list[str], stdout=None, cpus: set[int] | None = None,
+          stderr=None) -> subprocess.Popen:
+    """`python -m ARGS` as a child node (no stdin: a console may own the terminal)."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    p = subprocess.Popen([PY, "-m", *args], stdout=stdout, env=env)
+    p = subprocess.Popen([PY, "-m", *args], stdout=stdout, stderr=stderr,
+                         stdin=subprocess.DEVNULL, env=env)
     if cpus:
         try:
             os.sched_setaffinity(p.pid, cpus)
@@ -30,7 +36,7 @@ def _spawn(args: list[str], stdout=None, cpus: set[int] | None = None) -> subpro
     return p
 
 
-def _cpu_plan(pin: bool) -> tuple[set[int] | None, set[int] | None]:
+def cpu_plan(pin: bool) -> tuple[set[int] | None, set[int] | None]:
     """(sim's cpus, the other nodes' cpus). The lockstep loop is a ping-pong
     between processes: with the sim on a core of its own its caches stay warm
     (measured 1.4-1.7x the steps/s of letting the OS move them on 2 cores)."""
@@ -42,72 +48,32 @@ def _cpu_plan(pin: bool) -> tuple[set[int] | None, set[int] | None]:
     return {cpus[0]}, set(cpus[1:])
 
 
-def run(args) -> int:
-    from simnode.clock import parse_clock
-    from simnode.profile import ProfileError
-    from simnode.scenario import ScenarioError, load
-    from pilot_console.pilots import from_spec
-    try:
-        load(args.scenario).with_rate(args.rate_hz)
-        parse_clock(args.clock)
-        from_spec(args.pilot)
-    except (ScenarioError, ProfileError, ValueError) as e:
-        print(f"reentry run: {e}", file=sys.stderr)
-        return 2
-    session = args.session or f"run-{uuid.uuid4().hex[:8]}"
-    recording = bool(args.mcap or args.rrd)
-    guided = args.pilot == "autopilot"
-    roles = ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) \
-        + ["pilot"]
-    # a full mesh on loopback: each node listens on its own port, connects to the others
-    eps = {r: ([*args.listen] if r == "sim" and args.listen else [bus.free_tcp_endpoint()])
-           for r in roles}
+class Mesh:
+    """A full mesh on loopback: each role listens on its own free port (or the
+    given endpoints) and connects to every other role (peers do not forward)."""
 
-    def net(role):
-        out = [a for ep in eps[role] for a in ("--listen", ep)]
-        peers = [ep for r in roles if r != role for ep in eps[r]] + list(args.connect)
-        return out + [a for ep in peers for a in ("--connect", ep)]
-    wait_for = [r for r in roles if r != "sim"]
+    def __init__(self, roles: list[str], listen: dict[str, list[str]] | None = None,
+                 extra_connect=()):
+        self.roles = list(roles)
+        self.endpoints = {r: list((listen or {}).get(r) or [bus.free_tcp_endpoint()])
+                          for r in self.roles}
+        self.extra_connect = list(extra_connect)
 
-    sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
-               "--authority", "pilot-1", "--wait-for", ",".join(wait_for), "--json", *net("sim")]
-    if args.rate_hz:
-        sim_cmd += ["--rate-hz", str(args.rate_hz)]
-    sim_cpus, other_cpus = _cpu_plan(not args.no_pin)
-    procs: dict[str, subprocess.Popen] = {"sim": _spawn(sim_cmd, subprocess.PIPE, sim_cpus)}
-    if recording:
-        rec = ["reentry.flightlog.recorder", "--session", session, *net("recorder")]
-        if args.mcap:
-            rec += ["--mcap", args.mcap]
-        if args.rrd:
-            rec += ["--rrd", args.rrd]
-        procs["recorder"] = _spawn(rec, cpus=other_cpus)
-    pilot_cmd = ["pilot_console.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
-                 "--session", session, *net("pilot")]
-    if guided:
-        g_cmd = ["guidance_node.node", "--session", session, "--mode", args.guidance_mode,
-                 *net("guidance")]
-        if parse_clock(args.clock)[0] == "lockstep":
-            # deterministic: a command every 2 s of sim time, a footprint every 20 s
-            rate = args.rate_hz or load(args.scenario).rate_hz
-            every = max(1, round(2.0 * rate))
-            g_cmd += ["--lockstep", "--every-steps", str(every),
-                      "--footprint-every-steps", str(10 * every)]
-            pilot_cmd += ["--every-steps", str(every)]
-        procs["guidance"] = _spawn(g_cmd, cpus=other_cpus)
-    procs["pilot"] = _spawn(pilot_cmd, cpus=other_cpus)
+    def peers(self, role: str) -> list[str]:
+        return [ep for r in self.roles if r != role for ep in self.endpoints[r]] \
+            + self.extra_connect
+
+    def net(self, role: str) -> list[str]:
+        """--listen / --connect arguments of a role."""
+        out = [a for ep in self.endpoints[role] for a in ("--listen", ep)]
+        return out + [a for ep in self.peers(role) for a in ("--connect", ep)]
+
+
+def stop(procs: dict[str, subprocess.Popen], graces: tuple[tuple[str, float], ...]) -> set[str]:
+    """Wait for each named node its grace, then terminate (then kill) it.
+    Returns the names that had to be stopped by us."""
     stopped_by_us: set[str] = set()
-    interrupted = False
-    try:
-        out, _ = procs["sim"].communicate()
-    except KeyboardInterrupt:
-        interrupted = True
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        out, _ = procs["sim"].communicate()
-    # the recorder ends by itself on the end of entry; the pilot with the sim
-    for name, grace in (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0)):
+    for name, grace in graces:
         p = procs.get(name)
         if p is None:
             continue
@@ -121,13 +87,84 @@ def run(args) -> int:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-    failed = {n: p.returncode for n, p in procs.items()
-              if p.returncode != 0 and n not in stopped_by_us}
-    summary = None
+    return stopped_by_us
+
+
+def last_json_line(out: bytes | None) -> dict | None:
     for line in reversed((out or b"").decode(errors="replace").splitlines()):
         if line.startswith("{"):
-            summary = json.loads(line)
-            break
+            return json.loads(line)
+    return None
+
+
+def run(args) -> int:
+    from simnode.clock import parse_clock
+    from simnode.profile import ProfileError
+    from simnode.scenario import ScenarioError, load
+    from pilot_console.pilots import from_spec, needs_guidance
+    try:
+        load(args.scenario).with_rate(args.rate_hz)
+        parse_clock(args.clock)
+        from_spec(args.pilot)
+        session = args.session or f"run-{uuid.uuid4().hex[:8]}"
+        sessions.path_of(session)
+    except (ScenarioError, ProfileError, ValueError) as e:
+        print(f"reentry run: {e}", file=sys.stderr)
+        return 2
+    recording = bool(args.mcap or args.rrd)
+    guided = needs_guidance(args.pilot)
+    roles = ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) \
+        + ["pilot"]
+    mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect)
+    net = mesh.net
+    wait_for = [r for r in roles if r != "sim"]
+
+    sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
+               "--authority", "pilot-1", "--wait-for", ",".join(wait_for), "--json", *net("sim")]
+    if args.rate_hz:
+        sim_cmd += ["--rate-hz", str(args.rate_hz)]
+    sim_cpus, other_cpus = cpu_plan(not args.no_pin)
+    procs: dict[str, subprocess.Popen] = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus)}
+    if recording:
+        rec = ["reentry.flightlog.recorder", "--session", session, *net("recorder")]
+        if args.mcap:
+            rec += ["--mcap", args.mcap]
+        if args.rrd:
+            rec += ["--rrd", args.rrd]
+        procs["recorder"] = spawn(rec, cpus=other_cpus)
+    pilot_cmd = ["pilot_console.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
+                 "--session", session, *net("pilot")]
+    if guided:
+        g_cmd = ["guidance_node.node", "--session", session, "--mode", args.guidance_mode,
+                 *net("guidance")]
+        if parse_clock(args.clock)[0] == "lockstep":
+            # deterministic: a command every 2 s of sim time, a footprint every 20 s
+            rate = args.rate_hz or load(args.scenario).rate_hz
+            every = max(1, round(2.0 * rate))
+            g_cmd += ["--lockstep", "--every-steps", str(every),
+                      "--footprint-every-steps", str(10 * every)]
+            pilot_cmd += ["--every-steps", str(every)]
+        procs["guidance"] = spawn(g_cmd, cpus=other_cpus)
+    procs["pilot"] = spawn(pilot_cmd, cpus=other_cpus)
+    sessions.write(session, mesh.endpoints, launcher="run", scenario=args.scenario,
+                   authority="pilot-1")
+    interrupted = False
+    try:
+        try:
+            out, _ = procs["sim"].communicate()
+        except KeyboardInterrupt:
+            interrupted = True
+            for p in procs.values():
+                if p.poll() is None:
+                    p.send_signal(signal.SIGINT)
+            out, _ = procs["sim"].communicate()
+        # the recorder ends by itself on the end of entry; the pilot with the sim
+        stopped_by_us = stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0)))
+    finally:
+        sessions.remove(session)
+    failed = {n: p.returncode for n, p in procs.items()
+              if p.returncode != 0 and n not in stopped_by_us}
+    summary = last_json_line(out)
     if summary is not None:
         summary["session"] = session
         summary["nodes_failed"] = failed
@@ -146,7 +183,8 @@ def run(args) -> int:
 def add_args(ap) -> None:
     ap.add_argument("scenario", help="scenario file or preset name")
     ap.add_argument("--pilot", default="hold",
-                    help="hold | profile:FILE | autopilot (flies the guidance node's command)")
+                    help="hold | profile:FILE | autopilot (flies the guidance node's command) | "
+                         "human-model[:key=value,...] (follows it like a person)")
     ap.add_argument("--clock", default="realtime", help="realtime | scaled:N | lockstep")
     ap.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's, 50)")
     ap.add_argument("--session", help="session id (default: a fresh one)")
@@ -159,6 +197,6 @@ def add_args(ap) -> None:
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     ap.add_argument("--guidance-mode", default="wingrove",
                     choices=("wingrove", "predictor-corrector"),
-                    help="with --pilot autopilot: constant trims (1961) or the bank predictor-corrector")
+                    help="with a guided pilot: constant trims (1961) or the bank predictor-corrector")
     ap.add_argument("--no-pin", action="store_true",
                     help="do not pin the sim to one core and the other nodes to the rest")

@@ -75,3 +75,68 @@ class ControlGate:
 
     def handover(self, pilot_id: str | None) -> None:
         self.authority = pilot_id
+
+
+class Authority:
+    """Who flies, and who may command the sim (pure rules, no bus).
+
+    `holder` flies: the gate accepts control only from it. Commands (pause,
+    handover, ...) come from the holder, from "operator", or from the pilot
+    that handed control to the standby autopilot (`delegator`: autopilot on/off
+    is a hand-over both ways, so the pilot who switched it on can switch it off).
+    Control is *unclaimed* when nobody holds it, when its holder's liveliness
+    token is gone, or when the autopilot flies it for nobody (it took over from a
+    pilot who left): then any live pilot may claim it by handing it to itself.
+    When the holder leaves, control goes to the autopilot (`on_pilot_lost =
+    "autopilot"`, with an `autopilot_id`) or the last command holds ("hold").
+    """
+
+    def __init__(self, holder: str | None, autopilot_id: str | None = None,
+                 on_pilot_lost: str = "hold"):
+        if on_pilot_lost not in ("hold", "autopilot"):
+            raise ValueError(f"on_pilot_lost {on_pilot_lost!r}: expected hold or autopilot")
+        if on_pilot_lost == "autopilot" and not autopilot_id:
+            raise ValueError("on_pilot_lost autopilot needs an autopilot id")
+        self.holder = holder
+        self.autopilot_id = autopilot_id
+        self.on_pilot_lost = on_pilot_lost
+        self.delegator: str | None = None
+        self.alive: set[str] = set()
+
+    @property
+    def unclaimed(self) -> bool:
+        return (self.holder is None or self.holder not in self.alive
+                or (self.holder == self.autopilot_id and self.delegator is None))
+
+    def may_command(self, pilot_id: str, action: str, target: str = "") -> bool:
+        if pilot_id in ("operator", self.holder) or (pilot_id == self.delegator
+                                                     and self.delegator is not None):
+            return True
+        return action == "handover" and target == pilot_id and self.unclaimed
+
+    def handover(self, by: str, target: str | None) -> bool:
+        """Give control to `target` (None: nobody); True if the holder changed."""
+        target = target or None
+        old = self.holder
+        if target is not None and target == self.autopilot_id:
+            # the pilot who switched the autopilot on may switch it off again
+            human = by not in ("operator", self.autopilot_id)
+            self.delegator = (by if human and by == old else
+                              self.delegator if by == self.delegator else None)
+        else:
+            self.delegator = None
+        self.holder = target
+        return target != old
+
+    def joined(self, pilot_id: str) -> None:
+        self.alive.add(pilot_id)
+
+    def lost(self, pilot_id: str) -> bool:
+        """A pilot's token went away; True if that changed who holds control."""
+        self.alive.discard(pilot_id)
+        if pilot_id == self.delegator:
+            self.delegator = None
+        if pilot_id != self.holder or self.on_pilot_lost == "hold":
+            return False
+        self.holder, self.delegator = self.autopilot_id, None
+        return True

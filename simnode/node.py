@@ -27,7 +27,7 @@ from reentry import bus
 from reentry import messages as M
 
 from .clock import TickClock, parse_clock
-from .control import ControlGate
+from .control import Authority, ControlGate
 from .scenario import Scenario
 from .sim import Simulation
 
@@ -40,7 +40,8 @@ class SimNode:
                  listen=(), connect=(), authority: str | None = None, wait_for=(),
                  wait_timeout_s: float = 20.0, pilot_timeout_s: float = 1.0,
                  lockstep_timeout_s: float = 10.0, lease_ms: int | None = None,
-                 node_id: str | None = None, log=print):
+                 node_id: str | None = None, log=print, autopilot_id: str | None = None,
+                 on_pilot_lost: str = "hold"):
         self.scenario = scenario
         self.session_id = session
         self.clock_text = clock
@@ -50,6 +51,7 @@ class SimNode:
         Simulation(scenario).tick()
         v = scenario.model.vehicle
         self.gate = ControlGate((v.alpha_min_deg, v.alpha_max_deg), v.bank_max_deg, authority)
+        self.auth = Authority(authority, autopilot_id, on_pilot_lost)
         self.wait_for = [w for w in wait_for if w]
         self.wait_timeout_s = wait_timeout_s
         self.pilot_timeout_s = pilot_timeout_s
@@ -123,8 +125,22 @@ class SimNode:
         if role == "sim":
             return
         self._note(f"{role}_{'joined' if joined else 'lost'}", detail=nid)
-        if role == "pilot" and not joined and nid == self.gate.authority:
-            # the holder left: the last command holds (the console issue adds a fallback)
+        if role != "pilot":
+            return
+        with self._lock:
+            was_holder = nid == self.auth.holder
+            if joined:
+                self.auth.joined(nid)
+                changed = False
+            else:
+                changed = self.auth.lost(nid)
+                self.gate.handover(self.auth.holder)
+        if changed:
+            self._note("authority", detail=self.auth.holder or "")
+            self._note("control_returned", detail=f"pilot {nid} lost; control to "
+                                                  f"{self.auth.holder}")
+        elif was_holder and not joined:
+            # the holder left and the session holds: its last command stays in force
             self._note("control_held", detail=f"pilot {nid} lost; holding its last command")
 
     def _note(self, event: str, value: float = 0.0, detail: str = "", limited: bool = False):
@@ -175,7 +191,7 @@ class SimNode:
     def _wait_for_nodes(self) -> bool:
         deadline = time.monotonic() + self.wait_timeout_s
         with self._lock:
-            while not all(self._alive.get(r) for r in self.wait_for):
+            while not all(self._has_joined(w) for w in self.wait_for):
                 left = deadline - time.monotonic()
                 if left <= 0 or self._stop.is_set():
                     return False
@@ -183,13 +199,21 @@ class SimNode:
         time.sleep(0.05)    # let their subscriptions settle on our side
         return True
 
+    def _has_joined(self, want: str) -> bool:
+        """`role` (any node of it) or `role/id` (that node) has its token up."""
+        role, _, nid = want.partition("/")
+        alive = self._alive.get(role, ())
+        return nid in alive if nid else bool(alive)
+
     def _handle_commands(self):
         while True:
             try:
                 cmd = self._commands.get_nowait()
             except queue.Empty:
                 return
-            if cmd.pilot_id not in (self.gate.authority, "operator"):
+            with self._lock:
+                allowed = self.auth.may_command(cmd.pilot_id, cmd.action, cmd.target)
+            if not allowed:
                 self._note("command_rejected",
                            detail=f"{cmd.action} from {cmd.pilot_id!r}: no authority", limited=True)
                 continue
@@ -209,7 +233,11 @@ class SimNode:
             elif cmd.action == "stop":
                 self._stop.set()
             elif cmd.action == "handover":
-                self.gate.handover(cmd.target or None)
+                with self._lock:
+                    changed = self.auth.handover(cmd.pilot_id, cmd.target or None)
+                    self.gate.handover(self.auth.holder)
+                if changed:
+                    self._note("authority", detail=self.auth.holder or "")
             self._note(cmd.action, detail=f"by {cmd.pilot_id}" + (
                 f" to {cmd.target}" if cmd.action == "handover" else ""))
 
@@ -227,7 +255,7 @@ class SimNode:
         """Fly to the end. Returns the exit code (0 done, 3 nodes missing, 4 lockstep timeout)."""
         if self.wait_for and not self._wait_for_nodes():
             with self._lock:
-                missing = [r for r in self.wait_for if not self._alive.get(r)]
+                missing = [r for r in self.wait_for if not self._has_joined(r)]
             self.log(f"sim: {', '.join(missing)} did not join session {self.session_id!r} "
                      f"within {self.wait_timeout_s:g} s", file=sys.stderr)
             return 3
@@ -237,6 +265,8 @@ class SimNode:
         next_status = wall0 + 1.0
         for e in self.sim.events:
             self._publish_event(e["event"], e["value"], t_ns=round(e["t_s"] * 1e9))
+        # who flies, from t = 0 (sim/status repeats it every second for late joiners)
+        self._publish_event("authority", detail=self.auth.holder or "")
         self._publish_state()
         code = 0
         while not self._stop.is_set():
@@ -302,6 +332,7 @@ def main(args) -> int:
     try:
         sc = load(args.scenario).with_rate(args.rate_hz)
         parse_clock(args.clock)
+        Authority(args.authority or None, args.autopilot_id or None, args.on_pilot_lost)
     except (ScenarioError, ValueError) as e:
         print(f"reentry sim: {e}", file=sys.stderr)
         return 2
@@ -309,7 +340,8 @@ def main(args) -> int:
                    authority=args.authority or None,
                    wait_for=[w for w in (args.wait_for or "").split(",") if w],
                    wait_timeout_s=args.wait_timeout_s, pilot_timeout_s=args.pilot_timeout_s,
-                   lockstep_timeout_s=args.lockstep_timeout_s, lease_ms=args.lease_ms)
+                   lockstep_timeout_s=args.lockstep_timeout_s, lease_ms=args.lease_ms,
+                   autopilot_id=args.autopilot_id or None, on_pilot_lost=args.on_pilot_lost)
     signal.signal(signal.SIGTERM, lambda *a: node._stop.set())
     signal.signal(signal.SIGINT, lambda *a: node._stop.set())
     try:
@@ -336,7 +368,14 @@ def add_args(ap) -> None:
     bus.add_bus_args(ap)
     ap.add_argument("--authority", default="pilot-1",
                     help="pilot id that holds control authority ('' for none)")
-    ap.add_argument("--wait-for", default="", help="roles to wait for before t=0, e.g. pilot,recorder")
+    ap.add_argument("--wait-for", default="",
+                    help="roles (or role/id) to wait for before t=0, e.g. pilot/pilot-1,recorder")
+    ap.add_argument("--autopilot-id", default="",
+                    help="pilot id of the standby autopilot (control goes to it on hand-over "
+                         "or, with --on-pilot-lost autopilot, when the holder leaves)")
+    ap.add_argument("--on-pilot-lost", default="hold", choices=("hold", "autopilot"),
+                    help="the holder's token gone: its last command holds, or the autopilot "
+                         "takes over")
     ap.add_argument("--wait-timeout-s", type=float, default=20.0)
     ap.add_argument("--pilot-timeout-s", type=float, default=1.0,
                     help="real time: a pilot silent this long is flagged; its last command holds")

@@ -1,0 +1,170 @@
+"""The pilot console: a textual App over a ConsoleLink (thin: the drawing is
+display.py, the command controls.py, the bus link.py).
+
+It redraws at a bounded rate (15 Hz) from the link's latest messages, and
+only when something changed; textual repaints only the lines that differ,
+so nothing flickers. At 80 × 24 the map is 44 × 17 cells; a bigger terminal
+gives the map the room. `reentry console` (pilot_console/cli.py) and
+`reentry fly` (reentry/fly.py) run it.
+"""
+from __future__ import annotations
+
+from rich.text import Text
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Static
+
+from . import display as D
+
+LEGEND = ("↑↓ α ±0.5°  ←→ σ ±2°  (shift: ×5; hold: repeats)  r reverse σ  j jettison",
+          "a autopilot on/off  p pause  R reset  t take control  h hand over  q quit")
+
+
+def _text(lines) -> Text:
+    t = Text(no_wrap=True, overflow="crop")
+    for n, line in enumerate(lines):
+        if n:
+            t.append("\n")
+        for seg, style in line:
+            t.append(seg, style=D.STYLES.get(style, style))
+    return t
+
+
+class ConsoleApp(App):
+    CSS = """
+    Screen { layout: vertical; }
+    #header { height: 1; background: $panel; }
+    #body { height: 1fr; }
+    #left { width: 1fr; }
+    #map { height: 1fr; }
+    #caption { height: 1; color: $text-muted; }
+    #instruments { width: 36; padding-left: 1; }
+    #warnings { height: 3; }
+    #legend { height: 2; color: $text-muted; }
+    """
+    BINDINGS = [
+        Binding("up", "alpha(1)", show=False), Binding("down", "alpha(-1)", show=False),
+        Binding("shift+up", "alpha(5)", show=False), Binding("shift+down", "alpha(-5)", show=False),
+        Binding("right", "bank(1)", show=False), Binding("left", "bank(-1)", show=False),
+        Binding("shift+right", "bank(5)", show=False),
+        Binding("shift+left", "bank(-5)", show=False),
+        Binding("r", "reverse", show=False), Binding("j", "jettison", show=False),
+        Binding("a", "autopilot", show=False), Binding("t", "take", show=False),
+        Binding("h", "hand_over", show=False),
+        Binding("p", "pause", show=False), Binding("space", "pause", show=False),
+        Binding("R", "reset", show=False), Binding("q", "quit", show=False, priority=True),
+    ]
+    REDRAW_HZ = 15.0
+
+    def __init__(self, link, title: str = "", joystick=None):
+        super().__init__()
+        self.link = link
+        self.title_text = title
+        self.joystick = joystick
+        self._drawn = None
+        self.note = ""
+
+    def compose(self) -> ComposeResult:
+        yield Static(id="header")
+        with Horizontal(id="body"):
+            with Vertical(id="left"):
+                yield Static(id="map")
+                yield Static(id="caption")
+            yield Static(id="instruments")
+        yield Static(id="warnings")
+        yield Static("\n".join(LEGEND), id="legend")
+
+    def on_mount(self) -> None:
+        self.set_interval(1.0 / self.REDRAW_HZ, self.redraw)
+        self.redraw()
+
+    # -- drawing ---------------------------------------------------------------
+    def redraw(self) -> None:
+        if self.joystick is not None:
+            da, db, buttons = self.joystick.poll(1.0 / self.REDRAW_HZ)
+            if (da or db) and self.link.stick.move(da, db):
+                self.link.control_changed()
+            for b in buttons:
+                {"reverse": self.action_reverse, "jettison": self.action_jettison}[b]()
+        snap = self.link.snapshot()
+        m = self.query_one("#map")
+        size = (m.size.width, m.size.height)
+        key = (snap["version"], size, self.note, self.link.holds)
+        if key == self._drawn:
+            return
+        self._drawn = key
+        st, lim = snap["state"], snap["limits"]
+        radius = lim.radius_m
+        if size[0] > 0 and size[1] > 0:
+            view = D.footprint_cells(snap["footprint"], st, size[0], size[1], radius,
+                                     snap["command"])
+            m.update(_text(view.cells.rows()))
+            self.query_one("#caption").update(view.caption or " ")
+        iw = self.query_one("#instruments").size.width or 34
+        self.query_one("#instruments").update(_text(D.instrument_lines(
+            st, lim, snap["command"], snap["load_time"], snap["status"], width=iw)))
+        sit = D.Situation(state=st, footprint=snap["footprint"], command=snap["command"],
+                          state_age_s=snap["state_age_s"], command_age_s=snap["command_age_s"],
+                          guidance_expected=self.link.guidance_expected, holder=snap["holder"],
+                          me=self.link.pilot_id, autopilot_id=self.link.autopilot_id,
+                          observer=self.link.observer, outcome=snap["outcome"],
+                          note=self.note or snap["note"])
+        warn = D.warnings(sit, lim)[:3]
+        self.query_one("#warnings").update(_text([[(f" {t} ", lvl)] for lvl, t in warn]))
+        if self.link.holds:
+            role = ("PILOT", "ok")
+        elif snap["holder"] == self.link.autopilot_id:
+            role = ("AUTOPILOT", "info")
+        else:
+            role = ("OBSERVER", "caution")
+        name = snap["info"].name if snap["info"] is not None else "…"
+        self.query_one("#header").update(_text([[
+            (" REENTRY ", "value"), (f"{name} ", ""), (f"session {self.link.session} ", "dim"),
+            (f" {role[0]} ", role[1]), (f" {self.link.pilot_id} ", "dim"),
+            (f" {self.title_text}", "dim")]]))
+
+    # -- keys ------------------------------------------------------------------
+    def _fly(self, change) -> None:
+        if not self.link.holds:
+            self.note = ("observer: you do not hold control" if self.link.observer else
+                         f"control is with {self.link.holder or 'nobody'} (t: take it when free)")
+        elif not change():
+            self.note = "no state yet"
+        else:
+            self.note = ""
+            self.link.control_changed()
+        self.redraw()
+
+    def action_alpha(self, steps: int) -> None:
+        self._fly(lambda: self.link.stick.nudge(alpha_steps=steps))
+
+    def action_bank(self, steps: int) -> None:
+        self._fly(lambda: self.link.stick.nudge(bank_steps=steps))
+
+    def action_reverse(self) -> None:
+        self._fly(self.link.stick.reverse)
+
+    def action_jettison(self) -> None:
+        self._fly(self.link.stick.jettison_now)
+
+    def action_autopilot(self) -> None:
+        self.note = self.link.toggle_autopilot()
+
+    def action_take(self) -> None:
+        self.note = self.link.take_control()
+
+    def action_hand_over(self) -> None:
+        self.note = self.link.hand_over()
+
+    def action_pause(self) -> None:
+        st = self.link.state
+        self.link.send_command("resume" if st is not None and st.paused else "pause")
+        self.note = ""
+
+    def action_reset(self) -> None:
+        self.link.send_command("reset")
+        self.note = "reset"
+
+    async def action_quit(self) -> None:
+        self.exit()

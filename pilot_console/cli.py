@@ -1,0 +1,57 @@
+"""`reentry console --session ID`: attach a console to a running session.
+
+The session is found through its session file (reentry.sessions: the
+endpoints of every node, written by `reentry fly` / `reentry run`), or
+`--connect EP` (repeatable). The console joins as a pilot that does not hold
+control (an observer until the holder hands over, `h` on its console, or
+until control is free: `t` takes it), or `--observer` (never flies).
+Quitting leaves the session running. textual is imported only when it runs.
+"""
+from __future__ import annotations
+
+import sys
+
+
+def attach(session: str, connect=(), pilot_id=None, observer=False,
+           autopilot_id="autopilot", guidance_expected=True):
+    """A link to a session: to `connect` if given, else to every endpoint of its
+    session file (SessionError if there is none)."""
+    from reentry import sessions
+    from .link import ConsoleLink
+    eps = list(connect)
+    if not eps:
+        eps = sessions.connect_endpoints(sessions.read(session))
+    return ConsoleLink(session, pilot_id, connect=eps, observer=observer,
+                       autopilot_id=autopilot_id, guidance_expected=guidance_expected)
+
+
+def main(args) -> int:
+    from reentry import sessions
+    from .app import ConsoleApp
+    from .joystick import open_joystick
+    try:
+        if not args.connect:
+            sessions.read(args.session)
+        if not sys.stdout.isatty():
+            raise sessions.SessionError("needs a terminal (stdout is not a tty)")
+        link = attach(args.session, args.connect, args.pilot_id, args.observer,
+                      args.autopilot_id)
+    except sessions.SessionError as e:
+        print(f"reentry console: {e}", file=sys.stderr)
+        return 2
+    try:
+        ConsoleApp(link, joystick=None if args.no_joystick else open_joystick()).run()
+    finally:
+        link.close()
+    return 0
+
+
+def add_args(ap) -> None:
+    ap.add_argument("--session", required=True, help="the session to attach to (its id)")
+    ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                    help="connect here instead of the session file's endpoints (repeatable)")
+    ap.add_argument("--pilot-id", help="this console's pilot id (default console-<random>)")
+    ap.add_argument("--observer", action="store_true",
+                    help="watch only: never takes control (token role observer)")
+    ap.add_argument("--autopilot-id", default="autopilot", help="the session's standby autopilot")
+    ap.add_argument("--no-joystick", action="store_true", help="ignore a joystick or gamepad")

@@ -1,0 +1,424 @@
+"""What the console shows, as pure functions of the messages (no textual, no bus).
+
+- `footprint_cells`: the lecture's Fig. 22 in character cells: the reachable
+  area (boundary), the constant-α and constant-σ lines of the trim grid, the
+  destination (X), where the current trim lands (+), where the recommended
+  trim lands (o). The map is in downrange / crossrange from the vehicle's
+  ground track (great-circle along- and cross-track distances), downrange to
+  the right and left of track up, each axis scaled to fill the box (the area
+  is long and narrow: equal scales would make it a sliver), the extents given
+  in the caption.
+- `instrument_lines`: altitude, speed (m/s and mph), γ, load bar with the
+  limit, heat rate, temperature, heat load, range to go, α / σ, phase, clock.
+- `warnings`: limit approaching or exceeded, skip-out risk, destination out
+  of the footprint, guidance lost, sim silent, who has control.
+
+Lines are lists of (text, style) segments; styles are names the app maps to
+colours (`STYLES`), so the logic is tested on plain text.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from simnode.physics.constants import FT_M, MILE_M
+
+MPH_MPS = MILE_M / 3600.0
+SIGMA_SB = 5.670374419e-8
+FLAG_SKIP, FLAG_NO_LANDING, FLAG_OVER = 1, 8, 2 | 4
+STYLES = {"": "", "alpha": "cyan", "bank": "yellow", "boundary": "bold white",
+          "over": "red", "dest": "bold red", "pred": "bold green", "rec": "bold magenta",
+          "label": "dim", "ok": "green", "caution": "bold yellow", "alert": "bold white on red",
+          "info": "bold cyan", "value": "bold", "dim": "dim"}
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What the instruments measure against, from the scenario."""
+    load_g: float = 10.0
+    heat_wpm2: float | None = None
+    temp_k: float | None = None          # radiation-equilibrium temperature at the heat limit
+    radius_m: float = 6.371e6
+    mu_m3ps2: float = 3.986004418e14
+    alpha_range_deg: tuple[float, float] = (0.0, 90.0)
+    bank_max_deg: float = 180.0
+
+    @classmethod
+    def of(cls, scenario) -> "Limits":
+        m = scenario.model
+        heat = m.heat_limit_wpm2 or None
+        eps = getattr(m.vehicle, "emissivity", None) or 0.8
+        temp = (heat / (eps * SIGMA_SB)) ** 0.25 if heat else None
+        v = m.vehicle
+        return cls(m.load_limit_g, heat, temp, m.planet.radius_m, m.planet.mu_m3ps2,
+                   (v.alpha_min_deg, v.alpha_max_deg), v.bank_max_deg)
+
+
+# ---------------------------------------------------------------- the footprint map
+
+def track_frame(lat_deg: float, lon_deg: float, heading_deg: float, radius_m: float):
+    """A function (lat, lon) → (downrange_km, crossrange_km, left of track positive)
+    along the great circle through the vehicle along its heading."""
+    la, lo, h = map(math.radians, (lat_deg, lon_deg, heading_deg))
+    p = (math.cos(la) * math.cos(lo), math.cos(la) * math.sin(lo), math.sin(la))
+    north = (-math.sin(la) * math.cos(lo), -math.sin(la) * math.sin(lo), math.cos(la))
+    east = (-math.sin(lo), math.cos(lo), 0.0)
+    d = tuple(math.cos(h) * n + math.sin(h) * e for n, e in zip(north, east))
+    # p × d: the normal of the track's great circle, pointing left of track
+    n = (p[1] * d[2] - p[2] * d[1], p[2] * d[0] - p[0] * d[2], p[0] * d[1] - p[1] * d[0])
+    km = radius_m / 1000.0
+
+    def to_track(lat: float, lon: float) -> tuple[float, float]:
+        a, b = math.radians(lat), math.radians(lon)
+        q = (math.cos(a) * math.cos(b), math.cos(a) * math.sin(b), math.sin(a))
+        dot = lambda u, v: u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+        cross = math.asin(max(-1.0, min(1.0, dot(q, n))))
+        along = math.atan2(dot(q, d), dot(q, p))
+        return along * km, cross * km
+    return to_track
+
+
+class CellMap:
+    """A width × height grid of (char, style); later marks win where they rank higher."""
+    RANK = {"": 0, "label": 1, "bank": 2, "alpha": 3, "over": 3, "boundary": 4,
+            "rec": 5, "pred": 6, "dest": 7}
+
+    def __init__(self, width: int, height: int):
+        self.width, self.height = width, height
+        self.cells = [[(" ", "")] * width for _ in range(height)]
+
+    def put(self, col: int, row: int, ch: str, style: str) -> None:
+        if 0 <= col < self.width and 0 <= row < self.height:
+            if self.RANK.get(style, 1) >= self.RANK.get(self.cells[row][col][1], 0):
+                self.cells[row][col] = (ch, style)
+
+    def text(self, col: int, row: int, s: str, style: str = "label") -> bool:
+        """Write a label if every cell it needs is blank (labels never hide lines)."""
+        if row < 0 or row >= self.height or col < 0 or col + len(s) > self.width:
+            return False
+        if any(self.cells[row][c][0] != " " for c in range(col, col + len(s))):
+            return False
+        for i, ch in enumerate(s):
+            self.cells[row][col + i] = (ch, style)
+        return True
+
+    def line(self, c0: int, r0: int, c1: int, r1: int, style: str, ch: str = "") -> None:
+        """A straight run of cells, in `ch` or a character that follows the slope
+        (rows grow downward)."""
+        dc, dr = c1 - c0, r1 - r0
+        if ch:
+            pass
+        elif abs(dr) * 2.5 <= abs(dc):
+            ch = "-"
+        elif abs(dc) * 2.5 <= abs(dr):
+            ch = "|"
+        else:
+            ch = "/" if (dc > 0) == (dr < 0) else "\\"
+        n = max(abs(dc), abs(dr), 1)
+        for i in range(n + 1):
+            self.put(round(c0 + dc * i / n), round(r0 + dr * i / n), ch, style)
+
+    def rows(self) -> list[list[tuple[str, str]]]:
+        """Each row as runs of (text, style)."""
+        out = []
+        for row in self.cells:
+            runs: list[tuple[str, str]] = []
+            for ch, st in row:
+                if runs and runs[-1][1] == st:
+                    runs[-1] = (runs[-1][0] + ch, st)
+                else:
+                    runs.append((ch, st))
+            out.append(runs)
+        return out
+
+    def plain(self) -> list[str]:
+        return ["".join(ch for ch, _ in row) for row in self.cells]
+
+
+@dataclass
+class MapView:
+    cells: CellMap
+    caption: str                     # the extents, e.g. "downrange 1,200-3,400 km ..."
+
+
+def _fmt_km(v: float) -> str:
+    return f"{v:,.0f}"
+
+
+def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e6,
+                    recommended=None) -> MapView:
+    """The footprint message `fp` (GuidanceFootprint) seen from `state` (SimState;
+    None: from the footprint's own current landing point). `recommended`: the
+    guidance/command, whose predicted landing point is marked 'o'."""
+    cm = CellMap(max(width, 1), max(height, 1))
+    if fp is None:
+        msg = "waiting for guidance/footprint"
+        cm.text(max(0, (width - len(msg)) // 2), height // 2, msg[:width], "dim")
+        return MapView(cm, "")
+    if state is not None:
+        to = track_frame(state.lat_deg, state.lon_deg, state.heading_deg, radius_m)
+    else:
+        to = track_frame(fp.current_lat_deg, fp.current_lon_deg, 0.0, radius_m)
+    na, nb = len(fp.alphas_deg), len(fp.banks_deg)
+    pts: list[tuple[float, float] | None] = []
+    for i, (la, lo) in enumerate(zip(fp.landing_lat_deg, fp.landing_lon_deg)):
+        bad = fp.flags[i] & (FLAG_SKIP | FLAG_NO_LANDING) if i < len(fp.flags) else 0
+        ok = not bad and math.isfinite(la) and math.isfinite(lo)
+        pts.append(to(la, lo) if ok else None)
+    boundary = [to(la, lo) for la, lo in fp.boundary]
+    dest = (to(fp.destination_lat_deg, fp.destination_lon_deg)
+            if fp.destination_lat_deg is not None and fp.destination_lon_deg is not None
+            else None)
+    pred = to(fp.current_lat_deg, fp.current_lon_deg)
+    rec = (to(recommended.predicted_lat_deg, recommended.predicted_lon_deg)
+           if recommended is not None else None)
+    every = [p for p in pts if p] + boundary + [p for p in (dest, pred) if p]
+    if not every:
+        cm.text(0, height // 2, "footprint: no landing trims"[:width], "dim")
+        return MapView(cm, "")
+    xs, ys = [p[0] for p in every], [p[1] for p in every]
+    x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
+    # a margin of a cell or two, and never a zero extent
+    padx = max((x1 - x0) * 0.04, 1.0)
+    pady = max((y1 - y0) * 0.08, 1.0)
+    x0, x1, y0, y1 = x0 - padx, x1 + padx, y0 - pady, y1 + pady
+    W, H = cm.width, cm.height
+
+    def cell(p):
+        return (round((p[0] - x0) / (x1 - x0) * (W - 1)),
+                round((y1 - p[1]) / (y1 - y0) * (H - 1)))
+
+    def over(i):
+        return i < len(fp.flags) and fp.flags[i] & FLAG_OVER
+
+    # constant-α lines: rows of the α-major grid; constant-σ lines: its columns
+    for ia in range(na):
+        for ib in range(nb - 1):
+            i, j = ia * nb + ib, ia * nb + ib + 1
+            if pts[i] and pts[j]:
+                cm.line(*cell(pts[i]), *cell(pts[j]), "over" if over(i) or over(j) else "alpha")
+    for ib in range(nb):
+        for ia in range(na - 1):
+            i, j = ia * nb + ib, (ia + 1) * nb + ib
+            if pts[i] and pts[j]:
+                cm.line(*cell(pts[i]), *cell(pts[j]), "over" if over(i) or over(j) else "bank",
+                        "·")
+    for a, b in zip(boundary, boundary[1:] + boundary[:1]):
+        c0, c1 = cell(a), cell(b)
+        n = max(abs(c1[0] - c0[0]), abs(c1[1] - c0[1]), 1)
+        for k in range(n + 1):
+            cm.put(round(c0[0] + (c1[0] - c0[0]) * k / n),
+                   round(c0[1] + (c1[1] - c0[1]) * k / n), "#", "boundary")
+    # labels at the line ends, where there is room: α at the high-σ end, σ at the low-α end
+    for ia in range(na):
+        ends = [pts[ia * nb + ib] for ib in range(nb) if pts[ia * nb + ib]]
+        if ends:
+            c, r = cell(ends[-1])
+            label = f"a{fp.alphas_deg[ia]:.0f}"
+            cm.text(c + 1, r, label) or cm.text(c - len(label), r, label)
+    for ib in range(nb):
+        ends = [pts[ia * nb + ib] for ia in range(na) if pts[ia * nb + ib]]
+        if ends:
+            c, r = cell(ends[0])
+            label = f"s{fp.banks_deg[ib]:.0f}"
+            cm.text(c + 1, r, label) or cm.text(c - len(label), r, label)
+    if rec is not None:
+        cm.put(*cell(rec), "o", "rec")
+    cm.put(*cell(pred), "+", "pred")
+    if dest is not None:
+        cm.put(*cell(dest), "X", "dest")
+    caption = (f"→ {_fmt_km(x0 + padx)}-{_fmt_km(x1 - padx)} km  "
+               f"↑ {_fmt_km(y0 + pady)}…{_fmt_km(y1 - pady)} km  X dest + now o rec")
+    return MapView(cm, caption)
+
+
+# ---------------------------------------------------------------- instruments
+
+class NearLimit:
+    """Sim time spent near (≥ `fraction` of) and over a limit, from the states."""
+
+    def __init__(self, limit: float, fraction: float = 0.9):
+        self.limit, self.fraction = limit, fraction
+        self.near_s = self.over_s = 0.0
+        self._t = None
+
+    def update(self, t_s: float, value: float) -> None:
+        if self._t is not None and t_s < self._t:
+            self.near_s = self.over_s = 0.0       # the sim was reset
+        if self._t is not None and t_s > self._t:
+            dt = t_s - self._t
+            if value >= self.fraction * self.limit:
+                self.near_s += dt
+            if value > self.limit:
+                self.over_s += dt
+        self._t = t_s
+
+
+def bar(value: float, limit: float, width: int, full_scale: float = 1.25) -> list[tuple[str, str]]:
+    """[████····|··]: the value against its limit (the '|'), up to full_scale × limit."""
+    width = max(width, 4)
+    top = limit * full_scale
+    filled = max(0, min(width, round(value / top * width))) if top > 0 else 0
+    at = min(width - 1, round(width / full_scale)) if top > 0 else width - 1
+    style = "ok" if value < 0.8 * limit else "caution" if value <= limit else "alert"
+    out = []
+    for i in range(width):
+        if i == at:
+            out.append(("|", "value"))
+        else:
+            out.append(("█" if i < filled else "·", style if i < filled else "dim"))
+    return [("[", "dim"), *out, ("]", "dim")]
+
+
+def _num(v: float, digits: int = 0) -> str:
+    return f"{v:,.{digits}f}"
+
+
+def instrument_lines(state, limits: Limits, command=None, load_time: NearLimit | None = None,
+                     status=None, width: int = 34) -> list[list[tuple[str, str]]]:
+    """The instrument panel: one list of (text, style) per line, each ≤ width."""
+    if state is None:
+        return [[("waiting for sim/state", "dim")]]
+    s = state
+    lines: list[list[tuple[str, str]]] = []
+    L = lambda *segs: lines.append(list(segs))
+    L(("ALT   ", "label"), (f"{s.alt_m / 1000:7.1f} km", "value"),
+      (f"  {_num(s.alt_m / FT_M)} ft", ""))
+    L(("SPEED ", "label"), (f"{_num(s.speed_mps):>7} m/s", "value"),
+      (f" {_num(s.speed_mps / MPH_MPS)} mph", ""))
+    L(("γ     ", "label"), (f"{s.fpa_deg:+7.2f}°", "value"), (f"   hdg {s.heading_deg:5.1f}°", ""))
+    bw = max(6, width - 16)
+    L(("LOAD  ", "label"), (f"{s.load_g:4.1f} g ", "value"), *bar(s.load_g, limits.load_g, bw))
+    if load_time is not None:
+        L(("      ", ""), (f"limit {limits.load_g:g} g  near {load_time.near_s:.1f} s", "dim"),
+          *([(f"  over {load_time.over_s:.1f} s", "alert")] if load_time.over_s > 0 else []))
+    q = s.heat_rate_wpm2 / 1e4
+    if limits.heat_wpm2:
+        L(("HEAT  ", "label"), (f"{q:5.1f} W/cm² ", "value"),
+          *bar(s.heat_rate_wpm2, limits.heat_wpm2, max(4, width - 22)))
+    else:
+        L(("HEAT  ", "label"), (f"{q:5.1f} W/cm²", "value"), ("  (no limit)", "dim"))
+    t_rad = s.rad_eq_temp_k
+    if limits.temp_k:
+        st = "ok" if t_rad < 0.95 * limits.temp_k else "caution" if t_rad <= limits.temp_k \
+            else "alert"
+        L(("TEMP  ", "label"), (f"{_num(t_rad):>5} K", st), (f" / {_num(limits.temp_k)} K", "dim"),
+          (f" sink {_num(s.heatsink_temp_k)}", ""))
+    else:
+        L(("TEMP  ", "label"), (f"{_num(t_rad):>5} K", "value"),
+          (f" rad-eq, sink {_num(s.heatsink_temp_k)} K", ""))
+    L(("Q     ", "label"), (f"{s.heat_load_jpm2 / 1e7:6.2f} kJ/cm²", "value"))
+    if s.range_to_go_m is not None:
+        L(("TO GO ", "label"), (f"{_num(s.range_to_go_m / 1000)} km", "value"),
+          (f" ({_num(s.range_to_go_m / MILE_M)} mi)", ""))
+    else:
+        L(("RANGE ", "label"), (f"{_num(s.range_m / 1000)} km", "value"), (" (no destination)", "dim"))
+    rec_a = f" rec {command.alpha_deg:5.1f}" if command is not None else ""
+    rec_b = f" rec {command.bank_deg:+6.1f}" if command is not None else ""
+    L(("α     ", "label"), (f"{s.alpha_deg:5.1f}°", "value"), (f" cmd {s.alpha_cmd_deg:5.1f}", ""),
+      (rec_a, "rec"))
+    L(("σ     ", "label"), (f"{s.bank_deg:+6.1f}°", "value"), (f" cmd {s.bank_cmd_deg:+6.1f}", ""),
+      (rec_b, "rec"))
+    L(("PHASE ", "label"), (f"{s.phase}", "value"),
+      (f"  drag body {'on' if s.drag_body_attached else 'off'}", ""))
+    clock = f"  ×{status.real_time_factor:.2f} {status.clock}" if status is not None else ""
+    L(("T+    ", "label"), (f"{s.t_ns * 1e-9:7.1f} s", "value"), (clock, "")
+      , *([("  PAUSED", "caution")] if s.paused else []))
+    return [_clip(line, width) for line in lines]
+
+
+def _clip(segs, width):
+    out, n = [], 0
+    for text, style in segs:
+        if n >= width:
+            break
+        text = text[:width - n]
+        out.append((text, style))
+        n += len(text)
+    return out
+
+
+def plain(lines) -> list[str]:
+    return ["".join(t for t, _ in line) for line in lines]
+
+
+# ---------------------------------------------------------------- warnings
+
+@dataclass
+class Situation:
+    """What the warnings are decided from (the console's latest view)."""
+    state: object = None
+    footprint: object = None
+    command: object = None
+    state_age_s: float | None = None        # wall seconds since the last sim/state
+    command_age_s: float | None = None      # since the last guidance/command (None: never)
+    guidance_expected: bool = True
+    holder: str | None = None               # who holds control
+    me: str = ""
+    autopilot_id: str = "autopilot"
+    observer: bool = False
+    outcome: str | None = None              # the sim's terminal event, if any
+    note: str = ""                          # the last thing the console was told (a rejection)
+
+
+GUIDANCE_LOST_S = 3.0
+STATE_LOST_S = 2.0
+
+
+def warnings(sit: Situation, limits: Limits) -> list[tuple[str, str]]:
+    """(level, text), most urgent first; level alert | caution | info."""
+    out: list[tuple[str, str]] = []
+    s = sit.state
+    ended = sit.outcome is not None or (s is not None and s.phase == "ended")
+    if s is None:
+        out.append(("info", "waiting for the sim"))
+    elif not ended and sit.state_age_s is not None and sit.state_age_s > STATE_LOST_S \
+            and not s.paused:
+        out.append(("alert", f"SIM SILENT: no state for {sit.state_age_s:.0f} s"))
+    if s is not None and not ended:
+        if s.load_g > limits.load_g:
+            out.append(("alert", f"LOAD {s.load_g:.1f} g OVER the {limits.load_g:g} g limit"))
+        elif s.load_g >= 0.8 * limits.load_g:
+            out.append(("caution", f"LOAD {s.load_g:.1f} g approaching the {limits.load_g:g} g "
+                                   f"limit"))
+        if limits.heat_wpm2:
+            q, ql = s.heat_rate_wpm2 / 1e4, limits.heat_wpm2 / 1e4
+            if s.heat_rate_wpm2 > limits.heat_wpm2:
+                out.append(("alert", f"HEAT {q:.0f} W/cm² OVER the {ql:.0f} W/cm² limit"))
+            elif s.heat_rate_wpm2 >= 0.8 * limits.heat_wpm2:
+                out.append(("caution", f"HEAT {q:.0f} W/cm² approaching {ql:.0f} W/cm²"))
+        v_circ = math.sqrt(limits.mu_m3ps2 / (limits.radius_m + s.alt_m))
+        ratio = s.speed_mps / v_circ
+        if s.fpa_deg > 0.0 and ratio >= 0.9:
+            out.append(("alert" if ratio >= 1.0 else "caution",
+                        f"SKIP-OUT RISK: climbing at {ratio:.2f} × circular speed"))
+    fp, cmd = sit.footprint, sit.command
+    if not ended and s is not None and s.phase == "entry":
+        if fp is not None and fp.destination_inside is False:
+            out.append(("alert", "DESTINATION OUTSIDE THE FOOTPRINT"
+                        + (f" ({cmd.reason})" if cmd is not None and cmd.reason else "")))
+        elif cmd is not None and not cmd.reachable:
+            out.append(("caution", f"destination at the footprint's edge: {cmd.reason or '?'}"))
+        if sit.guidance_expected and (sit.command_age_s is None
+                                      or sit.command_age_s > GUIDANCE_LOST_S):
+            age = "no command yet" if sit.command_age_s is None else \
+                f"no command for {sit.command_age_s:.0f} s"
+            out.append(("alert" if sit.command_age_s is not None else "caution",
+                        f"GUIDANCE LOST: {age}"))
+    if ended:
+        out.append(("info", f"ENTRY ENDED: {sit.outcome or 'ended'} (q quits)"))
+    elif s is not None and s.paused:
+        out.append(("info", "PAUSED (p resumes)"))
+    if sit.holder == sit.me and sit.me:
+        pass
+    elif sit.holder is not None and sit.holder == sit.autopilot_id:
+        out.append(("info", "AUTOPILOT has control (a takes it back)"))
+    elif sit.observer:
+        out.append(("info", f"OBSERVER: control held by {sit.holder or 'nobody'}"))
+    else:
+        out.append(("info", f"control held by {sit.holder or 'nobody'}: t takes it when free, "
+                            f"or the holder hands over (h)"))
+    if sit.note:
+        out.append(("caution", sit.note))
+    order = {"alert": 0, "caution": 1, "info": 2}
+    return sorted(out, key=lambda w: order[w[0]])

@@ -1,0 +1,132 @@
+"""`reentry fly SCENARIO`: a person flies the entry from the console.
+
+Starts the sim, the recorder, the guidance node and a standby autopilot as
+processes on one full-mesh loopback zenoh network (the helpers of
+reentry.launch), then runs the console in this process, in the foreground.
+The console holds control (pilot id `pilot-1`); `a` hands it to the standby
+autopilot and back; if the console goes away the sim gives control to the
+autopilot (`--on-pilot-lost autopilot`, or `hold`: the last command holds).
+Quitting (q) stops every node (the sim first, so the log has its last state),
+leaves the MCAP (and .rrd) behind and prints the summary. The nodes' output
+goes to OUT/<session>.log: the terminal belongs to the console.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import uuid
+
+from . import sessions
+from .launch import Mesh, cpu_plan, last_json_line, spawn, stop
+
+PILOT_ID, AUTOPILOT_ID = "pilot-1", "autopilot"
+
+
+def fly(args) -> int:
+    from simnode.clock import parse_clock
+    from simnode.scenario import ScenarioError, load
+    try:
+        load(args.scenario).with_rate(args.rate_hz)
+        if parse_clock(args.clock)[0] == "lockstep":
+            raise ValueError("--clock lockstep waits for a reply to every step: a person "
+                             "flies in realtime or scaled:N")
+        session = args.session or f"fly-{uuid.uuid4().hex[:8]}"
+        sessions.path_of(session)
+    except (ScenarioError, ValueError) as e:
+        print(f"reentry fly: {e}", file=sys.stderr)
+        return 2
+    if not sys.stdout.isatty():
+        print("reentry fly: needs a terminal (stdout is not a tty)", file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    mcap = args.mcap or os.path.join(args.out, f"{session}.mcap")
+    rrd = None if args.no_rrd else (args.rrd or os.path.join(args.out, f"{session}.rrd"))
+    log_path = os.path.join(args.out, f"{session}.log")
+    roles = ["sim", "recorder", "guidance", "autopilot", "console"]
+    mesh = Mesh(roles, extra_connect=args.connect)
+    sim_cpus, other_cpus = cpu_plan(not args.no_pin)
+    log = open(log_path, "ab")
+    sim_out = tempfile.TemporaryFile()          # the sim's JSON summary
+    procs: dict[str, subprocess.Popen] = {}
+    link = None
+    try:
+        sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
+                   "--authority", PILOT_ID, "--autopilot-id", AUTOPILOT_ID,
+                   "--on-pilot-lost", args.on_pilot_lost, "--wait-for",
+                   f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
+                   "--wait-timeout-s", "60", "--json", *mesh.net("sim")]
+        if args.rate_hz:
+            sim_cmd += ["--rate-hz", str(args.rate_hz)]
+        procs["sim"] = spawn(sim_cmd, sim_out, sim_cpus, stderr=log)
+        rec = ["reentry.flightlog.recorder", "--session", session, "--mcap", mcap,
+               *mesh.net("recorder")] + (["--rrd", rrd] if rrd else []) \
+            + (["--viewer", args.viewer] if args.viewer else [])
+        procs["recorder"] = spawn(rec, log, other_cpus, stderr=log)
+        procs["guidance"] = spawn(["guidance_node.node", "--session", session, "--mode",
+                                   args.guidance_mode, *mesh.net("guidance")], log, other_cpus,
+                                  stderr=log)
+        procs["autopilot"] = spawn(["pilot_console.node", "--pilot", "autopilot", "--standby",
+                                    "--pilot-id", AUTOPILOT_ID, "--session", session,
+                                    *mesh.net("autopilot")], log, other_cpus, stderr=log)
+        sessions.write(session, {r: mesh.endpoints[r] for r in roles}, launcher="fly",
+                       scenario=args.scenario, authority=PILOT_ID, autopilot_id=AUTOPILOT_ID,
+                       mcap=mcap, rrd=rrd)
+        from pilot_console.app import ConsoleApp
+        from pilot_console.joystick import open_joystick
+        from pilot_console.link import ConsoleLink
+        link = ConsoleLink(session, PILOT_ID, connect=mesh.peers("console"),
+                           listen=mesh.endpoints["console"], autopilot_id=AUTOPILOT_ID)
+        app = ConsoleApp(link, title=f"log {mcap}",
+                         joystick=None if args.no_joystick else open_joystick())
+        app.run()
+    finally:
+        if link is not None:
+            link.close()
+        # the sim first (the recorder logs its last state and final status), then the rest
+        if procs.get("sim") and procs["sim"].poll() is None:
+            procs["sim"].send_signal(signal.SIGINT)
+        stop(procs, (("sim", 10.0),))
+        for name in ("guidance", "autopilot", "recorder"):
+            p = procs.get(name)
+            if p is not None and p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("autopilot", 5.0)))
+        sessions.remove(session)
+        log.close()
+    sim_out.seek(0)
+    summary = last_json_line(sim_out.read())
+    sim_out.close()
+    if summary is not None:
+        from .cli import _print_summary
+        _print_summary(summary)
+    print(f"flight log          {mcap}" + (f"  (Rerun: {rrd})" if rrd else ""))
+    print(f"node output         {log_path}")
+    failed = {n: p.returncode for n, p in procs.items() if p.returncode not in (0, -2, 130)}
+    for n, rc in failed.items():
+        print(f"reentry fly: node {n} exited with {rc} (see {log_path})", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def add_args(ap) -> None:
+    ap.add_argument("scenario", help="scenario file or preset name")
+    ap.add_argument("--clock", default="realtime", help="realtime | scaled:N")
+    ap.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's, 50)")
+    ap.add_argument("--session", help="session id (default: a fresh fly-XXXXXXXX)")
+    ap.add_argument("--out", default="out", help="folder for the MCAP, .rrd and node log")
+    ap.add_argument("--mcap", help="flight log (default OUT/<session>.mcap)")
+    ap.add_argument("--rrd", help="Rerun recording (default OUT/<session>.rrd)")
+    ap.add_argument("--no-rrd", action="store_true", help="no Rerun recording")
+    ap.add_argument("--viewer", metavar="spawn|web|URL",
+                    help="also show the Rerun views live (see reentry record)")
+    ap.add_argument("--on-pilot-lost", default="autopilot", choices=("autopilot", "hold"),
+                    help="when the console holding control goes away: the autopilot takes "
+                         "over, or the last command holds")
+    ap.add_argument("--guidance-mode", default="wingrove",
+                    choices=("wingrove", "predictor-corrector"))
+    ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                    help="also connect every node to this endpoint (a router or another peer)")
+    ap.add_argument("--no-pin", action="store_true", help="do not pin the sim to one core")
+    ap.add_argument("--no-joystick", action="store_true", help="ignore a joystick or gamepad")
