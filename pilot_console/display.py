@@ -145,6 +145,14 @@ def _fmt_km(v: float) -> str:
     return f"{v:,.0f}"
 
 
+def _label(cm: CellMap, c: int, r: int, label: str) -> None:
+    """A line's label beside its end: right, left, above, below, where it is blank."""
+    n = len(label)
+    for cc, rr in ((c + 1, r), (c - n, r), (c - n // 2, r - 1), (c - n // 2, r + 1)):
+        if cm.text(cc, rr, label):
+            return
+
+
 def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e6,
                     recommended=None) -> MapView:
     """The footprint message `fp` (GuidanceFootprint) seen from `state` (SimState;
@@ -213,15 +221,11 @@ def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e
     for ia in range(na):
         ends = [pts[ia * nb + ib] for ib in range(nb) if pts[ia * nb + ib]]
         if ends:
-            c, r = cell(ends[-1])
-            label = f"a{fp.alphas_deg[ia]:.0f}"
-            cm.text(c + 1, r, label) or cm.text(c - len(label), r, label)
+            _label(cm, *cell(ends[-1]), f"a{fp.alphas_deg[ia]:.0f}")
     for ib in range(nb):
         ends = [pts[ia * nb + ib] for ia in range(na) if pts[ia * nb + ib]]
         if ends:
-            c, r = cell(ends[0])
-            label = f"s{fp.banks_deg[ib]:.0f}"
-            cm.text(c + 1, r, label) or cm.text(c - len(label), r, label)
+            _label(cm, *cell(ends[0]), f"s{fp.banks_deg[ib]:.0f}")
     if rec is not None:
         cm.put(*cell(rec), "o", "rec")
     cm.put(*cell(pred), "+", "pred")
