@@ -99,8 +99,8 @@ class ConsoleApp(App):
         if size[0] > 0 and size[1] > 0:
             view = D.footprint_cells(snap["footprint"], st, size[0], size[1], radius,
                                      snap["command"])
-            m.update(_text(view.cells.rows()))
-            self.query_one("#caption").update(view.caption or " ")
+            m.update(_text(view.cells.rows()), layout=False)
+            self.query_one("#caption").update(Text(view.caption or " "), layout=False)
         iw = self.query_one("#instruments").size.width or 34
         self.query_one("#instruments").update(_text(D.instrument_lines(
             st, lim, snap["command"], snap["load_time"], snap["status"], width=iw)))

@@ -83,12 +83,13 @@ def fly(args) -> int:
                          joystick=None if args.no_joystick else open_joystick())
         app.run()
     finally:
-        if link is not None:
-            link.close()
-        # the sim first (the recorder logs its last state and final status), then the rest
+        # the sim first (the recorder logs its last state and final status), then the
+        # console's link (gone first, the sim would hand control to the autopilot), then the rest
         if procs.get("sim") and procs["sim"].poll() is None:
             procs["sim"].send_signal(signal.SIGINT)
         stop(procs, (("sim", 10.0),))
+        if link is not None:
+            link.close()
         for name in ("guidance", "autopilot", "recorder"):
             p = procs.get(name)
             if p is not None and p.poll() is None:
