@@ -63,6 +63,7 @@ class ConsoleApp(App):
         self.title_text = title
         self.joystick = joystick
         self._drawn = None
+        self._shown: dict[str, Text] = {}
         self.note = ""
 
     def compose(self) -> ComposeResult:
@@ -99,10 +100,10 @@ class ConsoleApp(App):
         if size[0] > 0 and size[1] > 0:
             view = D.footprint_cells(snap["footprint"], st, size[0], size[1], radius,
                                      snap["command"])
-            m.update(_text(view.cells.rows()), layout=False)
-            self.query_one("#caption").update(Text(view.caption or " "), layout=False)
+            self._show("map", _text(view.cells.rows()))
+            self._show("caption", Text(view.caption or " "))
         iw = self.query_one("#instruments").size.width or 34
-        self.query_one("#instruments").update(_text(D.instrument_lines(
+        self._show("instruments", _text(D.instrument_lines(
             st, lim, snap["command"], snap["load_time"], snap["status"], width=iw)))
         sit = D.Situation(state=st, footprint=snap["footprint"], command=snap["command"],
                           state_age_s=snap["state_age_s"], command_age_s=snap["command_age_s"],
@@ -111,7 +112,7 @@ class ConsoleApp(App):
                           observer=self.link.observer, outcome=snap["outcome"],
                           note=self.note or snap["note"])
         warn = D.warnings(sit, lim)[:3]
-        self.query_one("#warnings").update(_text([[(f" {t} ", lvl)] for lvl, t in warn]))
+        self._show("warnings", _text([[(f" {t} ", lvl)] for lvl, t in warn]))
         if self.link.holds:
             role = ("PILOT", "ok")
         elif snap["holder"] == self.link.autopilot_id:
@@ -119,10 +120,16 @@ class ConsoleApp(App):
         else:
             role = ("OBSERVER", "caution")
         name = snap["info"].name if snap["info"] is not None else "…"
-        self.query_one("#header").update(_text([[
+        self._show("header", _text([[
             (" REENTRY ", "value"), (f"{name} ", ""), (f"session {self.link.session} ", "dim"),
             (f" {role[0]} ", role[1]), (f" {self.link.pilot_id} ", "dim"),
             (f" {self.title_text}", "dim")]]))
+
+    def _show(self, widget: str, text: Text) -> None:
+        """Update a widget only if its text changed (an unchanged widget costs nothing)."""
+        if self._shown.get(widget) != text:
+            self._shown[widget] = text
+            self.query_one(f"#{widget}").update(text, layout=False)
 
     # -- keys ------------------------------------------------------------------
     def _fly(self, change) -> None:

@@ -102,6 +102,8 @@ def fly(args) -> int:
     sim_out.close()
     if summary is not None:
         from .cli import _print_summary
+        if summary.get("outcome") == "flying":
+            print("(quit before the end of entry: the figures are those at that moment)")
         _print_summary(summary)
     print(f"flight log          {mcap}" + (f"  (Rerun: {rrd})" if rrd else ""))
     print(f"node output         {log_path}")
