@@ -39,7 +39,7 @@ class ConsoleApp(App):
     #left { width: 1fr; }
     #map { height: 1fr; }
     #caption { height: 1; color: $text-muted; }
-    #instruments { width: 36; padding-left: 1; }
+    #instruments { width: 36; height: 1fr; padding-left: 1; }
     #warnings { height: 3; }
     #legend { height: 2; color: $text-muted; }
     """
