@@ -227,6 +227,8 @@ class ConsoleLink:
             }
 
     def close(self):
+        if self._closed:
+            return
         self._closed = True
         try:
             self._token.undeclare()

@@ -40,6 +40,18 @@ def _sim(procs, session, ep, *extra):
                  "--authority", "pilot-1", "--pilot-timeout-s", "30", *extra)
 
 
+def _run(scenario, sim, obs, *links):
+    """Run the test's coroutine, stop the sim (it must exit cleanly), close the peers."""
+    try:
+        asyncio.run(scenario())
+        obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
+        assert sim.wait(20) == 0, sim.err
+    finally:
+        for link in links:
+            link.close()
+        obs.close()
+
+
 def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
@@ -99,13 +111,7 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
             await pilot.press("q")
         assert app.return_code in (0, None)
 
-    try:
-        asyncio.run(scenario())
-        obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
-        assert sim.wait(20) == 0, sim.err
-    finally:
-        link.close()
-        obs.close()
+    _run(scenario, sim, obs, link)
 
 
 def test_authority_rules(procs, session_net):
@@ -194,11 +200,4 @@ def test_authority_rules(procs, session_net):
             assert status.rejected_by_reason.get("no_authority", 0) == rejected_before
             await pilot.press("q")
 
-    try:
-        asyncio.run(scenario())
-        obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
-        assert sim.wait(20) == 0, sim.err
-    finally:
-        link.close()
-        second.close() if not second._closed else None
-        obs.close()
+    _run(scenario, sim, obs, link, second)
