@@ -54,6 +54,7 @@ class ConsoleApp(App):
         Binding("h", "hand_over", show=False),
         Binding("p", "pause", show=False), Binding("space", "pause", show=False),
         Binding("R", "reset", show=False), Binding("q", "quit", show=False, priority=True),
+        Binding("ctrl+c", "quit", show=False, priority=True),
     ]
     REDRAW_HZ = 15.0
 

@@ -20,7 +20,11 @@ def attach(session: str, connect=(), pilot_id=None, observer=False,
     from .link import ConsoleLink
     eps = list(connect)
     if not eps:
-        eps = sessions.connect_endpoints(sessions.read(session))
+        doc = sessions.read(session)
+        eps = sessions.connect_endpoints(doc)
+        # no guidance node in the session: its silence is no warning
+        guidance_expected = guidance_expected and "guidance" in doc["endpoints"]
+        autopilot_id = doc.get("autopilot_id") or autopilot_id
     return ConsoleLink(session, pilot_id, connect=eps, observer=observer,
                        autopilot_id=autopilot_id, guidance_expected=guidance_expected)
 

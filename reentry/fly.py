@@ -60,17 +60,18 @@ def fly(args) -> int:
                    "--wait-timeout-s", "60", "--json", *mesh.net("sim")]
         if args.rate_hz:
             sim_cmd += ["--rate-hz", str(args.rate_hz)]
-        procs["sim"] = spawn(sim_cmd, sim_out, sim_cpus, stderr=log)
+        procs["sim"] = spawn(sim_cmd, sim_out, sim_cpus, stderr=log, own_session=True)
         rec = ["reentry.flightlog.recorder", "--session", session, "--mcap", mcap,
                *mesh.net("recorder")] + (["--rrd", rrd] if rrd else []) \
             + (["--viewer", args.viewer] if args.viewer else [])
-        procs["recorder"] = spawn(rec, log, other_cpus, stderr=log)
+        procs["recorder"] = spawn(rec, log, other_cpus, stderr=log, own_session=True)
         procs["guidance"] = spawn(["guidance_node.node", "--session", session, "--mode",
                                    args.guidance_mode, *mesh.net("guidance")], log, other_cpus,
-                                  stderr=log)
+                                  stderr=log, own_session=True)
         procs["autopilot"] = spawn(["pilot_console.node", "--pilot", "autopilot", "--standby",
                                     "--pilot-id", AUTOPILOT_ID, "--session", session,
-                                    *mesh.net("autopilot")], log, other_cpus, stderr=log)
+                                    *mesh.net("autopilot")], log, other_cpus, stderr=log,
+                                   own_session=True)
         sessions.write(session, {r: mesh.endpoints[r] for r in roles}, launcher="fly",
                        scenario=args.scenario, authority=PILOT_ID, autopilot_id=AUTOPILOT_ID,
                        mcap=mcap, rrd=rrd)
@@ -81,6 +82,9 @@ def fly(args) -> int:
                            listen=mesh.endpoints["console"], autopilot_id=AUTOPILOT_ID)
         app = ConsoleApp(link, title=f"log {mcap}",
                          joystick=None if args.no_joystick else open_joystick())
+        # the terminal closed, or a kill: quit as with q, so the nodes stop in order
+        for sig in (signal.SIGHUP, signal.SIGTERM):
+            signal.signal(sig, lambda *a: app.exit())
         app.run()
     finally:
         # the sim first (the recorder logs its last state and final status), then the
@@ -100,6 +104,15 @@ def fly(args) -> int:
     sim_out.seek(0)
     summary = last_json_line(sim_out.read())
     sim_out.close()
+    failed = {n: p.returncode for n, p in procs.items() if p.returncode not in (0, -2, 130)}
+    try:
+        _report(summary, mcap, rrd, log_path, failed)
+    except OSError:
+        pass                    # the terminal is gone (hang-up): the files are the report
+    return 1 if failed else 0
+
+
+def _report(summary, mcap, rrd, log_path, failed) -> None:
     if summary is not None:
         from .cli import _print_summary
         if summary.get("outcome") == "flying":
@@ -107,10 +120,8 @@ def fly(args) -> int:
         _print_summary(summary)
     print(f"flight log          {mcap}" + (f"  (Rerun: {rrd})" if rrd else ""))
     print(f"node output         {log_path}")
-    failed = {n: p.returncode for n, p in procs.items() if p.returncode not in (0, -2, 130)}
     for n, rc in failed.items():
         print(f"reentry fly: node {n} exited with {rc} (see {log_path})", file=sys.stderr)
-    return 1 if failed else 0
 
 
 def add_args(ap) -> None:

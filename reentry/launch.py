@@ -23,11 +23,13 @@ PY = sys.executable
 
 
 def spawn(args: list[str], stdout=None, cpus: set[int] | None = None,
-          stderr=None) -> subprocess.Popen:
-    """`python -m ARGS` as a child node (no stdin: a console may own the terminal)."""
+          stderr=None, own_session: bool = False) -> subprocess.Popen:
+    """`python -m ARGS` as a child node (no stdin: a console may own the terminal).
+    own_session: out of the terminal's signals (a hang-up reaches only the
+    launcher, which then stops the nodes in order)."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     p = subprocess.Popen([PY, "-m", *args], stdout=stdout, stderr=stderr,
-                         stdin=subprocess.DEVNULL, env=env)
+                         stdin=subprocess.DEVNULL, env=env, start_new_session=own_session)
     if cpus:
         try:
             os.sched_setaffinity(p.pid, cpus)

@@ -44,6 +44,14 @@ class Tmux:
         raise AssertionError(f"timed out; screen was:\n{text}")
 
 
+def _nodes_left(session):
+    """Pids of this session's node processes (pgrep: 0 found, 1 none, else an error)."""
+    r = subprocess.run(["pgrep", "-f", "--", NODES + f".*{session}"], capture_output=True,
+                       text=True)
+    assert r.returncode in (0, 1), r.stderr
+    return r.stdout.split()
+
+
 def _alpha_cmd(screen):
     m = re.search(r"α\s+[\d.]+° cmd\s+([\d.]+)", screen)
     return float(m.group(1)) if m else None
@@ -86,9 +94,7 @@ def test_fly_in_tmux(tmp_path):
         tm("send-keys", "-t", "fly:0", "q")
         screen = tm.wait_for("fly:0", lambda s: "FLY-EXIT" in s, timeout=90)
         assert "FLY-EXIT 0" in screen and "flight log" in screen
-        left = subprocess.run(["pgrep", "-f", NODES + f".*{session}"], capture_output=True,
-                              text=True).stdout.split()
-        assert left == []
+        assert _nodes_left(session) == []
         assert not (run_dir / f"{session}.json").exists()
         tm("send-keys", "-t", "fly:second", "q")
         tm.wait_for("fly:second", lambda s: "CONSOLE-EXIT 0" in s, timeout=30)
@@ -103,3 +109,29 @@ def test_fly_in_tmux(tmp_path):
     states = [m for _, _, m in read_mcap(str(mcap), "sim/state")]
     assert len(states) > 100 and any(s.alpha_cmd_deg == a0 + 2.0 for s in states)
     assert all(m.pilot_id != "autopilot" for m in ctl)             # the standby stayed quiet
+
+
+def test_terminal_closed_stops_the_nodes_in_order(tmp_path):
+    """The terminal goes away mid-flight (tmux killed: a hang-up): `reentry fly`
+    stops its nodes as on q, and the MCAP is complete (its summary reads back
+    without recovery)."""
+    from mcap.reader import make_reader
+    session = f"hup-{uuid.uuid4().hex[:8]}"
+    out = tmp_path / "out"
+    tm = Tmux(f"reentry-test-{session}")
+    try:
+        tm("new-session", "-d", "-s", "fly", "-x", "80", "-y", "24",
+           f"REENTRY_RUNTIME_DIR={tmp_path} {BIN} fly etkin-glider-earth --clock scaled:4 "
+           f"--session {session} --out {out} --no-rrd")
+        tm.wait_for("fly", lambda s: "PILOT" in s and "ALT" in s and "cmd" in s)
+    finally:
+        tm("kill-server", check=False)
+    deadline = time.monotonic() + 60
+    left = ["?"]
+    while left and time.monotonic() < deadline:
+        left = _nodes_left(session)
+        time.sleep(0.2)
+    assert left == []
+    with open(out / f"{session}.mcap", "rb") as f:
+        stats = make_reader(f).get_summary().statistics
+    assert stats.message_count > 100
