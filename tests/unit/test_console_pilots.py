@@ -148,3 +148,35 @@ def test_joystick_shaping():
     da, db = joystick.rates(-1.0, 1.0)
     assert (da, db) == (joystick.ALPHA_RATE_DPS, joystick.BANK_RATE_DPS)
     assert math.isclose(joystick.rates(0.0, -0.5)[1], -joystick.shaped(0.5) * 20.0)
+
+
+def test_joystick_reads_a_gamepads_events():
+    """The evdev reader on a gamepad's event stream (real evdev events and axis
+    info; there is no /dev/input on the test machines, so the device is a
+    stand-in that yields them): full right, full forward, button A."""
+    pytest.importorskip("evdev")
+    from evdev import AbsInfo, InputEvent, ecodes
+    import threading
+    import time
+
+    done = threading.Event()
+    axis = AbsInfo(value=128, min=0, max=255, fuzz=0, flat=0, resolution=0)
+
+    class Pad:
+        def capabilities(self, absinfo=True):
+            return {ecodes.EV_ABS: [(ecodes.ABS_X, axis), (ecodes.ABS_Y, axis)]}
+
+        def read_loop(self):
+            yield InputEvent(0, 0, ecodes.EV_ABS, ecodes.ABS_X, 255)     # roll: full right
+            yield InputEvent(0, 0, ecodes.EV_ABS, ecodes.ABS_Y, 0)       # pitch: full back
+            yield InputEvent(0, 0, ecodes.EV_KEY, ecodes.BTN_SOUTH, 1)
+            done.set()
+            time.sleep(60)
+
+    js = joystick.Joystick(Pad())
+    assert done.wait(5)
+    time.sleep(0.05)
+    da, db, pressed = js.poll(0.1)
+    assert da == pytest.approx(0.1 * joystick.ALPHA_RATE_DPS)    # pulled back: α up, 5°/s
+    assert db == pytest.approx(0.1 * joystick.BANK_RATE_DPS)     # full right: σ up, 20°/s
+    assert pressed == ["reverse"] and js.poll(0.1)[2] == []
