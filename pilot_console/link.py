@@ -104,7 +104,8 @@ class ConsoleLink:
     def _on_sim_state(self, st):
         with self.lock:
             if self.state is not None and st.t_ns < self.state.t_ns:
-                self.outcome = None            # reset: flying again
+                self.outcome = None            # reset: flying again, from the scenario's trim
+                self.stick.release()
             self.state, self.state_wall = st, time.monotonic()
             self.load_time.update(st.t_ns * 1e-9, st.load_g)
             if st.phase == "ended" and self.outcome is None:

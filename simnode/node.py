@@ -270,6 +270,11 @@ class SimNode:
         self._publish_state()
         code = 0
         while not self._stop.is_set():
+            if not lockstep:
+                # wait first, then take the commands: a reset is then applied with nothing
+                # between it and the next tick, so a pilot's answer to the last state before
+                # the reset (in flight during the wait) cannot land on the fresh start
+                clock.wait()
             self._handle_commands()
             stepping = not self.paused or self._single_step
             if lockstep and stepping:
@@ -292,7 +297,6 @@ class SimNode:
                     code = 4
                     break
             elif not lockstep:
-                clock.wait()
                 silent = (self.gate.authority is not None and
                           time.monotonic() - self._last_control_wall > self.pilot_timeout_s)
                 if silent != self.pilot_silent:

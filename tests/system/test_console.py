@@ -27,6 +27,11 @@ async def until(pred, timeout=TIMEOUT_S):
     return False
 
 
+def near(a, b):
+    """The sim stores angles in radians: a command comes back within rounding."""
+    return abs(a - b) < 1e-9
+
+
 def controls(obs, pilot_id):
     return [m for _, m in obs.of("pilot/control") if m is not None and m.pilot_id == pilot_id]
 
@@ -76,7 +81,7 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
             assert await until(lambda: controls(obs, "pilot-1")[-1].alpha_deg == a0 + 2.0
                                and controls(obs, "pilot-1")[-1].bank_deg == b0 + 6.0)
             # the sim flies it: its α / σ commands follow
-            assert await until(lambda: obs.of("sim/state")[-1][1].alpha_cmd_deg == a0 + 2.0)
+            assert await until(lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg, a0 + 2.0))
             await pilot.press("r")
             assert await until(lambda: controls(obs, "pilot-1")[-1].bank_deg == -(b0 + 6.0))
             await pilot.press("j")
@@ -105,6 +110,16 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
             assert await until(lambda: "PAUSED" in text_of(app, "warnings"))
             await pilot.press("p")
             assert await until(lambda: not obs.of("sim/state")[-1][1].paused)
+
+            # R resets: the sim starts over at the scenario's trim, and the console flies
+            # on from there (its stick re-engages on the reset state, no jump back)
+            t_before = obs.of("sim/state")[-1][1].t_ns
+            await pilot.press("R")
+            assert await until(lambda: obs.of("sim/state")[-1][1].t_ns < t_before // 2)
+            assert await until(lambda: link.stick.command()[:2] == (a0, b0))
+            assert await until(lambda: controls(obs, "pilot-1")[-1].alpha_deg == a0)
+            await pilot.press("up")
+            assert await until(lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg, a0 + 0.5))
 
             status = obs.of("sim/status")[-1][1]
             assert status.controls_rejected == 0, status.rejected_by_reason
@@ -153,8 +168,8 @@ def test_authority_rules(procs, session_net):
 
             for _ in range(6):
                 await pilot.press("up")                    # pilot-1 flies α + 3°
-            assert await until(lambda: obs.of("sim/state")[-1][1].alpha_cmd_deg
-                               == link.stick.command()[0])
+            assert await until(lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg,
+                                            link.stick.command()[0]))
             a_flown = link.stick.command()[0]
 
             # a: autopilot on. Its first control continues from what the sim flies

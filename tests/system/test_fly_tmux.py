@@ -107,7 +107,7 @@ def test_fly_in_tmux(tmp_path):
     mine = [m for m in ctl if m.pilot_id == "pilot-1"]
     assert mine and any(m.alpha_deg == a0 + 2.0 for m in mine)      # the keys reached the log
     states = [m for _, _, m in read_mcap(str(mcap), "sim/state")]
-    assert len(states) > 100 and any(s.alpha_cmd_deg == a0 + 2.0 for s in states)
+    assert len(states) > 100 and any(abs(s.alpha_cmd_deg - (a0 + 2.0)) < 1e-9 for s in states)
     assert all(m.pilot_id != "autopilot" for m in ctl)             # the standby stayed quiet
 
 
