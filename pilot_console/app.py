@@ -65,7 +65,6 @@ class ConsoleApp(App):
         self.joystick = joystick
         self._drawn = None
         self._shown: dict[str, Text] = {}
-        self.note = ""
 
     def compose(self) -> ComposeResult:
         yield Static(id="header")
@@ -92,7 +91,7 @@ class ConsoleApp(App):
         snap = self.link.snapshot()
         m = self.query_one("#map")
         size = (m.size.width, m.size.height)
-        key = (snap["version"], size, self.note, self.link.holds)
+        key = (snap["version"], size, snap["note"], self.link.holds)
         if key == self._drawn:
             return
         self._drawn = key
@@ -111,7 +110,7 @@ class ConsoleApp(App):
                           guidance_expected=self.link.guidance_expected, holder=snap["holder"],
                           me=self.link.pilot_id, autopilot_id=self.link.autopilot_id,
                           observer=self.link.observer, outcome=snap["outcome"],
-                          note=self.note or snap["note"])
+                          note=snap["note"])
         warn = D.warnings(sit, lim)[:3]
         self._show("warnings", _text([[(f" {t} ", lvl)] for lvl, t in warn]))
         if self.link.holds:
@@ -133,16 +132,20 @@ class ConsoleApp(App):
             self.query_one(f"#{widget}").update(text, layout=False)
 
     # -- keys ------------------------------------------------------------------
+    def _say(self, note: str) -> None:
+        """The console's last word to the pilot (a refusal from the sim replaces it)."""
+        self.link.tell(note)
+        self.redraw()
+
     def _fly(self, change) -> None:
         if not self.link.holds:
-            self.note = ("observer: you do not hold control" if self.link.observer else
-                         f"control is with {self.link.holder or 'nobody'} (t: take it when free)")
+            self._say("observer: you do not hold control" if self.link.observer else
+                      f"control is with {self.link.holder or 'nobody'} (t: take it when free)")
         elif not change():
-            self.note = "no state yet"
+            self._say("no state yet")
         else:
-            self.note = ""
             self.link.control_changed()
-        self.redraw()
+            self._say("")
 
     def action_alpha(self, steps: int) -> None:
         self._fly(lambda: self.link.stick.nudge(alpha_steps=steps))
@@ -157,22 +160,22 @@ class ConsoleApp(App):
         self._fly(self.link.stick.jettison_now)
 
     def action_autopilot(self) -> None:
-        self.note = self.link.toggle_autopilot()
+        self._say(self.link.toggle_autopilot())
 
     def action_take(self) -> None:
-        self.note = self.link.take_control()
+        self._say(self.link.take_control())
 
     def action_hand_over(self) -> None:
-        self.note = self.link.hand_over()
+        self._say(self.link.hand_over())
 
     def action_pause(self) -> None:
         st = self.link.state
         self.link.send_command("resume" if st is not None and st.paused else "pause")
-        self.note = ""
+        self._say("")
 
     def action_reset(self) -> None:
         self.link.send_command("reset")
-        self.note = "reset"
+        self._say("reset")
 
     async def action_quit(self) -> None:
         self.exit()

@@ -178,9 +178,14 @@ class ConsoleLink:
         if self.holds and self.stick.engaged:
             self._send_control()
 
+    def tell(self, note: str) -> None:
+        with self.lock:
+            self.note = note
+            self.version += 1
+
     def send_command(self, action: str, target: str = "") -> bool:
         if self.observer:
-            self.note = "observer: sends nothing"
+            self.tell("observer: sends nothing")
             return False
         self._cmd_pub.put(M.encode(M.make(M.SimCommand, action=action, pilot_id=self.pilot_id,
                                           target=target)))

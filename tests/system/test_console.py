@@ -156,6 +156,10 @@ def test_authority_rules(procs, session_net):
             await asyncio.sleep(0.3)
             assert second.sent == 0 and not controls(obs, "console-b")
             assert not controls(obs, "autopilot")          # the standby stays silent
+            # it may not grab control from a live holder: the sim refuses, and says so
+            second.take_control()
+            assert await until(lambda: second.note.startswith("sim refused"))
+            assert link.holds and not second.holds
             # control from a pilot without authority: rejected, counted, an event
             obs.put("pilot/control", M.make(M.PilotControl, pilot_id="console-b", seq=1,
                                             bank_deg=45.0))
