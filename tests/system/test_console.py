@@ -121,6 +121,21 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
             await pilot.press("up")
             assert await until(lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg, a0 + 0.5))
 
+            # a joystick, when there is one, flies through the same stick: here a stand-in
+            # for the evdev reader (tests/unit covers that) giving +1° of α and a reversal
+            class Pad:
+                moves = [(1.0, 0.0, ["reverse"])]
+
+                def poll(self, dt_s):
+                    return self.moves.pop() if self.moves else (0.0, 0.0, [])
+            await pilot.press("right")
+            await pilot.press("right")
+            a1, b1 = link.stick.command()[:2]
+            assert b1 == pytest.approx(4.0)
+            app.joystick = Pad()
+            assert await until(lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg, a1 + 1.0)
+                               and near(obs.of("sim/state")[-1][1].bank_cmd_deg, -b1))
+
             status = obs.of("sim/status")[-1][1]
             assert status.controls_rejected == 0, status.rejected_by_reason
             await pilot.press("q")
