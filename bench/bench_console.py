@@ -13,10 +13,20 @@ guidance footprint of etkin-glider-earth at its start (9 α × 13 σ, from
    a new state at each (half a second of flight apart: new numbers, a moved
    map); unchanged widgets (legend, header) are not redrawn.
 
+4. Key to sim: a real sim node process (real time, 50 Hz) and the console
+   headless in this process, on loopback zenoh: the time from the key's
+   action (↑ handled: the new command handed to the bus) to the console
+   receiving the first sim/state whose α command is the new one
+   (pilot/control → sim, applied at its next tick → sim/state → console), 40
+   presses. (textual's own key dispatch is not in it: run_test's press() adds
+   settling pauses of its own.)
+
 Baseline, same run: decoding one sim/state (what the console does 50 times a
 second). The ratio that matters is a redraw over the frame budget
 (1 / 15 Hz = 66.7 ms). Target: a redraw at 80 × 24 < 10 ms (15 % of the
-budget; leaves the core to the other nodes on a 2-core machine).
+budget; leaves the core to the other nodes on a 2-core machine). Key to sim:
+against the sim's tick (20 ms: a command applies from the next tick, so about
+half a tick plus two bus hops is the floor); target p95 < 3 ticks (60 ms).
 """
 from __future__ import annotations
 
@@ -117,7 +127,63 @@ def main() -> None:
                         f"{p50 / FRAME_MS:.1%} of a 15 Hz frame",
                         f"< {REDRAW_TARGET_MS:g} ms" if target else "",
                         p50 < REDRAW_TARGET_MS if target else None))
+    rows += _key_to_sim()
     print_table("console redraw", rows, [machine_line()])
+
+
+def _key_to_sim() -> list[Row]:
+    import subprocess
+    import sys
+    import uuid
+
+    from pilot_console.app import ConsoleApp
+    from pilot_console.link import ConsoleLink
+    from reentry import bus
+    session, ep = f"bench-{uuid.uuid4().hex[:6]}", bus.free_tcp_endpoint()
+    sim = subprocess.Popen([sys.executable, "-m", "simnode", "etkin-glider-earth", "--session",
+                            session, "--listen", ep, "--authority", "pilot-1", "--wait-for",
+                            "pilot/pilot-1", "--pilot-timeout-s", "30"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    link = ConsoleLink(session, "pilot-1", connect=[ep], guidance_expected=False)
+    app = ConsoleApp(link)
+
+    async def measure():
+        async with app.run_test(size=(80, 24)) as pilot:
+            deadline = time.monotonic() + 30
+            while not (link.holds and link.stick.engaged) and time.monotonic() < deadline:
+                await asyncio.sleep(0.02)
+            sent = []
+            changed = link.control_changed
+
+            def timed():              # when the key's action hands the command to the bus
+                sent.append(time.perf_counter())
+                changed()
+            link.control_changed = timed
+            out = []
+            for _ in range(40):
+                want = link.stick.command()[0] + link.stick.alpha_step
+                n = len(sent)
+                # run_test's press() adds its own settling pauses; time from the action
+                asyncio.ensure_future(pilot.press("up"))
+                while abs(link.state.alpha_cmd_deg - want) > 1e-6 or len(sent) == n:
+                    await asyncio.sleep(0.0005)
+                    if sent and time.perf_counter() - sent[-1] > 5:
+                        raise TimeoutError("the sim did not take the key's command in 5 s")
+                out.append(time.perf_counter() - sent[n])
+                await asyncio.sleep(0.15)
+            return sorted(out)
+    try:
+        lat = asyncio.run(measure())
+    finally:
+        link.close()
+        sim.terminate()
+        sim.wait(10)
+    tick_ms = 20.0
+    p50, p95 = lat[len(lat) // 2] * 1e3, lat[int(len(lat) * 0.95)] * 1e3
+    return [Row("sim tick (baseline)", tick_ms, "ms", "baseline"),
+            Row("key → sim → console, p50", p50, "ms", f"{p50 / tick_ms:.2f} ticks"),
+            Row("key → sim → console, p95", p95, "ms", f"{p95 / tick_ms:.2f} ticks",
+                f"< {3 * tick_ms:g} ms", p95 < 3 * tick_ms)]
 
 
 if __name__ == "__main__":
