@@ -106,7 +106,7 @@ def main() -> None:
         snap = {"state": st, "status": None, "footprint": fp, "command": None,
                 "holder": "pilot-1", "outcome": None, "note": "", "limits": limits,
                 "info": None, "load_time": nl, "version": 0, "state_age_s": 0.01,
-                "command_age_s": 0.5, "events": []}
+                "command_age_s": 0.5, "events": [], "sim_gone": False}
         app = ConsoleApp(_Link(snap, limits, states))
         app.REDRAW_HZ = 0.001               # the timer stays out of the way: we call it
 

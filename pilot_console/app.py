@@ -110,7 +110,7 @@ class ConsoleApp(App):
                           guidance_expected=self.link.guidance_expected, holder=snap["holder"],
                           me=self.link.pilot_id, autopilot_id=self.link.autopilot_id,
                           observer=self.link.observer, outcome=snap["outcome"],
-                          note=snap["note"])
+                          note=snap["note"], sim_gone=snap["sim_gone"])
         warn = D.warnings(sit, lim)[:3]
         self._show("warnings", _text([[(f" {t} ", lvl)] for lvl, t in warn]))
         if self.link.holds:

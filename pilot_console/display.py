@@ -363,6 +363,7 @@ class Situation:
     observer: bool = False
     outcome: str | None = None              # the sim's terminal event, if any
     note: str = ""                          # the last thing the console was told (a rejection)
+    sim_gone: bool = False                  # the sim's liveliness token went away
 
 
 GUIDANCE_LOST_S = 3.0
@@ -374,10 +375,12 @@ def warnings(sit: Situation, limits: Limits) -> list[tuple[str, str]]:
     out: list[tuple[str, str]] = []
     s = sit.state
     ended = sit.outcome is not None or (s is not None and s.phase == "ended")
-    if s is None:
+    if sit.sim_gone and not ended:
+        out.append(("alert", "SIM GONE: the sim node left the session (q quits)"))
+    elif s is None:
         out.append(("info", "waiting for the sim"))
-    elif not ended and sit.state_age_s is not None and sit.state_age_s > STATE_LOST_S \
-            and not s.paused:
+    elif not ended and not sit.sim_gone and sit.state_age_s is not None \
+            and sit.state_age_s > STATE_LOST_S and not s.paused:
         out.append(("alert", f"SIM SILENT: no state for {sit.state_age_s:.0f} s"))
     if s is not None and not ended:
         if s.load_g > limits.load_g:

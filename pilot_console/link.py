@@ -63,6 +63,9 @@ class ConsoleLink:
         self._subs = [self._z.declare_subscriber(M.TOPICS[t].key(s), self._handler(t))
                       for t in ("sim/state", "sim/event", "sim/status", "guidance/footprint",
                                 "guidance/command")]
+        self.sim_alive: bool | None = None        # None: not seen yet
+        self._sim_alive_sub = self._z.liveliness().declare_subscriber(
+            f"{M.PREFIX}/{s}/alive/sim/*", self._on_sim_alive, history=True)
         threading.Thread(target=self._fetch_scenario, daemon=True).start()
         role = "observer" if observer else "pilot"
         self._token = self._z.liveliness().declare_token(M.alive_key(s, role, self.pilot_id))
@@ -89,6 +92,11 @@ class ConsoleLink:
             except (M.MessageError, ScenarioError, zenoh.ZError):
                 pass
             time.sleep(0.2)
+
+    def _on_sim_alive(self, sample):
+        with self.lock:
+            self.sim_alive = sample.kind == zenoh.SampleKind.PUT
+            self.version += 1
 
     def _handler(self, topic):
         on = getattr(self, "_on_" + topic.replace("/", "_"))
@@ -226,6 +234,7 @@ class ConsoleLink:
                 "state": self.state, "status": self.status, "footprint": self.footprint,
                 "command": self.command, "holder": self.holder, "outcome": self.outcome,
                 "note": self.note, "limits": self.limits, "info": self.info,
+                "sim_gone": self.sim_alive is False,
                 "load_time": self.load_time, "version": self.version,
                 "state_age_s": None if self.state_wall is None else now - self.state_wall,
                 "command_age_s": None if self.command_wall is None else now - self.command_wall,

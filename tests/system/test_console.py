@@ -138,6 +138,9 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
 
             status = obs.of("sim/status")[-1][1]
             assert status.controls_rejected == 0, status.rejected_by_reason
+            # the sim goes away: the console says so
+            obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
+            assert await until(lambda: "SIM GONE" in text_of(app, "warnings"))
             await pilot.press("q")
         assert app.return_code in (0, None)
 

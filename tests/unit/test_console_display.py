@@ -148,5 +148,10 @@ def test_warnings():
     w = _levels(D.Situation(state=state(), **{**base, "holder": "pilot-1", "me": "c2",
                                               "observer": True}))
     assert ("info", "OBSERVER: control held by pilot-1") in w
+    w = _levels(D.Situation(state=state(), **{**base, "state_age_s": 9.0, "sim_gone": True}))
+    assert w[0] == ("alert", "SIM GONE: the sim node left the session (q quits)")
+    assert not any("SILENT" in t for _, t in w)
+    w = _levels(D.Situation(sim_gone=True, me=me, holder=None))
+    assert w[0][1].startswith("SIM GONE")
     w = _levels(D.Situation(state=state(load_g=11.0), **{**base, "outcome": "end_of_entry"}))
     assert w == [("info", "ENTRY ENDED: end_of_entry (q quits)")]    # no alarms after the end
