@@ -217,6 +217,8 @@ def add_args(ap) -> None:
     ap.add_argument("--rate", type=float, help="messages per second (default: as fast as possible)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--wait-s", type=float, default=1.0, help="let the links come up first")
+    ap.add_argument("--linger-s", type=float, default=2.0,
+                    help="keep the session open this long after the last message")
     ap.add_argument("--wait-for", default="sim", metavar="ROLES",
                     help="first wait until nodes of these roles are seen, e.g. sim,pilot,recorder")
 
@@ -242,6 +244,9 @@ def main(args) -> int:
         counts = send(z, args.session, items, args.rate,
                       progress=lambda n, total: print(f"\rfuzz {n}/{total}", end="",
                                                       file=sys.stderr, flush=True))
+        # closing the session drops what still waits in its transmit queues: the slowest
+        # receiver (the recorder, writing every refused payload) lost the last ~40 of 93,000
+        time.sleep(args.linger_s)
     finally:
         if token is not None:
             token.undeclare()

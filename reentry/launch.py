@@ -23,11 +23,15 @@ PY = sys.executable
 
 
 def spawn(args: list[str], stdout=None, cpus: set[int] | None = None,
-          stderr=None, own_session: bool = False) -> subprocess.Popen:
+          stderr=None, own_session: bool = False,
+          zenoh_config: str | None = None) -> subprocess.Popen:
     """`python -m ARGS` as a child node (no stdin: a console may own the terminal).
     own_session: out of the terminal's signals (a hang-up reaches only the
-    launcher, which then stops the nodes in order)."""
+    launcher, which then stops the nodes in order). zenoh_config: the node's own
+    bus configuration (its credentials, with --secure)."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    if zenoh_config:
+        env[bus.ZENOH_CONFIG_ENV] = zenoh_config
     p = subprocess.Popen([PY, "-m", *args], stdout=stdout, stderr=stderr,
                          stdin=subprocess.DEVNULL, env=env, start_new_session=own_session)
     if cpus:
@@ -55,10 +59,10 @@ class Mesh:
     given endpoints) and connects to every other role (peers do not forward)."""
 
     def __init__(self, roles: list[str], listen: dict[str, list[str]] | None = None,
-                 extra_connect=()):
+                 extra_connect=(), scheme: str = "tcp"):
         self.roles = list(roles)
-        self.endpoints = {r: list((listen or {}).get(r) or [bus.free_tcp_endpoint()])
-                          for r in self.roles}
+        free = lambda: bus.free_tcp_endpoint().replace("tcp/", f"{scheme}/", 1)
+        self.endpoints = {r: list((listen or {}).get(r) or [free()]) for r in self.roles}
         self.extra_connect = list(extra_connect)
 
     def peers(self, role: str) -> list[str]:
@@ -117,8 +121,13 @@ def run(args) -> int:
     guided = needs_guidance(args.pilot)
     roles = ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) \
         + ["pilot"]
-    mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect)
+    secure = _secure_configs(args.secure, roles) if args.secure else {}
+    if secure is None:
+        return 2
+    mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect,
+                scheme="tls" if secure else "tcp")
     net = mesh.net
+    zc = lambda role: secure.get(role)
     wait_for = [r for r in roles if r != "sim"] + [r for r in args.wait_for if r not in roles]
 
     sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
@@ -126,14 +135,15 @@ def run(args) -> int:
     if args.rate_hz:
         sim_cmd += ["--rate-hz", str(args.rate_hz)]
     sim_cpus, other_cpus = cpu_plan(not args.no_pin)
-    procs: dict[str, subprocess.Popen] = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus)}
+    procs: dict[str, subprocess.Popen] = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus,
+                                                       zenoh_config=zc("sim"))}
     if recording:
         rec = ["reentry.flightlog.recorder", "--session", session, *net("recorder")]
         if args.mcap:
             rec += ["--mcap", args.mcap]
         if args.rrd:
             rec += ["--rrd", args.rrd]
-        procs["recorder"] = spawn(rec, cpus=other_cpus)
+        procs["recorder"] = spawn(rec, cpus=other_cpus, zenoh_config=zc("recorder"))
     pilot_cmd = ["pilot_console.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
                  "--session", session, *net("pilot")]
     if guided:
@@ -146,8 +156,8 @@ def run(args) -> int:
             g_cmd += ["--lockstep", "--every-steps", str(every),
                       "--footprint-every-steps", str(10 * every)]
             pilot_cmd += ["--every-steps", str(every)]
-        procs["guidance"] = spawn(g_cmd, cpus=other_cpus)
-    procs["pilot"] = spawn(pilot_cmd, cpus=other_cpus)
+        procs["guidance"] = spawn(g_cmd, cpus=other_cpus, zenoh_config=zc("guidance"))
+    procs["pilot"] = spawn(pilot_cmd, cpus=other_cpus, zenoh_config=zc("pilot"))
     sessions.write(session, mesh.endpoints, launcher="run", scenario=args.scenario,
                    authority="pilot-1")
     interrupted = False
@@ -182,6 +192,19 @@ def run(args) -> int:
     return 1 if failed or summary is None else 0
 
 
+def _secure_configs(directory: str, roles) -> dict[str, str] | None:
+    """{role: DIR/<role>.json5} of `reentry secure-setup DIR`, or None (said why)."""
+    out = {}
+    for r in roles:
+        p = os.path.join(directory, f"{r}.json5")
+        if not os.path.isfile(p):
+            print(f"reentry run: --secure {directory}: no {r}.json5 "
+                  f"(make it with `reentry secure-setup {directory}`)", file=sys.stderr)
+            return None
+        out[r] = os.path.abspath(p)
+    return out
+
+
 def add_args(ap) -> None:
     ap.add_argument("scenario", help="scenario file or preset name")
     ap.add_argument("--pilot", default="hold",
@@ -202,5 +225,8 @@ def add_args(ap) -> None:
                     help="with a guided pilot: constant trims (1961) or the bank predictor-corrector")
     ap.add_argument("--wait-for", action="append", default=[], metavar="ROLE",
                     help="also hold t = 0 until a node of this role joins (e.g. observer, fuzz)")
+    ap.add_argument("--secure", metavar="DIR",
+                    help="TLS links, passwords and the ACL of `reentry secure-setup DIR`: each "
+                         "node gets its role's credentials")
     ap.add_argument("--no-pin", action="store_true",
                     help="do not pin the sim to one core and the other nodes to the rest")
