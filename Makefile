@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install demo test test-fast bench clean
+.PHONY: install demo test test-fast bench soak clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON)"; exit 1; }
@@ -33,6 +33,11 @@ test-fast: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench
+
+soak: $(STAMP)
+	@mkdir -p out/soak
+	$(VENV)/bin/reentry soak --scenario earth-deorbit-glider --seconds 1800 --rate-hz 100 \
+		--out out/soak --png out/soak/memory.png
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

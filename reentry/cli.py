@@ -92,6 +92,8 @@ COMMANDS = (
      "send hostile messages to every topic of a session (robustness testing)"),
     ("secure-setup", "reentry.security", "main",
      "credentials and zenoh configs for a session over a network: TLS, passwords, ACL"),
+    ("soak", "reentry.soak", "main",
+     "a long real-time session with guidance and autopilot: memory, overruns, a complete log"),
     ("run", "reentry.launch", "run",
      "sim + recorder + pilot (+ guidance) as processes on one zenoh network"),
     ("replay", "reentry.flightlog.replay", "main",
