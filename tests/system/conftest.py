@@ -51,7 +51,7 @@ class Observer:
 
     def __init__(self, session, connect):
         self.session = session
-        self.z = bus.open_session(connect=[connect])
+        self.z = bus.open_session(connect=[connect] if isinstance(connect, str) else connect)
         self.lock = threading.Lock()
         self.msgs: list[tuple[float, str, object]] = []
         self.sub = self.z.declare_subscriber(f"{M.PREFIX}/{session}/**", self._on)

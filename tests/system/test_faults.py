@@ -8,6 +8,7 @@ the clock's rate), the loss and the return are sim/event events (and in the
 MCAP), the restarted node is back (token seen, and working: controls accepted,
 commands published) within a second of joining, and every MCAP reads back.
 """
+import os
 import signal
 import time
 
@@ -147,3 +148,70 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
     assert names2.count("pilot_lost") >= 2          # killed, then frozen
     steps2 = [m.step for _, _, m in read_mcap(str(tmp_path / "r2.mcap"), "sim/state")]
     assert steps2 == list(range(steps2[0], steps2[0] + len(steps2)))   # none missing
+
+
+def test_console_killed_the_session_flies_on_and_a_console_takes_over(tmp_path):
+    """SIGKILL the console that flies a `reentry fly` session (in a real 80 × 24
+    terminal): the sim, guidance and recorder carry on, control returns to the
+    standby autopilot (events pilot_lost, control_returned), a console started
+    afterwards rejoins at once (pilot_joined) and takes control with `t`
+    (event authority); the MCAP holds all of it."""
+    import json
+    import shutil
+    import subprocess
+    import uuid
+    from tests.conftest import BIN
+    from tests.system.test_fly_tmux import Tmux, _nodes_left
+    if shutil.which("tmux") is None:
+        pytest.skip("needs tmux")
+    session = f"ckill-{uuid.uuid4().hex[:6]}"
+    run_dir, out = tmp_path / "run", tmp_path / "out"
+    env = f"REENTRY_RUNTIME_DIR={run_dir}"
+    tm = Tmux(f"reentry-test-{session}")
+    try:
+        tm("new-session", "-d", "-s", "fly", "-x", "80", "-y", "24",
+           f"{env} {BIN} fly etkin-glider-earth --clock scaled:2 --session {session} "
+           f"--out {out} --no-rrd; sleep 120")
+        tm.wait_for("fly", lambda s: "PILOT" in s and "ALT" in s and "cmd" in s)
+        doc = json.loads((run_dir / f"{session}.json").read_text())
+        eps = [ep for r, e in doc["endpoints"].items() if r != "console" for ep in e]
+        obs_peer = Observer(session, eps)
+        time.sleep(1.0)
+        fly_pid = int(doc["pid"])
+        os.kill(fly_pid, signal.SIGKILL)
+        t_kill = time.monotonic()
+        _wait(lambda: _event_after(obs_peer, "control_returned", t_kill), 5,
+              "control back to the autopilot")
+        assert _event_after(obs_peer, "pilot_lost", t_kill) - t_kill < 1.0
+        _states_flow(obs_peer, rate_hz=50 * 2)
+        _wait(lambda: any(t > t_kill and m.pilot_id == "autopilot"
+                          for t, m in obs_peer.of("pilot/control")), 10, "autopilot flying")
+        # a console comes back (the launcher is gone: connect by endpoints)
+        con = " ".join(f"--connect {ep}" for ep in eps)
+        t_start = time.monotonic()
+        tm("new-window", "-t", "fly", "-n", "back",
+           f"{BIN} console --session {session} {con} --pilot-id console-2; sleep 60")
+        t_join = _wait(lambda: _event_after(obs_peer, "pilot_joined", t_start, "console-2"),
+                       30, "the new console joins")
+        tm.wait_for("fly:back", lambda s: "ALT" in s and "cmd" in s)
+        tm("send-keys", "-t", "fly:back", "t")
+        _wait(lambda: _event_after(obs_peer, "authority", t_join, "console-2"), 10,
+              "the new console takes control")
+        _wait(lambda: any(m.pilot_id == "console-2" for t, m in obs_peer.of("pilot/control")
+                          if t > t_join), 10, "the new console flying")
+        obs_peer.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
+        deadline = time.monotonic() + 60
+        while _nodes_left(session) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert _nodes_left(session) == []
+        obs_peer.close()
+    finally:
+        tm("kill-server", check=False)
+        for pid in _nodes_left(session):
+            os.kill(int(pid), signal.SIGKILL)
+    events = [(m.event, m.detail) for _, _, m in read_mcap(str(out / f"{session}.mcap"),
+                                                           "sim/event", warn=False)]
+    names = [e for e, _ in events]
+    for e in ("pilot_lost", "control_returned", "pilot_joined", "authority"):
+        assert e in names, (e, names)
+    assert ("authority", "console-2") in events
