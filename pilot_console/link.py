@@ -20,6 +20,7 @@ import zenoh
 
 from reentry import bus
 from reentry import messages as M
+from reentry.health import InputHealth, StatusPublisher
 
 from .controls import Stick
 from .display import Limits, NearLimit
@@ -54,6 +55,8 @@ class ConsoleLink:
         self.version = 0                   # bumped on every update: the app redraws on change
         self._closed = False
         self._z = bus.open_session(list(listen) or None, list(connect), lease_ms)
+        self.health = InputHealth("console", self.pilot_id, log=lambda msg: None)
+        self._status = StatusPublisher(self._z, session, self.health)
         s = session
         self._pub = self._z.declare_publisher(M.TOPICS["pilot/control"].key(s),
                                               congestion_control=zenoh.CongestionControl.BLOCK,
@@ -102,11 +105,10 @@ class ConsoleLink:
         on = getattr(self, "_on_" + topic.replace("/", "_"))
 
         def cb(sample):
-            try:
-                msg = M.decode(topic, sample.payload.to_bytes())
-            except M.MessageError:
-                return
-            on(msg)
+            # refused input is counted (node/status), not printed: the terminal is the display's
+            msg = self.health.decode(topic, sample.payload.to_bytes())
+            if msg is not None:
+                on(msg)
         return cb
 
     def _on_sim_state(self, st):
@@ -246,6 +248,7 @@ class ConsoleLink:
             return
         self._closed = True
         try:
+            self._status.close()
             self._token.undeclare()
         finally:
             self._z.close()

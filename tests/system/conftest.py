@@ -49,13 +49,19 @@ class Observer:
     """A test's own zenoh peer: records every message of a session, in order,
     and holds a liveliness token of role 'observer' (the sim can wait for it)."""
 
-    def __init__(self, session, connect):
+    def __init__(self, session, connect, zenoh_config=None, listen=None, token=True):
+        import zenoh
         self.session = session
-        self.z = bus.open_session(connect=[connect] if isinstance(connect, str) else connect)
+        self.z = bus.open_session(listen=listen,
+                                  connect=[connect] if isinstance(connect, str) else connect,
+                                  zenoh_config=zenoh_config)
         self.lock = threading.Lock()
         self.msgs: list[tuple[float, str, object]] = []
-        self.sub = self.z.declare_subscriber(f"{M.PREFIX}/{session}/**", self._on)
-        self.token = self.z.liveliness().declare_token(M.alive_key(session, "observer", "test"))
+        # not its own puts: what it hears came over a link
+        self.sub = self.z.declare_subscriber(f"{M.PREFIX}/{session}/**", self._on,
+                                             allowed_origin=zenoh.Locality.REMOTE)
+        self.token = self.z.liveliness().declare_token(
+            M.alive_key(session, "observer", "test")) if token else None
 
     def _on(self, sample):
         key = M.topic_of_key(sample.key_expr)
@@ -76,7 +82,8 @@ class Observer:
         self.z.put(M.TOPICS[topic].key(self.session), M.encode(msg))
 
     def close(self):
-        self.token.undeclare()
+        if self.token is not None:
+            self.token.undeclare()
         self.z.close()
 
 

@@ -49,6 +49,21 @@ def _states_flow(obs, seconds=1.0, rate_hz=50 * 4):
     assert n > 0.5 * rate_hz * seconds, f"{n} states in {seconds} s"
 
 
+def _kill_and_restart(obs, proc, role, restart, timeout_s=30):
+    """SIGKILL a node: its loss is an event within a second and the states keep
+    coming; restart it: (the new process, wall time of its joining, spawn → join s)."""
+    proc.kill()
+    t_kill = time.monotonic()
+    t_lost = _wait(lambda: _event_after(obs, f"{role}_lost", t_kill), 2, f"{role}_lost")
+    assert t_lost - t_kill < 1.0
+    _states_flow(obs)
+    t_spawn = time.monotonic()
+    new = restart()
+    t_back = _wait(lambda: _event_after(obs, f"{role}_joined", t_kill), timeout_s,
+                   f"{role}_joined")
+    return new, t_back, t_back - t_spawn
+
+
 def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
     session, ep = "faults", bus.free_tcp_endpoint()
     lease = ["--lease-ms", str(LEASE_MS)]
@@ -65,29 +80,18 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
         pilot = start_pilot()
         _wait(lambda: len(obs.of("guidance/command")) >= 2, 60, "guidance commands")
 
-        # -- the pilot ---------------------------------------------------------
-        pilot.kill()
-        t_kill = time.monotonic()
-        assert _wait(lambda: _event_after(obs, "pilot_lost", t_kill), 2, "pilot_lost") \
-            - t_kill < 1.0
-        _states_flow(obs)                             # the sim holds the last command
-        pilot = start_pilot()
-        t_back = _wait(lambda: _event_after(obs, "pilot_joined", t_kill), 20, "pilot_joined")
+        # -- the pilot (the sim holds the last command meanwhile) --------------
+        rejoin = {}
+        pilot, t_back, rejoin["pilot"] = _kill_and_restart(obs, pilot, "pilot", start_pilot)
         # working again: its controls are accepted within a second of its return
         t_ctl = _wait(lambda: next((t for t, m in obs.of("pilot/control") if t >= t_back), None),
                       5, "a control from the new pilot")
         assert t_ctl - t_back < 1.0
         _wait(lambda: _event_after(obs, "pilot_heard", t_back), 2, "pilot_heard")
 
-        # -- the guidance ------------------------------------------------------
-        guid.kill()
-        t_kill = time.monotonic()
-        assert _wait(lambda: _event_after(obs, "guidance_lost", t_kill), 2, "guidance_lost") \
-            - t_kill < 1.0
-        _states_flow(obs)
-        guid = procs("guidance_node.node", *net(), *lease)
-        t_back = _wait(lambda: _event_after(obs, "guidance_joined", t_kill), 30,
-                       "guidance_joined")
+        # -- the guidance (the autopilot holds its last command meanwhile) -----
+        guid, t_back, rejoin["guidance"] = _kill_and_restart(
+            obs, guid, "guidance", lambda: procs("guidance_node.node", *net(), *lease))
         t_cmd = _wait(lambda: next((t for t, m in obs.of("guidance/command") if t >= t_back),
                                    None), 5, "a command from the new guidance")
         assert t_cmd - t_back < 1.0
@@ -96,15 +100,14 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
                           for t, m in obs.of("pilot/control")), 5, "autopilot following")
 
         # -- the recorder ------------------------------------------------------
-        rec1.kill()
-        t_kill = time.monotonic()
-        assert _wait(lambda: _event_after(obs, "recorder_lost", t_kill), 2, "recorder_lost") \
-            - t_kill < 1.0
-        _states_flow(obs)
-        rec2 = procs("reentry.flightlog.recorder", *net(), "--mcap", str(tmp_path / "r2.mcap"),
-                     *lease)
-        t_back = _wait(lambda: _event_after(obs, "recorder_joined", t_kill), 20,
-                       "recorder_joined")
+        rec2, t_back, rejoin["recorder"] = _kill_and_restart(
+            obs, rec1, "recorder", lambda: procs("reentry.flightlog.recorder", *net(), "--mcap",
+                                                 str(tmp_path / "r2.mcap"), *lease))
+        # process start to token: interpreter, imports, zenoh session (and for guidance the
+        # scenario query and the compiled kernels from cache); printed for the notes
+        print("rejoin after restart (s):", {k: round(v, 2) for k, v in rejoin.items()})
+        # measured 0.14-0.41 s with two other loads on the 2 cores: the issue's second holds
+        assert all(v < 1.0 for v in rejoin.values()), rejoin
 
         # -- a frozen pilot: seen gone within its lease ------------------------
         time.sleep(1.0)
@@ -158,7 +161,6 @@ def test_console_killed_the_session_flies_on_and_a_console_takes_over(tmp_path):
     (event authority); the MCAP holds all of it."""
     import json
     import shutil
-    import subprocess
     import uuid
     from tests.conftest import BIN
     from tests.system.test_fly_tmux import Tmux, _nodes_left

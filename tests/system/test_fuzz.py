@@ -43,16 +43,22 @@ def test_lockstep_flight_under_fuzz_is_the_clean_flight(tmp_path):
 
     session, ep = "fz-hostile", bus.free_tcp_endpoint()
     run = _run(tmp_path, "fuzzed", session, ep, True)
+    # a console watching the session (its bus half: what the display reads)
+    from pilot_console.link import ConsoleLink
+    console = ConsoleLink(session, observer=True, connect=[ep])
     t0 = time.monotonic()
     fz = subprocess.run([sys.executable, "-m", "reentry.fuzz", "--session", session,
                          "--connect", ep, "--count", str(PER_TOPIC), "--wait-s", "0.5",
-                         "--wait-for", "sim,pilot,guidance,recorder"],
+                         "--wait-for", "sim,pilot,guidance,recorder,observer"],
                         capture_output=True, text=True, timeout=300)
     fuzz_s = time.monotonic() - t0
     assert fz.returncode == 0, fz.stderr
     sent = json.loads(fz.stdout.strip().splitlines()[-1])
     out2, err2 = run.communicate(timeout=300)
     run_s = time.monotonic() - t0
+    time.sleep(0.5)
+    console_health, console_state = console.health.status(), console.state
+    console.close()
     assert run.returncode == 0, err2
     assert "Traceback" not in err2, err2
     summary = json.loads(out2.strip().splitlines()[-1])
@@ -86,6 +92,13 @@ def test_lockstep_flight_under_fuzz_is_the_clean_flight(tmp_path):
     assert by_topic(last["guidance"], "sim/state") == PER_TOPIC
     assert by_topic(last["pilot"], "sim/state") == PER_TOPIC
     assert by_topic(last["pilot"], "guidance/command") == PER_TOPIC
+
+    # the console counted every hostile message of the five topics it reads, and
+    # followed the flight to its end
+    for topic in ("sim/state", "sim/event", "sim/status", "guidance/footprint",
+                  "guidance/command"):
+        assert by_topic(console_health, topic) == PER_TOPIC, topic
+    assert console_state.phase == "ended" and console_state.step == len(a) - 1
 
     # 4. the recorder kept each refused payload in <topic>/rejected, and the
     # well-formed intruder controls as what they were (the sim refused them)

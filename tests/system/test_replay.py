@@ -15,8 +15,6 @@ live .rrd.
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import signal
 import subprocess
 import sys

@@ -13,46 +13,27 @@ and the access-control list of `reentry secure-setup`, started by
 import json
 import os
 import subprocess
-import threading
 import time
 
 import pytest
 
-from reentry import bus, security
+from reentry import bus
 from reentry import messages as M
 from tests.conftest import BIN
+from tests.system.conftest import Observer
 
 pytestmark = pytest.mark.system
 SPOOF_BANK = 77.0
 
 
-class Peer:
-    def __init__(self, connect, config=None, session="sec", listen=None):
-        self.session = session
-        self.z = bus.open_session(listen=listen, connect=connect, zenoh_config=config)
-        self.msgs = []
-        self.lock = threading.Lock()
-        import zenoh      # not its own puts: what it hears came over a link
-        self.sub = self.z.declare_subscriber(f"{M.PREFIX}/{session}/**", self._on,
-                                             allowed_origin=zenoh.Locality.REMOTE)
+class Peer(Observer):
+    """A zenoh peer with (or without) credentials: listens, and sends what an intruder would."""
 
-    def _on(self, sample):
-        key = M.topic_of_key(sample.key_expr)
-        if key is None or key[1] not in M.TOPICS:
-            return
-        try:
-            msg = M.decode(key[1], sample.payload.to_bytes())
-        except M.MessageError:
-            msg = None
-        with self.lock:
-            self.msgs.append((key[1], msg))
+    def __init__(self, connect, config=None, session="sec", listen=None):
+        super().__init__(session, connect, zenoh_config=config, listen=listen, token=False)
 
     def of(self, topic):
-        with self.lock:
-            return [m for t, m in self.msgs if t == topic and m is not None]
-
-    def put(self, topic, msg):
-        self.z.put(M.TOPICS[topic].key(self.session), M.encode(msg))
+        return [m for _, m in super().of(topic) if m is not None]
 
     def inject(self, n=20):
         """What an intruder would send: a spoofed control of the pilot that holds
@@ -65,9 +46,6 @@ class Peer:
             self.put("sim/command", M.make(M.SimCommand, action="pause", pilot_id="operator"))
             time.sleep(0.02)
 
-    def close(self):
-        self.sub.undeclare()
-        self.z.close()
 
 
 def _forged_state():
