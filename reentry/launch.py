@@ -20,6 +20,7 @@ import uuid
 from . import bus, sessions
 
 PY = sys.executable
+SIM_STOP_GRACE_S = 15.0
 
 
 def spawn(args: list[str], stdout=None, cpus: set[int] | None = None,
@@ -169,7 +170,14 @@ def run(args) -> int:
             for p in procs.values():
                 if p.poll() is None:
                     p.send_signal(signal.SIGINT)
-            out, _ = procs["sim"].communicate()
+            try:
+                out, _ = procs["sim"].communicate(timeout=SIM_STOP_GRACE_S)
+            except subprocess.TimeoutExpired:
+                # a sim that does not stop must not hold the launcher (and its terminal)
+                print(f"reentry run: the sim did not stop within {SIM_STOP_GRACE_S:g} s of "
+                      "the interrupt; killing it", file=sys.stderr)
+                procs["sim"].kill()
+                out, _ = procs["sim"].communicate()
         # the recorder ends by itself on the end of entry; the pilot with the sim
         stopped_by_us = stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0)))
     finally:

@@ -360,6 +360,11 @@ def main(args) -> int:
     except (ScenarioError, ValueError) as e:
         print(f"reentry sim: {e}", file=sys.stderr)
         return 2
+    # a signal during the warm-up (compiling the kernels takes seconds on a cold cache)
+    # must stop the node as promptly as one in flight, not be lost or half-raised
+    early: list[int] = []
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda s, f: early.append(s))
     node = SimNode(sc, args.session, args.clock, args.listen, args.connect,
                    authority=args.authority or None,
                    wait_for=[w for w in (args.wait_for or "").split(",") if w],
@@ -368,6 +373,8 @@ def main(args) -> int:
                    autopilot_id=args.autopilot_id or None, on_pilot_lost=args.on_pilot_lost)
     signal.signal(signal.SIGTERM, lambda *a: node._stop.set())
     signal.signal(signal.SIGINT, lambda *a: node._stop.set())
+    if early:
+        node._stop.set()
     try:
         code = node.run()
     finally:

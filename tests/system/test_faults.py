@@ -82,12 +82,14 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
 
         # -- the pilot (the sim holds the last command meanwhile) --------------
         rejoin = {}
+        t_pilot_kill = time.monotonic()
         pilot, t_back, rejoin["pilot"] = _kill_and_restart(obs, pilot, "pilot", start_pilot)
         # working again: its controls are accepted within a second of its return
         t_ctl = _wait(lambda: next((t for t, m in obs.of("pilot/control") if t >= t_back), None),
                       5, "a control from the new pilot")
         assert t_ctl - t_back < 1.0
-        _wait(lambda: _event_after(obs, "pilot_heard", t_back), 2, "pilot_heard")
+        # (its first control may come before its token: heard is looked for since the kill)
+        _wait(lambda: _event_after(obs, "pilot_heard", t_pilot_kill), 5, "pilot_heard")
 
         # -- the guidance (the autopilot holds its last command meanwhile) -----
         guid, t_back, rejoin["guidance"] = _kill_and_restart(

@@ -15,6 +15,7 @@ live .rrd.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -79,7 +80,8 @@ def realtime_log(logs):
     session, ep = f"rt-{uuid.uuid4().hex[:8]}", bus.free_tcp_endpoint()
     p = subprocess.Popen([BIN, "run", str(scenario), "--session", session, "--listen", ep,
                           "--pilot", f"profile:{prof}", "--mcap", str(mcap)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
+                         start_new_session=True)      # its group: killed whole on a failure
     obs = Observer(session, ep)
     seq = iter(range(1, 100))
 
@@ -105,7 +107,7 @@ def realtime_log(logs):
     finally:
         obs.close()
         if p.poll() is None:
-            p.kill()
+            os.killpg(p.pid, signal.SIGKILL)     # the launcher and its nodes (they hold the pipes)
             p.communicate()
     assert p.returncode == 130
     return mcap

@@ -84,7 +84,12 @@ def test_ctrl_c_stops_every_node(tmp_path):
     p = subprocess.Popen([BIN, "run", "lunar-return-capsule", "--session", session,
                           "--mcap", str(mcap)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
-        time.sleep(6.0)
+        # mid-flight: states are in the log (not a fixed sleep: a cold numba cache takes
+        # seconds to compile before the first tick)
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not (
+                mcap.exists() and len(list(read_mcap(str(mcap), "sim/state", warn=False))) > 100):
+            time.sleep(0.5)
         p.send_signal(signal.SIGINT)
         p.wait(timeout=30)
     finally:
