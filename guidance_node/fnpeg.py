@@ -70,8 +70,11 @@ import time
 import numpy as np
 
 from simnode.physics.frames import great_circle_m
-from simnode.physics.layout import (BANK_LAW_LINEAR, OUT_LANDED, OUT_SKIPPED_OUT, P_BANK_LAW,
-                                    P_LAW_SIG0, P_LAW_SIGF, P_LAW_SIGN, P_LAW_V0, P_LAW_VF)
+from simnode.physics.integrate import law_bank
+from simnode.physics.layout import (BANK_LAW_LINEAR, K_ATTACHED, OUT_LANDED, OUT_SKIPPED_OUT,
+                                    P_BANK_LAW, P_DENS_FACTOR, P_LAW_NMAX, P_LAW_QMAX,
+                                    P_LAW_SIG0, P_LAW_SIGF, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH,
+                                    P_LAW_V0, P_LAW_VF)
 
 from .predictor import Prediction, _get
 
@@ -83,6 +86,13 @@ V_LOCK_FACTOR = 1.3           # below V_LOCK_FACTOR · Vf the sign is held: no m
 CORRIDOR_HALF = 0.25          # reversal when the current sign is needed < 0.5 − half ...
 CORRIDOR_HALF_SLOPE = 0.0     # ... half = CORRIDOR_HALF + CORRIDOR_HALF_SLOPE · V / V_REF
 WARM_HALF_WIDTH_DEG = 4.0
+ALPHA_UP_DEG = 15.0           # α_hi = α_ref + this at most (Knob)
+SIGMA_LO_FRAC = 0.15          # σ0 on the α segments of the knob, × bank max
+SIGMA_HI_FRAC = 0.85
+LOAD_MARGIN_G = 0.5           # the limit feedback holds the load at the limit less this
+HEAT_MARGIN = 0.05            # ... and the heat rate at the limit × (1 − this)
+FEEDBACK_TAU_S = 5.0          # approach time constant of the limit feedback
+FEEDBACK_TAUH_S = 5.0         # its altitude-rate loop's
 BIG_M = 1.0e8                 # along-track residual of a trajectory that does not land
 
 
@@ -110,43 +120,135 @@ def heading_error_deg(state, dest) -> float:
     return (float(_get(state, "heading_deg")) - b + 180.0) % 360.0 - 180.0
 
 
-def predict_profile(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
-                    slew=None) -> Prediction:
-    """Fly the linear-in-speed bank profile from `state`, one row per σ0 (deg)."""
-    sig0 = np.atleast_1d(np.asarray(sig0_deg, float))
-    trims = np.stack([np.full(len(sig0), alpha_deg), sign * sig0], axis=1)
+class Knob:
+    """The corrected parameter: one number u ordered from the longest range to the shortest.
 
-    def law(P):
-        P[:, P_BANK_LAW] = BANK_LAW_LINEAR
-        P[:, P_LAW_SIG0] = np.radians(sig0)
-        P[:, P_LAW_SIGF] = math.radians(sigf_deg)
-        P[:, P_LAW_V0] = v0
-        P[:, P_LAW_VF] = vf
-        P[:, P_LAW_SIGN] = 1.0 if sign >= 0 else -1.0
-    return predictor.predict(state, trims, slew, tune=law)
+    Flown at trim (the capsule; `steering.auto_mode` bank_only): u is σ0 (deg) in
+    [0, bank max], α held at the current trim. Flown in α too (the glider): α joins
+    the corrector along a path of three segments through (α, σ0),
+        u ∈ [0, 1]  α from α_lo (max L/D) up to α_ref, σ0 = σ_lo: more range than
+                    lift up at α_ref can give,
+        u ∈ [1, 2]  α = α_ref, σ0 from σ_lo to σ_hi: bank modulation, as the capsule,
+        u ∈ [2, 3]  σ0 = σ_hi, α from α_ref up to α_hi: less range than σ_hi gives,
+    so range falls monotonically with u (L/D falls with α above max L/D, and with
+    the bank) and the corrector stays the one-dimensional regula falsi; α leaves
+    α_ref (the scenario's trim, where the vehicle was meant to fly) only when the
+    bank alone runs out of range authority, and σ0 stays in [σ_lo, σ_hi] there, so
+    some bank (sideways lift for the reversals) is always left. α_hi = α_ref +
+    ALPHA_UP_DEG at most: above it the lift (and the lateral authority) vanishes."""
+
+    def __init__(self, vehicle, alpha_now, alpha_ref=None):
+        self.bmax = vehicle.bank_max_deg
+        self.flies_alpha = alpha_ref is not None
+        if not self.flies_alpha:
+            self.alpha = alpha_now
+            self.lo, self.hi = 0.0, self.bmax
+            self.half = WARM_HALF_WIDTH_DEG
+            return
+        a = np.linspace(vehicle.alpha_min_deg, vehicle.alpha_max_deg, 161)
+        cl, cd = vehicle.coefficients(a)
+        ld = np.where(cd > 0, cl / np.where(cd > 0, cd, 1.0), 0.0)
+        self.alpha_ref = float(alpha_ref)
+        self.alpha_lo = min(float(a[int(np.argmax(ld))]), self.alpha_ref)
+        self.alpha_hi = max(min(vehicle.alpha_max_deg, self.alpha_ref + ALPHA_UP_DEG),
+                            self.alpha_ref)
+        self.s_lo = SIGMA_LO_FRAC * self.bmax
+        self.s_hi = SIGMA_HI_FRAC * self.bmax
+        self.lo, self.hi = 0.0, 3.0
+        self.half = WARM_HALF_WIDTH_DEG / max(1e-9, self.s_hi - self.s_lo)
+
+    def at(self, u) -> tuple[np.ndarray, np.ndarray]:
+        """(α, σ0) in degrees for each u."""
+        u = np.clip(np.atleast_1d(np.asarray(u, float)), self.lo, self.hi)
+        if not self.flies_alpha:
+            return np.full(len(u), self.alpha), u
+        a1 = self.alpha_lo + np.clip(u, 0, 1) * (self.alpha_ref - self.alpha_lo)
+        a3 = self.alpha_ref + np.clip(u - 2, 0, 1) * (self.alpha_hi - self.alpha_ref)
+        alpha = np.where(u < 1, a1, np.where(u > 2, a3, self.alpha_ref))
+        sig = self.s_lo + np.clip(u - 1, 0, 1) * (self.s_hi - self.s_lo)
+        return alpha, sig
+
+    def grid(self) -> np.ndarray:
+        return np.linspace(self.lo, self.hi, 19 if self.flies_alpha else 13)
+
+
+def law_rows(P, sig0_deg, sign, sigf_deg, v0, vf, limits=None):
+    """Write the bank law (profile, sign, limit feedback) into parameter rows P.
+
+    limits: (load g, heat rate W/m², τ s, τ_h s) of the altitude-rate feedback, or None."""
+    P[:, P_BANK_LAW] = BANK_LAW_LINEAR
+    P[:, P_LAW_SIG0] = np.radians(sig0_deg)
+    P[:, P_LAW_SIGF] = math.radians(sigf_deg)
+    P[:, P_LAW_V0] = v0
+    P[:, P_LAW_VF] = vf
+    P[:, P_LAW_SIGN] = 1.0 if sign >= 0 else -1.0
+    if limits is not None:
+        P[:, P_LAW_NMAX], P[:, P_LAW_QMAX], P[:, P_LAW_TAU], P[:, P_LAW_TAUH] = limits
+
+
+def feedback_limits(model, on: bool = True):
+    """The limit feedback's targets for a model: its limits less the margins (None: off)."""
+    if not on:
+        return None
+    n = model.load_limit_g - LOAD_MARGIN_G if model.load_limit_g > 0 else 0.0
+    q = model.heat_limit_wpm2 * (1.0 - HEAT_MARGIN) if model.heat_limit_wpm2 > 0 else 0.0
+    if n <= 0.0 and q <= 0.0:
+        return None
+    return (n, q, FEEDBACK_TAU_S, FEEDBACK_TAUH_S)
+
+
+def predict_profile(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
+                    slew=None, limits=None) -> Prediction:
+    """Fly the linear-in-speed bank profile from `state`, one row per σ0 (deg); α one
+    per row or one for all; limits: the altitude-rate feedback's (`feedback_limits`)."""
+    sig0 = np.atleast_1d(np.asarray(sig0_deg, float))
+    alpha = np.broadcast_to(np.asarray(alpha_deg, float), sig0.shape)
+    trims = np.stack([alpha, sign * sig0], axis=1)
+    return predictor.predict(state, trims, slew,
+                             tune=lambda P: law_rows(P, sig0, sign, sigf_deg, v0, vf, limits))
+
+
+def live_bank_deg(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
+                  limits=None) -> float:
+    """The law's bank command at the live state: the profile at its speed (σ0 at V0),
+    lifted by the limit feedback. The feedback reads the load and heat rate the vehicle
+    senses now: the model's at the state times the instantaneous sensed-drag ratio (the
+    predictions fly the filtered estimate)."""
+    v = predictor.vehicle
+    al = min(max(float(_get(state, "alpha_deg", default=alpha_deg)), v.alpha_min_deg),
+             v.alpha_max_deg)
+    x, a, c, k = predictor._start_x(state, al, sign * sig0_deg)
+    P = predictor.p.copy()[None, :]
+    ratio = predictor.measured_ratio(state)
+    P[0, P_DENS_FACTOR] = ratio if ratio is not None else predictor.density_factor
+    law_rows(P, np.array([sig0_deg]), sign, sigf_deg, v0, vf, limits)
+    return math.degrees(law_bank(x, math.radians(al), k[K_ATTACHED], P[0], predictor.lnrho,
+                                 predictor.aero))
 
 
 class _PC:
-    """One cycle's evaluations: σ0 → (prediction row, along residual, end speed)."""
+    """One cycle's evaluations: knob u → (prediction row, along residual, cross, valid)."""
 
-    def __init__(self, predictor, state, dest, frame, alpha, sign, sigf, v0, vf, slew):
+    def __init__(self, predictor, state, dest, frame, knob, sign, sigf, v0, vf, slew, limits):
         self.pr, self.state, self.dest, self.frame = predictor, state, dest, frame
-        self.alpha, self.sign, self.sigf, self.v0, self.vf, self.slew = (alpha, sign, sigf, v0,
-                                                                         vf, slew)
+        self.knob, self.sign, self.sigf, self.v0, self.vf, self.slew = (knob, sign, sigf, v0,
+                                                                        vf, slew)
+        self.limits = limits
         self.da, self.dc = (float(q) for q in frame.coords(dest[0], dest[1]))
         self.n = 0
         self.batches = 0
         self.seen: dict[float, tuple] = {}
 
-    def __call__(self, sig0s):
-        sig0s = [float(s) for s in sig0s]
-        p = predict_profile(self.pr, self.state, self.alpha, sig0s, self.sign, self.sigf,
-                            self.v0, self.vf, self.slew)
+    def __call__(self, us):
+        us = [float(u) for u in us]
+        alpha, sig0 = self.knob.at(us)
+        p = predict_profile(self.pr, self.state, alpha, sig0, self.sign, self.sigf,
+                            self.v0, self.vf, self.slew, self.limits)
         self.n += len(p)
         self.batches += 1
         a, c = self.frame.coords(p.lat_deg, p.lon_deg)
         out = []
-        for i, s in enumerate(sig0s):
+        for i, s in enumerate(us):
             if p.outcome[i] == OUT_LANDED:
                 f = float(a[i] - self.da)
             elif p.outcome[i] == OUT_SKIPPED_OUT:
@@ -160,17 +262,18 @@ class _PC:
         return out
 
 
-def _solve(ev: _PC, bmax, tol_along, max_iter, warm):
-    """σ0 with zero along-track residual: (σ0, converged, iterations)."""
+def _solve(ev: _PC, tol_along, max_iter, warm):
+    """u with zero along-track residual: (u, converged, iterations)."""
+    kn = ev.knob
     bracket = None
     iters = 0
     if warm is not None:
-        lo, hi = max(0.0, warm - WARM_HALF_WIDTH_DEG), min(bmax, warm + WARM_HALF_WIDTH_DEG)
+        lo, hi = max(kn.lo, warm - kn.half), min(kn.hi, warm + kn.half)
         r = ev([lo, hi])
         if r[0][2] >= 0.0 >= r[1][2]:
             bracket = [lo, r[0][2], hi, r[1][2]]
     if bracket is None:
-        grid = np.linspace(0.0, bmax, 13) if bmax > 0 else np.array([0.0])
+        grid = kn.grid() if kn.hi > kn.lo else np.array([kn.lo])
         r = ev(grid)
         fs = [q[2] for q in r]
         for j in range(len(grid) - 1):
@@ -217,15 +320,16 @@ def _within(rec) -> bool:
     return not (p.over_load[i] or p.over_heat[i])
 
 
-def _limit(ev: _PC, sig0, iters):
-    """Reduce σ0 (more lift up) until the predicted peaks are within the limits: the
-    largest σ0 ≤ the range solution that keeps them (bisection). (σ0, limited, iters)."""
-    if _within(ev.seen[sig0]):
-        return sig0, False, iters
-    rec = ev.seen.get(0.0) or ev([0.0])[0]
+def _limit(ev: _PC, u, iters):
+    """Reduce u (more lift up) until the predicted peaks are within the limits: the
+    largest u ≤ the range solution that keeps them (bisection). (u, limited, iters)."""
+    if _within(ev.seen[u]):
+        return u, False, iters
+    lo = ev.knob.lo
+    rec = ev.seen.get(lo) or ev([lo])[0]
     if not _within(rec):
-        return 0.0, True, iters       # not even lift up keeps within: the least bad
-    good, bad = 0.0, sig0
+        return lo, True, iters       # not even lift up keeps within: the least bad
+    good, bad = lo, u
     for _ in range(10):
         iters += 1
         m = 0.5 * (good + bad)
@@ -237,11 +341,15 @@ def _limit(ev: _PC, sig0, iters):
 
 
 def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, tol_m=100.0,
-                              max_iter=15, slew=None, start=None, t0=None):
+                              max_iter=15, slew=None, start=None, t0=None, alpha_ref=None,
+                              limit_feedback=True):
+    """One cycle (see the module doc). alpha_deg: the current trim α; alpha_ref: the α the
+    corrector returns to (α joins the corrector, `Knob`), None for a vehicle flown at
+    trim; limit_feedback: the altitude-rate limit feedback on (off: only the predicted
+    peaks reduce σ0, the earlier scheme, kept to measure the feedback against)."""
     from .steering import Steering
     t0 = time.perf_counter() if t0 is None else t0
     v = predictor.vehicle
-    bmax = v.bank_max_deg
     dest = tuple(destination)
     speed = float(_get(state, "speed_mps"))
     bank_now = float(_get(state, "bank_cmd_deg", "bank_deg"))
@@ -251,9 +359,12 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     vf_est = getattr(predictor, "_pc_vf", None)
     vf = min(vf_est if vf_est else VF_DEFAULT_MPS, speed - V_GAP_MPS)
     sigf = sigma_f_deg(v)
-    warm = abs(float(start[1])) if start is not None else None
-    ev = _PC(predictor, state, dest, frame, alpha_deg, sign, sigf, speed, vf, slew)
-    sig0, conv, iters = _solve(ev, bmax, 0.25 * tol_m, max_iter, warm)
+    knob = Knob(v, alpha_deg, alpha_ref)
+    limits = feedback_limits(predictor.model, limit_feedback)
+    u_last = getattr(predictor, "_pc_u", None)
+    warm = u_last if (start is not None and u_last is not None) else None
+    ev = _PC(predictor, state, dest, frame, knob, sign, sigf, speed, vf, slew, limits)
+    u, conv, iters = _solve(ev, 0.25 * tol_m, max_iter, warm)
     # lateral: the cross-track corridor. c_cur, c_opp: the predicted cross-track of the
     # profile flown to the end with the current sign and with the other; the destination
     # needs a fraction lam = −c_opp / (c_cur − c_opp) of the remaining flight on the
@@ -261,27 +372,30 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     # CORRIDOR_HALF · |c_cur − c_opp|, narrows with the lateral authority left, i.e.
     # with speed); no reversal below V_LOCK_FACTOR · Vf.
     reversed_ = False
-    p0, i0, _, c_cur, _ = ev.seen[sig0]
+    p0, i0, _, c_cur, _ = ev.seen[u]
     v_lock = V_LOCK_FACTOR * (vf_est if vf_est else VF_DEFAULT_MPS)
-    if speed > v_lock and sig0 > 0.0 and p0.outcome[i0] == OUT_LANDED:
-        ev_o = _PC(predictor, state, dest, frame, alpha_deg, -sign, sigf, speed, vf, slew)
-        c_opp = ev_o([sig0])[0][3]
+    if speed > v_lock and knob.at(u)[1][0] > 0.0 and p0.outcome[i0] == OUT_LANDED:
+        ev_o = _PC(predictor, state, dest, frame, knob, -sign, sigf, speed, vf, slew, limits)
+        c_opp = ev_o([u])[0][3]
         ev.n += ev_o.n
         span = c_cur - c_opp
         if abs(span) > 1.0:
             lam = -c_opp / span
             if lam < 0.5 - corridor_half(speed):
                 reversed_ = True
-                ev_r = _PC(predictor, state, dest, frame, alpha_deg, -sign, sigf, speed, vf,
-                           slew)
+                ev_r = _PC(predictor, state, dest, frame, knob, -sign, sigf, speed, vf, slew,
+                           limits)
                 ev_r.n = ev.n
                 sign, ev = -sign, ev_r
-                sig0, conv, it2 = _solve(ev, bmax, 0.25 * tol_m, max_iter, sig0)
+                u, conv, it2 = _solve(ev, 0.25 * tol_m, max_iter, u)
                 iters += it2
-    sig0, limited, iters = _limit(ev, sig0, iters)
-    p, i, f, c, ok = ev.seen[sig0]
+    u, limited, iters = _limit(ev, u, iters)
+    predictor._pc_u = u
+    p, i, f, c, ok = ev.seen[u]
     if p.outcome[i] == OUT_LANDED:
         predictor._pc_vf = float(np.linalg.norm(p.X[i, 3:6]))
+    alpha_u, sig0_u = (float(q[0]) for q in knob.at(u))
+    bank_cmd = live_bank_deg(predictor, state, alpha_u, sig0_u, sign, sigf, speed, vf, limits)
     R = predictor.model.planet.radius_m
     miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], dest[0], dest[1], R))
     reason, detail = None, ""
@@ -292,16 +406,19 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
         reason = "limits"
         detail = "σ0 reduced (more lift up) to hold the predicted load / heat-rate peak"
     elif not conv:
-        reason = "too_long" if f_solve < 0 else "too_short"
-        detail = "no σ0 in [0, bank max] nulls the along-track range-to-go"
+        reason = "too_short" if f_solve > 0 else "too_long"
+        detail = "no (α, σ0) of the corrector nulls the along-track range-to-go"
     # reachable: along-track matched within the limits (the cross-track residual of the
     # one-sign profile is the reversals' to take out, not a miss)
     reachable = bool(ok) and converged
+    if reachable and abs(bank_cmd - sign * sig0_u) > 0.05:
+        detail = "limit feedback" + (", bank reversal" if reversed_ else "")
+    elif reachable:
+        detail = "bank reversal" if reversed_ else ""
     return Steering(
-        "predictor_corrector", float(alpha_deg), float(sign * sig0), float(p.lat_deg[i]),
+        "predictor_corrector", alpha_u, float(bank_cmd), float(p.lat_deg[i]),
         float(p.lon_deg[i]), miss, float(f), float(c), float(p.peak_load_g[i]),
         float(p.peak_heat_rate_wpm2[i]), p.outcome_name(i), float(p.time_to_go_s[i]),
         reachable, converged, None if reachable else reason,
-        ("bank reversal" if reversed_ else "") if reachable else detail,
-        None if reachable else (float(p.lat_deg[i]), float(p.lon_deg[i])), dest, iters, ev.n,
-        (float(f), float(c)), p.density_factor, (time.perf_counter() - t0) * 1e3)
+        detail, None if reachable else (float(p.lat_deg[i]), float(p.lon_deg[i])), dest, iters,
+        ev.n, (float(f), float(c)), p.density_factor, (time.perf_counter() - t0) * 1e3)

@@ -153,13 +153,14 @@ def _sensed(st, bias: float):
 
 
 def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
-        on_cycle=None, mode: str = "wingrove") -> dict:
+        on_cycle=None, mode: str = "wingrove", steer_options: dict | None = None) -> dict:
     """One closed-loop run of `scenario` (the nominal one: the guidance's view) in the
     world of dispersion d (default none). Returns its row of the per-run table.
 
     on_cycle(state, steering): called after every guidance cycle (the state as the
     guidance saw it), e.g. to keep states or timings; it must not change them.
-    mode: wingrove or predictor-corrector (`MODES`)."""
+    mode: wingrove or predictor-corrector (`MODES`); steer_options: `steer`'s pc_options
+    (e.g. {"limit_feedback": False})."""
     from simnode.sim import Simulation
 
     from .footprint import east_north_m
@@ -193,7 +194,8 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         pred.update(st)
         if st.phase == "entry" and st.step % every == 0:
             try:
-                s_new = steer(pred, st, dest, start=last, mode=steer_mode)
+                s_new = steer(pred, st, dest, start=last, mode=steer_mode,
+                              pc_options=steer_options)
             except Exception as e:          # noqa: BLE001
                 # as the node: the cycle is reported, not fatal; the autopilot, with no
                 # command for this step, holds its last one

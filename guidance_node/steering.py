@@ -436,7 +436,8 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
           footprint=None, tol_m: float = 100.0, max_iter: int = 15, mode: str = "auto",
           slew: bool | None = None, n_scan: int = 37, fixed_alpha_deg: float | None = None,
           n_alpha: int = 9, n_bank: int = 13,
-          start: tuple[float, float] | None = None) -> Steering:
+          start: tuple[float, float] | None = None,
+          pc_options: dict | None = None) -> Steering:
     """The recommended constant trim to the destination from `state` (default the
     scenario's start, trims at rest there; see `Predictor` for slew).
 
@@ -445,6 +446,8 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
     fixed_alpha_deg: the α of bank_only (default the current trim's).
     start: a trim to try Newton from first (alpha_bank; the last guidance cycle's
     answer): the footprint is flown only if that does not converge.
+    pc_options: keyword arguments for `fnpeg.steer_predictor_corrector` (e.g.
+    limit_feedback=False).
     """
     t0 = time.perf_counter()
     sc = predictor.scenario
@@ -467,8 +470,17 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
         from .fnpeg import steer_predictor_corrector
         alpha = current_trim(state)[0] if fixed_alpha_deg is None else fixed_alpha_deg
         alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
+        # α joins the corrector on a vehicle flown in α, about the α it was meant to fly
+        # (the scenario's trim; else the first cycle's)
+        alpha_ref = None
+        if fixed_alpha_deg is None and auto_mode(v) == "alpha_bank":
+            alpha_ref = getattr(predictor, "_pc_alpha_ref", None)
+            if alpha_ref is None:
+                alpha_ref = sc.alpha_deg if sc is not None else alpha
+                predictor._pc_alpha_ref = alpha_ref
         return steer_predictor_corrector(predictor, state, destination, frame, alpha, tol_m,
-                                         max_iter, slew, start, t0)
+                                         max_iter, slew, start, t0, alpha_ref=alpha_ref,
+                                         **(pc_options or {}))
     ev = _Eval(predictor, state, slew, tuple(destination), frame)
     if mode == "bank_only":
         alpha = current_trim(state)[0] if fixed_alpha_deg is None else fixed_alpha_deg

@@ -33,8 +33,9 @@ NC = 3
  P_ALPHA_RATE_MAX, P_ALPHA_ACC_MAX, P_BANK_RATE_MAX, P_BANK_ACC_MAX,
  P_H_EI, P_H_END, P_V_END, P_LOAD_LIMIT, P_HEAT_LIMIT, P_T_MAX,
  P_JETTISON_MODE, P_H_TABLE0, P_H_TABLE_STEP,
- P_BANK_LAW, P_LAW_SIG0, P_LAW_SIGF, P_LAW_V0, P_LAW_VF, P_LAW_SIGN) = range(46)
-NP = 46
+ P_BANK_LAW, P_LAW_SIG0, P_LAW_SIGF, P_LAW_V0, P_LAW_VF, P_LAW_SIGN,
+ P_LAW_NMAX, P_LAW_QMAX, P_LAW_TAU, P_LAW_TAUH) = range(50)
+NP = 50
 
 # P_BANK_LAW: the bank command a trajectory flies (integrate.advance).
 #   BANK_LAW_OFF     the command row's C_BANK, as set (the sim; the constant-trim predictor)
@@ -43,6 +44,11 @@ NP = 46
 #                    of sign P_LAW_SIGN (±1): the predictor-corrector's bank profile.
 #                    Written into C_BANK before every step's actuation, so the profile
 #                    is flown under the same actuator limits as any command.
+#   With the law on and P_LAW_NMAX > 0 (or P_LAW_QMAX > 0), the altitude-rate limit
+#   feedback (integrate.limit_feedback) lifts the profile's bank toward lift up when ḣ
+#   is under the reference that brings the load (heat rate) to P_LAW_NMAX g
+#   (P_LAW_QMAX W/m²) with no overshoot: P_LAW_TAU (s) the approach time constant,
+#   P_LAW_TAUH (s) the ḣ loop's.
 BANK_LAW_OFF, BANK_LAW_LINEAR = 0, 1
 
 GRAV_INVERSE_SQUARE, GRAV_CONSTANT, GRAV_NONE = 0, 1, 2
