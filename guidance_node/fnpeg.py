@@ -91,7 +91,7 @@ SIGMA_LO_FRAC = 0.15          # σ0 on the α segments of the knob, × bank max
 SIGMA_HI_FRAC = 0.85
 LOAD_MARGIN_G = 0.5           # the limit feedback holds the load at the limit less this
 HEAT_MARGIN = 0.05            # ... and the heat rate at the limit × (1 − this)
-FEEDBACK_TAU_S = 5.0          # approach time constant of the limit feedback
+FEEDBACK_TAU_S = 10.0         # approach time constant of the limit feedback
 FEEDBACK_TAUH_S = 5.0         # its altitude-rate loop's
 BIG_M = 1.0e8                 # along-track residual of a trajectory that does not land
 
@@ -187,12 +187,11 @@ def law_rows(P, sig0_deg, sign, sigf_deg, v0, vf, limits=None):
 
 
 def feedback_limits(model, on: bool = True):
-    """The limit feedback's targets for a model: its limits less the margins (None: off)."""
-    if not on:
-        return None
-    n = model.load_limit_g - LOAD_MARGIN_G if model.load_limit_g > 0 else 0.0
-    q = model.heat_limit_wpm2 * (1.0 - HEAT_MARGIN) if model.heat_limit_wpm2 > 0 else 0.0
-    if n <= 0.0 and q <= 0.0:
+    """The limit feedback's parameters for a model: the targets (`targets`, 0: none), the
+    time constants (None: off, or no limit)."""
+    n, q = targets(model)
+    n, q = (0.0 if not math.isfinite(n) else n), (0.0 if not math.isfinite(q) else q)
+    if not on or (n <= 0.0 and q <= 0.0):
         return None
     return (n, q, FEEDBACK_TAU_S, FEEDBACK_TAUH_S)
 
@@ -214,9 +213,7 @@ def live_bank_deg(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
     lifted by the limit feedback. The feedback reads the load and heat rate the vehicle
     senses now: the model's at the state times the instantaneous sensed-drag ratio (the
     predictions fly the filtered estimate)."""
-    v = predictor.vehicle
-    al = min(max(float(_get(state, "alpha_deg", default=alpha_deg)), v.alpha_min_deg),
-             v.alpha_max_deg)
+    al = predictor._alpha(float(_get(state, "alpha_deg", default=alpha_deg)))
     x, a, c, k = predictor._start_x(state, al, sign * sig0_deg)
     P = predictor.p.copy()[None, :]
     ratio = predictor.measured_ratio(state)
@@ -314,26 +311,39 @@ def _solve(ev: _PC, tol_along, max_iter, warm):
     return best, False, iters
 
 
-def _within(rec) -> bool:
-    """The predicted peaks of an evaluation within the load and heat-rate limits."""
+def targets(model) -> tuple[float, float]:
+    """The peaks a plan may reach: the load and heat-rate limits less the margins
+    (inf: no limit). What the predicted peaks are held to and the feedback aims at."""
+    n = model.load_limit_g - LOAD_MARGIN_G if model.load_limit_g > 0 else math.inf
+    q = model.heat_limit_wpm2 * (1.0 - HEAT_MARGIN) if model.heat_limit_wpm2 > 0 else math.inf
+    return n, q
+
+
+def _within(rec, tgt) -> bool:
+    """The predicted peaks of an evaluation within the targets (`targets`)."""
     p, i = rec[0], rec[1]
-    return not (p.over_load[i] or p.over_heat[i])
+    return bool(p.peak_load_g[i] <= tgt[0] and p.peak_heat_rate_wpm2[i] <= tgt[1])
 
 
-def _limit(ev: _PC, u, iters):
-    """Reduce u (more lift up) until the predicted peaks are within the limits: the
-    largest u ≤ the range solution that keeps them (bisection). (u, limited, iters)."""
-    if _within(ev.seen[u]):
+def _limit(ev: _PC, u, iters, tgt, hard=None):
+    """Reduce u (more lift up) until the predicted peaks are within the targets: the
+    largest u ≤ the range solution that keeps them (bisection). When not even the lift-up
+    end keeps within the targets, the hard limits `hard` (the targets without their
+    margins) take their place: the margin is given up before the range is.
+    (u, limited, iters)."""
+    if _within(ev.seen[u], tgt):
         return u, False, iters
     lo = ev.knob.lo
     rec = ev.seen.get(lo) or ev([lo])[0]
-    if not _within(rec):
-        return lo, True, iters       # not even lift up keeps within: the least bad
+    if not _within(rec, tgt):
+        if hard is None or hard == tgt:
+            return lo, True, iters       # not even lift up keeps within: the least bad
+        return _limit(ev, u, iters, hard)
     good, bad = lo, u
     for _ in range(10):
         iters += 1
         m = 0.5 * (good + bad)
-        if _within(ev([m])[0]):
+        if _within(ev([m])[0], tgt):
             good = m
         else:
             bad = m
@@ -360,11 +370,26 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     vf = min(vf_est if vf_est else VF_DEFAULT_MPS, speed - V_GAP_MPS)
     sigf = sigma_f_deg(v)
     knob = Knob(v, alpha_deg, alpha_ref)
-    limits = feedback_limits(predictor.model, limit_feedback)
+    m = predictor.model
+    # without the feedback: the earlier scheme, the predicted peaks held to the limits
+    hard = (m.load_limit_g if m.load_limit_g > 0 else math.inf,
+            m.heat_limit_wpm2 if m.heat_limit_wpm2 > 0 else math.inf)
+    tgt = targets(m) if limit_feedback else hard
     u_last = getattr(predictor, "_pc_u", None)
     warm = u_last if (start is not None and u_last is not None) else None
-    ev = _PC(predictor, state, dest, frame, knob, sign, sigf, speed, vf, slew, limits)
+    ev = _PC(predictor, state, dest, frame, knob, sign, sigf, speed, vf, slew, None)
     u, conv, iters = _solve(ev, 0.25 * tol_m, max_iter, warm)
+    # the limits: when the profile that nulls the range breaks a target, the altitude-rate
+    # feedback joins the law and the range is solved again with it flown
+    limits = None
+    fb = feedback_limits(predictor.model, limit_feedback)
+    if fb is not None and not _within(ev.seen[u], tgt):
+        limits = fb
+        ev_f = _PC(predictor, state, dest, frame, knob, sign, sigf, speed, vf, slew, limits)
+        ev_f.n = ev.n
+        ev = ev_f
+        u, conv, it2 = _solve(ev, 0.25 * tol_m, max_iter, u)
+        iters += it2
     # lateral: the cross-track corridor. c_cur, c_opp: the predicted cross-track of the
     # profile flown to the end with the current sign and with the other; the destination
     # needs a fraction lam = −c_opp / (c_cur − c_opp) of the remaining flight on the
@@ -389,7 +414,7 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
                 sign, ev = -sign, ev_r
                 u, conv, it2 = _solve(ev, 0.25 * tol_m, max_iter, u)
                 iters += it2
-    u, limited, iters = _limit(ev, u, iters)
+    u, limited, iters = _limit(ev, u, iters, tgt, hard)
     predictor._pc_u = u
     p, i, f, c, ok = ev.seen[u]
     if p.outcome[i] == OUT_LANDED:

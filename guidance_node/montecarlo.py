@@ -248,6 +248,7 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
             "last_cross_track_m": s.cross_track_miss_m if s is not None else None,
             "last_reason": s.reason if s is not None else None,
             "density_estimate": pred.density_factor,
+            "alpha_bias_estimate_deg": pred.alpha_bias_deg,
         },
         # wall-clock figures: the only part of a row that differs between identical runs
         "timing": {"wall_s": time.perf_counter() - t_wall,

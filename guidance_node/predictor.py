@@ -22,6 +22,25 @@ What it knows and what it does not (as real entry guidance):
   (`load_g > min_load_g`, 0.05 g). The estimate is written into every
   prediction row (`P_DENS_FACTOR`), so the whole remaining path is flown in
   the scaled atmosphere.
+- the wind: not known. It biases the sensed ratio by about (Va/V)² − 1 ≈ 2w/V
+  (a 50 m/s headwind at 400 m/s reads as a density factor 1.27). The filter's
+  gain is weighted by ε² / (ε² + (2 W / V)²), the inverse-variance weight of a
+  measurement whose wind error is 2W/V against the accuracy ε (RATIO_ACCURACY,
+  2 %) asked of the estimate, W = WIND_SCALE_MPS (50 m/s): full weight at
+  orbital speed, a time constant of minutes below 1.5 km/s, where the ratio
+  says more about the wind than about the air. The wind itself is not
+  estimated: what it does to the path is part of the miss.
+- the lift-to-drag ratio: an α bias (the vehicle trimming off what it is
+  told) changes L/D, which the density factor cannot absorb (it scales lift
+  and drag alike). From successive states, the drag is D/m = −dV/dt − g sin γ
+  (planet-relative speed: Coriolis does no work on it, the centrifugal term is
+  under 0.04 m/s²) and the lift L/m = √((n g0)² − (D/m)²) from the sensed
+  load; above LD_MIN_LOAD_G (1 g, where those neglected terms are < 0.5 % of
+  the drag) the α offset b that makes the model's L/D(α + b) equal the measured
+  one is filtered (LD_TAU_S, with the wind weight: the wind tilts the drag off
+  the velocity) into `alpha_bias_deg`, bounded ±3°, and every
+  prediction (and the density ratio) flies α + b. Not with a drag body
+  attached (its drag is not the vehicle's L/D).
 
 Start rows: `Model.initial` at the state's position, velocity and drag-body
 flag, then the integrated heat load and the heat-sink temperature of the
@@ -42,6 +61,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from simnode.physics.constants import G0_MPS2
 from simnode.physics.dynamics import observe
 from simnode.physics.integrate import GUIDANCE_DT_S, propagate_batch
 from simnode.physics.layout import (A_ALPHA, A_BANK, K_ATTACHED, K_ENTERED, K_OUTCOME, K_PEAK_LOAD,
@@ -50,6 +70,11 @@ from simnode.physics.layout import (A_ALPHA, A_BANK, K_ATTACHED, K_ENTERED, K_OU
 
 DEFAULT_TAU_S = 10.0        # density filter time constant
 MIN_LOAD_G = 0.05           # below this the drag is too small to say anything about ρ
+WIND_SCALE_MPS = 50.0       # the wind the density estimate is made robust to
+RATIO_ACCURACY = 0.02       # the accuracy of the density factor the wind weight is set for
+LD_MIN_LOAD_G = 1.0         # the L/D (α bias) estimate only from here up (see update)
+LD_TAU_S = 10.0             # its filter's time constant
+ALPHA_BIAS_MAX_DEG = 3.0    # and its bound
 
 _MISSING = object()
 
@@ -160,6 +185,13 @@ class Prediction:
                 "valid": bool(self.valid[i])}
 
 
+def wind_weight(speed_mps: float) -> float:
+    """ε² / (ε² + (2W/V)²): the weight of a sensed-drag measurement whose wind error is
+    about 2W/V against the accuracy ε asked of the estimates (module doc)."""
+    e2 = RATIO_ACCURACY * RATIO_ACCURACY
+    return e2 / (e2 + (2.0 * WIND_SCALE_MPS / max(speed_mps, 1.0)) ** 2)
+
+
 def landing_lat_lon(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Geocentric latitude and longitude (deg) of final states, as `frames.to_flight`."""
     r = np.sqrt(np.sum(X[:, :3] ** 2, axis=1))
@@ -194,6 +226,14 @@ class Predictor:
         self.trajectories = 0
         self.batches = 0
         self.density_prior = float(density_prior)
+        v = self.vehicle
+        if v.alpha_max_deg > v.alpha_min_deg:
+            self._ld_alpha = np.linspace(v.alpha_min_deg, v.alpha_max_deg,
+                                         max(2, int(4 * (v.alpha_max_deg - v.alpha_min_deg)) + 1))
+            cl, cd = v.coefficients(self._ld_alpha)
+            self._ld = np.where(cd > 0, cl / np.where(cd > 0, cd, 1.0), 0.0)
+        else:
+            self._ld_alpha = None
         self.reset_density()
 
     # -- density estimate --------------------------------------------------------
@@ -202,6 +242,9 @@ class Predictor:
         self._t_prev: float | None = None
         self.density_samples = 0
         self.last_ratio: float | None = None
+        self.alpha_bias_deg = 0.0
+        self.ld_samples = 0
+        self._kin_prev = None
 
     @property
     def density_factor(self) -> float:
@@ -231,8 +274,7 @@ class Predictor:
         load = float(_get(state, "load_g", default=0.0))
         if not load > self.min_load_g:
             return None
-        v = self.vehicle
-        al = min(max(float(_get(state, "alpha_deg")), v.alpha_min_deg), v.alpha_max_deg)
+        al = self._alpha(float(_get(state, "alpha_deg")))
         x, a, c, k = self._start_x(state, al, float(_get(state, "bank_deg")))
         p = self.p.copy()
         p[P_DENS_FACTOR] = 1.0
@@ -243,6 +285,45 @@ class Predictor:
             return None
         return float(load / model_load)
 
+    def _alpha(self, alpha_deg: float) -> float:
+        """The α the model flies for a sensed or commanded α: plus the estimated bias,
+        within the vehicle's range."""
+        v = self.vehicle
+        return min(max(alpha_deg + self.alpha_bias_deg, v.alpha_min_deg), v.alpha_max_deg)
+
+    def _update_ld(self, state, t: float) -> None:
+        """The α-bias estimate from the measured L/D (see the module doc)."""
+        load = float(_get(state, "load_g", default=0.0))
+        kin = (t, float(_get(state, "speed_mps")), math.radians(float(_get(state, "fpa_deg"))),
+               float(_get(state, "alt_m")), load)
+        prev, self._kin_prev = self._kin_prev, kin
+        if (self._ld_alpha is None or prev is None or
+                bool(_get(state, "drag_body_attached", default=False))):
+            return
+        dt = kin[0] - prev[0]
+        n = 0.5 * (kin[4] + prev[4])
+        if not (dt > 0.0 and n > LD_MIN_LOAD_G and prev[4] > LD_MIN_LOAD_G):
+            return
+        r = self.model.planet.radius_m + 0.5 * (kin[3] + prev[3])
+        g = self.model.planet.mu_m3ps2 / (r * r)
+        d = -(kin[1] - prev[1]) / dt - g * math.sin(0.5 * (kin[2] + prev[2]))
+        a = n * G0_MPS2
+        if not (0.0 < d < a):
+            return
+        ld_meas = math.sqrt(a * a - d * d) / d
+        al = self._alpha(float(_get(state, "alpha_deg")))
+        ld = float(np.interp(al, self._ld_alpha, self._ld))
+        slope = float(np.interp(al, self._ld_alpha[:-1], np.diff(self._ld) /
+                                np.diff(self._ld_alpha)))
+        if abs(slope) < 1e-4:
+            return
+        b_meas = self.alpha_bias_deg + (ld_meas - ld) / slope
+        b_meas = min(max(b_meas, -ALPHA_BIAS_MAX_DEG), ALPHA_BIAS_MAX_DEG)
+        w = wind_weight(kin[1])
+        self.alpha_bias_deg += (1.0 - math.exp(-w * dt / LD_TAU_S)) * (b_meas -
+                                                                       self.alpha_bias_deg)
+        self.ld_samples += 1
+
     def update(self, state) -> float:
         """Feed one sensed state (in time order); returns the density estimate.
 
@@ -250,12 +331,15 @@ class Predictor:
         t = state_time_s(state)
         if self._t_prev is not None and t < self._t_prev:
             self.reset_density()
+        self._update_ld(state, t)
         ratio = self.measured_ratio(state)
         if ratio is not None:
             self.last_ratio = ratio
-            # the first state seen has no interval to weigh it by: it only starts the clock
+            # the first state seen has no interval to weigh it by: it only starts the clock;
+            # the gain weighted against the wind's error in the ratio (module doc)
+            w = wind_weight(float(_get(state, "speed_mps")))
             gain = (0.0 if self._t_prev is None
-                    else 1.0 - math.exp(-max(0.0, t - self._t_prev) / self.tau_s))
+                    else 1.0 - math.exp(-w * max(0.0, t - self._t_prev) / self.tau_s))
             self._rho_est += gain * (ratio - self._rho_est)
             self.density_samples += 1
         self._t_prev = t
@@ -274,12 +358,13 @@ class Predictor:
         C = np.tile(c0, (n, 1))
         K = np.tile(k0, (n, 1))
         v = self.vehicle
-        al = np.radians(np.clip(trims[:, 0], v.alpha_min_deg, v.alpha_max_deg))
+        # the α the vehicle will fly: the trim plus the estimated bias
+        al = np.radians(np.clip(trims[:, 0] + self.alpha_bias_deg, v.alpha_min_deg,
+                                v.alpha_max_deg))
         bk = np.radians(np.clip(trims[:, 1], -v.bank_max_deg, v.bank_max_deg))
         C[:, 0], C[:, 1] = al, bk
         if slew:
-            A[:, A_ALPHA] = math.radians(min(max(float(_get(state, "alpha_deg")),
-                                                 v.alpha_min_deg), v.alpha_max_deg))
+            A[:, A_ALPHA] = math.radians(self._alpha(float(_get(state, "alpha_deg"))))
             A[:, A_BANK] = math.radians(min(max(float(_get(state, "bank_deg")),
                                                 -v.bank_max_deg), v.bank_max_deg))
         else:
