@@ -86,7 +86,10 @@ V_LOCK_FACTOR = 1.3           # below V_LOCK_FACTOR · Vf the sign is held: no m
 CORRIDOR_HALF = 0.25          # reversal when the current sign is needed < 0.5 − half ...
 CORRIDOR_HALF_SLOPE = 0.0     # ... half = CORRIDOR_HALF + CORRIDOR_HALF_SLOPE · V / V_REF
 WARM_HALF_WIDTH_DEG = 4.0
-ALPHA_UP_DEG = 15.0           # α_hi = α_ref + this at most (Knob)
+TERMINAL_V_FACTOR = 10.0      # α-flown: reversals end, the terminal phase begins at this × Vf
+TERMINAL_ITER = 6             # Newton steps of the terminal (α, σ0) correction
+TERMINAL_MAX_STEP = np.array([5.0, 10.0])   # its step bounds, α and σ0 (deg)
+ALPHA_UP_DEG = 27.0           # α_hi = α_ref + this at most (Knob)
 SIGMA_LO_FRAC = 0.15          # σ0 on the α segments of the knob, × bank max
 SIGMA_HI_FRAC = 0.85
 LOAD_MARGIN_G = 0.5           # the limit feedback holds the load at the limit less this
@@ -178,10 +181,10 @@ def law_rows(P, sig0_deg, sign, sigf_deg, v0, vf, limits=None):
     limits: (load g, heat rate W/m², τ s, τ_h s) of the altitude-rate feedback, or None."""
     P[:, P_BANK_LAW] = BANK_LAW_LINEAR
     P[:, P_LAW_SIG0] = np.radians(sig0_deg)
-    P[:, P_LAW_SIGF] = math.radians(sigf_deg)
+    P[:, P_LAW_SIGF] = np.radians(sigf_deg)
     P[:, P_LAW_V0] = v0
     P[:, P_LAW_VF] = vf
-    P[:, P_LAW_SIGN] = 1.0 if sign >= 0 else -1.0
+    P[:, P_LAW_SIGN] = np.where(np.asarray(sign) >= 0, 1.0, -1.0)
     if limits is not None:
         P[:, P_LAW_NMAX], P[:, P_LAW_QMAX], P[:, P_LAW_TAU], P[:, P_LAW_TAUH] = limits
 
@@ -198,10 +201,13 @@ def feedback_limits(model, on: bool = True):
 
 def predict_profile(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
                     slew=None, limits=None) -> Prediction:
-    """Fly the linear-in-speed bank profile from `state`, one row per σ0 (deg); α one
-    per row or one for all; limits: the altitude-rate feedback's (`feedback_limits`)."""
+    """Fly the linear-in-speed bank profile from `state`, one row per σ0 (deg); α, sign
+    and σf one per row or one for all; limits: the altitude-rate feedback's
+    (`feedback_limits`)."""
     sig0 = np.atleast_1d(np.asarray(sig0_deg, float))
     alpha = np.broadcast_to(np.asarray(alpha_deg, float), sig0.shape)
+    sign = np.broadcast_to(np.asarray(sign, float), sig0.shape)
+    sigf_deg = np.broadcast_to(np.asarray(sigf_deg, float), sig0.shape)
     trims = np.stack([alpha, sign * sig0], axis=1)
     return predictor.predict(state, trims, slew,
                              tune=lambda P: law_rows(P, sig0, sign, sigf_deg, v0, vf, limits))
@@ -350,6 +356,61 @@ def _limit(ev: _PC, u, iters, tgt, hard=None):
     return good, True, iters
 
 
+def _terminal(pr, state, dest, frame, v0, vf, slew, limits, alpha, bank, tol_m,
+              max_iter=TERMINAL_ITER):
+    """The terminal phase on a vehicle flown in α (no more reversals): a constant trim
+    (α, σ), σ of either sign, both corrected to null the along- and the cross-track
+    residual together (2 × 2 Newton on the predictor, the Jacobian by finite
+    differences, base and the two perturbations in one batch, steps bounded), the limit
+    feedback flown with it. The 2-parameter correction a high-L/D vehicle allows: the
+    bank magnitude alone cannot take out a cross-track error once the reversals are over.
+    Returns (α, σ, prediction, row, (along, cross), trajectories) of the best valid
+    evaluation, or None."""
+    v = pr.vehicle
+    da, dc = (float(q) for q in frame.coords(dest[0], dest[1]))
+    n = 0
+
+    def fly(xs):
+        nonlocal n
+        mag = np.abs(xs[:, 1])
+        p = predict_profile(pr, state, xs[:, 0], mag, np.where(xs[:, 1] >= 0, 1.0, -1.0),
+                            mag, v0, vf, slew, limits)
+        n += len(p)
+        a, c = frame.coords(p.lat_deg, p.lon_deg)
+        r = np.stack([a - da, c - dc], axis=1)
+        r[~p.valid] = np.nan
+        return p, r
+
+    x = np.array([alpha, bank], float)
+    lo = np.array([v.alpha_min_deg, -v.bank_max_deg])
+    hi = np.array([v.alpha_max_deg, v.bank_max_deg])
+    h = np.array([0.1, 0.2])
+    best = None
+    for _ in range(max_iter):
+        xs = np.array([x, x + [h[0], 0.0], x + [0.0, h[1]]])
+        p, r = fly(xs)
+        if not np.all(np.isfinite(r)):
+            break
+        m = float(np.hypot(*r[0]))
+        if best is None or m < best[0]:
+            best = (m, float(x[0]), float(x[1]), p, 0, (float(r[0, 0]), float(r[0, 1])))
+        if m <= tol_m:
+            break
+        J = np.stack([(r[1] - r[0]) / h[0], (r[2] - r[0]) / h[1]], axis=1)
+        try:
+            step = -np.linalg.solve(J, r[0])
+        except np.linalg.LinAlgError:
+            break
+        x_new = np.clip(x + np.clip(step, -TERMINAL_MAX_STEP, TERMINAL_MAX_STEP), lo, hi)
+        if np.allclose(x_new, x):
+            break
+        x = x_new
+    if best is None:
+        return None
+    _, al, bk, p, i, res = best
+    return al, bk, p, i, res, n
+
+
 def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, tol_m=100.0,
                               max_iter=15, slew=None, start=None, t0=None, alpha_ref=None,
                               limit_feedback=True):
@@ -398,7 +459,8 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     # with speed); no reversal below V_LOCK_FACTOR · Vf.
     reversed_ = False
     p0, i0, _, c_cur, _ = ev.seen[u]
-    v_lock = V_LOCK_FACTOR * (vf_est if vf_est else VF_DEFAULT_MPS)
+    v_lock = (TERMINAL_V_FACTOR if knob.flies_alpha else V_LOCK_FACTOR) * (
+        vf_est if vf_est else VF_DEFAULT_MPS)
     if speed > v_lock and knob.at(u)[1][0] > 0.0 and p0.outcome[i0] == OUT_LANDED:
         ev_o = _PC(predictor, state, dest, frame, knob, -sign, sigf, speed, vf, slew, limits)
         c_opp = ev_o([u])[0][3]
@@ -417,9 +479,23 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     u, limited, iters = _limit(ev, u, iters, tgt, hard)
     predictor._pc_u = u
     p, i, f, c, ok = ev.seen[u]
+    alpha_u, sig0_u = (float(q[0]) for q in knob.at(u))
+    terminal = False
+    if knob.flies_alpha and speed <= v_lock and not limited and p.outcome[i] == OUT_LANDED:
+        # no more reversals: α and σ0 null the along and the cross track together
+        t = _terminal(predictor, state, dest, frame, speed, vf, slew, limits,
+                      alpha_u, sign * sig0_u, tol_m)
+        if t is not None:
+            ev.n += t[5]
+            if math.hypot(*t[4]) < math.hypot(f, c):
+                alpha_u, p, i = t[0], t[2], t[3]
+                sign, sig0_u, sigf = math.copysign(1.0, t[1]), abs(t[1]), abs(t[1])
+                f, c = t[4]
+                ok = bool(p.valid[i])
+                conv = conv or math.hypot(f, c) <= tol_m
+                terminal = True
     if p.outcome[i] == OUT_LANDED:
         predictor._pc_vf = float(np.linalg.norm(p.X[i, 3:6]))
-    alpha_u, sig0_u = (float(q[0]) for q in knob.at(u))
     bank_cmd = live_bank_deg(predictor, state, alpha_u, sig0_u, sign, sigf, speed, vf, limits)
     R = predictor.model.planet.radius_m
     miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], dest[0], dest[1], R))
@@ -447,3 +523,24 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
         reachable, converged, None if reachable else reason,
         detail, None if reachable else (float(p.lat_deg[i]), float(p.lon_deg[i])), dest, iters,
         ev.n, (float(f), float(c)), p.density_factor, (time.perf_counter() - t0) * 1e3)
+
+
+def one_sign_reach(predictor, state, destination, alpha_ref=None, slew=False):
+    """Where the two one-sign plans that null the range land across the track: the
+    predictor-corrector's first solve for each sign of σ, flown to the end with no
+    reversal. Returns ((converged, cross-track m) for σ < 0, the same for σ > 0). The
+    destination is within the lateral reach when the two land on either side of it:
+    reversals can then put it anywhere between (what `montecarlo` calls the destination
+    inside the true footprint, with a predictor told the true world)."""
+    from .footprint import TrackFrame
+    v = predictor.vehicle
+    speed = float(_get(state, "speed_mps"))
+    frame = TrackFrame.of_state(state, predictor.model.planet.radius_m)
+    alpha = float(_get(state, "alpha_cmd_deg", "alpha_deg"))
+    out = []
+    for sign in (-1.0, 1.0):
+        ev = _PC(predictor, state, tuple(destination), frame, Knob(v, alpha, alpha_ref), sign,
+                 sigma_f_deg(v), speed, min(VF_DEFAULT_MPS, speed - V_GAP_MPS), slew, None)
+        u, conv, _ = _solve(ev, 25.0, 15, None)
+        out.append((bool(conv), float(ev.seen[u][3])))
+    return tuple(out)

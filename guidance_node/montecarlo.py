@@ -138,6 +138,40 @@ def truth_scenario(scenario, d: Dispersion):
     return replace(scenario, model=model, start=start)
 
 
+def truth_predictor(scenario, d: Dispersion):
+    """A predictor of run d's world that is told it: the true density factor, α bias and
+    wind (the guidance's own predictors are told none of them)."""
+    from simnode.physics.layout import P_WIND_E, P_WIND_N
+
+    from .predictor import Predictor
+    truth = truth_scenario(scenario, d)
+    pr = Predictor(truth)
+    pr.reset_density(d.density_factor)
+    pr.alpha_bias_deg = d.alpha_bias_deg
+    tp = truth.model.params()
+    pr.p[P_WIND_E], pr.p[P_WIND_N] = tp[P_WIND_E], tp[P_WIND_N]
+    return pr
+
+
+def destination_inside(scenario, d: Dispersion) -> dict:
+    """Is the destination inside the true footprint of run d, laterally? From the
+    dispersed start, told the true world, the two one-sign bank plans that null the
+    range (`fnpeg.one_sign_reach`) must land on either side of it. Mode-independent: a
+    property of the world, not of the guidance. (The issue's α × σ grid of constant
+    trims would not do for the capsule: it spans α 0-30°, which a capsule flown at trim
+    cannot fly.)"""
+    from .fnpeg import one_sign_reach
+    from .predictor import initial_state
+    from .steering import auto_mode
+    truth = truth_scenario(scenario, d)
+    pr = truth_predictor(scenario, d)
+    alpha_ref = scenario.alpha_deg if auto_mode(pr.vehicle) == "alpha_bank" else None
+    st = initial_state(truth, alpha_deg=scenario.alpha_deg, bank_deg=scenario.bank_deg)
+    (ok_l, c_l), (ok_r, c_r) = one_sign_reach(pr, st, scenario.destination, alpha_ref)
+    return {"inside": bool(ok_l and ok_r and c_l * c_r <= 0.0),
+            "cross_track_left_m": c_l, "cross_track_right_m": c_r}
+
+
 def every_steps(scenario, guidance_period_s: float) -> int:
     """Ticks between guidance commands (as `reentry run` derives --every-steps)."""
     return max(1, round(guidance_period_s * scenario.rate_hz))
@@ -218,6 +252,7 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
                     on_cycle(st, s)
         sim.tick()
     sm = sim.summary()
+    reach = destination_inside(scenario, d)
     R = truth.model.planet.radius_m
     e, n = east_north_m(sm["landing_lat_deg"], sm["landing_lon_deg"], dest[0], dest[1], R)
     ms = np.array(steer_ms) if steer_ms else np.zeros(1)
@@ -235,6 +270,9 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         "peak_heat_rate_wpm2": sm["peak_heat_rate_wpm2"],
         "limits_exceeded": sm["limits_exceeded"],
         "time_of_flight_s": sm["time_of_flight_s"],
+        # the destination inside the true footprint (laterally; `destination_inside`)
+        "destination_inside": reach["inside"],
+        "reach": reach,
         "guidance": {
             "steer_mode": s.mode if s is not None else None,
             "cycles": cycles,
@@ -357,6 +395,9 @@ def summarize(rows: list[dict]) -> dict:
     def pct(a, q):
         return float(np.percentile(a, q)) if len(a) else None
     p95 = pct(miss, 95)
+    ins = np.array([bool(r.get("destination_inside", True)) for r in rows], bool)
+    mi = miss[ins]
+    p95_in = pct(mi, 95)
     return {
         "miss_m": {"p50": pct(miss, 50), "p95": p95, "max": float(miss.max()) if len(miss)
                    else None, "mean": float(miss.mean()) if len(miss) else None},
@@ -368,6 +409,14 @@ def summarize(rows: list[dict]) -> dict:
         "limits": dict(sorted(limits.items())),
         "outcomes": dict(sorted(Counter(r["outcome"] for r in rows).items())),
         "guidance_errors": sum(r["guidance"]["errors"] for r in rows),
+        # the runs whose destination is inside the true footprint (the issue's clause)
+        "inside": {"runs": int(ins.sum()),
+                   "miss_m": {"p50": pct(mi, 50), "p95": p95_in,
+                              "max": float(mi.max()) if len(mi) else None},
+                   "within_target": int(np.sum(mi < TARGET_MISS_M)),
+                   "p95_within_target": bool(p95_in is not None and p95_in < TARGET_MISS_M),
+                   "limits_exceeded": sum(1 for r, k in zip(rows, ins) if k and
+                                          r["limits_exceeded"])},
     }
 
 
@@ -547,6 +596,12 @@ def _print(res: dict) -> None:
           f"{sm['within_target']} of {res['n_runs']} within {tgt:g} km "
           f"(p95 target < {tgt:g} km: "
           f"{'PASS' if sm['p95_within_target'] else 'MISS'})")
+    si = sm["inside"]
+    mi = si["miss_m"]
+    print(f"inside footprint    {si['runs']} of {res['n_runs']} runs (the destination within "
+          f"the true world's lateral reach): miss p50 {_km(mi['p50'])}, p95 {_km(mi['p95'])}, "
+          f"max {_km(mi['max'])} ({'PASS' if si['p95_within_target'] else 'MISS'}); limits "
+          f"exceeded {si['limits_exceeded']}")
     pl = sm["peak_load_g"]
     print(f"peak load           p50 {pl['p50']:.2f} g, max {pl['max']:.2f} g "
           f"(limit {res['load_limit_g']:g} g)")

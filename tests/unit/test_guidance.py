@@ -10,6 +10,7 @@ import pytest
 from guidance_node import Predictor, initial_state, steer
 from guidance_node import cli as guidance_cli
 from guidance_node.footprint import footprint, point_in_polygon
+from guidance_node.predictor import wind_weight
 from simnode.physics.frames import great_circle_m
 from simnode.physics.integrate import GUIDANCE_DT_S, fly_rows
 from simnode.physics.layout import (K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, OUT_LANDED,
@@ -140,7 +141,10 @@ def test_density_estimate_recovers_the_true_factor(name, factor):
         sim.tick()
         pr.update(sim.observe())
     assert pr.density_samples > 30
-    assert pr.last_ratio == pytest.approx(factor, rel=1e-9)    # the raw ratio is exact
+    # the raw ratio is exact but for the α-bias estimate (none here) from states
+    # finite-differenced at 1 Hz: within 0.02° of zero, 1e-4 on the ratio
+    assert abs(pr.alpha_bias_deg) < 0.02 and pr.ld_samples > 30
+    assert pr.last_ratio == pytest.approx(factor, rel=1e-4)
     assert pr.density_factor == pytest.approx(factor, rel=0.02)
     obs = sim.observe()
     trim = (sc.alpha_deg, sc.bank_deg)
@@ -160,7 +164,9 @@ def test_density_estimate_recovers_the_true_factor(name, factor):
 def test_density_estimate_ignores_thin_air_and_restarts_on_reset():
     sc = load("etkin-glider-earth")
     pr = Predictor(sc, tau_s=10.0)
-    st = {**initial_state(sc), "alt_m": 70_000.0}
+    # 85 km: loads under LD_MIN_LOAD_G, so the α-bias estimate (which these made-up
+    # states, at one speed, would feed nonsense) stays out of it
+    st = {**initial_state(sc), "alt_m": 85_000.0}
     for t in (0.0, 1.0, 2.0):
         pr.update({**st, "t_s": t, "load_g": 0.04})     # below 0.05 g: no information
     assert pr.density_samples == 0 and pr.density_factor == 1.0
@@ -168,9 +174,11 @@ def test_density_estimate_ignores_thin_air_and_restarts_on_reset():
     assert 1.5 * model_load > 0.05
     pr.update({**st, "t_s": 3.0, "load_g": 1.5 * model_load})
     pr.update({**st, "t_s": 13.0, "load_g": 1.5 * model_load})   # one time constant later
-    e1 = 1.0 + (1.0 - math.exp(-0.1)) * 0.5           # 1 s after the last state seen
-    e2 = e1 + (1.0 - math.exp(-1.0)) * (1.5 - e1)
-    assert pr.density_samples == 2
+    w = wind_weight(st["speed_mps"])                   # 0.71 at 7.9 km/s
+    assert w == pytest.approx(0.02**2 / (0.02**2 + (100.0 / st["speed_mps"]) ** 2))
+    e1 = 1.0 + (1.0 - math.exp(-0.1 * w)) * 0.5       # 1 s after the last state seen
+    e2 = e1 + (1.0 - math.exp(-1.0 * w)) * (1.5 - e1)
+    assert pr.density_samples == 2 and pr.ld_samples == 0 and pr.alpha_bias_deg == 0.0
     assert pr.density_factor == pytest.approx(e2, rel=1e-9)
     pr.update({**st, "t_s": 0.0, "load_g": 0.0})        # time went back: a reset
     assert pr.density_factor == 1.0 and pr.density_samples == 0
