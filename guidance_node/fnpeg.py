@@ -86,6 +86,7 @@ V_LOCK_FACTOR = 1.3           # below V_LOCK_FACTOR · Vf the sign is held: no m
 CORRIDOR_HALF = 0.25          # reversal when the current sign is needed < 0.5 − half ...
 CORRIDOR_HALF_SLOPE = 0.0     # ... half = CORRIDOR_HALF + CORRIDOR_HALF_SLOPE · V / V_REF
 WARM_HALF_WIDTH_DEG = 4.0
+LIMIT_SCAN = 9                # rows of the limit's scan of u below the range solution
 TERMINAL_V_FACTOR = 10.0      # α-flown: reversals end, the terminal phase begins at this × Vf
 TERMINAL_ITER = 6             # Newton steps of the terminal (α, σ0) correction
 TERMINAL_MAX_STEP = np.array([5.0, 10.0])   # its step bounds, α and σ0 (deg)
@@ -332,28 +333,38 @@ def _within(rec, tgt) -> bool:
 
 
 def _limit(ev: _PC, u, iters, tgt, hard=None):
-    """Reduce u (more lift up) until the predicted peaks are within the targets: the
-    largest u ≤ the range solution that keeps them (bisection). When not even the lift-up
-    end keeps within the targets, the hard limits `hard` (the targets without their
-    margins) take their place: the margin is given up before the range is.
-    (u, limited, iters)."""
-    if _within(ev.seen[u], tgt):
+    """Reduce u (more lift up) until the predicted path lands with its peaks within the
+    targets: the largest such u ≤ the range solution, from a scan of [lo, u] (one batch)
+    refined by bisection toward the next u up. (A path that skips out has a low peak but
+    does not count.) When no u of the scan keeps within the targets, the hard limits
+    `hard` (the targets without their margins) take their place: the margin is given up
+    before the range is; when none keeps within those either, the range solution stays
+    (the least bad: flagged). (u, limited, iters)."""
+    def good(rec, t):
+        return rec[0].outcome[rec[1]] == OUT_LANDED and _within(rec, t)
+    if _within(ev.seen[u], tgt) or (ev.limits is not None and hard is not None and
+                                    _within(ev.seen[u], hard)):
+        # with the feedback flown, within the hard limits is enough: the margin is the
+        # live feedback's, for what the prediction gets wrong
         return u, False, iters
     lo = ev.knob.lo
-    rec = ev.seen.get(lo) or ev([lo])[0]
-    if not _within(rec, tgt):
-        if hard is None or hard == tgt:
-            return lo, True, iters       # not even lift up keeps within: the least bad
-        return _limit(ev, u, iters, hard)
-    good, bad = lo, u
-    for _ in range(10):
-        iters += 1
-        m = 0.5 * (good + bad)
-        if _within(ev([m])[0], tgt):
-            good = m
-        else:
-            bad = m
-    return good, True, iters
+    us = [float(q) for q in np.linspace(lo, u, LIMIT_SCAN)[:-1]]
+    ev(us)
+    for t in (tgt, hard) if hard is not None and hard != tgt else (tgt,):
+        ok = [q for q in us if good(ev.seen[q], t)]
+        if not ok:
+            continue
+        g = max(ok)
+        bad = min([q for q in us if q > g] + [u])
+        for _ in range(8):
+            iters += 1
+            m = 0.5 * (g + bad)
+            if good(ev([m])[0], t):
+                g = m
+            else:
+                bad = m
+        return g, True, iters
+    return u, True, iters
 
 
 def _terminal(pr, state, dest, frame, v0, vf, slew, limits, alpha, bank, tol_m,
@@ -445,12 +456,15 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     limits = None
     fb = feedback_limits(predictor.model, limit_feedback)
     if fb is not None and not _within(ev.seen[u], tgt):
-        limits = fb
-        ev_f = _PC(predictor, state, dest, frame, knob, sign, sigf, speed, vf, slew, limits)
+        ev_f = _PC(predictor, state, dest, frame, knob, sign, sigf, speed, vf, slew, fb)
         ev_f.n = ev.n
-        ev = ev_f
-        u, conv, it2 = _solve(ev, 0.25 * tol_m, max_iter, u)
+        u_f, conv_f, it2 = _solve(ev_f, 0.25 * tol_m, max_iter, u)
         iters += it2
+        ev.n = ev_f.n
+        # kept if it nulls the range (or the plan without it does not either); else the
+        # plan without it, σ0 reduced by `_limit` below
+        if conv_f or not conv:
+            limits, ev, u, conv = fb, ev_f, u_f, conv_f
     # lateral: the cross-track corridor. c_cur, c_opp: the predicted cross-track of the
     # profile flown to the end with the current sign and with the other; the destination
     # needs a fraction lam = −c_opp / (c_cur − c_opp) of the remaining flight on the

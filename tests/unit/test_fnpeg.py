@@ -6,13 +6,16 @@ import pytest
 
 from guidance_node import Predictor, montecarlo as mc, steer
 from guidance_node.predictor import initial_state
-from simnode.physics.integrate import SCRATCH_SHAPE, advance, bank_law, fly_rows, propagate_batch
+from simnode.physics.integrate import (SCRATCH_SHAPE, advance, bank_law, fly_rows,
+                                      limit_feedback, propagate_batch)
 from simnode.physics.layout import (A_BANK, BANK_LAW_LINEAR, C_BANK, K_NEV, NP, P_BANK_LAW,
-                                    P_BANK_MAX, P_BANK_RATE_MAX, P_LAW_SIG0, P_LAW_SIGF,
-                                    P_LAW_SIGN, P_LAW_V0, P_LAW_VF)
+                                    P_BANK_MAX, P_BANK_RATE_MAX, P_LAW_NMAX, P_LAW_SIG0,
+                                    P_LAW_SIGF, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH, P_LAW_V0,
+                                    P_LAW_VF)
 from simnode.scenario import load
 
 CAPSULE = "lunar-return-capsule"
+GLIDER = "etkin-glider-earth"
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +31,7 @@ def _rows(sc, n=3):
 
 
 def test_law_slots_appended_and_off_by_default(capsule):
-    assert NP == 46 and P_BANK_LAW == 40 and P_LAW_SIGN == 45
+    assert NP == 50 and P_BANK_LAW == 40 and P_LAW_SIGN == 45 and P_LAW_TAUH == 49
     p = capsule.model.params()
     assert p[P_BANK_LAW] == 0.0 and np.all(p[P_BANK_LAW:] == 0.0)
 
@@ -95,35 +98,118 @@ def test_steer_predictor_corrector_start(capsule):
         steer(pr, initial_state(capsule), capsule.destination, mode="nonsense")
 
 
-def test_load_limit_reduces_bank(capsule):
-    """A 7.5 g limit under the 8.1 g of the range solution: σ0 reduced (more lift up) to
-    hold the predicted peak, flagged."""
+def test_load_limit_feedback_or_reduced_bank(capsule):
+    """A 7.5 g limit under the 8.1 g of the range solution. With the altitude-rate feedback
+    (the default) it joins the law: the range is still nulled and the predicted peak held
+    under 7.5 g. Without it (the earlier scheme) σ0 is reduced (more lift up) to hold the
+    predicted peak and the answer is flagged: not converged, reason "limits"."""
     import dataclasses
     sc = dataclasses.replace(capsule, model=capsule.model.with_(load_limit_g=7.5))
     free = steer(Predictor(capsule), initial_state(capsule), capsule.destination,
                  mode="predictor_corrector")
-    s = steer(Predictor(sc), initial_state(sc), sc.destination, mode="predictor_corrector")
+    fb = steer(Predictor(sc), initial_state(sc), sc.destination, mode="predictor_corrector")
+    old = steer(Predictor(sc), initial_state(sc), sc.destination, mode="predictor_corrector",
+                pc_options={"limit_feedback": False})
     assert free.peak_load_g > 7.5
-    assert s.peak_load_g <= 7.5 and abs(s.bank_deg) < abs(free.bank_deg)
-    assert s.reason == "limits" and not s.converged
+    assert fb.converged and abs(fb.along_track_miss_m) < 100.0 and fb.peak_load_g <= 7.5
+    assert old.peak_load_g <= 7.5 and old.reason == "limits" and not old.converged
+
+
+def test_limit_feedback_law(capsule):
+    """The kernel's feedback: nothing far from the limit; on a steep descent into a low
+    limit, the bank is lifted toward lift up (cos σ raised by (ḣ_ref − ḣ)/(τ_h L/m)),
+    its sign kept; lift up (0) at most."""
+    m = capsule.model
+    x, a, c, k = m.initial(60_000.0, 0.0, 0.0, 9_000.0, -4.0, 90.0, 20.0, -80.0)
+    p = m.params()
+    p[P_BANK_LAW], p[P_LAW_SIGN], p[P_LAW_TAU], p[P_LAW_TAUH] = BANK_LAW_LINEAR, -1.0, 10.0, 5.0
+    bank = math.radians(-80.0)
+    p[P_LAW_NMAX] = 50.0                       # far above: the profile's bank as it is
+    assert limit_feedback(x, a[0], bank, 0.0, p, m.lnrho, m.aero) == bank
+    p[P_LAW_NMAX] = 3.0                        # a 3 g limit, descending at 630 m/s
+    b = limit_feedback(x, a[0], bank, 0.0, p, m.lnrho, m.aero)
+    assert -math.radians(80.0) < b <= 0.0
+    p[P_LAW_NMAX] = 0.5                        # hopeless: full lift up
+    assert limit_feedback(x, a[0], bank, 0.0, p, m.lnrho, m.aero) == 0.0
+
+
+def test_limit_feedback_holds_a_steep_case():
+    """A dispersed steep capsule entry (−6.9°: the Monte Carlo's ±0.2° twice over, with
+    density ×1.3 and α −1°) breaks 10 g with the predicted-peak scheme alone and stays
+    under it with the altitude-rate feedback. Measured (10 Hz): 10.02 g without, 9.72 g
+    with."""
+    sc = load(CAPSULE).with_rate(10.0)
+    d = mc.Dispersion(0, 1.3, -0.4, -1.0, 0.0, 270.0)
+    old = mc.fly(sc, d, 2.0, mode="predictor-corrector",
+                 steer_options={"limit_feedback": False})
+    new = mc.fly(sc, d, 2.0, mode="predictor-corrector")
+    assert old["peak_load_g"] > 10.0 and "load_g" in old["limits_exceeded"]
+    assert new["peak_load_g"] < 10.0 and new["limits_exceeded"] == {}
+    assert new["outcome"] == "landed"
 
 
 def test_closed_loop_nominal_capsule(capsule):
-    """Measured: 308 m, 8.1 g, 2 reversals (wingrove: 21 m, 7.7 g)."""
+    """Measured (the scenario's 50 Hz): 301 m, 8.11 g, 2 reversals (wingrove: 37 m,
+    7.69 g); the target is < 1 km."""
     r = mc.fly(capsule, None, 2.0, mode="predictor-corrector")
     assert r["outcome"] == "landed" and r["miss_m"] < 1000.0
     assert r["peak_load_g"] < 10.0 and r["limits_exceeded"] == {}
     assert r["guidance"]["steer_mode"] == "predictor_corrector"
-    assert r["guidance"]["errors"] == 0
+    assert r["guidance"]["errors"] == 0 and r["destination_inside"]
 
 
-def test_closed_loop_dispersed_capsule(capsule):
-    """The first 4 dispersions of the scenario's seed. Measured: 389, 665, 674, 4897 m
-    (run 3 is near the lateral reach: wingrove misses it by 26.7 km)."""
-    for d in mc.draw(4, capsule.seed):
-        r = mc.fly(capsule, d, 2.0, mode="predictor-corrector")
-        assert r["outcome"] == "landed" and r["miss_m"] < 5000.0, (d, r["miss_m"])
-        assert r["guidance"]["errors"] == 0
+def test_closed_loop_dispersed_capsule():
+    """The first 4 dispersions of seed 0 at 10 Hz. Runs 0-2 have the destination inside
+    their true footprint: measured 130, 168, 400 m, asserted < 1 km (the nominal target:
+    a regression would show at 2.5×). Run 3 (density 0.81, shallow by 0.15°) does not:
+    told the true world, the left one-sign plan that nulls the range lands 4.9 km right
+    of the destination, and the guidance lands at that edge: measured 4.38 km, asserted
+    within 1 km of the reach it was left."""
+    sc = load(CAPSULE).with_rate(10.0)
+    for d in mc.draw(4, 0):
+        r = mc.fly(sc, d, 2.0, mode="predictor-corrector")
+        assert r["outcome"] == "landed" and r["guidance"]["errors"] == 0, d
+        assert r["limits_exceeded"] == {}
+        if d.run < 3:
+            assert r["destination_inside"] and r["miss_m"] < 1000.0, (d, r["miss_m"])
+        else:
+            reach = r["reach"]
+            assert not r["destination_inside"]
+            over = min(abs(reach["cross_track_left_m"]), abs(reach["cross_track_right_m"]))
+            assert 1000.0 < over and r["miss_m"] < over + 1000.0, (reach, r["miss_m"])
+
+
+def test_closed_loop_glider_alpha_joins():
+    """The glider, α in the corrector: nominal and the two dispersions (seed 0 runs 2
+    and 4: density 1.19, α +0.7°, 0.2° steep; density 0.72, wind 32 m/s) that the
+    bank-only corrector missed by 179 km and 52 km. Measured (10 Hz): 91, 84, 92 m;
+    asserted < 1 km, the nominal target. The α bias is estimated from the measured L/D."""
+    sc = load(GLIDER).with_rate(10.0)
+    ds = mc.draw(5, 0)
+    for d in (None, ds[2], ds[4]):
+        r = mc.fly(sc, d, 2.0, mode="predictor-corrector")
+        assert r["outcome"] == "landed" and r["miss_m"] < 1000.0, (d, r["miss_m"])
+        assert r["limits_exceeded"] == {} and r["guidance"]["errors"] == 0
+        if d is not None:
+            # within 0.5°: run 4's 32 m/s wind, which tilts the drag, leaves it 0.36° off
+            assert abs(r["guidance"]["alpha_bias_estimate_deg"] - d.alpha_bias_deg) < 0.5
+
+
+def test_estimates_alpha_bias_and_resists_the_wind():
+    """The capsule with an α bias of +1° only: the L/D estimate finds it (measured +0.98°)
+    and the density estimate stays on 1 (it no longer absorbs the L/D error). The glider
+    in a 50 m/s headwind: the wind-weighted density estimate ends within 7 % of the true
+    1 (measured 1.057; unweighted, as before, 1.183) and the α bias within 0.4° of 0."""
+    r = mc.fly(load(CAPSULE).with_rate(10.0), mc.Dispersion(0, 1.0, 0.0, 1.0, 0.0, 0.0), 2.0,
+               mode="predictor-corrector")
+    g = r["guidance"]
+    assert abs(g["alpha_bias_estimate_deg"] - 1.0) < 0.1
+    assert abs(g["density_estimate"] - 1.0) < 0.02
+    r = mc.fly(load(GLIDER).with_rate(10.0), mc.Dispersion(0, 1.0, 0.0, 0.0, 50.0, 90.0), 2.0,
+               mode="predictor-corrector")
+    g = r["guidance"]
+    assert abs(g["density_estimate"] - 1.0) < 0.07 and abs(g["alpha_bias_estimate_deg"]) < 0.4
+    assert r["miss_m"] < 1000.0
 
 
 def test_montecarlo_mode_runs(capsule):
