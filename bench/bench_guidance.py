@@ -25,11 +25,16 @@ repeats; every time is read against a baseline timed in the same run.
       the trims steer flies there (the glider's Newton batch of 3: the trim
       and its two finite-difference neighbours; the capsule's bank scan of
       73, bank_only ignoring the warm start).
-3. Monte Carlo (`guidance_node.montecarlo.run`, mode wingrove): dispersed
-   closed-loop runs, a command every 2 s of sim time, the sim at 10 Hz (as
-   tests/system/test_guidance_loop.py and `make demo`: the rate changes the
-   miss by centimetres), one worker. 100 runs per scenario do not fit the
-   module's ~60 s; the run count is in the table. Target: p95 miss < 5 km.
+3. Monte Carlo (`guidance_node.montecarlo.run`, both modes, wingrove and
+   predictor-corrector): dispersed closed-loop runs, a command every 2 s of
+   sim time, the sim at 10 Hz (as tests/system/test_guidance_loop.py and
+   `make demo`: the rate changes the miss by centimetres), one worker. 100
+   runs per mode and scenario do not fit the module's ~60 s (the README has
+   that table, from `reentry montecarlo --runs 100`); the run count is in the
+   table. Target: p95 miss < 5 km, also over the runs whose destination stays
+   inside the true footprint (`montecarlo.destination_inside`). The
+   predictor-corrector's command cycle is timed over those runs (p95 of every
+   cycle of every run).
    Baselines from the same run: the nominal closed loop (no dispersion), and
    open loop: the same dispersed worlds flown holding the trim the guidance
    recommends at the nominal start (what the dispersions do without
@@ -58,7 +63,7 @@ MISS_TARGET_M = mc.TARGET_MISS_M
 MC_RATE_HZ = 10.0
 MC_PERIOD_S = 2.0
 MC_SEED = 0
-MC_RUNS = {"etkin-glider-earth": 12, "lunar-return-capsule": 8}
+MC_RUNS = {"etkin-glider-earth": 6, "lunar-return-capsule": 8}
 MC_MODES = ("wingrove", "predictor-corrector")
 
 
@@ -195,6 +200,19 @@ def main() -> None:
               f"open loop (trim held) p95 {np.percentile(ol, 95):.4g} m = "
               f"{np.percentile(ol, 95) / m['p95']:.3g}x", f"< {MISS_TARGET_M:g} m",
               m["p95"] < MISS_TARGET_M)
+          si = sm["inside"]
+          if si["runs"]:
+              add("mc", f"{tag}: Monte Carlo, miss p95 of the {si['runs']} runs inside the "
+                  f"true footprint", si["miss_m"]["p95"], "m",
+                  f"max {si['miss_m']['max']:.4g} m; limits exceeded "
+                  f"{si['limits_exceeded']}", f"< {MISS_TARGET_M:g} m",
+                  si["miss_m"]["p95"] < MISS_TARGET_M)
+          if mode == "predictor-corrector":
+              cyc = np.array([r["timing"]["steer_ms_p95"] for r in res["runs"]])
+              add("mc", f"{tag}: command cycle p95 over the dispersed runs",
+                  float(np.median(cyc)), "ms", f"median of the runs' p95; worst run's p95 "
+                  f"{cyc.max():.3g} ms", f"< {CYCLE_TARGET_MS:g} ms",
+                  float(np.median(cyc)) < CYCLE_TARGET_MS)
           add("mc", f"{tag}: Monte Carlo {n_runs} runs, miss max", m["max"], "m",
               f"open loop max {ol.max():.4g} m; {sm['within_target']} of {n_runs} within "
               f"{MISS_TARGET_M / 1e3:g} km")

@@ -11,12 +11,19 @@ constant trim re-flown every cycle). Every guidance cycle, from the live state:
   law writes the bank command before every step's actuation, so the profile
   is flown under the vehicle's bank rate and acceleration limits, exactly as
   the autopilot will fly the commands.
-- the corrector: σ0 in [0, bank max] such that the predicted landing is at
-  zero along-track range-to-go (landing − destination along the current
-  ground track). A warm bracket about the last cycle's σ0 (two rows, one
-  batch) or else a scan of σ0 over [0, bank max] (one batch) gives a sign
-  change, then regula falsi (Illinois). A skip-out counts as landing long,
-  a trajectory that does not land (ground impact, timeout) as short.
+- the corrector: one number u, ordered from the longest range to the shortest
+  (`Knob`), such that the predicted landing is at zero along-track
+  range-to-go (landing − destination along the current ground track). On a
+  vehicle flown at trim (the capsule) u is σ0 in [0, bank max]. On a vehicle
+  flown in α too (the glider) α joins the corrector: u runs along a path
+  through (α, σ0) — α from max L/D up to the scenario's trim at a low σ0, then
+  σ0 at that trim, then α up at a high σ0 — so α leaves its trim only when the
+  bank alone runs out of range authority (the bank-only corrector missed the
+  glider's dispersed destinations by up to 179 km for want of it). A warm
+  bracket about the last cycle's u (two rows, one batch) or else a scan of u
+  (one batch) gives a sign change, then regula falsi (Illinois). A skip-out
+  counts as landing long, a trajectory that does not land (ground impact,
+  timeout) as short.
 - lateral: the sign of σ is kept (first cycle: the scenario's; wings level:
   the sign turning toward the destination) unless the predicted cross-track
   leaves a corridor. c_cur and c_opp are the predicted cross-track misses of
@@ -33,12 +40,32 @@ constant trim re-flown every cycle). Every guidance cycle, from the live state:
   capsule): a reversal then costs more range and heading than it can buy
   back. The actuator's rate limits fly every reversal through wings level, in
   the sim and in the predictor alike.
-- limits: if the predicted peak load factor (or heat rate, when the scenario
-  has a heat-rate limit) on the solution exceeds the limit, σ0 is reduced
-  (more lift up, the standard way a lifting entry holds load down: the
-  altitude rate the lift-up profile builds keeps the vehicle higher) by
-  bisection to the largest σ0 that keeps the predicted peaks inside the
-  limits; the result is flagged (`reason = "limits"`, not converged).
+- terminal phase, on a vehicle flown in α: below TERMINAL_V_FACTOR · Vf (10 Vf,
+  about 2,900 m/s for the glider) the reversals end and a constant trim
+  (α, σ), σ of either sign, is corrected by Newton on both the along- and the
+  cross-track residual (`_terminal`): the two-parameter correction a high-L/D
+  vehicle allows, the one the 1961 scheme uses all the way (with the limit
+  feedback flown with it). On the glider the one-sign profile and its
+  reversals leave a late cross-track that a bank magnitude alone cannot take
+  out (0.6-2.5 km in the worst dispersions); this takes it out.
+- limits: the altitude-rate feedback (`simnode.physics.integrate.limit_feedback`,
+  the idea of drag-tracking entry guidance: Shuttle's ḣ error term in its L/D
+  command, Apollo's constant-drag and up-control phases; the lecture's load
+  limit on the short-range edge of the footprint): when the profile that
+  nulls the range would break a target (the load limit − LOAD_MARGIN_G, 0.5 g;
+  the heat-rate limit × 0.95), the feedback joins the bank law — it lifts the
+  bank toward lift up whenever ḣ is under the reference that brings the load
+  (heat rate) to its target with no overshoot — and the range is solved again
+  with it flown: predictive, because the predictor flies the very feedback
+  the vehicle will, so the corrector plans the range around it. The live
+  command is the law at the live state, the feedback reading the sensed load.
+  It is kept if it nulls the range; else, or if even then a predicted peak
+  breaks the hard limit, u is reduced (more lift up) to the largest value
+  whose predicted path lands within the targets, the hard limits if no u
+  meets the targets; the result is flagged (`reason = "limits"`).
+  `limit_feedback=False` (pc_options) is the earlier scheme, the predicted
+  peaks alone held to the limits: tests/unit/test_fnpeg.py shows a steep
+  dispersed entry that breaks 10 g with it and holds 9.7 g with the feedback.
 
 σf: FNPEG fixes the final bank and solves for the initial one. σf =
 min(60°, 0.75 · bank max): cos 60° = 0.5 keeps half of the lift up at the end
@@ -52,15 +79,14 @@ of the lift sideways, which the reversals need to turn late in the entry.
 end of entry), held at least V_GAP_MPS under the current speed.
 
 The output is a `Steering` (mode "predictor_corrector") whose `bank_deg` is
-the profile at the current speed (sign · σ0, what the autopilot flies now)
-and whose `alpha_deg` is the current trim α; `converged` and `reachable`: the
+the law at the live state (sign · σ0, lifted by the limit feedback when it is
+on: what the autopilot flies now) and whose `alpha_deg` is the corrector's α
+(the current trim on the capsule); `converged` and `reachable`: the
 along-track range-to-go nulled within the limits (the predicted cross-track
 of the one-sign profile is what later reversals take out, not a miss).
 
-Not modelled: a separate altitude-rate (ḣ) feedback loop on the load — the
-load limit is enforced only through the predicted peaks of the profile. The
-constants were tuned by hand on the lunar-return capsule (nominal and the
-first dispersions of its seed), nowhere else.
+The constants were tuned by hand on the lunar-return capsule and the lecture
+glider (nominal and the first dispersions of seed 0), nowhere else.
 """
 from __future__ import annotations
 
@@ -497,11 +523,19 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     terminal = False
     if knob.flies_alpha and speed <= v_lock and not limited and p.outcome[i] == OUT_LANDED:
         # no more reversals: α and σ0 null the along and the cross track together
-        t = _terminal(predictor, state, dest, frame, speed, vf, slew, limits,
-                      alpha_u, sign * sig0_u, tol_m)
+        # from the last cycle's terminal trim (warm), else from the corrector's answer
+        t = None
+        warm_t = getattr(predictor, "_pc_term", None) if start is not None else None
+        for x0 in ([warm_t] if warm_t is not None else []) + [(alpha_u, sign * sig0_u)]:
+            t = _terminal(predictor, state, dest, frame, speed, vf, slew, limits, x0[0], x0[1],
+                          0.25 * tol_m)
+            if t is not None:
+                ev.n += t[5]
+                if math.hypot(*t[4]) <= tol_m:
+                    break
         if t is not None:
-            ev.n += t[5]
             if math.hypot(*t[4]) < math.hypot(f, c):
+                predictor._pc_term = (t[0], t[1])
                 alpha_u, p, i = t[0], t[2], t[3]
                 sign, sig0_u, sigf = math.copysign(1.0, t[1]), abs(t[1]), abs(t[1])
                 f, c = t[4]

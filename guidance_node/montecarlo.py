@@ -53,9 +53,17 @@ identical runs, whatever `--workers`.
 `--mode`: `wingrove` (the footprint of constant trims and the constant-trim
 steering of `guidance_node.steering`, re-flown every guidance period) or
 `predictor-corrector` (`guidance_node.fnpeg`: a bank profile linear in speed
-corrected to zero range-to-go every guidance period, bank reversals from a
-heading-error corridor, σ reduced when the predicted load or heat rate is over
-its limit); the steering mode each maps to is `STEER_MODES`.
+corrected to zero range-to-go every guidance period, α in the corrector on a
+vehicle flown in α, bank reversals from a cross-track corridor, the load and
+heat-rate limits held by an altitude-rate feedback flown in the predictions);
+the steering mode each maps to is `STEER_MODES`.
+
+Every run also says whether its destination is inside the true footprint
+(`destination_inside`: told the dispersed world, the two one-sign bank plans
+that null the range land on either side of the destination), and the summary
+gives the misses over those runs apart: the issue's target is p95 < 5 km
+"while the destination stays inside the footprint". It is a property of the
+world, the same for both modes.
 
 The lead wires the command into reentry/cli.py:
 
