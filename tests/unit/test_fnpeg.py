@@ -182,7 +182,7 @@ def test_closed_loop_dispersed_capsule():
 def test_closed_loop_glider_alpha_joins():
     """The glider, α in the corrector: nominal and the two dispersions (seed 0 runs 2
     and 4: density 1.19, α +0.7°, 0.2° steep; density 0.72, wind 32 m/s) that the
-    bank-only corrector missed by 179 km and 52 km. Measured (10 Hz): 91, 84, 92 m;
+    bank-only corrector missed by 179 km and 52 km. Measured (10 Hz): 0.4, 3.8, 13 m;
     asserted < 1 km, the nominal target. The α bias is estimated from the measured L/D."""
     sc = load(GLIDER).with_rate(10.0)
     ds = mc.draw(5, 0)
