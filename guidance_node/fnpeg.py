@@ -563,7 +563,8 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     if reachable and abs(bank_cmd - sign * sig0_u) > 0.05:
         detail = "limit feedback" + (", bank reversal" if reversed_ else "")
     elif reachable:
-        detail = "bank reversal" if reversed_ else ""
+        detail = "terminal phase: α and σ0 corrected" if terminal else (
+            "bank reversal" if reversed_ else "")
     return Steering(
         "predictor_corrector", alpha_u, float(bank_cmd), float(p.lat_deg[i]),
         float(p.lon_deg[i]), miss, float(f), float(c), float(p.peak_load_g[i]),
