@@ -13,6 +13,14 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.path.join(os.path.dirname(sys.executable), "reentry")
 
 
+def default_sigint():
+    """preexec_fn for a child a test will interrupt: SIGINT back to its default. A shell
+    running the tests in the background (`make test &`, nohup) starts them with SIGINT
+    ignored, and Python then leaves it ignored in every child: the interrupt would be lost."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def lecture_glider(cl_s_over_m_ft2pslug: float = 1.0, alpha_deg: float = 63.0):
     """The Fig. 13 glider with its mass set so that CL S/m is exactly the given value."""
     g = VEHICLES["etkin-glider"]

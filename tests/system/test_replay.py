@@ -28,7 +28,7 @@ import pytest
 from reentry import bus
 from reentry import messages as M
 from reentry.flightlog.reader import read_mcap
-from tests.conftest import BIN
+from tests.conftest import BIN, default_sigint
 from tests.system.conftest import Observer
 from tests.unit.test_resim import MID_ENTRY_TOML
 
@@ -81,7 +81,8 @@ def realtime_log(logs):
     p = subprocess.Popen([BIN, "run", str(scenario), "--session", session, "--listen", ep,
                           "--pilot", f"profile:{prof}", "--mcap", str(mcap)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
-                         start_new_session=True)      # its group: killed whole on a failure
+                         start_new_session=True,      # its group: killed whole on a failure
+                         preexec_fn=default_sigint)
     obs = Observer(session, ep)
     seq = iter(range(1, 100))
 

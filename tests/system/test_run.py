@@ -16,7 +16,7 @@ from reentry.flightlog.reader import read_mcap
 from simnode.profile import Profile
 from simnode.scenario import load
 from simnode.trajectory import fly
-from tests.conftest import BIN
+from tests.conftest import BIN, default_sigint
 
 pytestmark = pytest.mark.system
 STATE_FIELDS = [f for f in M.SimState.__struct_fields__
@@ -82,7 +82,8 @@ def test_ctrl_c_stops_every_node(tmp_path):
     mcap = tmp_path / "f.mcap"
     session = f"sigint-{os.getpid()}"
     p = subprocess.Popen([BIN, "run", "lunar-return-capsule", "--session", session,
-                          "--mcap", str(mcap)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                          "--mcap", str(mcap)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         preexec_fn=default_sigint)
     try:
         # mid-flight: states are in the log (not a fixed sleep: a cold numba cache takes
         # seconds to compile before the first tick)
