@@ -50,7 +50,7 @@ from simnode.physics.frames import great_circle_m
 
 from .footprint import (TrackFrame, _limited_by, _tri_contains, footprint as make_footprint,
                         nearest_on_polygon)
-from .predictor import Predictor, current_trim, initial_state
+from .predictor import Predictor, _get, current_trim, initial_state
 
 MAX_D_ALPHA_DEG = 10.0
 MAX_D_BANK_DEG = 20.0
@@ -321,7 +321,42 @@ def _steer_2d(ev, fp, vehicle, tol_m, max_iter, t0):
 # --------------------------------------------------------------------------- σ only
 
 
-def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0):
+# The bank-only lateral logic: Apollo-style lateral logic (a cross-range corridor that
+# narrows toward the target, the bank sign reversed when the cross-range leaves it)
+# applied to the constant-trim display of Wingrove & Coate (lecture Fig. 22). The pilot
+# flies the constant |σ| that matches the range and keeps its sign until the landing
+# point that trim predicts has drifted past the destination, on the side the bank turns
+# toward, by more than the deadband; then reverses. Choosing the nearer sign every cycle
+# instead (no deadband) reversed 5-12 times per run and missed 2-16 km across the track.
+LATERAL_DEADBAND_MIN_M = 300.0       # the corridor's half-width at the target
+LATERAL_DEADBAND_PER_M = 0.01        # ... plus this × the along-track range to go
+LATERAL_LOCK_SPEED_MPS = 1500.0      # below this the sign is held: a reversal then costs
+                                     # more range and heading than it buys back
+
+
+def deadband_m(range_to_go_m: float) -> float:
+    """The cross-track deadband (m) at this along-track range to go."""
+    return LATERAL_DEADBAND_MIN_M + LATERAL_DEADBAND_PER_M * max(float(range_to_go_m), 0.0)
+
+
+def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps: float):
+    """The candidate (total miss, prediction, row, residuals, converged, sign) to fly, from
+    each sign's range-matching constant bank: the current sign's unless its landing lies
+    beyond the destination, toward the turn, by more than the deadband (then the other's).
+    With no current sign (wings level) or no range solution for it: the nearer landing."""
+    if current_sign not in per_sign or len(per_sign) == 1:
+        if current_sign in per_sign:
+            return per_sign[current_sign]
+        return min(per_sign.values(), key=lambda c: c[0])
+    cur = per_sign[current_sign]
+    overshoot = current_sign * float(cur[3][0, 1])   # > 0: landing past it, toward the turn
+    if overshoot > deadband_m(range_to_go_m) and speed_mps > LATERAL_LOCK_SPEED_MPS:
+        return per_sign[-current_sign]
+    return cur
+
+
+def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
+                speed_mps=math.inf):
     bmax = vehicle.bank_max_deg
     mags = np.linspace(0.0, bmax, n_scan) if bmax > 0 else np.array([0.0])
     trims = [(alpha, 0.0)] + [(alpha, m) for m in mags[1:]] + [(alpha, -m) for m in mags[1:]]
@@ -369,19 +404,27 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0):
             else:
                 state[s] = [m1_, f1, m, f, 1]        # m1 retained for the first time
     for s, (p2, k, rr) in last.items():
-        cands.append((float(np.hypot(*rr[0])), p2, k, rr, abs(rr[0, 0]) <= tol_along))
+        cands.append((float(np.hypot(*rr[0])), p2, k, rr, abs(rr[0, 0]) <= tol_along, s))
     for s, br in brackets.items():     # the bracket's own ends, should the search fail
         for m in (br[1], br[3]):
             k = trims.index((alpha, s * m)) if m > 0 else 0
-            cands.append((float(np.hypot(*r[k])), pr, k, r[k:k + 1], abs(r[k, 0]) <= tol_along))
+            cands.append((float(np.hypot(*r[k])), pr, k, r[k:k + 1], abs(r[k, 0]) <= tol_along,
+                          s))
     if cands:
-        f, p2, k, rr, conv = min(cands, key=lambda c: c[0])
+        per_sign = {}                  # each sign's constant |σ| that best matches the range
+        for c in cands:
+            key = (not c[4], abs(float(c[3][0, 0])))
+            if c[5] not in per_sign or key < (not per_sign[c[5]][4],
+                                              abs(float(per_sign[c[5]][3][0, 0]))):
+                per_sign[c[5]] = c
+        f, p2, k, rr, conv, sgn = _lateral(per_sign, current_sign, ev.da, speed_mps)
         R = ev.pr.model.planet.radius_m
         miss = float(great_circle_m(p2.lat_deg[k], p2.lon_deg[k], ev.dest[0], ev.dest[1], R))
         reason = detail = None
         if miss > tol_m:
             reason = "sideways"
-            detail = (f"along-track matched; a constant bank of either sign lands "
+            detail = (f"along-track matched; the constant bank of sign {sgn:+d} (lateral "
+                      f"deadband {deadband_m(ev.da) / 1000:.1f} km) lands "
                       f"{rr[0, 1] / 1000:+.1f} km across the track from the destination "
                       f"(bank reversals take it out)")
         return _result("bank_only", ev, p2, k, rr[0], tol_m, t0, iters, conv, reason, detail,
@@ -485,7 +528,10 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
     if mode == "bank_only":
         alpha = current_trim(state)[0] if fixed_alpha_deg is None else fixed_alpha_deg
         alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
-        return _steer_bank(ev, alpha, v, tol_m, max_iter, n_scan, t0)
+        bank_now = current_trim(state)[1]
+        sign_now = 0 if abs(bank_now) < 1e-9 else int(math.copysign(1.0, bank_now))
+        return _steer_bank(ev, alpha, v, tol_m, max_iter, n_scan, t0, sign_now,
+                           float(_get(state, "speed_mps")))
     iters = 0
     if start is not None:
         # warm start (the last cycle's answer): Newton from it, the grid only if that fails
