@@ -1,4 +1,5 @@
 """The predictor-corrector (guidance_node.fnpeg) and its kernel support (P_BANK_LAW)."""
+import dataclasses
 import math
 
 import numpy as np
@@ -149,8 +150,8 @@ def test_limit_feedback_holds_a_steep_case():
 
 
 def test_closed_loop_nominal_capsule(capsule):
-    """Measured (the scenario's 50 Hz): 301 m, 8.11 g, 2 reversals (wingrove: 37 m,
-    7.69 g); the target is < 1 km."""
+    """Measured (the scenario's 50 Hz): 394 m, 8.11 g, 3 reversals (wingrove: 792 m,
+    7.10 g); the target is < 1 km."""
     r = mc.fly(capsule, None, 2.0, mode="predictor-corrector")
     assert r["outcome"] == "landed" and r["miss_m"] < 1000.0
     assert r["peak_load_g"] < 10.0 and r["limits_exceeded"] == {}
@@ -159,24 +160,27 @@ def test_closed_loop_nominal_capsule(capsule):
 
 
 def test_closed_loop_dispersed_capsule():
-    """The first 4 dispersions of seed 0 at 10 Hz. Runs 0-2 have the destination inside
-    their true footprint: measured 130, 168, 400 m, asserted < 1 km (the nominal target:
-    a regression would show at 2.5×). Run 3 (density 0.81, shallow by 0.15°) does not:
-    told the true world, the left one-sign plan that nulls the range lands 4.9 km right
-    of the destination, and the guidance lands at that edge: measured 4.38 km, asserted
+    """The first 4 dispersions of seed 0 at 10 Hz. The preset's destination lies well
+    inside all four true footprints: measured 0.66, 0.19, 0.15 km for runs 0-2, asserted
+    < 1 km (the nominal target), and 1.25 km for run 3 (density 0.81, shallow by 0.15°:
+    the hardest of the four), asserted < 2.5 km (half the 5 km dispersed target). Run 3
+    aimed at the preset's former destination, 25 km farther left, is outside its true
+    footprint: told the true world, the left one-sign plan that nulls the range lands
+    4.9 km right of it, and the guidance lands at that edge: measured 4.38 km, asserted
     within 1 km of the reach it was left."""
     sc = load(CAPSULE).with_rate(10.0)
     for d in mc.draw(4, 0):
         r = mc.fly(sc, d, 2.0, mode="predictor-corrector")
         assert r["outcome"] == "landed" and r["guidance"]["errors"] == 0, d
-        assert r["limits_exceeded"] == {}
-        if d.run < 3:
-            assert r["destination_inside"] and r["miss_m"] < 1000.0, (d, r["miss_m"])
-        else:
-            reach = r["reach"]
-            assert not r["destination_inside"]
-            over = min(abs(reach["cross_track_left_m"]), abs(reach["cross_track_right_m"]))
-            assert 1000.0 < over and r["miss_m"] < over + 1000.0, (reach, r["miss_m"])
+        assert r["limits_exceeded"] == {} and r["destination_inside"], d
+        assert r["miss_m"] < (1000.0 if d.run < 3 else 2500.0), (d, r["miss_m"])
+    r = mc.fly(dataclasses.replace(sc, destination=(1.333, -160.216)), d, 2.0,
+               mode="predictor-corrector")
+    assert r["outcome"] == "landed" and r["limits_exceeded"] == {}
+    reach = r["reach"]
+    assert not r["destination_inside"]
+    over = min(abs(reach["cross_track_left_m"]), abs(reach["cross_track_right_m"]))
+    assert 1000.0 < over and r["miss_m"] < over + 1000.0, (reach, r["miss_m"])
 
 
 def test_closed_loop_glider_alpha_joins():

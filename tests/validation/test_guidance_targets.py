@@ -4,9 +4,10 @@ commands the recommended constant trim — the lecture's point (Fig. 19 and the 
 section): errors in density are only taken out by closing the loop.
 
 The world's density is off by a factor the guidance is not told. The glider (α and σ)
-lands within 1 km; the capsule (bank only, constant bank of the chosen sign, no reversal
-logic) nulls the along-track error but keeps a cross-track residual of a few km, still a
-fraction of the open-loop miss.
+lands within 1 km; the capsule (bank only: the constant |σ| that matches the range, its
+sign reversed past the lateral deadband, here re-steered only every 20 s) nulls the
+along-track error but keeps a cross-track residual of a few km (measured 1.1 and 5.0 km),
+still a fraction of the open-loop miss.
 
 The footprint's compute time is a benchmark target (117 trims in < 100 ms), printed here,
 not asserted.
