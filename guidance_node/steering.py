@@ -16,10 +16,14 @@ Two constant-trim modes (`mode="auto"` picks by vehicle):
   vector): α held at the current trim, σ found by a 1-D search on the
   along-track error — a scan of |σ| over [0, bank_max] for both signs in one
   batch, a bracket of valid trims, then regula falsi (Illinois), both signs
-  in one batch per iteration — and the sign of σ chosen for the cross-track:
-  the one whose landing is nearer the destination. The cross-track residual
-  of a constant bank is what bank reversals (the closed loop re-steering)
-  take out; it is reported as cross_track_miss_m.
+  in one batch per iteration — and the sign of σ chosen for the cross-track by
+  the lateral logic (`_lateral`): the current sign is kept until the landing
+  its range-matching trim predicts lies past the destination, toward the turn,
+  by more than a deadband that narrows with the range to go, then reversed
+  (Apollo-style lateral logic on the constant-trim display; wings level: the
+  nearer landing). The answer is still one constant trim of the display; the
+  cross-track residual it leaves is what the reversals of the closed loop take
+  out; it is reported as cross_track_miss_m.
 
 Out of reach: the nearest reachable point (the best valid trim's landing),
 `reachable = False` and the reason:
