@@ -78,6 +78,14 @@ class Observer:
         with self.lock:
             return [(t, m) for t, tp, m in self.msgs if tp == topic]
 
+    _cmd_seq = 0
+
+    def command(self, action, pilot_id="operator", **kw):
+        """A sim/command from this peer, numbered as a console numbers them."""
+        self._cmd_seq += 1
+        self.put("sim/command", M.make(M.SimCommand, action=action, pilot_id=pilot_id,
+                                       seq=self._cmd_seq, **kw))
+
     def put(self, topic, msg):
         self.z.put(M.TOPICS[topic].key(self.session), M.encode(msg))
 

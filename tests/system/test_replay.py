@@ -84,11 +84,7 @@ def realtime_log(logs):
                          start_new_session=True,      # its group: killed whole on a failure
                          preexec_fn=default_sigint)
     obs = Observer(session, ep)
-    seq = iter(range(1, 100))
-
-    def command(action):
-        obs.put("sim/command", M.make(M.SimCommand, action=action, pilot_id="operator",
-                                      seq=next(seq)))
+    command = obs.command
 
     def t_s():
         st = obs.of("sim/state")

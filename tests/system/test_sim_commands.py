@@ -23,11 +23,7 @@ def _until(pred, timeout=10.0):
 def test_pause_step_resume_reset_and_control_rules(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
-    cmd_seq = iter(range(1, 1000))
-
-    def command(action):
-        obs.put("sim/command", M.make(M.SimCommand, action=action, pilot_id="operator",
-                                      seq=next(cmd_seq)))
+    command = obs.command
 
     def last_state():
         return obs.of("sim/state")[-1][1]
