@@ -114,29 +114,12 @@ class GuidanceNode:
         self._pub_fp = self._z.declare_publisher(M.TOPICS["guidance/footprint"].key(session),
                                                  congestion_control=block)
         self._sub = self._z.declare_subscriber(M.TOPICS["sim/state"].key(session), self._on_state)
-        self._sim_seen = False
-        self._alive = self._z.liveliness().declare_subscriber(
-            f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True)
+        self._sim = bus.SimWatch(self._z, session)        # guidance ends with the sim
         self._token = self._z.liveliness().declare_token(M.alive_key(session, "guidance",
                                                                      self.node_id))
         self._last: tuple[float, float] | None = None
         self.cycles = 0
         self.failures = 0
-
-    def _on_sim_alive(self, sample):
-        """The sim gone (killed, or the end of the session) and not back within
-        bus.SIM_GONE_GRACE_S: guidance ends too (see pilot_console.node)."""
-        if sample.kind == zenoh.SampleKind.PUT:
-            self._sim_seen = True
-            self._sim_gone_at = None
-        elif self._sim_seen:
-            self._sim_gone_at = time.monotonic()
-
-    _sim_gone_at = None
-
-    def _sim_gone(self) -> bool:
-        gone = self._sim_gone_at
-        return gone is not None and time.monotonic() - gone > bus.SIM_GONE_GRACE_S
 
     def _on_state(self, sample):
         st = self.health.decode("sim/state", sample.payload.to_bytes())
@@ -167,7 +150,7 @@ class GuidanceNode:
 
     def run(self, stop: threading.Event) -> int:
         next_cmd = next_fp = 0.0
-        while not stop.is_set() and not self._sim_gone():
+        while not stop.is_set() and not self._sim.gone():
             try:
                 st = self._states.get(timeout=0.1)
             except queue.Empty:
@@ -225,7 +208,6 @@ def add_args(ap) -> None:
                     help="lockstep: a command for every N-th step")
     ap.add_argument("--footprint-every-steps", type=int, default=200,
                     help="lockstep: a footprint for every N-th step")
-    ap.add_argument("--lease-ms", type=int)
     ap.add_argument("--mode", default="wingrove", choices=tuple(STEER_MODES),
                     help="guidance: wingrove (footprint + constant-trim steering, default) or "
                          "predictor-corrector (bank profile corrected every cycle, "

@@ -35,7 +35,6 @@ class PilotNode:
         self.session_id = session
         self.seq = 0
         self.done = threading.Event()
-        self.sim_seen = threading.Event()
         self.answered = 0
         self.last_state_wall = time.monotonic()
         self._z = bus.open_session(list(listen), list(connect), lease_ms)
@@ -55,20 +54,9 @@ class PilotNode:
                 self._z.declare_subscriber(M.TOPICS["sim/event"].key(session), self._on_event),
                 self._z.declare_subscriber(M.TOPICS["sim/status"].key(session), self._on_status)]
         self._sub = self._z.declare_subscriber(M.TOPICS["sim/state"].key(session), self._on_state)
-        self._alive = self._z.liveliness().declare_subscriber(
-            f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True)
+        self._sim = bus.SimWatch(self._z, session)
         # the token last: whoever sees it can count on our subscription being there
         self._token = self._z.liveliness().declare_token(M.alive_key(session, "pilot", pilot_id))
-
-    def _on_sim_alive(self, sample):
-        # the sim's token gone: the session ended (or the sim was killed), unless it comes
-        # back within SIM_GONE_GRACE_S - as it does for a pilot that was frozen past its
-        # lease and is thawed: its links are rebuilt and it flies on
-        if sample.kind == zenoh.SampleKind.PUT:
-            self.sim_seen.set()
-            self._sim_gone_at = None
-        elif self.sim_seen.is_set():
-            self._sim_gone_at = time.monotonic()
 
     def _on_extra(self, topic):
         def cb(sample):
@@ -124,11 +112,8 @@ class PilotNode:
                                       source=getattr(self.pilot, "source", self.pilot.name))))
         self.answered += 1
 
-    _sim_gone_at = None
-
     def wait(self, timeout_s: float | None = None) -> bool:
-        gone = self._sim_gone_at
-        if gone is not None and time.monotonic() - gone > bus.SIM_GONE_GRACE_S:
+        if self._sim.gone():            # the session ended, or its sim was killed
             self.done.set()
         return self.done.wait(timeout_s)
 
@@ -165,7 +150,6 @@ def add_args(ap) -> None:
     ap.add_argument("--standby", action="store_true",
                     help="send nothing until the sim hands this pilot control; take over bumplessly")
     ap.add_argument("--pilot-id", default="pilot-1")
-    ap.add_argument("--lease-ms", type=int)
     ap.add_argument("--every-steps", type=int,
                     help="autopilot in lockstep: guidance answers every N-th step; wait for it")
     bus.add_bus_args(ap)

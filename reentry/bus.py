@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import time
 
 import zenoh
 
@@ -86,6 +87,32 @@ def open_session(listen=None, connect=None, lease_ms=None,
     return zenoh.open(config(listen, connect, lease_ms, zenoh_config=zenoh_config))
 
 
+class SimWatch:
+    """Whether the session's sim is gone: its liveliness token went and did not come
+    back within SIM_GONE_GRACE_S. A node frozen past its lease and thawed sees every peer
+    "go" while its links are rebuilt, and must fly on, not end; a sim killed, or at the
+    end of the session, is gone for good. (The recorder does not wait: it closes its file
+    as soon as the sim goes.)"""
+
+    def __init__(self, z: zenoh.Session, session: str):
+        from . import messages as M
+        self._seen = False
+        self._gone_at: float | None = None
+        self._sub = z.liveliness().declare_subscriber(f"{M.PREFIX}/{session}/alive/sim/*",
+                                                      self._on, history=True)
+
+    def _on(self, sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self._seen = True
+            self._gone_at = None
+        elif self._seen:
+            self._gone_at = time.monotonic()
+
+    def gone(self) -> bool:
+        t = self._gone_at
+        return t is not None and time.monotonic() - t > SIM_GONE_GRACE_S
+
+
 def _use_zenoh_config(path: str) -> str:
     """--zenoh-config: the file is this process's bus configuration, for every session it
     opens (set through the environment, so the nodes need not pass it down)."""
@@ -100,6 +127,9 @@ def add_bus_args(ap) -> None:
     ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                     help="zenoh endpoint to connect to (repeatable)")
     ap.add_argument("--session", default="default", help="session id (topics reentry/<id>/...)")
+    ap.add_argument("--lease-ms", type=int,
+                    help="zenoh link lease: how soon others see this node gone if it freezes "
+                         f"(default {DEFAULT_LEASE_MS} ms)")
     ap.add_argument("--zenoh-config", metavar="FILE", default=None, type=_use_zenoh_config,
                     help="a zenoh config file under ours: TLS, authentication, access control "
                          f"(see `reentry secure-setup`; default ${ZENOH_CONFIG_ENV})")

@@ -230,7 +230,7 @@ def main(args) -> int:
               file=sys.stderr)
         return 2
     items = plan(args.count, args.seed, args.topic)
-    z = bus.open_session(args.listen, args.connect)
+    z = bus.open_session(args.listen, args.connect, args.lease_ms)
     token = None
     try:
         roles = [r for r in (args.wait_for or "").split(",") if r]

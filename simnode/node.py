@@ -411,7 +411,6 @@ def add_args(ap) -> None:
     ap.add_argument("--pilot-timeout-s", type=float, default=1.0,
                     help="real time: a pilot silent this long is flagged; its last command holds")
     ap.add_argument("--lockstep-timeout-s", type=float, default=10.0)
-    ap.add_argument("--lease-ms", type=int, help="zenoh link lease: how fast a frozen peer is seen gone")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON at the end")
 
 

@@ -546,8 +546,6 @@ def add_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--scenario-wait-s", type=float, default=5.0,
                     help="hold messages this long for the sim/scenario answer, then take "
                          "log_time from receive time")
-    ap.add_argument("--lease-ms", type=int,
-                    help="zenoh link lease: how fast others see this recorder gone if frozen")
     ap.add_argument("--linger", action="store_true",
                     help="with --viewer web: keep serving after the flight until Ctrl-C")
 
