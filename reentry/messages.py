@@ -11,6 +11,7 @@ message refers to, `step` the control tick it belongs to.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal, Optional
@@ -264,6 +265,7 @@ _BOUNDS = {                          # field name -> (lo, hi), for every topic t
 _SUFFIX_BOUNDS = {"_deg": (-720.0, 720.0), "lat_deg": (-90.0, 90.0), "lon_deg": (-360.0, 360.0)}
 
 
+@functools.cache                     # per field name, not per value: decode is on every hot path
 def _bounds_of(name: str):
     if name in _BOUNDS:
         return _BOUNDS[name]
