@@ -12,6 +12,25 @@ from reentry import bus
 from reentry import messages as M
 
 
+def until(pred, timeout=10.0, poll_s=0.01):
+    """pred()'s first truthy value within timeout seconds, else None."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(poll_s)
+    return None
+
+
+def wait_for(pred, timeout, what):
+    """until(), or an AssertionError that says what did not come."""
+    v = until(pred, timeout)
+    if not v:
+        raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+    return v
+
+
 class Proc:
     """A node process; killed at the end of the test whatever happens."""
 

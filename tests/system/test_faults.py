@@ -18,20 +18,10 @@ from mcap.reader import make_reader
 from reentry import bus
 from reentry import messages as M
 from reentry.flightlog.reader import ReadReport, read_mcap
-from tests.system.conftest import Observer
+from tests.system.conftest import Observer, until, wait_for
 
 pytestmark = pytest.mark.system
 LEASE_MS = 1000
-
-
-def _wait(pred, timeout_s, what):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.01)
-    raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
 
 
 def _event_after(obs, name, t_wall, detail=None):
@@ -54,12 +44,12 @@ def _kill_and_restart(obs, proc, role, restart, timeout_s=30):
     coming; restart it: (the new process, wall time of its joining, spawn → join s)."""
     proc.kill()
     t_kill = time.monotonic()
-    t_lost = _wait(lambda: _event_after(obs, f"{role}_lost", t_kill), 2, f"{role}_lost")
+    t_lost = wait_for(lambda: _event_after(obs, f"{role}_lost", t_kill), 2, f"{role}_lost")
     assert t_lost - t_kill < 1.0
     _states_flow(obs)
     t_spawn = time.monotonic()
     new = restart()
-    t_back = _wait(lambda: _event_after(obs, f"{role}_joined", t_kill), timeout_s,
+    t_back = wait_for(lambda: _event_after(obs, f"{role}_joined", t_kill), timeout_s,
                    f"{role}_joined")
     return new, t_back, t_back - t_spawn
 
@@ -78,27 +68,27 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
         guid = procs("guidance_node.node", *net(), *lease)
         start_pilot = lambda: procs("pilot_console.node", "--pilot", "autopilot", *net(), *lease)
         pilot = start_pilot()
-        _wait(lambda: len(obs.of("guidance/command")) >= 2, 60, "guidance commands")
+        wait_for(lambda: len(obs.of("guidance/command")) >= 2, 60, "guidance commands")
 
         # -- the pilot (the sim holds the last command meanwhile) --------------
         rejoin = {}
         t_pilot_kill = time.monotonic()
         pilot, t_back, rejoin["pilot"] = _kill_and_restart(obs, pilot, "pilot", start_pilot)
         # working again: its controls are accepted within a second of its return
-        t_ctl = _wait(lambda: next((t for t, m in obs.of("pilot/control") if t >= t_back), None),
+        t_ctl = wait_for(lambda: next((t for t, m in obs.of("pilot/control") if t >= t_back), None),
                       5, "a control from the new pilot")
         assert t_ctl - t_back < 1.0
         # (its first control may come before its token: heard is looked for since the kill)
-        _wait(lambda: _event_after(obs, "pilot_heard", t_pilot_kill), 5, "pilot_heard")
+        wait_for(lambda: _event_after(obs, "pilot_heard", t_pilot_kill), 5, "pilot_heard")
 
         # -- the guidance (the autopilot holds its last command meanwhile) -----
         guid, t_back, rejoin["guidance"] = _kill_and_restart(
             obs, guid, "guidance", lambda: procs("guidance_node.node", *net(), *lease))
-        t_cmd = _wait(lambda: next((t for t, m in obs.of("guidance/command") if t >= t_back),
+        t_cmd = wait_for(lambda: next((t for t, m in obs.of("guidance/command") if t >= t_back),
                                    None), 5, "a command from the new guidance")
         assert t_cmd - t_back < 1.0
         # the autopilot flies guidance again (not "holding")
-        _wait(lambda: any(t > t_cmd and m.source == "autopilot"
+        wait_for(lambda: any(t > t_cmd and m.source == "autopilot"
                           for t, m in obs.of("pilot/control")), 5, "autopilot following")
 
         # -- the recorder ------------------------------------------------------
@@ -115,13 +105,13 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
         time.sleep(1.0)
         pilot.p.send_signal(signal.SIGSTOP)
         t_stop = time.monotonic()
-        t_lost = _wait(lambda: _event_after(obs, "pilot_lost", t_stop), 5, "frozen pilot lost")
+        t_lost = wait_for(lambda: _event_after(obs, "pilot_lost", t_stop), 5, "frozen pilot lost")
         # lease 1 s; zenoh checks it on its keep-alive period (lease / 4): allow one more
         assert t_lost - t_stop < LEASE_MS / 1000 * 1.5, t_lost - t_stop
         _states_flow(obs)
         pilot.p.send_signal(signal.SIGCONT)
         t_cont = time.monotonic()
-        _wait(lambda: _event_after(obs, "pilot_joined", t_cont), 10, "thawed pilot rejoins")
+        wait_for(lambda: _event_after(obs, "pilot_joined", t_cont), 10, "thawed pilot rejoins")
 
         # -- the sim: the recorder closes its file cleanly ---------------------
         time.sleep(0.5)
@@ -184,30 +174,27 @@ def test_console_killed_the_session_flies_on_and_a_console_takes_over(tmp_path):
         fly_pid = int(doc["pid"])
         os.kill(fly_pid, signal.SIGKILL)
         t_kill = time.monotonic()
-        _wait(lambda: _event_after(obs_peer, "control_returned", t_kill), 5,
+        wait_for(lambda: _event_after(obs_peer, "control_returned", t_kill), 5,
               "control back to the autopilot")
         assert _event_after(obs_peer, "pilot_lost", t_kill) - t_kill < 1.0
         _states_flow(obs_peer, rate_hz=50 * 2)
-        _wait(lambda: any(t > t_kill and m.pilot_id == "autopilot"
+        wait_for(lambda: any(t > t_kill and m.pilot_id == "autopilot"
                           for t, m in obs_peer.of("pilot/control")), 10, "autopilot flying")
         # a console comes back (the launcher is gone: connect by endpoints)
         con = " ".join(f"--connect {ep}" for ep in eps)
         t_start = time.monotonic()
         tm("new-window", "-t", "fly", "-n", "back",
            f"{BIN} console --session {session} {con} --pilot-id console-2; sleep 60")
-        t_join = _wait(lambda: _event_after(obs_peer, "pilot_joined", t_start, "console-2"),
+        t_join = wait_for(lambda: _event_after(obs_peer, "pilot_joined", t_start, "console-2"),
                        30, "the new console joins")
         tm.wait_for("fly:back", lambda s: "ALT" in s and "cmd" in s)
         tm("send-keys", "-t", "fly:back", "t")
-        _wait(lambda: _event_after(obs_peer, "authority", t_join, "console-2"), 10,
+        wait_for(lambda: _event_after(obs_peer, "authority", t_join, "console-2"), 10,
               "the new console takes control")
-        _wait(lambda: any(m.pilot_id == "console-2" for t, m in obs_peer.of("pilot/control")
+        wait_for(lambda: any(m.pilot_id == "console-2" for t, m in obs_peer.of("pilot/control")
                           if t > t_join), 10, "the new console flying")
         obs_peer.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
-        deadline = time.monotonic() + 60
-        while _nodes_left(session) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert _nodes_left(session) == []
+        assert until(lambda: _nodes_left(session) == [], 60, poll_s=0.2), _nodes_left(session)
         obs_peer.close()
     finally:
         tm("kill-server", check=False)

@@ -14,6 +14,7 @@ import pytest
 
 from reentry.flightlog.reader import read_mcap
 from tests.conftest import BIN
+from tests.system.conftest import until
 
 pytestmark = [pytest.mark.system,
               pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux")]
@@ -126,12 +127,7 @@ def test_terminal_closed_stops_the_nodes_in_order(tmp_path):
         tm.wait_for("fly", lambda s: "PILOT" in s and "ALT" in s and "cmd" in s)
     finally:
         tm("kill-server", check=False)
-    deadline = time.monotonic() + 60
-    left = ["?"]
-    while left and time.monotonic() < deadline:
-        left = _nodes_left(session)
-        time.sleep(0.2)
-    assert left == []
+    assert until(lambda: _nodes_left(session) == [], 60, poll_s=0.2), _nodes_left(session)
     with open(out / f"{session}.mcap", "rb") as f:
         stats = make_reader(f).get_summary().statistics
     assert stats.message_count > 100

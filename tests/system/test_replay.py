@@ -29,7 +29,7 @@ from reentry import bus
 from reentry import messages as M
 from reentry.flightlog.reader import read_mcap
 from tests.conftest import BIN, default_sigint
-from tests.system.conftest import Observer
+from tests.system.conftest import Observer, until
 from tests.unit.test_resim import MID_ENTRY_TOML
 
 pytestmark = [pytest.mark.system, pytest.mark.timeout(300)]
@@ -38,15 +38,6 @@ pytestmark = [pytest.mark.system, pytest.mark.timeout(300)]
 def _run(*args, timeout=120):
     return subprocess.run([BIN, *args], capture_output=True, text=True, timeout=timeout,
                           stdin=subprocess.DEVNULL)
-
-
-def _until(pred, timeout=15.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return False
 
 
 @pytest.fixture(scope="module")
@@ -90,15 +81,15 @@ def realtime_log(logs):
         st = obs.of("sim/state")
         return st[-1][1].t_ns * 1e-9 if st else -1.0
     try:
-        assert _until(lambda: t_s() >= 1.2, 60), "the session did not start"
+        assert until(lambda: t_s() >= 1.2, 60), "the session did not start"
         command("pause")
-        assert _until(lambda: obs.of("sim/state")[-1][1].paused)
+        assert until(lambda: obs.of("sim/state")[-1][1].paused, 15.0)
         time.sleep(0.4)                     # paused states, and controls applied while paused
         command("resume")
-        assert _until(lambda: t_s() >= 2.6)
+        assert until(lambda: t_s() >= 2.6, 15.0)
         command("reset")
-        assert _until(lambda: any(m.event == "reset" for _, m in obs.of("sim/event")))
-        assert _until(lambda: 1.5 <= t_s() < 2.0)
+        assert until(lambda: any(m.event == "reset" for _, m in obs.of("sim/event")), 15.0)
+        assert until(lambda: 1.5 <= t_s() < 2.0, 15.0)
         p.send_signal(signal.SIGINT)
         p.communicate(timeout=60)
     finally:
@@ -250,7 +241,7 @@ def test_bus_replay_every_message_in_order_at_the_scaled_timing(realtime_log):
     obs = Observer(session, ep)
     try:
         # the scenario answers as a live sim's would
-        assert _until(lambda: any(r.ok is not None for r in obs.z.get(
+        assert until(lambda: any(r.ok is not None for r in obs.z.get(
             M.TOPICS["sim/scenario"].key(session), timeout=1.0)), 20)
         out, err = p.communicate(timeout=60)
         time.sleep(0.3)
@@ -281,14 +272,14 @@ def test_bus_replay_pauses_and_resumes_on_sim_command(realtime_log):
     def command(action, seq):
         obs.put("sim/command", M.make(M.SimCommand, action=action, pilot_id="console", seq=seq))
     try:
-        assert _until(lambda: len(obs.of("sim/state")) >= 20, 30)
+        assert until(lambda: len(obs.of("sim/state")) >= 20, 30)
         command("pause", 1)
         time.sleep(0.3)                                # what was in flight arrives
         n = len(obs.of("sim/state"))
         time.sleep(1.0)
         assert len(obs.of("sim/state")) == n < n_total  # nothing while paused
         command("step", 2)
-        assert _until(lambda: len(obs.of("sim/state")) == n + 1, 5)
+        assert until(lambda: len(obs.of("sim/state")) == n + 1, 5)
         time.sleep(0.5)
         assert len(obs.of("sim/state")) == n + 1       # one state on, then paused again
         command("resume", 3)

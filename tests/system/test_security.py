@@ -20,7 +20,7 @@ import pytest
 from reentry import bus
 from reentry import messages as M
 from tests.conftest import BIN
-from tests.system.conftest import Observer
+from tests.system.conftest import Observer, wait_for
 
 pytestmark = pytest.mark.system
 SPOOF_BANK = 77.0
@@ -55,15 +55,6 @@ def _forged_state():
     return d
 
 
-def _wait(pred, timeout_s, what):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.02)
-    raise AssertionError(f"timed out after {timeout_s:g} s: {what}")
-
-
 def test_only_credentialed_roles_fly_a_secure_session(tmp_path):
     creds = tmp_path / "creds"
     r = subprocess.run([BIN, "secure-setup", str(creds)], capture_output=True, text=True,
@@ -92,7 +83,7 @@ def test_only_credentialed_roles_fly_a_secure_session(tmp_path):
     try:
         obs = Peer([ep], str(creds / "observer.json5"))
         tok = obs.z.liveliness().declare_token(M.alive_key("sec", "observer", "o"))
-        _wait(lambda: len(obs.of("sim/state")) > 20, 60, "states at the observer")
+        wait_for(lambda: len(obs.of("sim/state")) > 20, 60, "states at the observer")
         intruders = {
             "plain_tcp": Peer([plain_ep]),
             "no_certificate": Peer([ep], str(tmp_path / "nocert.json5"),
@@ -125,7 +116,7 @@ def test_only_credentialed_roles_fly_a_secure_session(tmp_path):
         console = Peer([ep], str(creds / "console.json5"))
         time.sleep(1.0)
         console.put("sim/command", M.make(M.SimCommand, action="pause", pilot_id="operator"))
-        _wait(lambda: any(s.paused for s in obs.of("sim/state")), 10, "the console's pause")
+        wait_for(lambda: any(s.paused for s in obs.of("sim/state")), 10, "the console's pause")
         console.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
         out, err = run.communicate(timeout=60)
         assert run.returncode == 0, err

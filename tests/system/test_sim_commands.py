@@ -6,18 +6,9 @@ import time
 import pytest
 
 from reentry import messages as M
-from tests.system.conftest import Observer
+from tests.system.conftest import Observer, until
 
 pytestmark = pytest.mark.system
-
-
-def _until(pred, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return False
 
 
 def test_pause_step_resume_reset_and_control_rules(procs, session_net):
@@ -30,10 +21,10 @@ def test_pause_step_resume_reset_and_control_rules(procs, session_net):
     try:
         sim = procs("simnode", "etkin-glider-earth", "--session", session, "--listen", ep,
                     "--authority", "tester", "--wait-for", "observer", "--pilot-timeout-s", "30")
-        assert _until(lambda: len(obs.of("sim/state")) > 25, 30)
+        assert until(lambda: len(obs.of("sim/state")) > 25, 30)
 
         command("pause")
-        assert _until(lambda: last_state().paused)
+        assert until(lambda: last_state().paused)
         t_paused = last_state().t_ns
         n = len(obs.of("sim/state"))
         time.sleep(0.5)
@@ -42,7 +33,7 @@ def test_pause_step_resume_reset_and_control_rules(procs, session_net):
         assert {m.t_ns for m in held} == {t_paused}          # dt = 0
 
         command("step")
-        assert _until(lambda: last_state().t_ns == t_paused + 20_000_000)
+        assert until(lambda: last_state().t_ns == t_paused + 20_000_000)
         time.sleep(0.2)
         assert last_state().t_ns == t_paused + 20_000_000    # exactly one tick
 
@@ -53,14 +44,14 @@ def test_pause_step_resume_reset_and_control_rules(procs, session_net):
                                         bank_deg=10.0))
         obs.z.put(M.TOPICS["pilot/control"].key(session), b'{"schema_version":1,"seq":"x"}')
         command("resume")
-        assert _until(lambda: not last_state().paused and last_state().t_ns > t_paused + 5e8)
-        assert _until(lambda: abs(last_state().bank_cmd_deg - 80.0) < 1e-9)  # clamped to 80
+        assert until(lambda: not last_state().paused and last_state().t_ns > t_paused + 5e8)
+        assert until(lambda: abs(last_state().bank_cmd_deg - 80.0) < 1e-9)  # clamped to 80
 
         command("reset")
-        assert _until(lambda: any(m.event == "reset" for _, m in obs.of("sim/event")))
-        assert _until(lambda: last_state().t_ns < 5e8)
+        assert until(lambda: any(m.event == "reset" for _, m in obs.of("sim/event")))
+        assert until(lambda: last_state().t_ns < 5e8)
 
-        assert _until(lambda: any(s.controls_rejected >= 2 for _, s in obs.of("sim/status")), 5)
+        assert until(lambda: any(s.controls_rejected >= 2 for _, s in obs.of("sim/status")), 5)
         status = obs.of("sim/status")[-1][1]
         assert status.rejected_by_reason.get("no_authority") == 1
         assert status.rejected_by_reason.get("wrong_type") == 1
