@@ -4,6 +4,7 @@ import json
 import signal
 import time
 
+import numpy as np
 import pytest
 
 from reentry import messages as M
@@ -71,8 +72,19 @@ def test_realtime_50hz_for_5s(procs, session_net):
         status = [m for _, m in obs.of("sim/status")]
     finally:
         obs.close()
-    in5 = [m for t, m in states if t0 <= t < t0 + 5.0]
-    assert abs(len(in5) - 250) <= 2
+    # The rate is the slope of arrival time against step, fitted over 5 s of
+    # wall time: one late first delivery (a route still being set up, a busy
+    # core) must not skew it as anchoring a 5 s window on that one state did
+    # (CI once counted 256: the sim caught up on its absolute deadlines after
+    # a delivery stalled, which is the clock's design, not a rate error).
+    in5 = [(t, m.step) for t, m in states if t0 + 0.5 <= t < t0 + 5.5]
+    t_s = np.array([t for t, _ in in5])
+    step = np.array([k for _, k in in5], dtype=float)
+    period_s = np.polyfit(step, t_s, 1)[0]
+    assert abs(5.0 / period_s - 250) <= 2, period_s     # 250 ± 2 states in 5 s
+    # and arrivals stay on the fitted schedule, without drift
+    resid_ms = (t_s - np.polyval(np.polyfit(step, t_s, 1), step)) * 1e3
+    assert np.percentile(np.abs(resid_ms), 90) < 20.0
     steps = [m.step for _, m in states]
     assert steps == list(range(steps[0], steps[0] + len(steps)))       # none missing
     assert status and all(s.overruns >= 0 and s.clock == "realtime" for s in status)
