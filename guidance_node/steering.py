@@ -17,9 +17,9 @@ Two constant-trim modes (`mode="auto"` picks by vehicle):
   along-track error — a scan of |σ| over [0, bank_max] for both signs in one
   batch, a bracket of valid trims, then regula falsi (Illinois), both signs
   in one batch per iteration — and the sign of σ chosen for the cross-track by
-  the lateral logic (`_lateral`): the current sign is kept until the landing
-  its range-matching trim predicts lies past the destination, toward the turn,
-  by more than a deadband that narrows with the range to go, then reversed
+  the lateral logic (`_lateral`): the current sign is kept until the other
+  sign's range-matching trim would land within a deadband (that narrows with
+  the range to go) of the destination, or past it, then reversed
   (Apollo-style lateral logic on the constant-trim display; wings level: the
   nearer landing). The answer is still one constant trim of the display; the
   cross-track residual it leaves is what the reversals of the closed loop take
@@ -326,14 +326,27 @@ def _steer_2d(ev, fp, vehicle, tol_m, max_iter, t0):
 
 
 # The bank-only lateral logic: Apollo-style lateral logic (a cross-range corridor that
-# narrows toward the target, the bank sign reversed when the cross-range leaves it)
-# applied to the constant-trim display of Wingrove & Coate (lecture Fig. 22). The pilot
-# flies the constant |σ| that matches the range and keeps its sign until the landing
-# point that trim predicts has drifted past the destination, on the side the bank turns
-# toward, by more than the deadband; then reverses. Choosing the nearer sign every cycle
-# instead (no deadband) reversed 5-12 times per run and missed 2-16 km across the track.
+# narrows toward the target) applied to the constant-trim display of Wingrove & Coate
+# (lecture Fig. 22). The display shows, for each sign of σ, where the constant |σ| that
+# matches the range lands. Flying one sign moves both landings toward that side, so the
+# pilot keeps the sign until the OTHER sign's landing has come to within the deadband
+# of the destination (or past it), then reverses: flown to the end from there, it lands
+# on the destination. Each reversal leaves the landing within the corridor's half-width
+# on the other side, and the corridor narrows with range to go, so the reversals
+# converge (2-4 a run). Two rules that were tried and dropped: the nearer sign every
+# cycle (5-12 reversals, 2-16 km across the track), and reversing when the current
+# sign's landing is past the destination by the deadband, which is true of both signs
+# whenever the destination lies between them (a destination near the track: a reversal
+# every cycle, 40-50 a run, misses of 100 km and the load limit broken).
 LATERAL_DEADBAND_MIN_M = 300.0       # the corridor's half-width at the target
 LATERAL_DEADBAND_PER_M = 0.01        # ... plus this × the along-track range to go
+LATERAL_REVERSE_AT = 1.5             # reverse when the other sign's landing is within
+                                     # this × the deadband of the destination: a lead,
+                                     # as the reversal itself (the bank swung through lift
+                                     # up at the rate limit) carries the landing on toward
+                                     # the old turn; capsule Monte Carlo, 40 runs: lead 0
+                                     # p95 12.8 km, 1 2.0 km (one run 20.8 km), 1.5 2.7-3.0
+                                     # km (max 3.0), 2 4.3 km
 LATERAL_LOCK_SPEED_MPS = 1500.0      # below this the sign is held: a reversal then costs
                                      # more range and heading than it buys back
 
@@ -343,20 +356,31 @@ def deadband_m(range_to_go_m: float) -> float:
     return LATERAL_DEADBAND_MIN_M + LATERAL_DEADBAND_PER_M * max(float(range_to_go_m), 0.0)
 
 
-def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps: float):
+def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps: float,
+             last_reached_m: float | None = None):
     """The candidate (total miss, prediction, row, residuals, converged, sign) to fly, from
-    each sign's range-matching constant bank: the current sign's unless its landing lies
-    beyond the destination, toward the turn, by more than the deadband (then the other's).
-    With no current sign (wings level) or no range solution for it: the nearer landing."""
+    each sign's range-matching constant bank: the current sign's, unless the other sign's
+    landing has come to within the deadband of the destination, or past it, on the side
+    the current sign turns toward (then the other's). With no current sign (wings level)
+    or no range solution for one sign: the nearer landing, or the only one.
+
+    last_reached_m: the last cycle's `reached` (below) under the same sign, if any. Near
+    the peak load the other sign's landing sweeps across the track by tens of km a
+    cycle; the reversal is then called at the cycle nearest the extrapolated crossing
+    (on the landing extrapolated half a cycle on), not up to a cycle late."""
     if current_sign not in per_sign or len(per_sign) == 1:
         if current_sign in per_sign:
             return per_sign[current_sign]
         return min(per_sign.values(), key=lambda c: c[0])
-    cur = per_sign[current_sign]
-    overshoot = current_sign * float(cur[3][0, 1])   # > 0: landing past it, toward the turn
-    if overshoot > deadband_m(range_to_go_m) and speed_mps > LATERAL_LOCK_SPEED_MPS:
-        return per_sign[-current_sign]
-    return cur
+    other = per_sign[-current_sign]
+    # > 0: flown from now, the other sign lands past the destination, toward our turn
+    reached = current_sign * float(other[3][0, 1])
+    if last_reached_m is not None:
+        # the crossing, extrapolated, falls nearer this cycle than the next: act now
+        reached += 0.5 * max(reached - last_reached_m, 0.0)
+    if reached > -LATERAL_REVERSE_AT * deadband_m(range_to_go_m) and speed_mps > LATERAL_LOCK_SPEED_MPS:
+        return other
+    return per_sign[current_sign]
 
 
 def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
@@ -421,7 +445,15 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
             if c[5] not in per_sign or key < (not per_sign[c[5]][4],
                                               abs(float(per_sign[c[5]][3][0, 0]))):
                 per_sign[c[5]] = c
-        f, p2, k, rr, conv, sgn = _lateral(per_sign, current_sign, ev.da, speed_mps)
+        # the other sign's landing last cycle, kept on the predictor (one per guidance
+        # loop), for the same destination and sign
+        key = (current_sign, tuple(ev.dest))
+        memo = getattr(ev.pr, "_lateral_memo", None)
+        last = memo[1] if memo is not None and memo[0] == key else None
+        f, p2, k, rr, conv, sgn = _lateral(per_sign, current_sign, ev.da, speed_mps, last)
+        ev.pr._lateral_memo = None
+        if current_sign in per_sign and -current_sign in per_sign:
+            ev.pr._lateral_memo = (key, current_sign * float(per_sign[-current_sign][3][0, 1]))
         R = ev.pr.model.planet.radius_m
         miss = float(great_circle_m(p2.lat_deg[k], p2.lon_deg[k], ev.dest[0], ev.dest[1], R))
         reason = detail = None

@@ -3,6 +3,7 @@ import dataclasses
 import math
 
 import numpy as np
+
 import pytest
 
 from guidance_node import Predictor, montecarlo as mc, steer
@@ -139,7 +140,9 @@ def test_limit_feedback_holds_a_steep_case():
     density ×1.3 and α −1°) breaks 10 g with the predicted-peak scheme alone and stays
     under it with the altitude-rate feedback. Measured (10 Hz): 10.02 g without, 9.72 g
     with."""
-    sc = load(CAPSULE).with_rate(10.0)
+    # aimed at the preset's former destination (215 km left of the track), where it was
+    # measured: the bank the plan needs, hence the load, depends on where it aims
+    sc = dataclasses.replace(load(CAPSULE).with_rate(10.0), destination=(1.141, -160.099))
     d = mc.Dispersion(0, 1.3, -0.4, -1.0, 0.0, 270.0)
     old = mc.fly(sc, d, 2.0, mode="predictor-corrector",
                  steer_options={"limit_feedback": False})

@@ -263,14 +263,15 @@ def test_capsule_flies_its_trim_and_picks_the_side():
     off = steer(pr, destination=(0.5, -151.0))
     assert abs(off.along_track_miss_m) < 100.0 and not off.reachable
     assert off.reason == "sideways" and 10_000 < abs(off.cross_track_miss_m) < 60_000
-    # the scenario's own destination lies 25 km right of the σ ≈ −75° line (moved well
-    # inside the footprint): from σ = +70° the right-hand plan lands far beyond it to
-    # the right, past the lateral deadband, so the sign reverses; the −75° plan matches
-    # the range and lands 25 km left of it (measured −25.0 km), flagged sideways
+    # the scenario's own destination lies 100 km left of the entry's track, between the
+    # two constant-bank lines: from σ = +70° the left-hand plan lands ~150 km short of it
+    # (outside the reversal lead), so the sign is held; the +75° plan matches the range
+    # and lands far right of it (measured +335.7 km), flagged sideways: the reversal to
+    # come takes that out
     own = steer(pr)
-    assert own.bank_deg == pytest.approx(-75.0, abs=1.0) and not own.reachable
+    assert own.bank_deg == pytest.approx(75.4, abs=1.0) and not own.reachable
     assert abs(own.along_track_miss_m) < 100.0 and own.reason == "sideways"
-    assert -30_000 < own.cross_track_miss_m < -20_000
+    assert 300_000 < own.cross_track_miss_m < 370_000
 
 
 def _cand(cross_m, miss_m=None):
@@ -278,24 +279,36 @@ def _cand(cross_m, miss_m=None):
             True)
 
 
-def test_lateral_deadband_reverses_only_past_the_corridor():
-    """The bank-only lateral logic: the current sign is held while its landing lies past
-    the destination, toward the turn, by less than the deadband (or short of it), and
-    reversed beyond; the deadband narrows with range to go; no reversal below the lock
-    speed; wings level picks the nearer landing."""
-    from guidance_node.steering import LATERAL_LOCK_SPEED_MPS, _lateral, deadband_m
+def test_lateral_reverses_when_the_other_sign_reaches_the_destination():
+    """The bank-only lateral logic: the current sign is held until the other sign's
+    range-matching landing comes to within the lead (LATERAL_REVERSE_AT deadbands) of the
+    destination, or past it, then reversed; the deadband narrows with range to go; the
+    other landing's trend over the last cycle calls the reversal a cycle early; no
+    reversal below the lock speed; wings level picks the nearer landing. A destination
+    between the two landings (both signs' landings past it, each on its own side) is held,
+    not reversed every cycle."""
+    from guidance_node.steering import (LATERAL_LOCK_SPEED_MPS, LATERAL_REVERSE_AT, _lateral,
+                                        deadband_m)
     assert deadband_m(0.0) < deadband_m(500e3) < deadband_m(2000e3)
     fast = 5.0 * LATERAL_LOCK_SPEED_MPS
     rtg = 1000e3
-    d = deadband_m(rtg)
-    per = {1: _cand(+0.5 * d) + (1,), -1: _cand(-100e3) + (-1,)}
-    assert _lateral(per, 1, rtg, fast)[5] == 1          # inside the corridor: hold
-    per[1] = _cand(+1.5 * d) + (1,)
-    assert _lateral(per, 1, rtg, fast)[5] == -1         # past it: reverse
-    assert _lateral(per, 1, 0.1 * rtg, fast)[5] == -1   # and more so nearer the target
+    lead = LATERAL_REVERSE_AT * deadband_m(rtg)
+    per = {1: _cand(+200e3) + (1,), -1: _cand(-100e3) + (-1,)}
+    assert _lateral(per, 1, rtg, fast)[5] == 1          # destination between: hold
+    assert _lateral(per, -1, rtg, fast)[5] == -1        # either way
+    per[-1] = _cand(-0.5 * lead) + (-1,)                # the other comes within the lead
+    assert _lateral(per, 1, rtg, fast)[5] == -1         # reverse
+    assert _lateral(per, 1, 0.1 * rtg, fast)[5] == 1    # nearer the target: not yet
     assert _lateral(per, 1, rtg, 0.5 * LATERAL_LOCK_SPEED_MPS)[5] == 1   # locked
-    per[1] = _cand(-3.0 * d) + (1,)                     # short of it, toward the turn
+    per[-1] = _cand(+5e3) + (-1,)                       # both land right of it
+    assert _lateral(per, 1, rtg, fast)[5] == -1
+    per[-1] = _cand(-1.5 * lead) + (-1,)                # outside the lead ...
     assert _lateral(per, 1, rtg, fast)[5] == 1
+    assert _lateral(per, 1, rtg, fast, last_reached_m=-1.5 * lead)[5] == 1   # ... still
+    assert _lateral(per, 1, rtg, fast, last_reached_m=-3.2 * lead)[5] == -1  # ... closing
+    per = {1: _cand(-3e3) + (1,), -1: _cand(-100e3) + (-1,)}   # both left, turning right
+    assert _lateral(per, 1, rtg, fast)[5] == 1
+    assert _lateral(per, -1, rtg, fast)[5] == 1         # turning left: reverse toward it
     assert _lateral(per, 0, rtg, fast)[5] == 1          # wings level: the nearer
     assert _lateral({-1: per[-1]}, 1, rtg, fast)[5] == -1   # the only range solution
 
