@@ -12,9 +12,8 @@ circular speed, -3 deg at the entry interface, flown to the end of entry at
    and dt = 0.01 s (the sim node's default step).
 3. The cost of one RK4 step (with the actuator, the observables and every
    event check) of one vehicle: inside the compiled loop (`advance` with a
-   large nsteps) and per call from Python with nsteps = 1, call overhead
-   included: `advance_packed`, the sim node's tick (its arrays in one buffer),
-   and the 9-array `advance` for comparison. Target: about 2 us, the
+   large nsteps) and per call from Python (`advance` with nsteps = 1, as the
+   sim node's tick does, call overhead included). Target: about 2 us, the
    JSBSim C++ step measured on this machine.
 4. The baselines: scipy.integrate.solve_ivp on the same equations,
    attitude held constant (which is what the kernel's actuator does when the
@@ -60,8 +59,7 @@ from scipy.integrate import solve_ivp
 from bench.common import Row, best_of, machine_line, print_table
 from simnode.physics.dynamics import deriv
 from simnode.physics.frames import great_circle_m, to_flight
-from simnode.physics.integrate import (GUIDANCE_DT_S, PK_SIZE, SCRATCH_SHAPE, advance,
-                                      advance_packed, pack_views, propagate_batch)
+from simnode.physics.integrate import GUIDANCE_DT_S, SCRATCH_SHAPE, advance, propagate_batch
 from simnode.physics.layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, K_ATTACHED,
                                     K_NEV, K_OUTCOME, K_T, OUT_FLYING, OUT_LANDED,
                                     OUT_SKIPPED_OUT, OUTCOME_NAMES, P_RADIUS)
@@ -314,31 +312,10 @@ def main() -> None:
     best, k_end, _ = best_of(per_call, pb.sc.initial, repeats=3)
     if k_end[K_OUTCOME] != OUT_FLYING:
         notes.append("per-call loop: the trajectory ended inside it, the per-call figure is low")
-    step_call9 = best / PER_CALL_STEPS
-
-    buf = np.zeros(PK_SIZE)
-    views = pack_views(buf)
-
-    def per_call_packed(x, a, c, k):
-        for view, row in zip(views, (x, a, c, k, pb.p)):
-            view[:] = row
-        kk = views[3]
-        for _ in range(PER_CALL_STEPS):
-            kk[K_NEV] = 0.0
-            advance_packed(buf, pb.lnrho, pb.aero, DT_SIM, 1)
-        return kk
-
-    advance_packed(np.zeros(PK_SIZE), pb.lnrho, pb.aero, DT_SIM, 0)      # compile / load
-    best, k_end, _ = best_of(per_call_packed, pb.sc.initial, repeats=3)
-    if k_end[K_OUTCOME] != OUT_FLYING:
-        notes.append("packed per-call loop: the trajectory ended inside it")
     step_call = best / PER_CALL_STEPS
-    add("step", f"RK4 step per Python call (the sim's advance_packed, nsteps=1, "
-        f"{PER_CALL_STEPS} calls)", step_call * 1e6, "us",
-        f"{step_call / step_loop:.3g}x the in-loop step", step_target,
-        step_call * 1e6 <= STEP_TARGET_US)
-    add("step", f"RK4 step per Python call (9-array advance, nsteps=1, {PER_CALL_STEPS} calls)",
-        step_call9 * 1e6, "us", f"{step_call9 / step_call:.3g}x advance_packed's")
+    add("step", f"RK4 step per Python call (advance, nsteps=1, {PER_CALL_STEPS} calls)",
+        step_call * 1e6, "us", f"{step_call / step_loop:.3g}x the in-loop step",
+        step_target, step_call * 1e6 <= STEP_TARGET_US)
 
     # ---- 1. the 256-trim batch at dt 1 s, and scipy RK45 on the same trims (1 pass)
     g256 = pb.grid(16, 16)

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from .physics.frames import great_circle_m
-from .physics.integrate import PK_SIZE, advance_packed, pack_views
+from .physics.integrate import SCRATCH_SHAPE, advance
 from .physics.layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, EVENT_NAMES,
                              K_ATTACHED, K_DIP_ALT, K_DIP_FOUND, K_ENTERED, K_HEAT_OVER_MAX_S,
                              K_HEAT_OVER_S, K_LAT0, K_LOAD_OVER_MAX_S, K_LOAD_OVER_S, K_LON0,
@@ -30,23 +30,19 @@ class Simulation:
     def __init__(self, scenario: Scenario):
         self.scenario = scenario
         self.model = scenario.model
-        # x, a, c, k, p, the event buffer and the scratch are views of one buffer, so
-        # that a tick is one cheap compiled call (`advance_packed`); keep them in place
-        self._buf = np.zeros(PK_SIZE)
-        self.x, self.a, self.c, self.k, self.p, self._ev, self._w = pack_views(self._buf)
-        self.p[:] = self.model.params()
+        self.p = self.model.params()
         self.lnrho = self.model.lnrho
         self.aero = self.model.aero
         self.dt = scenario.dt_s
         self.substeps = scenario.substeps
+        self._w = np.empty(SCRATCH_SHAPE)
+        self._ev = np.zeros((32, 3))
         self._o = np.empty(NO)
         self.reset()
 
     def reset(self, alpha_deg: float | None = None, bank_deg: float | None = None) -> None:
         """Start over, at the scenario's trim or another one (the attitude at rest there)."""
-        for view, row in zip((self.x, self.a, self.c, self.k),
-                             self.scenario.initial(alpha_deg, bank_deg)):
-            view[:] = row
+        self.x, self.a, self.c, self.k = self.scenario.initial(alpha_deg, bank_deg)
         self.tick_index = 0
         self.events: list[dict] = []
         if self.k[K_ENTERED] > 0:
@@ -78,7 +74,8 @@ class Simulation:
         left = self.substeps
         while left > 0 and not self.done:
             self.k[K_NEV] = 0
-            left -= advance_packed(self._buf, self.lnrho, self.aero, self.dt, left)
+            left -= advance(self.x, self.a, self.c, self.k, self.p, self.lnrho, self.aero,
+                            self.dt, left, self._ev, self._w)
             for i in range(int(self.k[K_NEV])):
                 code, t, val = self._ev[i]
                 new.append({"event": EVENT_NAMES[int(code)], "t_s": float(t), "value": float(val)})

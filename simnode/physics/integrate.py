@@ -33,7 +33,7 @@ from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTA
                      JETTISON_MATCH_POINT, K_ATTACHED, K_DIP_ALT, K_DIP_FOUND, K_ENTERED,
                      K_HEAT_OVER, K_JETT_PENDING, K_LOAD_OVER, K_LOAD_PREV1, K_LOAD_PREV2, K_NEV, K_OUTCOME, K_PEAK_LOAD,
                      K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS, K_STEP, K_T, K_T_DIP, K_T_JETTISON,
-                     K_T_PEAK_LOAD, K_T_PEAK_Q, NA, NC, NK, NP, NX, O_ALT, O_LIFT_RESID, O_LOAD, O_Q,
+                     K_T_PEAK_LOAD, K_T_PEAK_Q, NX, O_ALT, O_LIFT_RESID, O_LOAD, O_Q,
                      O_SPEED, O_TS, O_VR, OUT_FLYING, OUT_GROUND_IMPACT, OUT_LANDED,
                      OUT_SKIPPED_OUT, OUT_TIMEOUT, P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN,
                      P_ALPHA_RATE_MAX, P_BANK_ACC_MAX, P_BANK_LAW, P_BANK_MAX, P_BANK_RATE_MAX,
@@ -385,36 +385,6 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             _emit(k, ev, EV_TIMEOUT, t_stop, 0.0)
             return s + 1
     return nsteps
-
-
-# One trajectory's arrays packed in one flat buffer, for the sim node's per-tick call:
-# numba unboxes every array argument on each call (~0.1 µs each), which is most of the
-# cost of a one-step `advance` from Python; `advance_packed` takes 3 arrays, not 9. The
-# Simulation keeps x, a, c, k, p, the event buffer and the scratch as views of it.
-EV_ROWS = 32
-PK_X = 0
-PK_A = PK_X + NX
-PK_C = PK_A + NA
-PK_K = PK_C + NC
-PK_P = PK_K + NK
-PK_EV = PK_P + NP
-PK_W = PK_EV + 3 * EV_ROWS
-PK_SIZE = PK_W + SCRATCH_SHAPE[0] * SCRATCH_SHAPE[1]
-
-
-def pack_views(buf):
-    """(x, a, c, k, p, ev, w): the views of a packed buffer (length PK_SIZE)."""
-    return (buf[PK_X:PK_A], buf[PK_A:PK_C], buf[PK_C:PK_K], buf[PK_K:PK_P], buf[PK_P:PK_EV],
-            buf[PK_EV:PK_W].reshape(EV_ROWS, 3), buf[PK_W:PK_SIZE].reshape(SCRATCH_SHAPE))
-
-
-@njit(cache=True)
-def advance_packed(buf, lnrho, aero, dt, nsteps):
-    """`advance` on the arrays of a packed buffer (see `pack_views`): the same steps."""
-    return advance(buf[PK_X:PK_A], buf[PK_A:PK_C], buf[PK_C:PK_K], buf[PK_K:PK_P],
-                   buf[PK_P:PK_EV], lnrho, aero, dt, nsteps,
-                   buf[PK_EV:PK_W].reshape((EV_ROWS, 3)),
-                   buf[PK_W:PK_SIZE].reshape(SCRATCH_SHAPE))
 
 
 @njit(cache=True)
