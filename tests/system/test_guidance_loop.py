@@ -35,11 +35,10 @@ def test_autopilot_lands_on_the_destination_deterministically():
 
 def test_autopilot_lands_the_capsule_on_its_destination():
     """The capsule flies at trim α and steers by bank alone (Wingrove mode:
-    the constant |σ| that matches the range, the sign reversed when its landing
-    drifts past the destination by more than the lateral deadband): to its
-    preset destination (well inside its footprint) miss < 1 km (measured 792 m:
-    the deadband, 300 m + 1 % of the range to go, is what is left across the
-    track when the sign locks at 1500 m/s), within 10 g."""
+    the constant |σ| that matches the range, the sign reversed when the other
+    sign's landing comes within the lateral lead of the destination): to its
+    preset destination (well inside its footprint) miss < 1 km (measured 553 m
+    in-process, 2 reversals), within 10 g."""
     c = _run(scenario="lunar-return-capsule")
     assert c["outcome"] == "landed" and c["miss_m"] < 1000.0
     assert c["limits_exceeded"] == {}
@@ -47,7 +46,7 @@ def test_autopilot_lands_the_capsule_on_its_destination():
 
 def test_predictor_corrector_over_the_bus():
     """The bank predictor-corrector with its reversals, as processes in
-    lockstep: the capsule lands within 1 km (measured 394 m), within 10 g, and
+    lockstep: the capsule lands within 1 km (measured 30 m in-process), within 10 g, and
     the run is deterministic like the other mode."""
     a = _run("--guidance-mode", "predictor-corrector", scenario="lunar-return-capsule")
     assert a["outcome"] == "landed" and a["miss_m"] < 1000.0 and a["limits_exceeded"] == {}

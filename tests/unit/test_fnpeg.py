@@ -153,8 +153,8 @@ def test_limit_feedback_holds_a_steep_case():
 
 
 def test_closed_loop_nominal_capsule(capsule):
-    """Measured (the scenario's 50 Hz): 394 m, 8.11 g, 3 reversals (wingrove: 792 m,
-    7.10 g); the target is < 1 km."""
+    """Measured: 30 m, 7.44 g, 4 reversals (wingrove: 553 m, 7.52 g, 2 reversals); the
+    target is < 1 km."""
     r = mc.fly(capsule, None, 2.0, mode="predictor-corrector")
     assert r["outcome"] == "landed" and r["miss_m"] < 1000.0
     assert r["peak_load_g"] < 10.0 and r["limits_exceeded"] == {}
@@ -164,10 +164,11 @@ def test_closed_loop_nominal_capsule(capsule):
 
 def test_closed_loop_dispersed_capsule():
     """The first 4 dispersions of seed 0 at 10 Hz. The preset's destination lies well
-    inside all four true footprints: measured 0.66, 0.19, 0.15 km for runs 0-2, asserted
-    < 1 km (the nominal target), and 1.25 km for run 3 (density 0.81, shallow by 0.15°:
-    the hardest of the four), asserted < 2.5 km (half the 5 km dispersed target). Run 3
-    aimed at the preset's former destination, 25 km farther left, is outside its true
+    inside all four true footprints: measured 0.91, 0.09, 0.03, 0.18 km for runs 0-3,
+    asserted < 1 km (the nominal target) for runs 0-2 and < 2.5 km (half the 5 km
+    dispersed target) for run 3 (density 0.81, shallow by 0.15°), which measured 1.25 km
+    when the destination lay 38 km inside the left edge. Run 3 aimed at an older
+    destination of the preset, 240 km left of the track, is outside its true
     footprint: told the true world, the left one-sign plan that nulls the range lands
     4.9 km right of it, and the guidance lands at that edge: measured 4.38 km, asserted
     within 1 km of the reach it was left."""
