@@ -344,9 +344,9 @@ LATERAL_REVERSE_AT = 1.5             # reverse when the other sign's landing is 
                                      # this × the deadband of the destination: a lead,
                                      # as the reversal itself (the bank swung through lift
                                      # up at the rate limit) carries the landing on toward
-                                     # the old turn; capsule Monte Carlo, 40 runs: lead 0
-                                     # p95 12.8 km, 1 2.0 km (one run 20.8 km), 1.5 2.7-3.0
-                                     # km (max 3.0), 2 4.3 km
+                                     # the old turn. Capsule Monte Carlo p95, destination
+                                     # on the track: lead 0 12.8 km, 1 4.9 km, 2 1.9 km
+                                     # (no trend); 1.5 with the trend 1.8 km
 LATERAL_LOCK_SPEED_MPS = 1500.0      # below this the sign is held: a reversal then costs
                                      # more range and heading than it buys back
 
