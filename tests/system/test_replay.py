@@ -23,6 +23,7 @@ import time
 import uuid
 from collections import Counter
 
+import numpy as np
 import pytest
 
 from reentry import bus
@@ -254,12 +255,15 @@ def test_bus_replay_every_message_in_order_at_the_scaled_timing(realtime_log):
     got = [(t, m) for _, t, m in obs.msgs]
     assert len(got) == len(recorded)
     assert got == recorded                             # every message, decoded equal, in order
-    rx = [t for t, topic, _ in obs.msgs if topic == "sim/state"]
-    offsets = [t - rx[0] for t in rx]
-    # the scaled timing, ±10 % of the replay's span (zenoh latency is < 1 ms; the tolerance
-    # is for a loaded 2-core machine)
-    assert abs(offsets[-1] - span) <= 0.1 * span, (offsets[-1], span)
-    worst = max(abs(o - e / speed) for o, e in zip(offsets, expect))
+    rx = np.array([t for t, topic, _ in obs.msgs if topic == "sim/state"])
+    due = np.array(expect) / speed
+    # the scaled timing, ±10 % (zenoh latency is < 1 ms; the tolerance is for a loaded
+    # 2-core machine). The clock is the fitted slope of arrival against due time, and the
+    # arrivals are measured from the median offset, not from the first arrival, which
+    # one late delivery would shift for all the others.
+    rate = np.polyfit(due, rx, 1)[0]
+    assert abs(rate - 1.0) <= 0.1, rate
+    worst = float(np.max(np.abs(rx - np.median(rx - due) - due)))
     assert worst <= 0.1 * span, (worst, span)
 
 
