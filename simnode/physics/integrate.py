@@ -33,7 +33,7 @@ from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTA
                      JETTISON_MATCH_POINT, K_ATTACHED, K_DIP_ALT, K_DIP_FOUND, K_ENTERED,
                      K_HEAT_OVER, K_JETT_PENDING, K_LOAD_OVER, K_LOAD_PREV1, K_LOAD_PREV2, K_NEV, K_OUTCOME, K_PEAK_LOAD,
                      K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS, K_STEP, K_T, K_T_DIP, K_T_JETTISON,
-                     K_T_PEAK_LOAD, K_T_PEAK_Q, NX, O_ALT, O_LIFT_RESID, O_LOAD, O_Q,
+                     K_T_PEAK_LOAD, K_T_PEAK_Q, NP, NX, O_ALT, O_LIFT_RESID, O_LOAD, O_Q,
                      O_SPEED, O_TS, O_VR, OUT_FLYING, OUT_GROUND_IMPACT, OUT_LANDED,
                      OUT_SKIPPED_OUT, OUT_TIMEOUT, P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN,
                      P_ALPHA_RATE_MAX, P_BANK_ACC_MAX, P_BANK_LAW, P_BANK_MAX, P_BANK_RATE_MAX,
@@ -42,7 +42,10 @@ from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTA
                      P_LAW_VF, P_LOAD_LIMIT, P_RADIUS, P_T_MAX, P_V_END,
                      X_VX, X_VY, X_VZ)
 
-SCRATCH_SHAPE = (14, 16)   # rows: see advance, _locate, rk4
+SCRATCH_SHAPE = (18, 16)   # rows: see advance, _locate, rk4; 13-17 the cross-call cache
+_W_MEMO = 13               # valid, α, σ, drag-body flag, CL, CD, cos σ, sin σ of the last step
+_W_PCOPY = 14              # rows 14-17: the p the memo was computed with
+assert (SCRATCH_SHAPE[0] - _W_PCOPY) * SCRATCH_SHAPE[1] >= NP
 
 # The step of the guidance predictor: tests/validation/test_convergence.py
 # measures its landing point within 0.06 m of DOP853 at rtol 1e-11 on the
@@ -273,9 +276,26 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
     """
     x0, o0, x1, o1, k0, dx1 = w[0], w[1], w[2], w[3], w[11], w[12]
     # the derivative and observables at a step's start are the last step's end
-    # ones when the attitude did not move: four force evaluations a step, not six
+    # ones when the attitude did not move: four force evaluations a step, not six.
+    # Across calls too (the sim node advances one tick per call): the scratch keeps
+    # the last step's attitude and force terms, used only if x is still that step's
+    # end and p is unchanged. Reused or recomputed, the numbers are the same.
+    memo = w[_W_MEMO]
     prev_al, prev_bk, prev_att = math.nan, math.nan, math.nan
     cl, cd, cs, sn = 0.0, 0.0, 1.0, 0.0
+    same = memo[0] == 1.0
+    pc = w[_W_PCOPY:].reshape(-1)        # the rows are contiguous: a view
+    for j in range(p.shape[0]):
+        if pc[j] != p[j]:
+            same = False
+            pc[j] = p[j]
+    for j in range(NX):
+        if x[j] != x1[j]:
+            same = False
+    if same:
+        prev_al, prev_bk, prev_att = memo[1], memo[2], memo[3]
+        cl, cd, cs, sn = memo[4], memo[5], memo[6], memo[7]
+    memo[0] = 0.0
     for s in range(nsteps):
         if k[K_OUTCOME] != OUT_FLYING or k[K_NEV] >= ev.shape[0]:
             return s
@@ -384,6 +404,8 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             k[K_OUTCOME] = OUT_TIMEOUT
             _emit(k, ev, EV_TIMEOUT, t_stop, 0.0)
             return s + 1
+        memo[0], memo[1], memo[2], memo[3] = 1.0, al, bk, att
+        memo[4], memo[5], memo[6], memo[7] = cl, cd, cs, sn
     return nsteps
 
 

@@ -9,9 +9,9 @@ from simnode.physics import atmosphere as atm
 from simnode.physics.dynamics import derivatives, forces, vinh_rates
 from simnode.physics.frames import from_flight, to_flight
 from simnode.physics.integrate import SCRATCH_SHAPE, advance, fly_rows
-from simnode.physics.layout import (EV_END_OF_ENTRY, EV_LOAD_LIMIT_END, EV_LOAD_LIMIT_START,
-                                    K_LOAD_OVER_S, K_NEV, K_OUTCOME, K_PEAK_LOAD, K_T,
-                                    OUT_LANDED, X_Q)
+from simnode.physics.layout import (C_BANK, EV_END_OF_ENTRY, EV_LOAD_LIMIT_END,
+                                    EV_LOAD_LIMIT_START, K_LOAD_OVER_S, K_NEV, K_OUTCOME,
+                                    K_PEAK_LOAD, K_T, OUT_LANDED, P_DENS_FACTOR, X_Q)
 from simnode.physics.model import Model
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES
@@ -156,6 +156,60 @@ def test_same_inputs_same_trajectory_bit_for_bit():
                 s.command(bank_deg=30.0)
             s.tick()
     assert np.array_equal(a.x, b.x) and np.array_equal(a.k, b.k)
+
+
+def test_one_step_calls_equal_one_long_call_bit_for_bit():
+    """`advance` keeps the last step's force terms in its scratch across calls (the sim
+    node calls it once a tick). N calls of one step equal one call of N steps to the
+    bit, through an attitude change; and a change of p, or of x, between calls is not
+    served the stale terms: it gives what a fresh scratch gives."""
+    sc = load("etkin-glider-earth")
+    m = sc.model
+    p = m.params()
+
+    def run(chunks, poke=None, turn=True):
+        x, a, c, k = sc.initial()
+        ev, w = np.zeros((64, 3)), np.full(SCRATCH_SHAPE, np.nan)
+        pp = p.copy()
+        done = 0
+        for i, n in enumerate(chunks):
+            if turn and done >= 3000:
+                c[C_BANK] = math.radians(40.0)       # the actuator moves: terms recomputed
+            if poke is not None:
+                poke(i, x, pp, w)
+            k[K_NEV] = 0.0
+            done += advance(x, a, c, k, pp, m.lnrho, m.aero, 0.01, n, ev, w)
+        return x, k
+
+    x1, k1 = run([3000, 3000])
+    xn, kn = run([3000] + [1] * 3000)
+    assert np.array_equal(x1, xn) and np.array_equal(k1, kn)
+
+    def dens(i, x, pp, w):           # the density factor changes before call 2
+        if i == 2:
+            pp[P_DENS_FACTOR] = 1.1
+
+    def fresh(i, x, pp, w):          # ... or the cache is wiped: the reference
+        if i == 2:
+            pp[P_DENS_FACTOR] = 1.1
+        w[:] = np.nan
+
+    # (the attitude held, so that the terms would be reused)
+    assert not np.array_equal(run([3000, 1, 2000], dens, False)[0], run([5001], None, False)[0])
+    assert np.array_equal(run([3000, 1, 2000], dens, False)[0],
+                          run([3000, 1, 2000], fresh, False)[0])
+
+    def nudge(i, x, pp, w):          # the state is moved between calls
+        if i == 2:
+            x[0] += 1.0
+
+    def nudge_fresh(i, x, pp, w):
+        nudge(i, x, pp, w)
+        if i == 2:
+            w[:] = np.nan
+
+    assert np.array_equal(run([3000, 1, 2000], nudge, False)[0],
+                          run([3000, 1, 2000], nudge_fresh, False)[0])
 
 
 def test_gravity_modes():
