@@ -223,6 +223,11 @@ def test_authority_rules(procs, session_net):
             await pilot.press("up")                                    # refused locally
             assert "do not hold" in text_of(app, "warnings") or \
                 "control is with console-b" in text_of(app, "warnings")
+            # the count from a status published after the hand-over: pilot-1's control
+            # for a step that was in flight as authority moved is refused, and counted,
+            # and the status is only ~1 Hz (a run once read one from before that refusal)
+            n_status = len(obs.of("sim/status"))
+            assert await until(lambda: len(obs.of("sim/status")) > n_status + 1)
             rejected_before = obs.of("sim/status")[-1][1].rejected_by_reason.get(
                 "no_authority", 0)
 
