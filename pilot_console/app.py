@@ -9,6 +9,9 @@ gives the map the room. `reentry console` (pilot_console/cli.py) and
 """
 from __future__ import annotations
 
+import asyncio
+import signal
+
 from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
@@ -29,6 +32,52 @@ def _text(lines) -> Text:
         for seg, style in line:
             t.append(seg, style=D.STYLES.get(style, style))
     return t
+
+
+class _DroppedAfterHangup:
+    """The terminal as textual's output thread writes to it: once a write fails (EIO:
+    the terminal hung up) the rest are dropped. Otherwise that thread dies on the first
+    failed write, its bounded queue fills, and the next write or the shutdown blocks on
+    it for ever (seen: `reentry fly` wedged in `WriterThread.stop` after a hang-up, its
+    nodes left running)."""
+
+    def __init__(self, f):
+        self._f = f
+        self.lost = False
+
+    def write(self, text):
+        if not self.lost:
+            try:
+                return self._f.write(text)
+            except OSError:
+                self.lost = True
+        return len(text)
+
+    def flush(self):
+        if not self.lost:
+            try:
+                self._f.flush()
+            except OSError:
+                self.lost = True
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+
+def _hangup_safe(driver_class):
+    """textual's Linux driver, its output through `_DroppedAfterHangup`; others as they are."""
+    try:
+        from textual.drivers.linux_driver import LinuxDriver
+    except ImportError:
+        return driver_class
+    if not issubclass(driver_class, LinuxDriver):
+        return driver_class
+
+    class HangupSafeDriver(driver_class):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self._file = _DroppedAfterHangup(self._file)
+    return HangupSafeDriver
 
 
 class ConsoleApp(App):
@@ -58,13 +107,36 @@ class ConsoleApp(App):
     ]
     REDRAW_HZ = 15.0
 
-    def __init__(self, link, title: str = "", joystick=None):
+    def __init__(self, link, title: str = "", joystick=None, exit_signals: tuple = ()):
         super().__init__()
         self.link = link
         self.title_text = title
         self.joystick = joystick
+        self.exit_signals = tuple(exit_signals)
+        self._exit_requested = False
         self._drawn = None
         self._shown: dict[str, Text] = {}
+
+    def get_driver_class(self):
+        return _hangup_safe(super().get_driver_class())
+
+    def run_until_signalled(self):
+        """`run()`, quitting as on q when one of `exit_signals` arrives (a hang-up: the
+        terminal closed; a kill). The signal is taken by the event loop, never by a raw
+        handler calling into the app: one that did (`app.exit()` from signal.signal)
+        could interrupt textual holding its writer queue's lock, and its shutdown then
+        waited on that queue for ever, leaving the nodes of `reentry fly` running."""
+        def early(*_):
+            self._exit_requested = True      # before the loop runs: on_mount acts on it
+        for sig in self.exit_signals:
+            signal.signal(sig, early)
+        try:
+            return self.run()
+        finally:
+            # the loop is closed (its handlers gone): what is left is the caller's
+            # shutdown, which is what a second hang-up or kill would ask for anyway
+            for sig in self.exit_signals:
+                signal.signal(sig, signal.SIG_IGN)
 
     def compose(self) -> ComposeResult:
         yield Static(id="header")
@@ -77,6 +149,11 @@ class ConsoleApp(App):
         yield Static("\n".join(LEGEND), id="legend")
 
     def on_mount(self) -> None:
+        loop = asyncio.get_running_loop()
+        for sig in self.exit_signals:
+            loop.add_signal_handler(sig, self.exit)
+        if self._exit_requested:
+            self.exit()
         self.set_interval(1.0 / self.REDRAW_HZ, self.redraw)
         self.redraw()
 

@@ -9,6 +9,7 @@ Quitting leaves the session running. textual is imported only when it runs.
 """
 from __future__ import annotations
 
+import signal
 import sys
 
 
@@ -44,7 +45,8 @@ def main(args) -> int:
         print(f"reentry console: {e}", file=sys.stderr)
         return 2
     try:
-        ConsoleApp(link, joystick=None if args.no_joystick else open_joystick()).run()
+        ConsoleApp(link, joystick=None if args.no_joystick else open_joystick(),
+                   exit_signals=(signal.SIGHUP, signal.SIGTERM)).run_until_signalled()
     finally:
         link.close()
     return 0

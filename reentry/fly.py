@@ -80,12 +80,11 @@ def fly(args) -> int:
         from pilot_console.link import ConsoleLink
         link = ConsoleLink(session, PILOT_ID, connect=mesh.peers("console"),
                            listen=mesh.endpoints["console"], autopilot_id=AUTOPILOT_ID)
-        app = ConsoleApp(link, title=f"log {mcap}",
-                         joystick=None if args.no_joystick else open_joystick())
         # the terminal closed, or a kill: quit as with q, so the nodes stop in order
-        for sig in (signal.SIGHUP, signal.SIGTERM):
-            signal.signal(sig, lambda *a: app.exit())
-        app.run()
+        app = ConsoleApp(link, title=f"log {mcap}",
+                         joystick=None if args.no_joystick else open_joystick(),
+                         exit_signals=(signal.SIGHUP, signal.SIGTERM))
+        app.run_until_signalled()
     finally:
         # the sim first (the recorder logs its last state and final status), then the
         # console's link (gone first, the sim would hand control to the autopilot), then the rest
