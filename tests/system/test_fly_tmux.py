@@ -125,6 +125,9 @@ def test_terminal_closed_stops_the_nodes_in_order(tmp_path):
            f"REENTRY_RUNTIME_DIR={tmp_path} {BIN} fly etkin-glider-earth --clock scaled:4 "
            f"--session {session} --out {out} --no-rrd")
         tm.wait_for("fly", lambda s: "PILOT" in s and "ALT" in s and "cmd" in s)
+        # mid-flight: the instruments can be up 0.15 s after the sim starts (a fresh run
+        # logged 87 messages by then); 1 s more is ~200 states at scaled:4
+        time.sleep(1.0)
     finally:
         tm("kill-server", check=False)
     assert until(lambda: _nodes_left(session) == [], 60, poll_s=0.2), _nodes_left(session)
