@@ -356,6 +356,12 @@ def deadband_m(range_to_go_m: float) -> float:
     return LATERAL_DEADBAND_MIN_M + LATERAL_DEADBAND_PER_M * max(float(range_to_go_m), 0.0)
 
 
+def _reached_m(per_sign: dict, current_sign: int) -> float:
+    """Where the other sign's range-matching landing lies across the track, signed so
+    that > 0 is past the destination toward the current sign's turn."""
+    return current_sign * float(per_sign[-current_sign][3][0, 1])
+
+
 def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps: float,
              last_reached_m: float | None = None):
     """The candidate (total miss, prediction, row, residuals, converged, sign) to fly, from
@@ -373,8 +379,7 @@ def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps:
             return per_sign[current_sign]
         return min(per_sign.values(), key=lambda c: c[0])
     other = per_sign[-current_sign]
-    # > 0: flown from now, the other sign lands past the destination, toward our turn
-    reached = current_sign * float(other[3][0, 1])
+    reached = _reached_m(per_sign, current_sign)
     if last_reached_m is not None:
         # the crossing, extrapolated, falls nearer this cycle than the next: act now
         reached += 0.5 * max(reached - last_reached_m, 0.0)
@@ -453,7 +458,7 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
         f, p2, k, rr, conv, sgn = _lateral(per_sign, current_sign, ev.da, speed_mps, last)
         ev.pr._lateral_memo = None
         if current_sign in per_sign and -current_sign in per_sign:
-            ev.pr._lateral_memo = (key, current_sign * float(per_sign[-current_sign][3][0, 1]))
+            ev.pr._lateral_memo = (key, _reached_m(per_sign, current_sign))
         R = ev.pr.model.planet.radius_m
         miss = float(great_circle_m(p2.lat_deg[k], p2.lon_deg[k], ev.dest[0], ev.dest[1], R))
         reason = detail = None
