@@ -122,10 +122,11 @@ class ConsoleApp(App):
 
     def run_until_signalled(self):
         """`run()`, quitting as on q when one of `exit_signals` arrives (a hang-up: the
-        terminal closed; a kill). The signal is taken by the event loop, never by a raw
-        handler calling into the app: one that did (`app.exit()` from signal.signal)
-        could interrupt textual holding its writer queue's lock, and its shutdown then
-        waited on that queue for ever, leaving the nodes of `reentry fly` running."""
+        terminal closed; a kill). The signal is taken by the event loop
+        (`loop.add_signal_handler`), so `exit()` runs as a loop callback and not inside
+        a raw handler between two bytecodes of whatever the main thread was doing.
+        (What wedged `reentry fly` after a hang-up was textual's dead output thread:
+        see `_DroppedAfterHangup`.)"""
         def early(*_):
             self._exit_requested = True      # before the loop runs: on_mount acts on it
         for sig in self.exit_signals:
