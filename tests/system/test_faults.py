@@ -163,10 +163,8 @@ def test_console_killed_the_session_flies_on_and_a_console_takes_over(tmp_path):
     env = f"REENTRY_RUNTIME_DIR={run_dir}"
     tm = Tmux(f"reentry-test-{session}")
     try:
-        tm("new-session", "-d", "-s", "fly", "-x", "80", "-y", "24",
-           f"{env} {BIN} fly etkin-glider-earth --clock scaled:2 --session {session} "
-           f"--out {out} --no-rrd; sleep 120")
-        tm.wait_for("fly", lambda s: "PILOT" in s and "ALT" in s and "cmd" in s)
+        tm.fly(f"{env} {BIN} fly etkin-glider-earth --clock scaled:2 --session {session} "
+               f"--out {out} --no-rrd; sleep 120")
         doc = json.loads((run_dir / f"{session}.json").read_text())
         eps = [ep for r, e in doc["endpoints"].items() if r != "console" for ep in e]
         obs_peer = Observer(session, eps)

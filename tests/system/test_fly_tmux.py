@@ -34,6 +34,12 @@ class Tmux:
     def screen(self, target):
         return self("capture-pane", "-p", "-t", target).stdout
 
+    def fly(self, command):
+        """`command` (a `reentry fly` line) in window "fly" of an 80 × 24 session; returns
+        the screen once the instruments are up."""
+        self("new-session", "-d", "-s", "fly", "-x", "80", "-y", "24", command)
+        return self.wait_for("fly", lambda s: "PILOT" in s and "ALT" in s and "cmd" in s)
+
     def wait_for(self, target, pred, timeout=90.0):
         deadline = time.monotonic() + timeout
         text = ""
@@ -66,8 +72,7 @@ def test_fly_in_tmux(tmp_path):
     fly = (f"{env} {BIN} fly etkin-glider-earth --clock scaled:4 --session {session} "
            f"--out {out}; echo FLY-EXIT $?; sleep 120")
     try:
-        tm("new-session", "-d", "-s", "fly", "-x", "80", "-y", "24", fly)
-        screen = tm.wait_for("fly", lambda s: "PILOT" in s and "ALT" in s and "cmd" in s)
+        screen = tm.fly(fly)
         assert "REENTRY etkin-glider-earth" in screen
         for word in ("SPEED", "mph", "LOAD", "HEAT", "TEMP", "TO GO", "PHASE", "T+",
                      "q quit", "a autopilot"):
@@ -121,10 +126,8 @@ def test_terminal_closed_stops_the_nodes_in_order(tmp_path):
     out = tmp_path / "out"
     tm = Tmux(f"reentry-test-{session}")
     try:
-        tm("new-session", "-d", "-s", "fly", "-x", "80", "-y", "24",
-           f"REENTRY_RUNTIME_DIR={tmp_path} {BIN} fly etkin-glider-earth --clock scaled:4 "
-           f"--session {session} --out {out} --no-rrd")
-        tm.wait_for("fly", lambda s: "PILOT" in s and "ALT" in s and "cmd" in s)
+        tm.fly(f"REENTRY_RUNTIME_DIR={tmp_path} {BIN} fly etkin-glider-earth --clock scaled:4 "
+               f"--session {session} --out {out} --no-rrd")
         # mid-flight: the instruments can be up 0.15 s after the sim starts (a fresh run
         # logged 87 messages by then); 1 s more is ~200 states at scaled:4
         time.sleep(1.0)
