@@ -14,6 +14,7 @@ live .rrd.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -216,11 +217,28 @@ def test_log_info_and_export(lockstep_log, tmp_path, capsys):
     assert "expected one of" in capsys.readouterr().err
 
 
-def _replayer(mcap, session, ep, *extra):
-    return subprocess.Popen([sys.executable, "-m", "reentry.flightlog.replay", str(mcap), "--bus",
-                             "--session", session, "--listen", ep, "--wait-for", "observer",
-                             *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            stdin=subprocess.DEVNULL, text=True)
+@contextlib.contextmanager
+def _replaying(mcap, session, ep, *extra):
+    """A `reentry replay --bus` process and an observer of its session; afterwards the
+    observer is closed and the process killed if it still runs."""
+    p = subprocess.Popen([sys.executable, "-m", "reentry.flightlog.replay", str(mcap), "--bus",
+                          "--session", session, "--listen", ep, "--wait-for", "observer",
+                          *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         stdin=subprocess.DEVNULL, text=True)
+    obs = Observer(session, ep)
+    try:
+        yield p, obs
+    finally:
+        obs.close()
+        if p.poll() is None:
+            p.kill()
+
+
+def _to_the_end(p):
+    """The replayer's (stdout, stderr) once it has ended, and what it sent last arrived."""
+    out, err = p.communicate(timeout=60)
+    time.sleep(0.3)
+    return out, err
 
 
 def test_bus_replay_every_message_in_order_at_the_scaled_timing(realtime_log):
@@ -238,18 +256,11 @@ def test_bus_replay_every_message_in_order_at_the_scaled_timing(realtime_log):
     span = expect[-1] / speed
     assert span > 1.5
     session, ep = f"rp-{uuid.uuid4().hex[:8]}", bus.free_tcp_endpoint()
-    p = _replayer(realtime_log, session, ep, "--speed", str(speed))
-    obs = Observer(session, ep)
-    try:
+    with _replaying(realtime_log, session, ep, "--speed", str(speed)) as (p, obs):
         # the scenario answers as a live sim's would
         assert until(lambda: any(r.ok is not None for r in obs.z.get(
             M.TOPICS["sim/scenario"].key(session), timeout=1.0)), 20)
-        out, err = p.communicate(timeout=60)
-        time.sleep(0.3)
-    finally:
-        obs.close()
-        if p.poll() is None:
-            p.kill()
+        out, err = _to_the_end(p)
     assert p.returncode == 0, err
     assert f"listening on {ep}" in out and f"--session {session}" in out
     got = [(t, m) for _, t, m in obs.msgs]
@@ -270,12 +281,10 @@ def test_bus_replay_every_message_in_order_at_the_scaled_timing(realtime_log):
 def test_bus_replay_pauses_and_resumes_on_sim_command(realtime_log):
     n_total = sum(1 for t, _, _ in read_mcap(str(realtime_log)) if t == "sim/state")
     session, ep = f"rp-{uuid.uuid4().hex[:8]}", bus.free_tcp_endpoint()
-    p = _replayer(realtime_log, session, ep, "--speed", "3")
-    obs = Observer(session, ep)
-
-    def command(action, seq):
-        obs.put("sim/command", M.make(M.SimCommand, action=action, pilot_id="console", seq=seq))
-    try:
+    with _replaying(realtime_log, session, ep, "--speed", "3") as (p, obs):
+        def command(action, seq):
+            obs.put("sim/command", M.make(M.SimCommand, action=action, pilot_id="console",
+                                          seq=seq))
         assert until(lambda: len(obs.of("sim/state")) >= 20, 30)
         command("pause", 1)
         time.sleep(0.3)                                # what was in flight arrives
@@ -287,12 +296,7 @@ def test_bus_replay_pauses_and_resumes_on_sim_command(realtime_log):
         time.sleep(0.5)
         assert len(obs.of("sim/state")) == n + 1       # one state on, then paused again
         command("resume", 3)
-        out, err = p.communicate(timeout=60)
-        time.sleep(0.3)
-    finally:
-        obs.close()
-        if p.poll() is None:
-            p.kill()
+        out, err = _to_the_end(p)
     assert p.returncode == 0, err
     assert "paused at" in out and "resumed at" in out
     assert len(obs.of("sim/state")) == n_total
