@@ -128,7 +128,7 @@ def run(args) -> int:
     mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect,
                 scheme="tls" if secure else "tcp")
     net = mesh.net
-    zc = lambda role: secure.get(role)
+    zc = secure.get          # a role's zenoh config, None without --secure
     wait_for = [r for r in roles if r != "sim"] + [r for r in args.wait_for if r not in roles]
 
     sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
