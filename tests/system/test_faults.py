@@ -42,8 +42,10 @@ def _states_flow(obs, seconds=1.0, rate_hz=50 * 4):
 def _kill_and_restart(obs, proc, role, restart, timeout_s=30):
     """SIGKILL a node: its loss is an event within a second and the states keep
     coming; restart it: (the new process, wall time of its joining, spawn → join s)."""
-    proc.kill()
+    # the clock is read before the kill: the observer's thread may timestamp the loss
+    # before this thread gets the GIL back from waitpid, and a later t_kill would miss it
     t_kill = time.monotonic()
+    proc.kill()
     t_lost = wait_for(lambda: _event_after(obs, f"{role}_lost", t_kill), 2, f"{role}_lost")
     assert t_lost - t_kill < 1.0
     _states_flow(obs)
@@ -103,14 +105,14 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
 
         # -- a frozen pilot: seen gone within its lease ------------------------
         time.sleep(1.0)
-        pilot.p.send_signal(signal.SIGSTOP)
         t_stop = time.monotonic()
+        pilot.p.send_signal(signal.SIGSTOP)
         t_lost = wait_for(lambda: _event_after(obs, "pilot_lost", t_stop), 5, "frozen pilot lost")
         # lease 1 s; zenoh checks it on its keep-alive period (lease / 4): allow one more
         assert t_lost - t_stop < LEASE_MS / 1000 * 1.5, t_lost - t_stop
         _states_flow(obs)
-        pilot.p.send_signal(signal.SIGCONT)
         t_cont = time.monotonic()
+        pilot.p.send_signal(signal.SIGCONT)
         wait_for(lambda: _event_after(obs, "pilot_joined", t_cont), 10, "thawed pilot rejoins")
 
         # -- the sim: the recorder closes its file cleanly ---------------------
@@ -170,8 +172,8 @@ def test_console_killed_the_session_flies_on_and_a_console_takes_over(tmp_path):
         obs_peer = Observer(session, eps)
         time.sleep(1.0)
         fly_pid = int(doc["pid"])
+        t_kill = time.monotonic()          # before the kill (see _kill_and_restart)
         os.kill(fly_pid, signal.SIGKILL)
-        t_kill = time.monotonic()
         wait_for(lambda: _event_after(obs_peer, "control_returned", t_kill), 5,
               "control back to the autopilot")
         assert _event_after(obs_peer, "pilot_lost", t_kill) - t_kill < 1.0

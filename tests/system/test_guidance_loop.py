@@ -73,9 +73,9 @@ def test_guidance_killed_and_restarted(procs, session_net):
         time.sleep(2.0)
         assert sources(time.monotonic() - 1.0) == {"autopilot"}
 
+        t_kill = time.monotonic()
         guidance.p.send_signal(signal.SIGKILL)
         guidance.p.wait()
-        t_kill = time.monotonic()
         time.sleep(5.0)
         assert "autopilot:holding" in sources(t_kill)
         n = len(obs.of("sim/state"))
