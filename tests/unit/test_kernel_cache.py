@@ -88,5 +88,6 @@ def test_the_cache_dir_is_named_for_the_sources_and_honours_numba_cache_dir(tmp_
 
 def test_every_module_with_cached_kernels_is_decorated_under_the_hashed_dir():
     folder = Path(physics.__file__).parent
-    with_njit = sorted(f.stem for f in folder.glob("*.py") if "@njit(cache=True)" in f.read_text())
+    with_njit = sorted(f.stem for f in folder.glob("*.py")
+                       if f.stem != "__init__" and "@njit(cache=True)" in f.read_text())
     assert with_njit == sorted(physics._KERNEL_MODULES)
