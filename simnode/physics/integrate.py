@@ -13,7 +13,9 @@ sub-step from the step's start, to 1e-7 of a step); a terminal event
 (end of entry, skip-out, ground impact) ends the trajectory at the located
 state, other events (limits, first dip, match point) are logged with their
 located time and the step goes on unchanged, so that finding an event never
-changes the trajectory.
+changes the trajectory. One exception, on purpose: with the drag body set to go
+at the match point, it goes at the located time, and the rest of the step is
+flown clean (`_jettison_in_step`); the step grid is kept.
 """
 from __future__ import annotations
 
@@ -387,6 +389,10 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                     tau = _locate(F_LIFT, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     k[K_JETT_PENDING] = 1.0
                     _emit(k, ev, EV_MATCH_POINT, t0 + tau, w[5][O_ALT])
+                    if outcome == OUT_FLYING:
+                        att = _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p,
+                                                lnrho, k, ev, w)
+                        prev_att = att       # dx1, o1 are the clean path's: reusable
 
         # --- commit the step
         for j in range(NX):
@@ -407,6 +413,40 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
         memo[0], memo[1], memo[2], memo[3] = 1.0, al, bk, att
         memo[4], memo[5], memo[6], memo[7] = cl, cd, cs, sn
     return nsteps
+
+
+@njit(cache=True)
+def _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, w):
+    """The drag body goes at the match point located at t0 + tau, not at the next
+    step: the step is re-flown as [0, tau] with the body (the located sub-step) and
+    [tau, h] without, into x1, dx1, o1 (w rows 2, 12, 3); returns the new flag (0).
+
+    Left at the next step, the body was carried up to one step too long: at the
+    guidance step (2 s) that moved the UTIA landing by up to 35 km. The events of
+    the step were found on the path with the body; the load drops at the jettison
+    (the body's drag goes), so an over-limit interval still open is closed there,
+    and one the clean path would open in the rest of the step is opened there
+    (to within the rest of the step)."""
+    xm, km, x1, o1, dx1 = w[4], w[6], w[2], w[3], w[12]
+    k[K_PEAK_LOAD] = max(k[K_PEAK_LOAD], w[5][O_LOAD])   # the located state, body on
+    _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau, xm, w)
+    t_j = t0 + tau
+    k[K_ATTACHED] = 0.0
+    k[K_T_JETTISON] = t_j
+    _emit(k, ev, EV_JETTISON, t_j, 0.0)
+    _deriv(xm, cl, cd, cs, sn, 0.0, p, lnrho, km)
+    _rk4_from(xm, km, cl, cd, cs, sn, 0.0, p, lnrho, h - tau, x1, w)
+    deriv_observe(x1, cl, cd, cs, sn, 0.0, p, lnrho, dx1, o1)
+    for kind, slot, code0, lim in ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
+                                   (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT)):
+        if p[lim] > 0.0 and k[K_ENTERED] > 0.0:
+            over = _value(kind, o1, p) >= 0.0
+            if over and k[slot] == 0.0:
+                k[slot], k[slot + 1] = 1.0, t_j
+                _emit(k, ev, code0, t_j, p[lim])
+            elif not over and k[slot] != 0.0:
+                _emit(k, ev, code0 + 1, t_j, _close_interval(k, slot, t_j))
+    return 0.0
 
 
 @njit(cache=True)

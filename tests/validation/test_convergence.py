@@ -89,3 +89,33 @@ def test_guidance_step_over_a_whole_footprint_grid(preset):
     d = great_circle_m(ll0[:, 0], ll0[:, 1], ll1[:, 0], ll1[:, 1], m.planet.radius_m)
     assert d.max() < 50.0
     assert np.max(np.abs(pk1 / pk0 - 1.0)) < 5e-3
+
+
+def test_utia_drag_body_goes_at_the_located_match_point_whatever_the_step():
+    """The jettison at the match point (Figs. 23-27) happens at the located time inside
+    the step, not at the next step. Before, the body was carried to the step's end:
+    up to 2 s too long at the guidance step, which moved the landing by 15-35 km.
+    Now, at every step, the jettison time is the match point's (to 1e-7 of a step, the
+    event location's tolerance, plus the integration error: 1 ms allowed), and the
+    landing at the guidance step is within the issue's 50 m of the one at 0.005 s
+    (measured 0.18 m)."""
+    import dataclasses
+
+    from simnode.physics.integrate import GUIDANCE_DT_S
+    from simnode.trajectory import fly
+    sc = load("utia-transition")
+    out = {}
+    for dt in (0.005, 0.01, GUIDANCE_DT_S):
+        s, _ = fly(dataclasses.replace(sc, dt_s=dt, substeps=1))
+        t_match = next(e["t_s"] for e in s["events"] if e["event"] == "match_point")
+        assert s["outcome"] == "landed"
+        assert s["jettison_t_s"] == pytest.approx(t_match, abs=1e-9)
+        out[dt] = s
+    t_ref = out[0.005]["jettison_t_s"]
+    for dt in (0.01, GUIDANCE_DT_S):
+        assert out[dt]["jettison_t_s"] == pytest.approx(t_ref, abs=1e-3)
+        miss = great_circle_m(out[dt]["landing_lat_deg"], out[dt]["landing_lon_deg"],
+                              out[0.005]["landing_lat_deg"], out[0.005]["landing_lon_deg"],
+                              sc.model.planet.radius_m)
+        print(f"utia dt={dt}: jettison {out[dt]['jettison_t_s'] - t_ref:+.2e} s, landing {miss:.2f} m")
+        assert miss < 50.0
