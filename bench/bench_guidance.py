@@ -51,6 +51,7 @@ from guidance_node import montecarlo as mc
 from guidance_node.footprint import footprint
 from guidance_node.predictor import Predictor, current_trim, initial_state
 from guidance_node.steering import H_ALPHA_DEG, H_BANK_DEG, steer
+from guidance_node.warm import warm
 from simnode.physics.integrate import propagate_batch
 from simnode.physics.layout import K_T
 from simnode.scenario import load
@@ -117,7 +118,7 @@ def main() -> None:
         sc = load(name).with_rate(MC_RATE_HZ)
         short = name.split("-")[1] if name.startswith("etkin") else name.split("-")[-1]
         t0 = time.perf_counter()
-        mc._warm(sc)
+        warm(sc)
         pred = Predictor(sc)
         footprint(pred)                                    # first call: the rest of the JIT
         if name == SCENARIOS[0]:

@@ -316,16 +316,6 @@ def _fly_in_worker(d: Dispersion) -> dict:
     return fly(_WORKER["scenario"], d, _WORKER["period"], mode=_WORKER["mode"])
 
 
-def _warm(scenario) -> None:
-    """Load the compiled kernels once (numba cache) before timing or forking."""
-    from simnode.sim import Simulation
-
-    from .predictor import Predictor, initial_state
-    Simulation(scenario).tick()
-    Predictor(scenario).predict(initial_state(scenario), [(scenario.alpha_deg,
-                                                           scenario.bank_deg)])
-
-
 class Progress:
     """A progress line on stderr: rich's bar on a terminal if rich is installed, else a
     carriage-return line; off a terminal, a line at every tenth of the runs."""
@@ -440,7 +430,8 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
     seed = scenario.seed if seed is None else int(seed)
     t0 = time.perf_counter()
     disp = draw(runs, seed, bounds)
-    _warm(scenario)
+    from .warm import warm
+    warm(scenario)          # the kernels loaded once, before timing or forking
     bar = progress if isinstance(progress, Progress) else Progress(runs, enabled=bool(progress))
     rows: list[dict] = []
     try:

@@ -75,7 +75,7 @@ class Atmosphere:
         p[P_H_TABLE_STEP] = self.table_step_m
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def density(h, p, lnrho_tab):
     """ρ at altitude h (m) for the atmosphere packed in p; × the dispersion factor."""
     mode = p[P_ATM_MODE]

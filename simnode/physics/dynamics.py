@@ -45,7 +45,7 @@ def forces(x, alpha, bank, attached, p, lnrho, aero):
     return _forces(x, cl, cd, math.cos(bank), math.sin(bank), attached, p, lnrho)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho):
     """`forces` with the attitude already turned into CL, CD, cos σ, sin σ: the
     integrator holds the attitude over a step and evaluates these once."""
@@ -110,13 +110,13 @@ def deriv(x, alpha, bank, attached, p, lnrho, aero, dx):
     _deriv(x, cl, cd, math.cos(bank), math.sin(bank), attached, p, lnrho, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _deriv(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho, dx):
     f = _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho)
     _rates(x, f, p, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rates(x, f, p, dx):
     """dx/dt from the forces tuple f of `_forces`."""
     gx, gy, gz, ax, ay, az, rho, va, q, l_m, d_m = f
@@ -133,7 +133,7 @@ def _rates(x, f, p, dx):
     dx[X_TS] = heatsink_temp_rate(q, x[X_TS], p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _event_observables(x, f, cos_bank, p, o):
     """What the event functions and running peaks read, into o: altitude, speed,
     vertical speed, load, heat rate, heat-sink temperature, lift residual.
@@ -161,7 +161,7 @@ def _event_observables(x, f, cos_bank, p, o):
     o[O_LIFT_RESID] = l_m * cos_bank - (g - v * v / r) * cos_fpa
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def deriv_observe(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho, dx, o):
     """dx/dt and the event observables from one evaluation of the forces."""
     f = _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho)
@@ -169,12 +169,25 @@ def deriv_observe(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho, dx, o):
     _event_observables(x, f, cos_bank, p, o)
 
 
+# the same as a call, for the cold paths (a jettison inside a step); py_func: the plain
+# function (with NUMBA_DISABLE_JIT=1 njit returns it as it is)
+deriv_observe_held = njit(cache=True)(getattr(deriv_observe, "py_func", deriv_observe))
+
+
+@njit(cache=True)
+def observe_held(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho, o):
+    """The event observables of state x into o, the attitude held as (CL, CD, cos σ,
+    sin σ). A call, not inlined: for the cold paths (event location, a trajectory's
+    last step), so that each of them does not get a copy of the forces."""
+    _event_observables(x, _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho),
+                       cos_bank, p, o)
+
+
 @njit(cache=True)
 def observe_events(x, alpha, bank, attached, p, lnrho, aero, o):
     """The event observables (see `_event_observables`) of state x into o."""
     cl, cd = coefficients(alpha, p, aero)
-    cs = math.cos(bank)
-    _event_observables(x, _forces(x, cl, cd, cs, math.sin(bank), attached, p, lnrho), cs, p, o)
+    observe_held(x, cl, cd, math.cos(bank), math.sin(bank), attached, p, lnrho, o)
 
 
 @njit(cache=True)

@@ -21,7 +21,7 @@ from .constants import SIGMA_SB
 from .layout import P_EMISS, P_HS_AREA, P_HS_MCP, P_HS_QFRAC, P_K_SG, P_NOSE_R
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stagnation_heat_rate(rho, v, p):
     """Sutton-Graves q (W/m²) at density rho (kg/m³) and air-relative speed v (m/s)."""
     if rho <= 0.0:
@@ -37,7 +37,7 @@ def radiation_equilibrium_temp(q, p):
     return (q / (p[P_EMISS] * SIGMA_SB)) ** 0.25
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def heatsink_temp_rate(q, t_sink, p):
     """dT/dt (K/s) of the heat sink: (q_avg A − ε σ T⁴ A) / (m_s c)."""
     a = p[P_HS_AREA]

@@ -27,7 +27,7 @@ from numba import njit
 from .aero import coefficients
 from .atmosphere import density
 from .constants import G0_MPS2
-from .dynamics import _deriv, _event_observables, _forces, deriv_observe
+from .dynamics import _deriv, deriv_observe, deriv_observe_held, forces, observe_held
 from .heating import radiation_equilibrium_temp
 from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTACHED, C_BANK,
                      EV_END_OF_ENTRY, EV_ENTRY_INTERFACE, EV_FIRST_DIP, EV_GROUND_IMPACT,
@@ -55,8 +55,9 @@ assert (SCRATCH_SHAPE[0] - _W_PCOPY) * SCRATCH_SHAPE[1] >= NP
 # practice and costs twice as much.
 GUIDANCE_DT_S = 2.0
 
-# event-function kinds for `_value`
-F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = range(8)
+# event-function kinds for `_value`; floats, not ints: numba compiles a callee once per
+# integer *literal* argument, and `_locate` would be compiled seven times
+F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = map(float, range(8))
 
 
 @njit(cache=True)
@@ -85,6 +86,11 @@ def _rk4_from(x, k1, cl, cd, cs, sn, att, p, lnrho, dt, out, w):
     _deriv(xt, cl, cd, cs, sn, att, p, lnrho, k4)
     for j in range(NX):
         out[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+# the same, inlined into advance's step (4 of its 5 force evaluations): the call and
+# its array views cost 7 % of a step; the cold callers keep the call
+_rk4_from_inline = njit(cache=True, inline="always")(getattr(_rk4_from, "py_func", _rk4_from))
 
 
 @njit(cache=True)
@@ -162,8 +168,7 @@ def limit_feedback(x, alpha, bank, attached, p, lnrho, aero):
     as in FNPEG's path-constraint enforcement. H is the local scale height of the
     model's atmosphere (ρ at h and h + 500 m); n, D, L from the model at x with the
     actual α (the row's density factor: the predictor's estimate)."""
-    cl, cd = coefficients(alpha, p, aero)
-    f = _forces(x, cl, cd, math.cos(bank), math.sin(bank), attached, p, lnrho)
+    f = forces(x, alpha, bank, attached, p, lnrho, aero)
     rho, q, l_m, d_m = f[6], f[8], f[9], f[10]
     if not (rho > 0.0 and l_m > 0.0):
         return bank
@@ -199,7 +204,7 @@ def law_bank(x, alpha, attached, p, lnrho, aero):
     return b
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _value(kind, o, p):
     if kind == F_ALT_EI:
         return o[O_ALT] - p[P_H_EI]
@@ -233,7 +238,7 @@ def _locate(kind, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w):
         if tau <= a or tau >= b:
             tau = 0.5 * (a + b)
         _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau, xs, w)
-        _event_observables(xs, _forces(xs, cl, cd, cs, sn, att, p, lnrho), cs, p, os)
+        observe_held(xs, cl, cd, cs, sn, att, p, lnrho, os)
         ft = _value(kind, os, p)
         if ft * fb > 0.0:
             b, fb = tau, ft
@@ -260,7 +265,7 @@ def _emit(k, ev, code, t, value):
         k[K_NEV] = n + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _crossed(f0, f1, rising):
     if rising:
         return f0 < 0.0 <= f1
@@ -322,7 +327,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             cs, sn = math.cos(bk), math.sin(bk)
             deriv_observe(x0, cl, cd, cs, sn, att, p, lnrho, k0, o0)
             prev_al, prev_bk, prev_att = al, bk, att
-        _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, dt, x1, w)
+        _rk4_from_inline(x0, k0, cl, cd, cs, sn, att, p, lnrho, dt, x1, w)
         deriv_observe(x1, cl, cd, cs, sn, att, p, lnrho, dx1, o1)
 
         # --- terminal events: the earliest one located in the step ends it
@@ -361,7 +366,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                 tau_end, outcome, code = tau, OUT_GROUND_IMPACT, EV_GROUND_IMPACT
         if outcome != OUT_FLYING:
             _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau_end, x1, w)
-            _event_observables(x1, _forces(x1, cl, cd, cs, sn, att, p, lnrho), cs, p, o1)
+            observe_held(x1, cl, cd, cs, sn, att, p, lnrho, o1)
         h = tau_end if outcome != OUT_FLYING else dt
         t_stop = t0 + h
 
@@ -427,16 +432,16 @@ def _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, 
     (the body's drag goes), so an over-limit interval still open is closed there,
     and one the clean path would open in the rest of the step is opened there
     (to within the rest of the step)."""
-    xm, km, x1, o1, dx1 = w[4], w[6], w[2], w[3], w[12]
-    k[K_PEAK_LOAD] = max(k[K_PEAK_LOAD], w[5][O_LOAD])   # the located state, body on
+    xm, om, km, x1, o1, dx1 = w[4], w[5], w[6], w[2], w[3], w[12]
+    k[K_PEAK_LOAD] = max(k[K_PEAK_LOAD], om[O_LOAD])     # the located state, body on
     _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau, xm, w)
     t_j = t0 + tau
     k[K_ATTACHED] = 0.0
     k[K_T_JETTISON] = t_j
     _emit(k, ev, EV_JETTISON, t_j, 0.0)
-    _deriv(xm, cl, cd, cs, sn, 0.0, p, lnrho, km)
+    deriv_observe_held(xm, cl, cd, cs, sn, 0.0, p, lnrho, km, om)
     _rk4_from(xm, km, cl, cd, cs, sn, 0.0, p, lnrho, h - tau, x1, w)
-    deriv_observe(x1, cl, cd, cs, sn, 0.0, p, lnrho, dx1, o1)
+    deriv_observe_held(x1, cl, cd, cs, sn, 0.0, p, lnrho, dx1, o1)
     for kind, slot, code0, lim in ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
                                    (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT)):
         if p[lim] > 0.0 and k[K_ENTERED] > 0.0:

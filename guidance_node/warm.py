@@ -1,0 +1,39 @@
+"""Compile (or load from numba's cache) the kernels the sim node and the guidance
+predictor run, once, ahead of their first use.
+
+    python -m guidance_node.warm        (make install runs it)
+
+On a fresh install the first compile takes about 20 s on these machines (the
+force evaluations are inlined into the step: simnode/physics/__init__.py and
+integrate.py say why); after it, each process loads them in about 0.3 s.
+Without this the first `make demo`, or the first test of a node, pays the
+compile in every node that starts at once.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+
+def warm(scenario) -> None:
+    """Step the sim once and run one prediction: every kernel on their paths."""
+    from simnode.sim import Simulation
+
+    from .predictor import Predictor, initial_state
+    Simulation(scenario).tick()
+    Predictor(scenario).predict(initial_state(scenario), [(scenario.alpha_deg,
+                                                           scenario.bank_deg)])
+
+
+def main() -> int:
+    from simnode.scenario import load
+    t0 = time.perf_counter()
+    print("physics kernels: compiling, or loading from the cache ...", file=sys.stderr,
+          flush=True)
+    warm(load("etkin-glider-earth"))
+    print(f"physics kernels: ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
