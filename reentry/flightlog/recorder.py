@@ -74,7 +74,9 @@ _DISTRIBUTIONS = {"reentry": "reentry", "zenoh": "eclipse-zenoh", "mcap": "mcap"
 
 
 def versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
+    from simnode.sources import sources_digest
+    # physics: the hash of the model's sources, which `reentry resim` compares with its own
+    out = {"python": platform.python_version(), "physics": sources_digest()}
     for name, dist in _DISTRIBUTIONS.items():
         try:
             out[name] = importlib.metadata.version(dist)

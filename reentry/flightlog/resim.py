@@ -27,7 +27,9 @@ Where the log cannot say exactly, resim says so in `notes`:
   bank_cmd_deg (degrees → radians may differ by an ulp from the pilot's own
   value, and a commanded jettison is seen only as drag_body_attached);
 - steps without a recorded state (a gap): ticked with the command in effect;
-- a truncated log: compared up to the last state written.
+- a truncated log: compared up to the last state written;
+- a log recorded with other physics (its `versions` metadata holds the hash of
+  the model's sources, simnode/sources.py): a difference is the model's change.
 """
 from __future__ import annotations
 
@@ -222,7 +224,22 @@ def resim(fl: Flight) -> ResimReport:
     if rep.gaps:
         rep.notes.append(f"{rep.gaps} steps had no recorded state: ticked with the command "
                          "in effect")
+    rep.notes += _physics_note(fl.metadata.get("versions", {}).get("physics"), rep.exact)
     return rep
+
+
+def _physics_note(recorded: str | None, exact: bool) -> list[str]:
+    """What to read into a difference when the log was recorded with other physics."""
+    from simnode.sources import sources_digest
+    ours = sources_digest()
+    if recorded is None:
+        return [] if exact else ["the log does not say which physics recorded it (a recorder "
+                                 "older than the physics hash): a difference may be a "
+                                 "change of the model"]
+    if recorded != ours:
+        return [f"recorded with other physics (sources {recorded}, these are {ours}): a "
+                "difference is the change of the model, not of the inputs"]
+    return []
 
 
 def print_report(r: ResimReport, out=None) -> None:

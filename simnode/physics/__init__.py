@@ -16,24 +16,17 @@ path when it is decorated), and the process's setting is restored after.
 """
 from __future__ import annotations
 
-import hashlib
 import importlib
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
+from simnode.sources import sources_digest
+
 _HERE = Path(__file__).resolve().parent
 _PREFIX = "numba-"
 _KERNEL_MODULES = ("aero", "atmosphere", "dynamics", "frames", "heating", "integrate")
-
-
-def sources_digest(folder: Path = _HERE) -> str:
-    """A hash of the names and contents of every .py file in folder."""
-    h = hashlib.sha256()
-    for f in sorted(Path(folder).glob("*.py")):
-        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
-    return h.hexdigest()[:16]
 
 
 def _writable(d: Path) -> bool:

@@ -36,6 +36,7 @@ def _copy_package(tmp_path) -> Path:
     shutil.copytree(Path(physics.__file__).parent, dst,
                     ignore=shutil.ignore_patterns("__pycache__"))
     (root / "simnode" / "__init__.py").write_text("")
+    shutil.copy(Path(physics.__file__).parent.parent / "sources.py", root / "simnode")
     return root
 
 

@@ -51,8 +51,9 @@ bank_deg = 0.0
 
 
 def write_session(path, *, steps=300, pause_at=None, reset_at=None, drop_controls=False,
-                  state_version=2, tamper=None, seed=1):
-    """A real-time-like session to `path`; returns the states written."""
+                  state_version=2, tamper=None, seed=1, physics=None):
+    """A real-time-like session to `path`; returns the states written. physics: the
+    `versions` metadata's physics hash to write (default: none, as in a unit log)."""
     sc = parse(MID_ENTRY_TOML, "mid-entry.toml").with_rate(25)
     rng = random.Random(seed)
     sim = Simulation(sc)
@@ -110,6 +111,8 @@ def write_session(path, *, steps=300, pause_at=None, reset_at=None, drop_control
             sim.tick()
         publish(paused)
         k += 1
+    if physics is not None:
+        log.metadata("versions", {"physics": physics})
     log.close()
     return states
 
@@ -201,3 +204,29 @@ def test_a_log_from_the_future_is_refused_with_a_clear_message(tmp_path):
     assert "v7 is newer than this reentry reads (v2)" in rep.refusals["sim/state"]
     with pytest.raises(LogError, match="no sim/state in the log.*v7 is newer"):
         resim(load(str(path)))
+
+
+def test_resim_says_when_the_log_was_recorded_with_other_physics(tmp_path):
+    """A log says which physics recorded it (the recorder's `versions`); resim names a
+    mismatch, so that a difference after an upgrade is read as the model's change."""
+    from reentry.flightlog.recorder import versions
+    from simnode.sources import sources_digest
+    ours = sources_digest()
+    assert versions()["physics"] == ours and len(ours) == 16
+    same, other, tampered = tmp_path / "same.mcap", tmp_path / "other.mcap", tmp_path / "t.mcap"
+    write_session(same, steps=60, physics=ours)
+    write_session(other, steps=60, physics="0123456789abcdef")
+    rep = resim(load(str(same)))
+    assert rep.exact and not any("physics" in n for n in rep.notes)
+    rep = resim(load(str(other)))
+    assert rep.exact      # same model in fact: the note says only what to read into a difference
+    assert any("0123456789abcdef" in n and ours in n for n in rep.notes)
+
+    # no hash in the log (an older recorder) and a difference: said too
+    def tamper(ctl):
+        if 20 <= ctl.seq <= 40 and ctl.bank_deg is not None:
+            return msgspec.structs.replace(ctl, bank_deg=-ctl.bank_deg)
+        return ctl
+    write_session(tampered, steps=120, tamper=tamper)
+    rep = resim(load(str(tampered)))
+    assert not rep.exact and any("does not say which physics" in n for n in rep.notes)
