@@ -241,10 +241,10 @@ def main() -> None:
                        f"{cross.max() / 1e3:.3g} km; steering {', '.join(modes)}, "
                        f"{sum(x['bank_reversals'] for x in g)} bank reversals in all")
           if "bank_only" in modes:
-              notes.append(f"{tag}: bank_only matches the range with |σ| and takes, each cycle, "
-                           f"the sign whose constant-bank landing is nearer: no lateral control "
-                           f"(no reversal logic), so the cross-track a dispersion leaves stays; "
-                           f"the residual above is cross-track")
+              notes.append(f"{tag}: bank_only matches the range with |σ|; the sign is "
+                           f"reversed when the other sign's landing has come to within the "
+                           f"deadband of the destination, or past it (steering._lateral); the "
+                           f"residual above is mostly cross-track")
     rows = [r for part in sec.values() for r in part]
     notes.append(f"Monte Carlo dispersions: density factor 0.7-1.3 (unknown to guidance), entry "
                  f"angle ±0.2°, α bias ±1° (unseen by guidance), wind 0-50 m/s from anywhere; "
