@@ -9,8 +9,10 @@ hosts, a router (zenohd) or an outside tool join the same way.
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
+import random
 import socket
 import time
 
@@ -23,9 +25,47 @@ DEFAULT_LEASE_MS = 10_000
 SIM_GONE_GRACE_S = 3.0
 
 
+_HANDED_OUT: set[int] = set()
+_LISTEN_PORTS = (10_000, 65_535)
+
+
+def ephemeral_range() -> tuple[int, int]:
+    """The kernel's range for outgoing connections' local ports."""
+    try:
+        with open("/proc/sys/net/ipv4/ip_local_port_range") as f:
+            lo, hi = map(int, f.read().split())
+        return lo, hi
+    except (OSError, ValueError):
+        return 32_768, 60_999          # Linux's default
+
+
+@functools.cache
+def _listen_candidates() -> list[int]:
+    lo, hi = ephemeral_range()
+    return [p for p in range(*_LISTEN_PORTS) if not lo <= p <= hi]
+
+
 def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
-    """A loopback endpoint on a port the OS says is free now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+    """A loopback endpoint on a port that is free now, for a node to listen on later.
+
+    Not port 0's choice: that comes from the ephemeral range, which the kernel also
+    gives to outgoing connections, and between this check and the node's bind any
+    zenoh link being opened could take it. A random port outside that range is only
+    ever taken by a listener; a port this process handed out once is not given again."""
+    ports = _listen_candidates()
+    rng = random.SystemRandom()
+    for _ in range(200):
+        port = rng.choice(ports)
+        if port in _HANDED_OUT:
+            continue
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            try:
+                s.bind((host, port))
+            except OSError:
+                continue
+        _HANDED_OUT.add(port)
+        return f"tcp/{host}:{port}"
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:      # all taken: the OS's
         s.bind((host, 0))
         return f"tcp/{host}:{s.getsockname()[1]}"
 
