@@ -20,7 +20,7 @@ import tempfile
 import uuid
 
 from . import sessions
-from .launch import Mesh, cpu_plan, last_json_line, spawn, stop
+from .launch import Mesh, cpu_plan, ensure_kernels, last_json_line, spawn, stop
 
 PILOT_ID, AUTOPILOT_ID = "pilot-1", "autopilot"
 
@@ -48,6 +48,7 @@ def fly(args) -> int:
     roles = ["sim", "recorder", "guidance", "autopilot", "console"]
     mesh = Mesh(roles, extra_connect=args.connect)
     sim_cpus, other_cpus = cpu_plan(not args.no_pin)
+    ensure_kernels()                 # before the console takes the terminal
     log = open(log_path, "ab")
     sim_out = tempfile.TemporaryFile()          # the sim's JSON summary
     procs: dict[str, subprocess.Popen] = {}

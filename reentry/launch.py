@@ -97,6 +97,16 @@ def stop(procs: dict[str, subprocess.Popen], graces: tuple[tuple[str, float], ..
     return stopped_by_us
 
 
+def ensure_kernels() -> None:
+    """Compile the physics kernels here, once, when these sources have none in the cache
+    (a fresh clone without `make install`, or after a change): else every node that
+    starts compiles them at the same time, about 20 s each on the same two cores, and
+    the sim may give up waiting for the others. `guidance_node.warm` says what it does."""
+    from simnode.sources import kernels_cached
+    if not kernels_cached():
+        subprocess.run([PY, "-m", "guidance_node.warm"], check=False)
+
+
 def last_json_line(out: bytes | None) -> dict | None:
     for line in reversed((out or b"").decode(errors="replace").splitlines()):
         if line.startswith("{"):
@@ -136,6 +146,7 @@ def run(args) -> int:
     if args.rate_hz:
         sim_cmd += ["--rate-hz", str(args.rate_hz)]
     sim_cpus, other_cpus = cpu_plan(not args.no_pin)
+    ensure_kernels()
     procs: dict[str, subprocess.Popen] = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus,
                                                        zenoh_config=zc("sim"))}
     if recording:

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 import simnode.physics as physics
-from simnode.physics import kernel_cache_dir, sources_digest
+from simnode.sources import kernel_cache_dir, kernels_cached, sources_digest
 
 PROBE = """
 import numpy as np
@@ -53,8 +53,12 @@ def _probe(root, env_extra=None):
 
 def test_a_change_to_an_inlined_module_recompiles_its_callers(tmp_path):
     root = _copy_package(tmp_path)
+    folder = root / "simnode" / "physics"
+    assert not kernels_cached("dynamics._deriv", folder, environ={})
     q1, _, misses = _probe(root)
     assert misses == 1                      # compiled (and saved)
+    assert kernels_cached("dynamics._deriv", folder, environ={})      # what the launchers ask
+    assert not kernels_cached("integrate.advance", folder, environ={})
     q1_again, hits, misses = _probe(root)
     assert (q1_again, hits, misses) == (q1, 1, 0)      # loaded from the cache
     heating = root / "simnode" / "physics" / "heating.py"
