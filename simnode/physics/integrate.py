@@ -433,9 +433,10 @@ def _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, 
     and one the clean path would open in the rest of the step is opened there
     (to within the rest of the step)."""
     xm, om, km, x1, o1, dx1 = w[4], w[5], w[6], w[2], w[3], w[12]
-    k[K_PEAK_LOAD] = max(k[K_PEAK_LOAD], om[O_LOAD])     # the located state, body on
-    _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau, xm, w)
     t_j = t0 + tau
+    if om[O_LOAD] > k[K_PEAK_LOAD]:                      # the located state, body on
+        k[K_PEAK_LOAD], k[K_T_PEAK_LOAD] = om[O_LOAD], t_j
+    _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau, xm, w)
     k[K_ATTACHED] = 0.0
     k[K_T_JETTISON] = t_j
     _emit(k, ev, EV_JETTISON, t_j, 0.0)
