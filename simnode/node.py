@@ -13,6 +13,7 @@ a missing reply is a clear error, not a hang.
 from __future__ import annotations
 
 import collections
+import gc
 import json
 import queue
 import signal
@@ -280,6 +281,12 @@ class SimNode:
                      f"within {self.wait_timeout_s:g} s", file=sys.stderr)
             return 3
         lockstep = self.mode == "lockstep"
+        # What is alive now (numba, the kernels, zenoh: ~110k objects) lives for the whole
+        # run: out of the collector's reach, a full collection in the loop takes ~0.1 ms,
+        # not the 20-25 ms measured here, more than a 50 Hz tick (an overrun, every time
+        # the generation-2 threshold trips)
+        gc.collect()
+        gc.freeze()
         clock = TickClock(self.scenario.rate_hz, self.factor, lockstep)
         wall0 = time.perf_counter()
         next_status = wall0 + 1.0
