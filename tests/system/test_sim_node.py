@@ -88,7 +88,16 @@ def test_realtime_50hz_for_5s(procs, session_net):
     steps = [m.step for _, m in states]
     assert steps == list(range(steps[0], steps[0] + len(steps)))       # none missing
     assert status and all(s.overruns >= 0 and s.clock == "realtime" for s in status)
-    assert status[-1].jitter_p99_ms < 20.0
+    # jitter: each status says p50/p99 of its own second (50 ticks). The clock's own
+    # accuracy is sub-ms (stack-notes: p99 0.44-0.7 ms); a shared machine can still stall
+    # the process once for tens of ms (CI: one second with p99 27 ms and an overrun), which
+    # the clock counts and catches up on its deadlines (the rate check above). So: every
+    # second's p50 under 2 ms, and at most one second of the six with p99 over a tick.
+    windows = [s for s in status if s.step > 0]
+    assert len(windows) >= 5
+    assert max(s.jitter_p50_ms for s in windows) < 2.0
+    late = [round(s.jitter_p99_ms, 1) for s in windows if s.jitter_p99_ms >= 20.0]
+    assert len(late) <= 1, late
     assert status[-1].controls_accepted > 0
 
 
