@@ -58,6 +58,9 @@ GUIDANCE_DT_S = 2.0
 # event-function kinds for `_value`; floats, not ints: numba compiles a callee once per
 # integer *literal* argument, and `_locate` would be compiled seven times
 F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = map(float, range(8))
+# the over-limit intervals: (event function, tracker slot, start event, limit in p)
+_LIMIT_EVENTS = ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
+                 (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT))
 
 
 @njit(cache=True)
@@ -372,8 +375,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
 
         # --- logged events inside [t0, t_stop]
         if entered:
-            for kind, slot, code0, lim in ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
-                                           (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT)):
+            for kind, slot, code0, lim in _LIMIT_EVENTS:
                 f0, f1 = _value(kind, o0, p), _value(kind, o1, p)
                 if p[lim] > 0.0 and (_crossed(f0, f1, True) or _crossed(f0, f1, False)):
                     tau = _locate(kind, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
@@ -443,8 +445,7 @@ def _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, 
     deriv_observe_held(xm, cl, cd, cs, sn, 0.0, p, lnrho, km, om)
     _rk4_from(xm, km, cl, cd, cs, sn, 0.0, p, lnrho, h - tau, x1, w)
     deriv_observe_held(x1, cl, cd, cs, sn, 0.0, p, lnrho, dx1, o1)
-    for kind, slot, code0, lim in ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
-                                   (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT)):
+    for kind, slot, code0, lim in _LIMIT_EVENTS:
         if p[lim] > 0.0 and k[K_ENTERED] > 0.0:
             over = _value(kind, o1, p) >= 0.0
             if over and k[slot] == 0.0:
