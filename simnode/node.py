@@ -282,8 +282,8 @@ class SimNode:
             return 3
         lockstep = self.mode == "lockstep"
         # What is alive now (numba, the kernels, zenoh: ~110k objects) lives for the whole
-        # run: out of the collector's reach, a full collection in the loop takes ~0.1 ms,
-        # not the 20-25 ms measured here, more than a 50 Hz tick (an overrun, every time
+        # run: out of the collector's reach, a full collection in the loop takes 0.06 ms,
+        # not the 20-27 ms measured here, more than a 50 Hz tick (an overrun, every time
         # the generation-2 threshold trips)
         gc.collect()
         gc.freeze()
