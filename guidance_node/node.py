@@ -1,12 +1,13 @@
 """The guidance node: the live footprint and the recommended trim on the bus.
 
-It configures itself from the sim's `sim/scenario` queryable, feeds every
-`sim/state` to the predictor's density estimate (in order), and publishes
-`guidance/command` (≥ 2 Hz in real time) and `guidance/footprint` (≥ 1 Hz).
-In lockstep it is deterministic: it answers the states whose step is a
+It configures itself from the sim's `sim/scenario` queryable and runs
+`guidance.Guidance` on every `sim/state` (in order): it publishes
+`guidance/command` (≥ 2 Hz in real time) and `guidance/footprint` (≥ 1 Hz),
+in every phase (coast, entry, paused, the end: `GuidanceCommand.reason` says
+which). In lockstep it is deterministic: it answers each state whose step is a
 multiple of `--every-steps` (the command) and of `--footprint-every-steps`,
-and the sim cannot pass such a step before the autopilot, which waits for
-that command, has answered it.
+once, and the final state; the sim cannot pass such a step before the
+autopilot, which waits for that command, has answered it.
 """
 from __future__ import annotations
 
@@ -23,67 +24,21 @@ from reentry import bus
 from reentry import messages as M
 from reentry.health import InputHealth, StatusPublisher
 
-from .footprint import footprint as make_footprint
-from .predictor import Predictor
-from .steering import steer
-
-FLAG_SKIP, FLAG_LOAD, FLAG_HEAT, FLAG_NO_LANDING = 1, 2, 4, 8
-# --mode: the steering mode of `steer` each guidance mode uses
-STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
+from .guidance import (FLAG_HEAT, FLAG_LOAD, FLAG_NO_LANDING, FLAG_SKIP,  # noqa: F401
+                       STEER_MODES, Guidance, command_message, footprint_message)
 
 
 def scenario_from_bus(z, session: str, timeout_s: float = 30.0, health=None):
-    """The sim's scenario, asked of its queryable until it answers."""
-    from simnode.scenario import ScenarioError, parse
-    key = M.TOPICS["sim/scenario"].key(session)
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for reply in z.get(key, timeout=1.0):
-            if reply.ok is None:
-                continue
-            # any peer may answer: take the first answer that is a valid scenario
-            try:
-                info = M.decode("sim/scenario", reply.ok.payload.to_bytes())
-                return info, parse(info.toml, info.name).with_rate(info.rate_hz)
-            except (M.MessageError, ScenarioError) as e:
-                if health is not None:
-                    health.refuse("sim/scenario", getattr(e, "reason", "bad_scenario"), str(e))
-        time.sleep(0.1)
-    raise TimeoutError(f"no sim answered {key} within {timeout_s:g} s")
-
-
-def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
-    g = fp.grid
-    flags = (g.skipped_out * FLAG_SKIP + g.over_load * FLAG_LOAD + g.over_heat * FLAG_HEAT
-             + ~(g.landed | g.skipped_out) * FLAG_NO_LANDING)
-    dest = fp.destination
-    return M.make(M.GuidanceFootprint, step=step, t_ns=t_ns,
-                  alphas_deg=[float(a) for a in fp.alphas_deg],
-                  banks_deg=[float(b) for b in fp.banks_deg],
-                  landing_lat_deg=g.lat_deg.tolist(), landing_lon_deg=g.lon_deg.tolist(),
-                  peak_load_g=g.peak_load_g.tolist(), flags=[int(f) for f in flags],
-                  boundary=[(float(a), float(b)) for a, b in fp.boundary],
-                  destination_lat_deg=dest[0] if dest else None,
-                  destination_lon_deg=dest[1] if dest else None,
-                  destination_inside=(None if fp.destination_inside is None
-                                      else bool(fp.destination_inside)),
-                  current_lat_deg=float(fp.current["landing_lat_deg"]),
-                  current_lon_deg=float(fp.current["landing_lon_deg"]),
-                  density_factor=float(fp.density_factor), trajectories=int(fp.trajectories),
-                  compute_ms=float(fp.compute_ms))
-
-
-def command_message(s, step: int, t_ns: int) -> M.GuidanceCommand:
-    f = float
-    return M.make(M.GuidanceCommand, step=step, t_ns=t_ns, alpha_deg=f(s.alpha_deg),
-                  bank_deg=f(s.bank_deg), mode=str(s.mode), reachable=bool(s.reachable),
-                  converged=bool(s.converged), reason=s.reason and str(s.reason),
-                  detail=str(s.detail), predicted_lat_deg=f(s.predicted_lat_deg),
-                  predicted_lon_deg=f(s.predicted_lon_deg),
-                  predicted_miss_m=f(s.predicted_miss_m), peak_load_g=f(s.peak_load_g),
-                  peak_heat_rate_wpm2=f(s.peak_heat_rate_wpm2), time_to_go_s=f(s.time_to_go_s),
-                  density_factor=f(s.density_factor), iterations=int(s.iterations),
-                  trajectories=int(s.trajectories), compute_ms=f(s.compute_ms))
+    """(ScenarioInfo, Scenario at its rate) of the session's sim, asked until it answers."""
+    from simnode.scenario import parse
+    got = bus.scenario_info(
+        z, session, timeout_s,
+        accept=lambda info: (info, parse(info.toml, info.name).with_rate(info.rate_hz)),
+        on_refused=(lambda r, d: health.refuse("sim/scenario", r, d)) if health else None)
+    if got is None:
+        raise TimeoutError(f"no sim answered {M.TOPICS['sim/scenario'].key(session)} "
+                           f"within {timeout_s:g} s")
+    return got
 
 
 class GuidanceNode:
@@ -95,8 +50,6 @@ class GuidanceNode:
         self.mode = mode
         self.session_id = session
         self.lockstep = lockstep
-        self.every = max(1, every_steps)
-        self.fp_every = max(1, footprint_every_steps)
         self.command_period_s = command_period_s
         self.footprint_period_s = footprint_period_s
         self.node_id = node_id or uuid.uuid4().hex[:8]
@@ -106,8 +59,7 @@ class GuidanceNode:
         self.health = InputHealth("guidance", self.node_id)
         self.info, self.scenario = scenario_from_bus(self._z, session, health=self.health)
         self._status = StatusPublisher(self._z, session, self.health)
-        self.predictor = Predictor(self.scenario)
-        self.destination = self.scenario.destination
+        self.guidance = Guidance(self.scenario, mode, every_steps, footprint_every_steps)
         block = zenoh.CongestionControl.BLOCK
         self._pub_cmd = self._z.declare_publisher(M.TOPICS["guidance/command"].key(session),
                                                   congestion_control=block, express=True)
@@ -117,32 +69,28 @@ class GuidanceNode:
         self._sim = bus.SimWatch(self._z, session)        # guidance ends with the sim
         self._token = self._z.liveliness().declare_token(M.alive_key(session, "guidance",
                                                                      self.node_id))
-        self._last: tuple[float, float] | None = None
         self.cycles = 0
         self.failures = 0
+
+    @property
+    def predictor(self):
+        return self.guidance.predictor
 
     def _on_state(self, sample):
         st = self.health.decode("sim/state", sample.payload.to_bytes())
         if st is not None:
             self._states.put(st)
 
-    def _command(self, st):
-        if self.destination is None:
-            return
-        s = steer(self.predictor, st, self.destination, start=self._last,
-                  mode=STEER_MODES[self.mode])
-        if s.converged or s.reachable:
-            self._last = (s.alpha_deg, s.bank_deg)
-        self._pub_cmd.put(M.encode(command_message(s, st.step, st.t_ns)))
+    def _command(self, st, paused=False):
+        self._pub_cmd.put(M.encode(self.guidance.command(st, paused=paused)))
         self.cycles += 1
 
     def _footprint(self, st):
-        fp = make_footprint(self.predictor, st, destination=self.destination)
-        self._pub_fp.put(M.encode(footprint_message(fp, st.step, st.t_ns)))
+        self._pub_fp.put(M.encode(self.guidance.footprint(st)))
 
-    def _cycle(self, what, fn, st):
+    def _cycle(self, what, fn, st, **kw):
         try:
-            fn(st)
+            fn(st, **kw)
         except Exception as e:          # noqa: BLE001 - one bad cycle must not end guidance
             self.failures += 1
             print(f"guidance: {what} for step {st.step} failed: {type(e).__name__}: {e}",
@@ -150,29 +98,30 @@ class GuidanceNode:
 
     def run(self, stop: threading.Event) -> int:
         next_cmd = next_fp = 0.0
+        g = self.guidance
         while not stop.is_set() and not self._sim.gone():
             try:
                 st = self._states.get(timeout=0.1)
             except queue.Empty:
                 continue
+            g.observe(st)
             if st.phase == "ended":
+                self._cycle("command", self._command, st)
                 break
-            self.predictor.update(st)
-            if st.phase != "entry" or st.paused:
-                continue
             if self.lockstep:
-                if st.step % self.every == 0:
+                due = g.due(st)
+                if due.command:
                     self._cycle("command", self._command, st)
-                if st.step % self.fp_every == 0:
+                if due.footprint:
                     self._cycle("footprint", self._footprint, st)
                 continue
             if not self._states.empty():
                 continue            # behind: feed the estimate, answer the latest state
             now = time.monotonic()
             if now >= next_cmd:
-                self._cycle("command", self._command, st)
+                self._cycle("command", self._command, st, paused=st.paused)
                 next_cmd = now + self.command_period_s
-            if now >= next_fp:
+            if now >= next_fp and not st.paused:
                 self._cycle("footprint", self._footprint, st)
                 next_fp = time.monotonic() + self.footprint_period_s
         return 0

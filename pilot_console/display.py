@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from reentry import messages as M
 from simnode.physics.constants import FT_M, MILE_M
 
 MPH_MPS = MILE_M / 3600.0
@@ -404,7 +405,8 @@ def warnings(sit: Situation, limits: Limits) -> list[tuple[str, str]]:
         if fp is not None and fp.destination_inside is False:
             out.append(("alert", "DESTINATION OUTSIDE THE FOOTPRINT"
                         + (f" ({cmd.reason})" if cmd is not None and cmd.reason else "")))
-        elif cmd is not None and not cmd.reachable:
+        elif (cmd is not None and not cmd.reachable
+              and cmd.reason in M.NOT_REACHABLE_REASONS):
             out.append(("caution", f"destination at the footprint's edge: {cmd.reason or '?'}"))
         if sit.guidance_expected and (sit.command_age_s is None
                                       or sit.command_age_s > GUIDANCE_LOST_S):

@@ -22,7 +22,19 @@ from reentry import bus
 from reentry import messages as M
 from reentry.health import InputHealth, StatusPublisher
 
-from .pilots import Bumpless, from_spec
+from .pilots import AutopilotPilot, Bumpless, from_spec
+
+
+def waiting_autopilot(pilot) -> AutopilotPilot | None:
+    """The AutopilotPilot inside a pilot (itself, a Bumpless's, a human model's guide)
+    whose lockstep wait must be derived from the sim's timeout; None if there is none."""
+    seen = 0
+    while pilot is not None and seen < 4:
+        if isinstance(pilot, AutopilotPilot):
+            return pilot if pilot.every else None
+        pilot = getattr(pilot, "pilot", None) or getattr(pilot, "guide", None)
+        seen += 1
+    return None
 
 
 class PilotNode:
@@ -34,6 +46,7 @@ class PilotNode:
         self.pilot_id = pilot_id
         self.session_id = session
         self.seq = 0
+        self._last_step: int | None = None
         self.done = threading.Event()
         self.answered = 0
         self.last_state_wall = time.monotonic()
@@ -55,8 +68,17 @@ class PilotNode:
                 self._z.declare_subscriber(M.TOPICS["sim/status"].key(session), self._on_status)]
         self._sub = self._z.declare_subscriber(M.TOPICS["sim/state"].key(session), self._on_state)
         self._sim = bus.SimWatch(self._z, session)
+        ap = waiting_autopilot(self.pilot)
+        if ap is not None:
+            threading.Thread(target=self._learn_timeout, args=(ap,), daemon=True).start()
         # the token last: whoever sees it can count on our subscription being there
         self._token = self._z.liveliness().declare_token(M.alive_key(session, "pilot", pilot_id))
+
+    def _learn_timeout(self, ap: AutopilotPilot) -> None:
+        """Wait for guidance a fraction of the sim's own lockstep timeout (sim/scenario)."""
+        info = bus.scenario_info(self._z, self.session_id, timeout_s=60.0)
+        if info is not None and info.lockstep_timeout_s is not None:
+            ap.wait_s = M.guidance_wait_s(info.lockstep_timeout_s)
 
     def _on_extra(self, topic):
         def cb(sample):
@@ -105,6 +127,9 @@ class PilotNode:
             self._answer(self._work.get())
 
     def _answer(self, st):
+        if self._last_step is not None and st.step < self._last_step:
+            self.seq = 0            # the sim was reset: its gate forgot our sequence too
+        self._last_step = st.step
         a, b, j = self.pilot.command(st)
         self.seq += 1
         self._pub.put(M.encode(M.make(M.PilotControl, pilot_id=self.pilot_id, seq=self.seq,

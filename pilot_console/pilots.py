@@ -123,36 +123,60 @@ class Bumpless:
 
 
 class AutopilotPilot:
-    """Flies guidance/command. In lockstep (`every_steps` set) it answers state k
-    with the command computed for the last multiple of every_steps at or before
-    k, waiting for it: deterministic. In real time it flies the latest command.
-    Guidance silent (real time: for `stale_s`; lockstep: `wait_s`) → it holds
-    its last command and says so in the control's `source`."""
+    """Flies guidance/command.
+
+    Lockstep (`every_steps` set): it answers state k with the command guidance computed
+    for the last multiple of every_steps at or before k, waiting for it (in every phase
+    but the end: guidance answers the coast, a paused state, a scenario without a
+    destination): deterministic. In real time it flies the latest command.
+
+    Guidance silent (real time: for `stale_s`; lockstep: `wait_s`, derived from the
+    sim's lockstep timeout so that the sim never gives up on the pilot first) → it holds
+    its last command and says so in the control's `source`; until guidance speaks
+    again it waits only `wait_s * RECOVER_FRACTION` a step, so that a session whose
+    guidance is gone flies on at once instead of `wait_s` a step.
+
+    Timelines: a sim reset sends the states back to step 0. The states and guidance's
+    commands each arrive in their publisher's order, so a step that goes back in
+    either stream starts a new timeline of that stream; commands are kept by (timeline,
+    step) and looked up in the state's timeline: a command guidance computed before
+    the reset is never flown after it."""
     name = "autopilot"
     subscriptions = ("guidance/command",)
     threaded = True         # it may wait for guidance: not on zenoh's thread
+    RECOVER_FRACTION = 0.05
 
-    def __init__(self, every_steps: int | None = None, wait_s: float = 10.0,
+    def __init__(self, every_steps: int | None = None, wait_s: float | None = None,
                  stale_s: float = 3.0, log=None):
         import threading
+
+        from reentry.messages import guidance_wait_s
         self.every = every_steps
-        self.wait_s = wait_s
+        self.wait_s = guidance_wait_s() if wait_s is None else wait_s
         self.stale_s = stale_s
         self.log = log or (lambda msg: None)
         self._cv = threading.Condition()
-        self._cmds: dict[int, object] = {}
+        self._cmds: dict[tuple[int, int], object] = {}
+        self._cmd_line = 0              # commands' timeline, and the last command's step
+        self._cmd_step: int | None = None
+        self._state_line = 0            # states' timeline, and the last state's step
+        self._state_step: int | None = None
         self._latest = None
         self._latest_wall = None
+        self._missed = False
         self.holding = False
 
     def on_message(self, topic, msg):
         import time
         with self._cv:
             if self.every:              # lockstep looks commands up by step; real time
-                self._cmds[msg.step] = msg      # needs only the latest (no growth in a soak)
-            if self._latest is None or msg.step >= self._latest.step:
-                self._latest = msg
-                self._latest_wall = time.monotonic()
+                if self._cmd_step is not None and msg.step <= self._cmd_step:
+                    self._cmd_line += 1          # guidance answers a step once: a reset
+                self._cmd_step = msg.step
+                self._cmds[(self._cmd_line, msg.step)] = msg   # needs only the latest
+            self._latest = msg
+            self._latest_wall = time.monotonic()
+            self._missed = False
             self._cv.notify_all()
 
     def _hold(self, why: str):
@@ -160,19 +184,32 @@ class AutopilotPilot:
             self.log(f"autopilot: {why}; holding the last command")
         self.holding = True
 
+    def _new_state(self, state) -> None:
+        """Follow the states' timeline; a reset forgets what the old one knew."""
+        if self._state_step is not None and state.step < self._state_step:
+            self._state_line += 1
+            self._latest = None
+            self.holding = self._missed = False
+        self._state_step = state.step
+
     def command(self, state):
         import time
         with self._cv:
+            self._new_state(state)
             if self.every:
-                want = state.step - state.step % self.every
-                if state.phase == "entry" and not state.paused:
-                    self._cv.wait_for(lambda: want in self._cmds, timeout=self.wait_s)
+                want = (self._state_line, state.step - state.step % self.every)
+                if state.phase != "ended":
+                    wait = self.wait_s * (self.RECOVER_FRACTION if self._missed else 1.0)
+                    got = self._cv.wait_for(lambda: want in self._cmds, timeout=wait)
+                    if not got:
+                        self._missed = True
                 cmd = self._cmds.get(want)
                 for k in [k for k in self._cmds if k < want]:
                     del self._cmds[k]
-                if cmd is None and state.phase == "entry" and not state.paused:
-                    self._hold(f"no guidance for step {want} within {self.wait_s:g} s")
-                    cmd = self._latest
+                if cmd is None and state.phase != "ended":
+                    self._hold(f"no guidance for step {want[1]} within {self.wait_s:g} s")
+                    cmd = self._latest if self._latest is not None and (
+                        self._latest.step <= state.step) else None
                 elif cmd is not None:
                     self.holding = False
             else:

@@ -153,6 +153,29 @@ class SimWatch:
         return t is not None and time.monotonic() - t > SIM_GONE_GRACE_S
 
 
+def scenario_info(z: zenoh.Session, session: str, timeout_s: float = 30.0, accept=None,
+                  on_refused=None):
+    """The sim's `sim/scenario`, asked of its queryable until a valid answer comes, or
+    None after timeout_s. accept(info) → the value returned (raise ValueError to refuse
+    an answer); on_refused(reason, detail) hears each refused answer."""
+    from . import messages as M
+    key = M.TOPICS["sim/scenario"].key(session)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for reply in z.get(key, timeout=min(1.0, max(0.1, deadline - time.monotonic()))):
+            if reply.ok is None:
+                continue
+            # any peer may answer: take the first answer that is a valid scenario
+            try:
+                info = M.decode("sim/scenario", reply.ok.payload.to_bytes())
+                return accept(info) if accept is not None else info
+            except ValueError as e:         # MessageError, ScenarioError
+                if on_refused is not None:
+                    on_refused(getattr(e, "reason", "bad_scenario"), str(e))
+        time.sleep(0.1)
+    return None
+
+
 def _use_zenoh_config(path: str) -> str:
     """--zenoh-config: the file is this process's bus configuration, for every session it
     opens (set through the environment, so the nodes need not pass it down)."""

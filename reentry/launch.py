@@ -21,6 +21,7 @@ from . import bus, sessions
 
 PY = sys.executable
 SIM_STOP_GRACE_S = 15.0
+ABORTED_EXIT = 4        # the session ended before the flight did (summary outcome "aborted")
 
 
 def spawn(args: list[str], stdout=None, cpus: set[int] | None = None,
@@ -204,10 +205,14 @@ def run(args) -> int:
         else:
             from .cli import _print_summary
             _print_summary(summary)
+    aborted = summary is not None and summary.get("abort") is not None
     for n, rc in failed.items():
-        print(f"reentry run: node {n} exited with {rc}", file=sys.stderr)
+        if not (n == "sim" and aborted):        # the sim has said why, in one line
+            print(f"reentry run: node {n} exited with {rc}", file=sys.stderr)
     if interrupted:
         return 130
+    if aborted:
+        return ABORTED_EXIT
     return 1 if failed or summary is None else 0
 
 

@@ -106,6 +106,9 @@ class ScenarioInfo(_Msg):
     alpha_min_deg: float
     alpha_max_deg: float
     bank_max_deg: float
+    # v2: how long the sim waits for the pilot's answer to a step (lockstep; None
+    # otherwise): a pilot that waits on guidance gives up well before it (guidance_wait_s)
+    lockstep_timeout_s: Optional[float] = None
 
 
 class PilotControl(_Msg):
@@ -152,20 +155,39 @@ class GuidanceFootprint(_Msg):
     compute_ms: float
 
 
+# guidance/command `reason`: why the command is what it is (None: steered, reachable).
+# Out of reach (the command is the nearest reachable landing's trim):
+#   too_short   the destination is short of every valid landing (load / heating edge)
+#   too_long    beyond every valid landing (max L/D, skip-out)
+#   sideways    beyond the maximum manoeuvre boundary across the track
+#   limits      reachable only by breaking the load or heat limit
+# Nothing to steer (the command holds a trim; the prediction is that trim's):
+#   coast           above the entry interface: no air to steer with yet (holds the trim flown)
+#   no_destination  the scenario has none (holds the scenario's trim)
+#   no_lift         the vehicle has no lift to steer with (holds the trim flown)
+#   paused          the sim is paused (real time; holds the last command)
+#   ended           the entry is over (the last answer of the session)
+GuidanceReason = Literal["too_short", "too_long", "sideways", "limits", "coast",
+                         "no_destination", "no_lift", "paused", "ended"]
+NOT_REACHABLE_REASONS = frozenset({"too_short", "too_long", "sideways", "limits"})
+HOLD_REASONS = frozenset({"coast", "no_destination", "no_lift", "paused", "ended"})
+
+
 class GuidanceCommand(_Msg):
-    """guidance/command: the recommended constant trim to the destination."""
+    """guidance/command: the recommended constant trim to the destination, or the trim
+    held and why (`reason`). Every state guidance is asked to answer gets one."""
     step: int
     t_ns: int
     alpha_deg: float
     bank_deg: float
-    mode: str                   # alpha_bank | bank_only
-    reachable: bool
+    mode: Literal["alpha_bank", "bank_only", "predictor_corrector"]
+    reachable: bool             # the destination: predicted_miss_m within tolerance
     converged: bool
-    reason: Optional[str]       # out of reach: too_short | too_long | sideways | limits
+    reason: Optional[GuidanceReason]
     detail: str
-    predicted_lat_deg: float
+    predicted_lat_deg: float    # where the command lands, as predicted
     predicted_lon_deg: float
-    predicted_miss_m: float
+    predicted_miss_m: Optional[float]       # to the destination; None without one
     peak_load_g: float
     peak_heat_rate_wpm2: float
     time_to_go_s: float
@@ -205,14 +227,29 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic("sim/state", SimState, 2, "vehicle state, every tick"),
     Topic("sim/event", SimEvent, 1, "events, at their located time (queryable: the events so far)"),
     Topic("sim/status", SimStatus, 1, "loop health, ~1 Hz"),
-    Topic("sim/scenario", ScenarioInfo, 1, "queryable: the scenario"),
+    Topic("sim/scenario", ScenarioInfo, 2, "queryable: the scenario"),  # v2: lockstep_timeout_s
     Topic("sim/command", SimCommand, 1, "pause / resume / reset / step / stop / handover"),
     Topic("pilot/control", PilotControl, 1, "attitude command"),
     Topic("guidance/footprint", GuidanceFootprint, 1, "reachable area of constant trims"),
-    Topic("guidance/command", GuidanceCommand, 1, "recommended constant trim"),
+    # guidance/command v2: reason a closed set, predicted_miss_m None without a destination
+    Topic("guidance/command", GuidanceCommand, 2, "recommended constant trim, or the trim held and why"),
     Topic("node/status", NodeStatus, 1, "inputs received and refused by a node, ~1 Hz"),
 )}
 BY_TYPE = {t.type: t for t in TOPICS.values()}
+
+
+# Lockstep: the sim waits this long (default) for the pilot's answer to a step, then
+# ends the session (outcome "aborted"). A pilot that waits on guidance before it answers
+# holds its last command after guidance_wait_s of it, so that the sim never gives up
+# first: one timeout derived from the other, whatever the sim is given.
+LOCKSTEP_TIMEOUT_S = 10.0
+GUIDANCE_WAIT_FRACTION = 0.4
+
+
+def guidance_wait_s(lockstep_timeout_s: float | None = None) -> float:
+    """How long a lockstep pilot waits for guidance before it holds its last command."""
+    t = LOCKSTEP_TIMEOUT_S if lockstep_timeout_s is None else float(lockstep_timeout_s)
+    return GUIDANCE_WAIT_FRACTION * t
 
 
 def alive_key(session: str, role: str, node_id: str) -> str:

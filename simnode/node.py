@@ -22,6 +22,7 @@ import threading
 import time
 import uuid
 
+import msgspec
 import zenoh
 
 from reentry import bus
@@ -33,6 +34,8 @@ from .scenario import Scenario
 from .sim import Simulation
 
 TERMINAL_EVENTS = {"end_of_entry", "skip_out", "ground_impact", "timeout"}
+# lockstep: the pilot holding control gone this long (a lease's rebuild) ends the session
+PILOT_GONE_GRACE_S = 1.0
 EVENT_HISTORY = 10_000         # events kept for late joiners (queryable sim/event)
 EVENTS_PER_S_MAX = 20          # rejected/clamped control events published at most this often
 
@@ -41,7 +44,7 @@ class SimNode:
     def __init__(self, scenario: Scenario, session: str = "default", clock: str = "realtime",
                  listen=(), connect=(), authority: str | None = None, wait_for=(),
                  wait_timeout_s: float = 20.0, pilot_timeout_s: float = 1.0,
-                 lockstep_timeout_s: float = 10.0, lease_ms: int | None = None,
+                 lockstep_timeout_s: float = M.LOCKSTEP_TIMEOUT_S, lease_ms: int | None = None,
                  node_id: str | None = None, log=print, autopilot_id: str | None = None,
                  on_pilot_lost: str = "hold"):
         self.scenario = scenario
@@ -69,12 +72,14 @@ class SimNode:
         self._event_log: collections.deque = collections.deque(maxlen=EVENT_HISTORY)
         self._commands: queue.Queue = queue.Queue()
         self._alive: dict[str, set[str]] = collections.defaultdict(set)
+        self._seen_pilots: set[str] = set()
         self._event_budget = [time.monotonic(), 0]
         self._stop = threading.Event()
         self.paused = False
         self._single_step = False
         self.pilot_silent = False
         self._applied_seq = None
+        self.abort: dict | None = None      # why the session ended early (node, step, reason)
         self._z = bus.open_session(list(listen), list(connect), lease_ms)
         self._declare()
 
@@ -97,7 +102,10 @@ class SimNode:
         self._token = z.liveliness().declare_token(M.alive_key(s, "sim", self.node_id))
 
     def _on_query(self, query):
-        query.reply(query.key_expr, M.encode(self.scenario.info(self.epoch_ns)))
+        info = self.scenario.info(self.epoch_ns)
+        if self.mode == "lockstep":
+            info = msgspec.structs.replace(info, lockstep_timeout_s=float(self.lockstep_timeout_s))
+        query.reply(query.key_expr, M.encode(info))
 
     def _on_history_query(self, query):
         for payload in list(self._event_log):
@@ -106,7 +114,9 @@ class SimNode:
     def _on_control(self, sample):
         payload = sample.payload.to_bytes()
         with self._lock:
-            d = self.gate.submit(payload, self.sim.tick_index if self.mode == "lockstep" else None)
+            # a control answering a step the sim has not published is refused in every
+            # clock: after a reset, the answer to a state of the old path
+            d = self.gate.submit(payload, self.sim.tick_index)
             if d.accepted:
                 self._answered_step = max(self._answered_step, d.msg.step)
                 self._last_control_wall = time.monotonic()
@@ -133,6 +143,8 @@ class SimNode:
         joined = sample.kind == zenoh.SampleKind.PUT
         with self._lock:
             (self._alive[role].add if joined else self._alive[role].discard)(nid)
+            if joined and role == "pilot":
+                self._seen_pilots.add(nid)
             self._lock.notify_all()
         if role == "sim":
             return
@@ -272,13 +284,51 @@ class SimNode:
 
     _applied_id = None
 
+    def _await_answer(self, k: int) -> bool:
+        """Lockstep: wait for the control answering step k. False: stopped, or the
+        session is aborted (`self.abort`: the pilot is gone, or silent past the
+        timeout), said in one line and a sim/event `aborted`."""
+        deadline = time.monotonic() + self.lockstep_timeout_s
+        gone_since = None
+        with self._lock:
+            while self._answered_step < k and not self._stop.is_set():
+                now = time.monotonic()
+                holder = self.gate.authority
+                # gone: seen and lost (a pilot that has not joined yet may still come)
+                gone = holder is None or (holder in self._seen_pilots and
+                                          holder not in self._alive.get("pilot", ()))
+                gone_since = (gone_since or now) if gone else None
+                if gone_since is not None and now - gone_since > PILOT_GONE_GRACE_S:
+                    why = ("nobody holds control authority" if holder is None else
+                           f"pilot {holder!r} is gone (its liveliness token was lost)")
+                    self._abort("pilot" if holder is None else f"pilot {holder}", k, "gone",
+                                why)
+                    return False
+                if now >= deadline:
+                    self._abort(f"pilot {holder}", k, "silent",
+                                f"no control from pilot {holder!r} within "
+                                f"{self.lockstep_timeout_s:g} s")
+                    return False
+                self._lock.wait(min(deadline - now, 0.05))
+            return self._answered_step >= k
+
+    def _abort(self, node: str, step: int, reason: str, why: str) -> None:
+        line = f"lockstep aborted at step {step}: {why}"
+        self.abort = {"node": node, "step": step, "reason": reason, "detail": line}
+        self.log(f"sim: {line}", file=sys.stderr)
+        self._pending_events.append(("aborted", float(step), line))
+
     def run(self) -> int:
-        """Fly to the end. Returns the exit code (0 done, 3 nodes missing, 4 lockstep timeout)."""
+        """Fly to the end. Returns the exit code: 0 done, 3 a node in --wait-for did not
+        join, 4 lockstep aborted (the pilot gone or silent; `self.abort` says which)."""
         if self.wait_for and not self._wait_for_nodes():
             with self._lock:
                 missing = [r for r in self.wait_for if not self._has_joined(r)]
-            self.log(f"sim: {', '.join(missing)} did not join session {self.session_id!r} "
-                     f"within {self.wait_timeout_s:g} s", file=sys.stderr)
+            line = (f"{', '.join(missing)} did not join session {self.session_id!r} "
+                    f"within {self.wait_timeout_s:g} s")
+            self.abort = {"node": ", ".join(missing), "step": 0, "reason": "not_joined",
+                          "detail": line}
+            self.log(f"sim: {line}", file=sys.stderr)
             return 3
         lockstep = self.mode == "lockstep"
         # What is alive now (numba, the kernels, zenoh: ~110k objects) lives for the whole
@@ -305,22 +355,9 @@ class SimNode:
             self._handle_commands()
             stepping = not self.paused or self._single_step
             if lockstep and stepping:
-                k = self.sim.tick_index
-                deadline = time.monotonic() + self.lockstep_timeout_s
-                with self._lock:
-                    while self._answered_step < k and not self._stop.is_set():
-                        left = deadline - time.monotonic()
-                        if left <= 0:
-                            break
-                        self._lock.wait(min(left, 0.05))
-                    answered = self._answered_step >= k
-                if not answered:
-                    if self._stop.is_set():
+                if not self._await_answer(self.sim.tick_index):
+                    if self._stop.is_set() and self.abort is None:
                         break
-                    self.log(f"sim: lockstep: no control for step {k} from pilot "
-                             f"{self.gate.authority!r} within {self.lockstep_timeout_s:g} s",
-                             file=sys.stderr)
-                    self._publish_event("lockstep_timeout", k)
                     code = 4
                     break
             elif not lockstep:
@@ -350,6 +387,15 @@ class SimNode:
         self.final_status = self._publish_status(clock, wall0)
         time.sleep(0.2)     # let the last samples leave before the session closes
         return code
+
+    def summary(self) -> dict:
+        """The Simulation's summary; outcome "aborted" (and `abort`) when the session
+        ended before the flight did."""
+        s = self.sim.summary()
+        s["abort"] = self.abort
+        if self.abort is not None and s["outcome"] == "flying":
+            s["outcome"] = "aborted"
+        return s
 
     def close(self):
         try:
@@ -387,7 +433,7 @@ def main(args) -> int:
     finally:
         node.close()
     if args.json:
-        s = node.sim.summary()
+        s = node.summary()
         s["status"] = {k: v for k, v in msgspec_builtins(node.final_status).items()
                        if k != "schema_version"} if hasattr(node, "final_status") else None
         print(json.dumps(s))
@@ -417,7 +463,10 @@ def add_args(ap) -> None:
     ap.add_argument("--wait-timeout-s", type=float, default=20.0)
     ap.add_argument("--pilot-timeout-s", type=float, default=1.0,
                     help="real time: a pilot silent this long is flagged; its last command holds")
-    ap.add_argument("--lockstep-timeout-s", type=float, default=10.0)
+    ap.add_argument("--lockstep-timeout-s", type=float, default=M.LOCKSTEP_TIMEOUT_S,
+                    help="lockstep: end the session (outcome aborted, exit 4) when the pilot "
+                         "holding control sends no answer to a step for this long; pilots "
+                         "waiting on guidance give up at a fraction of it (sim/scenario says it)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON at the end")
 
 

@@ -30,9 +30,22 @@ def _state_v1_to_v2(d: dict) -> dict:
     return d
 
 
+def _scenario_v1_to_v2(d: dict) -> dict:
+    """sim/scenario v2 says the sim's lockstep timeout; a v1 log does not know it."""
+    d.setdefault("lockstep_timeout_s", None)
+    return d
+
+
+def _command_v1_to_v2(d: dict) -> dict:
+    """guidance/command v1 said the same: its reasons and modes are a subset of v2's."""
+    return d
+
+
 # (topic, from_version) → the function that makes it from_version + 1
 UPGRADES: dict[tuple[str, int], Upgrade] = {
     ("sim/state", 1): _state_v1_to_v2,
+    ("sim/scenario", 1): _scenario_v1_to_v2,
+    ("guidance/command", 1): _command_v1_to_v2,
 }
 
 _probe = msgspec.json.Decoder(dict)

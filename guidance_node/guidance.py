@@ -1,0 +1,227 @@
+"""The guidance of one session, without a network: states in, messages out.
+
+`Guidance` is what the guidance node runs on every `sim/state` and what the
+in-process closed loops (Monte Carlo, generated scenarios) run on the same
+states: the predictor's density estimate fed in order, then, when asked, a
+`GuidanceCommand` and a `GuidanceFootprint` for the state.
+
+Every state it is asked about gets an answer (`command`), in every phase:
+
+- the entry with a destination and lift to steer with: the steering
+  (`steering.steer`; `reason` None when reachable, else why not);
+- above the entry interface: `coast`, the trim flown held, its prediction
+  from the coasting state (no air to steer with yet);
+- a vehicle without lift: `no_lift`, the trim flown held;
+- no destination: `no_destination`, the scenario's trim held;
+- the entry over: `ended`.
+
+A state whose step is lower than the last one's is a sim reset: every memory
+(the density and L/D estimates, the steering's warm starts, lateral sign and
+memo, the predictor-corrector's parameters, which steps were answered) starts
+over, so a flight after a reset is the fresh flight's.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from reentry import messages as M
+
+from .footprint import footprint as make_footprint
+from .predictor import Predictor, current_trim
+from .steering import auto_mode, steer
+
+FLAG_SKIP, FLAG_LOAD, FLAG_HEAT, FLAG_NO_LANDING = 1, 2, 4, 8
+# --mode: the steering mode of `steer` each guidance mode uses
+STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
+REACHABLE_TOL_M = 100.0       # steer's tolerance: a landing this close is on the destination
+
+
+def has_lift(vehicle) -> bool:
+    """Does the vehicle make lift at some α it can fly (a ballistic body does not)?"""
+    alphas = np.linspace(vehicle.alpha_min_deg, vehicle.alpha_max_deg, 91)
+    cl, _ = vehicle.coefficients(alphas)
+    return bool(np.any(np.abs(np.asarray(cl, float)) > 1e-9))
+
+
+def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
+    g = fp.grid
+    flags = (g.skipped_out * FLAG_SKIP + g.over_load * FLAG_LOAD + g.over_heat * FLAG_HEAT
+             + ~(g.landed | g.skipped_out) * FLAG_NO_LANDING)
+    dest = fp.destination
+    return M.make(M.GuidanceFootprint, step=step, t_ns=t_ns,
+                  alphas_deg=[float(a) for a in fp.alphas_deg],
+                  banks_deg=[float(b) for b in fp.banks_deg],
+                  landing_lat_deg=g.lat_deg.tolist(), landing_lon_deg=g.lon_deg.tolist(),
+                  peak_load_g=g.peak_load_g.tolist(), flags=[int(f) for f in flags],
+                  boundary=[(float(a), float(b)) for a, b in fp.boundary],
+                  destination_lat_deg=dest[0] if dest else None,
+                  destination_lon_deg=dest[1] if dest else None,
+                  destination_inside=(None if fp.destination_inside is None
+                                      else bool(fp.destination_inside)),
+                  current_lat_deg=float(fp.current["landing_lat_deg"]),
+                  current_lon_deg=float(fp.current["landing_lon_deg"]),
+                  density_factor=float(fp.density_factor), trajectories=int(fp.trajectories),
+                  compute_ms=float(fp.compute_ms))
+
+
+def command_message(s, step: int, t_ns: int) -> M.GuidanceCommand:
+    """The guidance/command of a `steering.Steering` answer."""
+    f = float
+    return M.make(M.GuidanceCommand, step=step, t_ns=t_ns, alpha_deg=f(s.alpha_deg),
+                  bank_deg=f(s.bank_deg), mode=str(s.mode), reachable=bool(s.reachable),
+                  converged=bool(s.converged), reason=s.reason and str(s.reason),
+                  detail=str(s.detail), predicted_lat_deg=f(s.predicted_lat_deg),
+                  predicted_lon_deg=f(s.predicted_lon_deg),
+                  predicted_miss_m=f(s.predicted_miss_m), peak_load_g=f(s.peak_load_g),
+                  peak_heat_rate_wpm2=f(s.peak_heat_rate_wpm2), time_to_go_s=f(s.time_to_go_s),
+                  density_factor=f(s.density_factor), iterations=int(s.iterations),
+                  trajectories=int(s.trajectories), compute_ms=f(s.compute_ms))
+
+
+@dataclass(frozen=True)
+class Due:
+    """What a lockstep guidance owes a state."""
+    command: bool
+    footprint: bool
+
+
+class Guidance:
+    """One session's guidance: `observe` every state in order, then `command` /
+    `footprint` the states to answer. `mode`: a key of STEER_MODES."""
+
+    def __init__(self, scenario, mode: str = "wingrove", every_steps: int = 20,
+                 footprint_every_steps: int = 200):
+        if mode not in STEER_MODES:
+            raise ValueError(f"guidance mode {mode!r}: one of {', '.join(STEER_MODES)}")
+        self.scenario = scenario
+        self.mode = mode
+        self.every = max(1, int(every_steps))
+        self.fp_every = max(1, int(footprint_every_steps))
+        self.destination = scenario.destination
+        v = scenario.model.vehicle
+        self.lift = has_lift(v)
+        self.steer_mode = ("predictor_corrector" if mode == "predictor-corrector"
+                           else auto_mode(v))
+        self.resets = 0
+        self._clear()
+
+    def _clear(self) -> None:
+        # a fresh predictor: its estimates and the steering memories kept on it start over
+        self.predictor = Predictor(self.scenario)
+        self._warm: tuple[float, float] | None = None
+        self._last_step: int | None = None
+        self._cmd_step = self._fp_step = -1
+        self.last: M.GuidanceCommand | None = None
+
+    def observe(self, st) -> None:
+        """Feed one state (in order) to the estimates; a step gone back is a reset."""
+        if self._last_step is not None and st.step < self._last_step:
+            self.resets += 1
+            self._clear()
+        self._last_step = st.step
+        if st.phase != "ended":
+            self.predictor.update(st)
+
+    def due(self, st) -> Due:
+        """Lockstep: a command for each step that is a multiple of `every` (and for the
+        end), a footprint for each multiple of `fp_every`, once per step (a paused sim
+        repeats its state)."""
+        ended = st.phase == "ended"
+        cmd = (ended or st.step % self.every == 0) and st.step > self._cmd_step
+        fp = (not ended and st.step % self.fp_every == 0 and st.step > self._fp_step)
+        return Due(command=cmd, footprint=fp)
+
+    # -- answers -------------------------------------------------------------------
+    def command(self, st, paused: bool = False) -> M.GuidanceCommand:
+        """The answer to state `st` (see the module doc for each phase); `paused`
+        (real time): hold the last answer and say so, without computing."""
+        self._cmd_step = max(self._cmd_step, st.step)
+        if st.phase == "ended":
+            msg = self._ended(st)
+        elif paused:
+            msg = self._held(st, *self._held_trim(st), "paused",
+                             "the sim is paused: holding the last command", predict=False)
+        elif st.phase == "exo":
+            msg = self._held(st, *current_trim(st), "coast",
+                             "above the entry interface: holding the trim flown")
+        elif not self.lift:
+            msg = self._held(st, *current_trim(st), "no_lift",
+                             "the vehicle has no lift to steer with: holding the trim flown")
+        elif self.destination is None:
+            sc = self.scenario
+            msg = self._held(st, sc.alpha_deg, sc.bank_deg, "no_destination",
+                             "the scenario has no destination: holding its trim")
+        else:
+            s = steer(self.predictor, st, self.destination, start=self._warm,
+                      mode=STEER_MODES[self.mode], tol_m=REACHABLE_TOL_M)
+            if s.converged or s.reachable:
+                self._warm = (s.alpha_deg, s.bank_deg)
+            msg = command_message(s, st.step, st.t_ns)
+        self.last = msg
+        return msg
+
+    def footprint(self, st) -> M.GuidanceFootprint:
+        self._fp_step = max(self._fp_step, st.step)
+        fp = make_footprint(self.predictor, st, destination=self.destination)
+        return footprint_message(fp, st.step, st.t_ns)
+
+    def _held_trim(self, st) -> tuple[float, float]:
+        if self.last is not None:
+            return self.last.alpha_deg, self.last.bank_deg
+        return current_trim(st)
+
+    def _miss_m(self, lat_deg: float, lon_deg: float) -> float | None:
+        if self.destination is None:
+            return None
+        from simnode.physics.frames import great_circle_m
+        return float(great_circle_m(lat_deg, lon_deg, self.destination[0],
+                                    self.destination[1], self.predictor.model.planet.radius_m))
+
+    def _held(self, st, alpha_deg: float, bank_deg: float, reason: str, detail: str,
+              predict: bool = True) -> M.GuidanceCommand:
+        """A command holding (α, σ), with that trim's predicted landing from `st`."""
+        if predict or self.last is None:
+            p = self.predictor.predict(st, [(alpha_deg, bank_deg)])
+            row = p.row(0)
+            lat, lon = row["landing_lat_deg"], row["landing_lon_deg"]
+            load, heat, ttg = row["peak_load_g"], row["peak_heat_rate_wpm2"], row["time_to_go_s"]
+            alpha_deg, bank_deg = row["alpha_deg"], row["bank_deg"]
+            valid, n, ms = row["valid"], len(p), p.compute_ms
+        else:
+            last = self.last
+            lat, lon = last.predicted_lat_deg, last.predicted_lon_deg
+            load, heat, ttg = last.peak_load_g, last.peak_heat_rate_wpm2, last.time_to_go_s
+            valid, n, ms = last.reachable, 0, 0.0
+        miss = self._miss_m(lat, lon)
+        return M.make(M.GuidanceCommand, step=st.step, t_ns=st.t_ns, alpha_deg=float(alpha_deg),
+                      bank_deg=float(bank_deg), mode=self.steer_mode,
+                      reachable=bool(valid and miss is not None and miss <= REACHABLE_TOL_M),
+                      converged=False, reason=reason, detail=detail,
+                      predicted_lat_deg=_finite(lat), predicted_lon_deg=_finite(lon),
+                      predicted_miss_m=None if miss is None else _finite(miss),
+                      peak_load_g=_finite(load), peak_heat_rate_wpm2=_finite(heat),
+                      time_to_go_s=_finite(ttg),
+                      density_factor=float(self.predictor.density_factor), iterations=0,
+                      trajectories=int(n), compute_ms=float(ms))
+
+    def _ended(self, st) -> M.GuidanceCommand:
+        a, b = current_trim(st)
+        miss = st.range_to_go_m
+        return M.make(M.GuidanceCommand, step=st.step, t_ns=st.t_ns, alpha_deg=a, bank_deg=b,
+                      mode=self.steer_mode,
+                      reachable=bool(miss is not None and miss <= REACHABLE_TOL_M),
+                      converged=False, reason="ended", detail="the entry is over",
+                      predicted_lat_deg=st.lat_deg, predicted_lon_deg=st.lon_deg,
+                      predicted_miss_m=None if miss is None else float(miss),
+                      peak_load_g=float(st.load_g), peak_heat_rate_wpm2=float(st.heat_rate_wpm2),
+                      time_to_go_s=0.0, density_factor=float(self.predictor.density_factor),
+                      iterations=0, trajectories=0, compute_ms=0.0)
+
+
+def _finite(v) -> float:
+    """A prediction's figure for the wire, which refuses NaN: 0 for a row that has none."""
+    v = float(v)
+    return v if math.isfinite(v) else 0.0
