@@ -39,6 +39,29 @@ def _fail(msg: str, code: int = 2) -> int:
     return code
 
 
+def jsonable(obj):
+    """obj with only JSON's types: numpy scalars and arrays as Python numbers, booleans
+    and lists (a numpy bool is no `bool` to `json`, nor a numpy integer an `int`), tuples
+    as lists, and non-finite floats as None (JSON has no NaN or infinity)."""
+    import numpy as np
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def dumps(obj) -> str:
+    """One line of strict JSON (`jsonable`) of a command's result."""
+    return json.dumps(jsonable(obj), allow_nan=False)
+
+
 def _parse_dest(text: str):
     try:
         lat, lon = (float(v) for v in text.split(","))
@@ -88,7 +111,7 @@ def footprint_main(args) -> int:
         except OSError as e:
             return _fail(f"--png {args.png}: {e}")
     if args.json:
-        print(json.dumps(out))
+        print(dumps(out))
     else:
         _print(fp, st, sc)
     return 0
@@ -105,7 +128,10 @@ def _print(fp, st, sc) -> None:
     c = fp.current
     print(f"current trim        α {c['alpha_deg']:.1f}°, σ {c['bank_deg']:.1f}° → "
           f"{c['landing_lat_deg']:.3f}°, {c['landing_lon_deg']:.3f}° ({c['outcome']})")
-    for name, e in fp.edges.items():
+    if not fp.has_lift:
+        print("footprint           one landing point: no lift at any α of the vehicle's "
+              "range (σ does not move it)")
+    for name, e in fp.edges.items() if fp.has_lift else ():
         print(f"{name + ' edge':20s}α {e['alpha_deg']:.1f}°, σ {e['bank_deg']:.1f}° → "
               f"{e['lat_deg']:.2f}°, {e['lon_deg']:.2f}° (bounded by "
               f"{', '.join(e['limited_by']) or 'the grid only'})")
@@ -174,8 +200,8 @@ def draw(fp, st, path: str, title: str = "") -> None:
         ax.plot(unwrap_lon(g.lon_deg[bad], lon0), g.lat_deg[bad], "x", color="0.55", ms=4,
                 zorder=1, label="over the load / heat limit")
     # the edges of Fig. 21, each labelled outward from the middle of the area
-    notes = {"short": "g / heating limit", "long": "max L/D", "left": "max manoeuvre",
-             "right": "max manoeuvre"}
+    notes = ({"short": "g / heating limit", "long": "max L/D", "left": "max manoeuvre",
+              "right": "max manoeuvre"} if fp.has_lift else dict.fromkeys(fp.edges, "no lift"))
     at: dict[tuple, list[str]] = {}
     for name, e in fp.edges.items():
         at.setdefault((round(e["lon_deg"], 6), round(e["lat_deg"], 6), e["alpha_deg"],
@@ -209,8 +235,21 @@ def draw(fp, st, path: str, title: str = "") -> None:
             ax.plot(unwrap_lon(nl[1], lon0), nl[0], "D", color="#27ae60", ms=6, zorder=8,
                     label=f"nearest reachable ({st.reason})")
     lat_mid = fp.plane.lat0
-    ax.set_aspect(1.0 / max(math.cos(math.radians(lat_mid)), 0.2))
+    c = max(math.cos(math.radians(lat_mid)), 0.2)
+    ax.set_aspect(1.0 / c)
     ax.margins(0.16)
+    # a footprint along a meridian or a parallel (a body without lift: one point and the
+    # destination) has no height or width: each side at least 40 % of the other on the map
+    # and 0.2°, so that the map stays readable
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    w_m, h_m = (x1 - x0) * c, y1 - y0
+    side = max(w_m, h_m, 0.2)
+    if w_m < 0.4 * side:
+        xm, half = 0.5 * (x0 + x1), 0.2 * side / c
+        ax.set_xlim(xm - half, xm + half)
+    if h_m < 0.4 * side:
+        ym, half = 0.5 * (y0 + y1), 0.2 * side
+        ax.set_ylim(ym - half, ym + half)
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg)")
     ax.grid(True, lw=0.3, color="0.8")

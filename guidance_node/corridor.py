@@ -91,16 +91,18 @@ def corridor(scenario, alpha_deg: float | None = None) -> dict:
         out.update(width_deg=float(over - under), overshoot_perigee_alt_m=po,
                    undershoot_perigee_alt_m=pu, width_perigee_m=po - pu, exists=True)
     else:
-        out.update(width_deg=0.0, width_perigee_m=0.0, exists=False)
+        out.update(width_deg=0.0, overshoot_perigee_alt_m=None, undershoot_perigee_alt_m=None,
+                   width_perigee_m=0.0, exists=False)
     out["compute_ms"] = (time.perf_counter() - t0) * 1e3
     return out
 
 
 def corridor_main(args) -> int:
-    import json
     import sys
     from simnode.physics.constants import MILE_M
     from simnode.scenario import ScenarioError, load
+
+    from .cli import dumps
     try:
         sc = load(args.scenario)
     except ScenarioError as e:
@@ -108,7 +110,7 @@ def corridor_main(args) -> int:
         return 2
     c = corridor(sc, args.alpha_deg)
     if args.json:
-        print(json.dumps(c))
+        print(dumps(c))
         return 0
     print(f"entry corridor of {c['scenario']} ({c['vehicle']}, {c['speed_mps']:.0f} m/s at "
           f"{c['entry_alt_m'] / 1000:.1f} km)")

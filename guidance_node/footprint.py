@@ -44,6 +44,15 @@ in the grid (load_limit, heat_limit, skip_out, bank_limit, alpha_min,
 alpha_max). Longitudes of the trims are in [-180, 180]; those of the
 boundary, contours and edges are unwrapped around the middle of the
 landing points, so that the polygon is continuous across ±180.
+
+A body with no lift at any α it can fly (`has_lift`: its coefficients, not
+its name; the ballistic body) lands where it lands whatever its bank, and α
+changes only its drag: its footprint is one trim, the current α at σ = 0,
+and its landing point. It has no area: `boundary` and `boundaries` are
+empty, `edges` name that one point (limited_by `no_lift`) if it is valid,
+and `destination_inside` says whether the destination lies within
+POINT_INSIDE_TOL_M of it (and the trim is valid). The same rule decides
+`destination_inside` for any footprint of a single trim (a 1 × 1 grid).
 """
 from __future__ import annotations
 
@@ -52,6 +61,8 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from simnode.physics.frames import great_circle_m
 
 from .predictor import Prediction, Predictor, current_trim, initial_state
 
@@ -303,6 +314,7 @@ class Footprint:
     frame: TrackFrame = field(repr=False)
     cells: np.ndarray = field(repr=False)   # valid triangles (T, 3, 2) in plane coordinates
     cell_trims: np.ndarray = field(repr=False)  # their corners' (α, σ) (T, 3, 2)
+    has_lift: bool = True                   # False: one trim, one landing point (`has_lift`)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -323,6 +335,7 @@ class Footprint:
             "edge_trims": self.edge_trims,
             "destination": list(self.destination) if self.destination else None,
             "destination_inside": self.destination_inside,
+            "has_lift": self.has_lift,
             "current": self.current,
             "density_factor": self.density_factor,
             "trajectories": self.trajectories,
@@ -331,9 +344,32 @@ class Footprint:
 
 
 DEFAULT_BANK_SPAN_DEG = 90.0
+# a footprint of one landing point "holds" a destination this close to it: the
+# steering's default reachable tolerance (`steer(tol_m=100)`), twice the 2 s
+# predictor's landing error against DOP853 (tests/validation/test_convergence.py)
+POINT_INSIDE_TOL_M = 100.0
+_LIFT_SAMPLES = 181          # α samples of `has_lift` across the vehicle's range
+# |L/D| at or below this is no lift: it moves a landing by ~L/D × the range, a hundredth of
+# a millimetre over 10,000 km (and it absorbs cos 90° = 6e-17 in the Newtonian delta's CL)
+_NO_LIFT_LD = 1e-9
 
 
-def grid_axes(vehicle, n_alpha: int, n_bank: int, bank_span_deg: float | None = None):
+def has_lift(vehicle) -> bool:
+    """Whether the vehicle makes lift (|CL| > _NO_LIFT_LD × CD) at some α of its range,
+    from its own coefficients: at α_min, α_max, every aero-table point between them (a
+    table is linear between its points, so that is exact for it) and _LIFT_SAMPLES
+    evenly spaced (the Newtonian delta's CL, analytic, vanishes only at isolated α)."""
+    a0, a1 = vehicle.alpha_min_deg, vehicle.alpha_max_deg
+    pts = [np.linspace(a0, a1, _LIFT_SAMPLES) if a1 > a0 else np.array([a0])]
+    if vehicle.aero_table:
+        tab = np.array([r[0] for r in vehicle.aero_table], float)
+        pts.append(tab[(tab > a0) & (tab < a1)])
+    cl, cd = vehicle.coefficients(np.concatenate(pts))
+    return bool(np.any(np.abs(cl) > _NO_LIFT_LD * np.abs(cd)))
+
+
+def grid_axes(vehicle, n_alpha: int, n_bank: int, bank_span_deg: float | None = None,
+              alpha_deg: float | None = None):
     """α across the vehicle's range; σ across ±bank_max, at most ±90° unless
     bank_span_deg says otherwise (up to ±bank_max).
 
@@ -341,8 +377,15 @@ def grid_axes(vehicle, n_alpha: int, n_bank: int, bank_span_deg: float | None = 
     than the trim for L/D = 0 (α = 90° for the glider, 0° for the capsule), which
     is already the short-range side of the lecture's Fig. 22, and harder on the
     load limit; for a vehicle that can roll all the way (the capsule, bank_max
-    180°) ±90° also keeps the 13 columns where the valid trims are."""
+    180°) ±90° also keeps the 13 columns where the valid trims are.
+
+    A vehicle without lift (`has_lift`) gets the one trim (alpha_deg, 0): bank
+    does nothing without lift, so the rest of the grid would be copies of one
+    landing point. alpha_deg: the α it flies (default α_min), within its range."""
     a0, a1 = vehicle.alpha_min_deg, vehicle.alpha_max_deg
+    if not has_lift(vehicle):
+        a = a0 if alpha_deg is None else min(max(float(alpha_deg), a0), a1)
+        return np.array([a]), np.array([0.0])
     alphas = np.linspace(a0, a1, n_alpha) if a1 > a0 else np.array([a0])
     span = (min(vehicle.bank_max_deg, DEFAULT_BANK_SPAN_DEG) if bank_span_deg is None
             else min(bank_span_deg, vehicle.bank_max_deg))
@@ -404,9 +447,10 @@ def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 
         destination = sc.destination
     v = predictor.vehicle
     R = predictor.model.planet.radius_m
-    alphas, banks = grid_axes(v, n_alpha, n_bank, bank_span_deg)
-    na, nb = len(alphas), len(banks)
     cur = current_trim(state)
+    lift = has_lift(v)
+    alphas, banks = grid_axes(v, n_alpha, n_bank, bank_span_deg, alpha_deg=cur[0])
+    na, nb = len(alphas), len(banks)
     trims = np.array([(a, b) for a in alphas for b in banks] + [cur])
     pred = predictor.predict(state, trims, slew=slew)
     n = na * nb
@@ -534,7 +578,10 @@ def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 
                         ("left", idx[np.argmin(cross[idx])]),
                         ("right", idx[np.argmax(cross[idx])])):
             k = int(k)
-            if k < n:
+            if not lift:
+                why = ["no_lift"]
+                load = float(grid.peak_load_g[k])
+            elif k < n:
                 i, j = divmod(k, nb)
                 why = _limited_by(grid, (na, nb), i, j)
                 load = float(grid.peak_load_g[k])
@@ -552,10 +599,16 @@ def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 
 
     inside = None
     if destination is not None:
-        d = plane.to(destination[0], destination[1])
-        inside = bool(len(tris) and _tri_contains(tris, d).any())
+        if n == 1:
+            # one landing point, no area: inside when it is valid and that close
+            miss = float(great_circle_m(float(grid.lat_deg[0]), float(grid.lon_deg[0]),
+                                        destination[0], destination[1], R))
+            inside = bool(ok[0]) and miss <= POINT_INSIDE_TOL_M
+        else:
+            d = plane.to(destination[0], destination[1])
+            inside = bool(len(tris) and _tri_contains(tris, d).any())
 
     return Footprint(alphas, banks, grid, current, cur, boundary, boundaries, contours_alpha,
                      contours_bank, edges, edge_trims, tuple(destination) if destination else None,
                      inside, pred.density_factor, n_traj, (time.perf_counter() - t0) * 1e3,
-                     plane, frame, tris, tri_trims)
+                     plane, frame, tris, tri_trims, lift)

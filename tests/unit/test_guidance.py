@@ -371,3 +371,128 @@ def test_cli_json_and_png(tmp_path, capsys):
     assert guidance_cli.footprint_main(ap.parse_args(["nope"])) == 2
     assert guidance_cli.footprint_main(ap.parse_args(["etkin-glider-earth",
                                                       "--destination", "x"])) == 2
+
+
+# --------------------------------------------------------------------------- no lift, drag body
+
+# the ballistic body allowed α 0-20° and σ ±90° (and a load limit it keeps): its coefficients
+# have no lift anywhere, so neither the grid nor the bank can move its landing point
+_WIDE_BALLISTIC = """
+[meta]
+name = "wide-ballistic"
+[planet]
+name = "earth"
+atmosphere = "etkin1961"
+rotating = false
+[vehicle]
+preset = "ballistic"
+alpha_max_deg = 20.0
+bank_max_deg = 90.0
+[entry]
+speed_mps = 7912.9
+fpa_deg = -20.0
+[end]
+altitude_m = 0.0
+speed_mps = 300.0
+[limits]
+load_g = 100.0
+"""
+
+
+def test_has_lift_reads_the_coefficients_not_the_name():
+    from guidance_node.footprint import has_lift
+    from simnode.scenario import parse
+    assert has_lift(load("etkin-glider-earth").model.vehicle)
+    assert has_lift(load("lunar-return-capsule").model.vehicle)
+    assert not has_lift(load("ballistic-plunge").model.vehicle)
+    wide = parse(_WIDE_BALLISTIC, "wide.toml").model.vehicle
+    assert wide.alpha_max_deg == 20.0 and not has_lift(wide)
+    # a table: no lift over α 0-10° (its lift starts beyond), lift over 0-15°
+    table = _WIDE_BALLISTIC.replace('preset = "ballistic"', 'preset = "custom"\nmass_kg = 1000.0\n'
+                                    'area_m2 = 1.0\naero_table = [[0.0, 0.0, 1.0], '
+                                    '[10.0, 0.0, 1.2], [20.0, 0.3, 1.4]]')
+    assert not has_lift(parse(table.replace("alpha_max_deg = 20.0", "alpha_max_deg = 10.0"),
+                              "t.toml").model.vehicle)
+    assert has_lift(parse(table.replace("alpha_max_deg = 20.0", "alpha_max_deg = 15.0"),
+                          "t.toml").model.vehicle)
+    # the Newtonian delta has no lift only at α = 90°
+    g = load("etkin-glider-earth").model.vehicle
+    assert not has_lift(g.with_(alpha_min_deg=90.0, alpha_max_deg=90.0))
+    assert has_lift(g.with_(alpha_min_deg=89.0, alpha_max_deg=90.0))
+
+
+def test_footprint_of_a_body_without_lift_is_one_landing_point():
+    from guidance_node.footprint import POINT_INSIDE_TOL_M
+    from simnode.scenario import parse
+    sc = parse(_WIDE_BALLISTIC, "wide.toml")
+    pr = Predictor(sc)
+    fp = footprint(pr)
+    assert fp.shape == (1, 1) and not fp.has_lift
+    assert list(fp.alphas_deg) == [sc.alpha_deg] and list(fp.banks_deg) == [0.0]
+    assert fp.grid.valid[0] and fp.boundary == [] and fp.boundaries == []
+    assert {e["limited_by"][0] for e in fp.edges.values()} == {"no_lift"}
+    lat, lon = float(fp.grid.lat_deg[0]), float(fp.grid.lon_deg[0])
+    assert (lat, lon) == (fp.current["landing_lat_deg"], fp.current["landing_lon_deg"])
+    R = sc.model.planet.radius_m
+    # inside: within POINT_INSIDE_TOL_M of the landing point; east along the equator
+    step_deg = math.degrees(1.0 / R)
+    assert footprint(pr, destination=(lat, lon)).destination_inside is True
+    near = (lat, lon + 0.9 * POINT_INSIDE_TOL_M * step_deg)
+    far = (lat, lon + 1.1 * POINT_INSIDE_TOL_M * step_deg)
+    assert footprint(pr, destination=near).destination_inside is True
+    assert footprint(pr, destination=far).destination_inside is False
+    # the ballistic preset's one trim is over the load limit (Fig. 7, ~160 g): never inside
+    bp = load("ballistic-plunge")
+    fpb = footprint(Predictor(bp), destination=(0.0, 0.0))
+    assert fpb.shape == (1, 1) and not fpb.grid.valid[0] and fpb.grid.over_load[0]
+    assert fpb.destination_inside is False and fpb.edges == {} and fpb.boundary == []
+    d = json.loads(guidance_cli.dumps(fpb.to_dict()))
+    assert d["has_lift"] is False and d["boundary"] == [] and len(d["trims"]) == 1
+
+
+def test_drag_body_footprint_flies_the_body_and_its_jettison_rule():
+    """utia-transition: the glider towing a drag body, dropped at the match point by the
+    kernel (P_JETTISON_MODE). The footprint's landing of the scenario's trim is where
+    `reentry trajectory` (the sim at 0.01 s) lands it, within 50 m: the issue's bound for
+    the 2 s guidance step (tests/validation/test_convergence.py; measured 0.2 m here).
+    Flown without the body or without its jettison, the trim lands 2000-3200 km away."""
+    from simnode.physics.layout import JETTISON_MATCH_POINT, K_T_JETTISON, P_JETTISON_MODE
+    sc = load("utia-transition")
+    pr = Predictor(sc)
+    assert pr.p[P_JETTISON_MODE] == JETTISON_MATCH_POINT
+    fp = footprint(pr)
+    c = fp.current
+    assert (c["alpha_deg"], c["bank_deg"]) == (sc.alpha_deg, sc.bank_deg) == (31.0, 0.0)
+    s, _ = fly(sc)
+    R = sc.model.planet.radius_m
+    miss = great_circle_m(c["landing_lat_deg"], c["landing_lon_deg"], s["landing_lat_deg"],
+                          s["landing_lon_deg"], R)
+    assert miss < 50.0
+    assert c["outcome"] == s["outcome"] == "landed"
+    assert c["t_end_s"] == pytest.approx(s["time_of_flight_s"], abs=0.5)
+    assert c["peak_load_g"] == pytest.approx(s["peak_load_g"], rel=1e-3)
+    # the body goes at the located match point, as in the sim (the predictor's own row)
+    p = pr.predict(initial_state(sc), [(sc.alpha_deg, sc.bank_deg)], slew=False)
+    assert p.K[0, K_T_JETTISON] == pytest.approx(s["jettison_t_s"], abs=0.1)
+    # what the comparison tells apart: the same trim without the body, or keeping it
+    v = sc.model.vehicle
+    for veh in (v.with_(drag_body=None),
+                v.with_(drag_body=dataclasses.replace(v.drag_body, jettison="command"))):
+        sc2 = dataclasses.replace(sc, model=sc.model.with_(vehicle=veh))
+        c2 = footprint(Predictor(sc2), n_alpha=1, n_bank=1).current
+        assert great_circle_m(c2["landing_lat_deg"], c2["landing_lon_deg"],
+                              s["landing_lat_deg"], s["landing_lon_deg"], R) > 1e6
+
+
+def test_footprint_json_is_strict_json(capsys):
+    """The capsule's recommended trim carried a numpy bool (`converged`), which `json`
+    refused; NaN and infinity are no JSON either."""
+    ap = argparse.ArgumentParser()
+    guidance_cli.add_args(ap)
+    rc = guidance_cli.footprint_main(ap.parse_args(["lunar-return-capsule", "--json"]))
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert isinstance(d["recommended"]["converged"], bool)
+    assert json.loads(guidance_cli.dumps({"b": np.bool_(True), "i": np.int64(3),
+                                          "a": np.array([1.5, np.nan]), "t": (math.inf, 2)})) \
+        == {"b": True, "i": 3, "a": [1.5, None], "t": [None, 2]}
