@@ -65,6 +65,22 @@ gives the misses over those runs apart: the issue's target is p95 < 5 km
 "while the destination stays inside the footprint". It is a property of the
 world, the same for both modes.
 
+A scenario without a [destination] has nothing to guide to: the guidance
+answers every cycle with the scenario's trim (reason `no_destination`), so
+each run holds that trim (plus its α bias) from start to end, through the
+same dispersions. Its row has no miss (`miss_m`, `east_km`, `north_km`,
+`destination_inside`, `reach` are null) but the landing point's
+`downrange_m` and `crossrange_m` along and across the nominal start's ground
+track; the summary gives the landing dispersion instead of the misses
+(`summarize_landings`): the spread about the mean landing point of the runs
+that came down, downrange and crossrange RMS and the largest distance from
+the mean, in m, with the peak loads, limits exceeded and outcomes.
+
+Outcomes are counted by name as `Simulation.summary()` gives them (a run
+the physics ends as `numerical_error` is counted as such); a run whose miss
+or landing point is not a finite number counts as a miss beyond every
+target and is left out of the landing dispersion.
+
 The lead wires the command into reentry/cli.py:
 
     from guidance_node import montecarlo
@@ -74,7 +90,6 @@ The lead wires the command into reentry/cli.py:
 """
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -82,6 +97,8 @@ from collections import Counter
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
+
+from .cli import dumps
 
 MODES = ("wingrove", "predictor-corrector")
 IMPLEMENTED_MODES = ("wingrove", "predictor-corrector")
@@ -215,12 +232,17 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
     d = d or Dispersion.nominal()
     t_wall = time.perf_counter()
     dest = scenario.destination
-    if dest is None:
-        raise ValueError(f"{scenario.name}: no [destination] to guide to")
     truth = truth_scenario(scenario, d)
     sim = Simulation(truth)
     bias = d.alpha_bias_deg
     sim.reset(alpha_deg=scenario.alpha_deg + bias, bank_deg=scenario.bank_deg)
+    if dest is None:
+        # nothing to guide to: the guidance answers with the scenario's trim (reason
+        # no_destination), which the autopilot holds from the start; no estimate is asked
+        # of the predictor, so none is made (it would be 70 % of the run's time)
+        while not sim.done:
+            sim.tick()
+        return _row_without_destination(scenario, truth, d, sim.summary(), t_wall)
     pred = Predictor(scenario)                 # density factor 1, no wind: its own estimate
     every = every_steps(scenario, guidance_period_s)
     last = None                                # the warm start, as GuidanceNode._last
@@ -260,10 +282,10 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
                     on_cycle(st, s)
         sim.tick()
     sm = sim.summary()
-    reach = destination_inside(scenario, d)
     R = truth.model.planet.radius_m
-    e, n = east_north_m(sm["landing_lat_deg"], sm["landing_lon_deg"], dest[0], dest[1], R)
     ms = np.array(steer_ms) if steer_ms else np.zeros(1)
+    reach = destination_inside(scenario, d)
+    e, n = east_north_m(sm["landing_lat_deg"], sm["landing_lon_deg"], dest[0], dest[1], R)
     return {
         "run": d.run,
         "dispersion": {**{k: v for k, v in asdict(d).items() if k != "run"},
@@ -300,6 +322,56 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         "timing": {"wall_s": time.perf_counter() - t_wall,
                    "steer_ms_mean": float(ms.mean()), "steer_ms_p95":
                    float(np.percentile(ms, 95)), "steer_ms_max": float(ms.max())},
+    }
+
+
+def _row_without_destination(scenario, truth, d: Dispersion, sm: dict,
+                             t_wall: float) -> dict:
+    """The per-run row of a scenario without a destination: the keys of a guided run's
+    row, the miss and reach null, the landing along and across the nominal ground track
+    (`downrange_m`, `crossrange_m`), no guidance cycles and no estimates."""
+    from .footprint import TrackFrame
+    st, R = scenario.start, scenario.model.planet.radius_m
+    lat, lon = sm["landing_lat_deg"], sm["landing_lon_deg"]
+    along = cross = None
+    if math.isfinite(lat) and math.isfinite(lon):
+        a, c = TrackFrame(st.lat_deg, st.lon_deg, st.heading_deg, R).coords(lat, lon)
+        along, cross = float(a), float(c)
+    return {
+        "run": d.run,
+        "dispersion": {**{k: v for k, v in asdict(d).items() if k != "run"},
+                       "entry_fpa_deg": truth.start.fpa_deg},
+        "outcome": sm["outcome"],
+        "miss_m": None,
+        "east_km": None,
+        "north_km": None,
+        "downrange_m": along,
+        "crossrange_m": cross,
+        "landing_lat_deg": lat,
+        "landing_lon_deg": lon,
+        "peak_load_g": sm["peak_load_g"],
+        "peak_heat_rate_wpm2": sm["peak_heat_rate_wpm2"],
+        "limits_exceeded": sm["limits_exceeded"],
+        "time_of_flight_s": sm["time_of_flight_s"],
+        "destination_inside": None,
+        "reach": None,
+        "guidance": {
+            "steer_mode": None,
+            "cycles": 0,
+            "unconverged_cycles": 0,
+            "errors": 0,
+            "first_error": None,
+            "bank_reversals": 0,
+            "last_predicted_miss_m": None,
+            "last_along_track_m": None,
+            "last_cross_track_m": None,
+            # what the guidance answers without a destination (it commands the trim held)
+            "last_reason": "no_destination",
+            "density_estimate": None,
+            "alpha_bias_estimate_deg": None,
+        },
+        "timing": {"wall_s": time.perf_counter() - t_wall, "steer_ms_mean": 0.0,
+                   "steer_ms_p95": 0.0, "steer_ms_max": 0.0},
     }
 
 
@@ -385,13 +457,20 @@ class Progress:
 
 
 def summarize(rows: list[dict]) -> dict:
-    """Miss p50/p95/max, peak load p50/max, limits exceeded, outcomes of a per-run table."""
-    miss = np.array([r["miss_m"] if r["miss_m"] is not None else math.inf for r in rows], float)
-    load = np.array([r["peak_load_g"] for r in rows], float)
+    """Miss p50/p95/max, peak load p50/max, limits exceeded, outcomes of a per-run table.
+    A miss that is null or not finite (a run the physics could not finish) counts as
+    infinite: beyond every target (null in the JSON)."""
+    miss = np.array([_finite(r["miss_m"], math.inf) for r in rows], float)
+    load = np.array([_finite(r["peak_load_g"]) for r in rows], float)
+    load = load[np.isfinite(load)]
     limits = Counter(k for r in rows for k in r["limits_exceeded"])
 
     def pct(a, q):
-        return float(np.percentile(a, q)) if len(a) else None
+        if not len(a):
+            return None
+        with np.errstate(invalid="ignore"):        # inf − inf between two infinite misses
+            v = float(np.percentile(a, q))
+        return math.inf if math.isnan(v) else v    # (the misses hold no NaN: see above)
     p95 = pct(miss, 95)
     ins = np.array([bool(r.get("destination_inside", True)) for r in rows], bool)
     mi = miss[ins]
@@ -418,6 +497,50 @@ def summarize(rows: list[dict]) -> dict:
     }
 
 
+def _finite(v, default=math.nan) -> float:
+    """v as a float, `default` when it is None or not finite."""
+    return float(v) if v is not None and math.isfinite(v) else default
+
+
+def summarize_landings(rows: list[dict]) -> dict:
+    """The summary of runs without a destination: the landing dispersion about the mean
+    landing point of the runs that came down (landed or ground impact, at a finite
+    point), in the along / cross-track plane of the nominal start's ground track
+    (`downrange_m`, `crossrange_m` of the rows): the mean, the RMS of each about it and
+    the largest distance from it; the peak loads, limits exceeded and outcomes of all."""
+    down = [r for r in rows if r["outcome"] in ("landed", "ground_impact")
+            and r["downrange_m"] is not None and r["crossrange_m"] is not None]
+    load = np.array([_finite(r["peak_load_g"]) for r in rows], float)
+    load = load[np.isfinite(load)]
+    limits = Counter(k for r in rows for k in r["limits_exceeded"])
+    landing = {"runs": len(down), "mean_downrange_m": None, "mean_crossrange_m": None,
+               "mean_lat_deg": None, "mean_lon_deg": None, "downrange_rms_m": None,
+               "crossrange_rms_m": None, "max_from_mean_m": None}
+    if down:
+        a = np.array([r["downrange_m"] for r in down], float)
+        c = np.array([r["crossrange_m"] for r in down], float)
+        la, lo = np.radians([r["landing_lat_deg"] for r in down]), np.radians(
+            [r["landing_lon_deg"] for r in down])
+        u = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)]).mean(1)
+        da, dc = a - a.mean(), c - c.mean()
+        landing.update(
+            mean_downrange_m=float(a.mean()), mean_crossrange_m=float(c.mean()),
+            mean_lat_deg=math.degrees(math.atan2(u[2], math.hypot(u[0], u[1]))),
+            mean_lon_deg=math.degrees(math.atan2(u[1], u[0])),
+            downrange_rms_m=float(np.sqrt(np.mean(da * da))),
+            crossrange_rms_m=float(np.sqrt(np.mean(dc * dc))),
+            max_from_mean_m=float(np.max(np.hypot(da, dc))))
+    return {
+        "landing": landing,
+        "peak_load_g": {"p50": float(np.percentile(load, 50)) if len(load) else None,
+                        "max": float(load.max()) if len(load) else None},
+        "limits_exceeded": sum(1 for r in rows if r["limits_exceeded"]),
+        "limits": dict(sorted(limits.items())),
+        "outcomes": dict(sorted(Counter(r["outcome"] for r in rows).items())),
+        "guidance_errors": sum(r["guidance"]["errors"] for r in rows),
+    }
+
+
 def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float = 2.0,
         workers: int = 1, mode: str = "wingrove", bounds: Bounds = BOUNDS,
         progress: bool | Progress = False) -> dict:
@@ -425,8 +548,6 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
     `Scenario.with_rate`). Returns the result: settings, summary, per-run table."""
     if mode not in IMPLEMENTED_MODES:
         raise ValueError(refusal(mode))
-    if scenario.destination is None:
-        raise ValueError(f"{scenario.name}: no [destination] to guide to")
     seed = scenario.seed if seed is None else int(seed)
     t0 = time.perf_counter()
     disp = draw(runs, seed, bounds)
@@ -464,11 +585,11 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
         "guidance_period_s": every / scenario.rate_hz,
         "rate_hz": scenario.rate_hz,
         "every_steps": every,
-        "destination": list(scenario.destination),
+        "destination": list(scenario.destination) if scenario.destination else None,
         "dispersions": bounds.to_dict(),
         "load_limit_g": scenario.model.load_limit_g,
         "heat_limit_wpm2": scenario.model.heat_limit_wpm2 or None,
-        "summary": summarize(rows),
+        "summary": summarize(rows) if scenario.destination else summarize_landings(rows),
         "runs": rows,
         "workers": max(1, min(workers, runs)),
         "wall_s": time.perf_counter() - t0,
@@ -482,40 +603,65 @@ def refusal(mode: str) -> str:
 # --------------------------------------------------------------------------- the map
 
 OUTCOME_COLORS = {"landed": "#27ae60", "skipped_out": "#c0392b", "ground_impact": "#8e44ad",
-                  "timeout": "#7f8c8d", "flying": "#7f8c8d"}
+                  "timeout": "#7f8c8d", "flying": "#7f8c8d", "numerical_error": "#000000"}
+
+
+def _plot_xy_km(result: dict) -> list[tuple[dict, float, float]]:
+    """(row, x, y) in km of the runs drawn: east / north of the destination, or, without
+    one, crossrange / downrange from the mean landing point; runs without a finite
+    landing are left out."""
+    out = []
+    if result["destination"] is not None:
+        for r in result["runs"]:
+            x, y = _finite(r["east_km"]), _finite(r["north_km"])
+            if math.isfinite(x) and math.isfinite(y):
+                out.append((r, x, y))
+        return out
+    ld = result["summary"]["landing"]
+    if ld["mean_downrange_m"] is None:
+        return out
+    for r in result["runs"]:
+        if r["downrange_m"] is None or r["crossrange_m"] is None:
+            continue
+        out.append((r, (r["crossrange_m"] - ld["mean_crossrange_m"]) / 1000.0,
+                    (r["downrange_m"] - ld["mean_downrange_m"]) / 1000.0))
+    return out
 
 
 def draw_png(result: dict, path: str) -> None:
     """Landing points around the destination, east/north in km, colored by outcome; runs
-    over a load or heat limit ringed; the 5 km circle."""
+    over a load or heat limit ringed; the 5 km circle. Without a destination, the landing
+    points about their mean, crossrange / downrange of the nominal ground track."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = result["runs"]
+    guided = result["destination"] is not None
+    pts = _plot_xy_km(result)
     sm = result["summary"]
     fig, ax = plt.subplots(figsize=(7.5, 7.0))
     r_km = TARGET_MISS_M / 1000.0
-    th = np.linspace(0.0, 2.0 * math.pi, 361)
-    ax.plot(r_km * np.cos(th), r_km * np.sin(th), color="#1f3b73", lw=1.2, ls="--",
-            label=f"{r_km:g} km")
+    if guided:
+        th = np.linspace(0.0, 2.0 * math.pi, 361)
+        ax.plot(r_km * np.cos(th), r_km * np.sin(th), color="#1f3b73", lw=1.2, ls="--",
+                label=f"{r_km:g} km")
 
     def points(a, legend=True):
         a.plot(0.0, 0.0, "+", color="black", ms=14, mew=1.2, zorder=1,
-               label="destination" if legend else None)
-        for outcome in sorted({r["outcome"] for r in rows}):
-            sel = [r for r in rows if r["outcome"] == outcome]
-            a.plot([r["east_km"] for r in sel], [r["north_km"] for r in sel], "o", ms=5,
+               label=("destination" if guided else "mean landing point") if legend else None)
+        for outcome in sorted({r["outcome"] for r, _, _ in pts}):
+            sel = [(x, y) for r, x, y in pts if r["outcome"] == outcome]
+            a.plot([x for x, _ in sel], [y for _, y in sel], "o", ms=5,
                    color=OUTCOME_COLORS.get(outcome, "black"), alpha=0.75, mec="none", zorder=3,
                    label=f"{outcome} ({len(sel)})" if legend else None)
-        over = [r for r in rows if r["limits_exceeded"]]
+        over = [(x, y) for r, x, y in pts if r["limits_exceeded"]]
         if over:
-            a.plot([r["east_km"] for r in over], [r["north_km"] for r in over], "o", ms=10,
+            a.plot([x for x, _ in over], [y for _, y in over], "o", ms=10,
                    mfc="none", mec="#e67e22", mew=1.5, zorder=4,
                    label=f"limit exceeded ({len(over)})" if legend else None)
     points(ax)
-    spread = max([max(abs(r["east_km"]), abs(r["north_km"])) for r in rows] + [1e-3])
-    if spread < 0.2 * r_km:
+    spread = max([max(abs(x), abs(y)) for _, x, y in pts] + [1e-3])
+    if guided and spread < 0.2 * r_km:
         # all well inside the circle: a close-up of the cluster
         ins = ax.inset_axes([0.04, 0.04, 0.34, 0.34])
         points(ins, legend=False)
@@ -526,20 +672,29 @@ def draw_png(result: dict, path: str) -> None:
         ins.grid(True, lw=0.3, color="0.85")
         ins.set_title(f"close-up, ±{1.2 * spread:.2g} km", fontsize=7)
     ax.set_aspect("equal", adjustable="box")
-    pts = [max(abs(r["east_km"]), abs(r["north_km"])) for r in rows] + [r_km]
-    lim = 1.15 * max(pts)
+    lim = 1.15 * max(spread, r_km if guided else 1e-3)
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
     ax.axhline(0.0, color="0.85", lw=0.6, zorder=0)
     ax.axvline(0.0, color="0.85", lw=0.6, zorder=0)
     ax.grid(True, lw=0.3, color="0.85")
-    ax.set_xlabel("east of the destination (km)")
-    ax.set_ylabel("north of the destination (km)")
-    m = sm["miss_m"]
-    ax.set_title(f"{result['scenario']}: {result['n_runs']} dispersed runs, mode "
-                 f"{result['mode']}, seed {result['seed']}\nmiss p50 {m['p50'] / 1e3:.2f} km, "
-                 f"p95 {m['p95'] / 1e3:.2f} km, max {m['max'] / 1e3:.2f} km; guidance every "
-                 f"{result['guidance_period_s']:g} s", fontsize=10)
+    if guided:
+        ax.set_xlabel("east of the destination (km)")
+        ax.set_ylabel("north of the destination (km)")
+        m = sm["miss_m"]
+        ax.set_title(f"{result['scenario']}: {result['n_runs']} dispersed runs, mode "
+                     f"{result['mode']}, seed {result['seed']}\nmiss p50 {_km(m['p50'])}, "
+                     f"p95 {_km(m['p95'])}, max {_km(m['max'])}; guidance every "
+                     f"{result['guidance_period_s']:g} s", fontsize=10)
+    else:
+        ld = sm["landing"]
+        ax.set_xlabel("crossrange from the mean landing point (km, right of the ground track)")
+        ax.set_ylabel("downrange from the mean landing point (km)")
+        ax.set_title(f"{result['scenario']}: {result['n_runs']} dispersed runs at the "
+                     f"scenario's trim (no destination), seed {result['seed']}\n"
+                     f"downrange RMS {_km(ld['downrange_rms_m'])}, crossrange RMS "
+                     f"{_km(ld['crossrange_rms_m'])}, farthest from the mean "
+                     f"{_km(ld['max_from_mean_m'])}", fontsize=10)
     ax.legend(fontsize=8, loc="upper right", framealpha=0.9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -601,14 +756,8 @@ def _print(res: dict) -> None:
           f"the true world's lateral reach): miss p50 {_km(mi['p50'])}, p95 {_km(mi['p95'])}, "
           f"max {_km(mi['max'])} ({'PASS' if si['p95_within_target'] else 'MISS'}); limits "
           f"exceeded {si['limits_exceeded']}")
-    pl = sm["peak_load_g"]
-    print(f"peak load           p50 {pl['p50']:.2f} g, max {pl['max']:.2f} g "
-          f"(limit {res['load_limit_g']:g} g)")
-    lim = ", ".join(f"{k} {v}" for k, v in sm["limits"].items())
-    print(f"limits exceeded     {sm['limits_exceeded']} run(s)" + (f" ({lim})" if lim else ""))
-    if sm["guidance_errors"]:
-        print(f"guidance errors     {sm['guidance_errors']} cycle(s) raised (command held)")
-    worst = sorted(res["runs"], key=lambda r: -(r["miss_m"] or math.inf))[:5]
+    _print_loads(res)
+    worst = sorted(res["runs"], key=lambda r: -_finite(r["miss_m"], math.inf))[:5]
     print("worst runs          run  density  Δfpa°   α bias°  wind m/s  from°  outcome      "
           "miss     peak g")
     for r in worst:
@@ -616,7 +765,61 @@ def _print(res: dict) -> None:
         print(f"                    {r['run']:3d}  {d['density_factor']:7.3f}  "
               f"{d['fpa_delta_deg']:+.3f}  {d['alpha_bias_deg']:+7.3f}  {d['wind_mps']:8.1f}  "
               f"{d['wind_from_deg']:5.0f}  {r['outcome']:11s}  {_km(r['miss_m']):>8s}  "
-              f"{r['peak_load_g']:6.2f}")
+              f"{_g(r['peak_load_g'])}")
+
+
+def _g(v) -> str:
+    return "     -" if v is None or not math.isfinite(v) else f"{v:6.2f}"
+
+
+def _print_loads(res: dict) -> None:
+    sm = res["summary"]
+    pl = sm["peak_load_g"]
+    print(f"peak load           p50 {_g(pl['p50']).strip()} g, max {_g(pl['max']).strip()} g "
+          f"(limit {res['load_limit_g']:g} g)")
+    lim = ", ".join(f"{k} {v}" for k, v in sm["limits"].items())
+    print(f"limits exceeded     {sm['limits_exceeded']} run(s)" + (f" ({lim})" if lim else ""))
+    if sm["guidance_errors"]:
+        print(f"guidance errors     {sm['guidance_errors']} cycle(s) raised (command held)")
+
+
+def _print_landings(res: dict) -> None:
+    """The text summary of runs without a destination: the landing dispersion."""
+    sm = res["summary"]
+    b = res["dispersions"]
+    print(f"scenario            {res['scenario']} (no destination: each run holds the "
+          f"scenario's trim; seed {res['seed']})")
+    print(f"runs                {res['n_runs']}, sim at {res['rate_hz']:g} Hz, "
+          f"{res['workers']} worker(s), {res['wall_s']:.1f} s")
+    print(f"dispersions         density factor {b['density_factor'][0]:g}-"
+          f"{b['density_factor'][1]:g}, entry angle ±{b['fpa_deg'][1]:g}°, α bias "
+          f"±{b['alpha_bias_deg'][1]:g}°, wind 0-{b['wind_mps'][1]:g} m/s from anywhere")
+    print("outcomes            " + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items()))
+    ld = sm["landing"]
+    if ld["runs"]:
+        print(f"landing dispersion  {ld['runs']} run(s) down, about the mean landing point "
+              f"{ld['mean_lat_deg']:.4f}°, {ld['mean_lon_deg']:.4f}° "
+              f"({ld['mean_downrange_m'] / 1000:,.1f} km downrange)")
+        print(f"                    downrange RMS {_km(ld['downrange_rms_m'])}, crossrange RMS "
+              f"{_km(ld['crossrange_rms_m'])}, largest distance from the mean "
+              f"{_km(ld['max_from_mean_m'])}")
+    else:
+        print("landing dispersion  none: no run came down")
+    _print_loads(res)
+    mean = (ld["mean_downrange_m"], ld["mean_crossrange_m"])
+
+    def off(r):
+        if r["downrange_m"] is None or mean[0] is None:
+            return math.inf
+        return math.hypot(r["downrange_m"] - mean[0], r["crossrange_m"] - mean[1])
+    print("farthest runs       run  density  Δfpa°   α bias°  wind m/s  from°  outcome      "
+          "from mean  peak g")
+    for r in sorted(res["runs"], key=lambda r: -off(r))[:5]:
+        d = r["dispersion"]
+        print(f"                    {r['run']:3d}  {d['density_factor']:7.3f}  "
+              f"{d['fpa_delta_deg']:+.3f}  {d['alpha_bias_deg']:+7.3f}  {d['wind_mps']:8.1f}  "
+              f"{d['wind_from_deg']:5.0f}  {r['outcome']:11s}  {_km(off(r)):>9s}  "
+              f"{_g(r['peak_load_g'])}")
 
 
 def main(args) -> int:
@@ -635,8 +838,6 @@ def main(args) -> int:
         sc = load(args.scenario).with_rate(args.rate_hz)
     except ScenarioError as e:
         return _fail(str(e))
-    if sc.destination is None:
-        return _fail(f"{args.scenario}: no [destination] to guide to")
     res = run(sc, args.runs, args.seed, args.guidance_period_s, args.workers, args.mode,
               progress=not args.no_progress)
     if args.png:
@@ -645,7 +846,9 @@ def main(args) -> int:
         except OSError as e:
             return _fail(f"--png {args.png}: {e}")
     if args.json:
-        print(json.dumps(res))
+        print(dumps(res))
+    elif res["destination"] is None:
+        _print_landings(res)
     else:
         _print(res)
     return 0

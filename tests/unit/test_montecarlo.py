@@ -174,3 +174,116 @@ def test_nominal_closed_loop(scenario):
     # 1 but for the α-bias estimate from finite-differenced states (2e-6 measured)
     assert r["guidance"]["density_estimate"] == pytest.approx(1.0, abs=1e-5)
     assert r["guidance"]["steer_mode"] == "alpha_bank"
+
+
+# --------------------------------------------------------------------------- no destination
+
+def _strict(text: str):
+    """JSON as a strict parser reads it: NaN and Infinity are not JSON."""
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_without_a_destination_each_run_holds_the_trim():
+    """utia-transition has no destination: a nominal run is `reentry trajectory`'s flight
+    of the scenario's trim (the same Simulation, the trim held from the start)."""
+    from simnode.trajectory import fly
+    sc = load("utia-transition").with_rate(RATE_HZ)
+    assert sc.destination is None
+    r = mc.fly(sc, None)
+    s, _ = fly(sc)
+    assert (r["landing_lat_deg"], r["landing_lon_deg"]) == (s["landing_lat_deg"],
+                                                            s["landing_lon_deg"])
+    assert r["peak_load_g"] == s["peak_load_g"] and r["outcome"] == "landed"
+    assert r["miss_m"] is None and r["destination_inside"] is None and r["reach"] is None
+    assert r["guidance"]["cycles"] == 0 and r["guidance"]["last_reason"] == "no_destination"
+    # along the nominal ground track (east along the equator): the flight's range
+    assert r["downrange_m"] == pytest.approx(s["range_m"], rel=1e-9)
+    assert abs(r["crossrange_m"]) < 1.0
+
+
+def test_without_a_destination_the_summary_is_the_landing_dispersion():
+    sc = load("ballistic-plunge").with_rate(RATE_HZ)
+    res = mc.run(sc, 3, 0)
+    rows = res["runs"]
+    assert res["destination"] is None
+    assert [r["dispersion"]["density_factor"] for r in rows] == [
+        d.density_factor for d in mc.draw(3, 0)]                 # the same draws
+    sm = res["summary"]
+    assert "miss_m" not in sm and sm["outcomes"] == {"landed": 3}
+    # Fig. 7's ~160 g, over the 10 g limit in every run
+    assert sm["limits_exceeded"] == 3 and sm["limits"] == {"load_g": 3}
+    assert sm["peak_load_g"]["max"] == max(r["peak_load_g"] for r in rows) > 150.0
+    a = np.array([r["downrange_m"] for r in rows])
+    c = np.array([r["crossrange_m"] for r in rows])
+    ld = sm["landing"]
+    assert ld["runs"] == 3
+    assert ld["downrange_rms_m"] == pytest.approx(np.std(a), rel=1e-12)
+    assert ld["crossrange_rms_m"] == pytest.approx(np.std(c), rel=1e-12)
+    assert ld["max_from_mean_m"] == pytest.approx(
+        np.max(np.hypot(a - a.mean(), c - c.mean())), rel=1e-12)
+    # the dispersions move a vertical plunge by metres to a few hundred metres
+    assert 1.0 < ld["max_from_mean_m"] < 2000.0
+    assert ld["mean_lat_deg"] == pytest.approx(np.mean([r["landing_lat_deg"] for r in rows]),
+                                               abs=1e-6)
+
+
+def test_cli_without_a_destination(tmp_path, capsys):
+    png = tmp_path / "nodest.png"
+    assert mc.main(_args("ballistic-plunge", "--runs", "2", "--rate-hz", "10", "--json",
+                         "--png", str(png), "--no-progress")) == 0
+    out = _strict(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["destination"] is None and out["n_runs"] == 2
+    assert out["summary"]["landing"]["runs"] == 2
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert mc.main(_args("ballistic-plunge", "--runs", "2", "--rate-hz", "10",
+                         "--no-progress")) == 0
+    text = capsys.readouterr().out
+    assert "landing dispersion  2 run(s) down" in text and "downrange RMS" in text
+
+
+def _broken_row(run, dest: bool):
+    """A run the physics ended as numerical_error: its landing and miss not numbers."""
+    nan = math.nan
+    disp = {**{k: v for k, v in mc.Dispersion.nominal().__dict__.items() if k != "run"},
+            "entry_fpa_deg": -3.0}
+    return {"run": run, "dispersion": disp, "outcome": "numerical_error",
+            "miss_m": nan if dest else None, "east_km": nan if dest else None,
+            "north_km": nan if dest else None, "downrange_m": None, "crossrange_m": None,
+            "landing_lat_deg": nan, "landing_lon_deg": nan, "peak_load_g": nan,
+            "peak_heat_rate_wpm2": nan, "limits_exceeded": {}, "time_of_flight_s": 12.0,
+            "destination_inside": True if dest else None, "reach": None,
+            "guidance": {"errors": 1}, "timing": {}}
+
+
+def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkeypatch):
+    # with a destination: among the glider's runs
+    rows = result["runs"] + [_broken_row(RUNS, True)]
+    sm = mc.summarize(rows)
+    assert sm["outcomes"] == {"landed": RUNS, "numerical_error": 1}
+    assert sm["within_target"] == RUNS and sm["miss_m"]["max"] == math.inf
+    assert sm["peak_load_g"]["max"] == max(r["peak_load_g"] for r in result["runs"])
+    res = {**result, "runs": rows, "n_runs": RUNS + 1, "summary": sm}
+    d = _strict(mc.dumps(res))
+    assert d["summary"]["miss_m"]["max"] is None and d["runs"][-1]["miss_m"] is None
+    mc._print(res)
+    assert "numerical_error 1" in capsys.readouterr().out
+    mc.draw_png(res, str(tmp_path / "broken.png"))
+    # without one: the physics' outcome through Simulation.summary(), as the sim gives it
+    from simnode.sim import Simulation
+    real = Simulation.summary
+
+    def summary(self):
+        s = real(self)
+        return {**s, "outcome": "numerical_error", "landing_lat_deg": math.nan,
+                "landing_lon_deg": math.nan}
+    monkeypatch.setattr(Simulation, "summary", summary)
+    res = mc.run(load("ballistic-plunge").with_rate(RATE_HZ), 2, 0)
+    sm = res["summary"]
+    assert sm["outcomes"] == {"numerical_error": 2} and sm["landing"]["runs"] == 0
+    assert sm["landing"]["max_from_mean_m"] is None
+    _strict(mc.dumps(res))
+    mc._print_landings(res)
+    assert "no run came down" in capsys.readouterr().out
+    mc.draw_png(res, str(tmp_path / "broken2.png"))
