@@ -26,12 +26,18 @@ def _print_summary(s: dict) -> None:
     print(f"heat load           {s['heat_load_jpm2'] / 1e7:.2f} kJ/cm²")
     print(f"first dip           {ft(s['first_dip_alt_m'])}")
     print(f"range               {s['range_m'] / 1000:,.1f} km ({s['range_m'] / MILE_M:,.0f} mi)")
-    print(f"landing point       {s['landing_lat_deg']:.4f}°, {s['landing_lon_deg']:.4f}°")
+    ne = s.get("numerical_error")
+    where = "last finite point" if ne else "landing point    "
+    print(f"{where}   {s['landing_lat_deg']:.4f}°, {s['landing_lon_deg']:.4f}°")
     if s["miss_m"] is not None:
         print(f"miss                {s['miss_m'] / 1000:,.2f} km")
     for name, d in s["limits_exceeded"].items():
         print(f"LIMIT EXCEEDED      {name} > {d['limit']:g} for {d['duration_s']:.1f} s "
               f"(longest {d['longest_s']:.1f} s)")
+    if ne:
+        print(f"NUMERICAL ERROR     {ne['variable']} went non-finite in physics step "
+              f"{ne['step']} (from t = {ne['t_s']:.2f} s): the flight ended at the last "
+              f"finite state; the figures above are up to there")
 
 
 def cmd_trajectory(args) -> int:
@@ -64,7 +70,8 @@ def cmd_trajectory(args) -> int:
         print(json.dumps(summary))
     else:
         _print_summary(summary)
-    return 0
+    # the numbers of a flight the model could not hold are not to be used as results
+    return 1 if summary["numerical_error"] else 0
 
 
 def cmd_scenarios(args) -> int:

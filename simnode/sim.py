@@ -14,12 +14,14 @@ import numpy as np
 from .physics.frames import great_circle_m
 from .physics.integrate import SCRATCH_SHAPE, advance
 from .physics.layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, EVENT_NAMES,
-                             K_ATTACHED, K_DIP_ALT, K_DIP_FOUND, K_ENTERED, K_HEAT_OVER_MAX_S,
+                             K_ATTACHED, K_BAD_VAR, K_DIP_ALT, K_DIP_FOUND, K_ENTERED,
+                             K_HEAT_OVER_MAX_S,
                              K_HEAT_OVER_S, K_LAT0, K_LOAD_OVER_MAX_S, K_LOAD_OVER_S, K_LON0,
                              K_NEV, K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS,
                              K_STEP, K_T, K_T_JETTISON, K_T_PEAK_LOAD, NO, O_ALT, O_FPA,
                              O_HEADING, O_LAT, O_LOAD, O_LON, O_Q, O_QDYN, O_QLOAD, O_RHO,
-                             O_SPEED, O_TRAD, O_TS, OUT_FLYING, OUTCOME_NAMES)
+                             O_SPEED, O_TRAD, O_TS, OUT_FLYING, OUT_NUMERICAL_ERROR,
+                             OUTCOME_NAMES, X_NAMES)
 from .physics.dynamics import observe
 from .scenario import Scenario
 
@@ -125,8 +127,21 @@ class Simulation:
         return M.make(M.SimState, t_ns=t_ns, paused=paused, control_seq=control_seq,
                       control_pilot_id=control_pilot_id, **d)
 
+    def numerical_error(self) -> dict | None:
+        """Where the flight went non-finite (outcome numerical_error), else None: the
+        physics step that failed (counted from 1), the sim time it started from (the
+        last finite state's, where the flight ended) and the first state variable it
+        made non-finite, e.g. "x[7] (heatsink_temp_k)"."""
+        k = self.k
+        if int(k[K_OUTCOME]) != OUT_NUMERICAL_ERROR:
+            return None
+        i = int(k[K_BAD_VAR])
+        return {"step": int(k[K_STEP]) + 1, "t_s": float(k[K_T]),
+                "variable": f"x[{i}] ({X_NAMES[i]})" if 0 <= i < len(X_NAMES) else f"x[{i}]"}
+
     def summary(self) -> dict:
-        """The outcome and figures of `reentry trajectory --json`."""
+        """The outcome and figures of `reentry trajectory --json` (after a numerical
+        error, the landing_* figures are the last finite state's)."""
         k = self.k
         st = self.observe()
         lim = {}
@@ -142,6 +157,7 @@ class Simulation:
         return {
             "scenario": self.scenario.name,
             "outcome": OUTCOME_NAMES[int(k[K_OUTCOME])],
+            "numerical_error": self.numerical_error(),
             "limits_exceeded": lim,
             "peak_load_g": float(k[K_PEAK_LOAD]),
             "t_peak_load_s": float(k[K_T_PEAK_LOAD]),

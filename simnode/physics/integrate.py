@@ -15,7 +15,11 @@ state, other events (limits, first dip, match point) are logged with their
 located time and the step goes on unchanged, so that finding an event never
 changes the trajectory. One exception, on purpose: with the drag body set to go
 at the match point, it goes at the located time, and the rest of the step is
-flown clean (`_jettison_in_step`); the step grid is kept.
+flown clean (`_jettison_in_step`); the step grid is kept. (4) A step whose end
+state is not finite (a vehicle or planet the fixed step cannot hold, e.g. a heat
+sink whose time constant is shorter than the step) is not taken: the trajectory
+ends there with OUT_NUMERICAL_ERROR, the variable in K_BAD_VAR, at the last
+finite state.
 """
 from __future__ import annotations
 
@@ -31,18 +35,19 @@ from .dynamics import _deriv, deriv_observe, deriv_observe_held, forces, observe
 from .heating import radiation_equilibrium_temp
 from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTACHED, C_BANK,
                      EV_END_OF_ENTRY, EV_ENTRY_INTERFACE, EV_FIRST_DIP, EV_GROUND_IMPACT,
-                     EV_HEAT_LIMIT_START, EV_JETTISON, EV_LOAD_LIMIT_START, EV_MATCH_POINT, EV_SKIP_OUT, EV_TIMEOUT,
-                     JETTISON_MATCH_POINT, K_ATTACHED, K_DIP_ALT, K_DIP_FOUND, K_ENTERED,
-                     K_HEAT_OVER, K_JETT_PENDING, K_LOAD_OVER, K_LOAD_PREV1, K_LOAD_PREV2, K_NEV, K_OUTCOME, K_PEAK_LOAD,
-                     K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS, K_STEP, K_T, K_T_DIP, K_T_JETTISON,
-                     K_T_PEAK_LOAD, K_T_PEAK_Q, NP, NX, O_ALT, O_LIFT_RESID, O_LOAD, O_Q,
-                     O_SPEED, O_TS, O_VR, OUT_FLYING, OUT_GROUND_IMPACT, OUT_LANDED,
-                     OUT_SKIPPED_OUT, OUT_TIMEOUT, P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN,
-                     P_ALPHA_RATE_MAX, P_BANK_ACC_MAX, P_BANK_LAW, P_BANK_MAX, P_BANK_RATE_MAX,
-                     P_H_EI, P_H_END, P_HEAT_LIMIT, P_JETTISON_MODE, P_LAW_SIG0, P_LAW_SIGF,
-                     P_LAW_NMAX, P_LAW_QMAX, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH, P_LAW_V0,
-                     P_LAW_VF, P_LOAD_LIMIT, P_RADIUS, P_T_MAX, P_V_END,
-                     X_VX, X_VY, X_VZ)
+                     EV_HEAT_LIMIT_START, EV_JETTISON, EV_LOAD_LIMIT_START, EV_MATCH_POINT,
+                     EV_NUMERICAL_ERROR, EV_SKIP_OUT, EV_TIMEOUT, JETTISON_MATCH_POINT,
+                     K_ATTACHED, K_BAD_VAR, K_DIP_ALT, K_DIP_FOUND, K_ENTERED, K_HEAT_OVER,
+                     K_JETT_PENDING, K_LOAD_OVER, K_LOAD_PREV1, K_LOAD_PREV2, K_NEV, K_OUTCOME,
+                     K_PEAK_LOAD, K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS, K_STEP, K_T, K_T_DIP,
+                     K_T_JETTISON, K_T_PEAK_LOAD, K_T_PEAK_Q, NP, NX, O_ALT, O_LIFT_RESID,
+                     O_LOAD, O_Q, O_SPEED, O_TS, O_VR, OUT_FLYING, OUT_GROUND_IMPACT,
+                     OUT_LANDED, OUT_NUMERICAL_ERROR, OUT_SKIPPED_OUT, OUT_TIMEOUT,
+                     P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN, P_ALPHA_RATE_MAX,
+                     P_BANK_ACC_MAX, P_BANK_LAW, P_BANK_MAX, P_BANK_RATE_MAX, P_H_EI, P_H_END,
+                     P_HEAT_LIMIT, P_JETTISON_MODE, P_LAW_SIG0, P_LAW_SIGF, P_LAW_NMAX,
+                     P_LAW_QMAX, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH, P_LAW_V0, P_LAW_VF,
+                     P_LOAD_LIMIT, P_RADIUS, P_T_MAX, P_V_END, X_VX, X_VY, X_VZ)
 
 SCRATCH_SHAPE = (18, 16)   # rows: see advance, _locate, rk4; 13-17 the cross-call cache
 _W_MEMO = 13               # valid, α, σ, drag-body flag, CL, CD, cos σ, sin σ of the last step
@@ -258,6 +263,31 @@ def _locate(kind, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w):
     return tau
 
 
+@njit(cache=True, inline="always")
+def _first_non_finite(x):
+    """The index of the first NaN or ±inf in x, −1 if none. Any of them makes
+    Σ x_j · 0 a NaN: one test a step, the loop only when it fails."""
+    z = 0.0
+    for j in range(NX):
+        z += x[j] * 0.0
+    if z == 0.0:
+        return -1
+    for j in range(NX):
+        if not math.isfinite(x[j]):
+            return j
+    return -1
+
+
+@njit(cache=True)
+def _numerical_error(k, ev, t, bad):
+    """End the trajectory at t, its last finite state: state variable `bad` went
+    non-finite in the next step."""
+    _close_limits(k, t)
+    k[K_OUTCOME] = OUT_NUMERICAL_ERROR
+    k[K_BAD_VAR] = bad
+    _emit(k, ev, EV_NUMERICAL_ERROR, t, bad)
+
+
 @njit(cache=True)
 def _emit(k, ev, code, t, value):
     n = int(k[K_NEV])
@@ -282,7 +312,9 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
     x state, a actuator, c command, k tracker (layout), ev event buffer (m, 3).
     Returns the number of steps taken: fewer than nsteps when the trajectory
     ended (k[K_OUTCOME] set) or the event buffer filled up (drain it, reset
-    k[K_NEV], call again).
+    k[K_NEV], call again). A step whose end state is not finite is not taken:
+    the outcome is OUT_NUMERICAL_ERROR, k[K_BAD_VAR] the variable, x and
+    k[K_T] stay at the last finite state (a holds the failed step's attitude).
     """
     x0, o0, x1, o1, k0, dx1 = w[0], w[1], w[2], w[3], w[11], w[12]
     # the derivative and observables at a step's start are the last step's end
@@ -331,6 +363,13 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             deriv_observe(x0, cl, cd, cs, sn, att, p, lnrho, k0, o0)
             prev_al, prev_bk, prev_att = al, bk, att
         _rk4_from_inline(x0, k0, cl, cd, cs, sn, att, p, lnrho, dt, x1, w)
+        # a step that leaves the state non-finite is not taken, and neither are its
+        # events: the flight ends at the last finite state (what observe() and sim/state
+        # show stay finite)
+        bad = _first_non_finite(x1)
+        if bad >= 0:
+            _numerical_error(k, ev, t0, bad)
+            return s
         deriv_observe(x1, cl, cd, cs, sn, att, p, lnrho, dx1, o1)
 
         # --- terminal events: the earliest one located in the step ends it
@@ -376,8 +415,18 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
         # --- logged events inside [t0, t_stop]
         if entered:
             for kind, slot, code0, lim in _LIMIT_EVENTS:
+                if p[lim] <= 0.0:
+                    continue
                 f0, f1 = _value(kind, o0, p), _value(kind, o1, p)
-                if p[lim] > 0.0 and (_crossed(f0, f1, True) or _crossed(f0, f1, False)):
+                # the interval follows the side of the limit the step starts on: the flight
+                # can start over it, and an attitude or drag-body change at the step's
+                # start moves the load across it with no crossing inside a step
+                if f0 > 0.0 and k[slot] == 0.0:
+                    k[slot], k[slot + 1] = 1.0, t0
+                    _emit(k, ev, code0, t0, p[lim])
+                elif f0 < 0.0 and k[slot] != 0.0:
+                    _emit(k, ev, code0 + 1, t0, _close_interval(k, slot, t0))
+                if _crossed(f0, f1, True) or _crossed(f0, f1, False):
                     tau = _locate(kind, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     if k[slot] == 0.0:
                         k[slot], k[slot + 1] = 1.0, t0 + tau
@@ -401,7 +450,11 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                                                 lnrho, k, ev, w)
                         prev_att = att       # dx1, o1 are the clean path's: reusable
 
-        # --- commit the step
+        # --- commit the step (x1 again: the located end or the jettison re-flew it)
+        bad = _first_non_finite(x1)
+        if bad >= 0:
+            _numerical_error(k, ev, t0, bad)
+            return s
         for j in range(NX):
             x[j] = x1[j]
         k[K_T] = t_stop

@@ -5,7 +5,7 @@ slots. Module-level ints are compile-time constants to numba.
 
 State x (planet-fixed Cartesian frame, z along the spin axis): position and
 planet-relative velocity, then the integrated heat load and the heat-sink
-temperature. Cartesian rather than (r, θ, φ, V, γ, ψ) because Vinh's
+temperature (their names in X_NAMES). Cartesian rather than (r, θ, φ, V, γ, ψ) because Vinh's
 spherical form is singular at the poles (cos φ) and in a vertical plunge
 (cos γ); the two are the same equations (tests/unit/test_dynamics.py checks
 the derivative against Vinh's form term by term).
@@ -14,6 +14,8 @@ the derivative against Vinh's form term by term).
 # --- state x -----------------------------------------------------------------
 X_RX, X_RY, X_RZ, X_VX, X_VY, X_VZ, X_Q, X_TS = range(8)
 NX = 8
+X_NAMES = ("rx_m", "ry_m", "rz_m", "vx_mps", "vy_mps", "vz_mps", "heat_load_jpm2",
+           "heatsink_temp_k")
 
 # --- attitude actuator a (actual attitude and its rates) ---------------------
 A_ALPHA, A_BANK, A_ALPHA_RATE, A_BANK_RATE = range(4)
@@ -63,23 +65,29 @@ JETTISON_COMMAND, JETTISON_MATCH_POINT = 0, 1
  K_LOAD_OVER, K_LOAD_OVER_T0, K_LOAD_OVER_S, K_LOAD_OVER_MAX_S,
  K_HEAT_OVER, K_HEAT_OVER_T0, K_HEAT_OVER_S, K_HEAT_OVER_MAX_S,
  K_LOAD_PREV1, K_LOAD_PREV2, K_T_JETTISON, K_NEV, K_JETT_PENDING,
- K_LAT0, K_LON0) = range(29)
-NK = 29
+ K_LAT0, K_LON0, K_BAD_VAR) = range(30)
+NK = 30
+# K_BAD_VAR: with outcome OUT_NUMERICAL_ERROR, the index into x of the first state
+# variable the failed step made non-finite (the step is K_STEP + 1; x, K_T are the
+# last finite state's)
 
 # each over-limit slot (K_LOAD_OVER, K_HEAT_OVER) is followed by its start time,
 # total and longest duration; each limit's END event code is its START code + 1.
 
 # outcomes (K_OUTCOME)
-OUT_FLYING, OUT_LANDED, OUT_SKIPPED_OUT, OUT_GROUND_IMPACT, OUT_TIMEOUT = range(5)
-OUTCOME_NAMES = ("flying", "landed", "skipped_out", "ground_impact", "timeout")
+OUT_FLYING, OUT_LANDED, OUT_SKIPPED_OUT, OUT_GROUND_IMPACT, OUT_TIMEOUT, OUT_NUMERICAL_ERROR = \
+    range(6)
+OUTCOME_NAMES = ("flying", "landed", "skipped_out", "ground_impact", "timeout",
+                 "numerical_error")
 
 # events written to the event buffer (code, t_s, value)
 (EV_ENTRY_INTERFACE, EV_SKIP_OUT, EV_END_OF_ENTRY, EV_GROUND_IMPACT,
  EV_LOAD_LIMIT_START, EV_LOAD_LIMIT_END, EV_HEAT_LIMIT_START, EV_HEAT_LIMIT_END,
- EV_FIRST_DIP, EV_MATCH_POINT, EV_JETTISON, EV_TIMEOUT) = range(12)
+ EV_FIRST_DIP, EV_MATCH_POINT, EV_JETTISON, EV_TIMEOUT, EV_NUMERICAL_ERROR) = range(13)
 EVENT_NAMES = ("entry_interface", "skip_out", "end_of_entry", "ground_impact",
                "load_limit_start", "load_limit_end", "heat_limit_start", "heat_limit_end",
-               "first_dip", "match_point", "jettison", "timeout")
+               "first_dip", "match_point", "jettison", "timeout", "numerical_error")
+# EV_NUMERICAL_ERROR's value: K_BAD_VAR (the index into x)
 NEV_FIELDS = 3
 
 # observables o (derived from state and attitude; what sim/state publishes)

@@ -17,7 +17,8 @@ from .constants import FT_M
 from .frames import from_flight
 from .layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, GRAV_CONSTANT,
                      GRAV_INVERSE_SQUARE, GRAV_NONE, JETTISON_COMMAND, JETTISON_MATCH_POINT,
-                     K_ATTACHED, K_ENTERED, K_LAT0, K_LON0, K_PEAK_LOAD, K_T_JETTISON, NA, NC,
+                     K_ATTACHED, K_BAD_VAR, K_ENTERED, K_LAT0, K_LON0, K_PEAK_LOAD,
+                     K_T_JETTISON, NA, NC,
                      NK, NP, NX, P_AERO_MODE, P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN,
                      P_ALPHA_RATE_MAX, P_AREA, P_BANK_ACC_MAX, P_BANK_MAX, P_BANK_RATE_MAX,
                      P_CD_CONST, P_CL_CONST, P_DB_CDA, P_DB_MASS, P_DENS_FACTOR, P_EMISS,
@@ -140,4 +141,5 @@ class Model:
         k[K_T_JETTISON] = -1.0
         k[K_PEAK_LOAD] = 0.0
         k[K_LAT0], k[K_LON0] = lat_deg, lon_deg
+        k[K_BAD_VAR] = -1.0
         return x, a, c, k

@@ -1,5 +1,6 @@
 """The 3-DOF dynamics against Vinh's spherical equations; poles, vertical
-flight, the attitude actuator, event location, determinism."""
+flight, the attitude actuator, event location, determinism, a step that goes
+non-finite."""
 import math
 
 import numpy as np
@@ -8,10 +9,12 @@ import pytest
 from simnode.physics import atmosphere as atm
 from simnode.physics.dynamics import derivatives, forces, vinh_rates
 from simnode.physics.frames import from_flight, to_flight
-from simnode.physics.integrate import SCRATCH_SHAPE, advance, fly_rows
+from simnode.physics.integrate import (GUIDANCE_DT_S, SCRATCH_SHAPE, advance, fly_rows,
+                                       propagate_batch)
 from simnode.physics.layout import (C_BANK, EV_END_OF_ENTRY, EV_LOAD_LIMIT_END,
-                                    EV_LOAD_LIMIT_START, K_LOAD_OVER_S, K_NEV, K_OUTCOME,
-                                    K_PEAK_LOAD, K_T, OUT_LANDED, P_DENS_FACTOR, X_Q)
+                                    EV_LOAD_LIMIT_START, K_BAD_VAR, K_LOAD_OVER_S, K_NEV,
+                                    K_OUTCOME, K_PEAK_LOAD, K_STEP, K_T, OUT_LANDED,
+                                    OUTCOME_NAMES, P_DENS_FACTOR, X_Q, X_RX)
 from simnode.physics.model import Model
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES
@@ -235,3 +238,77 @@ def test_wind_acts_through_the_air_relative_velocity():
         X, A, K = fly_rows(m, [m.initial(m.ei_alt_m, 0, 0, 7800.0, -2.0, 90.0, 40.0, 0.0)], 0.1)
         ranges[label] = math.degrees(to_flight(X[0], m.planet.radius_m)[2])
     assert ranges["head"] < ranges["calm"] < ranges["tail"]
+
+
+def test_a_non_finite_step_ends_that_row_at_its_last_finite_state():
+    """propagate_batch (the predictor's kernel): a row whose step goes non-finite (here
+    an air 1e308 times as dense: the drag overflows to inf on the first step) ends at
+    once with outcome numerical_error, the variable named, its state the last finite one
+    (the start); the other rows of the batch fly on as if alone."""
+    sc = load("etkin-glider-earth")
+    m = sc.model
+    rows = [sc.initial() for _ in range(3)]
+    X, A, C, K = (np.array([r[i] for r in rows]) for i in range(4))
+    P = np.tile(m.params(), (3, 1))
+    P[1, P_DENS_FACTOR] = 1e308
+    steps = propagate_batch(X, A, C, K, P, m.lnrho, m.aero, GUIDANCE_DT_S, 10_000)
+    assert OUTCOME_NAMES[int(K[1, K_OUTCOME])] == "numerical_error"
+    assert steps[1] == 0 and K[1, K_T] == 0.0 and K[1, K_STEP] == 0.0
+    assert np.array_equal(X[1], rows[1][0]) and np.all(np.isfinite(X[1]))
+    assert K[1, K_BAD_VAR] == X_RX           # the position takes the velocity's inf first
+    Xa, _, Ka = fly_rows(m, [sc.initial()], GUIDANCE_DT_S)
+    for i in (0, 2):
+        assert K[i, K_OUTCOME] == OUT_LANDED and K[i, K_BAD_VAR] == -1.0
+        assert np.array_equal(X[i], Xa[0]) and np.array_equal(K[i], Ka[0])
+
+
+def _heat_sink_of_a_gram(tmp_path):
+    """A capsule whose heat sink is 1e-9 of its mass (5.6 mg): it passes validation,
+    and its temperature rate (mean heat over its area / its capacity) is so large
+    that the fixed step cannot hold it: RK4 overflows in the second step."""
+    f = tmp_path / "thin-heat-sink.toml"
+    f.write_text('[vehicle]\npreset = "capsule"\nheatsink_mass_fraction = 1e-9\n'
+                 '[entry]\nspeed_mps = 11000.0\nfpa_deg = -6.5\n')
+    return f
+
+
+def test_a_non_finite_state_ends_the_simulation_with_numerical_error(tmp_path):
+    """Simulation.tick: the flight ends in the step that goes non-finite, with the step
+    and the variable in the summary and a numerical_error event; the state kept is the
+    last finite one, so that observe() and the sim/state message (the wire contract
+    refuses NaN) stay finite."""
+    sim = Simulation(load(_heat_sink_of_a_gram(tmp_path)))
+    ticks = 0
+    while not sim.done and ticks < 1000:
+        sim.tick()
+        ticks += 1
+    s = sim.summary()
+    assert s["outcome"] == "numerical_error" and ticks == 1
+    assert s["numerical_error"] == {"step": 2, "t_s": 0.01, "variable": "x[7] (heatsink_temp_k)"}
+    assert s["events"][-1] == {"event": "numerical_error", "t_s": 0.01, "value": 7.0}
+    assert s["steps"] == 1 and s["time_of_flight_s"] == 0.01
+    st = sim.observe()
+    assert all(math.isfinite(v) for v in st.values() if isinstance(v, float))
+    assert sim.state_message().heatsink_temp_k == st["heatsink_temp_k"]
+    assert Simulation(load("etkin-glider-earth")).summary()["numerical_error"] is None
+
+
+def test_a_flight_that_starts_over_the_load_limit_opens_the_interval_at_the_start(tmp_path):
+    """Started at 30 km and 7 km/s the ballistic body is over 10 g at t = 0: the
+    load-limit interval opens at t = 0 and closes where the load falls through the
+    limit, once (not opened by that fall and left open to the end of the flight)."""
+    f = tmp_path / "low.toml"
+    f.write_text('[planet]\nname = "earth"\natmosphere = "us1976"\nrotating = false\n'
+                 '[vehicle]\npreset = "ballistic"\n'
+                 '[entry]\naltitude_m = 30000.0\nspeed_mps = 7000.0\nfpa_deg = -20.0\n'
+                 '[end]\naltitude_m = 0.0\nspeed_mps = 300.0\n')
+    sim = Simulation(load(f))
+    assert sim.observe()["load_g"] > 10.0
+    while not sim.done:
+        sim.tick()
+    s = sim.summary()
+    lim = [e for e in s["events"] if e["event"].startswith("load_limit")]
+    assert [e["event"] for e in lim] == ["load_limit_start", "load_limit_end"]
+    assert lim[0]["t_s"] == 0.0 and 10.0 < lim[1]["t_s"] < s["time_of_flight_s"] - 5.0
+    assert s["limits_exceeded"]["load_g"]["duration_s"] == pytest.approx(lim[1]["t_s"], abs=1e-12)
+    assert s["peak_load_g"] > 10.0

@@ -98,3 +98,26 @@ def test_bad_arguments_are_clear_errors(tmp_path):
     bad.write_text("t_s,alpha_deg\n0,abc\n")
     r = _run("etkin-glider-earth", "--profile", str(bad))
     assert r.returncode == 2 and "row 1" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_numerical_error_is_reported_with_its_step_and_variable(tmp_path):
+    """A capsule whose heat sink is 1e-9 of its mass passes validation, but the fixed
+    step cannot hold its temperature: the flight ends in step 2 with numerical_error.
+    The JSON names the step, the time and the variable, the text says it in one line
+    and the exit code is 1 (the figures are not a result)."""
+    f = tmp_path / "thin-heat-sink.toml"
+    f.write_text('[vehicle]\npreset = "capsule"\nheatsink_mass_fraction = 1e-9\n'
+                 '[entry]\nspeed_mps = 11000.0\nfpa_deg = -6.5\n')
+    r = _run(str(f), "--json")
+    assert r.returncode == 1, r.stderr
+    s = json.loads(r.stdout)          # no NaN in it: json.loads would take one, so look
+    assert "NaN" not in r.stdout and "Infinity" not in r.stdout
+    assert s["outcome"] == "numerical_error"
+    assert s["numerical_error"] == {"step": 2, "t_s": 0.01, "variable": "x[7] (heatsink_temp_k)"}
+    r = _run(str(f))
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    lines = [ln for ln in r.stdout.splitlines() if ln.startswith("NUMERICAL ERROR")]
+    assert len(lines) == 1 and "x[7] (heatsink_temp_k)" in lines[0] and "step 2" in lines[0]
+    assert "last finite point" in r.stdout and "landing point" not in r.stdout
+    ok = _run("etkin-glider-earth", "--json")
+    assert ok.returncode == 0 and json.loads(ok.stdout)["numerical_error"] is None
