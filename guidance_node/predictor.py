@@ -64,9 +64,10 @@ import numpy as np
 from simnode.physics.constants import G0_MPS2
 from simnode.physics.dynamics import observe
 from simnode.physics.integrate import GUIDANCE_DT_S, propagate_batch
-from simnode.physics.layout import (A_ALPHA, A_BANK, K_ATTACHED, K_ENTERED, K_OUTCOME, K_PEAK_LOAD,
-                                    K_PEAK_Q, K_T, NO, O_LOAD, OUT_LANDED, OUT_SKIPPED_OUT,
-                                    OUTCOME_NAMES, P_DENS_FACTOR, X_Q, X_TS)
+from simnode.physics.layout import (A_ALPHA, A_BANK, K_ATTACHED, K_BAD_VAR, K_ENTERED, K_OUTCOME,
+                                    K_PEAK_LOAD, K_PEAK_Q, K_STEP, K_T, NO, O_LOAD, OUT_LANDED,
+                                    OUT_NUMERICAL_ERROR, OUT_SKIPPED_OUT, OUTCOME_NAMES,
+                                    P_DENS_FACTOR, X_NAMES, X_Q, X_TS)
 
 DEFAULT_TAU_S = 10.0        # density filter time constant
 MIN_LOAD_G = 0.05           # below this the drag is too small to say anything about ρ
@@ -126,8 +127,8 @@ class Prediction:
     """Per-trim results of one batch, arrays of one row per trim."""
     alpha_deg: np.ndarray           # the trim flown (clamped to the vehicle's range)
     bank_deg: np.ndarray
-    lat_deg: np.ndarray             # where the trajectory ended (for a skip-out: where it left)
-    lon_deg: np.ndarray             # in [-180, 180]
+    lat_deg: np.ndarray             # where the trajectory ended (for a skip-out: where it left;
+    lon_deg: np.ndarray             # numerical_error: its last finite state); lon in [-180, 180]
     outcome: np.ndarray             # OUT_* codes
     peak_load_g: np.ndarray         # peaks over the predicted path (from the state on)
     peak_heat_rate_wpm2: np.ndarray
@@ -163,9 +164,24 @@ class Prediction:
         return self.peak_heat_rate_wpm2 > self.heat_limit_wpm2
 
     @property
+    def numerical_error(self) -> np.ndarray:
+        """Rows whose path went non-finite (outcome numerical_error): never valid, and
+        their lat/lon is where the path was last finite, not a landing point."""
+        return self.outcome == OUT_NUMERICAL_ERROR
+
+    @property
     def valid(self) -> np.ndarray:
         """Landed at the end of entry without breaking the load or heat limit."""
         return self.landed & ~self.over_load & ~self.over_heat
+
+    def numerical_error_of(self, i: int) -> dict | None:
+        """Where row i went non-finite, as `Simulation.numerical_error` says it (the
+        step counted along the predicted path), or None."""
+        if not self.numerical_error[i]:
+            return None
+        j = int(self.K[i, K_BAD_VAR])
+        return {"step": int(self.K[i, K_STEP]) + 1, "t_s": float(self.K[i, K_T]),
+                "variable": f"x[{j}] ({X_NAMES[j]})" if 0 <= j < len(X_NAMES) else f"x[{j}]"}
 
     def outcome_name(self, i: int) -> str:
         return OUTCOME_NAMES[int(self.outcome[i])]
@@ -182,6 +198,7 @@ class Prediction:
                 "skipped_out": bool(self.skipped_out[i]),
                 "over_load_limit": bool(self.over_load[i]),
                 "over_heat_limit": bool(self.over_heat[i]),
+                "numerical_error": self.numerical_error_of(i),
                 "valid": bool(self.valid[i])}
 
 
@@ -389,6 +406,13 @@ class Predictor:
         self.trajectories += len(X)
         self.batches += 1
         lat, lon = landing_lat_lon(X)
+        # a row that went non-finite keeps its last finite state; one that never had a
+        # finite step (a non-finite start) is put at the state's point, so that nothing
+        # downstream (footprints, the wire) is handed a NaN
+        bad = ~(np.isfinite(lat) & np.isfinite(lon))
+        if bad.any():
+            lat[bad] = float(_get(state, "lat_deg"))
+            lon[bad] = (float(_get(state, "lon_deg")) + 180.0) % 360.0 - 180.0
         v = self.vehicle
         trims = np.atleast_2d(np.asarray(trims, dtype=float))
         return Prediction(
