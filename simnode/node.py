@@ -36,6 +36,8 @@ from .sim import Simulation
 TERMINAL_EVENTS = {"end_of_entry", "skip_out", "ground_impact", "timeout"}
 # lockstep: the pilot holding control gone this long (a lease's rebuild) ends the session
 PILOT_GONE_GRACE_S = 1.0
+# lockstep: a state unanswered this long is published again
+LOCKSTEP_RESEND_S = 1.0
 EVENT_HISTORY = 10_000         # events kept for late joiners (queryable sim/event)
 EVENTS_PER_S_MAX = 20          # rejected/clamped control events published at most this often
 
@@ -79,6 +81,7 @@ class SimNode:
         self._single_step = False
         self.pilot_silent = False
         self._applied_seq = None
+        self.resent = 0                     # lockstep states published again, unanswered
         self.abort: dict | None = None      # why the session ended early (node, step, reason)
         self._z = bus.open_session(list(listen), list(connect), lease_ms)
         self._declare()
@@ -289,6 +292,7 @@ class SimNode:
         session is aborted (`self.abort`: the pilot is gone, or silent past the
         timeout), said in one line and a sim/event `aborted`."""
         deadline = time.monotonic() + self.lockstep_timeout_s
+        resend = time.monotonic() + LOCKSTEP_RESEND_S
         gone_since = None
         with self._lock:
             while self._answered_step < k and not self._stop.is_set():
@@ -309,6 +313,12 @@ class SimNode:
                                 f"no control from pilot {holder!r} within "
                                 f"{self.lockstep_timeout_s:g} s")
                     return False
+                if now >= resend:
+                    # a state published before a late joiner's subscription reached us is
+                    # lost to it: say it again (a pilot answers a state the same way twice)
+                    self._publish_state()
+                    self.resent += 1
+                    resend = now + LOCKSTEP_RESEND_S
                 self._lock.wait(min(deadline - now, 0.05))
             return self._answered_step >= k
 

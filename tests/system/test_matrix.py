@@ -1,0 +1,97 @@
+"""Every shipped preset × every pilot, over the bus, in lockstep at 10 Hz.
+
+`reentry run P --clock lockstep --rate-hz 10 --pilot X --json`: real processes
+(sim, guidance when the pilot follows it, pilot) on zenoh. Each cell must
+complete (exit 0, no node failed, no node holding for want of guidance, no
+traceback) with the outcome of the table below. The open-loop cells (`hold`,
+a bank `profile:`) must equal `reentry trajectory` at the same rate bit for
+bit: every key of its summary, events included.
+
+The outcomes are the physics': the lecture's glider and capsule land (they
+have a destination and the guided pilots bring them in), the deorbit glider
+coasts 13 min to the interface first; the ballistic plunge lands at ~167 g
+(no lift: nothing to steer; it says `no_lift`); the UTIA transition drops its
+drag body at the match point. The capsule flying the bank profile skips out.
+
+The matrix takes about 10 minutes on the 2-core machine (the deorbit glider's
+32-minute flight and the capsule's predictor-corrector are the longest cells).
+"""
+import json
+import subprocess
+
+import pytest
+
+from simnode.scenario import load, preset_names
+from tests.conftest import BIN
+
+pytestmark = pytest.mark.system
+
+PILOTS = ("hold", "profile", "autopilot", "autopilot-pc", "human-model")
+LANDS = {p: "landed" for p in PILOTS}
+EXPECTED = {                        # preset -> pilot -> outcome
+    "etkin-glider-earth": LANDS,
+    # the bank profile (lift up at first, ±30° later) carries the capsule's lift up
+    # through the pull-up at 11 km/s: it skips out, as `reentry trajectory` says too
+    "lunar-return-capsule": {**LANDS, "profile": "skipped_out"},
+    "mars-etkin-glider": LANDS,
+    "ballistic-plunge": LANDS,
+    "utia-transition": LANDS,
+    "earth-deorbit-glider": LANDS,
+}
+# the guided pilots must bring the presets with a destination in (the autopilot's
+# nominal misses: glider 2 m, capsule 0.55 km; the human model's p95 is in the README)
+MISS_MAX_M = {("etkin-glider-earth", "autopilot"): 1000.0,
+              ("etkin-glider-earth", "autopilot-pc"): 1000.0,
+              ("etkin-glider-earth", "human-model"): 1000.0,
+              ("lunar-return-capsule", "autopilot"): 1000.0,
+              ("lunar-return-capsule", "autopilot-pc"): 1000.0,
+              ("lunar-return-capsule", "human-model"): 5000.0}
+# keys of `reentry run --json` that `reentry trajectory --json` has not: the session's
+RUN_ONLY = {"status", "session", "nodes_failed", "abort"}
+
+
+def test_the_table_covers_every_preset():
+    assert sorted(EXPECTED) == preset_names()
+
+
+def _profile(tmp_path, preset):
+    """A bank profile every vehicle can fly (α left at the scenario's trim)."""
+    bmax = load(preset).model.vehicle.bank_max_deg
+    b = min(30.0, bmax)
+    f = tmp_path / f"{preset}.csv"
+    f.write_text(f"t_s,alpha_deg,bank_deg\n0,,0\n40,,{b:g}\n120,,{-b:g}\n300,,0\n")
+    return str(f)
+
+
+def _spec(pilot, tmp_path, preset):
+    if pilot == "profile":
+        return ["--pilot", f"profile:{_profile(tmp_path, preset)}"]
+    if pilot == "autopilot-pc":
+        return ["--pilot", "autopilot", "--guidance-mode", "predictor-corrector"]
+    return ["--pilot", pilot]
+
+
+def _json(text):
+    return json.loads(text.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("pilot", PILOTS)
+@pytest.mark.parametrize("preset", sorted(EXPECTED))
+def test_cell(preset, pilot, tmp_path):
+    r = subprocess.run([BIN, "run", preset, "--clock", "lockstep", "--rate-hz", "10", "--json",
+                        *_spec(pilot, tmp_path, preset)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "Traceback" not in r.stderr and "holding" not in r.stderr, r.stderr[-3000:]
+    s = _json(r.stdout)
+    assert s["nodes_failed"] == {} and s["abort"] is None
+    assert s["outcome"] == EXPECTED[preset][pilot], s["outcome"]
+    if (preset, pilot) in MISS_MAX_M:
+        assert s["miss_m"] < MISS_MAX_M[preset, pilot], s["miss_m"]
+    if pilot in ("hold", "profile"):
+        extra = ["--profile", _profile(tmp_path, preset)] if pilot == "profile" else []
+        t = subprocess.run([BIN, "trajectory", preset, "--rate-hz", "10", "--json", *extra],
+                           capture_output=True, text=True, timeout=300)
+        assert t.returncode == 0, t.stderr
+        open_loop = _json(t.stdout)
+        assert {k: v for k, v in s.items() if k not in RUN_ONLY} == open_loop
