@@ -25,11 +25,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from reentry import messages as M
 
-from .footprint import footprint as make_footprint
+from .footprint import footprint as make_footprint, has_lift
 from .predictor import Predictor, current_trim
 from .steering import auto_mode, steer
 
@@ -37,13 +35,6 @@ FLAG_SKIP, FLAG_LOAD, FLAG_HEAT, FLAG_NO_LANDING = 1, 2, 4, 8
 # --mode: the steering mode of `steer` each guidance mode uses
 STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
 REACHABLE_TOL_M = 100.0       # steer's tolerance: a landing this close is on the destination
-
-
-def has_lift(vehicle) -> bool:
-    """Does the vehicle make lift at some α it can fly (a ballistic body does not)?"""
-    alphas = np.linspace(vehicle.alpha_min_deg, vehicle.alpha_max_deg, 91)
-    cl, _ = vehicle.coefficients(alphas)
-    return bool(np.any(np.abs(np.asarray(cl, float)) > 1e-9))
 
 
 def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:

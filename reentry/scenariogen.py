@@ -322,7 +322,7 @@ class Result:
 def fly(g: Generated, mode: str = "wingrove", pilot: str = "autopilot",
         rate_hz: float = 10.0) -> Result:
     """Fly a generated scenario closed loop in process, as the nodes in lockstep would."""
-    from guidance_node.guidance import has_lift
+    from guidance_node.footprint import has_lift
     from guidance_node.steering import auto_mode
     from reentry import closedloop
     sc = g.scenario()
