@@ -345,8 +345,8 @@ class Footprint:
 
 DEFAULT_BANK_SPAN_DEG = 90.0
 # a footprint of one landing point "holds" a destination this close to it: the
-# steering's default reachable tolerance (`steer(tol_m=100)`), twice the 2 s
-# predictor's landing error against DOP853 (tests/validation/test_convergence.py)
+# steering's default reachable tolerance (`steer(tol_m=100)`), twice the 50 m bound on the
+# 2 s predictor's landing error against DOP853 (tests/validation/test_convergence.py)
 POINT_INSIDE_TOL_M = 100.0
 _LIFT_SAMPLES = 181          # α samples of `has_lift` across the vehicle's range
 # |L/D| at or below this is no lift: it moves a landing by ~L/D × the range, a hundredth of
