@@ -68,20 +68,22 @@ def guidance(step, alpha, bank):
                   density_factor=1.0, iterations=1, trajectories=1, compute_ms=1.0)
 
 
-def _fly_model(**opts):
-    """The model at 10 Hz for 30 s; guidance says (50, 30) from t = 0, then (50, -30)
+def _fly_model(script=((0, 50.0, 30.0), (100, 50.0, -30.0)), **opts):
+    """The model at 10 Hz for 30 s, from the controls at (40, 0); each state
+    commands what the model answered the last (as the sim does). Guidance says the
+    script's (α, σ) from its step on: by default (50, 30) from t = 0, then (50, -30)
     from t = 10 s (a bank reversal). Returns [(t, alpha, bank)]."""
     p = HumanModelPilot(every_steps=None, **opts)
     p.guide.stale_s = 1e9
+    cmds = {k: (a, b) for k, a, b in script}
     out = []
+    a, b = 40.0, 0.0
     for k in range(300):
         t = k * 0.1
-        if k == 0:
-            p.on_message("guidance/command", guidance(0, 50.0, 30.0))
-        if k == 100:
-            p.on_message("guidance/command", guidance(100, 50.0, -30.0))
-        a, b, _ = p.command(state(step=k, t_ns=round(t * 1e9), alpha_cmd_deg=40.0,
-                                  bank_cmd_deg=0.0))
+        if k in cmds:
+            p.on_message("guidance/command", guidance(k, *cmds[k]))
+        a, b, _ = p.command(state(step=k, t_ns=round(t * 1e9), alpha_cmd_deg=a,
+                                  bank_cmd_deg=b))
         out.append((t, a, b))
     return out
 
@@ -92,16 +94,37 @@ def test_human_model_reacts_late_moves_at_finite_rate_and_is_noisy():
     # it starts where the controls are and does nothing before its reaction time
     assert all((a, b) == (40.0, 0.0) for t, a, b in out if t < 0.5 - 1e-9)
     rates = [(abs(b[1] - a[1]) / 0.1, abs(b[2] - a[2]) / 0.1) for a, b in zip(out, out[1:])]
-    assert max(r[0] for r in rates) <= 3.0 + 1e-6 and max(r[1] for r in rates) <= 8.0 + 1e-6
+    assert max(r[0] for r in rates) <= 3.0 + 1e-6
+    # σ at the hand's rate, but for the reversal key at t = 10.5 s (step 104 → 105)
+    assert max(r[1] for i, r in enumerate(rates) if i != 104) <= 8.0 + 1e-6
     # settled near (50, 30) before the reversal; noise 2σ ≈ 1° / 4°
     a9, b9 = out[95][1:]
     assert abs(a9 - 50.0) < 2.0 and abs(b9 - 30.0) < 8.0 and (a9, b9) != (50.0, 30.0)
-    # the reversal takes ≥ 60°/8 = 7.5 s
-    assert out[100 + 60][2] > -30.0 + 2.0 and out[-1][2] < -20.0
-    # without noise: it settles exactly, and starts the reversal a reaction time late
+    # the reversal a reaction time late, in one keystroke: σ → −σ, then noisy aims at −30
+    assert out[104][2] > 0.0 and out[105][2] == -out[104][2]
+    assert all(-38.0 < b < -22.0 for _, _, b in out[120:])
+    # without noise: it settles exactly, and reverses exactly, a reaction time late
     quiet = _fly_model(reaction_s=0.5, noise_alpha_deg=0.0, noise_bank_deg=0.0, seed=1)
     assert [b for _, _, b in quiet[90:105]] == [30.0] * 15          # t 9.0 .. 10.4 s
-    assert quiet[105][2] == pytest.approx(30.0 - 0.8)                              # 8°/s × 0.1 s
+    assert [b for _, _, b in quiet[105:]] == [-30.0] * 195
+
+
+def test_human_model_noise_is_on_the_size_of_the_bank_never_its_sign():
+    for rec in (1.0, -1.0):      # 2° of noise about ±1°: a third of the aims cross zero
+        out = _fly_model(((0, 50.0, rec),), noise_bank_deg=2.0, seed=5)
+        banks = [b for _, _, b in out[20:]]
+        assert all(b * rec >= 0.0 for b in banks) and len(set(banks)) > 10
+
+
+def test_human_model_leaves_alone_a_control_recommended_as_commanded():
+    # the capsule's guidance recommends the α it is commanded: α is not touched (a noisy
+    # aim at that echo would be a random walk), σ is flown with its noise
+    out = _fly_model(((0, 40.0, 30.0),), noise_alpha_deg=0.5, noise_bank_deg=2.0, seed=2)
+    assert {a for _, a, _ in out} == {40.0}
+    assert len({b for _, _, b in out[50:]}) > 10
+    # a recommendation 0.1° away is acted on, with its noise
+    out = _fly_model(((0, 40.1, 30.0),), noise_alpha_deg=0.5, noise_bank_deg=2.0, seed=2)
+    assert len({a for _, a, _ in out[50:]}) > 10
 
 
 def test_human_model_is_repeatable_and_seeded():
