@@ -97,10 +97,9 @@ class Steering:
 
 
 def auto_mode(vehicle) -> str:
-    """bank_only for vehicles flown at their trim α (the capsule, fixed-α vehicles)."""
-    if vehicle.name == "capsule" or vehicle.alpha_max_deg <= vehicle.alpha_min_deg:
-        return "bank_only"
-    return "alpha_bank"
+    """The vehicle's own steering: bank_only for one flown at its trim α (a capsule,
+    a fixed-α vehicle), alpha_bank for one that flies α too (`Vehicle.steering_mode`)."""
+    return vehicle.steering_mode
 
 
 class _Eval:
@@ -134,7 +133,7 @@ def _result(mode, ev: _Eval, p, i, res, reachable_tol, t0, iterations, converged
     return Steering(mode, float(p.alpha_deg[i]), float(p.bank_deg[i]), float(p.lat_deg[i]),
                     float(p.lon_deg[i]), miss, float(res[0]), float(res[1]),
                     float(p.peak_load_g[i]), float(p.peak_heat_rate_wpm2[i]), p.outcome_name(i),
-                    float(p.time_to_go_s[i]), reachable, converged,
+                    float(p.time_to_go_s[i]), reachable, bool(converged),
                     None if reachable else reason, "" if reachable else detail,
                     None if reachable else nearest, tuple(ev.dest), iterations, ev.n,
                     (float(res[0]), float(res[1])), p.density_factor,

@@ -3,6 +3,21 @@
 Every way a file can be wrong ends in one `ScenarioError` whose message names
 the file, the key, the value found and what is allowed. The schema is the
 msgspec Structs below; presets fill what the file leaves out.
+
+Beyond the types and ranges of the schema, a scenario is bounded to what the
+model holds, each bound with its reason in the message (the constants below):
+entry speed (3 × the planet's escape speed: the model is made for returns
+from orbit, the Moon and the planets), start and orbit altitude (100 planet
+radii: the model's gravity is the planet's alone; and a start above the
+interface must coast down to it within sim.t_max_s), planet size and mass
+(float64 altitudes, Newtonian gravity, a surface orbit the fixed steps can
+follow), the exponential atmosphere (a gas, with a scale height the step can
+resolve), the ballistic coefficient (the drag's time constant, at the start and
+at the terminal descent near the end of entry, within the stability limit of
+the RK4 step), nose radius (Sutton–Graves' continuum stagnation flow), the aero
+table's α (an angle of attack) and the deorbit burn with its errors (a retro
+burn). A vehicle's `steering` (bank_only, alpha_bank) is what the guidance may
+command; alpha_bank needs an α range.
 """
 from __future__ import annotations
 
@@ -14,11 +29,12 @@ from pathlib import Path
 from typing import Annotated, Literal, Optional
 
 import msgspec
+import numpy as np
 
 from .physics import atmosphere as atm
 from .physics.frames import from_flight
 from .physics.model import DEFAULT_END_ALT_M, Model
-from .physics.orbit import coast_to_interface, perigee_alt_m
+from .physics.orbit import coast_time_s, coast_to_interface, perigee_alt_m
 from .physics.planets import PLANETS
 from .physics.vehicles import VEHICLES, DragBody, Vehicle
 from .physics.layout import AERO_CONSTANT, AERO_TABLE
@@ -29,6 +45,17 @@ Lat = Annotated[float, msgspec.Meta(ge=-90, le=90)]
 Lon = Annotated[float, msgspec.Meta(ge=-180, le=360)]
 Heading = Annotated[float, msgspec.Meta(ge=0, lt=360)]
 Frac = Annotated[float, msgspec.Meta(gt=0, le=1)]
+
+# --- the bounds of what the model holds (module doc); each message gives the reason
+SPEED_MAX_ESCAPE = 3.0          # entry speed ≤ this × the planet's (surface) escape speed
+ALT_MAX_RADII = 100.0           # start and orbit altitude ≤ this × the planet's radius
+RADIUS_MAX_M = 1e12             # float64 holds r − R to ~0.1 mm up to here
+ESCAPE_MAX_MPS = 0.01 * 299_792_458.0   # Newtonian gravity: (v/c)² ≤ 1e-4
+SURFACE_PERIOD_MIN_S = 100.0    # 50 steps of the predictor's 2 s to a surface orbit
+RHO0_MAX_KGPM3 = 1000.0         # an exponential atmosphere denser than water is no gas
+SCALE_HEIGHT_MIN_M = 1000.0     # ~100 m a step at 11 km/s and 0.01 s
+NOSE_RADIUS_MIN_M = 1e-3        # Sutton–Graves: a continuum stagnation flow
+RK4_STABILITY = 2.785           # classical RK4 is stable for a decay rate λ with λ dt ≤ this
 
 
 class _S(msgspec.Struct, forbid_unknown_fields=True, omit_defaults=True):
@@ -74,6 +101,7 @@ class VehicleSection(_S):
     bank_accel_dps2: Optional[NonNeg] = None
     alpha_rate_dps: Optional[NonNeg] = None
     alpha_accel_dps2: Optional[NonNeg] = None
+    steering: Optional[Literal["bank_only", "alpha_bank"]] = None
     drag_body: Optional[DragBodySection] = None
 
 
@@ -344,7 +372,7 @@ def _vehicle(src: str, v: VehicleSection) -> Vehicle:
         "mass_kg", "area_m2", "nose_radius_m", "emissivity", "heatsink_mass_fraction",
         "heatsink_cp_jpkgk", "heatsink_area_m2", "heatsink_q_fraction", "initial_temp_k",
         "alpha_min_deg", "alpha_max_deg", "bank_max_deg", "bank_rate_dps", "bank_accel_dps2",
-        "alpha_rate_dps", "alpha_accel_dps2") if getattr(v, k) is not None}
+        "alpha_rate_dps", "alpha_accel_dps2", "steering") if getattr(v, k) is not None}
     if v.cd is not None:
         over["cd"] = v.cd
     if v.cl is not None and base.aero_mode == AERO_CONSTANT:
@@ -352,6 +380,10 @@ def _vehicle(src: str, v: VehicleSection) -> Vehicle:
     if v.aero_table is not None:
         rows = [tuple(r) for r in v.aero_table]
         alphas = [r[0] for r in rows]
+        if any(not -180.0 <= a <= 180.0 for a in alphas):
+            raise _err(src, "vehicle.aero_table", v.aero_table,
+                       "every row's alpha_deg from -180 to 180 (an angle of attack: the "
+                       "vehicle's α range is bounded so, and a row outside it is never flown)")
         if len(rows) < 2 or any(b <= a for a, b in zip(alphas, alphas[1:])):
             raise _err(src, "vehicle.aero_table", v.aero_table,
                        "at least two [alpha_deg, cl, cd] rows with alpha increasing")
@@ -366,10 +398,139 @@ def _vehicle(src: str, v: VehicleSection) -> Vehicle:
         over["drag_body"] = DragBody(v.drag_body.cd_area_m2, v.drag_body.mass_kg,
                                      v.drag_body.jettison)
     veh = base.with_(**over)
+    if veh.nose_radius_m < NOSE_RADIUS_MIN_M:
+        raise _err(src, "vehicle.nose_radius_m", veh.nose_radius_m,
+                   f"a nose radius of at least {NOSE_RADIUS_MIN_M:g} m: the model's heating "
+                   f"(Sutton–Graves, q ∝ 1/√Rn) is a correlation for the continuum "
+                   f"stagnation flow of a blunt nose, and grows without bound for a sharp one")
     if veh.alpha_min_deg > veh.alpha_max_deg:
         raise _err(src, "vehicle.alpha_min_deg", veh.alpha_min_deg,
                    f"a number ≤ vehicle.alpha_max_deg ({veh.alpha_max_deg:g})")
+    if veh.steering == "alpha_bank" and veh.alpha_max_deg <= veh.alpha_min_deg:
+        raise _err(src, "vehicle.steering", veh.steering,
+                   f"'bank_only' for an α range of one value ({veh.alpha_min_deg:g}°): "
+                   f"alpha_bank steers α too and needs vehicle.alpha_min_deg < alpha_max_deg")
     return veh
+
+
+def _duration(t_s: float) -> str:
+    if t_s < 3 * 3600.0:
+        return f"{t_s:,.0f} s"
+    if t_s < 3 * 86_400.0:
+        return f"{t_s / 3600.0:.1f} h"
+    return f"{t_s / 86_400.0:,.1f} days"
+
+
+def _check_planet(src: str, pl: PlanetSection, planet) -> None:
+    """Radius and μ (file overrides): a body the model's float64 altitudes, Newtonian
+    gravity and fixed steps hold."""
+    if pl.radius_m is None and pl.mu_m3ps2 is None:
+        return
+    if planet.radius_m > RADIUS_MAX_M:
+        raise _err(src, "planet.radius_m", pl.radius_m,
+                   f"a radius of at most {RADIUS_MAX_M:g} m (Jupiter's: 6.99e+07 m): beyond "
+                   f"it the model's float64 holds the altitude r − R to less than 0.1 mm")
+    key, value = (("planet.mu_m3ps2", pl.mu_m3ps2) if pl.mu_m3ps2 is not None
+                  else ("planet.radius_m", pl.radius_m))
+    v_esc = planet.escape_speed_mps()
+    if v_esc > ESCAPE_MAX_MPS:
+        raise _err(src, key, value,
+                   f"a planet whose escape speed √(2μ/R) is at most 1 % of the speed of light "
+                   f"({ESCAPE_MAX_MPS / 1000:,.0f} km/s; this one's: {v_esc / 1000:,.0f} km/s): "
+                   f"the model's gravity is Newtonian, off by (v/c)² beyond")
+    period = 2.0 * math.pi * math.sqrt(planet.radius_m**3 / planet.mu_m3ps2)
+    if period < SURFACE_PERIOD_MIN_S:
+        raise _err(src, key, value,
+                   f"a planet whose surface orbit period 2π√(R³/μ) is at least "
+                   f"{SURFACE_PERIOD_MIN_S:g} s (Earth's: 5,061 s; this one's: {period:.3g} s): "
+                   f"the fixed steps (the guidance predictor's: 2 s) must follow an orbit "
+                   f"in 50 or more")
+
+
+def _check_altitude(src: str, key: str, alt_m: float, planet) -> None:
+    top = ALT_MAX_RADII * planet.radius_m
+    if alt_m > top:
+        raise _err(src, key, alt_m,
+                   f"an altitude of at most {ALT_MAX_RADII:g} planet radii ({top / 1000:,.0f} km "
+                   f"for {planet.name}): the model's gravity is the planet's alone, and "
+                   f"farther out the Sun's pull (5 % of Earth's at 100 radii) is not small "
+                   f"beside it")
+
+
+def _check_burn(src: str, d: DeorbitSection, o: OrbitSection, model, v_max: float,
+                speed_why: str) -> None:
+    """The deorbit burn with its errors: a retro burn, leaving a speed the model holds."""
+    dv = d.dv_mps + d.dv_error_mps
+    if dv <= 0.0:
+        raise _err(src, "deorbit.dv_error_mps", d.dv_error_mps,
+                   f"an error that leaves a retro burn, deorbit.dv_mps + dv_error_mps > 0 "
+                   f"(this one: {dv:g} m/s): the burn is against the orbital velocity")
+    pitch = d.pitch_deg + d.pitch_error_deg
+    if abs(pitch) > 90.0:
+        raise _err(src, "deorbit.pitch_error_deg", d.pitch_error_deg,
+                   f"an error that keeps deorbit.pitch_deg + pitch_error_deg within ±90° "
+                   f"(this one: {pitch:g}°): past it the impulse points forward, no retro burn")
+    pl = model.planet
+    r0 = pl.radius_m + o.altitude_m
+    vc = math.sqrt(pl.mu_m3ps2 / r0)
+    pt = math.radians(pitch)
+    v_burn = math.hypot(vc - dv * math.cos(pt), dv * math.sin(pt))
+    r_ei = pl.radius_m + model.ei_alt_m
+    gain = {"inverse_square": 2.0 * pl.mu_m3ps2 * (1.0 / r_ei - 1.0 / r0),
+            "constant": 2.0 * pl.surface_gravity_mps2 * (r0 - r_ei), "none": 0.0}[model.gravity]
+    v_ei = math.sqrt(v_burn * v_burn + gain)      # energy: the inertial speed at the interface
+    if v_ei > v_max + pl.omega_radps * r_ei:      # (planet-relative: within Ω r of it)
+        raise _err(src, "deorbit.dv_mps", d.dv_mps,
+                   f"a burn after which the entry speed is {speed_why} (this one: "
+                   f"{v_ei / 1000:.1f} km/s)")
+
+
+def _check_ballistic(src: str, spec: ScenarioFile, model, start: Start) -> None:
+    """A ballistic coefficient β = m/(CD S) whose drag the physics step can follow.
+
+    The drag's time constant on the speed, dV/dt = −ρV²/(2β) + ..., is β/(ρV); the
+    classical RK4 step dt is stable only while dt ρV/β ≤ RK4_STABILITY. Along an entry
+    from the interface, ρV peaks either at the start (a start deep in the atmosphere)
+    or at the end, where the vehicle falls at its terminal speed V_t = √(2βg/ρ) (the
+    time constant V_t/2g); in between (the deceleration pulse) it is V sin γ /(√e H),
+    whatever β, well inside the limit. So β is bounded at the start state and at the
+    lowest altitude flown (the end altitude, or the ground), with the largest CD of the
+    α range and the drag body on."""
+    v = model.vehicle
+    g = 0.0 if model.gravity == "none" else model.planet.surface_gravity_mps2
+    dt = spec.sim.dt_max_s
+    alphas = np.linspace(v.alpha_min_deg, v.alpha_max_deg, 181)
+    if v.aero_table:
+        nodes = [r[0] for r in v.aero_table if v.alpha_min_deg <= r[0] <= v.alpha_max_deg]
+        alphas = np.concatenate([alphas, nodes])
+    cd = float(np.max(v.coefficients(alphas)[1]))
+    db = v.drag_body
+    cda = cd * v.area_m2 + (db.cd_area_m2 if db else 0.0)
+    beta = (v.mass_kg + (db.mass_kg if db else 0.0)) / cda if cda > 0.0 else math.inf
+    rho0 = float(model.atmosphere.density(start.alt_m)[0]) * model.density_factor
+    h_low = max(model.end_alt_m, 0.0)
+    rho_low = float(model.atmosphere.density(h_low)[0]) * model.density_factor
+    at_start = rho0 * start.speed_mps * dt / RK4_STABILITY
+    at_end = 2.0 * rho_low * g * dt * dt / RK4_STABILITY**2
+    floor = max(at_start, at_end)
+    if beta >= floor:
+        return
+    if at_start >= at_end:
+        where = f"at the start ({start.alt_m:,.0f} m, {start.speed_mps:,.0f} m/s)"
+        tau = beta / (rho0 * start.speed_mps)
+    else:
+        vt = math.sqrt(2.0 * beta * g / rho_low)
+        where = f"at {h_low:,.0f} m, falling at its terminal speed ({vt:.3g} m/s),"
+        tau = vt / (2.0 * g)
+    key = next((k for k in ("mass_kg", "area_m2", "cd") if getattr(spec.vehicle, k) is not None),
+               "mass_kg")
+    value = getattr(spec.vehicle, key)
+    raise _err(src, f"vehicle.{key}", value if value is not None else v.mass_kg,
+               f"a ballistic coefficient m/(CD S) of at least {floor:.3g} kg/m² (this "
+               f"vehicle's{' with its drag body' if db else ''}: {beta:.3g} kg/m² at CD "
+               f"{cd:.3g}): lighter, its drag {where} changes its speed with a time constant "
+               f"of {tau:.3g} s, under 1/{RK4_STABILITY:.1f} of the physics step "
+               f"(sim.dt_max_s = {dt:g} s): past the stability limit of the model's RK4")
 
 
 def parse(text: str, src: str = "<scenario>") -> Scenario:
@@ -396,12 +557,24 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
         from dataclasses import replace
         planet = replace(planet, radius_m=pl.radius_m or planet.radius_m,
                          mu_m3ps2=pl.mu_m3ps2 or planet.mu_m3ps2)
+    _check_planet(src, pl, planet)
     aname = pl.atmosphere or ("us1976" if pl.name == "earth" else "modern")
     if aname == "exponential":
         for key in ("rho0_kgpm3", "scale_height_m"):
             if getattr(pl, key) is None:
                 raise ScenarioError(f"{src}: missing key `planet.{key}` (required with "
                                     f"atmosphere = 'exponential': a number > 0)")
+        if pl.rho0_kgpm3 > RHO0_MAX_KGPM3:
+            raise _err(src, "planet.rho0_kgpm3", pl.rho0_kgpm3,
+                       f"a surface density of at most {RHO0_MAX_KGPM3:g} kg/m³ (Venus's: 65): "
+                       f"the exponential law is an isothermal gas's, and a fluid denser "
+                       f"than water is no gas")
+        if pl.scale_height_m < SCALE_HEIGHT_MIN_M:
+            raise _err(src, "planet.scale_height_m", pl.scale_height_m,
+                       f"a scale height of at least {SCALE_HEIGHT_MIN_M:g} m (real "
+                       f"atmospheres: 5 to 60 km): the fixed step (110 m of path at 11 km/s "
+                       f"and 0.01 s) must be a small part of the length over which the "
+                       f"density changes")
         atmos = atm.exponential(pl.rho0_kgpm3, pl.scale_height_m)
     else:
         if pl.rho0_kgpm3 is not None or pl.scale_height_m is not None:
@@ -430,8 +603,17 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
         raise _err(src, "orbit" if spec.orbit is not None else "deorbit",
                    msgspec.to_builtins(spec.orbit or spec.deorbit),
                    "either [entry] or [orbit] with [deorbit], not both")
+    v_max = SPEED_MAX_ESCAPE * planet.escape_speed_mps()
+    speed_why = (f"at most {SPEED_MAX_ESCAPE:g} × the planet's escape speed "
+                 f"({v_max / 1000:.1f} km/s for {planet.name}): the model (Sutton–Graves "
+                 f"convective heating only, a fixed step) is made for returns from orbit, the "
+                 f"Moon and the planets, all under 2 × escape speed")
     if spec.entry is not None:
         e = spec.entry
+        if e.speed_mps > v_max:
+            raise _err(src, "entry.speed_mps", e.speed_mps, "an entry speed of " + speed_why)
+        if e.altitude_m is not None:
+            _check_altitude(src, "entry.altitude_m", e.altitude_m, planet)
         start = Start(e.altitude_m if e.altitude_m is not None else model.ei_alt_m,
                       e.lat_deg, e.lon_deg, e.speed_mps, e.fpa_deg, e.heading_deg)
     elif spec.orbit is not None and spec.deorbit is not None:
@@ -439,6 +621,8 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
         if o.altitude_m <= model.ei_alt_m:
             raise _err(src, "orbit.altitude_m", o.altitude_m,
                        f"a number > the entry interface ({model.ei_alt_m:.0f} m)")
+        _check_altitude(src, "orbit.altitude_m", o.altitude_m, planet)
+        _check_burn(src, d, o, model, v_max, speed_why)
         st = coast_to_interface(model, o.altitude_m, o.lat_deg, o.lon_deg, o.heading_deg,
                                 d.dv_mps + d.dv_error_mps, d.pitch_deg + d.pitch_error_deg)
         if st is None:
@@ -448,6 +632,10 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
                        "a burn that brings the vacuum perigee below the entry interface "
                        f"({model.ei_alt_m:.0f} m): this one{errs} never reaches the atmosphere")
         start = Start(*st)
+        if start.speed_mps > v_max:
+            raise _err(src, "deorbit.dv_mps", d.dv_mps,
+                       f"a burn after which the entry speed is {speed_why} (this one: "
+                       f"{start.speed_mps / 1000:.1f} km/s)")
     else:
         missing = "entry" if spec.orbit is None and spec.deorbit is None else (
             "deorbit" if spec.deorbit is None else "orbit")
@@ -472,7 +660,17 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
                    f"an entry that reaches the atmosphere: this one's vacuum perigee is "
                    f"{perigee / 1000:.1f} km, above the entry interface "
                    f"({model.ei_alt_m / 1000:.1f} km)")
+    if start.alt_m > model.ei_alt_m and not at_ei:
+        t = coast_time_s(x6, model, model.ei_alt_m)
+        if t is not None and t > model.t_max_s:
+            took = ("never comes down to it (gravity 'none': a straight line)"
+                    if math.isinf(t) else f"takes {_duration(t)} in vacuum")
+            raise _err(src, "entry.altitude_m", start.alt_m,
+                       f"a start whose coast down to the entry interface "
+                       f"({model.ei_alt_m / 1000:.1f} km) ends within sim.t_max_s "
+                       f"({model.t_max_s:g} s), the flight's time limit: this one {took}")
 
+    _check_ballistic(src, spec, model, start)
     v = veh
     alpha = spec.control.alpha_deg if spec.control.alpha_deg is not None else (
         v.default_alpha_deg if v.alpha_min_deg <= v.default_alpha_deg <= v.alpha_max_deg

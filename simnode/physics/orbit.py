@@ -1,4 +1,5 @@
-"""Vacuum orbits: perigee of a state, and the coast from a deorbit burn to the entry interface.
+"""Vacuum orbits: perigee of a state, the time of a coast down to an altitude, and the
+coast from a deorbit burn to the entry interface.
 
 Lecture Fig. 19: a vehicle in a circular orbit fires a retro-rocket; errors in
 the impulse's size and direction become range errors. The coast is flown
@@ -78,3 +79,48 @@ def coast_to_interface(model, orbit_alt_m, lat_deg, lon_deg, heading_deg, dv_mps
         return None
     alt, lat, lon, v, fpa, hdg = to_flight(X[0], pl.radius_m)
     return (alt, math.degrees(lat), math.degrees(lon), v, math.degrees(fpa), math.degrees(hdg))
+
+
+def coast_time_s(x6, model, alt_m: float) -> float | None:
+    """Time (s) a vacuum coast from state x6 (planet-fixed) takes to come down to
+    altitude alt_m, math.inf if it never does; None where there is no closed form
+    (gravity "constant"). Inverse-square gravity: Kepler's equation on the conic
+    (inertial velocity); gravity "none": the straight line."""
+    if model.gravity == "constant":
+        return None
+    omega = model.params()[P_OMEGA]
+    r = np.asarray(x6[:3], float)
+    v = inertial_velocity(x6, omega)
+    rt = model.planet.radius_m + alt_m
+    r0 = float(np.linalg.norm(r))
+    if r0 <= rt:
+        return 0.0
+    rv = float(r @ v)
+    v2 = float(v @ v)
+    if model.gravity == "none":
+        disc = rv * rv - v2 * (r0 * r0 - rt * rt)
+        if v2 == 0.0 or disc < 0.0 or rv >= 0.0:
+            return math.inf
+        return (-rv - math.sqrt(disc)) / v2
+    mu = model.planet.mu_m3ps2
+    energy = 0.5 * v2 - mu / r0
+    hv = np.cross(r, v)
+    e = math.sqrt(max(0.0, 1.0 + 2.0 * energy * float(hv @ hv) / mu**2))
+    p = float(hv @ hv) / mu
+    if p / (1.0 + e) >= rt or e == 0.0:          # the perigee is above alt_m
+        return math.inf
+    if energy < 0.0:                             # ellipse: eccentric anomaly E
+        a = -mu / (2.0 * energy)
+        n = math.sqrt(mu / a**3)
+        e0 = math.acos(min(1.0, max(-1.0, (1.0 - r0 / a) / e)))
+        if rv < 0.0:
+            e0 = 2.0 * math.pi - e0              # inbound: past the apoapsis
+        e1 = 2.0 * math.pi - math.acos(min(1.0, max(-1.0, (1.0 - rt / a) / e)))
+        return ((e1 - e * math.sin(e1)) - (e0 - e * math.sin(e0))) / n
+    if rv >= 0.0:                                # hyperbola (or parabola), outbound
+        return math.inf
+    a = mu / (2.0 * max(energy, 1e-300))         # hyperbolic anomaly F < 0 inbound
+    n = math.sqrt(mu / a**3)
+    f0 = -math.acosh(max(1.0, (1.0 + r0 / a) / e))
+    f1 = -math.acosh(max(1.0, (1.0 + rt / a) / e))
+    return ((e * math.sinh(f1) - f1) - (e * math.sinh(f0) - f0)) / n

@@ -6,11 +6,16 @@
 - "capsule": a low-L/D lunar-return capsule of Apollo size (5,560 kg, 3.9 m
   diameter, heat-shield radius 4.7 m); hypersonic table with trim L/D 0.30
   at α = 20° (α measured from the heat-shield axis); flown at trim and
-  steered by bank.
+  steered by bank (`steering = "bank_only"`: its α range is the table's, but
+  a capsule trims where its centre of mass puts it, it does not fly α).
 - "ballistic": a non-lifting body, CD = 1, m/(CD S) = 1000 kg/m².
 - "custom": everything from the scenario file.
 An optional towed drag body (parachute or ballute; UTIA transition path,
 Figs. 23-27) adds drag, not lift, until it is jettisoned.
+
+Steering: what the guidance may command. "bank_only": the vehicle flies at
+its trim α and is steered by the bank angle alone; "alpha_bank": by both.
+Unset, it is bank_only when the α range is a single value.
 
 Heat sink (Fig. 27): 50 % of the mass with the specific heat of steel
 (460 J/kg/K) absorbs the mean heat rate over the heated area; the mean is a
@@ -60,9 +65,18 @@ class Vehicle:
     bank_accel_dps2: float = 10.0
     default_alpha_deg: float = 0.0
     drag_body: DragBody | None = None
+    steering: str | None = None        # "bank_only" | "alpha_bank"; None: by the α range
 
     def with_(self, **kw) -> "Vehicle":
         return replace(self, **kw)
+
+    @property
+    def steering_mode(self) -> str:
+        """How the vehicle is steered: its `steering`, or, unset, bank_only when its
+        α range is a single value (nothing to fly in α) and alpha_bank otherwise."""
+        if self.steering is not None:
+            return self.steering
+        return "bank_only" if self.alpha_max_deg <= self.alpha_min_deg else "alpha_bank"
 
     def table_array(self) -> np.ndarray:
         """(n, 3) α (rad), CL, CD; a dummy row where there is no table."""
@@ -98,10 +112,11 @@ VEHICLES: dict[str, Vehicle] = {
                     (30.0, 0.52, 1.05)),
         nose_radius_m=4.69, emissivity=0.85, heatsink_area_m2=34.0,
         alpha_min_deg=0.0, alpha_max_deg=30.0, bank_max_deg=180.0, alpha_rate_dps=2.0,
-        alpha_accel_dps2=2.0, default_alpha_deg=20.0),
+        alpha_accel_dps2=2.0, default_alpha_deg=20.0, steering="bank_only"),
     "ballistic": Vehicle(
         "ballistic", mass_kg=1_000.0, area_m2=1.0, aero_mode=AERO_CONSTANT, cl=0.0, cd=1.0,
         nose_radius_m=0.5, heatsink_area_m2=3.0, alpha_min_deg=0.0, alpha_max_deg=0.0,
         bank_max_deg=0.0),
 }
 VEHICLE_NAMES = ("etkin-glider", "capsule", "ballistic", "custom")
+STEERING_MODES = ("bank_only", "alpha_bank")

@@ -191,6 +191,77 @@ BROKEN = [
 ]
 
 
+# What the model cannot hold, each refused with the reason (simnode/scenario.py's bounds).
+CUSTOM = "[vehicle]\npreset = 'custom'\narea_m2 = 1.0\ncd = 1.0\n"
+STILL = "[planet]\nrotating = false\n"
+BEYOND_THE_MODEL = [
+    ("speed-beyond-3-escape", "[entry]\nspeed_mps = 1e9\nfpa_deg = -6.0\n", "entry.speed_mps",
+     1e9, ["at most 3 × the planet's escape speed (33.6 km/s for earth)",
+           "returns from orbit, the Moon and the planets"]),
+    ("speed-beyond-3-escape-mars",
+     "[planet]\nname = 'mars'\n[entry]\nspeed_mps = 16000.0\nfpa_deg = -6.0\n",
+     "entry.speed_mps", 16000.0, ["(15.1 km/s for mars)"]),
+    ("burn-beyond-3-escape", ORBIT + "[deorbit]\ndv_mps = 1e6\n", "deorbit.dv_mps", 1e6,
+     ["a burn after which the entry speed is at most 3 × the planet's escape speed",
+      "(this one: 992.3 km/s)"]),
+    ("start-beyond-100-radii",
+     "[entry]\nspeed_mps = 7000.0\nfpa_deg = -30.0\naltitude_m = 1e12\n", "entry.altitude_m",
+     1e12, ["at most 100 planet radii (637,100 km for earth)", "the Sun's pull"]),
+    ("orbit-beyond-100-radii", "[orbit]\naltitude_m = 1e10\n" + DEORBIT, "orbit.altitude_m",
+     1e10, ["at most 100 planet radii"]),
+    ("coast-longer-than-t-max",
+     STILL + "[entry]\nspeed_mps = 500.0\nfpa_deg = -90.0\naltitude_m = 3e8\n",
+     "entry.altitude_m", 3e8, ["coast down to the entry interface (121.9 km) ends within "
+                               "sim.t_max_s (14400 s)", "this one takes 58.9 h in vacuum"]),
+    ("coast-never-without-gravity",
+     "[planet]\ngravity = 'none'\nrotating = false\n"
+     "[entry]\nspeed_mps = 500.0\nfpa_deg = 10.0\naltitude_m = 3e5\n",
+     "entry.altitude_m", 3e5, ["never comes down to it (gravity 'none': a straight line)"]),
+    ("planet-radius-beyond-float64", "[planet]\nradius_m = 1e15\n" + ENTRY, "planet.radius_m",
+     1e15, ["a radius of at most 1e+12 m", "float64"]),
+    ("planet-escape-near-light", "[planet]\nmu_m3ps2 = 1e25\n" + ENTRY, "planet.mu_m3ps2",
+     1e25, ["at most 1 % of the speed of light", "Newtonian"]),
+    ("planet-surface-orbit-too-short", "[planet]\nradius_m = 1000.0\n" + ENTRY,
+     "planet.radius_m", 1000.0, ["surface orbit period 2π√(R³/μ) is at least 100 s",
+                                 "this one's: 0.00995 s", "fixed steps"]),
+    ("atmosphere-denser-than-water",
+     "[planet]\natmosphere = 'exponential'\nrho0_kgpm3 = 1e6\nscale_height_m = 7000.0\n"
+     + ENTRY, "planet.rho0_kgpm3", 1e6, ["at most 1000 kg/m³", "no gas"]),
+    ("atmosphere-scale-height-under-a-km",
+     "[planet]\natmosphere = 'exponential'\nrho0_kgpm3 = 1.2\nscale_height_m = 10.0\n"
+     + ENTRY, "planet.scale_height_m", 10.0, ["at least 1000 m", "fixed step"]),
+    ("ballistic-coefficient-at-the-end", CUSTOM + "mass_kg = 1e-6\n" + ENTRY, "vehicle.mass_kg",
+     1e-6, ["a ballistic coefficient m/(CD S) of at least 4.33e-06 kg/m²",
+            "at 30,480 m, falling at its terminal speed", "sim.dt_max_s = 0.01 s",
+            "stability limit of the model's RK4"]),
+    ("ballistic-coefficient-at-the-start",
+     CUSTOM + "mass_kg = 1e-3\n[entry]\nspeed_mps = 100.0\nfpa_deg = -90.0\naltitude_m = 31000.0\n",
+     "vehicle.mass_kg", 1e-3, ["at least 0.00567 kg/m²", "at the start (31,000 m, 100 m/s)"]),
+    ("ballistic-coefficient-with-a-long-step",
+     "[vehicle]\npreset = 'custom'\nmass_kg = 2.0\narea_m2 = 1.0\ncd = 1.0\n"
+     "[end]\naltitude_m = 0.0\n[sim]\ndt_max_s = 1.0\nrate_hz = 1.0\n" + ENTRY,
+     "vehicle.mass_kg", 2.0, ["at least 3.1 kg/m²", "at 0 m", "sim.dt_max_s = 1 s"]),
+    ("sharp-nose", "[vehicle]\nnose_radius_m = 1e-9\n" + ENTRY, "vehicle.nose_radius_m", 1e-9,
+     ["a nose radius of at least 0.001 m", "Sutton–Graves"]),
+    ("aero-table-alpha-beyond-180",
+     CUSTOM.replace("cd = 1.0\n", "") + "mass_kg = 1000.0\n"
+     "aero_table = [[-400.0, 0.0, 1.0], [10.0, 0.1, 1.0]]\n" + ENTRY,
+     "vehicle.aero_table", [[-400.0, 0.0, 1.0], [10.0, 0.1, 1.0]], ["from -180 to 180"]),
+    ("deorbit-error-reverses-the-burn",
+     ORBIT + "[deorbit]\ndv_mps = 120.0\ndv_error_mps = -200.0\n", "deorbit.dv_error_mps",
+     -200.0, ["deorbit.dv_mps + dv_error_mps > 0", "(this one: -80 m/s)"]),
+    ("deorbit-pitch-error-beyond-90",
+     ORBIT + "[deorbit]\ndv_mps = 120.0\npitch_deg = 60.0\npitch_error_deg = 50.0\n",
+     "deorbit.pitch_error_deg", 50.0, ["within ±90°", "(this one: 110°)"]),
+    ("alpha-bank-steering-without-alpha-range",
+     "[vehicle]\npreset = 'ballistic'\nsteering = 'alpha_bank'\n" + ENTRY, "vehicle.steering",
+     "alpha_bank", ["'bank_only' for an α range of one value (0°)"]),
+    ("unknown-steering", "[vehicle]\nsteering = 'alpha_only'\n" + ENTRY, "vehicle.steering",
+     "alpha_only", ["one of", "'bank_only'", "'alpha_bank'"]),
+]
+BROKEN += BEYOND_THE_MODEL
+
+
 @pytest.mark.parametrize("text,key,value,allowed", [b[1:] for b in BROKEN],
                          ids=[b[0] for b in BROKEN])
 def test_broken_file_is_refused_with_one_message(tmp_path, text, key, value, allowed):
@@ -338,6 +409,64 @@ def test_cli_refuses_broken_scenario(tmp_path, text, key):
     assert len(lines) == 1, r.stderr
     assert lines[0].startswith("reentry: ") and str(p) in lines[0] and f"`{key}`" in lines[0]
     assert r.stdout == ""
+
+
+@pytest.mark.parametrize("text,key,value", [b[1:4] for b in BEYOND_THE_MODEL],
+                         ids=[b[0] for b in BEYOND_THE_MODEL])
+def test_cli_refuses_what_the_model_cannot_hold(tmp_path, text, key, value):
+    """`reentry trajectory FILE`: exit 2, one line on stderr naming the file, the key
+    and the value, no traceback, nothing flown."""
+    p = write(tmp_path, text, "BEYOND.toml")
+    r = _cli("trajectory", str(p))
+    assert r.returncode == 2, r
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith(f"reentry: {p}: key `{key}` = {value!r} is not allowed; expected ")
+
+
+TITAN = ("[planet]\nradius_m = 2574700.0\nmu_m3ps2 = 8.978e12\natmosphere = 'exponential'\n"
+         "rho0_kgpm3 = 5.4\nscale_height_m = 40000.0\nentry_interface_m = 1270000.0\n"
+         "[vehicle]\npreset = 'capsule'\n[entry]\nspeed_mps = 6000.0\nfpa_deg = -65.0\n")
+BALLUTE = ("[vehicle]\npreset = 'custom'\nmass_kg = 30.0\narea_m2 = 10.0\ncd = 1.5\n"
+           "[end]\naltitude_m = 0.0\n" + ENTRY)
+
+
+# (id, a scenario the model holds, the same beyond a bound, the key refused)
+HELD_AND_BEYOND = [
+    ("jupiter-60-kms",          # the Galileo probe entered at 47 km/s
+     "[planet]\nname = 'jupiter'\n[vehicle]\npreset = 'capsule'\n"
+     "[entry]\nspeed_mps = 60000.0\nfpa_deg = -8.0\n", ("60000.0", "200000.0"),
+     "entry.speed_mps"),
+    ("earth-33-kms-plunge",
+     "[vehicle]\npreset = 'ballistic'\n[entry]\nspeed_mps = 33000.0\nfpa_deg = -90.0\n",
+     ("33000.0", "34000.0"), "entry.speed_mps"),
+    ("start-30000-km-up",
+     STILL + "[entry]\nspeed_mps = 500.0\nfpa_deg = -90.0\naltitude_m = 3e7\n",
+     ("3e7", "3e8"), "entry.altitude_m"),
+    ("deorbit-from-geo", "[orbit]\naltitude_m = 3.5786e7\n[deorbit]\ndv_mps = 1500.0\n",
+     ("3.5786e7", "3.5786e9"), "orbit.altitude_m"),
+    ("titan-by-overrides", TITAN, ("scale_height_m = 40000.0", "scale_height_m = 400.0"),
+     "planet.scale_height_m"),
+    ("titan-mass", TITAN, ("8.978e12", "8.978e22"), "planet.mu_m3ps2"),
+    ("ballute-to-the-ground", BALLUTE, ("mass_kg = 30.0", "mass_kg = 3e-4"), "vehicle.mass_kg"),
+    ("2-mm-leading-edge", "[vehicle]\nnose_radius_m = 0.002\n" + ENTRY, ("0.002", "0.0002"),
+     "vehicle.nose_radius_m"),
+]
+
+
+@pytest.mark.parametrize("held,change,key", [h[1:] for h in HELD_AND_BEYOND],
+                         ids=[h[0] for h in HELD_AND_BEYOND])
+def test_the_bounds_refuse_only_what_the_model_cannot_hold(tmp_path, held, change, key):
+    """Planetary returns, a vertical plunge at 3 × escape speed, a start far out, a burn
+    from GEO, Titan by overrides, a light ballute flown to the ground, a 2 mm leading
+    edge: all load; the same one step beyond the bound is refused by that key."""
+    sc = load(write(tmp_path, held, "held.toml"))
+    assert sc.start.speed_mps > 0.0
+    beyond = held.replace(*change)
+    assert beyond != held
+    _, msg = refused(tmp_path, beyond)
+    assert f"`{key}`" in msg, msg
 
 
 def test_cli_refuses_broken_profile_before_flying(tmp_path):
