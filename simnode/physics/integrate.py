@@ -47,7 +47,7 @@ from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTA
                      P_BANK_ACC_MAX, P_BANK_LAW, P_BANK_MAX, P_BANK_RATE_MAX, P_H_EI, P_H_END,
                      P_HEAT_LIMIT, P_JETTISON_MODE, P_LAW_SIG0, P_LAW_SIGF, P_LAW_NMAX,
                      P_LAW_QMAX, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH, P_LAW_V0, P_LAW_VF,
-                     P_LOAD_LIMIT, P_RADIUS, P_T_MAX, P_V_END, X_VX, X_VY, X_VZ)
+                     P_LOAD_LIMIT, P_RADIUS, P_T_MAX, P_V_END, X_Q, X_TS, X_VX, X_VY, X_VZ)
 
 SCRATCH_SHAPE = (18, 16)   # rows: see advance, _locate, rk4; 13-17 the cross-call cache
 _W_MEMO = 13               # valid, α, σ, drag-body flag, CL, CD, cos σ, sin σ of the last step
@@ -264,14 +264,16 @@ def _locate(kind, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w):
 
 
 @njit(cache=True, inline="always")
+def _non_finite(o, x):
+    """Is state x (with its observables o) non-finite? The altitude and speed are if
+    any of position and velocity is: one test on values at hand, not eight."""
+    z = (o[O_ALT] + o[O_SPEED]) + (x[X_Q] + x[X_TS])
+    return z - z != 0.0
+
+
+@njit(cache=True)
 def _first_non_finite(x):
-    """The index of the first NaN or ±inf in x, −1 if none. Any of them makes
-    Σ x_j · 0 a NaN: one test a step, the loop only when it fails."""
-    z = 0.0
-    for j in range(NX):
-        z += x[j] * 0.0
-    if z == 0.0:
-        return -1
+    """The index of the first NaN or ±inf in x, −1 if none."""
     for j in range(NX):
         if not math.isfinite(x[j]):
             return j
@@ -279,9 +281,16 @@ def _first_non_finite(x):
 
 
 @njit(cache=True)
-def _numerical_error(k, ev, t, bad):
-    """End the trajectory at t, its last finite state: state variable `bad` went
-    non-finite in the next step."""
+def _numerical_error(k, ev, t, x1):
+    """End the trajectory at t, its last finite state: the step to x1 went non-finite.
+    K_BAD_VAR names the first non-finite variable of x1; if all are finite but the
+    altitude or speed overflowed, the largest of position and velocity."""
+    bad = _first_non_finite(x1)
+    if bad < 0:
+        big = -1.0
+        for j in range(6):
+            if abs(x1[j]) > big:
+                big, bad = abs(x1[j]), j
     _close_limits(k, t)
     k[K_OUTCOME] = OUT_NUMERICAL_ERROR
     k[K_BAD_VAR] = bad
@@ -363,14 +372,13 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             deriv_observe(x0, cl, cd, cs, sn, att, p, lnrho, k0, o0)
             prev_al, prev_bk, prev_att = al, bk, att
         _rk4_from_inline(x0, k0, cl, cd, cs, sn, att, p, lnrho, dt, x1, w)
+        deriv_observe(x1, cl, cd, cs, sn, att, p, lnrho, dx1, o1)
         # a step that leaves the state non-finite is not taken, and neither are its
         # events: the flight ends at the last finite state (what observe() and sim/state
         # show stay finite)
-        bad = _first_non_finite(x1)
-        if bad >= 0:
-            _numerical_error(k, ev, t0, bad)
+        if _non_finite(o1, x1):
+            _numerical_error(k, ev, t0, x1)
             return s
-        deriv_observe(x1, cl, cd, cs, sn, att, p, lnrho, dx1, o1)
 
         # --- terminal events: the earliest one located in the step ends it
         entered = k[K_ENTERED] > 0.0
@@ -406,7 +414,8 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             tau = _locate(F_ALT_GROUND, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
             if tau < tau_end:
                 tau_end, outcome, code = tau, OUT_GROUND_IMPACT, EV_GROUND_IMPACT
-        if outcome != OUT_FLYING:
+        reflown = outcome != OUT_FLYING
+        if reflown:
             _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau_end, x1, w)
             observe_held(x1, cl, cd, cs, sn, att, p, lnrho, o1)
         h = tau_end if outcome != OUT_FLYING else dt
@@ -449,11 +458,11 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                         att = _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p,
                                                 lnrho, k, ev, w)
                         prev_att = att       # dx1, o1 are the clean path's: reusable
+                        reflown = True
 
-        # --- commit the step (x1 again: the located end or the jettison re-flew it)
-        bad = _first_non_finite(x1)
-        if bad >= 0:
-            _numerical_error(k, ev, t0, bad)
+        # --- commit the step (checked again if the located end or the jettison re-flew it)
+        if reflown and _non_finite(o1, x1):
+            _numerical_error(k, ev, t0, x1)
             return s
         for j in range(NX):
             x[j] = x1[j]

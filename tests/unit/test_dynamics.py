@@ -312,3 +312,17 @@ def test_a_flight_that_starts_over_the_load_limit_opens_the_interval_at_the_star
     assert lim[0]["t_s"] == 0.0 and 10.0 < lim[1]["t_s"] < s["time_of_flight_s"] - 5.0
     assert s["limits_exceeded"]["load_g"]["duration_s"] == pytest.approx(lim[1]["t_s"], abs=1e-12)
     assert s["peak_load_g"] > 10.0
+
+
+def test_a_finite_state_whose_altitude_overflows_is_a_numerical_error():
+    """A position of 1e160 m is finite, but its radius (√ of 1e320) is not: the
+    altitude every event reads is inf. That ends the row too, naming the variable
+    that overflowed (the largest of position and velocity: rx)."""
+    sc = load("etkin-glider-earth")
+    m = sc.model
+    x, a, c, k = sc.initial()
+    x[0] = 1e160
+    X, A, C, K = (np.array([v]) for v in (x, a, c, k))
+    propagate_batch(X, A, C, K, np.array([m.params()]), m.lnrho, m.aero, GUIDANCE_DT_S, 1000)
+    assert OUTCOME_NAMES[int(K[0, K_OUTCOME])] == "numerical_error"
+    assert K[0, K_BAD_VAR] == X_RX and K[0, K_STEP] == 0.0 and X[0, 0] == 1e160
