@@ -68,8 +68,9 @@ JETTISON_COMMAND, JETTISON_MATCH_POINT = 0, 1
  K_LAT0, K_LON0, K_BAD_VAR) = range(30)
 NK = 30
 # K_BAD_VAR: with outcome OUT_NUMERICAL_ERROR, the index into x of the first state
-# variable the failed step made non-finite (the step is K_STEP + 1; x, K_T are the
-# last finite state's)
+# variable the failed step made non-finite (or, all finite but the radius or speed
+# overflowing, the largest of position and velocity); the failed step is K_STEP + 1,
+# x and K_T are the last finite state's
 
 # each over-limit slot (K_LOAD_OVER, K_HEAT_OVER) is followed by its start time,
 # total and longest duration; each limit's END event code is its START code + 1.
