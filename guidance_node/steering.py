@@ -515,6 +515,18 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
 # --------------------------------------------------------------------------- entry point
 
 
+def _held_alpha(predictor: Predictor, state, fixed_alpha_deg: float | None) -> float:
+    """The α a bank-steered answer holds: the one given, else the scenario's trim for a
+    vehicle steered in bank only (so that a pilot's α error is not handed back to him as
+    the recommendation), else the current trim's."""
+    if fixed_alpha_deg is not None:
+        return fixed_alpha_deg
+    sc = predictor.scenario
+    if sc is not None and auto_mode(predictor.vehicle) == "bank_only":
+        return float(sc.alpha_deg)
+    return current_trim(state)[0]
+
+
 def steer(predictor: Predictor, state=None, destination: tuple[float, float] | None = None,
           footprint=None, tol_m: float = 100.0, max_iter: int = 15, mode: str = "auto",
           slew: bool | None = None, n_scan: int = 37, fixed_alpha_deg: float | None = None,
@@ -526,7 +538,7 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
 
     footprint: a `Footprint` of this state to start from (alpha_bank); computed
     if not given (its trajectories then count in `trajectories`).
-    fixed_alpha_deg: the α of bank_only (default the current trim's).
+    fixed_alpha_deg: the α of bank_only and predictor_corrector (default `_held_alpha`).
     start: a trim to try Newton from first (alpha_bank; the last guidance cycle's
     answer): the footprint is flown only if that does not converge.
     pc_options: keyword arguments for `fnpeg.steer_predictor_corrector` (e.g.
@@ -551,7 +563,7 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
     frame = TrackFrame.of_state(state, predictor.model.planet.radius_m)
     if mode == "predictor_corrector":
         from .fnpeg import steer_predictor_corrector
-        alpha = current_trim(state)[0] if fixed_alpha_deg is None else fixed_alpha_deg
+        alpha = _held_alpha(predictor, state, fixed_alpha_deg)
         alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
         # α joins the corrector on a vehicle flown in α, about the α it was meant to fly
         # (the scenario's trim; else the first cycle's)
@@ -566,7 +578,7 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
                                          **(pc_options or {}))
     ev = _Eval(predictor, state, slew, tuple(destination), frame)
     if mode == "bank_only":
-        alpha = current_trim(state)[0] if fixed_alpha_deg is None else fixed_alpha_deg
+        alpha = _held_alpha(predictor, state, fixed_alpha_deg)
         alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
         bank_now = current_trim(state)[1]
         sign_now = 0 if abs(bank_now) < 1e-9 else int(math.copysign(1.0, bank_now))

@@ -33,7 +33,6 @@ from .control import Authority, ControlGate
 from .scenario import Scenario
 from .sim import Simulation
 
-TERMINAL_EVENTS = {"end_of_entry", "skip_out", "ground_impact", "timeout"}
 # lockstep: the pilot holding control gone this long (a lease's rebuild) ends the session
 PILOT_GONE_GRACE_S = 1.0
 # lockstep: a state unanswered this long is published again

@@ -214,3 +214,14 @@ def test_the_autopilot_holds_then_waits_briefly_until_guidance_speaks_again():
     assert time.monotonic() - t0 < 0.2                  # 5 % of the wait, not all of it
     ap.on_message("guidance/command", _cmd(60, 12.0))
     assert ap.command(state(step=60, t_ns=6 * 10**9))[1] == 12.0 and not ap.holding
+
+
+def test_bank_only_guidance_holds_the_trim_alpha_not_the_pilots_error():
+    """A capsule whose pilot commands α 25° (its trim is 20°): the recommendation is
+    the trim's α, so a pilot's α error is never handed back as the advice."""
+    sc = load("lunar-return-capsule").with_rate(10.0)
+    st = msgspec.structs.replace(_states("lunar-return-capsule", 0)[0], alpha_cmd_deg=25.0)
+    for mode in ("wingrove", "predictor-corrector"):
+        c = Guidance(sc, mode).command(st)
+        assert c.mode in ("bank_only", "predictor_corrector")
+        assert c.alpha_deg == sc.alpha_deg == 20.0, mode
