@@ -311,8 +311,14 @@ def _solve(ev: _PC, tol_along, max_iter, warm):
                 bracket = [float(grid[j]), fs[j], float(grid[j + 1]), fs[j + 1]]
                 break
         if bracket is None:
-            # no sign change: the best of the scan (all long: max bank; all short: lift up)
-            k = int(np.argmin(np.abs(fs)))
+            # no sign change: all long (or skipping out: f = BIG_M, all alike) → the least
+            # range the knob has; all short → the most; else the best of the scan
+            if all(f > 0.0 for f in fs):
+                k = len(grid) - 1
+            elif all(f < 0.0 for f in fs):
+                k = 0
+            else:
+                k = int(np.argmin(np.abs(fs)))
             return float(grid[k]), False, iters
     a, fa, b, fb = bracket
     side = 0

@@ -757,14 +757,19 @@ def _print(res: dict) -> None:
           f"max {_km(mi['max'])} ({'PASS' if si['p95_within_target'] else 'MISS'}); limits "
           f"exceeded {si['limits_exceeded']}")
     _print_loads(res)
-    worst = sorted(res["runs"], key=lambda r: -_finite(r["miss_m"], math.inf))[:5]
-    print("worst runs          run  density  Δfpa°   α bias°  wind m/s  from°  outcome      "
-          "miss     peak g")
-    for r in worst:
+    _print_runs("worst runs", "miss   ", res["runs"],
+                lambda r: _finite(r["miss_m"], math.inf), 8)
+
+
+def _print_runs(title: str, column: str, runs: list, by, width: int) -> None:
+    """The five runs with the largest by(run) (m), their dispersions and outcomes."""
+    print(f"{title:<20}run  density  Δfpa°   α bias°  wind m/s  from°  outcome      "
+          f"{column}  peak g")
+    for r in sorted(runs, key=lambda r: -by(r))[:5]:
         d = r["dispersion"]
         print(f"                    {r['run']:3d}  {d['density_factor']:7.3f}  "
               f"{d['fpa_delta_deg']:+.3f}  {d['alpha_bias_deg']:+7.3f}  {d['wind_mps']:8.1f}  "
-              f"{d['wind_from_deg']:5.0f}  {r['outcome']:11s}  {_km(r['miss_m']):>8s}  "
+              f"{d['wind_from_deg']:5.0f}  {r['outcome']:11s}  {_km(by(r)):>{width}s}  "
               f"{_g(r['peak_load_g'])}")
 
 
@@ -812,14 +817,7 @@ def _print_landings(res: dict) -> None:
         if r["downrange_m"] is None or mean[0] is None:
             return math.inf
         return math.hypot(r["downrange_m"] - mean[0], r["crossrange_m"] - mean[1])
-    print("farthest runs       run  density  Δfpa°   α bias°  wind m/s  from°  outcome      "
-          "from mean  peak g")
-    for r in sorted(res["runs"], key=lambda r: -off(r))[:5]:
-        d = r["dispersion"]
-        print(f"                    {r['run']:3d}  {d['density_factor']:7.3f}  "
-              f"{d['fpa_delta_deg']:+.3f}  {d['alpha_bias_deg']:+7.3f}  {d['wind_mps']:8.1f}  "
-              f"{d['wind_from_deg']:5.0f}  {r['outcome']:11s}  {_km(off(r)):>9s}  "
-              f"{_g(r['peak_load_g'])}")
+    _print_runs("farthest runs", "from mean", res["runs"], off, 9)
 
 
 def main(args) -> int:
