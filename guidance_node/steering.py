@@ -58,6 +58,12 @@ from .predictor import Predictor, _get, current_trim, initial_state
 
 MAX_D_ALPHA_DEG = 10.0
 MAX_D_BANK_DEG = 20.0
+# Bank only, out of reach along the track: the answer backs off the last valid |σ| by this
+# toward the valid side. That edge borders a skip-out (long) or a limit (short), which the
+# predictor's 2 s step does not place to the degree: on the edge itself a generated capsule
+# whose destination lay beyond its long-range edge skipped out (scenariogen seed 130);
+# 5° inside, it lands 111 km from the destination.
+EDGE_MARGIN_BANK_DEG = 5.0
 H_ALPHA_DEG = 0.05          # finite-difference steps
 H_BANK_DEG = 0.1
 
@@ -507,6 +513,12 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
                     best = (p2, 0, r2)
             else:
                 m_bad = m
+        # back off the edge (EDGE_MARGIN_BANK_DEG)
+        m_safe = min(max(m_ok + math.copysign(EDGE_MARGIN_BANK_DEG, m_ok - m_bad), 0.0), bmax)
+        iters += 1
+        p2, r2 = ev([(alpha, sgn * m_safe)])
+        if p2.valid[0]:
+            best = (p2, 0, r2)
     p2, k2, rr = best
     return _result("bank_only", ev, p2, k2, rr[0], tol_m, t0, iters, False, reason, detail,
                    (float(p2.lat_deg[k2]), float(p2.lon_deg[k2])))

@@ -42,7 +42,11 @@ class ControlGate:
         self.rejected_by_reason[reason] += 1
         return Decision(False, reason, detail)
 
-    def submit(self, payload: bytes, current_step: int | None = None) -> Decision:
+    def submit(self, payload: bytes, current_step: int | None = None,
+               late_ok: bool = False) -> Decision:
+        """Decide on one pilot/control. current_step: the sim's step; a control answering
+        a later one is refused (`future_step`), and an earlier one too (`stale_step`)
+        unless late_ok (real time: the sim ticks on while the answer travels)."""
         try:
             msg = M.decode("pilot/control", payload)
         except M.MessageError as e:
@@ -53,11 +57,11 @@ class ControlGate:
         last = self._last_seq.get(msg.pilot_id)
         if last is not None and msg.seq <= last:
             return self._reject("stale_seq", f"seq {msg.seq} after {last}")
-        if current_step is not None and 0 <= msg.step < current_step:
+        if current_step is not None and not late_ok and 0 <= msg.step < current_step:
             return self._reject("stale_step", f"answers step {msg.step}, sim is at {current_step}")
         if current_step is not None and msg.step > current_step:
-            # lockstep: no honest pilot answers a state it has not been sent; taking it
-            # would let the sim run ahead of its pilot
+            # no honest pilot answers a state it has not been sent: in lockstep taking it
+            # would let the sim run ahead of its pilot; after a reset it answers the old path
             return self._reject("future_step", f"answers step {msg.step}, sim is at {current_step}")
         self._last_seq[msg.pilot_id] = msg.seq
         msg, notes = self.clamp(msg)

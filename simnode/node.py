@@ -117,8 +117,9 @@ class SimNode:
         payload = sample.payload.to_bytes()
         with self._lock:
             # a control answering a step the sim has not published is refused in every
-            # clock: after a reset, the answer to a state of the old path
-            d = self.gate.submit(payload, self.sim.tick_index)
+            # clock (after a reset: the answer to a state of the old path); in real time
+            # an answer to an earlier step is the pilot's latest word, and taken
+            d = self.gate.submit(payload, self.sim.tick_index, late_ok=self.mode != "lockstep")
             if d.accepted:
                 self._answered_step = max(self._answered_step, d.msg.step)
                 self._last_control_wall = time.monotonic()

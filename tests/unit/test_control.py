@@ -54,3 +54,14 @@ def test_clamps_out_of_range_and_says_so(gate):
     assert d.accepted and d.reason == "clamped" and "alpha_deg 120" in d.detail
     assert gate.latest.alpha_deg == 90.0 and gate.latest.bank_deg == -80.0
     assert gate.clamped == 1
+
+
+def test_real_time_takes_a_late_answer_and_refuses_one_from_the_future(gate):
+    """Real time (late_ok): the sim ticks on while an answer travels, so an answer to an
+    earlier step is the pilot's latest word; an answer to a step not yet published (after
+    a reset: a state of the old path) is refused in every clock."""
+    assert gate.submit(ctl(seq=1, step=3, bank_deg=5.0), current_step=7, late_ok=True).accepted
+    d = gate.submit(ctl(seq=2, step=9), current_step=7, late_ok=True)
+    assert not d.accepted and d.reason == "future_step"
+    assert gate.submit(ctl(seq=3, step=3), current_step=7).reason == "stale_step"
+    assert gate.latest.bank_deg == 5.0
