@@ -39,7 +39,8 @@ REACHABLE_TOL_M = 100.0       # steer's tolerance: a landing this close is on th
 
 def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
     g = fp.grid
-    flags = (g.skipped_out * FLAG_SKIP + g.over_load * FLAG_LOAD + g.over_heat * FLAG_HEAT
+    flags = ((g.skipped_out | g.near_skip) * FLAG_SKIP + g.over_load * FLAG_LOAD
+             + g.over_heat * FLAG_HEAT
              + ~(g.landed | g.skipped_out) * FLAG_NO_LANDING)
     dest = fp.destination
     return M.make(M.GuidanceFootprint, step=step, t_ns=t_ns,

@@ -64,9 +64,9 @@ import numpy as np
 from simnode.physics.constants import G0_MPS2
 from simnode.physics.dynamics import observe
 from simnode.physics.integrate import GUIDANCE_DT_S, propagate_batch
-from simnode.physics.layout import (A_ALPHA, A_BANK, K_ATTACHED, K_BAD_VAR, K_ENTERED, K_OUTCOME,
-                                    K_PEAK_LOAD, K_PEAK_Q, K_STEP, K_T, NO, O_LOAD, OUT_LANDED,
-                                    OUT_NUMERICAL_ERROR, OUT_SKIPPED_OUT, OUTCOME_NAMES,
+from simnode.physics.layout import (A_ALPHA, A_BANK, K_APOGEE_ALT, K_ATTACHED, K_BAD_VAR,
+                                    K_ENTERED, K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, K_STEP, K_T, NO,
+                                    O_LOAD, OUT_LANDED, OUT_NUMERICAL_ERROR, OUT_SKIPPED_OUT, OUTCOME_NAMES,
                                     P_DENS_FACTOR, X_NAMES, X_Q, X_TS)
 
 DEFAULT_TAU_S = 10.0        # density filter time constant
@@ -76,6 +76,8 @@ RATIO_ACCURACY = 0.02       # the accuracy of the density factor the wind weight
 LD_MIN_LOAD_G = 1.0         # the L/D (α bias) estimate only from here up (see update)
 LD_TAU_S = 10.0             # its filter's time constant
 ALPHA_BIAS_MAX_DEG = 3.0    # and its bound
+SKIP_APOGEE_MARGIN_M = 5_000.0  # a landed path climbing back within this of the interface
+                                # is a near skip-out, not a valid trim (Prediction.near_skip)
 
 _MISSING = object()
 
@@ -141,6 +143,8 @@ class Prediction:
     compute_ms: float
     X: np.ndarray = field(repr=False)   # final states, actuators, trackers (the kernel's rows)
     K: np.ndarray = field(repr=False)
+    # a landed path that climbs above this inside the atmosphere is a near skip-out
+    near_skip_alt_m: float = math.inf
 
     def __len__(self) -> int:
         return len(self.alpha_deg)
@@ -170,9 +174,18 @@ class Prediction:
         return self.outcome == OUT_NUMERICAL_ERROR
 
     @property
+    def near_skip(self) -> np.ndarray:
+        """Landed, but a climb inside the atmosphere came back up within
+        SKIP_APOGEE_MARGIN_M of the entry interface: a skip-out that the 2 s step
+        cannot tell from a landing (the sim's 0.01 s step skipped out from such a plan
+        at 121.8 km against an interface at 121.9 km)."""
+        return self.landed & (self.K[:, K_APOGEE_ALT] > self.near_skip_alt_m)
+
+    @property
     def valid(self) -> np.ndarray:
-        """Landed at the end of entry without breaking the load or heat limit."""
-        return self.landed & ~self.over_load & ~self.over_heat
+        """Landed at the end of entry without breaking the load or heat limit, and not
+        a near skip-out."""
+        return self.landed & ~self.over_load & ~self.over_heat & ~self.near_skip
 
     def numerical_error_of(self, i: int) -> dict | None:
         """Where row i went non-finite, as `Simulation.numerical_error` says it (the
@@ -426,4 +439,5 @@ class Predictor:
             density_factor=(float(P[0, P_DENS_FACTOR]) if np.all(P[:, P_DENS_FACTOR] ==
                                                                   P[0, P_DENS_FACTOR])
                             else float(np.mean(P[:, P_DENS_FACTOR]))),
-            compute_ms=(time.perf_counter() - t0) * 1e3, X=X, K=K)
+            compute_ms=(time.perf_counter() - t0) * 1e3, X=X, K=K,
+            near_skip_alt_m=self.model.ei_alt_m - SKIP_APOGEE_MARGIN_M)

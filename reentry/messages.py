@@ -143,7 +143,8 @@ class GuidanceFootprint(_Msg):
     landing_lat_deg: list[float]
     landing_lon_deg: list[float]
     peak_load_g: list[float]
-    flags: list[int]            # per trim: 1 skipped out, 2 over load, 4 over heat, 8 no landing
+    flags: list[int]            # per trim: 1 skipped out (or a near skip-out: Prediction.near_skip),
+                                # 2 over load, 4 over heat, 8 no landing
     boundary: list[tuple[float, float]]     # (lat_deg, lon_deg) of the reachable area
     destination_lat_deg: Optional[float]
     destination_lon_deg: Optional[float]

@@ -37,7 +37,7 @@ from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTA
                      EV_END_OF_ENTRY, EV_ENTRY_INTERFACE, EV_FIRST_DIP, EV_GROUND_IMPACT,
                      EV_HEAT_LIMIT_START, EV_JETTISON, EV_LOAD_LIMIT_START, EV_MATCH_POINT,
                      EV_NUMERICAL_ERROR, EV_SKIP_OUT, EV_TIMEOUT, JETTISON_MATCH_POINT,
-                     K_ATTACHED, K_BAD_VAR, K_DIP_ALT, K_DIP_FOUND, K_ENTERED, K_HEAT_OVER,
+                     K_APOGEE_ALT, K_ATTACHED, K_BAD_VAR, K_DIP_ALT, K_DIP_FOUND, K_ENTERED, K_HEAT_OVER,
                      K_JETT_PENDING, K_LOAD_OVER, K_LOAD_PREV1, K_LOAD_PREV2, K_NEV, K_OUTCOME,
                      K_PEAK_LOAD, K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS, K_STEP, K_T, K_T_DIP,
                      K_T_JETTISON, K_T_PEAK_LOAD, K_T_PEAK_Q, NP, NX, O_ALT, O_LIFT_RESID,
@@ -448,6 +448,10 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                     tau = _locate(F_VR, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     k[K_DIP_FOUND], k[K_T_DIP], k[K_DIP_ALT] = 1.0, t0 + tau, w[5][O_ALT]
                     _emit(k, ev, EV_FIRST_DIP, t0 + tau, w[5][O_ALT])
+            # climbing in the atmosphere (after a dip, or from a state past it): how high
+            # the arc comes back up
+            if o1[O_VR] > 0.0 and o1[O_ALT] > k[K_APOGEE_ALT]:
+                k[K_APOGEE_ALT] = o1[O_ALT]
             if p[P_JETTISON_MODE] == JETTISON_MATCH_POINT and att > 0.0 and k[K_JETT_PENDING] == 0.0:
                 f0, f1 = _value(F_LIFT, o0, p), _value(F_LIFT, o1, p)
                 if _crossed(f0, f1, True):

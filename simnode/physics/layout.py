@@ -65,8 +65,10 @@ JETTISON_COMMAND, JETTISON_MATCH_POINT = 0, 1
  K_LOAD_OVER, K_LOAD_OVER_T0, K_LOAD_OVER_S, K_LOAD_OVER_MAX_S,
  K_HEAT_OVER, K_HEAT_OVER_T0, K_HEAT_OVER_S, K_HEAT_OVER_MAX_S,
  K_LOAD_PREV1, K_LOAD_PREV2, K_T_JETTISON, K_NEV, K_JETT_PENDING,
- K_LAT0, K_LON0, K_BAD_VAR) = range(30)
-NK = 30
+ K_LAT0, K_LON0, K_BAD_VAR, K_APOGEE_ALT) = range(31)
+NK = 31
+# K_APOGEE_ALT: the highest altitude at a step's end while climbing inside the atmosphere (0
+# until it climbs): how near the entry interface a skip arc comes back up
 # K_BAD_VAR: with outcome OUT_NUMERICAL_ERROR, the index into x of the first state
 # variable the failed step made non-finite (or, all finite but the radius or speed
 # overflowing, the largest of position and velocity); the failed step is K_STEP + 1,

@@ -73,7 +73,8 @@ def test_footprint_flags_follow_the_trackers(fps):
         g = fp.grid
         assert np.array_equal(g.skipped_out, g.outcome == OUT_SKIPPED_OUT)
         assert np.array_equal(g.over_load, g.peak_load_g > sc.model.load_limit_g)
-        assert np.array_equal(g.valid, (g.outcome == OUT_LANDED) & ~g.over_load & ~g.over_heat)
+        assert np.array_equal(g.valid, (g.outcome == OUT_LANDED) & ~g.over_load & ~g.over_heat
+                              & ~g.near_skip)
         row = fp.trims()[0]
         assert set(row) >= {"alpha_deg", "bank_deg", "landing_lat_deg", "landing_lon_deg",
                             "outcome", "peak_load_g", "peak_heat_rate_wpm2", "skipped_out",
