@@ -20,7 +20,7 @@ circular speed, -3 deg at the entry interface, flown to the end of entry at
    command is the initial trim), from the same state to the same terminal
    event (altitude = end of entry), RK45 at rtol 1e-8 and DOP853 at rtol
    1e-10, with two right-hand sides:
-   a. pure-Python rhs, same source: the issue's target (>= 50x scipy per
+   a. pure-Python rhs, same source: the target (>= 50x scipy per
       trajectory) is against scipy on the equations as a user would
       otherwise write them, in plain Python. Not a second copy of the
       physics: `bench.scipy_pure` runs in a subprocess with
@@ -234,7 +234,7 @@ def main() -> None:
     for name, rtol, s in (("RK45", RK45_RTOL, rk45), ("DOP853", DOP853_RTOL, dop)):
         add("scipy", f"1 trajectory, scipy {name} rtol {rtol:g} (scipy + our compiled rhs)",
             s["t"] * 1e3, "ms", f"{s['steps']} steps, {s['nfev']} rhs calls")
-    # no target on these rows: the is against scipy on the equations in Python
+    # no target on these rows: the target is against scipy on the equations in Python
     # (4a); with our compiled rhs, what is left is scipy's own per-step overhead
     for oname, o in ((f"dt {DT_GUIDANCE:g} s", s1), ("dt 0.01 s", s2)):
         for sname, s in (("RK45", rk45), ("DOP853", dop)):

@@ -1,4 +1,4 @@
-"""Guidance node (issue 4): landing-point predictor, footprint and steering.
+"""Guidance node: landing-point predictor, footprint and steering.
 
 The pure logic, no bus: `predictor.Predictor` flies constant trims (α, σ) to
 the end of entry with the simulator's own kernel, from a live state and with a

@@ -61,8 +61,8 @@ the steering mode each maps to is `STEER_MODES`.
 Every run also says whether its destination is inside the true footprint
 (`destination_inside`: told the dispersed world, the two one-sign bank plans
 that null the range land on either side of the destination), and the summary
-gives the misses over those runs apart: the issue's target is p95 < 5 km
-"while the destination stays inside the footprint". It is a property of the
+gives the misses over those runs apart: the target, p95 < 5 km, holds "while the
+destination stays inside the footprint". It is a property of the
 world, the same for both modes.
 
 A scenario without a [destination] has nothing to guide to: the guidance
@@ -103,7 +103,7 @@ from .cli import dumps
 MODES = ("wingrove", "predictor-corrector")
 IMPLEMENTED_MODES = ("wingrove", "predictor-corrector")
 STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
-TARGET_MISS_M = 5000.0          # the issue's target: p95 miss < 5 km
+TARGET_MISS_M = 5000.0          # the target: p95 miss < 5 km
 
 
 @dataclass(frozen=True)

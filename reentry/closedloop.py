@@ -112,11 +112,9 @@ def fly(scenario, pilot: str = "autopilot", mode: str = "wingrove",
         ctl = M.make(M.PilotControl, pilot_id=PILOT_ID, seq=seq, step=st.step, alpha_deg=a,
                      bank_deg=b, jettison=j,
                      source=getattr(the_pilot, "source", the_pilot.name))
-        d = gate.submit(M.encode(ctl), sim.tick_index)
+        gate.submit(M.encode(ctl), sim.tick_index)     # accepted: it is gate.latest
         if keep:
             kept["pilot/control"].append(ctl)
-        if d.accepted and d.msg is not gate.latest:       # pragma: no cover - gate's rule
-            raise AssertionError("the gate's latest is the accepted control")
         msg = gate.latest
         if msg is not None and (applied is None or (msg.seq, msg.pilot_id) !=
                                 (applied.seq, applied.pilot_id)):
