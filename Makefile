@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
-	$(PY) -m guidance_node.warm
+	$(PY) -m reentry.warm
 	@touch $(STAMP)
 
 install: $(STAMP)

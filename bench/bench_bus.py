@@ -2,9 +2,9 @@
 
 Every figure is read against a baseline measured in the same run (the machine
 is shared and noisy: compare ratios between runs, not seconds). Real processes
-everywhere a real run has them (`python -m simnode`, `python -m
-pilot_console.node`, `python -m reentry.flightlog.recorder`), on the peer
-config of `reentry.bus`, each node listening on its own loopback port and
+everywhere a real run has them (`python -m simnode.sim`, `python -m
+pilot_node.node`, `python -m flightlog.recorder`), on the peer
+config of `contract.bus`, each node listening on its own loopback port and
 connecting to the others (a full mesh, as `reentry run` wires it).
 
 1. State -> control round trip through the real pilot process: the bench
@@ -14,7 +14,7 @@ connecting to the others (a full mesh, as `reentry run` wires it).
    same payloads, same config, same publisher options as the pilot's), in
    interleaved blocks so that both see the same machine. Target: pilot p50
    <= 1.5x the bare p50, p99 < 2 ms.
-2. Tick jitter of simnode.clock.TickClock at 50, 100, 1000 Hz (in this
+2. Tick jitter of simnode.sim.clock.TickClock at 50, 100, 1000 Hz (in this
    process, no session open): p50/p99/max lateness, drift = elapsed - k*period
    at the end; baseline: a relative `sleep(period)` loop at 100 Hz. Then the
    real sim node in realtime at 100 Hz (with a hold pilot) for ~5 s, from its
@@ -29,7 +29,7 @@ connecting to the others (a full mesh, as `reentry run` wires it).
 4. Recorder throughput: N sim/states published as fast as BLOCK allows to a
    recorder subprocess (the bench serves sim/scenario), time until the file is
    closed (its liveliness token goes); zero loss checked with
-   reentry.flightlog.reader.read_mcap (count == N, steps in order).
+   flightlog.reader.read_mcap (count == N, steps in order).
    Baselines: the raw mcap Writer in-process on the same payloads (same chunk
    size and compression as the recorder), and the recorder's writer-thread
    work (Recorder._handle) in-process without zenoh.
@@ -55,8 +55,8 @@ import numpy as np
 import zenoh
 
 from bench.common import Row, machine_line, print_table
-from reentry import bus
-from reentry import messages as M
+from contract import bus
+from contract import messages as M
 
 SCENARIO = "etkin-glider-earth"
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -166,7 +166,7 @@ def pct(a, q) -> float:
 def real_states(n_pool: int = 400, rate_hz: float = 10.0) -> list[dict]:
     """observe() dicts of a real flight, about evenly spread over the entry."""
     from simnode.scenario import load
-    from simnode.sim import Simulation
+    from simnode.sim.simulation import Simulation
     sim = Simulation(load(SCENARIO).with_rate(rate_hz))
     out = []
     while not sim.done and len(out) < n_pool:
@@ -230,7 +230,7 @@ def bench_round_trip(procs: Procs, pool, add, notes) -> dict:
     eps = {r: bus.free_tcp_endpoint() for r in ("bench", "echo", "pilot")}
     echo = procs.spawn("echo", ["-m", "bench.bench_bus", "--echo", "--session", sid,
                                 *net_args({"bench": eps["bench"], "echo": eps["echo"]}, "echo")])
-    pilot = procs.spawn("pilot", ["-m", "pilot_console.node", "--pilot", "hold", "--session", sid,
+    pilot = procs.spawn("pilot", ["-m", "pilot_node.node", "--pilot", "hold", "--session", sid,
                                   *net_args({"bench": eps["bench"], "pilot": eps["pilot"]},
                                             "pilot")])
     z = bus.open_session([eps["bench"]], [eps["echo"], eps["pilot"]])
@@ -307,7 +307,7 @@ def bench_round_trip(procs: Procs, pool, add, notes) -> dict:
 # ---------------------------------------------------------------------------------------
 # 2. clock
 def bench_clock(add, notes) -> dict:
-    from simnode.clock import TickClock
+    from simnode.sim.clock import TickClock
     out = {}
     for rate, dur in CLOCK_RUNS:
         n = int(rate * dur)
@@ -347,10 +347,10 @@ def bench_clock(add, notes) -> dict:
 def bench_realtime_node(procs: Procs, add, notes, clock_res) -> None:
     sid = f"bb{uuid.uuid4().hex[:8]}"
     eps = {r: bus.free_tcp_endpoint() for r in ("sim", "pilot", "bench")}
-    sim = procs.spawn("sim-rt", ["-m", "simnode", SCENARIO, "--clock", "realtime", "--rate-hz",
+    sim = procs.spawn("sim-rt", ["-m", "simnode.sim", SCENARIO, "--clock", "realtime", "--rate-hz",
                                  "100", "--session", sid, "--wait-for", "pilot", "--json",
                                  *net_args(eps, "sim")], stdout=subprocess.PIPE)
-    pilot = procs.spawn("pilot-rt", ["-m", "pilot_console.node", "--session", sid,
+    pilot = procs.spawn("pilot-rt", ["-m", "pilot_node.node", "--session", sid,
                                      *net_args(eps, "pilot")])
     z = bus.open_session([eps["bench"]], [eps["sim"], eps["pilot"]])
     statuses = []
@@ -426,9 +426,9 @@ def bench_realtime_node(procs: Procs, add, notes, clock_res) -> None:
 # ---------------------------------------------------------------------------------------
 # 3. lockstep closed loop
 def in_process_baselines() -> dict:
-    from simnode.control import ControlGate
+    from simnode.sim.control import ControlGate
     from simnode.scenario import load
-    from simnode.sim import Simulation
+    from simnode.sim.simulation import Simulation
     sc = load(SCENARIO).with_rate(LOCKSTEP_RATE_HZ)
     Simulation(sc).tick()                            # kernels loaded
     sim = Simulation(sc)
@@ -467,7 +467,7 @@ def run_lockstep(procs: Procs, tmp: str, recorder: bool, profile_to: str | None 
     eps = {r: bus.free_tcp_endpoint() for r in roles}
     prof = ["-m", "cProfile", "-o", profile_to] if profile_to else []
     t0 = time.perf_counter()
-    sim = procs.spawn("sim-ls", [*prof, "-m", "simnode", SCENARIO, "--clock", "lockstep",
+    sim = procs.spawn("sim-ls", [*prof, "-m", "simnode.sim", SCENARIO, "--clock", "lockstep",
                                  "--rate-hz", str(LOCKSTEP_RATE_HZ), "--session", sid,
                                  "--wait-for", ",".join(roles[1:]), "--json",
                                  *net_args(eps, "sim")], stdout=subprocess.PIPE,
@@ -475,10 +475,10 @@ def run_lockstep(procs: Procs, tmp: str, recorder: bool, profile_to: str | None 
     mcap_path = os.path.join(tmp, f"lockstep-{sid}.mcap")
     rec = None
     if recorder:
-        rec = procs.spawn("rec-ls", ["-m", "reentry.flightlog.recorder", "--session", sid,
+        rec = procs.spawn("rec-ls", ["-m", "flightlog.recorder", "--session", sid,
                                      "--mcap", mcap_path, "--id", "bench",
                                      *net_args(eps, "recorder")], cpus={1} if pin else None)
-    pilot = procs.spawn("pilot-ls", ["-m", "pilot_console.node", "--session", sid,
+    pilot = procs.spawn("pilot-ls", ["-m", "pilot_node.node", "--session", sid,
                                      *net_args(eps, "pilot")], cpus={1} if pin else None)
     try:
         try:
@@ -564,11 +564,11 @@ class _PutTimer:
 def loop_breakdown(procs: Procs) -> dict:
     """The sim node's lockstep loop, phase by phase: a real SimNode in this process (its
     methods wrapped with timers, nothing else changed) against a real pilot process."""
-    from simnode.node import SimNode
+    from simnode.sim.node import SimNode
     from simnode.scenario import load
     sid = f"bb{uuid.uuid4().hex[:8]}"
     eps = {r: bus.free_tcp_endpoint() for r in ("sim", "pilot")}
-    pilot = procs.spawn("pilot-bd", ["-m", "pilot_console.node", "--session", sid,
+    pilot = procs.spawn("pilot-bd", ["-m", "pilot_node.node", "--session", sid,
                                      *net_args(eps, "pilot")])
     T = {k: [] for k in ("publish", "observe", "put", "reply", "gate", "wake", "tick")}
     mark = {}
@@ -704,8 +704,8 @@ def bench_recorder(procs: Procs, tmp: str, pool, add, notes) -> None:
     from simnode.scenario import load
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
-    from reentry.flightlog.reader import ReadReport, read_mcap
-    from reentry.flightlog.recorder import McapLog, Recorder
+    from flightlog.reader import ReadReport, read_mcap
+    from flightlog.recorder import McapLog, Recorder
     n = REC_N
     payloads = [state_payload(pool, i) for i in range(n - 1)] + \
         [state_payload(pool, n - 1, phase="ended")]
@@ -746,7 +746,7 @@ def bench_recorder(procs: Procs, tmp: str, pool, add, notes) -> None:
     eps = {"bench": bus.free_tcp_endpoint(), "recorder": bus.free_tcp_endpoint()}
     path = os.path.join(tmp, "recorded.mcap")
     quiet_s = 0.05
-    rec = procs.spawn("rec-tp", ["-m", "reentry.flightlog.recorder", "--session", sid,
+    rec = procs.spawn("rec-tp", ["-m", "flightlog.recorder", "--session", sid,
                                  "--mcap", path, "--id", "bench", "--quiet-s", str(quiet_s),
                                  *net_args(eps, "recorder")])
     z = bus.open_session([eps["bench"]], [eps["recorder"]])

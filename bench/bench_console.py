@@ -38,9 +38,9 @@ from guidance_node.footprint import footprint
 from guidance_node.node import footprint_message
 from guidance_node.predictor import Predictor
 from pilot_console import display as D
-from reentry import messages as M
+from contract import messages as M
 from simnode.scenario import load
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 REDRAW_TARGET_MS = 10.0
 FRAME_MS = 1000.0 / 15.0
@@ -138,9 +138,9 @@ def _key_to_sim() -> list[Row]:
 
     from pilot_console.app import ConsoleApp
     from pilot_console.link import ConsoleLink
-    from reentry import bus
+    from contract import bus
     session, ep = f"bench-{uuid.uuid4().hex[:6]}", bus.free_tcp_endpoint()
-    sim = subprocess.Popen([sys.executable, "-m", "simnode", "etkin-glider-earth", "--session",
+    sim = subprocess.Popen([sys.executable, "-m", "simnode.sim", "etkin-glider-earth", "--session",
                             session, "--listen", ep, "--authority", "pilot-1", "--wait-for",
                             "pilot/pilot-1", "--pilot-timeout-s", "30"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -18,14 +18,14 @@ repeats; every time is read against a baseline timed in the same run.
 2. Command cycle: `steer(predictor, state, destination, start=last)` as the
    guidance node calls it, warm-started from the last cycle's answer.
    a. Every cycle of the nominal closed-loop run (a command every 2 s of sim
-      time, the in-process loop of `guidance_node.montecarlo.fly`): p50, p95
+      time, the in-process loop of `reentry.montecarlo.fly`): p50, p95
       (target < 20 ms) and max of `Steering.compute_ms`; the first cycle
       (no warm start: footprint + Newton) reported apart.
    b. At the mid-flight state, best of repeats; baseline: the raw kernel on
       the trims steer flies there (the glider's Newton batch of 3: the trim
       and its two finite-difference neighbours; the capsule's bank scan of
       73, bank_only ignoring the warm start).
-3. Monte Carlo (`guidance_node.montecarlo.run`, both modes, wingrove and
+3. Monte Carlo (`reentry.montecarlo.run`, both modes, wingrove and
    predictor-corrector): dispersed closed-loop runs, a command every 2 s of
    sim time, the sim at 10 Hz (as tests/system/test_guidance_loop.py and
    `make demo`: the rate changes the miss by centimetres), one worker. 100
@@ -47,15 +47,15 @@ import time
 import numpy as np
 
 from bench.common import Row, best_of, machine_line, print_table
-from guidance_node import montecarlo as mc
+from reentry import montecarlo as mc
 from guidance_node.footprint import footprint
 from guidance_node.predictor import Predictor, current_trim, initial_state
 from guidance_node.steering import H_ALPHA_DEG, H_BANK_DEG, steer
-from guidance_node.warm import warm
+from reentry.warm import warm
 from simnode.physics.integrate import propagate_batch
 from simnode.physics.layout import K_T
 from simnode.scenario import load
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 SCENARIOS = ("etkin-glider-earth", "lunar-return-capsule")
 FOOTPRINT_TARGET_MS = 100.0

@@ -31,15 +31,15 @@ import time
 import uuid
 
 from bench.common import Row, best_of, machine_line, print_table
-from reentry import bus
-from reentry import messages as M
+from contract import bus
+from contract import messages as M
 
 
 def write_log(path: str, rate_hz: float = 10.0) -> int:
     """A whole flight to `path`, as the recorder writes it; returns the message count."""
-    from reentry.flightlog.recorder import McapLog
+    from flightlog.recorder import McapLog
     from simnode.scenario import load
-    from simnode.sim import Simulation
+    from simnode.sim.simulation import Simulation
     sc = load("etkin-glider-earth").with_rate(rate_hz)
     sim = Simulation(sc)
     log = McapLog(path, "bench")
@@ -85,13 +85,13 @@ def raw_iterate(path: str) -> int:
 
 
 def decoded(path: str) -> int:
-    from reentry.flightlog.reader import read_mcap
+    from flightlog.reader import read_mcap
     return sum(1 for _ in read_mcap(path, order="file"))
 
 
 def to_rrd(path: str, rrd: str) -> int:
-    from reentry.flightlog.logtool import load
-    from reentry.flightlog.replay import to_rerun
+    from flightlog.logtool import load
+    from flightlog.replay import to_rerun
     return to_rerun(load(path), rrd=rrd, say=lambda *a, **k: None)["messages"]
 
 
@@ -149,7 +149,7 @@ def bus_raw(items, n_expected: int) -> tuple[float, dict]:
 
 
 def bus_replay(fl, n_expected: int) -> tuple[float, dict]:
-    from reentry.flightlog.replay import BusReplay
+    from flightlog.replay import BusReplay
     session, ep = f"bench-rp-{uuid.uuid4().hex[:6]}", bus.free_tcp_endpoint()
     rp = BusReplay(fl, session, speed=float("inf"), listen=[ep], wait_for=["observer"],
                    say=lambda *a, **k: None)
@@ -172,8 +172,8 @@ def bus_replay(fl, n_expected: int) -> tuple[float, dict]:
 
 
 def main() -> None:
-    from reentry.flightlog.logtool import load
-    from reentry.flightlog.replay import schedule
+    from flightlog.logtool import load
+    from flightlog.replay import schedule
     print(machine_line())
     rows: list[Row] = []
     notes: list[str] = []

@@ -7,9 +7,10 @@ trims into the reachable area of the lecture's Figs. 21-22 (Wingrove & Coate,
 NASA TN D-787); `steering.steer` finds the trim whose predicted landing point
 is the destination; `cli` is `reentry footprint`.
 """
-from .footprint import Footprint
-from .predictor import Prediction, Predictor, initial_state
-from .steering import Steering, steer
+from guidance_node.footprint import Footprint
+from guidance_node.predictor import Prediction, Predictor, initial_state
+from guidance_node.results import Steering
+from guidance_node.steering import steer
 
 # `footprint.footprint` is not lifted here: it would hide the module of the same name
 __all__ = ["Footprint", "Prediction", "Predictor", "initial_state", "Steering", "steer"]

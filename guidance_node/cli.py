@@ -74,9 +74,9 @@ def _parse_dest(text: str):
 
 def run(scenario, n_alpha=9, n_bank=13, bank_span_deg=None, destination=None):
     """(footprint, steering, result dict) at the scenario's start."""
-    from .footprint import footprint
-    from .predictor import Predictor, initial_state
-    from .steering import steer
+    from guidance_node.footprint import footprint
+    from guidance_node.predictor import Predictor, initial_state
+    from guidance_node.steering import steer
     pred = Predictor(scenario)
     # load the compiled kernels once, so that compute_ms is the footprint's own time
     pred.predict(initial_state(scenario), [(scenario.alpha_deg, scenario.bank_deg)], slew=False)
@@ -163,7 +163,7 @@ def draw(fp, st, path: str, title: str = "") -> None:
     import numpy as np
     from matplotlib.patches import Polygon
 
-    from .footprint import unwrap_lon
+    from guidance_node.footprint import unwrap_lon
     lon0 = fp.plane.lon0
     fig, ax = plt.subplots(figsize=(13, 7.5))
     for ring in fp.boundaries:

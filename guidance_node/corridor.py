@@ -102,7 +102,7 @@ def corridor_main(args) -> int:
     from simnode.physics.constants import MILE_M
     from simnode.scenario import ScenarioError, load
 
-    from .cli import dumps
+    from guidance_node.cli import dumps
     try:
         sc = load(args.scenario)
     except ScenarioError as e:

@@ -102,7 +102,9 @@ from simnode.physics.layout import (BANK_LAW_LINEAR, K_ATTACHED, OUT_LANDED, OUT
                                     P_LAW_SIG0, P_LAW_SIGF, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH,
                                     P_LAW_V0, P_LAW_VF)
 
-from .predictor import Prediction, _get
+from guidance_node.footprint import TrackFrame
+from guidance_node.predictor import Prediction, _get
+from guidance_node.results import Steering
 
 SIGMA_F_DEG = 60.0
 VF_DEFAULT_MPS = 1200.0
@@ -461,7 +463,6 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     corrector returns to (α joins the corrector, `Knob`), None for a vehicle flown at
     trim; limit_feedback: the altitude-rate limit feedback on (off: only the predicted
     peaks reduce σ0, the earlier scheme, kept to measure the feedback against)."""
-    from .steering import Steering
     t0 = time.perf_counter() if t0 is None else t0
     v = predictor.vehicle
     dest = tuple(destination)
@@ -572,12 +573,15 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
         detail = "terminal phase: α and σ0 corrected" if terminal else (
             "bank reversal" if reversed_ else "")
     return Steering(
-        "predictor_corrector", alpha_u, float(bank_cmd), float(p.lat_deg[i]),
-        float(p.lon_deg[i]), miss, float(f), float(c), float(p.peak_load_g[i]),
-        float(p.peak_heat_rate_wpm2[i]), p.outcome_name(i), float(p.time_to_go_s[i]),
-        reachable, converged, None if reachable else reason,
-        detail, None if reachable else (float(p.lat_deg[i]), float(p.lon_deg[i])), dest, iters,
-        ev.n, (float(f), float(c)), p.density_factor, (time.perf_counter() - t0) * 1e3)
+        mode="predictor_corrector", alpha_deg=alpha_u, bank_deg=float(bank_cmd),
+        predicted_lat_deg=float(p.lat_deg[i]), predicted_lon_deg=float(p.lon_deg[i]),
+        predicted_miss_m=miss, along_track_miss_m=float(f), cross_track_miss_m=float(c),
+        peak_load_g=float(p.peak_load_g[i]), peak_heat_rate_wpm2=float(p.peak_heat_rate_wpm2[i]),
+        outcome=p.outcome_name(i), time_to_go_s=float(p.time_to_go_s[i]), reachable=reachable,
+        converged=converged, reason=None if reachable else reason, detail=detail,
+        nearest_reachable=None if reachable else (float(p.lat_deg[i]), float(p.lon_deg[i])),
+        destination=dest, iterations=iters, trajectories=ev.n, residual_m=(float(f), float(c)),
+        density_factor=p.density_factor, compute_ms=(time.perf_counter() - t0) * 1e3)
 
 
 def one_sign_reach(predictor, state, destination, alpha_ref=None, slew=False):
@@ -587,7 +591,6 @@ def one_sign_reach(predictor, state, destination, alpha_ref=None, slew=False):
     destination is within the lateral reach when the two land on either side of it:
     reversals can then put it anywhere between (what `montecarlo` calls the destination
     inside the true footprint, with a predictor told the true world)."""
-    from .footprint import TrackFrame
     v = predictor.vehicle
     speed = float(_get(state, "speed_mps"))
     frame = TrackFrame.of_state(state, predictor.model.planet.radius_m)

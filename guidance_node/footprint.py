@@ -64,7 +64,7 @@ import numpy as np
 
 from simnode.physics.frames import great_circle_m
 
-from .predictor import Prediction, Predictor, current_trim, initial_state
+from guidance_node.predictor import Prediction, Predictor, current_trim, initial_state
 
 # --------------------------------------------------------------------------- geometry
 
@@ -96,7 +96,7 @@ class TrackFrame:
 
     @classmethod
     def of_state(cls, state, radius_m: float) -> "TrackFrame":
-        from .predictor import _get
+        from guidance_node.predictor import _get
         return cls(float(_get(state, "lat_deg")), float(_get(state, "lon_deg")),
                    float(_get(state, "heading_deg")), radius_m)
 
@@ -465,7 +465,7 @@ def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 
     sel = np.flatnonzero(ok) if ok.any() else np.arange(n)
     g_along = frame.coords(grid.lat_deg[sel], grid.lon_deg[sel])[0]
     mid_k = sel[np.argmin(np.abs(g_along - 0.5 * (g_along.min() + g_along.max())))]
-    from .predictor import _get
+    from guidance_node.predictor import _get
     lon_v, hdg = float(_get(state, "lon_deg")), math.radians(float(_get(state, "heading_deg")))
     lon0 = float(unwrap_lon(grid.lon_deg[mid_k], lon_v))
     if math.sin(hdg) > 0.0 and lon0 < lon_v:       # eastward: east of the vehicle

@@ -25,11 +25,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from reentry import messages as M
+from contract import messages as M
 
-from .footprint import footprint as make_footprint, has_lift
-from .predictor import Predictor, current_trim
-from .steering import auto_mode, steer
+from guidance_node.footprint import footprint as make_footprint, has_lift
+from guidance_node.predictor import Predictor, current_trim
+from guidance_node.steering import auto_mode, steer
 
 FLAG_SKIP, FLAG_LOAD, FLAG_HEAT, FLAG_NO_LANDING = 1, 2, 4, 8
 # --mode: the steering mode of `steer` each guidance mode uses
@@ -60,7 +60,7 @@ def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
 
 
 def command_message(s, step: int, t_ns: int) -> M.GuidanceCommand:
-    """The guidance/command of a `steering.Steering` answer."""
+    """The guidance/command of a `results.Steering` answer."""
     f = float
     return M.make(M.GuidanceCommand, step=step, t_ns=t_ns, alpha_deg=f(s.alpha_deg),
                   bank_deg=f(s.bank_deg), mode=str(s.mode), reachable=bool(s.reachable),

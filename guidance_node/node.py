@@ -20,11 +20,11 @@ import uuid
 
 import zenoh
 
-from reentry import bus
-from reentry import messages as M
-from reentry.health import InputHealth, StatusPublisher
+from contract import bus
+from contract import messages as M
+from contract.health import InputHealth, StatusPublisher
 
-from .guidance import (FLAG_HEAT, FLAG_LOAD, FLAG_NO_LANDING, FLAG_SKIP,  # noqa: F401
+from guidance_node.guidance import (FLAG_HEAT, FLAG_LOAD, FLAG_NO_LANDING, FLAG_SKIP,  # noqa: F401
                        STEER_MODES, Guidance, command_message, footprint_message)
 
 

@@ -44,17 +44,19 @@ at the current speed. `start` (the last answer) warm-starts its bracket.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from simnode.physics.frames import great_circle_m
 
-from .footprint import (TrackFrame, _limited_by, _tri_contains, footprint as make_footprint,
+from guidance_node.fnpeg import steer_predictor_corrector
+from guidance_node.footprint import (TrackFrame, _limited_by, _tri_contains, footprint as make_footprint,
                         nearest_on_polygon)
-from .predictor import Predictor, _get, current_trim, initial_state
+from guidance_node.predictor import Predictor, _get, current_trim, initial_state
+from guidance_node.results import Steering
 
 MAX_D_ALPHA_DEG = 10.0
 MAX_D_BANK_DEG = 20.0
@@ -66,40 +68,6 @@ MAX_D_BANK_DEG = 20.0
 EDGE_MARGIN_BANK_DEG = 5.0
 H_ALPHA_DEG = 0.05          # finite-difference steps
 H_BANK_DEG = 0.1
-
-
-@dataclass
-class Steering:
-    mode: str                       # alpha_bank | bank_only | predictor_corrector
-    alpha_deg: float                # the recommended constant trim
-    bank_deg: float
-    predicted_lat_deg: float
-    predicted_lon_deg: float
-    predicted_miss_m: float         # great circle, predicted landing to destination
-    along_track_miss_m: float       # landing − destination along the current ground track
-    cross_track_miss_m: float       # and across it (positive: landing right of the destination)
-    peak_load_g: float              # on the recommended path
-    peak_heat_rate_wpm2: float
-    outcome: str
-    time_to_go_s: float
-    reachable: bool
-    converged: bool
-    reason: str | None              # None, too_short, too_long, sideways, limits
-    detail: str
-    nearest_reachable: tuple[float, float] | None   # (lat, lon) when out of reach
-    destination: tuple[float, float]
-    iterations: int
-    trajectories: int
-    residual_m: tuple[float, float]  # (along, cross) of the last evaluation
-    density_factor: float
-    compute_ms: float
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        for k in ("nearest_reachable", "destination", "residual_m"):
-            if d[k] is not None:
-                d[k] = [float(v) for v in d[k]]
-        return d
 
 
 def auto_mode(vehicle) -> str:
@@ -136,14 +104,17 @@ def _result(mode, ev: _Eval, p, i, res, reachable_tol, t0, iterations, converged
     R = ev.pr.model.planet.radius_m
     miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], ev.dest[0], ev.dest[1], R))
     reachable = bool(p.valid[i]) and miss <= reachable_tol
-    return Steering(mode, float(p.alpha_deg[i]), float(p.bank_deg[i]), float(p.lat_deg[i]),
-                    float(p.lon_deg[i]), miss, float(res[0]), float(res[1]),
-                    float(p.peak_load_g[i]), float(p.peak_heat_rate_wpm2[i]), p.outcome_name(i),
-                    float(p.time_to_go_s[i]), reachable, bool(converged),
-                    None if reachable else reason, "" if reachable else detail,
-                    None if reachable else nearest, tuple(ev.dest), iterations, ev.n,
-                    (float(res[0]), float(res[1])), p.density_factor,
-                    (time.perf_counter() - t0) * 1e3)
+    return Steering(
+        mode=mode, alpha_deg=float(p.alpha_deg[i]), bank_deg=float(p.bank_deg[i]),
+        predicted_lat_deg=float(p.lat_deg[i]), predicted_lon_deg=float(p.lon_deg[i]),
+        predicted_miss_m=miss, along_track_miss_m=float(res[0]),
+        cross_track_miss_m=float(res[1]), peak_load_g=float(p.peak_load_g[i]),
+        peak_heat_rate_wpm2=float(p.peak_heat_rate_wpm2[i]), outcome=p.outcome_name(i),
+        time_to_go_s=float(p.time_to_go_s[i]), reachable=reachable, converged=bool(converged),
+        reason=None if reachable else reason, detail="" if reachable else detail,
+        nearest_reachable=None if reachable else nearest, destination=tuple(ev.dest),
+        iterations=iterations, trajectories=ev.n, residual_m=(float(res[0]), float(res[1])),
+        density_factor=p.density_factor, compute_ms=(time.perf_counter() - t0) * 1e3)
 
 
 # --------------------------------------------------------------------------- α and σ
@@ -574,7 +545,6 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
                          f"or auto")
     frame = TrackFrame.of_state(state, predictor.model.planet.radius_m)
     if mode == "predictor_corrector":
-        from .fnpeg import steer_predictor_corrector
         alpha = _held_alpha(predictor, state, fixed_alpha_deg)
         alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
         # α joins the corrector on a vehicle flown in α, about the α it was meant to fly
@@ -607,5 +577,4 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
                                    slew=slew)
         ev.n += footprint.trajectories
     out = _steer_2d(ev, footprint, v, tol_m, max_iter, t0)
-    out.iterations += iters
-    return out
+    return dataclasses.replace(out, iterations=out.iterations + iters)

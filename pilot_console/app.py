@@ -18,7 +18,7 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Static
 
-from . import display as D
+from pilot_console import display as D
 
 LEGEND = ("↑↓ α ±0.5°  ←→ σ ±2°  (shift: ×5; hold: repeats)  r reverse σ  j jettison",
           "a autopilot on/off  p pause  R reset  t take control  h hand over  q quit")

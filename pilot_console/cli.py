@@ -1,6 +1,6 @@
 """`reentry console --session ID`: attach a console to a running session.
 
-The session is found through its session file (reentry.sessions: the
+The session is found through its session file (contract.sessions: the
 endpoints of every node, written by `reentry fly` / `reentry run`), or
 `--connect EP` (repeatable). The console joins as a pilot that does not hold
 control (an observer until the holder hands over, `h` on its console, or
@@ -17,8 +17,8 @@ def attach(session: str, connect=(), pilot_id=None, observer=False,
            autopilot_id="autopilot", guidance_expected=True):
     """A link to a session: to `connect` if given, else to every endpoint of its
     session file (SessionError if there is none)."""
-    from reentry import sessions
-    from .link import ConsoleLink
+    from contract import sessions
+    from pilot_console.link import ConsoleLink
     eps = list(connect)
     if not eps:
         doc = sessions.read(session)
@@ -31,9 +31,9 @@ def attach(session: str, connect=(), pilot_id=None, observer=False,
 
 
 def main(args) -> int:
-    from reentry import sessions
-    from .app import ConsoleApp
-    from .joystick import open_joystick
+    from contract import sessions
+    from pilot_console.app import ConsoleApp
+    from pilot_console.joystick import open_joystick
     try:
         if not args.connect:
             sessions.read(args.session)

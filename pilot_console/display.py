@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from reentry import messages as M
+from contract import messages as M
 from simnode.physics.constants import FT_M, MILE_M
 
 MPH_MPS = MILE_M / 3600.0

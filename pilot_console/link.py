@@ -18,12 +18,12 @@ import uuid
 
 import zenoh
 
-from reentry import bus
-from reentry import messages as M
-from reentry.health import InputHealth, StatusPublisher
+from contract import bus
+from contract import messages as M
+from contract.health import InputHealth, StatusPublisher
 
-from .controls import Stick
-from .display import Limits, NearLimit
+from pilot_console.controls import Stick
+from pilot_console.display import Limits, NearLimit
 
 TERMINAL = {"end_of_entry", "skip_out", "ground_impact", "timeout"}
 

@@ -43,7 +43,7 @@ def _print_summary(s: dict) -> None:
 def cmd_trajectory(args) -> int:
     from simnode.profile import Profile, ProfileError
     from simnode.scenario import ScenarioError, load
-    from simnode.trajectory import CSV_COLUMNS, fly
+    from simnode.sim.trajectory import CSV_COLUMNS, fly
     try:
         sc = load(args.scenario).with_rate(args.rate_hz)
         prof = Profile.load(args.profile) if args.profile else None
@@ -84,16 +84,16 @@ def cmd_scenarios(args) -> int:
 
 # the nodes and tools that bring their own arguments: (command, module, entry point, help)
 COMMANDS = (
-    ("sim", "simnode.node", "main", "the sim node"),
-    ("pilot", "pilot_console.node", "main",
+    ("sim", "simnode.sim.node", "main", "the sim node"),
+    ("pilot", "pilot_node.node", "main",
      "a scripted pilot node (hold, profile:FILE, autopilot, human-model)"),
     ("guidance", "guidance_node.node", "main", "the guidance node (footprint, recommended trim)"),
-    ("record", "reentry.flightlog.recorder", "main", "record a session to MCAP (and Rerun)"),
+    ("record", "flightlog.recorder", "main", "record a session to MCAP (and Rerun)"),
     ("footprint", "guidance_node.cli", "footprint_main",
      "landing area of constant trims (Figs. 21-22)"),
     ("corridor", "guidance_node.corridor", "corridor_main",
      "the entry corridor: overshoot to undershoot (Fig. 20)"),
-    ("montecarlo", "guidance_node.montecarlo", "main",
+    ("montecarlo", "reentry.montecarlo", "main",
      "dispersed closed-loop runs of the guidance"),
     ("fuzz", "reentry.fuzz", "main",
      "send hostile messages to every topic of a session (robustness testing)"),
@@ -103,11 +103,11 @@ COMMANDS = (
      "a long real-time session with guidance and autopilot: memory, overruns, a complete log"),
     ("run", "reentry.launch", "run",
      "sim + recorder + pilot (+ guidance) as processes on one zenoh network"),
-    ("replay", "reentry.flightlog.replay", "main",
+    ("replay", "flightlog.replay", "main",
      "a flight log into Rerun (--rrd, --viewer) or back onto the bus (--bus)"),
-    ("resim", "reentry.flightlog.resim", "main",
+    ("resim", "flightlog.resim", "main",
      "re-fly a flight log from its recorded inputs; the largest deviation"),
-    ("log", "reentry.flightlog.logtool", "main", "flight log info, export (CSV, Parquet)"),
+    ("log", "flightlog.logtool", "main", "flight log info, export (CSV, Parquet)"),
     ("fly", "reentry.fly", "fly", "fly an entry yourself: sim, guidance, recorder and the console"),
     ("console", "pilot_console.cli", "main", "attach a console to a running session"),
 )

@@ -3,7 +3,7 @@
 `fly(scenario, pilot)` runs what `reentry run SCENARIO --clock lockstep
 --pilot PILOT` runs, state for state, without processes or zenoh: the sim
 node's `Simulation` and `ControlGate`, the guidance node's `Guidance`, and
-the pilot node's pilot (`pilot_console.pilots.from_spec`). Per step k, as the
+the pilot node's pilot (`pilot_node.registry.from_spec`). Per step k, as the
 nodes do in lockstep:
 
 1. the sim publishes state k;
@@ -24,7 +24,7 @@ import collections
 import time
 from dataclasses import dataclass, field
 
-from reentry import messages as M
+from contract import messages as M
 
 PILOT_ID = "pilot-1"
 GUIDANCE_PERIOD_S = 2.0          # as `reentry run` in lockstep: a command every 2 s
@@ -61,9 +61,9 @@ def fly(scenario, pilot: str = "autopilot", mode: str = "wingrove",
     keep: keep every message by topic in `Flight.messages`;
     on_state(state): called with every state the sim publishes."""
     from guidance_node.guidance import Guidance
-    from pilot_console.pilots import from_spec, needs_guidance
-    from simnode.control import ControlGate
-    from simnode.sim import Simulation
+    from pilot_node.registry import from_spec, needs_guidance
+    from simnode.sim.control import ControlGate
+    from simnode.sim.simulation import Simulation
 
     t0 = time.perf_counter()
     sc = scenario.with_rate(rate_hz) if rate_hz else scenario

@@ -19,14 +19,14 @@ import sys
 import tempfile
 import uuid
 
-from . import sessions
-from .launch import Mesh, cpu_plan, ensure_kernels, last_json_line, spawn, stop
+from contract import sessions
+from reentry.launch import Mesh, cpu_plan, ensure_kernels, last_json_line, spawn, stop
 
 PILOT_ID, AUTOPILOT_ID = "pilot-1", "autopilot"
 
 
 def fly(args) -> int:
-    from simnode.clock import parse_clock
+    from simnode.sim.clock import parse_clock
     from simnode.scenario import ScenarioError, load
     try:
         load(args.scenario).with_rate(args.rate_hz)
@@ -54,7 +54,7 @@ def fly(args) -> int:
     procs: dict[str, subprocess.Popen] = {}
     link = None
     try:
-        sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
+        sim_cmd = ["simnode.sim", args.scenario, "--clock", args.clock, "--session", session,
                    "--authority", PILOT_ID, "--autopilot-id", AUTOPILOT_ID,
                    "--on-pilot-lost", args.on_pilot_lost, "--wait-for",
                    f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
@@ -62,14 +62,14 @@ def fly(args) -> int:
         if args.rate_hz:
             sim_cmd += ["--rate-hz", str(args.rate_hz)]
         procs["sim"] = spawn(sim_cmd, sim_out, sim_cpus, stderr=log, own_session=True)
-        rec = ["reentry.flightlog.recorder", "--session", session, "--mcap", mcap,
+        rec = ["flightlog.recorder", "--session", session, "--mcap", mcap,
                *mesh.net("recorder")] + (["--rrd", rrd] if rrd else []) \
             + (["--viewer", args.viewer] if args.viewer else [])
         procs["recorder"] = spawn(rec, log, other_cpus, stderr=log, own_session=True)
         procs["guidance"] = spawn(["guidance_node.node", "--session", session, "--mode",
                                    args.guidance_mode, *mesh.net("guidance")], log, other_cpus,
                                   stderr=log, own_session=True)
-        procs["autopilot"] = spawn(["pilot_console.node", "--pilot", "autopilot", "--standby",
+        procs["autopilot"] = spawn(["pilot_node.node", "--pilot", "autopilot", "--standby",
                                     "--pilot-id", AUTOPILOT_ID, "--session", session,
                                     *mesh.net("autopilot")], log, other_cpus, stderr=log,
                                    own_session=True)
@@ -114,7 +114,7 @@ def fly(args) -> int:
 
 def _report(summary, mcap, rrd, log_path, failed) -> None:
     if summary is not None:
-        from .cli import _print_summary
+        from reentry.cli import _print_summary
         if summary.get("outcome") == "flying":
             print("(quit before the end of entry: the figures are those at that moment)")
         _print_summary(summary)

@@ -21,12 +21,12 @@ import time
 import msgspec
 import numpy as np
 
-from . import bus
-from . import messages as M
+from contract import bus
+from contract import messages as M
 
 CLASSES = ("random_bytes", "truncated_json", "invalid_json", "wrong_type", "non_finite",
            "huge", "oversized", "old_schema", "future_schema")
-# what a class must be refused as (any of), by reentry.messages.decode
+# what a class must be refused as (any of), by contract.messages.decode
 EXPECTED_REASONS = {
     "random_bytes": {"malformed_json", "wrong_type"},
     "truncated_json": {"malformed_json"},

@@ -5,7 +5,7 @@ off) and connects to all the others (`Mesh`). The sim waits for them
 before t = 0, so nothing is lost at the start. The run ends with the entry
 (or Ctrl-C); the exit code is non-zero if any node failed. The helpers here
 (`spawn`, `cpu_plan`, `Mesh`, `stop`) are shared with `reentry fly`. While it
-runs, the session's endpoints are in its session file (reentry.sessions), so
+runs, the session's endpoints are in its session file (contract.sessions), so
 `reentry console --session ID` can watch it.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ import subprocess
 import sys
 import uuid
 
-from . import bus, sessions
+from contract import bus, sessions
 
 PY = sys.executable
 SIM_STOP_GRACE_S = 15.0
@@ -102,10 +102,10 @@ def ensure_kernels() -> None:
     """Compile the physics kernels here, once, when these sources have none in the cache
     (a fresh clone without `make install`, or after a change): else every node that
     starts compiles them at the same time, about 20 s each on the same two cores, and
-    the sim may give up waiting for the others. `guidance_node.warm` says what it does."""
+    the sim may give up waiting for the others. `reentry.warm` says what it does."""
     from simnode.sources import kernels_cached
     if not kernels_cached():
-        subprocess.run([PY, "-m", "guidance_node.warm"], check=False)
+        subprocess.run([PY, "-m", "reentry.warm"], check=False)
 
 
 def last_json_line(out: bytes | None) -> dict | None:
@@ -116,10 +116,10 @@ def last_json_line(out: bytes | None) -> dict | None:
 
 
 def run(args) -> int:
-    from simnode.clock import parse_clock
+    from simnode.sim.clock import parse_clock
     from simnode.profile import ProfileError
     from simnode.scenario import ScenarioError, load
-    from pilot_console.pilots import from_spec, needs_guidance
+    from pilot_node.registry import from_spec, needs_guidance
     try:
         load(args.scenario).with_rate(args.rate_hz)
         parse_clock(args.clock)
@@ -142,7 +142,7 @@ def run(args) -> int:
     zc = secure.get          # a role's zenoh config, None without --secure
     wait_for = [r for r in roles if r != "sim"] + [r for r in args.wait_for if r not in roles]
 
-    sim_cmd = ["simnode", args.scenario, "--clock", args.clock, "--session", session,
+    sim_cmd = ["simnode.sim", args.scenario, "--clock", args.clock, "--session", session,
                "--authority", "pilot-1", "--wait-for", ",".join(wait_for), "--json", *net("sim")]
     if args.rate_hz:
         sim_cmd += ["--rate-hz", str(args.rate_hz)]
@@ -151,13 +151,13 @@ def run(args) -> int:
     procs: dict[str, subprocess.Popen] = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus,
                                                        zenoh_config=zc("sim"))}
     if recording:
-        rec = ["reentry.flightlog.recorder", "--session", session, *net("recorder")]
+        rec = ["flightlog.recorder", "--session", session, *net("recorder")]
         if args.mcap:
             rec += ["--mcap", args.mcap]
         if args.rrd:
             rec += ["--rrd", args.rrd]
         procs["recorder"] = spawn(rec, cpus=other_cpus, zenoh_config=zc("recorder"))
-    pilot_cmd = ["pilot_console.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
+    pilot_cmd = ["pilot_node.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
                  "--session", session, *net("pilot")]
     if guided:
         g_cmd = ["guidance_node.node", "--session", session, "--mode", args.guidance_mode,
@@ -203,7 +203,7 @@ def run(args) -> int:
         if args.json:
             print(json.dumps(summary))
         else:
-            from .cli import _print_summary
+            from reentry.cli import _print_summary
             _print_summary(summary)
     aborted = summary is not None and summary.get("abort") is not None
     for n, rc in failed.items():

@@ -31,9 +31,9 @@ import sys
 import time
 import uuid
 
-from . import bus
-from . import messages as M
-from .launch import Mesh, cpu_plan, last_json_line, spawn, stop
+from contract import bus
+from contract import messages as M
+from reentry.launch import Mesh, cpu_plan, last_json_line, spawn, stop
 
 MEMORY_GROWTH_MAX = 0.10
 LATE_SLACK_S = 0.050
@@ -52,7 +52,7 @@ def rss_bytes(pid: int) -> int | None:
 
 def _check_log(path: str, rate_hz: float, sim_status: dict) -> dict:
     """What the MCAP holds against what the sim says it did."""
-    from .flightlog.reader import ReadReport, read_mcap
+    from reentry.flightlog.reader import ReadReport, read_mcap
     rep = ReadReport(path)
     steps, late, n_ctl, status_t = [], 0, 0, []
     prev_overruns, uncounted = None, 0
@@ -106,16 +106,16 @@ def soak(scenario: str, seconds: float, rate_hz: float, out_dir: str, png: str |
     mesh = Mesh(roles)
     sim_cpus, other_cpus = cpu_plan(True)
     log = open(os.path.join(out_dir, f"{session}.log"), "ab")
-    sim_cmd = ["simnode", scenario, "--clock", "realtime", "--rate-hz", str(rate_hz),
+    sim_cmd = ["simnode.sim", scenario, "--clock", "realtime", "--rate-hz", str(rate_hz),
                "--session", session, "--authority", "pilot-1",
                "--wait-for", "recorder,guidance,pilot,soak", "--json", *mesh.net("sim")]
     procs = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus, stderr=log)}
-    procs["recorder"] = spawn(["reentry.flightlog.recorder", "--session", session,
+    procs["recorder"] = spawn(["flightlog.recorder", "--session", session,
                                "--mcap", mcap, *mesh.net("recorder")], log, other_cpus,
                               stderr=log)
     procs["guidance"] = spawn(["guidance_node.node", "--session", session, "--mode",
                                guidance_mode, *mesh.net("guidance")], log, other_cpus, stderr=log)
-    procs["pilot"] = spawn(["pilot_console.node", "--pilot", "autopilot", "--pilot-id",
+    procs["pilot"] = spawn(["pilot_node.node", "--pilot", "autopilot", "--pilot-id",
                             "pilot-1", "--session", session, *mesh.net("pilot")], log,
                            other_cpus, stderr=log)
     z = bus.open_session(mesh.endpoints["soak"], mesh.peers("soak"))

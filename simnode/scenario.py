@@ -31,13 +31,13 @@ from typing import Annotated, Literal, Optional
 import msgspec
 import numpy as np
 
-from .physics import atmosphere as atm
-from .physics.frames import from_flight
-from .physics.model import DEFAULT_END_ALT_M, Model
-from .physics.orbit import coast_time_s, coast_to_interface, perigee_alt_m
-from .physics.planets import PLANETS
-from .physics.vehicles import VEHICLES, DragBody, Vehicle
-from .physics.layout import AERO_CONSTANT, AERO_TABLE
+from simnode.physics import atmosphere as atm
+from simnode.physics.frames import from_flight
+from simnode.physics.model import DEFAULT_END_ALT_M, Model
+from simnode.physics.orbit import coast_time_s, coast_to_interface, perigee_alt_m
+from simnode.physics.planets import PLANETS
+from simnode.physics.vehicles import VEHICLES, DragBody, Vehicle
+from simnode.physics.layout import AERO_CONSTANT, AERO_TABLE
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
 NonNeg = Annotated[float, msgspec.Meta(ge=0)]
@@ -232,7 +232,7 @@ class Scenario:
 
     def info(self, epoch_ns: int):
         """The sim/scenario message: what other nodes configure themselves from."""
-        from reentry import messages as M
+        from contract import messages as M
         m, v, dest = self.model, self.model.vehicle, self.destination
         return M.make(M.ScenarioInfo, name=self.name, toml=self.toml_text, epoch_ns=epoch_ns,
                       planet=m.planet.name, vehicle=v.name, rate_hz=self.rate_hz,

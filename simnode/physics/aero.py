@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import (AERO_CONSTANT, AERO_NEWTONIAN_DELTA, P_AERO_MODE,
+from simnode.physics.layout import (AERO_CONSTANT, AERO_NEWTONIAN_DELTA, P_AERO_MODE,
                      P_CD_CONST, P_CL_CONST)
 
 

@@ -29,8 +29,8 @@ from importlib import resources
 import numpy as np
 from numba import njit
 
-from .constants import FT_M, SLUGPFT3_KGPM3
-from .layout import (ATM_EXPONENTIAL, ATM_TABLE, ATM_VACUUM, NP, P_DENS_FACTOR,
+from simnode.physics.constants import FT_M, SLUGPFT3_KGPM3
+from simnode.physics.layout import (ATM_EXPONENTIAL, ATM_TABLE, ATM_VACUUM, NP, P_DENS_FACTOR,
                      P_ATM_MODE, P_H_TABLE0, P_H_TABLE_STEP, P_INV_H, P_RHO0)
 
 EARTH_1961_RHO0 = 0.002377 * SLUGPFT3_KGPM3        # 1.2250 kg/m³

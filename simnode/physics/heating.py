@@ -17,8 +17,8 @@ import math
 
 from numba import njit
 
-from .constants import SIGMA_SB
-from .layout import P_EMISS, P_HS_AREA, P_HS_MCP, P_HS_QFRAC, P_K_SG, P_NOSE_R
+from simnode.physics.constants import SIGMA_SB
+from simnode.physics.layout import P_EMISS, P_HS_AREA, P_HS_MCP, P_HS_QFRAC, P_K_SG, P_NOSE_R
 
 
 @njit(cache=True, inline="always")

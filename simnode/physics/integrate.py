@@ -28,12 +28,12 @@ import math
 import numpy as np
 from numba import njit
 
-from .aero import coefficients
-from .atmosphere import density
-from .constants import G0_MPS2
-from .dynamics import _deriv, deriv_observe, deriv_observe_held, forces, observe_held
-from .heating import radiation_equilibrium_temp
-from .layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTACHED, C_BANK,
+from simnode.physics.aero import coefficients
+from simnode.physics.atmosphere import density
+from simnode.physics.constants import G0_MPS2
+from simnode.physics.dynamics import _deriv, deriv_observe, deriv_observe_held, forces, observe_held
+from simnode.physics.heating import radiation_equilibrium_temp
+from simnode.physics.layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTACHED, C_BANK,
                      EV_END_OF_ENTRY, EV_ENTRY_INTERFACE, EV_FIRST_DIP, EV_GROUND_IMPACT,
                      EV_HEAT_LIMIT_START, EV_JETTISON, EV_LOAD_LIMIT_START, EV_MATCH_POINT,
                      EV_NUMERICAL_ERROR, EV_SKIP_OUT, EV_TIMEOUT, JETTISON_MATCH_POINT,

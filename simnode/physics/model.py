@@ -12,51 +12,21 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .atmosphere import Atmosphere
-from .constants import FT_M
-from .frames import from_flight
-from .layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, GRAV_CONSTANT,
-                     GRAV_INVERSE_SQUARE, GRAV_NONE, JETTISON_COMMAND, JETTISON_MATCH_POINT,
-                     K_ATTACHED, K_BAD_VAR, K_ENTERED, K_LAT0, K_LON0, K_PEAK_LOAD,
+from simnode.physics.atmosphere import Atmosphere
+from simnode.physics.constants import FT_M
+from simnode.physics.frames import from_flight
+from simnode.physics.layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, GRAV_CONSTANT,
+                     GRAV_INVERSE_SQUARE, GRAV_NONE, K_ATTACHED, K_BAD_VAR, K_ENTERED, K_LAT0, K_LON0, K_PEAK_LOAD,
                      K_T_JETTISON, NA, NC,
-                     NK, NP, NX, P_AERO_MODE, P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN,
-                     P_ALPHA_RATE_MAX, P_AREA, P_BANK_ACC_MAX, P_BANK_MAX, P_BANK_RATE_MAX,
-                     P_CD_CONST, P_CL_CONST, P_DB_CDA, P_DB_MASS, P_DENS_FACTOR, P_EMISS,
-                     P_G_CONST, P_GRAV_MODE, P_H_EI, P_H_END, P_HEAT_LIMIT, P_HS_AREA,
-                     P_HS_MCP, P_HS_QFRAC, P_JETTISON_MODE, P_K_SG, P_LOAD_LIMIT, P_MASS,
-                     P_MU, P_NOSE_R, P_OMEGA, P_RADIUS, P_T_MAX, P_V_END, P_WIND_E, P_WIND_N,
+                     NK, NP, NX, P_DENS_FACTOR, P_G_CONST, P_GRAV_MODE, P_H_EI, P_H_END, P_HEAT_LIMIT, P_K_SG, P_LOAD_LIMIT, P_MU, P_OMEGA, P_RADIUS, P_T_MAX, P_V_END, P_WIND_E, P_WIND_N,
                      X_Q, X_TS)
-from .planets import Planet
-from .vehicles import Vehicle
+from simnode.physics.planets import Planet
+from simnode.physics.vehicles import Vehicle
 
 GRAVITY_MODES = {"inverse_square": GRAV_INVERSE_SQUARE, "constant": GRAV_CONSTANT,
                  "none": GRAV_NONE}
 DEFAULT_END_ALT_M = 100_000.0 * FT_M     # the lecture: ~100,000 ft, low supersonic
 
-
-def pack_vehicle(v: Vehicle, p: np.ndarray) -> None:
-    p[P_MASS] = v.mass_kg
-    p[P_AREA] = v.area_m2
-    p[P_AERO_MODE] = v.aero_mode
-    p[P_CL_CONST] = v.cl
-    p[P_CD_CONST] = v.cd
-    db = v.drag_body
-    p[P_DB_CDA] = db.cd_area_m2 if db else 0.0
-    p[P_DB_MASS] = db.mass_kg if db else 0.0
-    p[P_JETTISON_MODE] = (JETTISON_MATCH_POINT if db and db.jettison == "match_point"
-                          else JETTISON_COMMAND)
-    p[P_NOSE_R] = v.nose_radius_m
-    p[P_EMISS] = v.emissivity
-    p[P_HS_MCP] = v.heatsink_mass_fraction * v.mass_kg * v.heatsink_cp_jpkgk
-    p[P_HS_AREA] = v.heatsink_area_m2
-    p[P_HS_QFRAC] = v.heatsink_q_fraction
-    p[P_ALPHA_MIN] = math.radians(v.alpha_min_deg)
-    p[P_ALPHA_MAX] = math.radians(v.alpha_max_deg)
-    p[P_BANK_MAX] = math.radians(v.bank_max_deg)
-    p[P_ALPHA_RATE_MAX] = math.radians(v.alpha_rate_dps)
-    p[P_ALPHA_ACC_MAX] = math.radians(v.alpha_accel_dps2)
-    p[P_BANK_RATE_MAX] = math.radians(v.bank_rate_dps)
-    p[P_BANK_ACC_MAX] = math.radians(v.bank_accel_dps2)
 
 
 @dataclass(frozen=True)
@@ -102,7 +72,7 @@ class Model:
         p[P_WIND_E] = self.wind_mps * math.sin(to)
         p[P_WIND_N] = self.wind_mps * math.cos(to)
         p[P_K_SG] = pl.sutton_graves_k
-        pack_vehicle(self.vehicle, p)
+        self.vehicle.pack(p)
         p[P_H_EI] = self.ei_alt_m
         p[P_H_END] = self.end_alt_m
         p[P_V_END] = self.end_speed_mps

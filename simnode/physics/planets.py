@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .constants import FT_M
+from simnode.physics.constants import FT_M
 
 
 @dataclass(frozen=True)

@@ -29,8 +29,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .constants import FT_M, LBF_N, G0_MPS2
-from .layout import AERO_CONSTANT, AERO_NEWTONIAN_DELTA, AERO_TABLE
+from simnode.physics.constants import FT_M, LBF_N, G0_MPS2
+from simnode.physics.aero import _coefficients_vec
+from simnode.physics.layout import (AERO_CONSTANT, AERO_NEWTONIAN_DELTA, AERO_TABLE,
+                                   JETTISON_COMMAND, JETTISON_MATCH_POINT, NP, P_AERO_MODE,
+                                   P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN, P_ALPHA_RATE_MAX,
+                                   P_AREA, P_BANK_ACC_MAX, P_BANK_MAX, P_BANK_RATE_MAX,
+                                   P_CD_CONST, P_CL_CONST, P_DB_CDA, P_DB_MASS, P_EMISS,
+                                   P_HS_AREA, P_HS_MCP, P_HS_QFRAC, P_JETTISON_MODE, P_MASS,
+                                   P_NOSE_R)
 
 
 @dataclass(frozen=True)
@@ -86,13 +93,36 @@ class Vehicle:
         t[:, 0] = np.radians(t[:, 0])
         return t
 
+    def pack(self, p: np.ndarray) -> None:
+        """Write this vehicle into the kernels' parameter row p (the P_* slots)."""
+        v = self
+        p[P_MASS] = v.mass_kg
+        p[P_AREA] = v.area_m2
+        p[P_AERO_MODE] = v.aero_mode
+        p[P_CL_CONST] = v.cl
+        p[P_CD_CONST] = v.cd
+        db = v.drag_body
+        p[P_DB_CDA] = db.cd_area_m2 if db else 0.0
+        p[P_DB_MASS] = db.mass_kg if db else 0.0
+        p[P_JETTISON_MODE] = (JETTISON_MATCH_POINT if db and db.jettison == "match_point"
+                              else JETTISON_COMMAND)
+        p[P_NOSE_R] = v.nose_radius_m
+        p[P_EMISS] = v.emissivity
+        p[P_HS_MCP] = v.heatsink_mass_fraction * v.mass_kg * v.heatsink_cp_jpkgk
+        p[P_HS_AREA] = v.heatsink_area_m2
+        p[P_HS_QFRAC] = v.heatsink_q_fraction
+        p[P_ALPHA_MIN] = math.radians(v.alpha_min_deg)
+        p[P_ALPHA_MAX] = math.radians(v.alpha_max_deg)
+        p[P_BANK_MAX] = math.radians(v.bank_max_deg)
+        p[P_ALPHA_RATE_MAX] = math.radians(v.alpha_rate_dps)
+        p[P_ALPHA_ACC_MAX] = math.radians(v.alpha_accel_dps2)
+        p[P_BANK_RATE_MAX] = math.radians(v.bank_rate_dps)
+        p[P_BANK_ACC_MAX] = math.radians(v.bank_accel_dps2)
+
     def coefficients(self, alpha_deg):
         """(CL, CD) at α (deg), arrays welcome: the same kernel the dynamics use."""
-        from .aero import _coefficients_vec
-        from .layout import NP
-        from .model import pack_vehicle
         p = np.zeros(NP)
-        pack_vehicle(self, p)
+        self.pack(p)
         return _coefficients_vec(np.radians(np.atleast_1d(np.asarray(alpha_deg, float))), p,
                                  self.table_array())
 

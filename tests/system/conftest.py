@@ -8,8 +8,8 @@ import uuid
 
 import pytest
 
-from reentry import bus
-from reentry import messages as M
+from contract import bus
+from contract import messages as M
 
 
 def until(pred, timeout=10.0, poll_s=0.01):

@@ -9,7 +9,7 @@ import pytest
 
 from pilot_console.app import ConsoleApp
 from pilot_console.link import ConsoleLink
-from reentry import messages as M
+from contract import messages as M
 from tests.system.conftest import Observer
 from tests.unit.test_console_display import footprint
 from tests.unit.test_console_pilots import guidance
@@ -41,7 +41,7 @@ def text_of(app, widget_id):
 
 
 def _sim(procs, session, ep, *extra):
-    return procs("simnode", "etkin-glider-earth", "--session", session, "--listen", ep,
+    return procs("simnode.sim", "etkin-glider-earth", "--session", session, "--listen", ep,
                  "--authority", "pilot-1", "--pilot-timeout-s", "30", *extra)
 
 
@@ -156,7 +156,7 @@ def test_authority_rules(procs, session_net):
     obs = Observer(session, ep)
     sim = _sim(procs, session, ep, "--autopilot-id", "autopilot", "--on-pilot-lost", "autopilot",
                "--wait-for", "observer,pilot/pilot-1,pilot/autopilot")
-    procs("pilot_console.node", "--pilot", "autopilot", "--standby", "--pilot-id", "autopilot",
+    procs("pilot_node.node", "--pilot", "autopilot", "--standby", "--pilot-id", "autopilot",
           "--session", session, "--connect", ep)
     link = ConsoleLink(session, "pilot-1", connect=[ep], guidance_expected=False)
     second = ConsoleLink(session, "console-b", connect=[ep], guidance_expected=False)

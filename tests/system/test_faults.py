@@ -15,9 +15,9 @@ import time
 import pytest
 from mcap.reader import make_reader
 
-from reentry import bus
-from reentry import messages as M
-from reentry.flightlog.reader import ReadReport, read_mcap
+from contract import bus
+from contract import messages as M
+from flightlog.reader import ReadReport, read_mcap
 from tests.system.conftest import Observer, until, wait_for
 
 pytestmark = pytest.mark.system
@@ -62,13 +62,13 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
     obs = Observer(session, ep)
     net = lambda: ["--session", session, "--connect", ep, "--listen", bus.free_tcp_endpoint()]
     try:
-        sim = procs("simnode", "etkin-glider-earth", "--clock", "scaled:4", "--listen", ep,
+        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "scaled:4", "--listen", ep,
                     "--session", session, "--wait-for", "pilot,recorder,guidance,observer",
                     "--pilot-timeout-s", "0.5", *lease)
-        rec1 = procs("reentry.flightlog.recorder", *net(), "--mcap", str(tmp_path / "r1.mcap"),
+        rec1 = procs("flightlog.recorder", *net(), "--mcap", str(tmp_path / "r1.mcap"),
                      *lease)
         guid = procs("guidance_node.node", *net(), *lease)
-        start_pilot = lambda: procs("pilot_console.node", "--pilot", "autopilot", *net(), *lease)
+        start_pilot = lambda: procs("pilot_node.node", "--pilot", "autopilot", *net(), *lease)
         pilot = start_pilot()
         wait_for(lambda: len(obs.of("guidance/command")) >= 2, 60, "guidance commands")
 
@@ -95,7 +95,7 @@ def test_each_node_killed_and_restarted_the_others_carry_on(procs, tmp_path):
 
         # -- the recorder ------------------------------------------------------
         rec2, t_back, rejoin["recorder"] = _kill_and_restart(
-            obs, rec1, "recorder", lambda: procs("reentry.flightlog.recorder", *net(), "--mcap",
+            obs, rec1, "recorder", lambda: procs("flightlog.recorder", *net(), "--mcap",
                                                  str(tmp_path / "r2.mcap"), *lease))
         # process start to token: interpreter, imports, zenoh session (and for guidance the
         # scenario query and the compiled kernels from cache); printed for the notes

@@ -1,9 +1,9 @@
 """The flight recorder as a real process on a real zenoh link.
 
 The test process plays the sim: it serves the `sim/scenario` queryable and
-publishes real states of `etkin-glider-earth` (simnode.sim.Simulation), events,
+publishes real states of `etkin-glider-earth` (simnode.sim.simulation.Simulation), events,
 pilot controls and loop status; the recorder (`python -m
-reentry.flightlog.recorder`) listens on a free loopback endpoint.
+flightlog.recorder`) listens on a free loopback endpoint.
 """
 from __future__ import annotations
 
@@ -23,12 +23,12 @@ import pytest
 import zenoh
 from mcap.reader import make_reader
 
-from reentry import bus
-from reentry import messages as m
-from reentry.flightlog.foxglove import wrap_lon
-from reentry.flightlog.reader import ReadReport, read_mcap, read_metadata
+from contract import bus
+from contract import messages as m
+from flightlog.foxglove import wrap_lon
+from flightlog.reader import ReadReport, read_mcap, read_metadata
 from simnode.scenario import load
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 pytestmark = [pytest.mark.system, pytest.mark.timeout(120)]
 
@@ -75,7 +75,7 @@ def recorder(tmp_path, sid: str, ep: str, *extra: str):
     """The recorder as a subprocess; killed in the end whatever happened."""
     out = open(tmp_path / "recorder.out", "w")
     err = open(tmp_path / "recorder.err", "w")
-    cmd = [sys.executable, "-m", "reentry.flightlog.recorder", "--session", sid,
+    cmd = [sys.executable, "-m", "flightlog.recorder", "--session", sid,
            "--listen", ep, "--id", "t", *extra]
     p = subprocess.Popen(cmd, cwd=REPO, stdout=out, stderr=err, stdin=subprocess.DEVNULL)
     try:

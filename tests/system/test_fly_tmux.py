@@ -12,7 +12,7 @@ import uuid
 
 import pytest
 
-from reentry.flightlog.reader import read_mcap
+from flightlog.reader import read_mcap
 from tests.conftest import BIN
 from tests.system.conftest import until
 

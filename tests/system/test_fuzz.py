@@ -14,9 +14,9 @@ from collections import Counter
 
 import pytest
 
-from reentry import bus
-from reentry import messages as M
-from reentry.flightlog.reader import read_mcap
+from contract import bus
+from contract import messages as M
+from flightlog.reader import read_mcap
 from tests.conftest import BIN
 
 pytestmark = pytest.mark.system

@@ -14,7 +14,7 @@ import subprocess
 
 import pytest
 
-from reentry import messages as M
+from contract import messages as M
 from reentry import scenariogen
 from tests.conftest import BIN
 

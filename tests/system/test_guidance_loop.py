@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from reentry import messages as M
+from contract import messages as M
 from tests.conftest import BIN
 from tests.system.conftest import Observer
 
@@ -58,10 +58,10 @@ def test_guidance_killed_and_restarted(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
     try:
-        sim = procs("simnode", "etkin-glider-earth", "--clock", "scaled:10", "--session", session,
+        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "scaled:10", "--session", session,
                     "--listen", ep, "--wait-for", "pilot,guidance,observer")
         guidance = procs("guidance_node.node", "--session", session, "--connect", ep)
-        procs("pilot_console.node", "--pilot", "autopilot", "--session", session,
+        procs("pilot_node.node", "--pilot", "autopilot", "--session", session,
               "--connect", ep)
 
         def sources(since):

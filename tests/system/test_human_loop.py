@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from reentry.flightlog.reader import read_mcap
+from flightlog.reader import read_mcap
 from tests.conftest import BIN
 
 pytestmark = pytest.mark.system

@@ -7,19 +7,19 @@ import time
 
 import pytest
 
-from reentry import bus
+from contract import bus
 from tests.system.conftest import Observer, wait_for
 
 pytestmark = pytest.mark.system
 
 
 def _sim(procs, session, ep, *extra, scenario="etkin-glider-earth"):
-    return procs("simnode", scenario, "--clock", "lockstep", "--rate-hz", "10", "--session",
+    return procs("simnode.sim", scenario, "--clock", "lockstep", "--rate-hz", "10", "--session",
                  session, "--listen", ep, "--wait-for", "pilot,observer", "--json", *extra)
 
 
 def _pilot(procs, session, ep, *extra):
-    return procs("pilot_console.node", "--session", session, "--connect", ep,
+    return procs("pilot_node.node", "--session", session, "--connect", ep,
                  "--listen", bus.free_tcp_endpoint(), *extra)
 
 

@@ -27,9 +27,9 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from reentry import bus
-from reentry import messages as M
-from reentry.flightlog.reader import read_mcap
+from contract import bus
+from contract import messages as M
+from flightlog.reader import read_mcap
 from tests.conftest import BIN, default_sigint
 from tests.system.conftest import Observer, until
 from tests.unit.test_resim import MID_ENTRY_TOML
@@ -221,7 +221,7 @@ def test_log_info_and_export(lockstep_log, tmp_path, capsys):
 def _replaying(mcap, session, ep, *extra):
     """A `reentry replay --bus` process and an observer of its session; afterwards the
     observer is closed and the process killed if it still runs."""
-    p = subprocess.Popen([sys.executable, "-m", "reentry.flightlog.replay", str(mcap), "--bus",
+    p = subprocess.Popen([sys.executable, "-m", "flightlog.replay", str(mcap), "--bus",
                           "--session", session, "--listen", ep, "--wait-for", "observer",
                           *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          stdin=subprocess.DEVNULL, text=True)

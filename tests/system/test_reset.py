@@ -17,8 +17,8 @@ import threading
 import msgspec
 import pytest
 
-from reentry import bus
-from reentry.flightlog.reader import read_mcap
+from contract import bus
+from flightlog.reader import read_mcap
 from tests.conftest import BIN
 from tests.system.conftest import Observer
 

@@ -11,11 +11,11 @@ import jsonschema
 import pytest
 from mcap.reader import make_reader
 
-from reentry import messages as M
-from reentry.flightlog.reader import read_mcap
+from contract import messages as M
+from flightlog.reader import read_mcap
 from simnode.profile import Profile
 from simnode.scenario import load
-from simnode.trajectory import fly
+from simnode.sim.trajectory import fly
 from tests.conftest import BIN, default_sigint
 
 pytestmark = pytest.mark.system

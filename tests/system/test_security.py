@@ -17,8 +17,8 @@ import time
 
 import pytest
 
-from reentry import bus
-from reentry import messages as M
+from contract import bus
+from contract import messages as M
 from tests.conftest import BIN
 from tests.system.conftest import Observer, wait_for
 
@@ -131,7 +131,7 @@ def test_only_credentialed_roles_fly_a_secure_session(tmp_path):
     summary = json.loads(out.strip().splitlines()[-1])
     assert summary["nodes_failed"] == {}
     # the recorder (credentials of its own role) wrote the session, no intruder in it
-    from reentry.flightlog.reader import read_mcap
+    from flightlog.reader import read_mcap
     ctl = [m for _, _, m in read_mcap(str(tmp_path / "sec.mcap"), "pilot/control")]
     assert ctl and not [m for m in ctl if m.seq >= 10 ** 9]
     assert os.stat(tmp_path / "creds" / "passwords.txt").st_mode & 0o077 == 0

@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from reentry import messages as M
+from contract import messages as M
 from tests.system.conftest import Observer, until
 
 pytestmark = pytest.mark.system
@@ -19,7 +19,7 @@ def test_pause_step_resume_reset_and_control_rules(procs, session_net):
     def last_state():
         return obs.of("sim/state")[-1][1]
     try:
-        sim = procs("simnode", "etkin-glider-earth", "--session", session, "--listen", ep,
+        sim = procs("simnode.sim", "etkin-glider-earth", "--session", session, "--listen", ep,
                     "--authority", "tester", "--wait-for", "observer", "--pilot-timeout-s", "30")
         assert until(lambda: len(obs.of("sim/state")) > 25, 30)
 

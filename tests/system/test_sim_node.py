@@ -7,10 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from reentry import messages as M
+from contract import messages as M
 from simnode.profile import Profile
 from simnode.scenario import load
-from simnode.trajectory import fly
+from simnode.sim.trajectory import fly
 from tests.system.conftest import Observer
 
 pytestmark = pytest.mark.system
@@ -30,9 +30,9 @@ def test_lockstep_run_equals_the_trajectory_command(tmp_path, procs, session_net
     prof.write_text(PROFILE)
     obs = Observer(session, ep)
     try:
-        sim = procs("simnode", "etkin-glider-earth", "--clock", "lockstep", "--rate-hz", "10",
+        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "lockstep", "--rate-hz", "10",
                     "--session", session, "--listen", ep, "--wait-for", "pilot,observer", "--json")
-        pilot = procs("pilot_console.node", "--pilot", f"profile:{prof}", "--session", session,
+        pilot = procs("pilot_node.node", "--pilot", f"profile:{prof}", "--session", session,
                       "--connect", ep)
         assert sim.wait(120) == 0, sim.err
         assert pilot.wait(20) == 0, pilot.err
@@ -58,9 +58,9 @@ def test_realtime_50hz_for_5s(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
     try:
-        sim = procs("simnode", "etkin-glider-earth", "--clock", "realtime", "--session", session,
+        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "realtime", "--session", session,
                     "--listen", ep, "--wait-for", "pilot,observer", "--json")
-        procs("pilot_console.node", "--pilot", "hold", "--session", session, "--connect", ep)
+        procs("pilot_node.node", "--pilot", "hold", "--session", session, "--connect", ep)
         deadline = time.monotonic() + 30
         while not obs.of("sim/state") and time.monotonic() < deadline:
             time.sleep(0.01)
@@ -107,9 +107,9 @@ def test_killed_pilot_leaves_the_sim_running(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
     try:
-        sim = procs("simnode", "etkin-glider-earth", "--clock", "realtime", "--session", session,
+        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "realtime", "--session", session,
                     "--listen", ep, "--wait-for", "pilot,observer", "--pilot-timeout-s", "0.5")
-        pilot = procs("pilot_console.node", "--pilot", "hold", "--session", session,
+        pilot = procs("pilot_node.node", "--pilot", "hold", "--session", session,
                       "--connect", ep)
         deadline = time.monotonic() + 30
         while len(obs.of("sim/state")) < 50 and time.monotonic() < deadline:

@@ -1,7 +1,7 @@
-"""Who may fly and command the sim (simnode.control.Authority), no bus."""
+"""Who may fly and command the sim (simnode.sim.control.Authority), no bus."""
 import pytest
 
-from simnode.control import Authority
+from simnode.sim.control import Authority
 
 
 def test_holder_and_operator_command_others_do_not():

@@ -1,7 +1,7 @@
 """free_tcp_endpoint: ports for nodes to listen on, out of the way of outgoing links."""
 import socket
 
-from reentry import bus
+from contract import bus
 
 
 def test_listen_ports_are_outside_the_ephemeral_range_and_never_repeat():

@@ -33,11 +33,11 @@ REENTRY = str(Path(sys.executable).with_name("reentry"))
 PRESETS = preset_names()
 # command -> (its extra arguments, the package and path of its output's schema)
 COMMANDS = {
-    "trajectory": ([], ("simnode", "schemas/trajectory.schema.json")),
+    "trajectory": ([], ("simnode.sim", "schemas/trajectory.schema.json")),
     "footprint": ([], ("guidance_node", "schemas/footprint.schema.json")),
     "corridor": ([], ("guidance_node", "schemas/corridor.schema.json")),
     "montecarlo": (["--runs", "2", "--rate-hz", "2", "--guidance-period-s", "10",
-                    "--no-progress"], ("guidance_node", "schemas/montecarlo.schema.json")),
+                    "--no-progress"], ("reentry", "schemas/montecarlo.schema.json")),
 }
 CASES = [(c, p, j) for c in COMMANDS for p in PRESETS for j in (False, True)]
 WORKERS = 2                 # the machine's cores
@@ -189,5 +189,5 @@ def test_the_schemas_install_with_the_package():
     data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
         "package-data"]
     for command, (_, (pkg, path)) in COMMANDS.items():
-        assert (ROOT / pkg / path).is_file(), path
+        assert (ROOT / pkg.replace(".", "/") / path).is_file(), path
         assert any(fnmatch(path, g) for g in data.get(pkg, [])), (pkg, path)

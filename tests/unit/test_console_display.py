@@ -4,7 +4,7 @@ import math
 import pytest
 
 from pilot_console import display as D
-from reentry import messages as M
+from contract import messages as M
 
 R = 6.371e6
 KM_PER_DEG = R * math.pi / 180 / 1000

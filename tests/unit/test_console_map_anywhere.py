@@ -12,7 +12,7 @@ from guidance_node.guidance import Guidance
 from pilot_console import display as D
 from simnode.physics.frames import great_circle_m
 from simnode.scenario import parse
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 
 def _glider_at(lat_deg, lon_deg, heading_deg, dest):

@@ -7,10 +7,11 @@ import pytest
 
 from pilot_console import joystick
 from pilot_console.controls import Stick
-from pilot_console.humanpilot import HumanModelPilot
-from pilot_console.pilots import Bumpless, RateLimiter, from_spec
-from reentry import messages as M
-from reentry import sessions
+from pilot_node.humanpilot import HumanModelPilot
+from pilot_node.pilots import Bumpless, RateLimiter
+from pilot_node.registry import from_spec
+from contract import messages as M
+from contract import sessions
 from tests.unit.test_console_display import state
 
 

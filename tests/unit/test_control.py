@@ -1,8 +1,8 @@
 """ControlGate: what the sim accepts from pilot/control (no bus needed)."""
 import pytest
 
-from reentry import messages as M
-from simnode.control import ControlGate
+from contract import messages as M
+from simnode.sim.control import ControlGate
 
 
 def ctl(**kw):

@@ -19,7 +19,7 @@ from simnode.physics.model import Model
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES
 from simnode.scenario import load
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 
 def _model(rotating=True, vehicle="etkin-glider", **kw):

@@ -6,7 +6,8 @@ import numpy as np
 
 import pytest
 
-from guidance_node import Predictor, montecarlo as mc, steer
+from guidance_node import Predictor, steer
+from reentry import montecarlo as mc
 from guidance_node.predictor import initial_state
 from simnode.physics.integrate import (SCRATCH_SHAPE, advance, bank_law, fly_rows,
                                       limit_feedback, propagate_batch)

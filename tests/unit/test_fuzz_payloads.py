@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from reentry import fuzz
-from reentry import messages as M
+from contract import messages as M
 
 
 @pytest.mark.parametrize("topic", list(M.TOPICS))
@@ -29,7 +29,7 @@ def test_the_plan_covers_every_topic_and_class():
 def test_valid_messages_still_pass_the_bounds():
     """The bounds refuse nonsense, not flight: a state of a real run decodes."""
     from simnode.scenario import load
-    from simnode.sim import Simulation
+    from simnode.sim.simulation import Simulation
     for name in ("etkin-glider-earth", "lunar-return-capsule", "mars-etkin-glider", "utia-transition", "ballistic-plunge"):
         sim = Simulation(load(name))
         for _ in range(200):

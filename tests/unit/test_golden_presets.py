@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from simnode.scenario import load, preset_names
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 GOLDEN = {
     # (preset, step s): sha256 of the final x row and of the k (trackers) row, float64 bytes

@@ -16,8 +16,8 @@ from simnode.physics.integrate import GUIDANCE_DT_S, fly_rows
 from simnode.physics.layout import (K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, OUT_LANDED,
                                     OUT_SKIPPED_OUT, OUTCOME_NAMES, P_DENS_FACTOR)
 from simnode.scenario import load
-from simnode.sim import Simulation
-from simnode.trajectory import fly
+from simnode.sim.simulation import Simulation
+from simnode.sim.trajectory import fly
 
 PRESETS = ("etkin-glider-earth", "lunar-return-capsule")
 

@@ -1,5 +1,5 @@
 """Guidance answers every state of every phase; the autopilot waits less than the sim;
-a reset forgets everything. Pure logic (guidance_node.guidance, pilot_console.pilots),
+a reset forgets everything. Pure logic (guidance_node.guidance, pilot_node.pilots),
 on the presets' own states from `Simulation`."""
 import math
 
@@ -7,10 +7,10 @@ import msgspec
 import pytest
 
 from guidance_node.guidance import Guidance
-from pilot_console.pilots import AutopilotPilot
-from reentry import messages as M
+from pilot_node.pilots import AutopilotPilot
+from contract import messages as M
 from simnode.scenario import load
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 
 def _states(preset, n, rate_hz=10.0):
@@ -74,7 +74,7 @@ def test_coast_above_the_interface_is_answered_from_the_coasting_state():
     assert fp.destination_inside is not None
     # the coast's landing is the trim's landing: the open-loop flight's, to 2 km
     from simnode.physics.frames import great_circle_m
-    from simnode.trajectory import fly
+    from simnode.sim.trajectory import fly
     s, _ = fly(sc)
     assert great_circle_m(c.predicted_lat_deg, c.predicted_lon_deg, s["landing_lat_deg"],
                           s["landing_lon_deg"], sc.model.planet.radius_m) < 2000.0
@@ -103,7 +103,7 @@ def test_the_drag_body_and_its_jettison_rule_are_in_the_prediction():
     predicted at the start is where the open-loop flight lands (2 s steps against the
     sim's 0.01 s: within 2 km of a 1,400 s flight of some 5,000 km)."""
     from simnode.physics.frames import great_circle_m
-    from simnode.trajectory import fly
+    from simnode.sim.trajectory import fly
     sc = load("utia-transition").with_rate(10.0)
     c = _wire(Guidance(sc).command(_states("utia-transition", 0)[0]))
     s, _ = fly(sc)

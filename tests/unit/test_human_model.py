@@ -14,9 +14,9 @@ import pytest
 from guidance_node.node import command_message
 from guidance_node.predictor import Predictor
 from guidance_node.steering import steer
-from pilot_console.pilots import from_spec
+from pilot_node.registry import from_spec
 from simnode.scenario import load
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 RATE_HZ = 10
 EVERY = 20                  # as `reentry run` in lockstep at 10 Hz: a command every 2 s

@@ -1,4 +1,4 @@
-"""Monte Carlo of the closed loop (guidance_node.montecarlo): a few dispersed runs of the
+"""Monte Carlo of the closed loop (reentry.montecarlo): a few dispersed runs of the
 glider land on the destination, the same seed gives the same runs (whatever the number of
 workers), the JSON has its keys, the PNG is a PNG.
 
@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from guidance_node import montecarlo as mc
+from reentry import montecarlo as mc
 from simnode.scenario import load
 
 SCENARIO = "etkin-glider-earth"
@@ -188,7 +188,7 @@ def _strict(text: str):
 def test_without_a_destination_each_run_holds_the_trim():
     """utia-transition has no destination: a nominal run is `reentry trajectory`'s flight
     of the scenario's trim (the same Simulation, the trim held from the start)."""
-    from simnode.trajectory import fly
+    from simnode.sim.trajectory import fly
     sc = load("utia-transition").with_rate(RATE_HZ)
     assert sc.destination is None
     r = mc.fly(sc, None)
@@ -271,7 +271,7 @@ def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkey
     assert "numerical_error 1" in capsys.readouterr().out
     mc.draw_png(res, str(tmp_path / "broken.png"))
     # without one: the physics' outcome through Simulation.summary(), as the sim gives it
-    from simnode.sim import Simulation
+    from simnode.sim.simulation import Simulation
     real = Simulation.summary
 
     def summary(self):

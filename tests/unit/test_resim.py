@@ -14,16 +14,16 @@ import random
 import msgspec
 import pytest
 
-from reentry import messages as M
-from reentry.flightlog import upgrade
-from reentry.flightlog.logtool import LogError, load
-from reentry.flightlog.reader import ReadReport, read_mcap
-from reentry.flightlog.recorder import McapLog
-from reentry.flightlog.resim import resim
-from simnode.control import ControlGate
+from contract import messages as M
+from flightlog import upgrade
+from flightlog.logtool import LogError, load
+from flightlog.reader import ReadReport, read_mcap
+from flightlog.recorder import McapLog
+from flightlog.resim import resim
+from simnode.sim.control import ControlGate
 from simnode.scenario import load as load_scenario
 from simnode.scenario import parse
-from simnode.sim import Simulation
+from simnode.sim.simulation import Simulation
 
 SCENARIO = "etkin-glider-earth"
 # the lecture glider already inside the atmosphere, so that every command moves it
@@ -209,7 +209,7 @@ def test_a_log_from_the_future_is_refused_with_a_clear_message(tmp_path):
 def test_resim_says_when_the_log_was_recorded_with_other_physics(tmp_path):
     """A log says which physics recorded it (the recorder's `versions`); resim names a
     mismatch, so that a difference after an upgrade is read as the model's change."""
-    from reentry.flightlog.recorder import versions
+    from flightlog.recorder import versions
     from simnode.sources import sources_digest
     ours = sources_digest()
     assert versions()["physics"] == ours and len(ours) == 16

@@ -6,8 +6,8 @@ import subprocess
 import pytest
 
 from simnode.scenario import load
-from simnode.sim import Simulation
-from simnode.trajectory import fly
+from simnode.sim.simulation import Simulation
+from simnode.sim.trajectory import fly
 from tests.conftest import BIN
 
 KEYS = ("outcome", "limits_exceeded", "peak_load_g", "t_peak_load_s", "peak_heat_rate_wpm2",

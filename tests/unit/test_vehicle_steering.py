@@ -5,7 +5,7 @@ from importlib import resources
 
 import pytest
 
-from guidance_node.montecarlo import fly
+from reentry.montecarlo import fly
 from guidance_node.steering import auto_mode
 from simnode.physics.vehicles import VEHICLES
 from simnode.scenario import load

@@ -102,7 +102,7 @@ def test_utia_drag_body_goes_at_the_located_match_point_whatever_the_step():
     import dataclasses
 
     from simnode.physics.integrate import GUIDANCE_DT_S
-    from simnode.trajectory import fly
+    from simnode.sim.trajectory import fly
     sc = load("utia-transition")
     out = {}
     for dt in (0.005, 0.01, GUIDANCE_DT_S):

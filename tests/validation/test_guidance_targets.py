@@ -20,8 +20,8 @@ from guidance_node import Predictor, steer
 from guidance_node.footprint import footprint
 from simnode.physics.frames import great_circle_m
 from simnode.scenario import load
-from simnode.sim import Simulation
-from simnode.trajectory import fly
+from simnode.sim.simulation import Simulation
+from simnode.sim.trajectory import fly
 
 pytestmark = pytest.mark.validation
 

@@ -18,11 +18,12 @@ import time
 
 import zenoh
 
-from reentry import bus
-from reentry import messages as M
-from reentry.health import InputHealth, StatusPublisher
+from contract import bus
+from contract import messages as M
+from contract.health import InputHealth, StatusPublisher
 
-from .pilots import AutopilotPilot, Bumpless, from_spec
+from pilot_node.pilots import AutopilotPilot, Bumpless
+from pilot_node.registry import from_spec
 
 
 def waiting_autopilot(pilot) -> AutopilotPilot | None:
@@ -182,6 +183,6 @@ def add_args(ap) -> None:
 
 if __name__ == "__main__":
     import argparse
-    ap = argparse.ArgumentParser(prog="python -m pilot_console.node")
+    ap = argparse.ArgumentParser(prog="python -m pilot_node.node")
     add_args(ap)
     sys.exit(main(ap.parse_args()))

@@ -39,7 +39,7 @@ import collections
 import math
 import random
 
-from .pilots import AutopilotPilot, RateLimiter
+from pilot_node.pilots import AutopilotPilot, RateLimiter
 
 SAME_DEG = 1e-6                 # the same number, through the wire's float round trips
 

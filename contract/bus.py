@@ -135,7 +135,7 @@ class SimWatch:
     as soon as the sim goes.)"""
 
     def __init__(self, z: zenoh.Session, session: str):
-        from . import messages as M
+        from contract import messages as M
         self._seen = False
         self._gone_at: float | None = None
         self._sub = z.liveliness().declare_subscriber(f"{M.PREFIX}/{session}/alive/sim/*",
@@ -158,7 +158,7 @@ def scenario_info(z: zenoh.Session, session: str, timeout_s: float = 30.0, accep
     """The sim's `sim/scenario`, asked of its queryable until a valid answer comes, or
     None after timeout_s. accept(info) → the value returned (raise ValueError to refuse
     an answer); on_refused(reason, detail) hears each refused answer."""
-    from . import messages as M
+    from contract import messages as M
     key = M.TOPICS["sim/scenario"].key(session)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:

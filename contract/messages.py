@@ -224,7 +224,7 @@ class Topic:
 
 TOPICS: dict[str, Topic] = {t.name: t for t in (
     # sim/state v2 (control_seq, control_pilot_id); v1 logs are upgraded by
-    # reentry.flightlog.upgrade
+    # flightlog.upgrade
     Topic("sim/state", SimState, 2, "vehicle state, every tick"),
     Topic("sim/event", SimEvent, 1, "events, at their located time (queryable: the events so far)"),
     Topic("sim/status", SimStatus, 1, "loop health, ~1 Hz"),

@@ -11,7 +11,7 @@ from __future__ import annotations
 import collections
 from dataclasses import dataclass
 
-from reentry import messages as M
+from contract import messages as M
 
 
 @dataclass

@@ -4,7 +4,7 @@ Each run flies the scenario to the end of entry with the guidance in the
 loop, as `reentry run SCENARIO --clock lockstep --pilot autopilot` does, but
 in this process:
 
-- the truth is `simnode.sim.Simulation`, the object the sim node steps
+- the truth is `simnode.sim.simulation.Simulation`, the object the sim node steps
   (`tick()`, `command()`, `state_message()`, `summary()`), on a dispersed
   copy of the scenario;
 - the guidance is the guidance node's: one `Predictor` per run, fed every
@@ -83,7 +83,7 @@ target and is left out of the landing dispersion.
 
 The lead wires the command into reentry/cli.py:
 
-    from guidance_node import montecarlo
+    from reentry import montecarlo
     s = sub.add_parser("montecarlo", help="dispersed closed-loop runs of the guidance")
     montecarlo.add_args(s)
     s.set_defaults(func=montecarlo.main)
@@ -98,7 +98,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from .cli import dumps
+from guidance_node.cli import dumps
 
 MODES = ("wingrove", "predictor-corrector")
 IMPLEMENTED_MODES = ("wingrove", "predictor-corrector")
@@ -168,7 +168,7 @@ def truth_predictor(scenario, d: Dispersion):
     wind (the guidance's own predictors are told none of them)."""
     from simnode.physics.layout import P_WIND_E, P_WIND_N
 
-    from .predictor import Predictor
+    from guidance_node.predictor import Predictor
     truth = truth_scenario(scenario, d)
     pr = Predictor(truth)
     pr.reset_density(d.density_factor)
@@ -185,9 +185,9 @@ def destination_inside(scenario, d: Dispersion) -> dict:
     property of the world, not of the guidance. (The issue's α × σ grid of constant
     trims would not do for the capsule: it spans α 0-30°, which a capsule flown at trim
     cannot fly.)"""
-    from .fnpeg import one_sign_reach
-    from .predictor import initial_state
-    from .steering import auto_mode
+    from guidance_node.fnpeg import one_sign_reach
+    from guidance_node.predictor import initial_state
+    from guidance_node.steering import auto_mode
     truth = truth_scenario(scenario, d)
     pr = truth_predictor(scenario, d)
     alpha_ref = scenario.alpha_deg if auto_mode(pr.vehicle) == "alpha_bank" else None
@@ -220,11 +220,11 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
     guidance saw it), e.g. to keep states or timings; it must not change them.
     mode: wingrove or predictor-corrector (`MODES`); steer_options: `steer`'s pc_options
     (e.g. {"limit_feedback": False})."""
-    from simnode.sim import Simulation
+    from simnode.sim.simulation import Simulation
 
-    from .footprint import east_north_m
-    from .predictor import Predictor
-    from .steering import steer
+    from guidance_node.footprint import east_north_m
+    from guidance_node.predictor import Predictor
+    from guidance_node.steering import steer
 
     if mode not in IMPLEMENTED_MODES:
         raise ValueError(refusal(mode))
@@ -330,7 +330,7 @@ def _row_without_destination(scenario, truth, d: Dispersion, sm: dict,
     """The per-run row of a scenario without a destination: the keys of a guided run's
     row, the miss and reach null, the landing along and across the nominal ground track
     (`downrange_m`, `crossrange_m`), no guidance cycles and no estimates."""
-    from .footprint import TrackFrame
+    from guidance_node.footprint import TrackFrame
     st, R = scenario.start, scenario.model.planet.radius_m
     lat, lon = sm["landing_lat_deg"], sm["landing_lon_deg"]
     along = cross = None
@@ -551,7 +551,7 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
     seed = scenario.seed if seed is None else int(seed)
     t0 = time.perf_counter()
     disp = draw(runs, seed, bounds)
-    from .warm import warm
+    from reentry.warm import warm
     warm(scenario)          # the kernels loaded once, before timing or forking
     bar = progress if isinstance(progress, Progress) else Progress(runs, enabled=bool(progress))
     rows: list[dict] = []
@@ -854,7 +854,7 @@ def main(args) -> int:
 
 if __name__ == "__main__":
     import argparse
-    ap = argparse.ArgumentParser(prog="python -m guidance_node.montecarlo",
+    ap = argparse.ArgumentParser(prog="python -m reentry.montecarlo",
                                  description=__doc__.splitlines()[0])
     add_args(ap)
     sys.exit(main(ap.parse_args()))

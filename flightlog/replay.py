@@ -9,7 +9,7 @@ Into Rerun: every message, in the order the recorder received it, through
 has the live one's entities and rows. As fast as it goes (the viewer's
 timeline plays it back).
 
-Onto the bus: every topic of reentry.messages is published again under
+Onto the bus: every topic of contract.messages is published again under
 `reentry/<session>/` (default session `replay-<recorded session>`, so that a
 replay never steers a live session of the same name), and the sim/scenario
 queryable answers with the recorded scenario, so a console or any node can
@@ -45,16 +45,16 @@ import threading
 import time
 import uuid
 
-from reentry import bus
-from reentry import messages as m
-from reentry.flightlog.logtool import Flight, LogError, load
+from contract import bus
+from contract import messages as m
+from flightlog.logtool import Flight, LogError, load
 
 
 # -- into Rerun ------------------------------------------------------------------------------
 def to_rerun(fl: Flight, rrd: str | None = None, viewer: str | None = None, say=print,
              recording_id: str | None = None, linger: bool | None = None) -> dict:
     """Feed the log to the live view code; returns counts and seconds."""
-    from reentry.flightlog import views
+    from flightlog import views
     t0 = time.perf_counter()
     rid = recording_id or f"{fl.session or 'session'}-replay"
     out = views.open_output(rid, rrd=rrd, viewer=viewer, say=say)

@@ -36,27 +36,6 @@ class ProfilePilot:
         return c.alpha_deg, c.bank_deg, c.jettison
 
 
-def from_spec(spec: str, every_steps: int | None = None, log=None):
-    """'hold' | 'profile:FILE' | 'autopilot' | 'human-model[:k=v,...]' → a pilot
-    (ProfileError / ValueError)."""
-    if spec == "hold":
-        return HoldPilot()
-    if spec.startswith("profile:"):
-        return ProfilePilot(Profile.load(spec.split(":", 1)[1]))
-    if spec == "autopilot":
-        return AutopilotPilot(every_steps, log=log)
-    if spec == "human-model" or spec.startswith("human-model:"):
-        from .humanpilot import HumanModelPilot
-        return HumanModelPilot.from_options(spec.partition(":")[2], every_steps, log=log)
-    raise ValueError(f"pilot {spec!r}: expected hold, profile:FILE, autopilot or "
-                     f"human-model[:key=value,...]")
-
-
-def needs_guidance(spec: str) -> bool:
-    """Does this pilot fly guidance/command (so a launcher must start guidance)?"""
-    return spec == "autopilot" or spec.split(":", 1)[0] == "human-model"
-
-
 class RateLimiter:
     """A value that moves toward its target at most `rate_per_s` per second of
     sim time (a person's hand, a bumpless ramp). Unseeded until the first value."""
@@ -150,7 +129,7 @@ class AutopilotPilot:
                  stale_s: float = 3.0, log=None):
         import threading
 
-        from reentry.messages import guidance_wait_s
+        from contract.messages import guidance_wait_s
         self.every = every_steps
         self.wait_s = guidance_wait_s() if wait_s is None else wait_s
         self.stale_s = stale_s

@@ -13,7 +13,7 @@ message).
 
 MCAP layout:
 - one channel per topic (`sim/state`, ...), message encoding json, schema encoding
-  jsonschema with `reentry.messages.schema_of(topic)` (schema name = the type's name),
+  jsonschema with `contract.messages.schema_of(topic)` (schema name = the type's name),
   payloads as received;
 - `sim/scenario`: the ScenarioInfo the queryable answered, at log_time = epoch;
 - `<topic>/rejected`: payloads that do not decode (or of unknown topics), as received
@@ -55,10 +55,10 @@ from collections import Counter
 import zenoh
 from mcap.writer import CompressionType, Writer
 
-from reentry import bus
-from reentry import messages as m
-from reentry.flightlog import END_EVENTS, WARN_EVENTS
-from reentry.flightlog import foxglove as fx
+from contract import bus
+from contract import messages as m
+from flightlog import END_EVENTS, WARN_EVENTS
+from flightlog import foxglove as fx
 
 FIX_PERIOD_NS = 200_000_000          # foxglove.LocationFix at ~5 Hz of sim time
 REJECTED_ENCODING = "application/octet-stream"
@@ -126,7 +126,7 @@ class McapLog:
         else:
             cid = self.w.register_channel(
                 topic=topic, message_encoding=REJECTED_ENCODING, schema_id=0,
-                metadata={"note": "payloads refused by reentry.messages.decode, as received"})
+                metadata={"note": "payloads refused by contract.messages.decode, as received"})
         self._channels[topic] = cid
         return cid
 
@@ -226,7 +226,7 @@ class Recorder:
         try:
             self._log.metadata("versions", versions())
             if self.rrd or self.viewer:
-                from reentry.flightlog import views
+                from flightlog import views
                 self._rerun = views.open_output(f"{self.session}-{self.node_id}", rrd=self.rrd,
                                                 viewer=self.viewer, say=self.say)
                 if self._rerun is not None:

@@ -5,9 +5,9 @@ overrides, or a command profile sampled at the start of each tick.
 """
 from __future__ import annotations
 
-from .profile import Profile
-from .scenario import Scenario
-from .sim import Simulation
+from simnode.profile import Profile
+from simnode.scenario import Scenario
+from simnode.sim.simulation import Simulation
 
 CSV_COLUMNS = ("step", "t_s", "lat_deg", "lon_deg", "alt_m", "speed_mps", "fpa_deg",
                "heading_deg", "alpha_deg", "bank_deg", "load_g", "heat_rate_wpm2",

@@ -3,7 +3,7 @@
     reentry log info FILE.mcap [--json]
     reentry log export FILE.mcap --topic sim/state (--csv OUT | --parquet OUT)
 
-`load` reads every message of reentry.messages in file order (the order the
+`load` reads every message of contract.messages in file order (the order the
 recorder received them: a reset sends sim time back, so log_time order would
 interleave the two flights), with its log and publish times, the metadata and
 the scenario, and turns every way a file can be unreadable into one `LogError`
@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 
 import msgspec
 
-from reentry import messages as m
-from reentry.flightlog import END_EVENTS
-from reentry.flightlog.reader import ReadReport, read_mcap, read_metadata
-from reentry.flightlog import upgrade
+from contract import messages as m
+from flightlog import END_EVENTS
+from flightlog.reader import ReadReport, read_mcap, read_metadata
+from flightlog import upgrade
 
 
 class LogError(Exception):

@@ -1,7 +1,7 @@
 """Rerun views of a flight, fed decoded messages.
 
 The same `FlightViews` serves the live stream (the recorder) and the replay of
-an MCAP: it takes message objects of `reentry.messages` and the sim time they
+an MCAP: it takes message objects of `contract.messages` and the sim time they
 belong to, never zenoh samples. Time is the timeline "sim_time" (a duration,
 seconds of sim time).
 
@@ -37,8 +37,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from reentry import messages as m
-from reentry.flightlog import WARN_EVENTS
+from contract import messages as m
+from flightlog import WARN_EVENTS
 
 MM = 1e-6                      # metres → Mm
 EARTH_RADIUS_M = 6_371_000.0   # used only when no scenario is known

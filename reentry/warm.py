@@ -1,7 +1,7 @@
 """Compile (or load from numba's cache) the kernels the sim node and the guidance
 predictor run, once, ahead of their first use.
 
-    python -m guidance_node.warm        (make install runs it)
+    python -m reentry.warm        (make install runs it)
 
 On a fresh install the first compile takes about 20 s on these machines (the
 force evaluations are inlined into the step: simnode/physics/__init__.py and
@@ -17,9 +17,9 @@ import time
 
 def warm(scenario) -> None:
     """Step the sim once and run one prediction: every kernel on their paths."""
-    from simnode.sim import Simulation
+    from simnode.sim.simulation import Simulation
 
-    from .predictor import Predictor, initial_state
+    from guidance_node.predictor import Predictor, initial_state
     Simulation(scenario).tick()
     Predictor(scenario).predict(initial_state(scenario), [(scenario.alpha_deg,
                                                            scenario.bank_deg)])

@@ -24,8 +24,8 @@ from mcap.reader import NonSeekingReader, SeekingReader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
-from reentry import messages as m
-from reentry.flightlog import upgrade
+from contract import messages as m
+from flightlog import upgrade
 
 MAGIC = b"\x89MCAP0\r\n"
 # what a truncated chunk can raise besides McapError (short reads parse as garbage)
@@ -169,7 +169,7 @@ def read_mcap(path: str, topics: Iterable[str] | str | None = None, *,
               warn: bool = True, publish_time: bool = False) -> Iterator[tuple]:
     """(topic, log_time, message) of a flight log.
 
-    topics: None for every topic of reentry.messages (what a replay needs), or the
+    topics: None for every topic of contract.messages (what a replay needs), or the
     channels to read (e.g. "foxglove/vehicle": JSON → dict; "sim/state/rejected":
     bytes). Our topics decode to their msgspec Structs; a message that does not
     decode is skipped and counted in report.undecodable. order: "log_time" or

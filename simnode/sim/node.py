@@ -1,8 +1,8 @@
 """The sim node: a fixed-rate loop that steps `Simulation` and talks zenoh.
 
-Thin by design: it parses its config, wires the topics of reentry.messages,
-and runs the loop; the physics is `simnode.sim.Simulation`, the control rules
-`simnode.control.ControlGate`, the clock `simnode.clock.TickClock`.
+Thin by design: it parses its config, wires the topics of contract.messages,
+and runs the loop; the physics is `simnode.sim.simulation.Simulation`, the control rules
+`simnode.sim.control.ControlGate`, the clock `simnode.sim.clock.TickClock`.
 
 Per tick: apply the latest accepted control (it applies from the next step),
 advance one tick (or not, when paused), publish the located events and the
@@ -25,13 +25,13 @@ import uuid
 import msgspec
 import zenoh
 
-from reentry import bus
-from reentry import messages as M
+from contract import bus
+from contract import messages as M
 
-from .clock import TickClock, parse_clock
-from .control import Authority, ControlGate
-from .scenario import Scenario
-from .sim import Simulation
+from simnode.sim.clock import TickClock, parse_clock
+from simnode.sim.control import Authority, ControlGate
+from simnode.scenario import Scenario
+from simnode.sim.simulation import Simulation
 
 # lockstep: the pilot holding control gone this long (a lease's rebuild) ends the session
 PILOT_GONE_GRACE_S = 1.0
@@ -415,7 +415,7 @@ class SimNode:
 
 
 def main(args) -> int:
-    from .scenario import ScenarioError, load
+    from simnode.scenario import ScenarioError, load
     try:
         sc = load(args.scenario).with_rate(args.rate_hz)
         parse_clock(args.clock)
@@ -482,6 +482,6 @@ def add_args(ap) -> None:
 
 if __name__ == "__main__":
     import argparse
-    ap = argparse.ArgumentParser(prog="python -m simnode.node")
+    ap = argparse.ArgumentParser(prog="python -m simnode.sim")
     add_args(ap)
     sys.exit(main(ap.parse_args()))

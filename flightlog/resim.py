@@ -9,7 +9,7 @@ names the control whose command is in effect (`control_seq`,
 `control_pilot_id`: applied before the tick that led to the state, or while
 paused at it), so the replay applies that very message, clamped by the same
 `ControlGate.clamp`, before the same tick — in lockstep and in real time alike.
-Physics is `simnode.sim.Simulation`, the sim node's own, so a session
+Physics is `simnode.sim.simulation.Simulation`, the sim node's own, so a session
 reproduces bit for bit: every recorded state is compared field by field with
 the replayed one, and the report gives the largest position and speed
 deviations (0.0 when exact).
@@ -39,9 +39,9 @@ import math
 import sys
 from dataclasses import asdict, dataclass, field
 
-from reentry import messages as m
-from reentry.flightlog.logtool import Flight, LogError, load
-from reentry.flightlog.views import to_xyz
+from contract import messages as m
+from flightlog.logtool import Flight, LogError, load
+from flightlog.views import to_xyz
 
 # the sim/event that ended a flight → Simulation.summary()'s outcome
 OUTCOME_OF_EVENT = {"end_of_entry": "landed", "skip_out": "skipped_out",
@@ -99,8 +99,8 @@ def _scenario(fl: Flight):
 
 def resim(fl: Flight) -> ResimReport:
     """Re-fly `fl` and compare; LogError if it cannot be done at all."""
-    from simnode.control import ControlGate
-    from simnode.sim import Simulation
+    from simnode.sim.control import ControlGate
+    from simnode.sim.simulation import Simulation
     sc = _scenario(fl)
     rep = ResimReport(fl.path, scenario=sc.name, complete=fl.report.complete)
     rep.notes += fl.notes()

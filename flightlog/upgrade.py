@@ -1,6 +1,6 @@
 """Old flight logs stay readable: the upgrade table of message schema versions.
 
-Every message carries `schema_version`; `reentry.messages.decode` accepts only the
+Every message carries `schema_version`; `contract.messages.decode` accepts only the
 current one. A log written by an older reentry holds older versions: `decode`
 here upgrades them step by step (v1 → v2 → ... → current) with the functions of
 `UPGRADES`, one per (topic, from_version), each taking and returning the JSON
@@ -10,7 +10,7 @@ this reentry reads, or an old one without an upgrade, is refused with a
 MessageError (reason "schema_version") that says which and what to do.
 
 This is the one place to add an upgrade when a topic's version is bumped in
-reentry/messages.py.
+contract/messages.py.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from typing import Callable
 
 import msgspec
 
-from reentry import messages as m
+from contract import messages as m
 
 Upgrade = Callable[[dict], dict]
 
@@ -86,7 +86,7 @@ def decode(topic: str, data: bytes, table: dict[tuple[str, int], Upgrade] | None
             raise m.MessageError("schema_version",
                                  f"{topic} v{ver}: no upgrade from v{v} to v{v + 1} "
                                  f"(this reentry reads v{current}; see "
-                                 "reentry/flightlog/upgrade.py)")
+                                 "flightlog/upgrade.py)")
         d = fn(dict(d))
         v += 1
         d["schema_version"] = v

@@ -13,7 +13,7 @@ import sys
 import threading
 import time
 
-from . import messages as M
+from contract import messages as M
 
 WARN_EVERY_S = 5.0          # stderr notes of refused input, at most this often per node
 

@@ -1,8 +1,0 @@
-import argparse
-import sys
-
-from .node import add_args, main
-
-ap = argparse.ArgumentParser(prog="python -m simnode", description="the sim node")
-add_args(ap)
-sys.exit(main(ap.parse_args()))
