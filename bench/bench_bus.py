@@ -426,8 +426,8 @@ def bench_realtime_node(procs: Procs, add, notes, clock_res) -> None:
 # ---------------------------------------------------------------------------------------
 # 3. lockstep closed loop
 def in_process_baselines() -> dict:
-    from simnode.sim.control import ControlGate
     from simnode.scenario import load
+    from simnode.sim.control import ControlGate
     from simnode.sim.simulation import Simulation
     sc = load(SCENARIO).with_rate(LOCKSTEP_RATE_HZ)
     Simulation(sc).tick()                            # kernels loaded
@@ -564,19 +564,22 @@ class _PutTimer:
 def loop_breakdown(procs: Procs) -> dict:
     """The sim node's lockstep loop, phase by phase: a real SimNode in this process (its
     methods wrapped with timers, nothing else changed) against a real pilot process."""
-    from simnode.sim.node import SimNode
+    from contract.node import Node, NodeConfig
     from simnode.scenario import load
+    from simnode.sim.node import SimNode
     sid = f"bb{uuid.uuid4().hex[:8]}"
     eps = {r: bus.free_tcp_endpoint() for r in ("sim", "pilot")}
     pilot = procs.spawn("pilot-bd", ["-m", "pilot_node.node", "--session", sid,
                                      *net_args(eps, "pilot")])
     T = {k: [] for k in ("publish", "observe", "put", "reply", "gate", "wake", "tick")}
     mark = {}
-    node = None
+    bus_node = Node(NodeConfig(role="sim", node_id="bench", session=sid, listen=(eps["sim"],),
+                               connect=(eps["pilot"],), status=False, watch_sim=False,
+                               signals=False))
     try:
-        node = SimNode(load(SCENARIO).with_rate(LOCKSTEP_RATE_HZ), sid, "lockstep",
-                       [eps["sim"]], [eps["pilot"]], authority="pilot-1", wait_for=["pilot"],
-                       log=lambda *a, **k: None)
+        bus_node.open()
+        node = SimNode(bus_node, load(SCENARIO).with_rate(LOCKSTEP_RATE_HZ), "lockstep",
+                       authority="pilot-1", wait_for=["pilot"], log=lambda *a, **k: None)
         pc = time.perf_counter
 
         def timed(fn, acc, after=None):
@@ -619,8 +622,7 @@ def loop_breakdown(procs: Procs) -> dict:
         if rc != 0:
             raise RuntimeError(f"in-process sim node exited {rc}")
     finally:
-        if node is not None:
-            node.close()
+        bus_node.close()
         procs.stop(pilot)
     steps_s = st.step / (st.t_ns * 1e-9 / st.real_time_factor)
     out = {"steps_s": steps_s, "step_us": 1e6 / steps_s}
@@ -690,7 +692,7 @@ def bench_lockstep(procs: Procs, tmp: str, add, notes) -> dict:
               if min(x["steps_s"] for x in runs["recorder" in n]) < STEPS_TARGET]
     if missed or os.environ.get("BENCH_BUS_PROFILE"):
         name, _ = missed[0] if missed else ("sim + pilot", plain)
-        prof = os.path.join(tmp, "simnode.prof")
+        prof = os.path.join(tmp, "sim-node.prof")
         r = run_lockstep(procs, tmp, recorder="recorder" in name, profile_to=prof)
         notes.append(f"cProfile of the sim node, lockstep {name} (re-run under cProfile: "
                      f"{r['steps_s']:.0f} steps/s with the profiler's overhead):")
@@ -701,11 +703,12 @@ def bench_lockstep(procs: Procs, tmp: str, add, notes) -> dict:
 # ---------------------------------------------------------------------------------------
 # 4. recorder throughput
 def bench_recorder(procs: Procs, tmp: str, pool, add, notes) -> None:
-    from simnode.scenario import load
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
+
     from flightlog.reader import ReadReport, read_mcap
     from flightlog.recorder import McapLog, Recorder
+    from simnode.scenario import load
     n = REC_N
     payloads = [state_payload(pool, i) for i in range(n - 1)] + \
         [state_payload(pool, n - 1, phase="ended")]

@@ -34,11 +34,11 @@ import asyncio
 import time
 
 from bench.common import Row, best_of, machine_line, print_table
+from contract import messages as M
 from guidance_node.footprint import footprint
-from guidance_node.node import footprint_message
+from guidance_node.guidance import footprint_message
 from guidance_node.predictor import Predictor
 from pilot_console import display as D
-from contract import messages as M
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 
@@ -136,9 +136,9 @@ def _key_to_sim() -> list[Row]:
     import sys
     import uuid
 
+    from contract import bus
     from pilot_console.app import ConsoleApp
     from pilot_console.link import ConsoleLink
-    from contract import bus
     session, ep = f"bench-{uuid.uuid4().hex[:6]}", bus.free_tcp_endpoint()
     sim = subprocess.Popen([sys.executable, "-m", "simnode.sim", "etkin-glider-earth", "--session",
                             session, "--listen", ep, "--authority", "pilot-1", "--wait-for",

@@ -47,10 +47,10 @@ import time
 import numpy as np
 
 from bench.common import Row, best_of, machine_line, print_table
-from reentry import montecarlo as mc
 from guidance_node.footprint import footprint
 from guidance_node.predictor import Predictor, current_trim, initial_state
 from guidance_node.steering import H_ALPHA_DEG, H_BANK_DEG, steer
+from reentry import montecarlo as mc
 from reentry.warm import warm
 from simnode.physics.integrate import propagate_batch
 from simnode.physics.layout import K_T
@@ -153,6 +153,11 @@ def main() -> None:
                          f"{len(fp.grid)} grid trims valid, destination "
                          f"{'inside' if fp.destination_inside else 'outside'}, "
                          f"{fp.trajectories - n} edge bisections")
+
+        p0 = Predictor(sc)
+        best, fp, _ = best_of(lambda: footprint(p0, refine=0), repeats=7, budget_s=2.0)
+        add("fp", f"{short}: footprint grid only, no edge refinement ({len(fp.grid)} trims)",
+            best * 1e3, "ms", "the lower bound of the footprint's cost")
 
         # ---- 2a. every cycle of the nominal closed loop
         first = cycles[0][1]

@@ -64,9 +64,21 @@ from bench.common import Row, best_of, machine_line, print_table
 from simnode.physics.dynamics import deriv
 from simnode.physics.frames import great_circle_m, to_flight
 from simnode.physics.integrate import GUIDANCE_DT_S, SCRATCH_SHAPE, advance, propagate_batch
-from simnode.physics.layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, K_ATTACHED,
-                                    K_NEV, K_OUTCOME, K_T, OUT_FLYING, OUT_LANDED,
-                                    OUT_SKIPPED_OUT, OUTCOME_NAMES, P_RADIUS)
+from simnode.physics.layout import (
+    A_ALPHA,
+    A_ALPHA_RATE,
+    A_BANK,
+    A_BANK_RATE,
+    K_ATTACHED,
+    K_NEV,
+    K_OUTCOME,
+    K_T,
+    OUT_FLYING,
+    OUT_LANDED,
+    OUT_SKIPPED_OUT,
+    OUTCOME_NAMES,
+    P_RADIUS,
+)
 from simnode.scenario import load
 
 SCENARIO = "etkin-glider-earth"

@@ -34,8 +34,7 @@ def main() -> int:
         print("bench.scipy_pure: run with NUMBA_DISABLE_JIT=1", file=sys.stderr)
         return 2
     # imported here, after the check: numba reads NUMBA_DISABLE_JIT on import
-    from bench.bench_physics import (DOP853_RTOL, RK45_RTOL, Problem, _atol, _scipy_end,
-                                     solve_scipy)
+    from bench.bench_physics import DOP853_RTOL, RK45_RTOL, Problem, _atol, _scipy_end, solve_scipy
     from simnode.physics import dynamics
     from simnode.physics.layout import A_ALPHA, A_BANK, K_ATTACHED, OUTCOME_NAMES
 

@@ -18,6 +18,8 @@ import time
 
 import zenoh
 
+from contract import messages as M
+
 DEFAULT_LEASE_MS = 10_000
 # a node that sees the sim's liveliness token go waits this long for it to come back
 # before it ends: a node frozen past its lease and thawed sees every peer "go" while its
@@ -135,7 +137,6 @@ class SimWatch:
     as soon as the sim goes.)"""
 
     def __init__(self, z: zenoh.Session, session: str):
-        from contract import messages as M
         self._seen = False
         self._gone_at: float | None = None
         self._sub = z.liveliness().declare_subscriber(f"{M.PREFIX}/{session}/alive/sim/*",
@@ -154,24 +155,33 @@ class SimWatch:
 
 
 def scenario_info(z: zenoh.Session, session: str, timeout_s: float = 30.0, accept=None,
-                  on_refused=None):
+                  on_refused=None, stop=None, with_payload: bool = False):
     """The sim's `sim/scenario`, asked of its queryable until a valid answer comes, or
-    None after timeout_s. accept(info) → the value returned (raise ValueError to refuse
-    an answer); on_refused(reason, detail) hears each refused answer."""
-    from contract import messages as M
+    None after timeout_s (or once stop() is true). accept(info) → the value returned
+    (raise ValueError to refuse an answer); on_refused(reason, detail) hears each refused
+    answer; with_payload: (value, the answer's bytes), for a log that keeps them."""
     key = M.TOPICS["sim/scenario"].key(session)
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for reply in z.get(key, timeout=min(1.0, max(0.1, deadline - time.monotonic()))):
+    while time.monotonic() < deadline and not (stop is not None and stop()):
+        try:
+            replies = list(z.get(key, timeout=min(1.0, max(0.1, deadline - time.monotonic()))))
+        except zenoh.ZError as e:
+            if on_refused is not None:
+                on_refused("query_failed", str(e))
+            replies = []
+        for reply in replies:
             if reply.ok is None:
                 continue
             # any peer may answer: take the first answer that is a valid scenario
+            payload = reply.ok.payload.to_bytes()
             try:
-                info = M.decode("sim/scenario", reply.ok.payload.to_bytes())
-                return accept(info) if accept is not None else info
+                info = M.decode("sim/scenario", payload)
+                value = accept(info) if accept is not None else info
             except ValueError as e:         # MessageError, ScenarioError
                 if on_refused is not None:
                     on_refused(getattr(e, "reason", "bad_scenario"), str(e))
+                continue
+            return (value, payload) if with_payload else value
         time.sleep(0.1)
     return None
 

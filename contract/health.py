@@ -13,6 +13,8 @@ import sys
 import threading
 import time
 
+import zenoh
+
 from contract import messages as M
 
 WARN_EVERY_S = 5.0          # stderr notes of refused input, at most this often per node
@@ -67,7 +69,6 @@ class StatusPublisher:
     and once more at close."""
 
     def __init__(self, z, session: str, health: InputHealth, period_s: float = 1.0):
-        import zenoh
         self.health = health
         self._pub = z.declare_publisher(M.TOPICS["node/status"].key(session),
                                         congestion_control=zenoh.CongestionControl.BLOCK)

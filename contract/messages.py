@@ -143,8 +143,7 @@ class GuidanceFootprint(_Msg):
     landing_lat_deg: list[float]
     landing_lon_deg: list[float]
     peak_load_g: list[float]
-    flags: list[int]            # per trim: 1 skipped out (or a near skip-out: Prediction.near_skip),
-                                # 2 over load, 4 over heat, 8 no landing
+    flags: list[int]            # per trim: FLAG_SKIP | FLAG_LOAD | FLAG_HEAT | FLAG_NO_LANDING
     boundary: list[tuple[float, float]]     # (lat_deg, lon_deg) of the reachable area
     destination_lat_deg: Optional[float]
     destination_lon_deg: Optional[float]
@@ -251,6 +250,28 @@ def guidance_wait_s(lockstep_timeout_s: float | None = None) -> float:
     """How long a lockstep pilot waits for guidance before it holds its last command."""
     t = LOCKSTEP_TIMEOUT_S if lockstep_timeout_s is None else float(lockstep_timeout_s)
     return GUIDANCE_WAIT_FRACTION * t
+
+
+# GuidanceFootprint.flags: the bits of one trim's flag
+FLAG_SKIP = 1               # skipped out, or came back within 5 km of the interface
+FLAG_LOAD = 2               # over the load limit on the way down
+FLAG_HEAT = 4               # over the heat-rate limit
+FLAG_NO_LANDING = 8         # did not come down (timeout, numerical error)
+FLAG_OVER = FLAG_LOAD | FLAG_HEAT
+
+# sim/event names that end an entry, and the summary's outcome each gives
+TERMINAL_EVENTS = {"end_of_entry": "landed", "skip_out": "skipped_out",
+                   "ground_impact": "ground_impact", "timeout": "timeout"}
+
+# In lockstep, guidance answers fixed steps: a command every 2 s of sim time and a
+# footprint every 20 s (the launchers' and the in-process closed loop's rule).
+LOCKSTEP_COMMAND_PERIOD_S = 2.0
+LOCKSTEP_FOOTPRINT_PERIOD_S = 20.0
+
+
+def lockstep_every_steps(rate_hz: float, period_s: float = LOCKSTEP_COMMAND_PERIOD_S) -> int:
+    """The steps between two answers of guidance at a control rate (at least 1)."""
+    return max(1, round(period_s * rate_hz))
 
 
 def alive_key(session: str, role: str, node_id: str) -> str:

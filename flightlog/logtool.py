@@ -28,9 +28,8 @@ from dataclasses import dataclass, field
 import msgspec
 
 from contract import messages as m
-from flightlog import END_EVENTS
+from flightlog import END_EVENTS, upgrade
 from flightlog.reader import ReadReport, read_mcap, read_metadata
-from flightlog import upgrade
 
 
 class LogError(Exception):

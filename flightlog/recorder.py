@@ -57,8 +57,10 @@ from mcap.writer import CompressionType, Writer
 
 from contract import bus
 from contract import messages as m
-from flightlog import END_EVENTS, WARN_EVENTS
+from contract.node import Node, NodeConfig
+from flightlog import END_EVENTS, WARN_EVENTS, views
 from flightlog import foxglove as fx
+from simnode.sources import sources_digest
 
 FIX_PERIOD_NS = 200_000_000          # foxglove.LocationFix at ~5 Hz of sim time
 REJECTED_ENCODING = "application/octet-stream"
@@ -74,7 +76,6 @@ _DISTRIBUTIONS = {"reentry": "reentry", "zenoh": "eclipse-zenoh", "mcap": "mcap"
 
 
 def versions() -> dict[str, str]:
-    from simnode.sources import sources_digest
     # physics: the hash of the model's sources, which `reentry resim` compares with its own
     out = {"python": platform.python_version(), "physics": sources_digest()}
     for name, dist in _DISTRIBUTIONS.items():
@@ -222,26 +223,30 @@ class Recorder:
         """Record until the entry ends, the sim goes, or stop(); 0 if the file was closed
         cleanly, 1 if the writer failed."""
         self._log = McapLog(self.mcap_path, self.session)
-        z = writer = None
+        node = writer = None
         try:
             self._log.metadata("versions", versions())
             if self.rrd or self.viewer:
-                from flightlog import views
                 self._rerun = views.open_output(f"{self.session}-{self.node_id}", rrd=self.rrd,
                                                 viewer=self.viewer, say=self.say)
                 if self._rerun is not None:
                     self._views = views.FlightViews(self._rerun.rec)
-            z = bus.open_session(self.listen, self.connect, self.lease_ms)
+            # the recorder counts what it refuses in its log, and follows the sim itself:
+            # it closes its file as soon as the sim goes
+            node = Node(NodeConfig(role="recorder", node_id=self.node_id, session=self.session,
+                                   listen=tuple(self.listen), connect=tuple(self.connect),
+                                   lease_ms=self.lease_ms, status=False, watch_sim=False,
+                                   signals=False)).open()
+            z = node.z
             prefix = f"{m.PREFIX}/{self.session}"
             sub = z.declare_subscriber(f"{prefix}/**", self._on_sample)
             alive = z.liveliness().declare_subscriber(m.alive_key(self.session, "sim", "*"),
                                                       self._on_alive, history=True)
-            token = z.liveliness().declare_token(m.alive_key(self.session, "recorder",
-                                                             self.node_id))
+            node.announce()
             writer = threading.Thread(target=self._write_loop, name="mcap-writer", daemon=True)
             writer.start()
             self.say(f"recorder {self.node_id}: session {self.session!r} → {self.mcap_path}")
-            self._query_scenario(z, f"{prefix}/sim/scenario", writer)
+            self._query_scenario(z, writer)
             self._query_history(z, f"{prefix}/sim/event")
             while writer.is_alive():
                 writer.join(0.2)
@@ -251,7 +256,7 @@ class Recorder:
                          "until Ctrl-C")
                 while not self._stop.wait(0.5):
                     pass
-            for obj in (sub, alive, token):
+            for obj in (sub, alive):
                 try:
                     obj.undeclare()
                 except Exception:           # noqa: BLE001 - closing anyway
@@ -262,8 +267,8 @@ class Recorder:
                 writer.join(10)
             if not self._log.closed:         # the writer never ran (or is stuck)
                 self._finish()
-            if z is not None:
-                z.close()
+            if node is not None:
+                node.close()
             if self._rerun is not None:
                 self._rerun.close()
         self.say(self.summary())
@@ -281,27 +286,19 @@ class Recorder:
                 + (f" ({rej_s})" if rej else "")
                 + f"; stopped: {self.stop_reason or 'unknown'}")
 
-    def _query_scenario(self, z: zenoh.Session, key: str, writer: threading.Thread) -> None:
-        refused = False
-        while not self._stop.is_set() and writer.is_alive():
-            try:
-                for reply in z.get(key, timeout=1.0):
-                    ok = reply.ok
-                    if ok is None:
-                        continue
-                    data = ok.payload.to_bytes()
-                    try:
-                        info = m.decode("sim/scenario", data)
-                    except m.MessageError as e:
-                        if not refused:
-                            self.warn(f"sim/scenario answer refused: {e}")
-                            refused = True
-                        continue
-                    self._q.put(("scenario", info, data, time.time_ns()))
-                    return
-            except zenoh.ZError as e:
-                self.warn(f"sim/scenario query failed: {e}")
-            self._stop.wait(0.25)
+    def _query_scenario(self, z: zenoh.Session, writer: threading.Thread) -> None:
+        refused = []
+
+        def on_refused(reason, detail):
+            if not refused:
+                self.warn(f"sim/scenario answer refused: {reason}: {detail}")
+            refused.append(reason)
+        got = bus.scenario_info(z, self.session, float("inf"), on_refused=on_refused,
+                                stop=lambda: self._stop.is_set() or not writer.is_alive(),
+                                with_payload=True)
+        if got is not None:
+            info, data = got
+            self._q.put(("scenario", info, data, time.time_ns()))
 
     def _query_history(self, z: zenoh.Session, key: str) -> None:
         """The events the sim published before we joined (a restarted recorder logs what

@@ -45,8 +45,12 @@ import threading
 import time
 import uuid
 
+import zenoh
+
 from contract import bus
 from contract import messages as m
+from contract.node import Node, NodeConfig
+from flightlog import views
 from flightlog.logtool import Flight, LogError, load
 
 
@@ -54,7 +58,6 @@ from flightlog.logtool import Flight, LogError, load
 def to_rerun(fl: Flight, rrd: str | None = None, viewer: str | None = None, say=print,
              recording_id: str | None = None, linger: bool | None = None) -> dict:
     """Feed the log to the live view code; returns counts and seconds."""
-    from flightlog import views
     t0 = time.perf_counter()
     rid = recording_id or f"{fl.session or 'session'}-replay"
     out = views.open_output(rid, rrd=rrd, viewer=viewer, say=say)
@@ -198,8 +201,10 @@ class BusReplay:
 
     # -- the loop ------------------------------------------------------------------------
     def open(self) -> None:
-        import zenoh
-        z = self._z = bus.open_session(self.listen, self.connect)
+        self._node = Node(NodeConfig(role="replay", node_id=self.node_id, session=self.session,
+                                     listen=tuple(self.listen), connect=tuple(self.connect),
+                                     status=False, watch_sim=False, signals=False)).open()
+        z = self._z = self._node.z
         block = zenoh.CongestionControl.BLOCK
         self._pubs = {name: z.declare_publisher(t.key(self.session), congestion_control=block,
                                                 reliability=zenoh.Reliability.RELIABLE)
@@ -211,8 +216,7 @@ class BusReplay:
             payload = m.encode(self.fl.scenario)
             self._queryable = z.declare_queryable(m.TOPICS["sim/scenario"].key(self.session),
                                                   lambda q: q.reply(q.key_expr, payload))
-        self._token = z.liveliness().declare_token(m.alive_key(self.session, "replay",
-                                                               self.node_id))
+        self._node.announce()
 
     def _wait_for_roles(self) -> bool:
         deadline = time.monotonic() + self.wait_timeout_s
@@ -276,11 +280,7 @@ class BusReplay:
 
     def close(self) -> None:
         if self._z is not None:
-            try:
-                self._token.undeclare()
-            except Exception:          # noqa: BLE001 - closing anyway
-                pass
-            self._z.close()
+            self._node.close()
             self._z = None
 
 

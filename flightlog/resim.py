@@ -42,10 +42,13 @@ from dataclasses import asdict, dataclass, field
 from contract import messages as m
 from flightlog.logtool import Flight, LogError, load
 from flightlog.views import to_xyz
+from simnode.scenario import ScenarioError, parse
+from simnode.sim.control import ControlGate
+from simnode.sim.simulation import Simulation
+from simnode.sources import sources_digest
 
 # the sim/event that ended a flight → Simulation.summary()'s outcome
-OUTCOME_OF_EVENT = {"end_of_entry": "landed", "skip_out": "skipped_out",
-                    "ground_impact": "ground_impact", "timeout": "timeout"}
+OUTCOME_OF_EVENT = m.TERMINAL_EVENTS
 
 
 @dataclass
@@ -77,7 +80,6 @@ class ResimReport:
 
 
 def _scenario(fl: Flight):
-    from simnode.scenario import ScenarioError, parse
     info = fl.scenario
     toml = info.toml if info is not None else fl.metadata.get("scenario", {}).get("toml")
     if not toml:
@@ -99,8 +101,6 @@ def _scenario(fl: Flight):
 
 def resim(fl: Flight) -> ResimReport:
     """Re-fly `fl` and compare; LogError if it cannot be done at all."""
-    from simnode.sim.control import ControlGate
-    from simnode.sim.simulation import Simulation
     sc = _scenario(fl)
     rep = ResimReport(fl.path, scenario=sc.name, complete=fl.report.complete)
     rep.notes += fl.notes()
@@ -230,7 +230,6 @@ def resim(fl: Flight) -> ResimReport:
 
 def _physics_note(recorded: str | None, exact: bool) -> list[str]:
     """What to read into a difference when the log was recorded with other physics."""
-    from simnode.sources import sources_digest
     ours = sources_digest()
     if recorded is None:
         return [] if exact else ["the log does not say which physics recorded it (a recorder "

@@ -28,10 +28,12 @@ import math
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
+from urllib.parse import quote
 
 import numpy as np
 import rerun as rr
@@ -39,6 +41,7 @@ import rerun.blueprint as rrb
 
 from contract import messages as m
 from flightlog import WARN_EVENTS
+from simnode.physics.planets import PLANETS
 
 MM = 1e-6                      # metres → Mm
 EARTH_RADIUS_M = 6_371_000.0   # used only when no scenario is known
@@ -92,7 +95,6 @@ def to_xyz(lat_deg: float, lon_deg: float, alt_m: float, radius_m: float) -> tup
 
 
 def planet_radius_m(planet: str) -> float:
-    from simnode.physics.planets import PLANETS
     p = PLANETS.get(planet)
     return p.radius_m if p is not None else EARTH_RADIUS_M
 
@@ -334,7 +336,6 @@ def _rerun_cli() -> list[str]:
 
 
 def _free_port() -> int:
-    import socket
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -406,7 +407,6 @@ def open_output(recording_id: str, rrd: str | None = None, viewer: str | None = 
                                      stderr=subprocess.DEVNULL, start_new_session=True)
         url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
         sinks.append(rr.GrpcSink(url))
-        from urllib.parse import quote
         out.address = f"http://127.0.0.1:{web_port}/?url={quote(url, safe='')}"
     elif viewer:
         if not viewer.startswith(("rerun://", "rerun+http://", "rerun+https://")):

@@ -18,6 +18,13 @@ import json
 import math
 import sys
 
+import numpy as np
+
+from guidance_node.footprint import footprint, unwrap_lon
+from guidance_node.predictor import Predictor, initial_state
+from guidance_node.steering import steer
+from simnode.scenario import ScenarioError, load
+
 
 def add_args(ap) -> None:
     ap.add_argument("scenario", help="scenario file or preset name (see `reentry scenarios`)")
@@ -43,7 +50,6 @@ def jsonable(obj):
     """obj with only JSON's types: numpy scalars and arrays as Python numbers, booleans
     and lists (a numpy bool is no `bool` to `json`, nor a numpy integer an `int`), tuples
     as lists, and non-finite floats as None (JSON has no NaN or infinity)."""
-    import numpy as np
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -74,9 +80,6 @@ def _parse_dest(text: str):
 
 def run(scenario, n_alpha=9, n_bank=13, bank_span_deg=None, destination=None):
     """(footprint, steering, result dict) at the scenario's start."""
-    from guidance_node.footprint import footprint
-    from guidance_node.predictor import Predictor, initial_state
-    from guidance_node.steering import steer
     pred = Predictor(scenario)
     # load the compiled kernels once, so that compute_ms is the footprint's own time
     pred.predict(initial_state(scenario), [(scenario.alpha_deg, scenario.bank_deg)], slew=False)
@@ -94,7 +97,6 @@ def run(scenario, n_alpha=9, n_bank=13, bank_span_deg=None, destination=None):
 
 
 def footprint_main(args) -> int:
-    from simnode.scenario import ScenarioError, load
     try:
         sc = load(args.scenario)
         dest = _parse_dest(args.destination) if args.destination else None
@@ -160,10 +162,8 @@ def draw(fp, st, path: str, title: str = "") -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
     from matplotlib.patches import Polygon
 
-    from guidance_node.footprint import unwrap_lon
     lon0 = fp.plane.lon0
     fig, ax = plt.subplots(figsize=(13, 7.5))
     for ring in fp.boundaries:

@@ -13,15 +13,20 @@ of trajectories of the same kernel at the guidance step.
 """
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import replace
 
 import numpy as np
 
+from guidance_node.cli import dumps
+from guidance_node.predictor import GUIDANCE_DT_S
+from simnode.physics.constants import MILE_M
 from simnode.physics.frames import from_flight
-from simnode.physics.integrate import GUIDANCE_DT_S, fly_rows
+from simnode.physics.integrate import fly_rows
 from simnode.physics.layout import K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, OUT_SKIPPED_OUT
 from simnode.physics.orbit import perigee_alt_m
+from simnode.scenario import ScenarioError, load
 
 
 def _fly(scenario, fpas_deg, bank_deg, alpha_deg):
@@ -98,11 +103,7 @@ def corridor(scenario, alpha_deg: float | None = None) -> dict:
 
 
 def corridor_main(args) -> int:
-    import sys
-    from simnode.physics.constants import MILE_M
-    from simnode.scenario import ScenarioError, load
 
-    from guidance_node.cli import dumps
     try:
         sc = load(args.scenario)
     except ScenarioError as e:

@@ -7,7 +7,7 @@ constant trim re-flown every cycle). Every guidance cycle, from the live state:
       |σ|(V) = clip(σ0 + (σf − σ0)(V0 − V)/(V0 − Vf), 0, bank max),
   V0 the current speed (so |σ| now is σ0), Vf the end-of-entry speed estimate,
   σf fixed. The predictor flies this profile in the kernel itself
-  (`P_BANK_LAW = BANK_LAW_LINEAR`, `simnode.physics.integrate.bank_law`): the
+  (`P_BANK_LAW = BANK_LAW_LINEAR`, `simnode.physics.laws.bank_law`): the
   law writes the bank command before every step's actuation, so the profile
   is flown under the vehicle's bank rate and acceleration limits, exactly as
   the autopilot will fly the commands.
@@ -48,7 +48,7 @@ constant trim re-flown every cycle). Every guidance cycle, from the live state:
   feedback flown with it). On the glider the one-sign profile and its
   reversals leave a late cross-track that a bank magnitude alone cannot take
   out (0.6-2.5 km in the worst dispersions); this takes it out.
-- limits: the altitude-rate feedback (`simnode.physics.integrate.limit_feedback`,
+- limits: the altitude-rate feedback (`simnode.physics.laws.limit_feedback`,
   the idea of drag-tracking entry guidance: Shuttle's ḣ error term in its L/D
   command, Apollo's constant-drag and up-control phases; the lecture's load
   limit on the short-range edge of the footprint): when the profile that
@@ -95,16 +95,28 @@ import time
 
 import numpy as np
 
-from simnode.physics.frames import great_circle_m
-from simnode.physics.integrate import law_bank
-from simnode.physics.layout import (BANK_LAW_LINEAR, K_ATTACHED, OUT_LANDED, OUT_SKIPPED_OUT,
-                                    P_BANK_LAW, P_DENS_FACTOR, P_LAW_NMAX, P_LAW_QMAX,
-                                    P_LAW_SIG0, P_LAW_SIGF, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH,
-                                    P_LAW_V0, P_LAW_VF)
-
 from guidance_node.footprint import TrackFrame
 from guidance_node.predictor import Prediction, _get
 from guidance_node.results import Steering
+from simnode.physics.frames import great_circle_m
+from simnode.physics.laws import law_bank
+from simnode.physics.layout import (
+    BANK_LAW_LINEAR,
+    K_ATTACHED,
+    OUT_LANDED,
+    OUT_SKIPPED_OUT,
+    P_BANK_LAW,
+    P_DENS_FACTOR,
+    P_LAW_NMAX,
+    P_LAW_QMAX,
+    P_LAW_SIG0,
+    P_LAW_SIGF,
+    P_LAW_SIGN,
+    P_LAW_TAU,
+    P_LAW_TAUH,
+    P_LAW_V0,
+    P_LAW_VF,
+)
 
 SIGMA_F_DEG = 60.0
 VF_DEFAULT_MPS = 1200.0

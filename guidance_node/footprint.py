@@ -60,11 +60,11 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import contourpy
 import numpy as np
 
+from guidance_node.predictor import Prediction, Predictor, _get, current_trim, initial_state
 from simnode.physics.frames import great_circle_m
-
-from guidance_node.predictor import Prediction, Predictor, current_trim, initial_state
 
 # --------------------------------------------------------------------------- geometry
 
@@ -96,7 +96,6 @@ class TrackFrame:
 
     @classmethod
     def of_state(cls, state, radius_m: float) -> "TrackFrame":
-        from guidance_node.predictor import _get
         return cls(float(_get(state, "lat_deg")), float(_get(state, "lon_deg")),
                    float(_get(state, "heading_deg")), radius_m)
 
@@ -216,7 +215,6 @@ def outer_rings(tris, res=400, segs=None, min_px=6.0, eps_px=1.0):
     triangles (T, 3, 2) and thin strips around segments (S, 2, 2), largest first."""
     if len(tris) == 0 and (segs is None or len(segs) == 0):
         return []
-    import contourpy
     mask, xs, ys, pix = _rasterize(np.asarray(tris, float).reshape(-1, 3, 2), res, segs)
     gen = contourpy.contour_generator(x=xs, y=ys, z=mask.astype(float),
                                       line_type=contourpy.LineType.Separate)
@@ -465,7 +463,6 @@ def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 
     sel = np.flatnonzero(ok) if ok.any() else np.arange(n)
     g_along = frame.coords(grid.lat_deg[sel], grid.lon_deg[sel])[0]
     mid_k = sel[np.argmin(np.abs(g_along - 0.5 * (g_along.min() + g_along.max())))]
-    from guidance_node.predictor import _get
     lon_v, hdg = float(_get(state, "lon_deg")), math.radians(float(_get(state, "heading_deg")))
     lon0 = float(unwrap_lon(grid.lon_deg[mid_k], lon_v))
     if math.sin(hdg) > 0.0 and lon0 < lon_v:       # eastward: east of the vehicle

@@ -26,12 +26,12 @@ import math
 from dataclasses import dataclass
 
 from contract import messages as M
-
-from guidance_node.footprint import footprint as make_footprint, has_lift
+from guidance_node.footprint import footprint as make_footprint
+from guidance_node.footprint import has_lift
 from guidance_node.predictor import Predictor, current_trim
 from guidance_node.steering import auto_mode, steer
+from simnode.physics.frames import great_circle_m
 
-FLAG_SKIP, FLAG_LOAD, FLAG_HEAT, FLAG_NO_LANDING = 1, 2, 4, 8
 # --mode: the steering mode of `steer` each guidance mode uses
 STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
 REACHABLE_TOL_M = 100.0       # steer's tolerance: a landing this close is on the destination
@@ -39,9 +39,9 @@ REACHABLE_TOL_M = 100.0       # steer's tolerance: a landing this close is on th
 
 def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
     g = fp.grid
-    flags = ((g.skipped_out | g.near_skip) * FLAG_SKIP + g.over_load * FLAG_LOAD
-             + g.over_heat * FLAG_HEAT
-             + ~(g.landed | g.skipped_out) * FLAG_NO_LANDING)
+    flags = ((g.skipped_out | g.near_skip) * M.FLAG_SKIP + g.over_load * M.FLAG_LOAD
+             + g.over_heat * M.FLAG_HEAT
+             + ~(g.landed | g.skipped_out) * M.FLAG_NO_LANDING)
     dest = fp.destination
     return M.make(M.GuidanceFootprint, step=step, t_ns=t_ns,
                   alphas_deg=[float(a) for a in fp.alphas_deg],
@@ -168,7 +168,6 @@ class Guidance:
     def _miss_m(self, lat_deg: float, lon_deg: float) -> float | None:
         if self.destination is None:
             return None
-        from simnode.physics.frames import great_circle_m
         return float(great_circle_m(lat_deg, lon_deg, self.destination[0],
                                     self.destination[1], self.predictor.model.planet.radius_m))
 

@@ -63,11 +63,36 @@ import numpy as np
 
 from simnode.physics.constants import G0_MPS2
 from simnode.physics.dynamics import observe
-from simnode.physics.integrate import GUIDANCE_DT_S, propagate_batch
-from simnode.physics.layout import (A_ALPHA, A_BANK, K_APOGEE_ALT, K_ATTACHED, K_BAD_VAR,
-                                    K_ENTERED, K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, K_STEP, K_T, NO,
-                                    O_LOAD, OUT_LANDED, OUT_NUMERICAL_ERROR, OUT_SKIPPED_OUT, OUTCOME_NAMES,
-                                    P_DENS_FACTOR, X_NAMES, X_Q, X_TS)
+from simnode.physics.integrate import propagate_batch
+from simnode.physics.layout import (
+    A_ALPHA,
+    A_BANK,
+    K_APOGEE_ALT,
+    K_ATTACHED,
+    K_BAD_VAR,
+    K_ENTERED,
+    K_OUTCOME,
+    K_PEAK_LOAD,
+    K_PEAK_Q,
+    K_STEP,
+    K_T,
+    NO,
+    O_LOAD,
+    OUT_LANDED,
+    OUT_NUMERICAL_ERROR,
+    OUT_SKIPPED_OUT,
+    OUTCOME_NAMES,
+    P_DENS_FACTOR,
+    X_NAMES,
+    X_Q,
+    X_TS,
+)
+
+# The step of the guidance predictor: tests/validation/test_convergence.py
+# measures its landing point within 0.06 m of DOP853 at rtol 1e-11 on the
+# glider and capsule presets (the criterion is 50 m); 1 s is no better in
+# practice and costs twice as much.
+GUIDANCE_DT_S = 2.0
 
 DEFAULT_TAU_S = 10.0        # density filter time constant
 MIN_LOAD_G = 0.05           # below this the drag is too small to say anything about ρ

@@ -50,13 +50,12 @@ import time
 
 import numpy as np
 
-from simnode.physics.frames import great_circle_m
-
 from guidance_node.fnpeg import steer_predictor_corrector
-from guidance_node.footprint import (TrackFrame, _limited_by, _tri_contains, footprint as make_footprint,
-                        nearest_on_polygon)
+from guidance_node.footprint import TrackFrame, _limited_by, _tri_contains, nearest_on_polygon
+from guidance_node.footprint import footprint as make_footprint
 from guidance_node.predictor import Predictor, _get, current_trim, initial_state
 from guidance_node.results import Steering
+from simnode.physics.frames import great_circle_m
 
 MAX_D_ALPHA_DEG = 10.0
 MAX_D_BANK_DEG = 20.0

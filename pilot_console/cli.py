@@ -12,13 +12,16 @@ from __future__ import annotations
 import signal
 import sys
 
+from contract import sessions
+from pilot_console.app import ConsoleApp
+from pilot_console.joystick import open_joystick
+from pilot_console.link import ConsoleLink
+
 
 def attach(session: str, connect=(), pilot_id=None, observer=False,
            autopilot_id="autopilot", guidance_expected=True):
     """A link to a session: to `connect` if given, else to every endpoint of its
     session file (SessionError if there is none)."""
-    from contract import sessions
-    from pilot_console.link import ConsoleLink
     eps = list(connect)
     if not eps:
         doc = sessions.read(session)
@@ -31,9 +34,6 @@ def attach(session: str, connect=(), pilot_id=None, observer=False,
 
 
 def main(args) -> int:
-    from contract import sessions
-    from pilot_console.app import ConsoleApp
-    from pilot_console.joystick import open_joystick
     try:
         if not args.connect:
             sessions.read(args.session)

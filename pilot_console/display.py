@@ -26,7 +26,6 @@ from simnode.physics.constants import FT_M, MILE_M
 
 MPH_MPS = MILE_M / 3600.0
 SIGMA_SB = 5.670374419e-8
-FLAG_SKIP, FLAG_NO_LANDING, FLAG_OVER = 1, 8, 2 | 4
 STYLES = {"": "", "alpha": "cyan", "bank": "yellow", "boundary": "bold white",
           "over": "red", "dest": "bold red", "pred": "bold green", "rec": "bold magenta",
           "label": "dim", "ok": "green", "caution": "bold yellow", "alert": "bold white on red",
@@ -171,7 +170,7 @@ def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e
     na, nb = len(fp.alphas_deg), len(fp.banks_deg)
     pts: list[tuple[float, float] | None] = []
     for i, (la, lo) in enumerate(zip(fp.landing_lat_deg, fp.landing_lon_deg)):
-        bad = fp.flags[i] & (FLAG_SKIP | FLAG_NO_LANDING) if i < len(fp.flags) else 0
+        bad = fp.flags[i] & (M.FLAG_SKIP | M.FLAG_NO_LANDING) if i < len(fp.flags) else 0
         ok = not bad and math.isfinite(la) and math.isfinite(lo)
         pts.append(to(la, lo) if ok else None)
     boundary = [to(la, lo) for la, lo in fp.boundary]
@@ -198,7 +197,7 @@ def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e
                 round((y1 - p[1]) / (y1 - y0) * (H - 1)))
 
     def over(i):
-        return i < len(fp.flags) and fp.flags[i] & FLAG_OVER
+        return i < len(fp.flags) and fp.flags[i] & M.FLAG_OVER
 
     # constant-α lines: rows of the α-major grid; constant-σ lines: its columns
     for ia in range(na):

@@ -20,12 +20,10 @@ import zenoh
 
 from contract import bus
 from contract import messages as M
-from contract.health import InputHealth, StatusPublisher
-
+from contract.node import Node, NodeConfig
 from pilot_console.controls import Stick
 from pilot_console.display import Limits, NearLimit
-
-TERMINAL = {"end_of_entry", "skip_out", "ground_impact", "timeout"}
+from simnode.scenario import from_info
 
 
 class ConsoleLink:
@@ -54,62 +52,44 @@ class ConsoleLink:
         self.sent = 0
         self.version = 0                   # bumped on every update: the app redraws on change
         self._closed = False
-        self._z = bus.open_session(list(listen) or None, list(connect), lease_ms)
-        self.health = InputHealth("console", self.pilot_id, log=lambda msg: None)
-        self._status = StatusPublisher(self._z, session, self.health)
-        s = session
-        self._pub = self._z.declare_publisher(M.TOPICS["pilot/control"].key(s),
-                                              congestion_control=zenoh.CongestionControl.BLOCK,
-                                              express=True)
-        self._cmd_pub = self._z.declare_publisher(M.TOPICS["sim/command"].key(s),
-                                                  congestion_control=zenoh.CongestionControl.BLOCK)
-        self._subs = [self._z.declare_subscriber(M.TOPICS[t].key(s), self._handler(t))
-                      for t in ("sim/state", "sim/event", "sim/status", "guidance/footprint",
-                                "guidance/command")]
+        role = "observer" if observer else "pilot"
+        # refused input is counted (node/status), not printed: the terminal is the display's
+        self.node = Node(NodeConfig(role=role, node_id=self.pilot_id, session=session,
+                                    listen=tuple(listen), connect=tuple(connect),
+                                    lease_ms=lease_ms, watch_sim=False, signals=False),
+                         log=lambda msg: None).open()
+        self._z = self.node.z
+        self.health = self.node.health
+        self._pub = self.node.publisher("pilot/control", express=True)
+        self._cmd_pub = self.node.publisher("sim/command")
+        for t in ("sim/state", "sim/event", "sim/status", "guidance/footprint",
+                  "guidance/command"):
+            self.node.subscribe(t, getattr(self, "_on_" + t.replace("/", "_")))
         self.sim_alive: bool | None = None        # None: not seen yet
         self._sim_alive_sub = self._z.liveliness().declare_subscriber(
-            f"{M.PREFIX}/{s}/alive/sim/*", self._on_sim_alive, history=True)
+            f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True)
         threading.Thread(target=self._fetch_scenario, daemon=True).start()
-        role = "observer" if observer else "pilot"
-        self._token = self._z.liveliness().declare_token(M.alive_key(s, role, self.pilot_id))
+        self.node.announce()
 
     # -- receiving -------------------------------------------------------------
     def _fetch_scenario(self):
-        from simnode.scenario import ScenarioError, parse
-        key = M.TOPICS["sim/scenario"].key(self.session)
-        while not self._closed:
-            try:
-                for reply in self._z.get(key, timeout=1.0):
-                    if reply.ok is None:
-                        continue
-                    info = M.decode("sim/scenario", reply.ok.payload.to_bytes())
-                    sc = parse(info.toml, info.name)
-                    with self.lock:
-                        self.info, self.scenario = info, sc
-                        self.limits = Limits.of(sc)
-                        self.load_time.limit = self.limits.load_g
-                        self.stick.set_limits(self.limits.alpha_range_deg,
-                                              self.limits.bank_max_deg)
-                        self.version += 1
-                    return
-            except (M.MessageError, ScenarioError, zenoh.ZError):
-                pass
-            time.sleep(0.2)
+        got = bus.scenario_info(self._z, self.session, float("inf"),
+                                accept=lambda info: (info, from_info(info)),
+                                stop=lambda: self._closed)
+        if got is None:
+            return
+        info, sc = got
+        with self.lock:
+            self.info, self.scenario = info, sc
+            self.limits = Limits.of(sc)
+            self.load_time.limit = self.limits.load_g
+            self.stick.set_limits(self.limits.alpha_range_deg, self.limits.bank_max_deg)
+            self.version += 1
 
     def _on_sim_alive(self, sample):
         with self.lock:
             self.sim_alive = sample.kind == zenoh.SampleKind.PUT
             self.version += 1
-
-    def _handler(self, topic):
-        on = getattr(self, "_on_" + topic.replace("/", "_"))
-
-        def cb(sample):
-            # refused input is counted (node/status), not printed: the terminal is the display's
-            msg = self.health.decode(topic, sample.payload.to_bytes())
-            if msg is not None:
-                on(msg)
-        return cb
 
     def _on_sim_state(self, st):
         with self.lock:
@@ -132,7 +112,7 @@ class ConsoleLink:
             self.events.append(ev)
             if ev.event == "authority":
                 self._set_holder(ev.detail or None)
-            elif ev.event in TERMINAL:
+            elif ev.event in M.TERMINAL_EVENTS:
                 self.outcome = ev.event
             elif ev.event == "reset":
                 self.outcome = None
@@ -247,8 +227,4 @@ class ConsoleLink:
         if self._closed:
             return
         self._closed = True
-        try:
-            self._status.close()
-            self._token.undeclare()
-        finally:
-            self._z.close()
+        self.node.close()

@@ -11,19 +11,16 @@ autopilot of `reentry fly`.
 from __future__ import annotations
 
 import queue
-import signal
 import sys
 import threading
 import time
 
-import zenoh
-
 from contract import bus
 from contract import messages as M
-from contract.health import InputHealth, StatusPublisher
-
+from contract.node import Node, NodeConfig
 from pilot_node.pilots import AutopilotPilot, Bumpless
 from pilot_node.registry import from_spec
+from simnode.profile import ProfileError
 
 
 def waiting_autopilot(pilot) -> AutopilotPilot | None:
@@ -39,54 +36,46 @@ def waiting_autopilot(pilot) -> AutopilotPilot | None:
 
 
 class PilotNode:
-    def __init__(self, pilot, session="default", pilot_id="pilot-1", listen=(), connect=(),
-                 lease_ms=None, standby=False):
+    """A scripted pilot on a `Node` (its id is the node's): it answers every state."""
+
+    def __init__(self, node: Node, pilot, standby=False):
+        self.node = node
         self.standby = standby
         self.holds = not standby
         self.pilot = Bumpless(pilot) if standby else pilot
-        self.pilot_id = pilot_id
-        self.session_id = session
+        self.pilot_id = node.node_id
         self.seq = 0
         self._last_step: int | None = None
         self.done = threading.Event()
         self.answered = 0
         self.last_state_wall = time.monotonic()
-        self._z = bus.open_session(list(listen), list(connect), lease_ms)
-        self.health = InputHealth("pilot", pilot_id)
-        self._status = StatusPublisher(self._z, session, self.health)
-        self._pub = self._z.declare_publisher(M.TOPICS["pilot/control"].key(session),
-                                              congestion_control=zenoh.CongestionControl.BLOCK,
-                                              express=True)
+        self._pub = node.publisher("pilot/control", express=True)
         self._work: queue.Queue | None = None
         if getattr(pilot, "threaded", False):
             self._work = queue.Queue()
             threading.Thread(target=self._worker, daemon=True).start()
-        self._extra = [self._z.declare_subscriber(M.TOPICS[t].key(session), self._on_extra(t))
-                       for t in getattr(pilot, "subscriptions", ())]
+        for t in getattr(pilot, "subscriptions", ()):
+            node.subscribe(t, self._on_extra(t))
         if standby:
-            self._extra += [
-                self._z.declare_subscriber(M.TOPICS["sim/event"].key(session), self._on_event),
-                self._z.declare_subscriber(M.TOPICS["sim/status"].key(session), self._on_status)]
-        self._sub = self._z.declare_subscriber(M.TOPICS["sim/state"].key(session), self._on_state)
-        self._sim = bus.SimWatch(self._z, session)
+            node.subscribe("sim/event", self._on_event, decode=False)
+            node.subscribe("sim/status", self._on_status, decode=False)
+        node.subscribe("sim/state", self._on_state)
         ap = waiting_autopilot(self.pilot)
         if ap is not None:
             threading.Thread(target=self._learn_timeout, args=(ap,), daemon=True).start()
-        # the token last: whoever sees it can count on our subscription being there
-        self._token = self._z.liveliness().declare_token(M.alive_key(session, "pilot", pilot_id))
+        node.announce()
 
     def _learn_timeout(self, ap: AutopilotPilot) -> None:
         """Wait for guidance a fraction of the sim's own lockstep timeout (sim/scenario)."""
-        info = bus.scenario_info(self._z, self.session_id, timeout_s=60.0)
-        if info is not None and info.lockstep_timeout_s is not None:
+        try:
+            info = self.node.scenario(timeout_s=60.0)
+        except TimeoutError:
+            return
+        if info.lockstep_timeout_s is not None:
             ap.wait_s = M.guidance_wait_s(info.lockstep_timeout_s)
 
     def _on_extra(self, topic):
-        def cb(sample):
-            msg = self.health.decode(topic, sample.payload.to_bytes())
-            if msg is not None:
-                self.pilot.on_message(topic, msg)
-        return cb
+        return lambda msg: self.pilot.on_message(topic, msg)
 
     def _set_holder(self, holder):
         holds = holder == self.pilot_id
@@ -108,10 +97,7 @@ class PilotNode:
         except M.MessageError:
             pass
 
-    def _on_state(self, sample):
-        st = self.health.decode("sim/state", sample.payload.to_bytes())
-        if st is None:
-            return
+    def _on_state(self, st):
         self.last_state_wall = time.monotonic()
         if st.phase == "ended":
             self.done.set()
@@ -139,34 +125,22 @@ class PilotNode:
         self.answered += 1
 
     def wait(self, timeout_s: float | None = None) -> bool:
-        if self._sim.gone():            # the session ended, or its sim was killed
+        if self.node.sim_gone():        # the session ended, or its sim was killed
             self.done.set()
         return self.done.wait(timeout_s)
 
-    def close(self):
-        self._status.close()
-        self._token.undeclare()
-        self._z.close()
-
 
 def main(args) -> int:
-    from simnode.profile import ProfileError
     try:
         pilot = from_spec(args.pilot, args.every_steps,
                           log=lambda msg: print(msg, file=sys.stderr, flush=True))
     except (ProfileError, ValueError) as e:
         print(f"reentry pilot: {e}", file=sys.stderr)
         return 2
-    node = PilotNode(pilot, args.session, args.pilot_id, args.listen, args.connect, args.lease_ms,
-                     standby=args.standby)
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *a: stop.set())
-    signal.signal(signal.SIGINT, lambda *a: stop.set())
-    try:
-        while not stop.is_set() and not node.wait(0.1):
+    with Node(NodeConfig.from_args("pilot", args, node_id=args.pilot_id)) as node:
+        p = PilotNode(node, pilot, standby=args.standby)
+        while not node.stop.is_set() and not p.wait(0.1):
             pass
-    finally:
-        node.close()
     return 0
 
 

@@ -13,6 +13,10 @@
 """
 from __future__ import annotations
 
+import threading
+import time
+
+from contract.messages import guidance_wait_s
 from simnode.profile import Profile
 
 
@@ -127,9 +131,7 @@ class AutopilotPilot:
 
     def __init__(self, every_steps: int | None = None, wait_s: float | None = None,
                  stale_s: float = 3.0, log=None):
-        import threading
 
-        from contract.messages import guidance_wait_s
         self.every = every_steps
         self.wait_s = guidance_wait_s() if wait_s is None else wait_s
         self.stale_s = stale_s
@@ -146,7 +148,6 @@ class AutopilotPilot:
         self.holding = False
 
     def on_message(self, topic, msg):
-        import time
         with self._cv:
             if self.every:              # lockstep looks commands up by step; real time
                 if self._cmd_step is not None and msg.step <= self._cmd_step:
@@ -172,7 +173,6 @@ class AutopilotPilot:
         self._state_step = state.step
 
     def command(self, state):
-        import time
         with self._cv:
             self._new_state(state)
             if self.every:

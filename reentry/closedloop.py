@@ -25,10 +25,12 @@ import time
 from dataclasses import dataclass, field
 
 from contract import messages as M
+from guidance_node.guidance import Guidance
+from pilot_node.registry import from_spec, needs_guidance
+from simnode.sim.control import ControlGate
+from simnode.sim.simulation import Simulation
 
 PILOT_ID = "pilot-1"
-GUIDANCE_PERIOD_S = 2.0          # as `reentry run` in lockstep: a command every 2 s
-FOOTPRINT_PERIOD_S = 20.0        # and a footprint every 20 s
 
 
 @dataclass(frozen=True)
@@ -45,11 +47,6 @@ class Flight:
     messages: dict[str, list] = field(default_factory=dict, repr=False)
 
 
-def every_steps(rate_hz: float, period_s: float = GUIDANCE_PERIOD_S) -> int:
-    """Ticks between guidance commands at a control rate (as `reentry run` derives)."""
-    return max(1, round(period_s * rate_hz))
-
-
 def fly(scenario, pilot: str = "autopilot", mode: str = "wingrove",
         rate_hz: float | None = 10.0, footprints: bool = False, keep: bool = False,
         on_state=None) -> Flight:
@@ -60,17 +57,13 @@ def fly(scenario, pilot: str = "autopilot", mode: str = "wingrove",
     compute the footprints the node publishes (they do not change the flight);
     keep: keep every message by topic in `Flight.messages`;
     on_state(state): called with every state the sim publishes."""
-    from guidance_node.guidance import Guidance
-    from pilot_node.registry import from_spec, needs_guidance
-    from simnode.sim.control import ControlGate
-    from simnode.sim.simulation import Simulation
 
     t0 = time.perf_counter()
     sc = scenario.with_rate(rate_hz) if rate_hz else scenario
-    every = every_steps(sc.rate_hz)
+    every = M.lockstep_every_steps(sc.rate_hz)
     guided = needs_guidance(pilot)
     the_pilot = from_spec(pilot, every if guided else None)
-    guidance = (Guidance(sc, mode, every, every_steps(sc.rate_hz, FOOTPRINT_PERIOD_S))
+    guidance = (Guidance(sc, mode, every, M.lockstep_every_steps(sc.rate_hz, M.LOCKSTEP_FOOTPRINT_PERIOD_S))
                 if guided else None)
     sim = Simulation(sc)
     v = sc.model.vehicle

@@ -20,14 +20,18 @@ import tempfile
 import uuid
 
 from contract import sessions
-from reentry.launch import Mesh, cpu_plan, ensure_kernels, last_json_line, spawn, stop
+from pilot_console.app import ConsoleApp
+from pilot_console.joystick import open_joystick
+from pilot_console.link import ConsoleLink
+from reentry.launch import Mesh, cpu_plan, ensure_kernels, last_json_line, node_command, spawn, stop
+from reentry.summary import print_summary
+from simnode.scenario import ScenarioError, load
+from simnode.sim.clock import parse_clock
 
 PILOT_ID, AUTOPILOT_ID = "pilot-1", "autopilot"
 
 
 def fly(args) -> int:
-    from simnode.sim.clock import parse_clock
-    from simnode.scenario import ScenarioError, load
     try:
         load(args.scenario).with_rate(args.rate_hz)
         if parse_clock(args.clock)[0] == "lockstep":
@@ -54,31 +58,25 @@ def fly(args) -> int:
     procs: dict[str, subprocess.Popen] = {}
     link = None
     try:
-        sim_cmd = ["simnode.sim", args.scenario, "--clock", args.clock, "--session", session,
-                   "--authority", PILOT_ID, "--autopilot-id", AUTOPILOT_ID,
-                   "--on-pilot-lost", args.on_pilot_lost, "--wait-for",
-                   f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
-                   "--wait-timeout-s", "60", "--json", *mesh.net("sim")]
-        if args.rate_hz:
-            sim_cmd += ["--rate-hz", str(args.rate_hz)]
+        sim_cmd = node_command(
+            "sim", session, mesh.net("sim"), args.scenario, clock=args.clock,
+            authority=PILOT_ID, autopilot_id=AUTOPILOT_ID, on_pilot_lost=args.on_pilot_lost,
+            wait_for=f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
+            wait_timeout_s=60, json=True, rate_hz=args.rate_hz)
         procs["sim"] = spawn(sim_cmd, sim_out, sim_cpus, stderr=log, own_session=True)
-        rec = ["flightlog.recorder", "--session", session, "--mcap", mcap,
-               *mesh.net("recorder")] + (["--rrd", rrd] if rrd else []) \
-            + (["--viewer", args.viewer] if args.viewer else [])
+        rec = node_command("recorder", session, mesh.net("recorder"), mcap=mcap, rrd=rrd,
+                           viewer=args.viewer)
         procs["recorder"] = spawn(rec, log, other_cpus, stderr=log, own_session=True)
-        procs["guidance"] = spawn(["guidance_node.node", "--session", session, "--mode",
-                                   args.guidance_mode, *mesh.net("guidance")], log, other_cpus,
-                                  stderr=log, own_session=True)
-        procs["autopilot"] = spawn(["pilot_node.node", "--pilot", "autopilot", "--standby",
-                                    "--pilot-id", AUTOPILOT_ID, "--session", session,
-                                    *mesh.net("autopilot")], log, other_cpus, stderr=log,
-                                   own_session=True)
+        procs["guidance"] = spawn(node_command("guidance", session, mesh.net("guidance"),
+                                               mode=args.guidance_mode),
+                                  log, other_cpus, stderr=log, own_session=True)
+        procs["autopilot"] = spawn(node_command("pilot", session, mesh.net("autopilot"),
+                                                pilot="autopilot", standby=True,
+                                                pilot_id=AUTOPILOT_ID),
+                                   log, other_cpus, stderr=log, own_session=True)
         sessions.write(session, {r: mesh.endpoints[r] for r in roles}, launcher="fly",
                        scenario=args.scenario, authority=PILOT_ID, autopilot_id=AUTOPILOT_ID,
                        mcap=mcap, rrd=rrd)
-        from pilot_console.app import ConsoleApp
-        from pilot_console.joystick import open_joystick
-        from pilot_console.link import ConsoleLink
         link = ConsoleLink(session, PILOT_ID, connect=mesh.peers("console"),
                            listen=mesh.endpoints["console"], autopilot_id=AUTOPILOT_ID)
         # the terminal closed, or a kill: quit as with q, so the nodes stop in order
@@ -114,10 +112,9 @@ def fly(args) -> int:
 
 def _report(summary, mcap, rrd, log_path, failed) -> None:
     if summary is not None:
-        from reentry.cli import _print_summary
         if summary.get("outcome") == "flying":
             print("(quit before the end of entry: the figures are those at that moment)")
-        _print_summary(summary)
+        print_summary(summary)
     print(f"flight log          {mcap}" + (f"  (Rerun: {rrd})" if rrd else ""))
     print(f"node output         {log_path}")
     for n, rc in failed.items():

@@ -1,7 +1,7 @@
 """Hostile input for a session: `reentry fuzz`, and the generator the fuzz tests use.
 
-`hostile(topic, rng)` yields payloads that no node may take, in the classes of
-issue 7: random bytes, truncated and invalid JSON, wrong types, NaN and ±inf,
+`hostile(topic, rng)` yields payloads that no node may take, in these classes:
+random bytes, truncated and invalid JSON, wrong types, NaN and ±inf,
 huge values, oversized payloads, old and future schema versions. Besides those,
 `reentry fuzz` sends well-formed messages to another session (no node may even
 see them) and well-formed `pilot/control` and `sim/command` from a peer that
@@ -16,13 +16,16 @@ import argparse
 import functools
 import json
 import sys
+import threading
 import time
 
 import msgspec
 import numpy as np
+import zenoh
 
 from contract import bus
 from contract import messages as M
+from contract.node import Node, NodeConfig
 
 CLASSES = ("random_bytes", "truncated_json", "invalid_json", "wrong_type", "non_finite",
            "huge", "oversized", "old_schema", "future_schema")
@@ -173,7 +176,6 @@ def send(z, session: str, items, rate_per_s: float | None = None, progress=None)
                else M.TOPICS[topic].key(session))
         pub = pubs.get(key)
         if pub is None:
-            import zenoh
             pub = pubs[key] = z.declare_publisher(key,
                                                   congestion_control=zenoh.CongestionControl.BLOCK)
         pub.put(payload)
@@ -192,7 +194,6 @@ def send(z, session: str, items, rate_per_s: float | None = None, progress=None)
 def _wait_for_roles(z, session: str, roles, timeout_s: float) -> bool:
     """Until a liveliness token of each role is seen. Peers do not forward, so a token
     seen is a direct link up: nothing sent after this is lost to that node."""
-    import threading
     seen: set[str] = set()
     cond = threading.Condition()
 
@@ -230,8 +231,9 @@ def main(args) -> int:
               file=sys.stderr)
         return 2
     items = plan(args.count, args.seed, args.topic)
-    z = bus.open_session(args.listen, args.connect, args.lease_ms)
-    token = None
+    node = Node(NodeConfig.from_args("fuzz", args, node_id=f"fuzz-{args.seed}", status=False,
+                                     watch_sim=False, signals=False)).open()
+    z = node.z
     try:
         roles = [r for r in (args.wait_for or "").split(",") if r]
         if roles and not _wait_for_roles(z, args.session, roles, args.wait_s + 20.0):
@@ -240,7 +242,7 @@ def main(args) -> int:
             return 3
         time.sleep(args.wait_s)
         # a sim started with --wait-for fuzz holds t = 0 until now
-        token = z.liveliness().declare_token(M.alive_key(args.session, "fuzz", f"fuzz-{args.seed}"))
+        node.announce()
         counts = send(z, args.session, items, args.rate,
                       progress=lambda n, total: print(f"\rfuzz {n}/{total}", end="",
                                                       file=sys.stderr, flush=True))
@@ -248,9 +250,7 @@ def main(args) -> int:
         # receiver (the recorder, writing every refused payload) lost the last ~40 of 93,000
         time.sleep(args.linger_s)
     finally:
-        if token is not None:
-            token.undeclare()
-        z.close()
+        node.close()
     print(file=sys.stderr)
     print(json.dumps({"sent": len(items), "by_class": counts}))
     return 0

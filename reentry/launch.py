@@ -18,10 +18,45 @@ import sys
 import uuid
 
 from contract import bus, sessions
+from contract import messages as M
+from pilot_node.registry import from_spec, needs_guidance
+from reentry.summary import print_summary
+from simnode.profile import ProfileError
+from simnode.scenario import ScenarioError, load
+from simnode.sim.clock import parse_clock
+from simnode.sources import kernels_cached
 
 PY = sys.executable
 SIM_STOP_GRACE_S = 15.0
 ABORTED_EXIT = 4        # the session ended before the flight did (summary outcome "aborted")
+
+
+NODE_MODULES = {"sim": "simnode.sim", "recorder": "flightlog.recorder",
+                "guidance": "guidance_node.node", "pilot": "pilot_node.node"}
+
+
+def node_command(role: str, session: str, net: list[str], *positional: str,
+                 **options) -> list[str]:
+    """The command line (after `python -m`) of one node of a launched session, for `run`,
+    `fly` and `soak` alike. role: a key of NODE_MODULES; net: its `Mesh.net(...)`;
+    options by name (rate_hz → --rate-hz VALUE; True → the bare flag; None or False:
+    left out)."""
+    cmd = [NODE_MODULES[role], *positional, "--session", session]
+    for name, value in options.items():
+        if value is None or value is False:
+            continue
+        flag = "--" + name.replace("_", "-")
+        cmd += [flag] if value is True else [flag, str(value)]
+    return cmd + list(net)
+
+
+def lockstep_options(rate_hz: float) -> tuple[dict, dict]:
+    """(guidance's, the pilot's) options in lockstep: guidance answers fixed steps, and a
+    pilot flying its commands waits for each."""
+    every = M.lockstep_every_steps(rate_hz)
+    footprint = M.lockstep_every_steps(rate_hz, M.LOCKSTEP_FOOTPRINT_PERIOD_S)
+    return ({"lockstep": True, "every_steps": every, "footprint_every_steps": footprint},
+            {"every_steps": every})
 
 
 def spawn(args: list[str], stdout=None, cpus: set[int] | None = None,
@@ -103,7 +138,6 @@ def ensure_kernels() -> None:
     (a fresh clone without `make install`, or after a change): else every node that
     starts compiles them at the same time, about 20 s each on the same two cores, and
     the sim may give up waiting for the others. `reentry.warm` says what it does."""
-    from simnode.sources import kernels_cached
     if not kernels_cached():
         subprocess.run([PY, "-m", "reentry.warm"], check=False)
 
@@ -116,10 +150,6 @@ def last_json_line(out: bytes | None) -> dict | None:
 
 
 def run(args) -> int:
-    from simnode.sim.clock import parse_clock
-    from simnode.profile import ProfileError
-    from simnode.scenario import ScenarioError, load
-    from pilot_node.registry import from_spec, needs_guidance
     try:
         load(args.scenario).with_rate(args.rate_hz)
         parse_clock(args.clock)
@@ -142,33 +172,24 @@ def run(args) -> int:
     zc = secure.get          # a role's zenoh config, None without --secure
     wait_for = [r for r in roles if r != "sim"] + [r for r in args.wait_for if r not in roles]
 
-    sim_cmd = ["simnode.sim", args.scenario, "--clock", args.clock, "--session", session,
-               "--authority", "pilot-1", "--wait-for", ",".join(wait_for), "--json", *net("sim")]
-    if args.rate_hz:
-        sim_cmd += ["--rate-hz", str(args.rate_hz)]
+    sim_cmd = node_command("sim", session, net("sim"), args.scenario, clock=args.clock,
+                           authority="pilot-1", wait_for=",".join(wait_for), json=True,
+                           rate_hz=args.rate_hz)
     sim_cpus, other_cpus = cpu_plan(not args.no_pin)
     ensure_kernels()
     procs: dict[str, subprocess.Popen] = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus,
                                                        zenoh_config=zc("sim"))}
     if recording:
-        rec = ["flightlog.recorder", "--session", session, *net("recorder")]
-        if args.mcap:
-            rec += ["--mcap", args.mcap]
-        if args.rrd:
-            rec += ["--rrd", args.rrd]
+        rec = node_command("recorder", session, net("recorder"), mcap=args.mcap, rrd=args.rrd)
         procs["recorder"] = spawn(rec, cpus=other_cpus, zenoh_config=zc("recorder"))
-    pilot_cmd = ["pilot_node.node", "--pilot", args.pilot, "--pilot-id", "pilot-1",
-                 "--session", session, *net("pilot")]
+    g_opts, p_opts = {}, {}
+    if parse_clock(args.clock)[0] == "lockstep":
+        g_opts, p_opts = lockstep_options(args.rate_hz or load(args.scenario).rate_hz)
+    pilot_cmd = node_command("pilot", session, net("pilot"), pilot=args.pilot,
+                             pilot_id="pilot-1", **(p_opts if guided else {}))
     if guided:
-        g_cmd = ["guidance_node.node", "--session", session, "--mode", args.guidance_mode,
-                 *net("guidance")]
-        if parse_clock(args.clock)[0] == "lockstep":
-            # deterministic: a command every 2 s of sim time, a footprint every 20 s
-            rate = args.rate_hz or load(args.scenario).rate_hz
-            every = max(1, round(2.0 * rate))
-            g_cmd += ["--lockstep", "--every-steps", str(every),
-                      "--footprint-every-steps", str(10 * every)]
-            pilot_cmd += ["--every-steps", str(every)]
+        g_cmd = node_command("guidance", session, net("guidance"), mode=args.guidance_mode,
+                             **g_opts)
         procs["guidance"] = spawn(g_cmd, cpus=other_cpus, zenoh_config=zc("guidance"))
     procs["pilot"] = spawn(pilot_cmd, cpus=other_cpus, zenoh_config=zc("pilot"))
     sessions.write(session, mesh.endpoints, launcher="run", scenario=args.scenario,
@@ -203,8 +224,7 @@ def run(args) -> int:
         if args.json:
             print(json.dumps(summary))
         else:
-            from reentry.cli import _print_summary
-            _print_summary(summary)
+            print_summary(summary)
     aborted = summary is not None and summary.get("abort") is not None
     for n, rc in failed.items():
         if not (n == "sim" and aborted):        # the sim has said why, in one line

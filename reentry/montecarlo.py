@@ -91,14 +91,35 @@ The lead wires the command into reentry/cli.py:
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 import sys
 import time
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 
+import msgspec
 import numpy as np
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.progress import Progress as RP
 
+from contract import messages as M
 from guidance_node.cli import dumps
+from guidance_node.fnpeg import one_sign_reach
+from guidance_node.footprint import TrackFrame, east_north_m
+from guidance_node.predictor import Predictor, initial_state
+from guidance_node.steering import auto_mode, steer
+from reentry.warm import warm
+from simnode.physics.layout import P_WIND_E, P_WIND_N
+from simnode.scenario import ScenarioError, load
+from simnode.sim.simulation import Simulation
 
 MODES = ("wingrove", "predictor-corrector")
 IMPLEMENTED_MODES = ("wingrove", "predictor-corrector")
@@ -166,9 +187,7 @@ def truth_scenario(scenario, d: Dispersion):
 def truth_predictor(scenario, d: Dispersion):
     """A predictor of run d's world that is told it: the true density factor, α bias and
     wind (the guidance's own predictors are told none of them)."""
-    from simnode.physics.layout import P_WIND_E, P_WIND_N
 
-    from guidance_node.predictor import Predictor
     truth = truth_scenario(scenario, d)
     pr = Predictor(truth)
     pr.reset_density(d.density_factor)
@@ -185,9 +204,6 @@ def destination_inside(scenario, d: Dispersion) -> dict:
     property of the world, not of the guidance. (The issue's α × σ grid of constant
     trims would not do for the capsule: it spans α 0-30°, which a capsule flown at trim
     cannot fly.)"""
-    from guidance_node.fnpeg import one_sign_reach
-    from guidance_node.predictor import initial_state
-    from guidance_node.steering import auto_mode
     truth = truth_scenario(scenario, d)
     pr = truth_predictor(scenario, d)
     alpha_ref = scenario.alpha_deg if auto_mode(pr.vehicle) == "alpha_bank" else None
@@ -197,16 +213,10 @@ def destination_inside(scenario, d: Dispersion) -> dict:
             "cross_track_left_m": c_l, "cross_track_right_m": c_r}
 
 
-def every_steps(scenario, guidance_period_s: float) -> int:
-    """Ticks between guidance commands (as `reentry run` derives --every-steps)."""
-    return max(1, round(guidance_period_s * scenario.rate_hz))
-
-
 def _sensed(st, bias: float):
     """The state as the guidance sees it: α and α command without the bias."""
     if bias == 0.0:
         return st
-    import msgspec
     return msgspec.structs.replace(st, alpha_deg=st.alpha_deg - bias,
                                    alpha_cmd_deg=st.alpha_cmd_deg - bias)
 
@@ -220,11 +230,7 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
     guidance saw it), e.g. to keep states or timings; it must not change them.
     mode: wingrove or predictor-corrector (`MODES`); steer_options: `steer`'s pc_options
     (e.g. {"limit_feedback": False})."""
-    from simnode.sim.simulation import Simulation
 
-    from guidance_node.footprint import east_north_m
-    from guidance_node.predictor import Predictor
-    from guidance_node.steering import steer
 
     if mode not in IMPLEMENTED_MODES:
         raise ValueError(refusal(mode))
@@ -244,7 +250,7 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
             sim.tick()
         return _row_without_destination(scenario, truth, d, sim.summary(), t_wall)
     pred = Predictor(scenario)                 # density factor 1, no wind: its own estimate
-    every = every_steps(scenario, guidance_period_s)
+    every = M.lockstep_every_steps(scenario.rate_hz, guidance_period_s)
     last = None                                # the warm start, as GuidanceNode._last
     cycles = unconverged = errors = reversals = 0
     sign = 0.0
@@ -330,7 +336,6 @@ def _row_without_destination(scenario, truth, d: Dispersion, sm: dict,
     """The per-run row of a scenario without a destination: the keys of a guided run's
     row, the miss and reach null, the landing along and across the nominal ground track
     (`downrange_m`, `crossrange_m`), no guidance cycles and no estimates."""
-    from guidance_node.footprint import TrackFrame
     st, R = scenario.start, scenario.model.planet.radius_m
     lat, lon = sm["landing_lat_deg"], sm["landing_lon_deg"]
     along = cross = None
@@ -406,12 +411,6 @@ class Progress:
         """Show the bar (rich starts a refresh thread: after any fork, not before)."""
         self.t0 = time.perf_counter()
         if not (self.enabled and self.tty) or self._rich is not None:
-            return
-        try:
-            from rich.console import Console
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress as RP,
-                                       TextColumn, TimeElapsedColumn, TimeRemainingColumn)
-        except ImportError:
             return
         self._rich = RP(TextColumn(self.label), BarColumn(), MofNCompleteColumn(),
                         TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
@@ -551,7 +550,6 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
     seed = scenario.seed if seed is None else int(seed)
     t0 = time.perf_counter()
     disp = draw(runs, seed, bounds)
-    from reentry.warm import warm
     warm(scenario)          # the kernels loaded once, before timing or forking
     bar = progress if isinstance(progress, Progress) else Progress(runs, enabled=bool(progress))
     rows: list[dict] = []
@@ -562,8 +560,6 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
                 rows.append(fly(scenario, d, guidance_period_s, mode=mode))
                 bar.advance(rows[-1])
         else:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor, as_completed
             ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
             with ProcessPoolExecutor(min(workers, runs), mp_context=ctx,
                                      initializer=_init_worker,
@@ -576,7 +572,7 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
             rows.sort(key=lambda r: r["run"])
     finally:
         bar.close()
-    every = every_steps(scenario, guidance_period_s)
+    every = M.lockstep_every_steps(scenario.rate_hz, guidance_period_s)
     return {
         "scenario": scenario.name,
         "mode": mode,
@@ -821,7 +817,6 @@ def _print_landings(res: dict) -> None:
 
 
 def main(args) -> int:
-    from simnode.scenario import ScenarioError, load
     if args.mode not in IMPLEMENTED_MODES:
         return _fail(refusal(args.mode))
     if args.runs < 1:

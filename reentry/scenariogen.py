@@ -30,6 +30,16 @@ import math
 import random
 from dataclasses import dataclass
 
+import numpy as np
+
+from guidance_node.corridor import corridor
+from guidance_node.footprint import TrackFrame, footprint, has_lift
+from guidance_node.predictor import Predictor, initial_state
+from guidance_node.steering import auto_mode
+from reentry import closedloop
+from simnode.physics.planets import PLANETS
+from simnode.scenario import ScenarioError, parse
+
 PLANET_WEIGHTS = {"earth": 0.55, "mars": 0.2, "venus": 0.15, "jupiter": 0.1}
 ATMOSPHERES = {"earth": ("us1976", "etkin1961", "modern", "exponential"),
                "mars": ("etkin1961", "modern", "exponential"),
@@ -58,7 +68,6 @@ class Generated:
     corridor_fpa_deg: tuple[float, float]   # (undershoot, overshoot) at the interface
 
     def scenario(self):
-        from simnode.scenario import parse
         return parse(self.toml, f"{self.name}.toml")
 
 
@@ -133,10 +142,7 @@ def _toml(name, planet, atmos, rotating, vehicle, control, speed, fpa, alt, lat,
 def _destination(sc, bank_only: bool, kind: str, rng: random.Random):
     """(lat, lon) inside or outside the footprint of the start, or None if it has no
     valid trim."""
-    import numpy as np
 
-    from guidance_node.footprint import TrackFrame, footprint
-    from guidance_node.predictor import Predictor, initial_state
     pr = Predictor(sc)
     st = initial_state(sc)
     R = sc.model.planet.radius_m
@@ -193,7 +199,6 @@ def _destination(sc, bank_only: bool, kind: str, rng: random.Random):
 
 def _mix(radius_m, a, b, w):
     """The point a fraction w of the way from a to b on their great circle (w > 1: beyond)."""
-    import numpy as np
 
     def unit(lat, lon):
         la, lo = np.radians(lat), np.radians(lon)
@@ -211,8 +216,6 @@ def _mix(radius_m, a, b, w):
 
 def generate(seed: int) -> Generated:
     """One valid scenario from the seed (see the module doc)."""
-    from guidance_node.corridor import corridor
-    from simnode.scenario import ScenarioError, parse
     rng = random.Random(seed)
     name = f"gen-{seed}"
     for _ in range(MAX_DRAWS):
@@ -223,7 +226,6 @@ def generate(seed: int) -> Generated:
         vehicle, control, bank_only = _vehicle_toml(vkind, rng)
         kind = "none" if vkind == "ballistic" else _pick(rng, KIND_WEIGHTS)
         lat, lon, hdg = _start(rng)
-        from simnode.physics.planets import PLANETS
         pl = PLANETS[planet]
         # a ballistic body needs the lecture's load allowance only at shallow angles
         load_g = 10.0 if vkind != "ballistic" else 400.0
@@ -322,9 +324,6 @@ class Result:
 def fly(g: Generated, mode: str = "wingrove", pilot: str = "autopilot",
         rate_hz: float = 10.0) -> Result:
     """Fly a generated scenario closed loop in process, as the nodes in lockstep would."""
-    from guidance_node.footprint import has_lift
-    from guidance_node.steering import auto_mode
-    from reentry import closedloop
     sc = g.scenario()
     f = closedloop.fly(sc, pilot, mode=mode, rate_hz=rate_hz)
     s = f.summary

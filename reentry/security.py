@@ -29,6 +29,7 @@ Sources: zenoh 1.x manual, "Access Control" and "TLS authentication" (zenoh.io).
 from __future__ import annotations
 
 import datetime
+import ipaddress
 import json
 import os
 import secrets
@@ -94,7 +95,6 @@ def _write_key_cert(path: Path, cn: str, ca_key=None, ca_cert=None):
     else:
         # the name zenoh checks on connect: loopback and "localhost"; links to other hosts
         # set verify_name_on_connect false or add their names here
-        import ipaddress
         b = b.add_extension(x509.SubjectAlternativeName(
             [x509.DNSName("localhost"), x509.DNSName(cn),
              x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]), critical=False)

@@ -1,4 +1,4 @@
-"""`reentry soak`: a long real-time session, measured (issue 7).
+"""`reentry soak`: a long real-time session, measured.
 
 The sim at 100 Hz in real time, the recorder, the guidance node and the
 autopilot, as processes on the loopback mesh of `reentry run`, for a set wall
@@ -31,9 +31,11 @@ import sys
 import time
 import uuid
 
-from contract import bus
 from contract import messages as M
-from reentry.launch import Mesh, cpu_plan, last_json_line, spawn, stop
+from contract.node import Node, NodeConfig
+from flightlog.reader import ReadReport, read_mcap
+from reentry.launch import Mesh, cpu_plan, last_json_line, node_command, spawn, stop
+from simnode.scenario import ScenarioError, load
 
 MEMORY_GROWTH_MAX = 0.10
 LATE_SLACK_S = 0.050
@@ -52,7 +54,6 @@ def rss_bytes(pid: int) -> int | None:
 
 def _check_log(path: str, rate_hz: float, sim_status: dict) -> dict:
     """What the MCAP holds against what the sim says it did."""
-    from reentry.flightlog.reader import ReadReport, read_mcap
     rep = ReadReport(path)
     steps, late, n_ctl, status_t = [], 0, 0, []
     prev_overruns, uncounted = None, 0
@@ -106,23 +107,22 @@ def soak(scenario: str, seconds: float, rate_hz: float, out_dir: str, png: str |
     mesh = Mesh(roles)
     sim_cpus, other_cpus = cpu_plan(True)
     log = open(os.path.join(out_dir, f"{session}.log"), "ab")
-    sim_cmd = ["simnode.sim", scenario, "--clock", "realtime", "--rate-hz", str(rate_hz),
-               "--session", session, "--authority", "pilot-1",
-               "--wait-for", "recorder,guidance,pilot,soak", "--json", *mesh.net("sim")]
+    sim_cmd = node_command("sim", session, mesh.net("sim"), scenario, clock="realtime",
+                           rate_hz=rate_hz, authority="pilot-1",
+                           wait_for="recorder,guidance,pilot,soak", json=True)
     procs = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus, stderr=log)}
-    procs["recorder"] = spawn(["flightlog.recorder", "--session", session,
-                               "--mcap", mcap, *mesh.net("recorder")], log, other_cpus,
-                              stderr=log)
-    procs["guidance"] = spawn(["guidance_node.node", "--session", session, "--mode",
-                               guidance_mode, *mesh.net("guidance")], log, other_cpus, stderr=log)
-    procs["pilot"] = spawn(["pilot_node.node", "--pilot", "autopilot", "--pilot-id",
-                            "pilot-1", "--session", session, *mesh.net("pilot")], log,
-                           other_cpus, stderr=log)
-    z = bus.open_session(mesh.endpoints["soak"], mesh.peers("soak"))
+    procs["recorder"] = spawn(node_command("recorder", session, mesh.net("recorder"),
+                                           mcap=mcap), log, other_cpus, stderr=log)
+    procs["guidance"] = spawn(node_command("guidance", session, mesh.net("guidance"),
+                                           mode=guidance_mode), log, other_cpus, stderr=log)
+    procs["pilot"] = spawn(node_command("pilot", session, mesh.net("pilot"), pilot="autopilot",
+                                        pilot_id="pilot-1"), log, other_cpus, stderr=log)
+    node = Node(NodeConfig(role="soak", node_id="soak", session=session,
+                           listen=tuple(mesh.endpoints["soak"]), connect=tuple(mesh.peers("soak")),
+                           status=False, watch_sim=False, signals=False)).open()
     states = [0]
-    sub = z.declare_subscriber(M.TOPICS["sim/state"].key(session),
-                               lambda s: states.__setitem__(0, states[0] + 1))
-    token = z.liveliness().declare_token(M.alive_key(session, "soak", "soak"))
+    node.subscribe("sim/state", lambda s: states.__setitem__(0, states[0] + 1), decode=False)
+    node.announce()
     memory: dict[str, list[tuple[float, int]]] = {n: [] for n in procs}
     try:
         deadline = time.monotonic() + 90
@@ -148,14 +148,12 @@ def soak(scenario: str, seconds: float, rate_hz: float, out_dir: str, png: str |
                                      for n in procs if memory[n]))
                 next_progress = now + max(10.0, seconds / 20)
             time.sleep(min(2.0, max(0.5, seconds / 300)))
-        z.put(M.TOPICS["sim/command"].key(session),
+        node.z.put(node.key("sim/command"),
               M.encode(M.make(M.SimCommand, action="stop", pilot_id="operator")))
         out, _ = procs["sim"].communicate(timeout=30)
         stop(procs, (("recorder", 20.0), ("guidance", 10.0), ("pilot", 10.0)))
     finally:
-        token.undeclare()
-        sub.undeclare()
-        z.close()
+        node.close()
         for p in procs.values():
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
@@ -234,7 +232,6 @@ def add_args(ap) -> None:
 
 
 def main(args) -> int:
-    from simnode.scenario import ScenarioError, load
     try:
         load(args.scenario)
     except ScenarioError as e:

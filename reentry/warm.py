@@ -14,19 +14,20 @@ from __future__ import annotations
 import sys
 import time
 
+from guidance_node.predictor import Predictor, initial_state
+from simnode.scenario import load
+from simnode.sim.simulation import Simulation
+
 
 def warm(scenario) -> None:
     """Step the sim once and run one prediction: every kernel on their paths."""
-    from simnode.sim.simulation import Simulation
 
-    from guidance_node.predictor import Predictor, initial_state
     Simulation(scenario).tick()
     Predictor(scenario).predict(initial_state(scenario), [(scenario.alpha_deg,
                                                            scenario.bank_deg)])
 
 
 def main() -> int:
-    from simnode.scenario import load
     t0 = time.perf_counter()
     print("physics kernels: compiling, or loading from the cache ...", file=sys.stderr,
           flush=True)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Optional
@@ -31,13 +31,14 @@ from typing import Annotated, Literal, Optional
 import msgspec
 import numpy as np
 
+from contract import messages as M
 from simnode.physics import atmosphere as atm
 from simnode.physics.frames import from_flight
+from simnode.physics.layout import AERO_CONSTANT, AERO_TABLE
 from simnode.physics.model import DEFAULT_END_ALT_M, Model
 from simnode.physics.orbit import coast_time_s, coast_to_interface, perigee_alt_m
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES, DragBody, Vehicle
-from simnode.physics.layout import AERO_CONSTANT, AERO_TABLE
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
 NonNeg = Annotated[float, msgspec.Meta(ge=0)]
@@ -226,13 +227,11 @@ class Scenario:
             return self
         if not (0 < rate_hz <= 10_000):
             raise ScenarioError(f"rate {rate_hz!r} Hz: expected a number > 0 and ≤ 10000")
-        from dataclasses import replace
         n = _substeps(rate_hz, self.spec.sim.dt_max_s)
         return replace(self, rate_hz=rate_hz, substeps=n, dt_s=1.0 / (rate_hz * n))
 
     def info(self, epoch_ns: int):
         """The sim/scenario message: what other nodes configure themselves from."""
-        from contract import messages as M
         m, v, dest = self.model, self.model.vehicle, self.destination
         return M.make(M.ScenarioInfo, name=self.name, toml=self.toml_text, epoch_ns=epoch_ns,
                       planet=m.planet.name, vehicle=v.name, rate_hz=self.rate_hz,
@@ -554,7 +553,6 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
     pl = spec.planet
     planet = PLANETS[pl.name]
     if pl.radius_m is not None or pl.mu_m3ps2 is not None:
-        from dataclasses import replace
         planet = replace(planet, radius_m=pl.radius_m or planet.radius_m,
                          mu_m3ps2=pl.mu_m3ps2 or planet.mu_m3ps2)
     _check_planet(src, pl, planet)
@@ -715,3 +713,9 @@ def load(path: str | Path) -> Scenario:
 def preset_names() -> list[str]:
     d = resources.files("simnode.scenarios")
     return sorted(f.name[:-5] for f in d.iterdir() if f.name.endswith(".toml"))
+
+
+def from_info(info) -> Scenario:
+    """The Scenario of the sim's sim/scenario message, at the sim's control rate: what
+    every node configures itself from (ScenarioError if the text does not parse)."""
+    return parse(info.toml, info.name).with_rate(info.rate_hz)

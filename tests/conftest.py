@@ -42,3 +42,18 @@ def lecture_model(planet="earth", vehicle=None, **kw):
     """Full equations on the lecture's non-rotating planet and 1961 atmosphere."""
     return Model(PLANETS[planet], atm.preset(planet, "etkin1961"), vehicle or lecture_glider(),
                  rotating=False, **kw)
+
+
+_MARK_BY_DIRECTORY = {"system": "system", "validation": "validation"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """The markers follow the directory: tests/system/ is `system`, tests/validation/
+    `validation` (`make test-fast` leaves out the system tests)."""
+    import pytest
+    for item in items:
+        parts = item.path.relative_to(REPO).parts
+        mark = _MARK_BY_DIRECTORY.get(parts[1]) if len(parts) > 2 and parts[0] == "tests" \
+            else None
+        if mark is not None:
+            item.add_marker(getattr(pytest.mark, mark))

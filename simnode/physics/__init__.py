@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import importlib
 
+from numba.core import config
+
 from simnode.sources import kernel_cache_dir
 
-_KERNEL_MODULES = ("aero", "atmosphere", "dynamics", "frames", "heating", "integrate")
+_KERNEL_MODULES = ("aero", "atmosphere", "dynamics", "frames", "heating", "laws", "integrate")
 
 
 def _import_kernels() -> None:
-    from numba.core import config
 
     cache_dir = kernel_cache_dir()
     before = config.CACHE_DIR

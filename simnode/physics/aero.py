@@ -15,8 +15,13 @@ import math
 import numpy as np
 from numba import njit
 
-from simnode.physics.layout import (AERO_CONSTANT, AERO_NEWTONIAN_DELTA, P_AERO_MODE,
-                     P_CD_CONST, P_CL_CONST)
+from simnode.physics.layout import (
+    AERO_CONSTANT,
+    AERO_NEWTONIAN_DELTA,
+    P_AERO_MODE,
+    P_CD_CONST,
+    P_CL_CONST,
+)
 
 
 @njit(cache=True)

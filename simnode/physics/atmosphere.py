@@ -30,8 +30,18 @@ import numpy as np
 from numba import njit
 
 from simnode.physics.constants import FT_M, SLUGPFT3_KGPM3
-from simnode.physics.layout import (ATM_EXPONENTIAL, ATM_TABLE, ATM_VACUUM, NP, P_DENS_FACTOR,
-                     P_ATM_MODE, P_H_TABLE0, P_H_TABLE_STEP, P_INV_H, P_RHO0)
+from simnode.physics.layout import (
+    ATM_EXPONENTIAL,
+    ATM_TABLE,
+    ATM_VACUUM,
+    NP,
+    P_ATM_MODE,
+    P_DENS_FACTOR,
+    P_H_TABLE0,
+    P_H_TABLE_STEP,
+    P_INV_H,
+    P_RHO0,
+)
 
 EARTH_1961_RHO0 = 0.002377 * SLUGPFT3_KGPM3        # 1.2250 kg/m³
 EARTH_1961_SCALE_HEIGHT_M = 23_900.0 * FT_M        # 7284.7 m
@@ -139,7 +149,6 @@ _MODERN = {  # rho0 kg/m³, scale height m, entry interface m
 }
 _EI_1961 = {"venus": 128_000.0, "earth": 400_000.0 * FT_M, "mars": 265_000.0,
             "jupiter": 275_000.0}
-ATMOSPHERE_NAMES = ("etkin1961", "modern", "us1976", "exponential")
 
 
 def preset(planet: str, name: str) -> Atmosphere:

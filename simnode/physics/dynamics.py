@@ -26,11 +26,44 @@ from simnode.physics.aero import coefficients
 from simnode.physics.atmosphere import density
 from simnode.physics.constants import G0_MPS2
 from simnode.physics.frames import local_basis, to_flight
-from simnode.physics.heating import heatsink_temp_rate, radiation_equilibrium_temp, stagnation_heat_rate
-from simnode.physics.layout import (GRAV_CONSTANT, GRAV_INVERSE_SQUARE, NO, O_ALT, O_FPA, O_HEADING, O_LAT,
-                     O_LIFT_RESID, O_LOAD, O_LON, O_Q, O_QDYN, O_QLOAD, O_RHO, O_SPEED, O_TRAD,
-                     O_TS, O_VR, P_AREA, P_DB_CDA, P_DB_MASS, P_G_CONST, P_GRAV_MODE, P_MASS, P_MU,
-                     P_OMEGA, P_RADIUS, P_WIND_E, P_WIND_N, X_Q, X_TS)
+from simnode.physics.heating import (
+    heatsink_temp_rate,
+    radiation_equilibrium_temp,
+    stagnation_heat_rate,
+)
+from simnode.physics.layout import (
+    GRAV_CONSTANT,
+    GRAV_INVERSE_SQUARE,
+    NO,
+    O_ALT,
+    O_FPA,
+    O_HEADING,
+    O_LAT,
+    O_LIFT_RESID,
+    O_LOAD,
+    O_LON,
+    O_Q,
+    O_QDYN,
+    O_QLOAD,
+    O_RHO,
+    O_SPEED,
+    O_TRAD,
+    O_TS,
+    O_VR,
+    P_AREA,
+    P_DB_CDA,
+    P_DB_MASS,
+    P_G_CONST,
+    P_GRAV_MODE,
+    P_MASS,
+    P_MU,
+    P_OMEGA,
+    P_RADIUS,
+    P_WIND_E,
+    P_WIND_N,
+    X_Q,
+    X_TS,
+)
 
 
 @njit(cache=True)

@@ -1,7 +1,7 @@
 """Fixed-step integration with events, one trajectory or a batch.
 
 RK4 (classical, fixed step): deterministic and cheap, and the step is a
-parameter, so the sim node (0.01 s) and the guidance predictor (1 s) step the
+parameter, so the sim node (0.01 s) and the guidance predictor (2 s) step the
 very same kernel. tests/validation/test_convergence.py compares both steps
 against scipy's DOP853 at tight tolerance.
 
@@ -29,40 +29,106 @@ import numpy as np
 from numba import njit
 
 from simnode.physics.aero import coefficients
-from simnode.physics.atmosphere import density
-from simnode.physics.constants import G0_MPS2
-from simnode.physics.dynamics import _deriv, deriv_observe, deriv_observe_held, forces, observe_held
+from simnode.physics.dynamics import _deriv, deriv_observe, deriv_observe_held, observe_held
 from simnode.physics.heating import radiation_equilibrium_temp
-from simnode.physics.layout import (A_ALPHA, A_ALPHA_RATE, A_BANK, A_BANK_RATE, C_ALPHA, C_ATTACHED, C_BANK,
-                     EV_END_OF_ENTRY, EV_ENTRY_INTERFACE, EV_FIRST_DIP, EV_GROUND_IMPACT,
-                     EV_HEAT_LIMIT_START, EV_JETTISON, EV_LOAD_LIMIT_START, EV_MATCH_POINT,
-                     EV_NUMERICAL_ERROR, EV_SKIP_OUT, EV_TIMEOUT, JETTISON_MATCH_POINT,
-                     K_APOGEE_ALT, K_ATTACHED, K_BAD_VAR, K_DIP_ALT, K_DIP_FOUND, K_ENTERED, K_HEAT_OVER,
-                     K_JETT_PENDING, K_LOAD_OVER, K_LOAD_PREV1, K_LOAD_PREV2, K_NEV, K_OUTCOME,
-                     K_PEAK_LOAD, K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS, K_STEP, K_T, K_T_DIP,
-                     K_T_JETTISON, K_T_PEAK_LOAD, K_T_PEAK_Q, NP, NX, O_ALT, O_LIFT_RESID,
-                     O_LOAD, O_Q, O_SPEED, O_TS, O_VR, OUT_FLYING, OUT_GROUND_IMPACT,
-                     OUT_LANDED, OUT_NUMERICAL_ERROR, OUT_SKIPPED_OUT, OUT_TIMEOUT,
-                     P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN, P_ALPHA_RATE_MAX,
-                     P_BANK_ACC_MAX, P_BANK_LAW, P_BANK_MAX, P_BANK_RATE_MAX, P_H_EI, P_H_END,
-                     P_HEAT_LIMIT, P_JETTISON_MODE, P_LAW_SIG0, P_LAW_SIGF, P_LAW_NMAX,
-                     P_LAW_QMAX, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH, P_LAW_V0, P_LAW_VF,
-                     P_LOAD_LIMIT, P_RADIUS, P_T_MAX, P_V_END, X_Q, X_TS, X_VX, X_VY, X_VZ)
+from simnode.physics.laws import law_bank
+from simnode.physics.layout import (
+    A_ALPHA,
+    A_ALPHA_RATE,
+    A_BANK,
+    A_BANK_RATE,
+    C_ALPHA,
+    C_ATTACHED,
+    C_BANK,
+    EV_END_OF_ENTRY,
+    EV_ENTRY_INTERFACE,
+    EV_FIRST_DIP,
+    EV_GROUND_IMPACT,
+    EV_HEAT_LIMIT_START,
+    EV_JETTISON,
+    EV_LOAD_LIMIT_START,
+    EV_MATCH_POINT,
+    EV_NUMERICAL_ERROR,
+    EV_SKIP_OUT,
+    EV_TIMEOUT,
+    JETTISON_MATCH_POINT,
+    K_APOGEE_ALT,
+    K_ATTACHED,
+    K_BAD_VAR,
+    K_DIP_ALT,
+    K_DIP_FOUND,
+    K_ENTERED,
+    K_HEAT_OVER,
+    K_JETT_PENDING,
+    K_LOAD_OVER,
+    K_LOAD_PREV1,
+    K_LOAD_PREV2,
+    K_NEV,
+    K_OUTCOME,
+    K_PEAK_LOAD,
+    K_PEAK_Q,
+    K_PEAK_TRAD,
+    K_PEAK_TS,
+    K_STEP,
+    K_T,
+    K_T_DIP,
+    K_T_JETTISON,
+    K_T_PEAK_LOAD,
+    K_T_PEAK_Q,
+    NP,
+    NX,
+    O_ALT,
+    O_LIFT_RESID,
+    O_LOAD,
+    O_Q,
+    O_SPEED,
+    O_TS,
+    O_VR,
+    OUT_FLYING,
+    OUT_GROUND_IMPACT,
+    OUT_LANDED,
+    OUT_NUMERICAL_ERROR,
+    OUT_SKIPPED_OUT,
+    OUT_TIMEOUT,
+    P_ALPHA_ACC_MAX,
+    P_ALPHA_MAX,
+    P_ALPHA_MIN,
+    P_ALPHA_RATE_MAX,
+    P_BANK_ACC_MAX,
+    P_BANK_LAW,
+    P_BANK_MAX,
+    P_BANK_RATE_MAX,
+    P_H_EI,
+    P_H_END,
+    P_HEAT_LIMIT,
+    P_JETTISON_MODE,
+    P_LOAD_LIMIT,
+    P_T_MAX,
+    P_V_END,
+    X_Q,
+    X_TS,
+)
 
-SCRATCH_SHAPE = (18, 16)   # rows: see advance, _locate, rk4; 13-17 the cross-call cache
-_W_MEMO = 13               # valid, α, σ, drag-body flag, CL, CD, cos σ, sin σ of the last step
-_W_PCOPY = 14              # rows 14-17: the p the memo was computed with
-assert (SCRATCH_SHAPE[0] - _W_PCOPY) * SCRATCH_SHAPE[1] >= NP
-
-# The step of the guidance predictor: tests/validation/test_convergence.py
-# measures its landing point within 0.06 m of DOP853 at rtol 1e-11 on the
-# glider and capsule presets (the criterion is 50 m); 1 s is no better in
-# practice and costs twice as much.
-GUIDANCE_DT_S = 2.0
+# The scratch rows of `advance` (w, SCRATCH_SHAPE): a step's start and end states and
+# their observables; the located sub-step's state and observables (an event's, read
+# by the callers after a call); RK4's stages; the derivatives at the step's start and
+# end; and the cross-call cache (the memo of the last step, the p it was made with).
+(W_X0, W_O0, W_X1, W_O1, W_XS, W_OS, W_K1, W_K2, W_K3, W_K4, W_XT, W_K0, W_DX1,
+ W_MEMO, W_PCOPY) = range(15)
+SCRATCH_SHAPE = (18, 16)   # rows W_PCOPY..17 hold the p copy
+# W_MEMO: valid, α, σ, drag-body flag, CL, CD, cos σ, sin σ of the last step
+assert (SCRATCH_SHAPE[0] - W_PCOPY) * SCRATCH_SHAPE[1] >= NP
 
 # event-function kinds for `_value`; floats, not ints: numba compiles a callee once per
 # integer *literal* argument, and `_locate` would be compiled seven times
 F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = map(float, range(8))
+# the terminal events, in the order they are checked (the earliest located in a step
+# ends it): (event function, rising (1) or falling (0), outcome, event, the p slot that
+# must be > 0 for it to count (-1: always), only once inside the atmosphere (1))
+_TERMINAL_EVENTS = ((F_ALT_EI, 1, OUT_SKIPPED_OUT, EV_SKIP_OUT, -1, 1),
+                    (F_ALT_END, 0, OUT_LANDED, EV_END_OF_ENTRY, P_H_END, 1),
+                    (F_SPEED_END, 0, OUT_LANDED, EV_END_OF_ENTRY, P_V_END, 1),
+                    (F_ALT_GROUND, 0, OUT_GROUND_IMPACT, EV_GROUND_IMPACT, -1, 0))
 # the over-limit intervals: (event function, tracker slot, start event, limit in p)
 _LIMIT_EVENTS = ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
                  (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT))
@@ -70,10 +136,10 @@ _LIMIT_EVENTS = ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
 
 @njit(cache=True)
 def rk4(x, alpha, bank, att, p, lnrho, aero, dt, out, w):
-    """One classical RK4 step of dt from x into out (w: scratch rows 6..10)."""
+    """One classical RK4 step of dt from x into out (w: scratch rows W_K1..W_XT)."""
     cl, cd = coefficients(alpha, p, aero)
     cs, sn = math.cos(bank), math.sin(bank)
-    k1 = w[6]
+    k1 = w[W_K1]
     _deriv(x, cl, cd, cs, sn, att, p, lnrho, k1)
     _rk4_from(x, k1, cl, cd, cs, sn, att, p, lnrho, dt, out, w)
 
@@ -82,7 +148,7 @@ def rk4(x, alpha, bank, att, p, lnrho, aero, dt, out, w):
 def _rk4_from(x, k1, cl, cd, cs, sn, att, p, lnrho, dt, out, w):
     """RK4 from x given its derivative k1, the attitude held as (CL, CD, cos σ,
     sin σ) over the step: the integrator has k1 from the last step's end."""
-    k2, k3, k4, xt = w[7], w[8], w[9], w[10]
+    k2, k3, k4, xt = w[W_K2], w[W_K3], w[W_K4], w[W_XT]
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k1[j]
     _deriv(xt, cl, cd, cs, sn, att, p, lnrho, k2)
@@ -145,73 +211,6 @@ def actuate(a, c, p, dt):
                                        p[P_BANK_RATE_MAX], p[P_BANK_ACC_MAX], dt)
 
 
-@njit(cache=True)
-def bank_law(x, p):
-    """The bank (rad) of the linear-in-speed profile (P_BANK_LAW = BANK_LAW_LINEAR) at
-    state x: sign · clip(σ0 + (σf − σ0)(V0 − V)/(V0 − Vf), 0, bank max)."""
-    v = math.sqrt(x[X_VX] * x[X_VX] + x[X_VY] * x[X_VY] + x[X_VZ] * x[X_VZ])
-    s0, sf, v0, vf = p[P_LAW_SIG0], p[P_LAW_SIGF], p[P_LAW_V0], p[P_LAW_VF]
-    dv = v0 - vf
-    u = (v0 - v) / dv if dv != 0.0 else 0.0
-    m = min(max(s0 + (sf - s0) * u, 0.0), p[P_BANK_MAX])
-    return m if p[P_LAW_SIGN] >= 0.0 else -m
-
-
-@njit(cache=True)
-def limit_feedback(x, alpha, bank, attached, p, lnrho, aero):
-    """The bank (rad) of the altitude-rate limit feedback: `bank` (the profile's) lifted
-    toward lift up when the altitude rate is under the reference that holds the load
-    factor at P_LAW_NMAX (the heat rate at P_LAW_QMAX).
-
-    With ρ ∝ exp(−h/H), n ∝ ρ V² and q ∝ √ρ V³ on a path, ṅ/n = −ḣ/H − 2D/V and
-    q̇/q = −ḣ/(2H) − 3D/V (V̇ ≈ −D). Asking ṅ/n ≤ (n_max − n)/(n τ), the load
-    approaching its limit no faster than with time constant τ and arriving with
-    ṅ = 0, is asking ḣ ≥ ḣ_ref = −H (2D/V + (n_max − n)/(n τ)) (likewise for q).
-    Far from the limit ḣ_ref is very negative and the law does nothing; on the limit
-    ḣ_ref = −2HD/V, the descent rate that keeps n constant as the vehicle slows. Under
-    it, cos σ is raised by (ḣ_ref − ḣ)/(τ_h L/m): the vertical lift that closes the
-    ḣ error in τ_h (ḧ responds to (L/m) cos σ). This is the altitude-rate feedback of
-    drag-tracking entry guidance (Shuttle: L/D command = reference + ḣ error gain;
-    Apollo: the constant-drag and up-control phases), turned into a constraint guard
-    as in FNPEG's path-constraint enforcement. H is the local scale height of the
-    model's atmosphere (ρ at h and h + 500 m); n, D, L from the model at x with the
-    actual α (the row's density factor: the predictor's estimate)."""
-    f = forces(x, alpha, bank, attached, p, lnrho, aero)
-    rho, q, l_m, d_m = f[6], f[8], f[9], f[10]
-    if not (rho > 0.0 and l_m > 0.0):
-        return bank
-    r = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
-    v = math.sqrt(x[X_VX] * x[X_VX] + x[X_VY] * x[X_VY] + x[X_VZ] * x[X_VZ])
-    hdot = (x[0] * x[X_VX] + x[1] * x[X_VY] + x[2] * x[X_VZ]) / r
-    rho2 = density(r - p[P_RADIUS] + 500.0, p, lnrho)
-    if not (0.0 < rho2 < rho) or v <= 0.0:
-        return bank
-    H = 500.0 / math.log(rho / rho2)
-    n = math.sqrt(f[3] * f[3] + f[4] * f[4] + f[5] * f[5]) / G0_MPS2
-    tau = p[P_LAW_TAU]
-    ref = -1.0e30
-    if p[P_LAW_NMAX] > 0.0 and n > 0.0:
-        ref = -H * (2.0 * d_m / v + (p[P_LAW_NMAX] - n) / (n * tau))
-    if p[P_LAW_QMAX] > 0.0 and q > 0.0:
-        ref = max(ref, -2.0 * H * (3.0 * d_m / v + (p[P_LAW_QMAX] - q) / (q * tau)))
-    if hdot >= ref:
-        return bank
-    c = math.cos(bank) + (ref - hdot) / (p[P_LAW_TAUH] * l_m)
-    m = 0.0 if c >= 1.0 else math.acos(max(c, -1.0))
-    m = min(m, p[P_BANK_MAX])
-    return m if p[P_LAW_SIGN] >= 0.0 else -m
-
-
-@njit(cache=True)
-def law_bank(x, alpha, attached, p, lnrho, aero):
-    """The bank command (rad) of the law rows (P_BANK_LAW on): the profile, then the
-    limit feedback when a limit is set for it."""
-    b = bank_law(x, p)
-    if p[P_LAW_NMAX] > 0.0 or p[P_LAW_QMAX] > 0.0:
-        b = limit_feedback(x, alpha, b, attached, p, lnrho, aero)
-    return b
-
-
 @njit(cache=True, inline="always")
 def _value(kind, o, p):
     if kind == F_ALT_EI:
@@ -235,7 +234,7 @@ def _value(kind, o, p):
 def _locate(kind, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w):
     """τ in (0, dt] where event function `kind` crosses zero on the RK4 sub-step
     from x0 (whose derivative is k0)."""
-    xs, os = w[4], w[5]
+    xs, os = w[W_XS], w[W_OS]
     a, b, fa, fb = 0.0, dt, f0, f1
     side = 0
     tau = dt
@@ -325,17 +324,17 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
     the outcome is OUT_NUMERICAL_ERROR, k[K_BAD_VAR] the variable, x and
     k[K_T] stay at the last finite state (a holds the failed step's attitude).
     """
-    x0, o0, x1, o1, k0, dx1 = w[0], w[1], w[2], w[3], w[11], w[12]
+    x0, o0, x1, o1, k0, dx1 = w[W_X0], w[W_O0], w[W_X1], w[W_O1], w[W_K0], w[W_DX1]
     # the derivative and observables at a step's start are the last step's end
     # ones when the attitude did not move: four force evaluations a step, not six.
     # Across calls too (the sim node advances one tick per call): the scratch keeps
     # the last step's attitude and force terms, used only if x is still that step's
     # end and p is unchanged. Reused or recomputed, the numbers are the same.
-    memo = w[_W_MEMO]
+    memo = w[W_MEMO]
     prev_al, prev_bk, prev_att = math.nan, math.nan, math.nan
     cl, cd, cs, sn = 0.0, 0.0, 1.0, 0.0
     same = memo[0] == 1.0
-    pc = w[_W_PCOPY:].reshape(-1)        # the rows are contiguous: a view
+    pc = w[W_PCOPY:].reshape(-1)        # the rows are contiguous: a view
     for j in range(p.shape[0]):
         if pc[j] != p[j]:
             same = False
@@ -391,29 +390,14 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                 tau = _locate(F_ALT_EI, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
                 k[K_ENTERED] = 1.0
                 _emit(k, ev, EV_ENTRY_INTERFACE, t0 + tau, o1[O_SPEED])
-        else:
-            f0, f1 = _value(F_ALT_EI, o0, p), _value(F_ALT_EI, o1, p)
-            if _crossed(f0, f1, True):
-                tau = _locate(F_ALT_EI, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
+        for kind, rising, out, code1, switch, once_entered in _TERMINAL_EVENTS:
+            if (once_entered == 1 and not entered) or (switch >= 0 and p[switch] <= 0.0):
+                continue
+            f0, f1 = _value(kind, o0, p), _value(kind, o1, p)
+            if _crossed(f0, f1, rising == 1):
+                tau = _locate(kind, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
                 if tau < tau_end:
-                    tau_end, outcome, code = tau, OUT_SKIPPED_OUT, EV_SKIP_OUT
-            if p[P_H_END] > 0.0:
-                f0, f1 = _value(F_ALT_END, o0, p), _value(F_ALT_END, o1, p)
-                if _crossed(f0, f1, False):
-                    tau = _locate(F_ALT_END, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
-                    if tau < tau_end:
-                        tau_end, outcome, code = tau, OUT_LANDED, EV_END_OF_ENTRY
-            if p[P_V_END] > 0.0:
-                f0, f1 = _value(F_SPEED_END, o0, p), _value(F_SPEED_END, o1, p)
-                if _crossed(f0, f1, False):
-                    tau = _locate(F_SPEED_END, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
-                    if tau < tau_end:
-                        tau_end, outcome, code = tau, OUT_LANDED, EV_END_OF_ENTRY
-        f0, f1 = _value(F_ALT_GROUND, o0, p), _value(F_ALT_GROUND, o1, p)
-        if _crossed(f0, f1, False):
-            tau = _locate(F_ALT_GROUND, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
-            if tau < tau_end:
-                tau_end, outcome, code = tau, OUT_GROUND_IMPACT, EV_GROUND_IMPACT
+                    tau_end, outcome, code = tau, out, code1
         reflown = outcome != OUT_FLYING
         if reflown:
             _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau_end, x1, w)
@@ -446,8 +430,8 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                 f0, f1 = _value(F_VR, o0, p), _value(F_VR, o1, p)
                 if _crossed(f0, f1, True):
                     tau = _locate(F_VR, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
-                    k[K_DIP_FOUND], k[K_T_DIP], k[K_DIP_ALT] = 1.0, t0 + tau, w[5][O_ALT]
-                    _emit(k, ev, EV_FIRST_DIP, t0 + tau, w[5][O_ALT])
+                    k[K_DIP_FOUND], k[K_T_DIP], k[K_DIP_ALT] = 1.0, t0 + tau, w[W_OS][O_ALT]
+                    _emit(k, ev, EV_FIRST_DIP, t0 + tau, w[W_OS][O_ALT])
             # climbing in the atmosphere (after a dip, or from a state past it): how high
             # the arc comes back up
             if o1[O_VR] > 0.0 and o1[O_ALT] > k[K_APOGEE_ALT]:
@@ -457,7 +441,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                 if _crossed(f0, f1, True):
                     tau = _locate(F_LIFT, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     k[K_JETT_PENDING] = 1.0
-                    _emit(k, ev, EV_MATCH_POINT, t0 + tau, w[5][O_ALT])
+                    _emit(k, ev, EV_MATCH_POINT, t0 + tau, w[W_OS][O_ALT])
                     if outcome == OUT_FLYING:
                         att = _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p,
                                                 lnrho, k, ev, w)
@@ -492,7 +476,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
 def _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, w):
     """The drag body goes at the match point located at t0 + tau, not at the next
     step: the step is re-flown as [0, tau] with the body (the located sub-step) and
-    [tau, h] without, into x1, dx1, o1 (w rows 2, 12, 3); returns the new flag (0).
+    [tau, h] without, into x1, dx1, o1 (w rows W_X1, W_DX1, W_O1); returns the new flag (0).
 
     Left at the next step, the body was carried up to one step too long: at the
     guidance step (2 s) that moved the UTIA landing by up to 35 km. The events of
@@ -500,7 +484,7 @@ def _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, 
     (the body's drag goes), so an over-limit interval still open is closed there,
     and one the clean path would open in the rest of the step is opened there
     (to within the rest of the step)."""
-    xm, om, km, x1, o1, dx1 = w[4], w[5], w[6], w[2], w[3], w[12]
+    xm, om, km, x1, o1, dx1 = w[W_XS], w[W_OS], w[W_K1], w[W_X1], w[W_O1], w[W_DX1]
     t_j = t0 + tau
     if om[O_LOAD] > k[K_PEAK_LOAD]:                      # the located state, body on
         k[K_PEAK_LOAD], k[K_T_PEAK_LOAD] = om[O_LOAD], t_j

@@ -15,11 +15,45 @@ import numpy as np
 from simnode.physics.atmosphere import Atmosphere
 from simnode.physics.constants import FT_M
 from simnode.physics.frames import from_flight
-from simnode.physics.layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, GRAV_CONSTANT,
-                     GRAV_INVERSE_SQUARE, GRAV_NONE, K_ATTACHED, K_BAD_VAR, K_ENTERED, K_LAT0, K_LON0, K_PEAK_LOAD,
-                     K_T_JETTISON, NA, NC,
-                     NK, NP, NX, P_DENS_FACTOR, P_G_CONST, P_GRAV_MODE, P_H_EI, P_H_END, P_HEAT_LIMIT, P_K_SG, P_LOAD_LIMIT, P_MU, P_OMEGA, P_RADIUS, P_T_MAX, P_V_END, P_WIND_E, P_WIND_N,
-                     X_Q, X_TS)
+from simnode.physics.layout import (
+    A_ALPHA,
+    A_BANK,
+    C_ALPHA,
+    C_ATTACHED,
+    C_BANK,
+    GRAV_CONSTANT,
+    GRAV_INVERSE_SQUARE,
+    GRAV_NONE,
+    K_ATTACHED,
+    K_BAD_VAR,
+    K_ENTERED,
+    K_LAT0,
+    K_LON0,
+    K_PEAK_LOAD,
+    K_T_JETTISON,
+    NA,
+    NC,
+    NK,
+    NP,
+    NX,
+    P_DENS_FACTOR,
+    P_G_CONST,
+    P_GRAV_MODE,
+    P_H_EI,
+    P_H_END,
+    P_HEAT_LIMIT,
+    P_K_SG,
+    P_LOAD_LIMIT,
+    P_MU,
+    P_OMEGA,
+    P_RADIUS,
+    P_T_MAX,
+    P_V_END,
+    P_WIND_E,
+    P_WIND_N,
+    X_Q,
+    X_TS,
+)
 from simnode.physics.planets import Planet
 from simnode.physics.vehicles import Vehicle
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from simnode.physics.atmosphere import VACUUM
 from simnode.physics.frames import from_flight, to_flight
+from simnode.physics.integrate import propagate_batch
 from simnode.physics.layout import K_ENTERED, K_OUTCOME, OUT_LANDED, P_OMEGA
 
 
@@ -51,7 +52,6 @@ def coast_to_interface(model, orbit_alt_m, lat_deg, lon_deg, heading_deg, dv_mps
     Returns (alt_m, lat_deg, lon_deg, speed_mps, fpa_deg, heading_deg)
     planet-relative, or None if the orbit never reaches the interface.
     """
-    from simnode.physics.integrate import propagate_batch
 
     pl = model.planet
     p = model.params()

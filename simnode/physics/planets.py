@@ -2,7 +2,8 @@
 
 Radius and μ are IAU/NASA fact-sheet values; their circular speeds at the
 surface reproduce the lecture's Fig. 1 table (Venus 16,300, Earth 17,700,
-Mars 8,000, Jupiter 95,500 mph) to within 1 % (tests/validation/test_lecture_tables.py).
+Mars 8,000, Jupiter 95,500 mph) to within 1.5 %
+(tests/validation/test_lecture_entry.py, `test_lecture_fig1_circular_and_escape_speeds`).
 """
 from __future__ import annotations
 

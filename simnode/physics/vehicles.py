@@ -29,15 +29,36 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from simnode.physics.constants import FT_M, LBF_N, G0_MPS2
 from simnode.physics.aero import _coefficients_vec
-from simnode.physics.layout import (AERO_CONSTANT, AERO_NEWTONIAN_DELTA, AERO_TABLE,
-                                   JETTISON_COMMAND, JETTISON_MATCH_POINT, NP, P_AERO_MODE,
-                                   P_ALPHA_ACC_MAX, P_ALPHA_MAX, P_ALPHA_MIN, P_ALPHA_RATE_MAX,
-                                   P_AREA, P_BANK_ACC_MAX, P_BANK_MAX, P_BANK_RATE_MAX,
-                                   P_CD_CONST, P_CL_CONST, P_DB_CDA, P_DB_MASS, P_EMISS,
-                                   P_HS_AREA, P_HS_MCP, P_HS_QFRAC, P_JETTISON_MODE, P_MASS,
-                                   P_NOSE_R)
+from simnode.physics.constants import FT_M, G0_MPS2, LBF_N
+from simnode.physics.layout import (
+    AERO_CONSTANT,
+    AERO_NEWTONIAN_DELTA,
+    AERO_TABLE,
+    JETTISON_COMMAND,
+    JETTISON_MATCH_POINT,
+    NP,
+    P_AERO_MODE,
+    P_ALPHA_ACC_MAX,
+    P_ALPHA_MAX,
+    P_ALPHA_MIN,
+    P_ALPHA_RATE_MAX,
+    P_AREA,
+    P_BANK_ACC_MAX,
+    P_BANK_MAX,
+    P_BANK_RATE_MAX,
+    P_CD_CONST,
+    P_CL_CONST,
+    P_DB_CDA,
+    P_DB_MASS,
+    P_EMISS,
+    P_HS_AREA,
+    P_HS_MCP,
+    P_HS_QFRAC,
+    P_JETTISON_MODE,
+    P_MASS,
+    P_NOSE_R,
+)
 
 
 @dataclass(frozen=True)
@@ -148,5 +169,3 @@ VEHICLES: dict[str, Vehicle] = {
         nose_radius_m=0.5, heatsink_area_m2=3.0, alpha_min_deg=0.0, alpha_max_deg=0.0,
         bank_max_deg=0.0),
 }
-VEHICLE_NAMES = ("etkin-glider", "capsule", "ballistic", "custom")
-STEERING_MODES = ("bank_only", "alpha_bank")

@@ -16,21 +16,19 @@ import collections
 import gc
 import json
 import queue
-import signal
 import sys
 import threading
 import time
-import uuid
 
 import msgspec
 import zenoh
 
 from contract import bus
 from contract import messages as M
-
+from contract.node import Node, NodeConfig
+from simnode.scenario import Scenario, ScenarioError, load
 from simnode.sim.clock import TickClock, parse_clock
 from simnode.sim.control import Authority, ControlGate
-from simnode.scenario import Scenario
 from simnode.sim.simulation import Simulation
 
 # lockstep: the pilot holding control gone this long (a lease's rebuild) ends the session
@@ -41,15 +39,22 @@ EVENT_HISTORY = 10_000         # events kept for late joiners (queryable sim/eve
 EVENTS_PER_S_MAX = 20          # rejected/clamped control events published at most this often
 
 
+def node_config(args, **kw) -> NodeConfig:
+    """The sim's `Node`: it publishes sim/status (not node/status) and watches no sim."""
+    return NodeConfig.from_args("sim", args, status=False, watch_sim=False, **kw)
+
+
 class SimNode:
-    def __init__(self, scenario: Scenario, session: str = "default", clock: str = "realtime",
-                 listen=(), connect=(), authority: str | None = None, wait_for=(),
+    """The sim on a `Node` (opened with `node_config`)."""
+
+    def __init__(self, node: Node, scenario: Scenario, clock: str = "realtime",
+                 authority: str | None = None, wait_for=(),
                  wait_timeout_s: float = 20.0, pilot_timeout_s: float = 1.0,
-                 lockstep_timeout_s: float = M.LOCKSTEP_TIMEOUT_S, lease_ms: int | None = None,
-                 node_id: str | None = None, log=print, autopilot_id: str | None = None,
-                 on_pilot_lost: str = "hold"):
+                 lockstep_timeout_s: float = M.LOCKSTEP_TIMEOUT_S, log=print,
+                 autopilot_id: str | None = None, on_pilot_lost: str = "hold"):
+        self.node = node
         self.scenario = scenario
-        self.session_id = session
+        self.session_id = node.session
         self.clock_text = clock
         self.mode, self.factor = parse_clock(clock)
         self.sim = Simulation(scenario)
@@ -62,7 +67,7 @@ class SimNode:
         self.wait_timeout_s = wait_timeout_s
         self.pilot_timeout_s = pilot_timeout_s
         self.lockstep_timeout_s = lockstep_timeout_s
-        self.node_id = node_id or uuid.uuid4().hex[:8]
+        self.node_id = node.node_id
         self.log = log
         self.epoch_ns = time.time_ns()
         self._lock = threading.Condition()
@@ -75,14 +80,14 @@ class SimNode:
         self._alive: dict[str, set[str]] = collections.defaultdict(set)
         self._seen_pilots: set[str] = set()
         self._event_budget = [time.monotonic(), 0]
-        self._stop = threading.Event()
+        self._stop = node.stop
         self.paused = False
         self._single_step = False
         self.pilot_silent = False
         self._applied_seq = None
         self.resent = 0                     # lockstep states published again, unanswered
         self.abort: dict | None = None      # why the session ended early (node, step, reason)
-        self._z = bus.open_session(list(listen), list(connect), lease_ms)
+        self._z = node.z
         self._declare()
 
     # -- wiring ----------------------------------------------------------------
@@ -101,7 +106,7 @@ class SimNode:
         # the events so far, for a node that (re)joins late: a restarted recorder logs the
         # loss and the return of the one before it
         self._history = z.declare_queryable(M.TOPICS["sim/event"].key(s), self._on_history_query)
-        self._token = z.liveliness().declare_token(M.alive_key(s, "sim", self.node_id))
+        self.node.announce()
 
     def _on_query(self, query):
         info = self.scenario.info(self.epoch_ns)
@@ -407,15 +412,8 @@ class SimNode:
             s["outcome"] = "aborted"
         return s
 
-    def close(self):
-        try:
-            self._token.undeclare()
-        finally:
-            self._z.close()
-
 
 def main(args) -> int:
-    from simnode.scenario import ScenarioError, load
     try:
         sc = load(args.scenario).with_rate(args.rate_hz)
         parse_clock(args.clock)
@@ -423,25 +421,15 @@ def main(args) -> int:
     except (ScenarioError, ValueError) as e:
         print(f"reentry sim: {e}", file=sys.stderr)
         return 2
-    # a signal during the warm-up (compiling the kernels takes seconds on a cold cache)
-    # must stop the node as promptly as one in flight, not be lost or half-raised
-    early: list[int] = []
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda s, f: early.append(s))
-    node = SimNode(sc, args.session, args.clock, args.listen, args.connect,
-                   authority=args.authority or None,
-                   wait_for=[w for w in (args.wait_for or "").split(",") if w],
-                   wait_timeout_s=args.wait_timeout_s, pilot_timeout_s=args.pilot_timeout_s,
-                   lockstep_timeout_s=args.lockstep_timeout_s, lease_ms=args.lease_ms,
-                   autopilot_id=args.autopilot_id or None, on_pilot_lost=args.on_pilot_lost)
-    signal.signal(signal.SIGTERM, lambda *a: node._stop.set())
-    signal.signal(signal.SIGINT, lambda *a: node._stop.set())
-    if early:
-        node._stop.set()
-    try:
+    # opened first: a signal during the warm-up (compiling the kernels takes seconds on a
+    # cold cache) stops the node as promptly as one in flight
+    with Node(node_config(args)) as bus_node:
+        node = SimNode(bus_node, sc, args.clock, authority=args.authority or None,
+                       wait_for=[w for w in (args.wait_for or "").split(",") if w],
+                       wait_timeout_s=args.wait_timeout_s, pilot_timeout_s=args.pilot_timeout_s,
+                       lockstep_timeout_s=args.lockstep_timeout_s,
+                       autopilot_id=args.autopilot_id or None, on_pilot_lost=args.on_pilot_lost)
         code = node.run()
-    finally:
-        node.close()
     if args.json:
         s = node.summary()
         s["status"] = {k: v for k, v in msgspec_builtins(node.final_status).items()
@@ -451,7 +439,6 @@ def main(args) -> int:
 
 
 def msgspec_builtins(msg):
-    import msgspec
     return msgspec.to_builtins(msg)
 
 

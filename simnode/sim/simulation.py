@@ -11,18 +11,57 @@ import math
 
 import numpy as np
 
+from contract import messages as M
+from simnode.physics.dynamics import observe
 from simnode.physics.frames import great_circle_m
 from simnode.physics.integrate import SCRATCH_SHAPE, advance
-from simnode.physics.layout import (A_ALPHA, A_BANK, C_ALPHA, C_ATTACHED, C_BANK, EVENT_NAMES,
-                             K_ATTACHED, K_BAD_VAR, K_DIP_ALT, K_DIP_FOUND, K_ENTERED,
-                             K_HEAT_OVER_MAX_S,
-                             K_HEAT_OVER_S, K_LAT0, K_LOAD_OVER_MAX_S, K_LOAD_OVER_S, K_LON0,
-                             K_NEV, K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, K_PEAK_TRAD, K_PEAK_TS,
-                             K_STEP, K_T, K_T_JETTISON, K_T_PEAK_LOAD, NO, O_ALT, O_FPA,
-                             O_HEADING, O_LAT, O_LOAD, O_LON, O_Q, O_QDYN, O_QLOAD, O_RHO,
-                             O_SPEED, O_TRAD, O_TS, OUT_FLYING, OUT_NUMERICAL_ERROR,
-                             OUTCOME_NAMES, X_NAMES)
-from simnode.physics.dynamics import observe
+from simnode.physics.layout import (
+    A_ALPHA,
+    A_BANK,
+    C_ALPHA,
+    C_ATTACHED,
+    C_BANK,
+    EVENT_NAMES,
+    K_ATTACHED,
+    K_BAD_VAR,
+    K_DIP_ALT,
+    K_DIP_FOUND,
+    K_ENTERED,
+    K_HEAT_OVER_MAX_S,
+    K_HEAT_OVER_S,
+    K_LAT0,
+    K_LOAD_OVER_MAX_S,
+    K_LOAD_OVER_S,
+    K_LON0,
+    K_NEV,
+    K_OUTCOME,
+    K_PEAK_LOAD,
+    K_PEAK_Q,
+    K_PEAK_TRAD,
+    K_PEAK_TS,
+    K_STEP,
+    K_T,
+    K_T_JETTISON,
+    K_T_PEAK_LOAD,
+    NO,
+    O_ALT,
+    O_FPA,
+    O_HEADING,
+    O_LAT,
+    O_LOAD,
+    O_LON,
+    O_Q,
+    O_QDYN,
+    O_QLOAD,
+    O_RHO,
+    O_SPEED,
+    O_TRAD,
+    O_TS,
+    OUT_FLYING,
+    OUT_NUMERICAL_ERROR,
+    OUTCOME_NAMES,
+    X_NAMES,
+)
 from simnode.scenario import Scenario
 
 PHASES = ("exo", "entry", "ended")
@@ -121,7 +160,6 @@ class Simulation:
                       control_pilot_id: str = ""):
         """The sim/state message of the current tick (t_ns: sim time, integer ns);
         control_*: which pilot/control set the command in effect (the node knows)."""
-        from contract import messages as M
         d = self.observe()
         t_ns = round(d.pop("t_s") * 1e9)
         return M.make(M.SimState, t_ns=t_ns, paused=paused, control_seq=control_seq,

@@ -7,14 +7,13 @@ import time
 
 import pytest
 
+from contract import messages as M
 from pilot_console.app import ConsoleApp
 from pilot_console.link import ConsoleLink
-from contract import messages as M
 from tests.system.conftest import Observer
 from tests.unit.test_console_display import footprint
 from tests.unit.test_console_pilots import guidance
 
-pytestmark = pytest.mark.system
 TIMEOUT_S = 20.0          # generous: a noisy 2-core machine
 
 

@@ -1,4 +1,4 @@
-"""Node faults (issue 7), on a real session of real processes over zenoh:
+"""Node faults, on a real session of real processes over zenoh:
 SIGKILL the pilot, the guidance and the recorder in turn mid-run, restart each;
 freeze (SIGSTOP) a pilot and see it detected within its lease; kill the sim and
 see the recorder close its file cleanly.
@@ -20,7 +20,6 @@ from contract import messages as M
 from flightlog.reader import ReadReport, read_mcap
 from tests.system.conftest import Observer, until, wait_for
 
-pytestmark = pytest.mark.system
 LEASE_MS = 1000
 
 
@@ -156,6 +155,7 @@ def test_console_killed_the_session_flies_on_and_a_console_takes_over(tmp_path):
     import json
     import shutil
     import uuid
+
     from tests.conftest import BIN
     from tests.system.test_fly_tmux import Tmux, _nodes_left
     if shutil.which("tmux") is None:

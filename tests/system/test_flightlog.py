@@ -30,7 +30,7 @@ from flightlog.reader import ReadReport, read_mcap, read_metadata
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 
-pytestmark = [pytest.mark.system, pytest.mark.timeout(120)]
+pytestmark = pytest.mark.timeout(120)
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCENARIO = "etkin-glider-earth"

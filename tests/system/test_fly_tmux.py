@@ -16,9 +16,8 @@ from flightlog.reader import read_mcap
 from tests.conftest import BIN
 from tests.system.conftest import until
 
-pytestmark = [pytest.mark.system,
-              pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux")]
-NODES = r"-m (simnode|reentry\.flightlog\.recorder|guidance_node\.node|pilot_console\.node) "
+pytestmark = pytest.mark.skipif(shutil.which("tmux") is None, reason="needs tmux")
+NODES = r"-m (simnode\.sim|flightlog\.recorder|guidance_node\.node|pilot_node\.node) "
 
 
 class Tmux:

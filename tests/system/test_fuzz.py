@@ -1,4 +1,4 @@
-"""Hostile input (issue 7): 10,000 hostile messages to every topic of a lockstep
+"""Hostile input: 10,000 hostile messages to every topic of a lockstep
 session with guidance, autopilot and recorder, all real processes on zenoh.
 
 No node crashes or stalls; every hostile message is refused and counted where
@@ -12,14 +12,11 @@ import sys
 import time
 from collections import Counter
 
-import pytest
-
 from contract import bus
 from contract import messages as M
 from flightlog.reader import read_mcap
 from tests.conftest import BIN
 
-pytestmark = pytest.mark.system
 PER_TOPIC = 10_000
 
 

@@ -18,7 +18,6 @@ from contract import messages as M
 from reentry import scenariogen
 from tests.conftest import BIN
 
-pytestmark = pytest.mark.system
 SEEDS = range(20)
 OVER_THE_BUS = (1, 4, 7)            # a capsule above the interface, a capsule, a glider
 REASONS = set(M.GuidanceReason.__args__) | {"steered"}

@@ -6,13 +6,9 @@ import signal
 import subprocess
 import time
 
-import pytest
-
 from contract import messages as M
 from tests.conftest import BIN
 from tests.system.conftest import Observer
-
-pytestmark = pytest.mark.system
 
 
 def _run(*extra, scenario="etkin-glider-earth"):

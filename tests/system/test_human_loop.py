@@ -4,12 +4,8 @@ the model's finite rates visible in the logged controls."""
 import json
 import subprocess
 
-import pytest
-
 from flightlog.reader import read_mcap
 from tests.conftest import BIN
-
-pytestmark = pytest.mark.system
 
 
 def test_human_model_flies_guidance_to_the_destination(tmp_path):

@@ -5,12 +5,8 @@ import json
 import signal
 import time
 
-import pytest
-
 from contract import bus
 from tests.system.conftest import Observer, wait_for
-
-pytestmark = pytest.mark.system
 
 
 def _sim(procs, session, ep, *extra, scenario="etkin-glider-earth"):

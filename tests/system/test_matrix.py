@@ -24,8 +24,6 @@ import pytest
 from simnode.scenario import load, preset_names
 from tests.conftest import BIN
 
-pytestmark = pytest.mark.system
-
 PILOTS = ("hold", "profile", "autopilot", "autopilot-pc", "human-model")
 LANDS = {p: "landed" for p in PILOTS}
 EXPECTED = {                        # preset -> pilot -> outcome

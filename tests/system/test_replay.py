@@ -34,7 +34,7 @@ from tests.conftest import BIN, default_sigint
 from tests.system.conftest import Observer, until
 from tests.unit.test_resim import MID_ENTRY_TOML
 
-pytestmark = [pytest.mark.system, pytest.mark.timeout(300)]
+pytestmark = pytest.mark.timeout(300)
 
 
 def _run(*args, timeout=120):
@@ -201,11 +201,12 @@ def test_log_info_and_export(lockstep_log, tmp_path, capsys):
     assert info["scenario"]["name"] == "etkin-glider-earth" and info["scenario"]["rate_hz"] == 5
     assert abs(info["sim_time_s"] - 0.2 * (n_states - 1)) < 0.2 and info["complete"]
     csv_path, pq_path = tmp_path / "s.csv", tmp_path / "s.parquet"
-    from reentry.cli import main                    # in-process: a process costs ~1 s
+    from reentry.cli import main  # in-process: a process costs ~1 s
     assert main(["log", "export", str(mcap), "--topic", "sim/state", "--csv", str(csv_path)]) == 0
     assert main(["log", "export", str(mcap), "--topic", "sim/state", "--parquet",
                  str(pq_path)]) == 0
     import csv
+
     import pyarrow.parquet as pq
     with open(csv_path) as f:
         rows = list(csv.DictReader(f))

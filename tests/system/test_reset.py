@@ -15,14 +15,12 @@ import subprocess
 import threading
 
 import msgspec
-import pytest
 
 from contract import bus
 from flightlog.reader import read_mcap
 from tests.conftest import BIN
 from tests.system.conftest import Observer
 
-pytestmark = pytest.mark.system
 RESET_AT_S = 300.0
 TOPICS = ("sim/state", "pilot/control", "guidance/command")
 

@@ -8,7 +8,6 @@ import time
 from collections import Counter
 
 import jsonschema
-import pytest
 from mcap.reader import make_reader
 
 from contract import messages as M
@@ -18,7 +17,6 @@ from simnode.scenario import load
 from simnode.sim.trajectory import fly
 from tests.conftest import BIN, default_sigint
 
-pytestmark = pytest.mark.system
 STATE_FIELDS = [f for f in M.SimState.__struct_fields__
                 if f not in ("schema_version", "t_ns", "paused", "control_seq",
                               "control_pilot_id")]

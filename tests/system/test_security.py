@@ -1,4 +1,4 @@
-"""Who may fly (issue 7): a session with TLS links, user/password authentication
+"""Who may fly: a session with TLS links, user/password authentication
 and the access-control list of `reentry secure-setup`, started by
 `reentry run --secure`. Real processes; intruders are real zenoh peers.
 
@@ -15,14 +15,11 @@ import os
 import subprocess
 import time
 
-import pytest
-
 from contract import bus
 from contract import messages as M
 from tests.conftest import BIN
 from tests.system.conftest import Observer, wait_for
 
-pytestmark = pytest.mark.system
 SPOOF_BANK = 77.0
 
 

@@ -3,12 +3,8 @@ from outside: intruders rejected and counted, out-of-range clamped, garbage
 rejected; state still published while paused."""
 import time
 
-import pytest
-
 from contract import messages as M
 from tests.system.conftest import Observer, until
-
-pytestmark = pytest.mark.system
 
 
 def test_pause_step_resume_reset_and_control_rules(procs, session_net):

@@ -5,15 +5,12 @@ import signal
 import time
 
 import numpy as np
-import pytest
 
 from contract import messages as M
 from simnode.profile import Profile
 from simnode.scenario import load
 from simnode.sim.trajectory import fly
 from tests.system.conftest import Observer
-
-pytestmark = pytest.mark.system
 
 PROFILE = "t_s,alpha_deg,bank_deg\n0,63,0\n120,63,35\n300.05,50,-35\n"
 STATE_FIELDS = [f for f in M.SimState.__struct_fields__

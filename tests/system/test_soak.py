@@ -1,15 +1,11 @@
-"""The soak in its short form (issue 7; `make soak` is the 30-minute one):
+"""The soak in its short form (`make soak` is the 30-minute one):
 60 s real time at 100 Hz with guidance, autopilot and recorder as processes.
 Memory growth after warm-up < 10 % per node, every late tick counted, nothing
 missing from the MCAP (reentry.soak judges; here each judgement is asserted)."""
 import json
 import subprocess
 
-import pytest
-
 from tests.conftest import BIN
-
-pytestmark = pytest.mark.system
 
 
 def test_soak_60_s(tmp_path):

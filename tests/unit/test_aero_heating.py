@@ -6,8 +6,11 @@ import numpy as np
 import pytest
 
 from simnode.physics.constants import FT_M, SIGMA_SB, SLUG_KG
-from simnode.physics.heating import (heatsink_temp_rate, radiation_equilibrium_temp,
-                                     stagnation_heat_rate)
+from simnode.physics.heating import (
+    heatsink_temp_rate,
+    radiation_equilibrium_temp,
+    stagnation_heat_rate,
+)
 from simnode.physics.layout import NP, P_EMISS, P_HS_AREA, P_HS_MCP, P_HS_QFRAC, P_K_SG, P_NOSE_R
 from simnode.physics.vehicles import VEHICLES
 

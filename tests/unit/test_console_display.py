@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from pilot_console import display as D
 from contract import messages as M
+from pilot_console import display as D
 
 R = 6.371e6
 KM_PER_DEG = R * math.pi / 180 / 1000

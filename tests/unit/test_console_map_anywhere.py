@@ -8,6 +8,7 @@ from importlib import resources
 
 import pytest
 
+from contract import messages as M
 from guidance_node.guidance import Guidance
 from pilot_console import display as D
 from simnode.physics.frames import great_circle_m
@@ -33,7 +34,7 @@ def test_the_map_holds_anywhere_on_the_globe(lat, lon, heading):
     probe = _glider_at(lat, lon, heading, (0.0, 0.0))
     st = Simulation(probe).state_message()
     fp0 = Guidance(probe).footprint(st)
-    ok = [i for i, f in enumerate(fp0.flags) if not f & (D.FLAG_SKIP | D.FLAG_NO_LANDING)]
+    ok = [i for i, f in enumerate(fp0.flags) if not f & (M.FLAG_SKIP | M.FLAG_NO_LANDING)]
     assert ok, "no valid landing"
     mid = ok[len(ok) // 2]
     dest = (fp0.landing_lat_deg[mid], fp0.landing_lon_deg[mid])

@@ -5,13 +5,13 @@ import os
 
 import pytest
 
+from contract import messages as M
+from contract import sessions
 from pilot_console import joystick
 from pilot_console.controls import Stick
 from pilot_node.humanpilot import HumanModelPilot
 from pilot_node.pilots import Bumpless, RateLimiter
 from pilot_node.registry import from_spec
-from contract import messages as M
-from contract import sessions
 from tests.unit.test_console_display import state
 
 
@@ -179,9 +179,10 @@ def test_joystick_reads_a_gamepads_events():
     info; there is no /dev/input on the test machines, so the device is a
     stand-in that yields them): full right, full forward, button A."""
     pytest.importorskip("evdev")
-    from evdev import AbsInfo, InputEvent, ecodes
     import threading
     import time
+
+    from evdev import AbsInfo, InputEvent, ecodes
 
     done = threading.Event()
     axis = AbsInfo(value=128, min=0, max=255, fuzz=0, flat=0, resolution=0)

@@ -6,15 +6,34 @@ import math
 import numpy as np
 import pytest
 
+from guidance_node.predictor import GUIDANCE_DT_S
 from simnode.physics import atmosphere as atm
 from simnode.physics.dynamics import derivatives, forces, vinh_rates
 from simnode.physics.frames import from_flight, to_flight
-from simnode.physics.integrate import (GUIDANCE_DT_S, SCRATCH_SHAPE, advance, fly_rows,
-                                       propagate_batch)
-from simnode.physics.layout import (C_BANK, EV_END_OF_ENTRY, EV_LOAD_LIMIT_END,
-                                    EV_LOAD_LIMIT_START, K_BAD_VAR, K_LOAD_OVER_S, K_NEV,
-                                    K_OUTCOME, K_PEAK_LOAD, K_STEP, K_T, OUT_LANDED,
-                                    OUTCOME_NAMES, P_DENS_FACTOR, X_Q, X_RX)
+from simnode.physics.integrate import (
+    SCRATCH_SHAPE,
+    advance,
+    fly_rows,
+    propagate_batch,
+)
+from simnode.physics.layout import (
+    C_BANK,
+    EV_END_OF_ENTRY,
+    EV_LOAD_LIMIT_END,
+    EV_LOAD_LIMIT_START,
+    K_BAD_VAR,
+    K_LOAD_OVER_S,
+    K_NEV,
+    K_OUTCOME,
+    K_PEAK_LOAD,
+    K_STEP,
+    K_T,
+    OUT_LANDED,
+    OUTCOME_NAMES,
+    P_DENS_FACTOR,
+    X_Q,
+    X_RX,
+)
 from simnode.physics.model import Model
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES

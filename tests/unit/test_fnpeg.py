@@ -3,18 +3,31 @@ import dataclasses
 import math
 
 import numpy as np
-
 import pytest
 
 from guidance_node import Predictor, steer
-from reentry import montecarlo as mc
 from guidance_node.predictor import initial_state
-from simnode.physics.integrate import (SCRATCH_SHAPE, advance, bank_law, fly_rows,
-                                      limit_feedback, propagate_batch)
-from simnode.physics.layout import (A_BANK, BANK_LAW_LINEAR, C_BANK, K_NEV, NP, P_BANK_LAW,
-                                    P_BANK_MAX, P_BANK_RATE_MAX, P_LAW_NMAX, P_LAW_SIG0,
-                                    P_LAW_SIGF, P_LAW_SIGN, P_LAW_TAU, P_LAW_TAUH, P_LAW_V0,
-                                    P_LAW_VF)
+from reentry import montecarlo as mc
+from simnode.physics.integrate import SCRATCH_SHAPE, advance, fly_rows, propagate_batch
+from simnode.physics.laws import bank_law, limit_feedback
+from simnode.physics.layout import (
+    A_BANK,
+    BANK_LAW_LINEAR,
+    C_BANK,
+    K_NEV,
+    NP,
+    P_BANK_LAW,
+    P_BANK_MAX,
+    P_BANK_RATE_MAX,
+    P_LAW_NMAX,
+    P_LAW_SIG0,
+    P_LAW_SIGF,
+    P_LAW_SIGN,
+    P_LAW_TAU,
+    P_LAW_TAUH,
+    P_LAW_V0,
+    P_LAW_VF,
+)
 from simnode.scenario import load
 
 CAPSULE = "lunar-return-capsule"

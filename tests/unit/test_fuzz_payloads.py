@@ -3,8 +3,8 @@ with the reason the class calls for (reentry.fuzz generates them)."""
 import numpy as np
 import pytest
 
-from reentry import fuzz
 from contract import messages as M
+from reentry import fuzz
 
 
 @pytest.mark.parametrize("topic", list(M.TOPICS))

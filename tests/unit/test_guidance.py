@@ -1,4 +1,4 @@
-"""Guidance logic (issue 4), no bus: predictor, density estimate, footprint, steering, CLI."""
+"""Guidance logic, no bus: predictor, density estimate, footprint, steering, CLI."""
 import argparse
 import dataclasses
 import json
@@ -10,11 +10,18 @@ import pytest
 from guidance_node import Predictor, initial_state, steer
 from guidance_node import cli as guidance_cli
 from guidance_node.footprint import footprint, point_in_polygon
-from guidance_node.predictor import wind_weight
+from guidance_node.predictor import GUIDANCE_DT_S, wind_weight
 from simnode.physics.frames import great_circle_m
-from simnode.physics.integrate import GUIDANCE_DT_S, fly_rows
-from simnode.physics.layout import (K_OUTCOME, K_PEAK_LOAD, K_PEAK_Q, OUT_LANDED,
-                                    OUT_SKIPPED_OUT, OUTCOME_NAMES, P_DENS_FACTOR)
+from simnode.physics.integrate import fly_rows
+from simnode.physics.layout import (
+    K_OUTCOME,
+    K_PEAK_LOAD,
+    K_PEAK_Q,
+    OUT_LANDED,
+    OUT_SKIPPED_OUT,
+    OUTCOME_NAMES,
+    P_DENS_FACTOR,
+)
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 from simnode.sim.trajectory import fly
@@ -288,8 +295,12 @@ def test_lateral_reverses_when_the_other_sign_reaches_the_destination():
     reversal below the lock speed; wings level picks the nearer landing. A destination
     between the two landings (both signs' landings past it, each on its own side) is held,
     not reversed every cycle."""
-    from guidance_node.steering import (LATERAL_LOCK_SPEED_MPS, LATERAL_REVERSE_AT, _lateral,
-                                        deadband_m)
+    from guidance_node.steering import (
+        LATERAL_LOCK_SPEED_MPS,
+        LATERAL_REVERSE_AT,
+        _lateral,
+        deadband_m,
+    )
     assert deadband_m(0.0) < deadband_m(500e3) < deadband_m(2000e3)
     fast = 5.0 * LATERAL_LOCK_SPEED_MPS
     rtg = 1000e3

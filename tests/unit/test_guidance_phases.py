@@ -6,9 +6,9 @@ import math
 import msgspec
 import pytest
 
+from contract import messages as M
 from guidance_node.guidance import Guidance
 from pilot_node.pilots import AutopilotPilot
-from contract import messages as M
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 
@@ -183,6 +183,7 @@ def test_the_autopilot_never_flies_a_command_of_the_path_before_a_reset():
     40 before it arrives late. On the new path, at step 40, the autopilot waits for the
     new command, not the stale one."""
     import threading
+
     from tests.unit.test_console_display import state
     ap = AutopilotPilot(every_steps=20, wait_s=0.5)
     for k, b in ((0, 10.0), (20, 20.0)):
@@ -202,6 +203,7 @@ def test_the_autopilot_never_flies_a_command_of_the_path_before_a_reset():
 
 def test_the_autopilot_holds_then_waits_briefly_until_guidance_speaks_again():
     import time
+
     from tests.unit.test_console_display import state
     ap = AutopilotPilot(every_steps=20, wait_s=0.4)
     ap.on_message("guidance/command", _cmd(0, 10.0))

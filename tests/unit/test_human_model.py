@@ -11,7 +11,7 @@ it. (Seed 0 here and `reentry run lunar-return-capsule --pilot human-model
 """
 import pytest
 
-from guidance_node.node import command_message
+from guidance_node.guidance import command_message
 from guidance_node.predictor import Predictor
 from guidance_node.steering import steer
 from pilot_node.registry import from_spec

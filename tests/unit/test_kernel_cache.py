@@ -87,6 +87,7 @@ def test_the_cache_dir_is_named_for_the_sources_and_honours_numba_cache_dir(tmp_
     assert kernel_cache_dir(folder, environ={"NUMBA_CACHE_DIR": str(user)}) == user / f"numba-{d2}"
     # the process's own setting is left as it was after the kernels were decorated
     import os
+
     from numba.core import config
     assert config.CACHE_DIR == os.environ.get("NUMBA_CACHE_DIR", "")
 

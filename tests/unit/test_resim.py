@@ -20,9 +20,9 @@ from flightlog.logtool import LogError, load
 from flightlog.reader import ReadReport, read_mcap
 from flightlog.recorder import McapLog
 from flightlog.resim import resim
-from simnode.sim.control import ControlGate
 from simnode.scenario import load as load_scenario
 from simnode.scenario import parse
+from simnode.sim.control import ControlGate
 from simnode.sim.simulation import Simulation
 
 SCENARIO = "etkin-glider-earth"

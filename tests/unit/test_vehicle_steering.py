@@ -5,8 +5,8 @@ from importlib import resources
 
 import pytest
 
-from reentry.montecarlo import fly
 from guidance_node.steering import auto_mode
+from reentry.montecarlo import fly
 from simnode.physics.vehicles import VEHICLES
 from simnode.scenario import load
 

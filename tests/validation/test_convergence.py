@@ -15,10 +15,17 @@ from scipy.integrate import solve_ivp
 from simnode.physics.dynamics import deriv, observe
 from simnode.physics.frames import great_circle_m, to_flight
 from simnode.physics.integrate import fly_rows
-from simnode.physics.layout import A_ALPHA, A_BANK, K_ATTACHED, K_OUTCOME, K_PEAK_LOAD, NO, O_LOAD, OUT_LANDED
+from simnode.physics.layout import (
+    A_ALPHA,
+    A_BANK,
+    K_ATTACHED,
+    K_OUTCOME,
+    K_PEAK_LOAD,
+    NO,
+    O_LOAD,
+    OUT_LANDED,
+)
 from simnode.scenario import load
-
-pytestmark = pytest.mark.validation
 
 
 def _reference(sc):
@@ -74,7 +81,7 @@ def test_guidance_step_over_a_whole_footprint_grid(preset):
     the same, landing points within 50 m (measured ≤ 8.7 m, the capsule's
     steepest trims) and peak loads within 0.5 % (measured ≤ 0.38 %). At 4 s
     the capsule's loads are off by 0.9 %, which is why the step is 2 s."""
-    from simnode.physics.integrate import GUIDANCE_DT_S
+    from guidance_node.predictor import GUIDANCE_DT_S
     sc = load(preset)
     m, v = sc.model, sc.model.vehicle
     rows = [sc.initial(a, b) for a in np.linspace(v.alpha_min_deg, v.alpha_max_deg, 9)
@@ -101,7 +108,7 @@ def test_utia_drag_body_goes_at_the_located_match_point_whatever_the_step():
     (measured 0.18 m)."""
     import dataclasses
 
-    from simnode.physics.integrate import GUIDANCE_DT_S
+    from guidance_node.predictor import GUIDANCE_DT_S
     from simnode.sim.trajectory import fly
     sc = load("utia-transition")
     out = {}

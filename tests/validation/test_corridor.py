@@ -5,14 +5,10 @@ manoeuvres."""
 import json
 import subprocess
 
-import pytest
-
+from guidance_node.corridor import corridor
 from simnode.physics.constants import MILE_M
 from simnode.scenario import parse
-from guidance_node.corridor import corridor
 from tests.conftest import BIN
-
-pytestmark = pytest.mark.validation
 
 LUNAR = """
 [planet]

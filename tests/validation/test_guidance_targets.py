@@ -9,21 +9,17 @@ sign reversed past the lateral deadband, here re-steered only every 20 s) nulls 
 along-track error but keeps a cross-track residual of a few km (measured 1.1 and 5.0 km),
 still a fraction of the open-loop miss.
 
-The footprint's compute time is a benchmark target (117 trims in < 100 ms), printed here,
-not asserted.
+The footprint's compute time is measured by `python -m bench guidance`.
 """
 import dataclasses
 
 import pytest
 
 from guidance_node import Predictor, steer
-from guidance_node.footprint import footprint
 from simnode.physics.frames import great_circle_m
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 from simnode.sim.trajectory import fly
-
-pytestmark = pytest.mark.validation
 
 PERIOD_S = 20.0
 STOP_ALT_M = 40_000.0       # below this the guidance leaves the last command standing
@@ -89,17 +85,3 @@ def test_capsule_closes_the_along_track_error(dest, factor):
     assert all(c.mode == "bank_only" and c.alpha_deg == sc.alpha_deg for c in cycles)
     assert miss < 15_000.0 and miss < 0.25 * open_miss
     assert pr.density_factor == pytest.approx(factor, rel=0.01)
-
-
-@pytest.mark.parametrize("name", ["etkin-glider-earth", "lunar-return-capsule"])
-def test_footprint_compute_time_benchmark(name):
-    """Benchmark target (not a test): 117 trims in < 100 ms. Printed (pytest -s)."""
-    sc = load(name)
-    pr = Predictor(sc)
-    footprint(pr, refine=0)                      # load the compiled kernels
-    grid_only = min(footprint(pr, refine=0).compute_ms for _ in range(3))
-    default = min(footprint(pr).compute_ms for _ in range(3))
-    st = steer(pr)
-    print(f"{name}: footprint 117 trims {grid_only:.1f} ms; with the edge refinement "
-          f"{default:.1f} ms; steering {st.compute_ms:.1f} ms ({st.trajectories} trajectories)")
-    assert grid_only > 0.0

@@ -10,13 +10,17 @@ import pytest
 from simnode.physics import atmosphere as atm
 from simnode.physics.constants import FT_M, G0_MPS2, MPH_MPS
 from simnode.physics.integrate import fly_rows
-from simnode.physics.layout import (K_DIP_ALT, K_DIP_FOUND, K_OUTCOME, K_PEAK_LOAD,
-                                    OUT_LANDED, OUT_SKIPPED_OUT)
+from simnode.physics.layout import (
+    K_DIP_ALT,
+    K_DIP_FOUND,
+    K_OUTCOME,
+    K_PEAK_LOAD,
+    OUT_LANDED,
+    OUT_SKIPPED_OUT,
+)
 from simnode.physics.planets import PLANETS
 from simnode.physics.vehicles import VEHICLES
 from tests.conftest import flat_model, lecture_glider, lecture_model
-
-pytestmark = pytest.mark.validation
 
 V_CIRC_EARTH = 17_700 * MPH_MPS
 V_CIRC_MARS = 8_000 * MPH_MPS
@@ -146,8 +150,8 @@ def test_lecture_fig9_minimum_height_mars():
 def test_lecture_fig9_speed_at_first_bottom(alpha):
     """Fig. 9: V_b = V_E exp(−γ_E / (L/D)), exact in the flat no-gravity limit
     (dV/dγ = V D/L): 1e-5 relative (RK4 + event location)."""
-    from simnode.physics.integrate import advance, SCRATCH_SHAPE
-    from simnode.physics.layout import K_NEV
+    from simnode.physics.integrate import SCRATCH_SHAPE, W_OS, advance
+    from simnode.physics.layout import K_NEV, O_SPEED
     m = flat_model()
     x, a, c, k = m.initial(m.ei_alt_m, 0, 0, 7900.0, -3.0, 90.0, alpha, 0.0)
     p = m.params()
@@ -159,7 +163,7 @@ def test_lecture_fig9_speed_at_first_bottom(alpha):
         advance(x, a, c, k, p, m.lnrho, m.aero, 0.01, 1, ev, w)
     cl = 2 * math.sin(math.radians(alpha)) ** 2 * math.cos(math.radians(alpha))
     cd = 0.03 + 2 * math.sin(math.radians(alpha)) ** 3
-    v_b = w[5][3]   # observables at the located dip (O_SPEED)
+    v_b = w[W_OS][O_SPEED]   # the observables at the located dip
     assert v_b == pytest.approx(7900.0 * math.exp(-math.radians(3.0) / (cl / cd)), rel=1e-5)
 
 
@@ -189,8 +193,8 @@ def test_lecture_fig14_wing_loading_is_an_altitude_scale():
 
 def _history(model, row, dt):
     """(t, alt, speed, load) every step, through the kernel one step at a time."""
-    from simnode.physics.integrate import advance, SCRATCH_SHAPE
-    from simnode.physics.layout import K_NEV, K_OUTCOME, OUT_FLYING, O_ALT, O_SPEED, O_LOAD
+    from simnode.physics.integrate import SCRATCH_SHAPE, W_O1, advance
+    from simnode.physics.layout import K_NEV, K_OUTCOME, O_ALT, O_LOAD, O_SPEED, OUT_FLYING
     x, a, c, k = (np.array(v, float) for v in row)
     p = model.params()
     ev = np.zeros((8, 3))
@@ -199,7 +203,7 @@ def _history(model, row, dt):
     while k[K_OUTCOME] == OUT_FLYING:
         k[K_NEV] = 0
         advance(x, a, c, k, p, model.lnrho, model.aero, dt, 1, ev, w)
-        o = w[3]
+        o = w[W_O1]          # the observables at the step's end
         out.append((o[O_ALT], o[O_SPEED], o[O_LOAD]))
     return np.array(out)
 
