@@ -97,7 +97,7 @@ import numpy as np
 
 from guidance_node.footprint import TrackFrame
 from guidance_node.predictor import Prediction, _get
-from guidance_node.results import Steering
+from guidance_node.results import Steering, SteeringMemory
 from simnode.physics.frames import great_circle_m
 from simnode.physics.laws import law_bank
 from simnode.physics.layout import (
@@ -470,12 +470,14 @@ def _terminal(pr, state, dest, frame, v0, vf, slew, limits, alpha, bank, tol_m,
 
 def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, tol_m=100.0,
                               max_iter=15, slew=None, start=None, t0=None, alpha_ref=None,
-                              limit_feedback=True):
+                              limit_feedback=True, memory: SteeringMemory | None = None):
     """One cycle (see the module doc). alpha_deg: the current trim α; alpha_ref: the α the
     corrector returns to (α joins the corrector, `Knob`), None for a vehicle flown at
     trim; limit_feedback: the altitude-rate limit feedback on (off: only the predicted
-    peaks reduce σ0, the earlier scheme, kept to measure the feedback against)."""
+    peaks reduce σ0, the earlier scheme, kept to measure the feedback against); memory:
+    the flight's `SteeringMemory` (the warm starts and the final speed of the last cycle)."""
     t0 = time.perf_counter() if t0 is None else t0
+    memory = SteeringMemory() if memory is None else memory
     v = predictor.vehicle
     dest = tuple(destination)
     speed = float(_get(state, "speed_mps"))
@@ -483,7 +485,7 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     # the sign of the last command, or (wings level) the one turning toward the destination
     dpsi = heading_error_deg(state, dest)
     sign = math.copysign(1.0, bank_now) if bank_now != 0.0 else (-1.0 if dpsi > 0 else 1.0)
-    vf_est = getattr(predictor, "_pc_vf", None)
+    vf_est = memory.pc_final_speed_mps
     vf = min(vf_est if vf_est else VF_DEFAULT_MPS, speed - V_GAP_MPS)
     sigf = sigma_f_deg(v)
     knob = Knob(v, alpha_deg, alpha_ref)
@@ -492,7 +494,7 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     hard = (m.load_limit_g if m.load_limit_g > 0 else math.inf,
             m.heat_limit_wpm2 if m.heat_limit_wpm2 > 0 else math.inf)
     tgt = targets(m) if limit_feedback else hard
-    u_last = getattr(predictor, "_pc_u", None)
+    u_last = memory.pc_knob
     warm = u_last if (start is not None and u_last is not None) else None
     ev = _PC(predictor, state, dest, frame, knob, sign, sigf, speed, vf, slew, None)
     u, conv, iters = _solve(ev, 0.25 * tol_m, max_iter, warm)
@@ -536,7 +538,7 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
                 u, conv, it2 = _solve(ev, 0.25 * tol_m, max_iter, u)
                 iters += it2
     u, limited, iters = _limit(ev, u, iters, tgt, hard)
-    predictor._pc_u = u
+    memory.pc_knob = u
     p, i, f, c, ok = ev.seen[u]
     alpha_u, sig0_u = (float(q[0]) for q in knob.at(u))
     terminal = False
@@ -544,7 +546,7 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
         # no more reversals: α and σ0 null the along and the cross track together
         # from the last cycle's terminal trim (warm), else from the corrector's answer
         t = None
-        warm_t = getattr(predictor, "_pc_term", None) if start is not None else None
+        warm_t = memory.pc_terminal if start is not None else None
         for x0 in ([warm_t] if warm_t is not None else []) + [(alpha_u, sign * sig0_u)]:
             t = _terminal(predictor, state, dest, frame, speed, vf, slew, limits, x0[0], x0[1],
                           0.25 * tol_m)
@@ -554,7 +556,7 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
                     break
         if t is not None:
             if math.hypot(*t[4]) < math.hypot(f, c):
-                predictor._pc_term = (t[0], t[1])
+                memory.pc_terminal = (t[0], t[1])
                 alpha_u, p, i = t[0], t[2], t[3]
                 sign, sig0_u, sigf = math.copysign(1.0, t[1]), abs(t[1]), abs(t[1])
                 f, c = t[4]
@@ -562,7 +564,7 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
                 conv = conv or math.hypot(f, c) <= tol_m
                 terminal = True
     if p.outcome[i] == OUT_LANDED:
-        predictor._pc_vf = float(np.linalg.norm(p.X[i, 3:6]))
+        memory.pc_final_speed_mps = float(np.linalg.norm(p.X[i, 3:6]))
     bank_cmd = live_bank_deg(predictor, state, alpha_u, sig0_u, sign, sigf, speed, vf, limits)
     R = predictor.model.planet.radius_m
     miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], dest[0], dest[1], R))

@@ -29,6 +29,7 @@ from contract import messages as M
 from guidance_node.footprint import footprint as make_footprint
 from guidance_node.footprint import has_lift
 from guidance_node.predictor import Predictor, current_trim
+from guidance_node.results import SteeringMemory
 from guidance_node.steering import auto_mode, steer
 from simnode.physics.frames import great_circle_m
 
@@ -101,8 +102,9 @@ class Guidance:
         self._clear()
 
     def _clear(self) -> None:
-        # a fresh predictor: its estimates and the steering memories kept on it start over
+        # the flight starts over: a fresh predictor (its estimates) and steering memory
         self.predictor = Predictor(self.scenario)
+        self.memory = SteeringMemory()
         self._warm: tuple[float, float] | None = None
         self._last_step: int | None = None
         self._cmd_step = self._fp_step = -1
@@ -148,7 +150,7 @@ class Guidance:
                              "the scenario has no destination: holding its trim")
         else:
             s = steer(self.predictor, st, self.destination, start=self._warm,
-                      mode=STEER_MODES[self.mode], tol_m=REACHABLE_TOL_M)
+                      mode=STEER_MODES[self.mode], tol_m=REACHABLE_TOL_M, memory=self.memory)
             if s.converged or s.reachable:
                 self._warm = (s.alpha_deg, s.bank_deg)
             msg = command_message(s, st.step, st.t_ns)

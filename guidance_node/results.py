@@ -42,3 +42,17 @@ class Steering:
             if d[k] is not None:
                 d[k] = [float(v) for v in d[k]]
         return d
+
+
+@dataclass
+class SteeringMemory:
+    """What the steering carries from one guidance cycle to the next, for one flight:
+    the owner (the guidance node's `Guidance`, a campaign's run) passes the same object
+    to every `steer` of the flight and starts a new one when the flight starts over.
+    A `steer` without one remembers nothing."""
+    pc_knob: object = None                      # predictor-corrector: the last solution's knob u
+    pc_final_speed_mps: float | None = None     # the speed at the end of the last landing plan
+    pc_terminal: tuple[float, float] | None = None  # the terminal phase's last (α, σ), deg
+    pc_alpha_ref_deg: float | None = None       # the α the corrector returns to
+    # bank only: ((sign flown, destination), the other sign's reach) of the last cycle
+    lateral: tuple | None = None

@@ -54,7 +54,7 @@ from guidance_node.fnpeg import steer_predictor_corrector
 from guidance_node.footprint import TrackFrame, _limited_by, _tri_contains, nearest_on_polygon
 from guidance_node.footprint import footprint as make_footprint
 from guidance_node.predictor import Predictor, _get, current_trim, initial_state
-from guidance_node.results import Steering
+from guidance_node.results import Steering, SteeringMemory
 from simnode.physics.frames import great_circle_m
 
 MAX_D_ALPHA_DEG = 10.0
@@ -364,7 +364,8 @@ def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps:
 
 
 def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
-                speed_mps=math.inf):
+                speed_mps=math.inf, memory: SteeringMemory | None = None):
+    memory = SteeringMemory() if memory is None else memory
     bmax = vehicle.bank_max_deg
     mags = np.linspace(0.0, bmax, n_scan) if bmax > 0 else np.array([0.0])
     trims = [(alpha, 0.0)] + [(alpha, m) for m in mags[1:]] + [(alpha, -m) for m in mags[1:]]
@@ -425,15 +426,15 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
             if c[5] not in per_sign or key < (not per_sign[c[5]][4],
                                               abs(float(per_sign[c[5]][3][0, 0]))):
                 per_sign[c[5]] = c
-        # the other sign's landing last cycle, kept on the predictor (one per guidance
-        # loop), for the same destination and sign
+        # the other sign's landing last cycle (the flight's memory), for the same
+        # destination and sign
         key = (current_sign, tuple(ev.dest))
-        memo = getattr(ev.pr, "_lateral_memo", None)
+        memo = memory.lateral
         last = memo[1] if memo is not None and memo[0] == key else None
         f, p2, k, rr, conv, sgn = _lateral(per_sign, current_sign, ev.da, speed_mps, last)
-        ev.pr._lateral_memo = None
+        memory.lateral = None
         if current_sign in per_sign and -current_sign in per_sign:
-            ev.pr._lateral_memo = (key, _reached_m(per_sign, current_sign))
+            memory.lateral = (key, _reached_m(per_sign, current_sign))
         R = ev.pr.model.planet.radius_m
         miss = float(great_circle_m(p2.lat_deg[k], p2.lon_deg[k], ev.dest[0], ev.dest[1], R))
         reason = detail = None
@@ -514,7 +515,8 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
           slew: bool | None = None, n_scan: int = 37, fixed_alpha_deg: float | None = None,
           n_alpha: int = 9, n_bank: int = 13,
           start: tuple[float, float] | None = None,
-          pc_options: dict | None = None) -> Steering:
+          pc_options: dict | None = None,
+          memory: SteeringMemory | None = None) -> Steering:
     """The recommended constant trim to the destination from `state` (default the
     scenario's start, trims at rest there; see `Predictor` for slew).
 
@@ -525,8 +527,11 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
     answer): the footprint is flown only if that does not converge.
     pc_options: keyword arguments for `fnpeg.steer_predictor_corrector` (e.g.
     limit_feedback=False).
+    memory: the flight's `SteeringMemory`, the same object every cycle (bank only: the
+    lateral logic's last reach; predictor-corrector: its warm starts); none: a new one.
     """
     t0 = time.perf_counter()
+    memory = SteeringMemory() if memory is None else memory
     sc = predictor.scenario
     if state is None:
         state = initial_state(sc)
@@ -550,13 +555,13 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
         # (the scenario's trim; else the first cycle's)
         alpha_ref = None
         if fixed_alpha_deg is None and auto_mode(v) == "alpha_bank":
-            alpha_ref = getattr(predictor, "_pc_alpha_ref", None)
+            alpha_ref = memory.pc_alpha_ref_deg
             if alpha_ref is None:
                 alpha_ref = sc.alpha_deg if sc is not None else alpha
-                predictor._pc_alpha_ref = alpha_ref
+                memory.pc_alpha_ref_deg = alpha_ref
         return steer_predictor_corrector(predictor, state, destination, frame, alpha, tol_m,
                                          max_iter, slew, start, t0, alpha_ref=alpha_ref,
-                                         **(pc_options or {}))
+                                         memory=memory, **(pc_options or {}))
     ev = _Eval(predictor, state, slew, tuple(destination), frame)
     if mode == "bank_only":
         alpha = _held_alpha(predictor, state, fixed_alpha_deg)
@@ -564,7 +569,7 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
         bank_now = current_trim(state)[1]
         sign_now = 0 if abs(bank_now) < 1e-9 else int(math.copysign(1.0, bank_now))
         return _steer_bank(ev, alpha, v, tol_m, max_iter, n_scan, t0, sign_now,
-                           float(_get(state, "speed_mps")))
+                           float(_get(state, "speed_mps")), memory)
     iters = 0
     if start is not None:
         # warm start (the last cycle's answer): Newton from it, the grid only if that fails

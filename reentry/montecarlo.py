@@ -115,6 +115,7 @@ from guidance_node.cli import dumps
 from guidance_node.fnpeg import one_sign_reach
 from guidance_node.footprint import TrackFrame, east_north_m
 from guidance_node.predictor import Predictor, initial_state
+from guidance_node.results import SteeringMemory
 from guidance_node.steering import auto_mode, steer
 from reentry.warm import warm
 from simnode.physics.layout import P_WIND_E, P_WIND_N
@@ -251,7 +252,8 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         return _row_without_destination(scenario, truth, d, sim.summary(), t_wall)
     pred = Predictor(scenario)                 # density factor 1, no wind: its own estimate
     every = M.lockstep_every_steps(scenario.rate_hz, guidance_period_s)
-    last = None                                # the warm start, as GuidanceNode._last
+    last = None                                # the warm start, as Guidance._warm
+    memory = SteeringMemory()                  # and the steering memory, as Guidance.memory
     cycles = unconverged = errors = reversals = 0
     sign = 0.0
     first_error = None
@@ -265,7 +267,7 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         if st.phase == "entry" and st.step % every == 0:
             try:
                 s_new = steer(pred, st, dest, start=last, mode=steer_mode,
-                              pc_options=steer_options)
+                              pc_options=steer_options, memory=memory)
             except Exception as e:          # noqa: BLE001
                 # as the node: the cycle is reported, not fatal; the autopilot, with no
                 # command for this step, holds its last one

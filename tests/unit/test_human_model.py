@@ -13,6 +13,7 @@ import pytest
 
 from guidance_node.guidance import command_message
 from guidance_node.predictor import Predictor
+from guidance_node.results import SteeringMemory
 from guidance_node.steering import steer
 from pilot_node.registry import from_spec
 from simnode.scenario import load
@@ -26,14 +27,14 @@ def fly(name: str, pilot: str) -> dict:
     """One closed-loop flight of scenario `name`; the sim's summary."""
     sc = load(name).with_rate(RATE_HZ)
     sim, pred, p = Simulation(sc), Predictor(sc), from_spec(pilot, EVERY)
-    last = None
+    last, memory = None, SteeringMemory()
     while True:
         st = sim.state_message()
         if st.phase == "ended":
             return sim.summary()
         pred.update(st)
         if st.phase == "entry" and not st.paused and st.step % EVERY == 0:
-            s = steer(pred, st, sc.destination, start=last)
+            s = steer(pred, st, sc.destination, start=last, memory=memory)
             if s.converged or s.reachable:
                 last = (s.alpha_deg, s.bank_deg)
             p.on_message("guidance/command", command_message(s, st.step, st.t_ns))

@@ -16,6 +16,7 @@ import dataclasses
 import pytest
 
 from guidance_node import Predictor, steer
+from guidance_node.results import SteeringMemory
 from simnode.physics.frames import great_circle_m
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
@@ -34,12 +35,12 @@ def _world(name, dest, factor):
 def _closed_loop(sc, dest):
     sim = Simulation(sc)
     pr = Predictor(sc)
-    next_t, start, cycles = 0.0, None, []
+    next_t, start, cycles, memory = 0.0, None, [], SteeringMemory()
     while not sim.done:
         obs = sim.observe()
         pr.update(obs)
         if obs["t_s"] >= next_t and obs["alt_m"] > STOP_ALT_M:
-            st = steer(pr, obs, dest, start=start)
+            st = steer(pr, obs, dest, start=start, memory=memory)
             start = (st.alpha_deg, st.bank_deg)
             sim.command(st.alpha_deg, st.bank_deg)
             cycles.append(st)
