@@ -90,6 +90,7 @@ glider (nominal and the first dispersions of seed 0), nowhere else.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -116,6 +117,8 @@ from simnode.physics.layout import (
     P_LAW_TAUH,
     P_LAW_V0,
     P_LAW_VF,
+    X_VX,
+    X_VZ,
 )
 
 SIGMA_F_DEG = 60.0
@@ -270,6 +273,28 @@ def live_bank_deg(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
                                  predictor.aero))
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _Landing:
+    """One profile of the corrector's knob, flown: where it lands against the
+    destination."""
+    prediction: Prediction
+    row: int
+    along_m: float               # landing − destination along the track (±BIG_M: skip, short)
+    cross_m: float
+    valid: bool
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _TerminalTrim:
+    """The terminal phase's constant trim and where it lands."""
+    alpha_deg: float
+    bank_deg: float
+    prediction: Prediction
+    row: int
+    residual_m: np.ndarray           # (2,) along, cross
+    trajectories: int
+
+
 class _PC:
     """One cycle's evaluations: knob u → (prediction row, along residual, cross, valid)."""
 
@@ -281,7 +306,7 @@ class _PC:
         self.da, self.dc = (float(q) for q in frame.coords(dest[0], dest[1]))
         self.n = 0
         self.batches = 0
-        self.seen: dict[float, tuple] = {}
+        self.seen: dict[float, _Landing] = {}
 
     def __call__(self, us):
         us = [float(u) for u in us]
@@ -300,7 +325,8 @@ class _PC:
             else:
                 f = -BIG_M                 # does not reach the end of entry: too short
             ok = bool(p.valid[i])
-            rec = (p, i, f, float(c[i] - self.dc), ok)
+            rec = _Landing(prediction=p, row=i, along_m=f, cross_m=float(c[i] - self.dc),
+                           valid=ok)
             self.seen[s] = rec
             out.append(rec)
         return out
@@ -314,12 +340,12 @@ def _solve(ev: _PC, tol_along, max_iter, warm):
     if warm is not None:
         lo, hi = max(kn.lo, warm - kn.half), min(kn.hi, warm + kn.half)
         r = ev([lo, hi])
-        if r[0][2] >= 0.0 >= r[1][2]:
-            bracket = [lo, r[0][2], hi, r[1][2]]
+        if r[0].along_m >= 0.0 >= r[1].along_m:
+            bracket = [lo, r[0].along_m, hi, r[1].along_m]
     if bracket is None:
         grid = kn.grid() if kn.hi > kn.lo else np.array([kn.lo])
         r = ev(grid)
-        fs = [q[2] for q in r]
+        fs = [q.along_m for q in r]
         for j in range(len(grid) - 1):
             if fs[j] >= 0.0 >= fs[j + 1]:
                 bracket = [float(grid[j]), fs[j], float(grid[j + 1]), fs[j + 1]]
@@ -346,8 +372,8 @@ def _solve(ev: _PC, tol_along, max_iter, warm):
         m = (a * fb - b * fa) / (fb - fa)
         if not (a < m < b):
             m = 0.5 * (a + b)
-        _, _, f, _, _ = ev([m])[0]
-        if abs(f) < abs(ev.seen[best][2]):
+        f = ev([m])[0].along_m
+        if abs(f) < abs(ev.seen[best].along_m):
             best = m
         if abs(f) <= tol_along or b - a < 1e-6:
             return m, abs(f) <= tol_along, iters
@@ -374,7 +400,7 @@ def targets(model) -> tuple[float, float]:
 
 def _within(rec, tgt) -> bool:
     """The predicted peaks of an evaluation within the targets (`targets`)."""
-    p, i = rec[0], rec[1]
+    p, i = rec.prediction, rec.row
     return bool(p.peak_load_g[i] <= tgt[0] and p.peak_heat_rate_wpm2[i] <= tgt[1])
 
 
@@ -387,7 +413,7 @@ def _limit(ev: _PC, u, iters, tgt, hard=None):
     before the range is; when none keeps within those either, the range solution stays
     (the least bad: flagged). (u, limited, iters)."""
     def good(rec, t):
-        return rec[0].outcome[rec[1]] == OUT_LANDED and _within(rec, t)
+        return rec.prediction.outcome[rec.row] == OUT_LANDED and _within(rec, t)
     if _within(ev.seen[u], tgt) or (ev.limits is not None and hard is not None and
                                     _within(ev.seen[u], hard)):
         # with the feedback flown, within the hard limits is enough: the margin is the
@@ -465,7 +491,8 @@ def _terminal(pr, state, dest, frame, v0, vf, slew, limits, alpha, bank, tol_m,
     if best is None:
         return None
     _, al, bk, p, i, res = best
-    return al, bk, p, i, res, n
+    return _TerminalTrim(alpha_deg=al, bank_deg=bk, prediction=p, row=i, residual_m=res,
+                         trajectories=n)
 
 
 def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, tol_m=100.0,
@@ -519,12 +546,13 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     # CORRIDOR_HALF · |c_cur − c_opp|, narrows with the lateral authority left, i.e.
     # with speed); no reversal below V_LOCK_FACTOR · Vf.
     reversed_ = False
-    p0, i0, _, c_cur, _ = ev.seen[u]
+    here = ev.seen[u]
+    p0, i0, c_cur = here.prediction, here.row, here.cross_m
     v_lock = (TERMINAL_V_FACTOR if knob.flies_alpha else V_LOCK_FACTOR) * (
         vf_est if vf_est else VF_DEFAULT_MPS)
     if speed > v_lock and knob.at(u)[1][0] > 0.0 and p0.outcome[i0] == OUT_LANDED:
         ev_o = _PC(predictor, state, dest, frame, knob, -sign, sigf, speed, vf, slew, limits)
-        c_opp = ev_o([u])[0][3]
+        c_opp = ev_o([u])[0].cross_m
         ev.n += ev_o.n
         span = c_cur - c_opp
         if abs(span) > 1.0:
@@ -539,7 +567,8 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
                 iters += it2
     u, limited, iters = _limit(ev, u, iters, tgt, hard)
     memory.pc_knob = u
-    p, i, f, c, ok = ev.seen[u]
+    got = ev.seen[u]
+    p, i, f, c, ok = got.prediction, got.row, got.along_m, got.cross_m, got.valid
     alpha_u, sig0_u = (float(q[0]) for q in knob.at(u))
     terminal = False
     if knob.flies_alpha and speed <= v_lock and not limited and p.outcome[i] == OUT_LANDED:
@@ -551,20 +580,21 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
             t = _terminal(predictor, state, dest, frame, speed, vf, slew, limits, x0[0], x0[1],
                           0.25 * tol_m)
             if t is not None:
-                ev.n += t[5]
-                if math.hypot(*t[4]) <= tol_m:
+                ev.n += t.trajectories
+                if math.hypot(*t.residual_m) <= tol_m:
                     break
         if t is not None:
-            if math.hypot(*t[4]) < math.hypot(f, c):
-                memory.pc_terminal = (t[0], t[1])
-                alpha_u, p, i = t[0], t[2], t[3]
-                sign, sig0_u, sigf = math.copysign(1.0, t[1]), abs(t[1]), abs(t[1])
-                f, c = t[4]
+            if math.hypot(*t.residual_m) < math.hypot(f, c):
+                memory.pc_terminal = (t.alpha_deg, t.bank_deg)
+                alpha_u, p, i = t.alpha_deg, t.prediction, t.row
+                sign, sig0_u = math.copysign(1.0, t.bank_deg), abs(t.bank_deg)
+                sigf = abs(t.bank_deg)
+                f, c = t.residual_m
                 ok = bool(p.valid[i])
                 conv = conv or math.hypot(f, c) <= tol_m
                 terminal = True
     if p.outcome[i] == OUT_LANDED:
-        memory.pc_final_speed_mps = float(np.linalg.norm(p.X[i, 3:6]))
+        memory.pc_final_speed_mps = float(np.linalg.norm(p.X[i, X_VX:X_VZ + 1]))
     bank_cmd = live_bank_deg(predictor, state, alpha_u, sig0_u, sign, sigf, speed, vf, limits)
     R = predictor.model.planet.radius_m
     miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], dest[0], dest[1], R))
@@ -614,5 +644,5 @@ def one_sign_reach(predictor, state, destination, alpha_ref=None, slew=False):
         ev = _PC(predictor, state, tuple(destination), frame, Knob(v, alpha, alpha_ref), sign,
                  sigma_f_deg(v), speed, min(VF_DEFAULT_MPS, speed - V_GAP_MPS), slew, None)
         u, conv, _ = _solve(ev, 25.0, 15, None)
-        out.append((bool(conv), float(ev.seen[u][3])))
+        out.append((bool(conv), float(ev.seen[u].cross_m)))
     return tuple(out)

@@ -290,7 +290,7 @@ class MapPlane:
 # --------------------------------------------------------------------------- the footprint
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class Footprint:
     alphas_deg: np.ndarray              # grid axes
     banks_deg: np.ndarray
@@ -423,6 +423,192 @@ def _limited_by(grid: Prediction, shape, i, j):
     return sorted(set(why))
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Edges:
+    """The grid's edges between a valid and an invalid trim, each refined toward the
+    invalid end: the last valid trim (lo) found there, and where it lands."""
+    mixed: list[tuple[int, int]]        # (valid node, invalid node) per edge
+    edge_of: dict                       # frozenset of the two nodes → edge index
+    lo_trims: np.ndarray                # (M, 2) the last valid (α, σ) on each edge
+    lat_deg: np.ndarray
+    lon_deg: np.ndarray
+    peak_load_g: np.ndarray
+    trajectories: int                   # flown by the refinement
+
+
+def _grid_prediction(predictor, state, alphas, banks, cur, slew):
+    """The grid's trims α-major and the current trim last, flown together: (all rows,
+    the grid's rows, the current trim's row)."""
+    trims = np.array([(a, b) for a in alphas for b in banks] + [cur])
+    pred = predictor.predict(state, trims, slew=slew)
+    n = len(alphas) * len(banks)
+    grid = Prediction(**{k: (getattr(pred, k)[:n] if isinstance(getattr(pred, k), np.ndarray)
+                             else getattr(pred, k)) for k in pred.__dataclass_fields__})
+    return pred, grid, pred.row(n)
+
+
+def _map_lon0(grid, ok, frame, state) -> float:
+    """The longitude the outline and contours unwrap around: the landing point halfway
+    along the footprint (which may span more than 180° of longitude), on the side of the
+    vehicle it flies toward."""
+    n = len(grid)
+    sel = np.flatnonzero(ok) if ok.any() else np.arange(n)
+    g_along = frame.coords(grid.lat_deg[sel], grid.lon_deg[sel])[0]
+    mid_k = sel[np.argmin(np.abs(g_along - 0.5 * (g_along.min() + g_along.max())))]
+    lon_v, hdg = float(_get(state, "lon_deg")), math.radians(float(_get(state, "heading_deg")))
+    lon0 = float(unwrap_lon(grid.lon_deg[mid_k], lon_v))
+    if math.sin(hdg) > 0.0 and lon0 < lon_v:       # eastward: east of the vehicle
+        lon0 += 360.0
+    elif math.sin(hdg) < 0.0 and lon0 > lon_v:     # westward: west of it
+        lon0 -= 360.0
+    return lon0
+
+
+def _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew) -> _Edges:
+    """Every grid edge between a valid and an invalid trim, bisected `refine` times toward
+    the invalid end, keeping the last valid trim (where the limit, the skip-out or ...
+    begins)."""
+    mixed = []
+    for i in range(na):
+        for j in range(nb):
+            for i2, j2 in ((i, j + 1), (i + 1, j)):
+                if i2 < na and j2 < nb and ok[i * nb + j] != ok[i2 * nb + j2]:
+                    a, b = i * nb + j, i2 * nb + j2
+                    mixed.append((a, b) if ok[a] else (b, a))
+    M = len(mixed)
+    lo_t = A2[[a for a, b in mixed]].astype(float).reshape(M, 2)
+    hi_t = A2[[b for a, b in mixed]].astype(float).reshape(M, 2)
+    e_lat = grid.lat_deg[[a for a, b in mixed]].astype(float)
+    e_lon = grid.lon_deg[[a for a, b in mixed]].astype(float)
+    e_load = grid.peak_load_g[[a for a, b in mixed]].astype(float)
+    n_traj = 0
+    for _ in range(refine if M else 0):
+        mid = 0.5 * (lo_t + hi_t)
+        pm = predictor.predict(state, mid, slew=slew)
+        n_traj += len(pm)
+        good = pm.valid
+        lo_t[good], hi_t[~good] = mid[good], mid[~good]
+        e_lat[good], e_lon[good], e_load[good] = (pm.lat_deg[good], pm.lon_deg[good],
+                                                  pm.peak_load_g[good])
+    return _Edges(mixed=mixed, edge_of={frozenset(e): m for m, e in enumerate(mixed)},
+                  lo_trims=lo_t, lat_deg=e_lat, lon_deg=e_lon, peak_load_g=e_load,
+                  trajectories=n_traj)
+
+
+def _cell_triangles(ok, edge_of, P_uv, P_trim, na, nb):
+    """Each cell's valid part (marching squares on the valid corners and the edge
+    points), fanned into triangles: (T, 3, 2) in plane coordinates, and their trims."""
+    n = na * nb
+    tris, tri_trims = [], []
+    for i in range(na - 1):
+        for j in range(nb - 1):
+            c = [i * nb + j, i * nb + j + 1, (i + 1) * nb + j + 1, (i + 1) * nb + j]
+            poly = []
+            for q in range(4):
+                a, b = c[q], c[(q + 1) % 4]
+                if ok[a]:
+                    poly.append(a)
+                m = edge_of.get(frozenset((a, b)))
+                if m is not None:
+                    poly.append(n + m)
+            for q in range(1, len(poly) - 1):
+                t = (poly[0], poly[q], poly[q + 1])
+                tris.append(P_uv[list(t)])
+                tri_trims.append(P_trim[list(t)])
+    return (np.array(tris, float).reshape(-1, 3, 2),
+            np.array(tri_trims, float).reshape(-1, 3, 2))
+
+
+def _contour_lines(ok, edge_of, P_lat, P_lonu, alphas, banks):
+    """The lines of constant α and of constant σ: runs of valid trims along each α row
+    and σ column, out to the edge points. Returns (α lines, σ lines, every segment as a
+    pair of point indices)."""
+    na, nb = len(alphas), len(banks)
+    n = na * nb
+    segs: list[tuple[int, int]] = []
+
+    def runs(nodes):
+        lines, curr = [], []
+        for q, a in enumerate(nodes):
+            if ok[a]:
+                curr.append(a)
+            if q + 1 < len(nodes):
+                m = edge_of.get(frozenset((a, nodes[q + 1])))
+                if m is not None:
+                    if ok[a]:
+                        curr.append(n + m)
+                        lines.append(curr)
+                        curr = []
+                    else:
+                        curr = [n + m]
+        lines.append(curr)
+        lines = [ln for ln in lines if len(ln) >= 2]
+        for ln in lines:
+            segs.extend(zip(ln, ln[1:]))
+        return [[[float(P_lat[k]), float(P_lonu[k])] for k in ln] for ln in lines]
+    contours_alpha = [{"alpha_deg": float(alphas[i]),
+                       "lines": runs([i * nb + j for j in range(nb)])} for i in range(na)]
+    contours_bank = [{"bank_deg": float(banks[j]),
+                      "lines": runs([i * nb + j for i in range(na)])} for j in range(nb)]
+    return contours_alpha, contours_bank, segs
+
+
+def _outline(tris, segs, P_uv, plane, resolution) -> list[list[list[float]]]:
+    """The outer rings (lat, lon) of the cells' valid parts and every valid contour
+    segment (a valid row of trims whose neighbour row skips out or breaks a limit still
+    lands where it lands), largest first."""
+    seg_uv = P_uv[np.array(segs, int).reshape(-1, 2)] if segs else np.zeros((0, 2, 2))
+    boundaries = []
+    for r in outer_rings(tris, resolution, seg_uv):
+        la, lo = plane.back(r)
+        boundaries.append([[float(a), float(b)] for a, b in zip(la, lo)])
+    return boundaries
+
+
+def _extremes(grid, edges: _Edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, shape,
+              lift) -> dict:
+    """The short, long, left and right extreme valid points, each with its trim, where
+    it lands and what limits it."""
+    out = {}
+    if not P_ok.any():
+        return out
+    na, nb = shape
+    n = na * nb
+    along, cross = frame.coords(P_lat, P_lon)
+    idx = np.flatnonzero(P_ok)
+    for name, k in (("short", idx[np.argmin(along[idx])]), ("long", idx[np.argmax(along[idx])]),
+                    ("left", idx[np.argmin(cross[idx])]),
+                    ("right", idx[np.argmax(cross[idx])])):
+        k = int(k)
+        if not lift:
+            why = ["no_lift"]
+            load = float(grid.peak_load_g[k])
+        elif k < n:
+            i, j = divmod(k, nb)
+            why = _limited_by(grid, (na, nb), i, j)
+            load = float(grid.peak_load_g[k])
+        else:
+            why = _reasons(grid, edges.mixed[k - n][1])
+            load = float(edges.peak_load_g[k - n])
+        out[name] = {"alpha_deg": float(P_trim[k, 0]), "bank_deg": float(P_trim[k, 1]),
+                     "lat_deg": float(P_lat[k]), "lon_deg": float(P_lonu[k]),
+                     "along_track_m": float(along[k]), "cross_track_m": float(cross[k]),
+                     "peak_load_g": load, "limited_by": why}
+    return out
+
+
+def _inside(destination, grid, ok, tris, plane, R) -> bool | None:
+    """Is the destination in the reachable area (one landing point: that close to it)?"""
+    if destination is None:
+        return None
+    if len(grid) == 1:
+        miss = float(great_circle_m(float(grid.lat_deg[0]), float(grid.lon_deg[0]),
+                                    destination[0], destination[1], R))
+        return bool(ok[0]) and miss <= POINT_INSIDE_TOL_M
+    d = plane.to(destination[0], destination[1])
+    return bool(len(tris) and _tri_contains(tris, d).any())
+
+
 def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 13,
               destination: tuple[float, float] | None = None,
               bank_span_deg: float | None = None, slew: bool | None = None,
@@ -449,163 +635,42 @@ def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 
     lift = has_lift(v)
     alphas, banks = grid_axes(v, n_alpha, n_bank, bank_span_deg, alpha_deg=cur[0])
     na, nb = len(alphas), len(banks)
-    trims = np.array([(a, b) for a in alphas for b in banks] + [cur])
-    pred = predictor.predict(state, trims, slew=slew)
-    n = na * nb
-    grid = Prediction(**{k: (getattr(pred, k)[:n] if isinstance(getattr(pred, k), np.ndarray)
-                             else getattr(pred, k)) for k in pred.__dataclass_fields__})
-    current = pred.row(n)
-
+    pred, grid, current = _grid_prediction(predictor, state, alphas, banks, cur, slew)
     ok = grid.valid.copy()
-    # longitudes of the outline and contours unwrapped around the landing point halfway
-    # along the footprint (which may span more than 180° of longitude)
     frame = TrackFrame.of_state(state, R)
-    sel = np.flatnonzero(ok) if ok.any() else np.arange(n)
-    g_along = frame.coords(grid.lat_deg[sel], grid.lon_deg[sel])[0]
-    mid_k = sel[np.argmin(np.abs(g_along - 0.5 * (g_along.min() + g_along.max())))]
-    lon_v, hdg = float(_get(state, "lon_deg")), math.radians(float(_get(state, "heading_deg")))
-    lon0 = float(unwrap_lon(grid.lon_deg[mid_k], lon_v))
-    if math.sin(hdg) > 0.0 and lon0 < lon_v:       # eastward: east of the vehicle
-        lon0 += 360.0
-    elif math.sin(hdg) < 0.0 and lon0 > lon_v:     # westward: west of it
-        lon0 -= 360.0
+    lon0 = _map_lon0(grid, ok, frame, state)
     A2 = np.stack(np.meshgrid(alphas, banks, indexing="ij"), axis=-1).reshape(-1, 2)
+    edges = _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew)
 
-    # refine every grid edge between a valid and an invalid trim: bisect toward the invalid
-    # end, keeping the last valid trim (where the limit, the skip-out or ... begins)
-    def flat(i, j):
-        return i * nb + j
-    mixed = []
-    for i in range(na):
-        for j in range(nb):
-            for i2, j2 in ((i, j + 1), (i + 1, j)):
-                if i2 < na and j2 < nb and ok[flat(i, j)] != ok[flat(i2, j2)]:
-                    a, b = flat(i, j), flat(i2, j2)
-                    mixed.append((a, b) if ok[a] else (b, a))
-    edge_of = {frozenset(e): m for m, e in enumerate(mixed)}
-    M = len(mixed)
-    lo_t = A2[[a for a, b in mixed]].astype(float).reshape(M, 2)
-    hi_t = A2[[b for a, b in mixed]].astype(float).reshape(M, 2)
-    e_lat = grid.lat_deg[[a for a, b in mixed]].astype(float)
-    e_lon = grid.lon_deg[[a for a, b in mixed]].astype(float)
-    e_load = grid.peak_load_g[[a for a, b in mixed]].astype(float)
-    n_traj = len(pred)
-    for _ in range(refine if M else 0):
-        mid = 0.5 * (lo_t + hi_t)
-        pm = predictor.predict(state, mid, slew=slew)
-        n_traj += len(pm)
-        good = pm.valid
-        lo_t[good], hi_t[~good] = mid[good], mid[~good]
-        e_lat[good], e_lon[good], e_load[good] = (pm.lat_deg[good], pm.lon_deg[good],
-                                                  pm.peak_load_g[good])
-    # points: grid nodes 0..n-1, then edge points n..n+M-1
-    P_trim = np.vstack([A2, lo_t]) if M else A2
-    P_lat = np.concatenate([grid.lat_deg, e_lat])
-    P_lon = np.concatenate([grid.lon_deg, e_lon])
-    P_ok = np.concatenate([ok, np.ones(M, bool)])
+    # the points: the grid's nodes 0..n-1, then the edge points n..n+M-1
+    P_trim = np.vstack([A2, edges.lo_trims]) if edges.mixed else A2
+    P_lat = np.concatenate([grid.lat_deg, edges.lat_deg])
+    P_lon = np.concatenate([grid.lon_deg, edges.lon_deg])
+    P_ok = np.concatenate([ok, np.ones(len(edges.mixed), bool)])
     lat_v = P_lat[P_ok] if P_ok.any() else P_lat
     plane = MapPlane(float(np.mean(lat_v)), lon0)
     P_uv = plane.to(P_lat, P_lon)
-
-    # each cell's valid part (marching squares on the valid corners and the edge points),
-    # fanned into triangles
-    tris, tri_trims = [], []
-    for i in range(na - 1):
-        for j in range(nb - 1):
-            c = [flat(i, j), flat(i, j + 1), flat(i + 1, j + 1), flat(i + 1, j)]
-            poly = []
-            for q in range(4):
-                a, b = c[q], c[(q + 1) % 4]
-                if ok[a]:
-                    poly.append(a)
-                m = edge_of.get(frozenset((a, b)))
-                if m is not None:
-                    poly.append(n + m)
-            for q in range(1, len(poly) - 1):
-                t = (poly[0], poly[q], poly[q + 1])
-                tris.append(P_uv[list(t)])
-                tri_trims.append(P_trim[list(t)])
-    tris = np.array(tris, float).reshape(-1, 3, 2)
-    tri_trims = np.array(tri_trims, float).reshape(-1, 3, 2)
-
-    # contour lines: runs of valid trims along each α row and σ column, out to the edge points
     P_lonu = unwrap_lon(P_lon, lon0)
-    segs: list[tuple[int, int]] = []
 
-    def runs(nodes):
-        lines, curr = [], []
-        for q, a in enumerate(nodes):
-            if ok[a]:
-                curr.append(a)
-            if q + 1 < len(nodes):
-                m = edge_of.get(frozenset((a, nodes[q + 1])))
-                if m is not None:
-                    if ok[a]:
-                        curr.append(n + m)
-                        lines.append(curr)
-                        curr = []
-                    else:
-                        curr = [n + m]
-        lines.append(curr)
-        lines = [ln for ln in lines if len(ln) >= 2]
-        for ln in lines:
-            segs.extend(zip(ln, ln[1:]))
-        return [[[float(P_lat[k]), float(P_lonu[k])] for k in ln] for ln in lines]
-    contours_alpha = [{"alpha_deg": float(alphas[i]),
-                       "lines": runs([flat(i, j) for j in range(nb)])} for i in range(na)]
-    contours_bank = [{"bank_deg": float(banks[j]),
-                      "lines": runs([flat(i, j) for i in range(na)])} for j in range(nb)]
-
-    # the outline: the cells' valid parts and every valid contour segment (a valid row of
-    # trims whose neighbour row skips out or breaks a limit still lands where it lands)
-    seg_uv = P_uv[np.array(segs, int).reshape(-1, 2)] if segs else np.zeros((0, 2, 2))
-    rings = outer_rings(tris, resolution, seg_uv)
-    boundaries = []
-    for r in rings:
-        la, lo = plane.back(r)
-        boundaries.append([[float(a), float(b)] for a, b in zip(la, lo)])
-    boundary = boundaries[0] if boundaries else []
-
-    edges = {}
-    if P_ok.any():
-        along, cross = frame.coords(P_lat, P_lon)
-        idx = np.flatnonzero(P_ok)
-        for name, k in (("short", idx[np.argmin(along[idx])]),
-                        ("long", idx[np.argmax(along[idx])]),
-                        ("left", idx[np.argmin(cross[idx])]),
-                        ("right", idx[np.argmax(cross[idx])])):
-            k = int(k)
-            if not lift:
-                why = ["no_lift"]
-                load = float(grid.peak_load_g[k])
-            elif k < n:
-                i, j = divmod(k, nb)
-                why = _limited_by(grid, (na, nb), i, j)
-                load = float(grid.peak_load_g[k])
-            else:
-                why = _reasons(grid, mixed[k - n][1])
-                load = float(e_load[k - n])
-            edges[name] = {"alpha_deg": float(P_trim[k, 0]), "bank_deg": float(P_trim[k, 1]),
-                           "lat_deg": float(P_lat[k]), "lon_deg": float(P_lonu[k]),
-                           "along_track_m": float(along[k]), "cross_track_m": float(cross[k]),
-                           "peak_load_g": load, "limited_by": why}
-    edge_trims = [{"alpha_deg": float(lo_t[m, 0]), "bank_deg": float(lo_t[m, 1]),
-                   "landing_lat_deg": float(e_lat[m]), "landing_lon_deg": float(e_lon[m]),
-                   "peak_load_g": float(e_load[m]), "beyond": _reasons(grid, mixed[m][1])}
-                  for m in range(M)]
-
-    inside = None
-    if destination is not None:
-        if n == 1:
-            # one landing point, no area: inside when it is valid and that close
-            miss = float(great_circle_m(float(grid.lat_deg[0]), float(grid.lon_deg[0]),
-                                        destination[0], destination[1], R))
-            inside = bool(ok[0]) and miss <= POINT_INSIDE_TOL_M
-        else:
-            d = plane.to(destination[0], destination[1])
-            inside = bool(len(tris) and _tri_contains(tris, d).any())
-
-    return Footprint(alphas, banks, grid, current, cur, boundary, boundaries, contours_alpha,
-                     contours_bank, edges, edge_trims, tuple(destination) if destination else None,
-                     inside, pred.density_factor, n_traj, (time.perf_counter() - t0) * 1e3,
-                     plane, frame, tris, tri_trims, lift)
+    tris, tri_trims = _cell_triangles(ok, edges.edge_of, P_uv, P_trim, na, nb)
+    contours_alpha, contours_bank, segs = _contour_lines(ok, edges.edge_of, P_lat, P_lonu,
+                                                         alphas, banks)
+    boundaries = _outline(tris, segs, P_uv, plane, resolution)
+    edge_trims = [{"alpha_deg": float(edges.lo_trims[m, 0]),
+                   "bank_deg": float(edges.lo_trims[m, 1]),
+                   "landing_lat_deg": float(edges.lat_deg[m]),
+                   "landing_lon_deg": float(edges.lon_deg[m]),
+                   "peak_load_g": float(edges.peak_load_g[m]),
+                   "beyond": _reasons(grid, edges.mixed[m][1])}
+                  for m in range(len(edges.mixed))]
+    return Footprint(
+        alphas_deg=alphas, banks_deg=banks, grid=grid, current=current, current_trim=cur,
+        boundary=boundaries[0] if boundaries else [], boundaries=boundaries,
+        contours_alpha=contours_alpha, contours_bank=contours_bank,
+        edges=_extremes(grid, edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, (na, nb),
+                        lift),
+        edge_trims=edge_trims, destination=tuple(destination) if destination else None,
+        destination_inside=_inside(destination, grid, ok, tris, plane, R),
+        density_factor=pred.density_factor, trajectories=len(pred) + edges.trajectories,
+        compute_ms=(time.perf_counter() - t0) * 1e3, plane=plane, frame=frame, cells=tris,
+        cell_trims=tri_trims, has_lift=lift)

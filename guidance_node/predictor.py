@@ -149,7 +149,7 @@ def initial_state(scenario, alpha_deg: float | None = None, bank_deg: float | No
             "heatsink_temp_k": v.initial_temp_k, "load_g": 0.0}
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class Prediction:
     """Per-trim results of one batch, arrays of one row per trim."""
     alpha_deg: np.ndarray           # the trim flown (clamped to the vehicle's range)

@@ -331,19 +331,39 @@ def deadband_m(range_to_go_m: float) -> float:
     return LATERAL_DEADBAND_MIN_M + LATERAL_DEADBAND_PER_M * max(float(range_to_go_m), 0.0)
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _Candidate:
+    """One constant bank the bank-only search found: where it lands against the
+    destination."""
+    miss_m: float                # the residual's length, along and across
+    prediction: object           # the Prediction it is a row of
+    row: int
+    residual_m: np.ndarray       # (1, 2): along, cross
+    converged: bool              # the along-track residual within tolerance
+    sign: int                    # of σ
+
+    @property
+    def along_m(self) -> float:
+        return float(self.residual_m[0, 0])
+
+    @property
+    def cross_m(self) -> float:
+        return float(self.residual_m[0, 1])
+
+
 def _reached_m(per_sign: dict, current_sign: int) -> float:
     """Where the other sign's range-matching landing lies across the track, signed so
     that > 0 is past the destination toward the current sign's turn."""
-    return current_sign * float(per_sign[-current_sign][3][0, 1])
+    return current_sign * per_sign[-current_sign].cross_m
 
 
 def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps: float,
-             last_reached_m: float | None = None):
-    """The candidate (total miss, prediction, row, residuals, converged, sign) to fly, from
-    each sign's range-matching constant bank: the current sign's, unless the other sign's
-    landing has come to within the deadband of the destination, or past it, on the side
-    the current sign turns toward (then the other's). With no current sign (wings level)
-    or no range solution for one sign: the nearer landing, or the only one.
+             last_reached_m: float | None = None) -> _Candidate:
+    """The candidate to fly, from each sign's range-matching constant bank: the current
+    sign's, unless the other sign's landing has come to within the deadband of the
+    destination, or past it, on the side the current sign turns toward (then the
+    other's). With no current sign (wings level) or no range solution for one sign: the
+    nearer landing, or the only one.
 
     last_reached_m: the last cycle's `reached` (below) under the same sign, if any. Near
     the peak load the other sign's landing sweeps across the track by tens of km a
@@ -352,7 +372,7 @@ def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps:
     if current_sign not in per_sign or len(per_sign) == 1:
         if current_sign in per_sign:
             return per_sign[current_sign]
-        return min(per_sign.values(), key=lambda c: c[0])
+        return min(per_sign.values(), key=lambda c: c.miss_m)
     other = per_sign[-current_sign]
     reached = _reached_m(per_sign, current_sign)
     if last_reached_m is not None:
@@ -363,31 +383,49 @@ def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps:
     return per_sign[current_sign]
 
 
-def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
-                speed_mps=math.inf, memory: SteeringMemory | None = None):
-    memory = SteeringMemory() if memory is None else memory
-    bmax = vehicle.bank_max_deg
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _BankScan:
+    """Constant banks at one α, both signs, flown from the state."""
+    mags: np.ndarray             # |σ| of the scan, from 0
+    trims: list                  # (α, σ): 0 first, then +|σ|, then −|σ|
+    prediction: object
+    residual_m: np.ndarray       # (n, 2) along, cross per trim
+    sides: dict                  # sign → the scan's rows of that sign, from σ = 0
+
+
+def _bank_scan(ev, alpha, bmax, n_scan) -> _BankScan:
     mags = np.linspace(0.0, bmax, n_scan) if bmax > 0 else np.array([0.0])
     trims = [(alpha, 0.0)] + [(alpha, m) for m in mags[1:]] + [(alpha, -m) for m in mags[1:]]
     pr, r = ev(trims)
     m1 = len(mags) - 1
     sides = {+1: [0] + list(range(1, 1 + m1)), -1: [0] + list(range(1 + m1, 1 + 2 * m1))}
-    tol_along = 0.25 * tol_m
-    cands = []            # (total miss, prediction, row, residuals, converged)
-    iters = 0
+    return _BankScan(mags=mags, trims=trims, prediction=pr, residual_m=r, sides=sides)
+
+
+def _range_brackets(scan: _BankScan) -> dict:
+    """Per sign, the two neighbouring valid banks whose landings straddle the destination
+    along the track, the pair nearest it across the track: sign → (key, |σ|0, along0,
+    |σ|1, along1)."""
+    pr, r = scan.prediction, scan.residual_m
     brackets = {}
-    for sgn, rows in sides.items():
+    for sgn, rows in scan.sides.items():
         for a, b in zip(rows, rows[1:]):
             if pr.valid[a] and pr.valid[b] and r[a, 0] * r[b, 0] <= 0.0:
-                # the bracket nearest the destination across the track
                 key = min(abs(r[a, 1]), abs(r[b, 1]))
                 if sgn not in brackets or key < brackets[sgn][0]:
-                    brackets[sgn] = (key, mags[rows.index(a)], r[a, 0], mags[rows.index(b)],
-                                     r[b, 0])
-    # Illinois regula falsi, both signs in one batch per iteration
+                    brackets[sgn] = (key, scan.mags[rows.index(a)], r[a, 0],
+                                     scan.mags[rows.index(b)], r[b, 0])
+    return brackets
+
+
+def _solve_brackets(ev, alpha, brackets, tol_along, max_iter):
+    """Illinois regula falsi on |σ| inside each bracket, both signs in one batch per
+    iteration: sign → (prediction, row, residual) of its last iterate, and the
+    iterations."""
     state = {s: list(v[1:]) + [0] for s, v in brackets.items()}   # m0, f0, m1, f1, side
     last = {}
-    for it in range(max_iter):
+    iters = 0
+    for _ in range(max_iter):
         live = [s for s in list(state) if s not in last or abs(last[s][2][0, 0]) > tol_along]
         live = [s for s in live if abs(state[s][2] - state[s][0]) > 1e-7]
         if not live:
@@ -412,66 +450,62 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
                 state[s] = [m0, f0 * (0.5 if side == -1 else 1.0), m, f, -1]
             else:
                 state[s] = [m1_, f1, m, f, 1]        # m1 retained for the first time
-    for s, (p2, k, rr) in last.items():
-        cands.append((float(np.hypot(*rr[0])), p2, k, rr, abs(rr[0, 0]) <= tol_along, s))
-    for s, br in brackets.items():     # the bracket's own ends, should the search fail
+    return last, iters
+
+
+def _candidates(scan: _BankScan, brackets, last, alpha, tol_along) -> list[_Candidate]:
+    """The solved banks, then the brackets' own ends (should a search have failed)."""
+    def cand(p, k, rr, s):
+        return _Candidate(miss_m=float(np.hypot(*rr[0])), prediction=p, row=k, residual_m=rr,
+                          converged=bool(abs(rr[0, 0]) <= tol_along), sign=s)
+    out = [cand(p2, k, rr, s) for s, (p2, k, rr) in last.items()]
+    r = scan.residual_m
+    for s, br in brackets.items():
         for m in (br[1], br[3]):
-            k = trims.index((alpha, s * m)) if m > 0 else 0
-            cands.append((float(np.hypot(*r[k])), pr, k, r[k:k + 1], abs(r[k, 0]) <= tol_along,
-                          s))
-    if cands:
-        per_sign = {}                  # each sign's constant |σ| that best matches the range
-        for c in cands:
-            key = (not c[4], abs(float(c[3][0, 0])))
-            if c[5] not in per_sign or key < (not per_sign[c[5]][4],
-                                              abs(float(per_sign[c[5]][3][0, 0]))):
-                per_sign[c[5]] = c
-        # the other sign's landing last cycle (the flight's memory), for the same
-        # destination and sign
-        key = (current_sign, tuple(ev.dest))
-        memo = memory.lateral
-        last = memo[1] if memo is not None and memo[0] == key else None
-        f, p2, k, rr, conv, sgn = _lateral(per_sign, current_sign, ev.da, speed_mps, last)
-        memory.lateral = None
-        if current_sign in per_sign and -current_sign in per_sign:
-            memory.lateral = (key, _reached_m(per_sign, current_sign))
-        R = ev.pr.model.planet.radius_m
-        miss = float(great_circle_m(p2.lat_deg[k], p2.lon_deg[k], ev.dest[0], ev.dest[1], R))
-        reason = detail = None
-        if miss > tol_m:
-            reason = "sideways"
-            detail = (f"along-track matched; the constant bank of sign {sgn:+d} (lateral "
-                      f"deadband {deadband_m(ev.da) / 1000:.1f} km) lands "
-                      f"{rr[0, 1] / 1000:+.1f} km across the track from the destination "
-                      f"(bank reversals take it out)")
-        return _result("bank_only", ev, p2, k, rr[0], tol_m, t0, iters, conv, reason, detail,
-                       (float(p2.lat_deg[k]), float(p2.lon_deg[k])))
-    # no valid bracket: out of reach along the track
+            k = scan.trims.index((alpha, s * m)) if m > 0 else 0
+            out.append(cand(scan.prediction, k, r[k:k + 1], s))
+    return out
+
+
+def _best_per_sign(cands: list[_Candidate]) -> dict:
+    """Each sign's constant |σ| that best matches the range (converged first)."""
+    per_sign = {}
+    for c in cands:
+        if c.sign not in per_sign or (not c.converged, abs(c.along_m)) < (
+                not per_sign[c.sign].converged, abs(per_sign[c.sign].along_m)):
+            per_sign[c.sign] = c
+    return per_sign
+
+
+def _out_of_reach(pr, r) -> tuple[str, str]:
+    """Why no constant bank at this α matches the range: (reason, detail)."""
     valid = np.flatnonzero(pr.valid)
     landed = np.flatnonzero(pr.landed)
     if len(landed) and np.any(r[landed, 0] > 0) and np.any(r[landed, 0] < 0) and (
             not len(valid) or np.all(r[valid, 0] > 0) or np.all(r[valid, 0] < 0)):
-        reason = "limits"
-        detail = "only banks over the load / heat limit land at this range"
-    elif len(valid) and np.all(r[valid, 0] > 0):
-        reason, detail = "too_short", ("every valid bank lands beyond the destination (the "
-                                       "short-range edge: load / heating limit)")
-    elif len(valid):
-        reason, detail = "too_long", ("every valid bank lands short of the destination (the "
-                                      "long-range edge: max L/D, skip-out)")
-    else:
-        reason, detail = "limits", "no bank at this α lands within the limits"
-    if not len(valid):
-        k = 0
-        return _result("bank_only", ev, pr, k, r[k], tol_m, t0, iters, False, reason, detail,
-                       None)
-    # refine the extreme valid bank toward the invalid neighbour (bisection on validity)
+        return "limits", "only banks over the load / heat limit land at this range"
+    if len(valid) and np.all(r[valid, 0] > 0):
+        return "too_short", ("every valid bank lands beyond the destination (the "
+                             "short-range edge: load / heating limit)")
+    if len(valid):
+        return "too_long", ("every valid bank lands short of the destination (the "
+                            "long-range edge: max L/D, skip-out)")
+    return "limits", "no bank at this α lands within the limits"
+
+
+def _toward_the_edge(ev, alpha, scan: _BankScan, bmax):
+    """The valid bank nearest the destination, refined toward its invalid neighbour
+    (bisection on validity), then backed off the edge by EDGE_MARGIN_BANK_DEG:
+    ((prediction, row, residual), iterations)."""
+    pr, r, mags = scan.prediction, scan.residual_m, scan.mags
+    valid = np.flatnonzero(pr.valid)
     k = valid[np.argmin(np.hypot(r[valid, 0], r[valid, 1]))]
-    sgn = 1 if k in sides[1] else -1
-    rows = sides[sgn]
+    sgn = 1 if k in scan.sides[1] else -1
+    rows = scan.sides[sgn]
     pos = rows.index(k)
     nb_rows = [rows[q] for q in (pos - 1, pos + 1) if 0 <= q < len(rows) and not pr.valid[rows[q]]]
     best = (pr, k, r[k:k + 1])
+    iters = 0
     if nb_rows:
         m_ok, m_bad = mags[pos], mags[rows.index(nb_rows[0])]
         for _ in range(8):
@@ -484,15 +518,58 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
                     best = (p2, 0, r2)
             else:
                 m_bad = m
-        # back off the edge (EDGE_MARGIN_BANK_DEG)
         m_safe = min(max(m_ok + math.copysign(EDGE_MARGIN_BANK_DEG, m_ok - m_bad), 0.0), bmax)
         iters += 1
         p2, r2 = ev([(alpha, sgn * m_safe)])
         if p2.valid[0]:
             best = (p2, 0, r2)
-    p2, k2, rr = best
-    return _result("bank_only", ev, p2, k2, rr[0], tol_m, t0, iters, False, reason, detail,
-                   (float(p2.lat_deg[k2]), float(p2.lon_deg[k2])))
+    return best, iters
+
+
+def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
+                speed_mps=math.inf, memory: SteeringMemory | None = None):
+    """Bank only at α: the constant |σ| of each sign that matches the range, and the sign
+    the lateral logic picks; out of reach along the track, the valid bank nearest the
+    destination, off the edge."""
+    memory = SteeringMemory() if memory is None else memory
+    bmax = vehicle.bank_max_deg
+    scan = _bank_scan(ev, alpha, bmax, n_scan)
+    tol_along = 0.25 * tol_m
+    brackets = _range_brackets(scan)
+    last, iters = _solve_brackets(ev, alpha, brackets, tol_along, max_iter)
+    cands = _candidates(scan, brackets, last, alpha, tol_along)
+    if cands:
+        per_sign = _best_per_sign(cands)
+        # the other sign's landing last cycle (the flight's memory), for the same
+        # destination and sign
+        key = (current_sign, tuple(ev.dest))
+        memo = memory.lateral
+        reached_last = memo[1] if memo is not None and memo[0] == key else None
+        c = _lateral(per_sign, current_sign, ev.da, speed_mps, reached_last)
+        memory.lateral = None
+        if current_sign in per_sign and -current_sign in per_sign:
+            memory.lateral = (key, _reached_m(per_sign, current_sign))
+        p2, k = c.prediction, c.row
+        R = ev.pr.model.planet.radius_m
+        miss = float(great_circle_m(p2.lat_deg[k], p2.lon_deg[k], ev.dest[0], ev.dest[1], R))
+        reason = detail = None
+        if miss > tol_m:
+            reason = "sideways"
+            detail = (f"along-track matched; the constant bank of sign {c.sign:+d} (lateral "
+                      f"deadband {deadband_m(ev.da) / 1000:.1f} km) lands "
+                      f"{c.cross_m / 1000:+.1f} km across the track from the destination "
+                      f"(bank reversals take it out)")
+        return _result("bank_only", ev, p2, k, c.residual_m[0], tol_m, t0, iters, c.converged,
+                       reason, detail, (float(p2.lat_deg[k]), float(p2.lon_deg[k])))
+    # no valid bracket: out of reach along the track
+    pr, r = scan.prediction, scan.residual_m
+    reason, detail = _out_of_reach(pr, r)
+    if not pr.valid.any():
+        return _result("bank_only", ev, pr, 0, r[0], tol_m, t0, iters, False, reason, detail,
+                       None)
+    (p2, k2, rr), more = _toward_the_edge(ev, alpha, scan, bmax)
+    return _result("bank_only", ev, p2, k2, rr[0], tol_m, t0, iters + more, False, reason,
+                   detail, (float(p2.lat_deg[k2]), float(p2.lon_deg[k2])))
 
 
 # --------------------------------------------------------------------------- entry point

@@ -37,10 +37,6 @@ LONG_FUNCTIONS = {
     ("guidance_node/cli.py", "draw"): "one matplotlib figure, drawn in layer order",
     ("guidance_node/fnpeg.py", "steer_predictor_corrector"):
         "one guidance cycle: range, lateral logic, limits and the terminal phase in order",
-    ("guidance_node/footprint.py", "footprint"):
-        "the footprint's steps in order (grid, edges, outline, lines, containment)",
-    ("guidance_node/steering.py", "_steer_bank"):
-        "the bank-only search: scan, bracket, bisect and the lateral choice in order",
     ("flightlog/resim.py", "resim"): "the re-flight and its comparison, message by message",
     ("reentry/montecarlo.py", "fly"): "one dispersed closed-loop run, as the nodes fly it",
     ("reentry/soak.py", "soak"): "the soak's processes, their watch and their shutdown",

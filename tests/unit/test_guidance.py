@@ -282,9 +282,10 @@ def test_capsule_flies_its_trim_and_picks_the_side():
     assert 300_000 < own.cross_track_miss_m < 370_000
 
 
-def _cand(cross_m, miss_m=None):
-    return (abs(cross_m) if miss_m is None else miss_m, None, 0, np.array([[0.0, cross_m]]),
-            True)
+def _cand(cross_m, sign, miss_m=None):
+    from guidance_node.steering import _Candidate
+    return _Candidate(miss_m=abs(cross_m) if miss_m is None else miss_m, prediction=None, row=0,
+                      residual_m=np.array([[0.0, cross_m]]), converged=True, sign=sign)
 
 
 def test_lateral_reverses_when_the_other_sign_reaches_the_destination():
@@ -305,24 +306,24 @@ def test_lateral_reverses_when_the_other_sign_reaches_the_destination():
     fast = 5.0 * LATERAL_LOCK_SPEED_MPS
     rtg = 1000e3
     lead = LATERAL_REVERSE_AT * deadband_m(rtg)
-    per = {1: _cand(+200e3) + (1,), -1: _cand(-100e3) + (-1,)}
-    assert _lateral(per, 1, rtg, fast)[5] == 1          # destination between: hold
-    assert _lateral(per, -1, rtg, fast)[5] == -1        # either way
-    per[-1] = _cand(-0.5 * lead) + (-1,)                # the other comes within the lead
-    assert _lateral(per, 1, rtg, fast)[5] == -1         # reverse
-    assert _lateral(per, 1, 0.1 * rtg, fast)[5] == 1    # nearer the target: not yet
-    assert _lateral(per, 1, rtg, 0.5 * LATERAL_LOCK_SPEED_MPS)[5] == 1   # locked
-    per[-1] = _cand(+5e3) + (-1,)                       # both land right of it
-    assert _lateral(per, 1, rtg, fast)[5] == -1
-    per[-1] = _cand(-1.5 * lead) + (-1,)                # outside the lead ...
-    assert _lateral(per, 1, rtg, fast)[5] == 1
-    assert _lateral(per, 1, rtg, fast, last_reached_m=-1.5 * lead)[5] == 1   # ... still
-    assert _lateral(per, 1, rtg, fast, last_reached_m=-3.2 * lead)[5] == -1  # ... closing
-    per = {1: _cand(-3e3) + (1,), -1: _cand(-100e3) + (-1,)}   # both left, turning right
-    assert _lateral(per, 1, rtg, fast)[5] == 1
-    assert _lateral(per, -1, rtg, fast)[5] == 1         # turning left: reverse toward it
-    assert _lateral(per, 0, rtg, fast)[5] == 1          # wings level: the nearer
-    assert _lateral({-1: per[-1]}, 1, rtg, fast)[5] == -1   # the only range solution
+    per = {1: _cand(+200e3, 1), -1: _cand(-100e3, -1)}
+    assert _lateral(per, 1, rtg, fast).sign == 1          # destination between: hold
+    assert _lateral(per, -1, rtg, fast).sign == -1        # either way
+    per[-1] = _cand(-0.5 * lead, -1)                # the other comes within the lead
+    assert _lateral(per, 1, rtg, fast).sign == -1         # reverse
+    assert _lateral(per, 1, 0.1 * rtg, fast).sign == 1    # nearer the target: not yet
+    assert _lateral(per, 1, rtg, 0.5 * LATERAL_LOCK_SPEED_MPS).sign == 1   # locked
+    per[-1] = _cand(+5e3, -1)                       # both land right of it
+    assert _lateral(per, 1, rtg, fast).sign == -1
+    per[-1] = _cand(-1.5 * lead, -1)                # outside the lead ...
+    assert _lateral(per, 1, rtg, fast).sign == 1
+    assert _lateral(per, 1, rtg, fast, last_reached_m=-1.5 * lead).sign == 1   # ... still
+    assert _lateral(per, 1, rtg, fast, last_reached_m=-3.2 * lead).sign == -1  # ... closing
+    per = {1: _cand(-3e3, 1), -1: _cand(-100e3, -1)}   # both left, turning right
+    assert _lateral(per, 1, rtg, fast).sign == 1
+    assert _lateral(per, -1, rtg, fast).sign == 1         # turning left: reverse toward it
+    assert _lateral(per, 0, rtg, fast).sign == 1          # wings level: the nearer
+    assert _lateral({-1: per[-1]}, 1, rtg, fast).sign == -1   # the only range solution
 
 
 @pytest.mark.parametrize("name,dest,reason", [
