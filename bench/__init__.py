@@ -9,6 +9,7 @@ against baselines timed in the same run, not bare seconds, and the best of
 several repeats. The benchmarks are reports: a missed target is printed as
 MISS, it does not fail the run.
 """
+
 import os
 
 # One core: the kernels under test are serial; keep numba and BLAS from

@@ -8,6 +8,7 @@ Each module's ``main()`` is called in turn, in this one process. A benchmark
 that raises is reported and the others still run; the exit code is 1 only
 then (a missed target is a result, not an error).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,8 +23,11 @@ import bench
 
 def discover() -> list[str]:
     """Names of the benchmark modules (bench_*), sorted."""
-    return sorted(m.name for m in pkgutil.iter_modules(bench.__path__)
-                  if m.name.startswith("bench_") and not m.ispkg)
+    return sorted(
+        m.name
+        for m in pkgutil.iter_modules(bench.__path__)
+        if m.name.startswith("bench_") and not m.ispkg
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,8 +55,10 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
             failed.append(name)
         print(f"--- {name}: {time.perf_counter() - t0:.1f} s\n", flush=True)
-    print(f"{len(names)} benchmark module(s) in {time.perf_counter() - t_all:.1f} s"
-          + (f"; FAILED (raised): {', '.join(failed)}" if failed else ""))
+    print(
+        f"{len(names)} benchmark module(s) in {time.perf_counter() - t_all:.1f} s"
+        + (f"; FAILED (raised): {', '.join(failed)}" if failed else "")
+    )
     return 1 if failed else 0
 
 

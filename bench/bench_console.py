@@ -28,6 +28,7 @@ budget; leaves the core to the other nodes on a 2-core machine). Key to sim:
 against the sim's tick (20 ms: a command applies from the next tick, so about
 half a tick plus two bus hops is the floor); target p95 < 3 ticks (60 ms).
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -70,6 +71,7 @@ def _per_call_ms(fn, n):
     def run():
         for _ in range(n):
             fn()
+
     best, _, _ = best_of(run, repeats=5)
     return best / n * 1e3
 
@@ -77,11 +79,11 @@ def _per_call_ms(fn, n):
 def main() -> None:
     sc = load("etkin-glider-earth")
     sim = Simulation(sc)
-    for _ in range(50 * 60):               # a minute into the flight
+    for _ in range(50 * 60):  # a minute into the flight
         sim.tick()
     st = sim.state_message()
     states = []
-    for _ in range(64):                    # the next 64 × 0.5 s, for the redraws
+    for _ in range(64):  # the next 64 × 0.5 s, for the redraws
         for _ in range(25):
             sim.tick()
         states.append(sim.state_message())
@@ -92,23 +94,47 @@ def main() -> None:
     decode_us = _per_call_ms(lambda: M.decode("sim/state", payload), 20000) * 1e3
     rows.append(Row("decode one sim/state (baseline)", decode_us, "µs", "baseline"))
     for w, h in ((44, 17), (164, 53)):
-        ms = _per_call_ms(lambda: D.footprint_cells(fp, st, w, h, limits.radius_m).cells.rows(),
-                          50)
-        rows.append(Row(f"footprint map {w}×{h}", ms, "ms",
-                        f"{ms * 1e3 / decode_us:.0f}× decode, {ms / FRAME_MS:.1%} of a frame"))
+        ms = _per_call_ms(lambda: D.footprint_cells(fp, st, w, h, limits.radius_m).cells.rows(), 50)
+        rows.append(
+            Row(
+                f"footprint map {w}×{h}",
+                ms,
+                "ms",
+                f"{ms * 1e3 / decode_us:.0f}× decode, {ms / FRAME_MS:.1%} of a frame",
+            )
+        )
     nl = D.NearLimit(limits.load_g)
-    ms = _per_call_ms(lambda: (D.instrument_lines(st, limits, None, nl),
-                               D.warnings(D.Situation(state=st, footprint=fp), limits)), 2000)
+    ms = _per_call_ms(
+        lambda: (
+            D.instrument_lines(st, limits, None, nl),
+            D.warnings(D.Situation(state=st, footprint=fp), limits),
+        ),
+        2000,
+    )
     rows.append(Row("instruments + warnings", ms, "ms", f"{ms * 1e3 / decode_us:.0f}× decode"))
 
     from pilot_console.app import ConsoleApp
+
     for size in ((80, 24), (200, 60)):
-        snap = {"state": st, "status": None, "footprint": fp, "command": None,
-                "holder": "pilot-1", "outcome": None, "note": "", "limits": limits,
-                "info": None, "load_time": nl, "version": 0, "state_age_s": 0.01,
-                "command_age_s": 0.5, "events": [], "sim_gone": False}
+        snap = {
+            "state": st,
+            "status": None,
+            "footprint": fp,
+            "command": None,
+            "holder": "pilot-1",
+            "outcome": None,
+            "note": "",
+            "limits": limits,
+            "info": None,
+            "load_time": nl,
+            "version": 0,
+            "state_age_s": 0.01,
+            "command_age_s": 0.5,
+            "events": [],
+            "sim_gone": False,
+        }
         app = ConsoleApp(_Link(snap, limits, states))
-        app.REDRAW_HZ = 0.001               # the timer stays out of the way: we call it
+        app.REDRAW_HZ = 0.001  # the timer stays out of the way: we call it
 
         async def measure():
             async with app.run_test(size=size) as pilot:
@@ -117,16 +143,23 @@ def main() -> None:
                 for _ in range(60):
                     t0 = time.perf_counter()
                     app.redraw()
-                    await pilot.pause(0)     # let textual composite and write the frame
+                    await pilot.pause(0)  # let textual composite and write the frame
                     times.append(time.perf_counter() - t0)
                 return sorted(times)
+
         times = asyncio.run(measure())
         p50 = times[len(times) // 2] * 1e3
         target = size == (80, 24)
-        rows.append(Row(f"whole redraw {size[0]}×{size[1]} (p50)", p50, "ms",
-                        f"{p50 / FRAME_MS:.1%} of a 15 Hz frame",
-                        f"< {REDRAW_TARGET_MS:g} ms" if target else "",
-                        p50 < REDRAW_TARGET_MS if target else None))
+        rows.append(
+            Row(
+                f"whole redraw {size[0]}×{size[1]} (p50)",
+                p50,
+                "ms",
+                f"{p50 / FRAME_MS:.1%} of a 15 Hz frame",
+                f"< {REDRAW_TARGET_MS:g} ms" if target else "",
+                p50 < REDRAW_TARGET_MS if target else None,
+            )
+        )
     rows += _key_to_sim()
     print_table("console redraw", rows, [machine_line()])
 
@@ -139,11 +172,28 @@ def _key_to_sim() -> list[Row]:
     from contract import bus
     from pilot_console.app import ConsoleApp
     from pilot_console.link import ConsoleLink
+
     session, ep = f"bench-{uuid.uuid4().hex[:6]}", bus.free_tcp_endpoint()
-    sim = subprocess.Popen([sys.executable, "-m", "simnode.sim", "etkin-glider-earth", "--session",
-                            session, "--listen", ep, "--authority", "pilot-1", "--wait-for",
-                            "pilot/pilot-1", "--pilot-timeout-s", "30"],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sim = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "simnode.sim",
+            "etkin-glider-earth",
+            "--session",
+            session,
+            "--listen",
+            ep,
+            "--authority",
+            "pilot-1",
+            "--wait-for",
+            "pilot/pilot-1",
+            "--pilot-timeout-s",
+            "30",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     link = ConsoleLink(session, "pilot-1", connect=[ep], guidance_expected=False)
     app = ConsoleApp(link)
 
@@ -155,9 +205,10 @@ def _key_to_sim() -> list[Row]:
             sent = []
             changed = link.control_changed
 
-            def timed():              # when the key's action hands the command to the bus
+            def timed():  # when the key's action hands the command to the bus
                 sent.append(time.perf_counter())
                 changed()
+
             link.control_changed = timed
             out = []
             for _ in range(40):
@@ -172,6 +223,7 @@ def _key_to_sim() -> list[Row]:
                 out.append(time.perf_counter() - sent[n])
                 await asyncio.sleep(0.15)
             return sorted(out)
+
     try:
         lat = asyncio.run(measure())
     finally:
@@ -180,10 +232,18 @@ def _key_to_sim() -> list[Row]:
         sim.wait(10)
     tick_ms = 20.0
     p50, p95 = lat[len(lat) // 2] * 1e3, lat[int(len(lat) * 0.95)] * 1e3
-    return [Row("sim tick (baseline)", tick_ms, "ms", "baseline"),
-            Row("key → sim → console, p50", p50, "ms", f"{p50 / tick_ms:.2f} ticks"),
-            Row("key → sim → console, p95", p95, "ms", f"{p95 / tick_ms:.2f} ticks",
-                f"< {3 * tick_ms:g} ms", p95 < 3 * tick_ms)]
+    return [
+        Row("sim tick (baseline)", tick_ms, "ms", "baseline"),
+        Row("key → sim → console, p50", p50, "ms", f"{p50 / tick_ms:.2f} ticks"),
+        Row(
+            "key → sim → console, p95",
+            p95,
+            "ms",
+            f"{p95 / tick_ms:.2f} ticks",
+            f"< {3 * tick_ms:g} ms",
+            p95 < 3 * tick_ms,
+        ),
+    ]
 
 
 if __name__ == "__main__":

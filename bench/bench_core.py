@@ -11,6 +11,7 @@ Python (nsteps = 1, as the sim node's tick does). The trees alternate, twice eac
 the best of each is kept, and the ratios current / baseline are printed (< 1 is
 faster). A ratio near 1 is the target: a change of structure costs nothing.
 """
+
 from __future__ import annotations
 
 import json
@@ -85,18 +86,25 @@ def _tree(commit: str, into: Path) -> Path:
 
 def _probe(tree: Path) -> dict:
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=cache,
-                   NUMBA_NUM_THREADS="1")
-        r = subprocess.run([sys.executable, "-c", PROBE], cwd=tree, env=env,
-                           capture_output=True, text=True, timeout=900)
+        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
+        r = subprocess.run(
+            [sys.executable, "-c", PROBE],
+            cwd=tree,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
     if r.returncode != 0:
         raise RuntimeError(f"probe in {tree} failed: {r.stderr[-800:]}")
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
-    print(f"physics core: this tree against {BASELINE} (cold compile with an empty cache, "
-          f"then the step), {ROUNDS} rounds alternating, best of each")
+    print(
+        f"physics core: this tree against {BASELINE} (cold compile with an empty cache, "
+        f"then the step), {ROUNDS} rounds alternating, best of each"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         base = _tree(BASELINE, Path(tmp))
         if base is None:
@@ -107,12 +115,17 @@ def main() -> None:
         for i in range(ROUNDS):
             for name, tree in (("this tree", ROOT), (BASELINE, base)):
                 runs[name].append(_probe(tree))
-                print(f"  round {i + 1}/{ROUNDS} {name}: done ({time.perf_counter() - t0:.0f} s)",
-                      flush=True)
+                print(
+                    f"  round {i + 1}/{ROUNDS} {name}: done ({time.perf_counter() - t0:.0f} s)",
+                    flush=True,
+                )
     best = {n: {k: min(r[k] for r in rs) for k in rs[0]} for n, rs in runs.items()}
     cur, ref = best["this tree"], best[BASELINE]
-    rows = (("cold compile (s)", "cold_s"), ("step inside the loop (us)", "step_us"),
-            ("step per call from Python (us)", "call_us"))
+    rows = (
+        ("cold compile (s)", "cold_s"),
+        ("step inside the loop (us)", "step_us"),
+        ("step per call from Python (us)", "call_us"),
+    )
     print(f"  {'':34s}{'this tree':>12s}{BASELINE:>12s}{'ratio':>9s}")
     for label, key in rows:
         print(f"  {label:34s}{cur[key]:12.3f}{ref[key]:12.3f}{cur[key] / ref[key]:9.3f}")

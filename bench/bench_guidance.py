@@ -40,6 +40,7 @@ repeats; every time is read against a baseline timed in the same run.
    recommends at the nominal start (what the dispersions do without
    guidance).
 """
+
 from __future__ import annotations
 
 import time
@@ -73,9 +74,14 @@ def raw_kernel(pred: Predictor, state, trims, slew):
     rows = pred.start_rows(state, trims, slew)
     t_start = float(rows[3][0, K_T])
     max_steps = int(max(0.0, pred.model.t_max_s - t_start) / pred.dt_s) + 10
-    best, _, _ = best_of(lambda X, A, C, K, P: propagate_batch(X, A, C, K, P, pred.lnrho,
-                                                               pred.aero, pred.dt_s, max_steps),
-                         lambda: tuple(r.copy() for r in rows), repeats=7, budget_s=2.0)
+    best, _, _ = best_of(
+        lambda X, A, C, K, P: propagate_batch(
+            X, A, C, K, P, pred.lnrho, pred.aero, pred.dt_s, max_steps
+        ),
+        lambda: tuple(r.copy() for r in rows),
+        repeats=7,
+        budget_s=2.0,
+    )
     return best, len(rows[0])
 
 
@@ -88,6 +94,7 @@ def nominal_loop(sc):
         cycles.append((st, s, last[0]))
         if s.converged or s.reachable:
             last[0] = (s.alpha_deg, s.bank_deg)
+
     row = mc.fly(sc, None, MC_PERIOD_S, on_cycle=on_cycle)
     return row, cycles
 
@@ -120,155 +127,246 @@ def main() -> None:
         t0 = time.perf_counter()
         warm(sc)
         pred = Predictor(sc)
-        footprint(pred)                                    # first call: the rest of the JIT
+        footprint(pred)  # first call: the rest of the JIT
         if name == SCENARIOS[0]:
-            add("warm", "warm-up: numba cache load, first footprint", time.perf_counter() - t0,
-                "s", "in no timing below")
+            add(
+                "warm",
+                "warm-up: numba cache load, first footprint",
+                time.perf_counter() - t0,
+                "s",
+                "in no timing below",
+            )
 
         # ---- the nominal closed loop: cycle times, the mid-flight state
         row, cycles = nominal_loop(sc)
         ms = np.array([s.compute_ms for _, s, _ in cycles[1:]])
-        mid_st, mid_s, mid_warm = min(cycles, key=lambda c: abs(
-            c[0].t_ns * 1e-9 - 0.5 * row["time_of_flight_s"]))
+        mid_st, mid_s, mid_warm = min(
+            cycles, key=lambda c: abs(c[0].t_ns * 1e-9 - 0.5 * row["time_of_flight_s"])
+        )
         t_mid = mid_st.t_ns * 1e-9
         dest = sc.destination
 
         # ---- 1. footprint from the start and from mid-flight
         for where, state, slew in (("start", None, False), (f"t={t_mid:.0f} s", mid_st, True)):
             p = Predictor(sc)
-            best, fp, _ = best_of(lambda: footprint(p, state, destination=dest), repeats=7,
-                                  budget_s=3.0)
+            best, fp, _ = best_of(
+                lambda: footprint(p, state, destination=dest), repeats=7, budget_s=3.0
+            )
             st = initial_state(sc) if state is None else state
-            trims = np.array([(a, b) for a in fp.alphas_deg for b in fp.banks_deg]
-                             + [current_trim(st)])
+            trims = np.array(
+                [(a, b) for a in fp.alphas_deg for b in fp.banks_deg] + [current_trim(st)]
+            )
             t_raw, n = raw_kernel(p, st, trims, slew)
-            t_pred, _, _ = best_of(lambda: p.predict(st, trims, slew=slew), repeats=7,
-                                   budget_s=2.0)
-            add("fp", f"{short}: footprint from {where} ({len(trims) - 1}+1 trims, "
-                f"{fp.trajectories} flown)", best * 1e3, "ms",
+            t_pred, _, _ = best_of(lambda: p.predict(st, trims, slew=slew), repeats=7, budget_s=2.0)
+            add(
+                "fp",
+                f"{short}: footprint from {where} ({len(trims) - 1}+1 trims, "
+                f"{fp.trajectories} flown)",
+                best * 1e3,
+                "ms",
                 f"raw propagate_batch {n} trims {t_raw * 1e3:.3g} ms = {best / t_raw:.3g}x; "
                 f"predict {t_pred * 1e3:.3g} ms = {best / t_pred:.3g}x",
-                f"< {FOOTPRINT_TARGET_MS:g} ms", best * 1e3 < FOOTPRINT_TARGET_MS)
-            notes.append(f"{short} footprint from {where}: {int(fp.grid.valid.sum())} of "
-                         f"{len(fp.grid)} grid trims valid, destination "
-                         f"{'inside' if fp.destination_inside else 'outside'}, "
-                         f"{fp.trajectories - n} edge bisections")
+                f"< {FOOTPRINT_TARGET_MS:g} ms",
+                best * 1e3 < FOOTPRINT_TARGET_MS,
+            )
+            notes.append(
+                f"{short} footprint from {where}: {int(fp.grid.valid.sum())} of "
+                f"{len(fp.grid)} grid trims valid, destination "
+                f"{'inside' if fp.destination_inside else 'outside'}, "
+                f"{fp.trajectories - n} edge bisections"
+            )
 
         p0 = Predictor(sc)
         best, fp, _ = best_of(lambda: footprint(p0, refine=0), repeats=7, budget_s=2.0)
-        add("fp", f"{short}: footprint grid only, no edge refinement ({len(fp.grid)} trims)",
-            best * 1e3, "ms", "the lower bound of the footprint's cost")
+        add(
+            "fp",
+            f"{short}: footprint grid only, no edge refinement ({len(fp.grid)} trims)",
+            best * 1e3,
+            "ms",
+            "the lower bound of the footprint's cost",
+        )
 
         # ---- 2a. every cycle of the nominal closed loop
         first = cycles[0][1]
-        add("cycle", f"{short}: command cycle p50, nominal closed loop ({len(ms)} cycles)",
-            float(np.percentile(ms, 50)), "ms",
+        add(
+            "cycle",
+            f"{short}: command cycle p50, nominal closed loop ({len(ms)} cycles)",
+            float(np.percentile(ms, 50)),
+            "ms",
             f"first cycle (cold: footprint + {first.iterations} iterations) "
-            f"{first.compute_ms:.3g} ms")
+            f"{first.compute_ms:.3g} ms",
+        )
         p95 = float(np.percentile(ms, 95))
-        add("cycle", f"{short}: command cycle p95, nominal closed loop", p95, "ms",
+        add(
+            "cycle",
+            f"{short}: command cycle p95, nominal closed loop",
+            p95,
+            "ms",
             f"max {ms.max():.3g} ms; {int(np.sum(ms >= CYCLE_TARGET_MS))} of {len(ms)} cycles "
-            f">= {CYCLE_TARGET_MS:g} ms", f"< {CYCLE_TARGET_MS:g} ms", p95 < CYCLE_TARGET_MS)
+            f">= {CYCLE_TARGET_MS:g} ms",
+            f"< {CYCLE_TARGET_MS:g} ms",
+            p95 < CYCLE_TARGET_MS,
+        )
 
         # ---- 2b. one warm-started cycle at the mid-flight state, against the bare kernel
         p = Predictor(sc)
-        best, s, _ = best_of(lambda: steer(p, mid_st, dest, start=mid_warm), repeats=7,
-                             budget_s=2.0)
+        best, s, _ = best_of(
+            lambda: steer(p, mid_st, dest, start=mid_warm), repeats=7, budget_s=2.0
+        )
         if s.mode == "alpha_bank":
             a, b = s.alpha_deg, s.bank_deg
             trims = [(a, b), (a + H_ALPHA_DEG, b), (a, b + H_BANK_DEG)]
             what = f"Newton batch of 3, {s.iterations} iterations"
         else:
-            trims = [(s.alpha_deg, 0.0)] + [(s.alpha_deg, m) for m in np.linspace(
-                0.0, p.vehicle.bank_max_deg, 37)[1:]] + [(s.alpha_deg, -m) for m in np.linspace(
-                    0.0, p.vehicle.bank_max_deg, 37)[1:]]
+            trims = (
+                [(s.alpha_deg, 0.0)]
+                + [(s.alpha_deg, m) for m in np.linspace(0.0, p.vehicle.bank_max_deg, 37)[1:]]
+                + [(s.alpha_deg, -m) for m in np.linspace(0.0, p.vehicle.bank_max_deg, 37)[1:]]
+            )
             what = f"bank scan of {len(trims)}, {s.iterations} regula falsi iterations"
         t_raw, n = raw_kernel(p, mid_st, trims, True)
-        add("cycle", f"{short}: command cycle at t={t_mid:.0f} s, warm start ({s.mode})",
-            best * 1e3, "ms", f"raw propagate_batch ({what}) {t_raw * 1e3:.3g} ms = "
-            f"{best / t_raw:.3g}x; {s.trajectories} trajectories", f"< {CYCLE_TARGET_MS:g} ms",
-            best * 1e3 < CYCLE_TARGET_MS)
+        add(
+            "cycle",
+            f"{short}: command cycle at t={t_mid:.0f} s, warm start ({s.mode})",
+            best * 1e3,
+            "ms",
+            f"raw propagate_batch ({what}) {t_raw * 1e3:.3g} ms = "
+            f"{best / t_raw:.3g}x; {s.trajectories} trajectories",
+            f"< {CYCLE_TARGET_MS:g} ms",
+            best * 1e3 < CYCLE_TARGET_MS,
+        )
 
         # ---- 3. Monte Carlo
         n_runs = MC_RUNS[name]
         disp = mc.draw(n_runs, MC_SEED)
-        s0 = steer(Predictor(sc), None, dest)          # the trim recommended at the start
+        s0 = steer(Predictor(sc), None, dest)  # the trim recommended at the start
         ol = open_loop(sc, disp, (s0.alpha_deg, s0.bank_deg))
         for mode in MC_MODES:
-          res = mc.run(sc, n_runs, MC_SEED, MC_PERIOD_S, workers=1, mode=mode)
-          sm = res["summary"]
-          m = sm["miss_m"]
-          tag = f"{short} {mode}"
-          add("mc", f"{tag}: Monte Carlo {n_runs} runs, miss p50", m["p50"], "m",
-              f"nominal closed loop {row['miss_m']:.3g} m; open loop p50 "
-              f"{np.percentile(ol, 50):.4g} m")
-          add("mc", f"{tag}: Monte Carlo {n_runs} runs, miss p95", m["p95"], "m",
-              f"open loop (trim held) p95 {np.percentile(ol, 95):.4g} m = "
-              f"{np.percentile(ol, 95) / m['p95']:.3g}x", f"< {MISS_TARGET_M:g} m",
-              m["p95"] < MISS_TARGET_M)
-          si = sm["inside"]
-          if si["runs"]:
-              add("mc", f"{tag}: Monte Carlo, miss p95 of the {si['runs']} runs inside the "
-                  f"true footprint", si["miss_m"]["p95"], "m",
-                  f"max {si['miss_m']['max']:.4g} m; limits exceeded "
-                  f"{si['limits_exceeded']}", f"< {MISS_TARGET_M:g} m",
-                  si["miss_m"]["p95"] < MISS_TARGET_M)
-          if mode == "predictor-corrector":
-              cyc = np.array([r["timing"]["steer_ms_p95"] for r in res["runs"]])
-              add("mc", f"{tag}: command cycle p95 over the dispersed runs",
-                  float(np.median(cyc)), "ms", f"median of the runs' p95; worst run's p95 "
-                  f"{cyc.max():.3g} ms", f"< {CYCLE_TARGET_MS:g} ms",
-                  float(np.median(cyc)) < CYCLE_TARGET_MS)
-          add("mc", f"{tag}: Monte Carlo {n_runs} runs, miss max", m["max"], "m",
-              f"open loop max {ol.max():.4g} m; {sm['within_target']} of {n_runs} within "
-              f"{MISS_TARGET_M / 1e3:g} km")
-          add("mc", f"{tag}: Monte Carlo {n_runs} runs, peak load p50 / max",
-              sm["peak_load_g"]["max"], "g", f"p50 {sm['peak_load_g']['p50']:.3g} g; limit "
-              f"{res['load_limit_g']:g} g; nominal {row['peak_load_g']:.3g} g")
-          add("mc", f"{tag}: Monte Carlo {n_runs} runs, runs over a limit",
-              sm["limits_exceeded"], "runs",
-              ", ".join(f"{k} {v}" for k, v in sm["limits"].items()) or "none",
-              "0", sm["limits_exceeded"] == 0)
-          tables.append((name, res, ol))
-          notes.append(f"{tag} Monte Carlo: {n_runs} runs (seed {MC_SEED}) in "
-                       f"{res['wall_s']:.1f} s, outcomes "
-                       + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items())
-                       + f"; {sum(r['guidance']['unconverged_cycles'] for r in res['runs'])} "
-                       f"unconverged cycles of "
-                       f"{sum(r['guidance']['cycles'] for r in res['runs'])}")
-          g = [r["guidance"] for r in res["runs"]]
-          along = np.abs([x["last_along_track_m"] for x in g])
-          cross = np.abs([x["last_cross_track_m"] for x in g])
-          modes = sorted({x["steer_mode"] for x in g})
-          notes.append(f"{tag} Monte Carlo, the last cycle's predicted miss: |along-track| p50 "
-                       f"{np.percentile(along, 50) / 1e3:.3g} km, max {along.max() / 1e3:.3g} km; "
-                       f"|cross-track| p50 {np.percentile(cross, 50) / 1e3:.3g} km, max "
-                       f"{cross.max() / 1e3:.3g} km; steering {', '.join(modes)}, "
-                       f"{sum(x['bank_reversals'] for x in g)} bank reversals in all")
-          if "bank_only" in modes:
-              notes.append(f"{tag}: bank_only matches the range with |σ|; the sign is "
-                           f"reversed when the other sign's landing has come to within the "
-                           f"deadband of the destination, or past it (steering._lateral); the "
-                           f"residual above is mostly cross-track")
+            res = mc.run(sc, n_runs, MC_SEED, MC_PERIOD_S, workers=1, mode=mode)
+            sm = res["summary"]
+            m = sm["miss_m"]
+            tag = f"{short} {mode}"
+            add(
+                "mc",
+                f"{tag}: Monte Carlo {n_runs} runs, miss p50",
+                m["p50"],
+                "m",
+                f"nominal closed loop {row['miss_m']:.3g} m; open loop p50 "
+                f"{np.percentile(ol, 50):.4g} m",
+            )
+            add(
+                "mc",
+                f"{tag}: Monte Carlo {n_runs} runs, miss p95",
+                m["p95"],
+                "m",
+                f"open loop (trim held) p95 {np.percentile(ol, 95):.4g} m = "
+                f"{np.percentile(ol, 95) / m['p95']:.3g}x",
+                f"< {MISS_TARGET_M:g} m",
+                m["p95"] < MISS_TARGET_M,
+            )
+            si = sm["inside"]
+            if si["runs"]:
+                add(
+                    "mc",
+                    f"{tag}: Monte Carlo, miss p95 of the {si['runs']} runs inside the "
+                    f"true footprint",
+                    si["miss_m"]["p95"],
+                    "m",
+                    f"max {si['miss_m']['max']:.4g} m; limits exceeded {si['limits_exceeded']}",
+                    f"< {MISS_TARGET_M:g} m",
+                    si["miss_m"]["p95"] < MISS_TARGET_M,
+                )
+            if mode == "predictor-corrector":
+                cyc = np.array([r["timing"]["steer_ms_p95"] for r in res["runs"]])
+                add(
+                    "mc",
+                    f"{tag}: command cycle p95 over the dispersed runs",
+                    float(np.median(cyc)),
+                    "ms",
+                    f"median of the runs' p95; worst run's p95 {cyc.max():.3g} ms",
+                    f"< {CYCLE_TARGET_MS:g} ms",
+                    float(np.median(cyc)) < CYCLE_TARGET_MS,
+                )
+            add(
+                "mc",
+                f"{tag}: Monte Carlo {n_runs} runs, miss max",
+                m["max"],
+                "m",
+                f"open loop max {ol.max():.4g} m; {sm['within_target']} of {n_runs} within "
+                f"{MISS_TARGET_M / 1e3:g} km",
+            )
+            add(
+                "mc",
+                f"{tag}: Monte Carlo {n_runs} runs, peak load p50 / max",
+                sm["peak_load_g"]["max"],
+                "g",
+                f"p50 {sm['peak_load_g']['p50']:.3g} g; limit "
+                f"{res['load_limit_g']:g} g; nominal {row['peak_load_g']:.3g} g",
+            )
+            add(
+                "mc",
+                f"{tag}: Monte Carlo {n_runs} runs, runs over a limit",
+                sm["limits_exceeded"],
+                "runs",
+                ", ".join(f"{k} {v}" for k, v in sm["limits"].items()) or "none",
+                "0",
+                sm["limits_exceeded"] == 0,
+            )
+            tables.append((name, res, ol))
+            notes.append(
+                f"{tag} Monte Carlo: {n_runs} runs (seed {MC_SEED}) in "
+                f"{res['wall_s']:.1f} s, outcomes "
+                + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items())
+                + f"; {sum(r['guidance']['unconverged_cycles'] for r in res['runs'])} "
+                f"unconverged cycles of "
+                f"{sum(r['guidance']['cycles'] for r in res['runs'])}"
+            )
+            g = [r["guidance"] for r in res["runs"]]
+            along = np.abs([x["last_along_track_m"] for x in g])
+            cross = np.abs([x["last_cross_track_m"] for x in g])
+            modes = sorted({x["steer_mode"] for x in g})
+            notes.append(
+                f"{tag} Monte Carlo, the last cycle's predicted miss: |along-track| p50 "
+                f"{np.percentile(along, 50) / 1e3:.3g} km, max {along.max() / 1e3:.3g} km; "
+                f"|cross-track| p50 {np.percentile(cross, 50) / 1e3:.3g} km, max "
+                f"{cross.max() / 1e3:.3g} km; steering {', '.join(modes)}, "
+                f"{sum(x['bank_reversals'] for x in g)} bank reversals in all"
+            )
+            if "bank_only" in modes:
+                notes.append(
+                    f"{tag}: bank_only matches the range with |σ|; the sign is "
+                    f"reversed when the other sign's landing has come to within the "
+                    f"deadband of the destination, or past it (steering._lateral); the "
+                    f"residual above is mostly cross-track"
+                )
     rows = [r for part in sec.values() for r in part]
-    notes.append(f"Monte Carlo dispersions: density factor 0.7-1.3 (unknown to guidance), entry "
-                 f"angle ±0.2°, α bias ±1° (unseen by guidance), wind 0-50 m/s from anywhere; "
-                 f"command every {MC_PERIOD_S:g} s of sim time, sim at {MC_RATE_HZ:g} Hz, one "
-                 f"worker; open loop: the start's recommended trim held in the same worlds")
+    notes.append(
+        f"Monte Carlo dispersions: density factor 0.7-1.3 (unknown to guidance), entry "
+        f"angle ±0.2°, α bias ±1° (unseen by guidance), wind 0-50 m/s from anywhere; "
+        f"command every {MC_PERIOD_S:g} s of sim time, sim at {MC_RATE_HZ:g} Hz, one "
+        f"worker; open loop: the start's recommended trim held in the same worlds"
+    )
     notes.append(f"module wall time {time.perf_counter() - t_all:.1f} s")
-    print_table("guidance: footprint, command cycle, Monte Carlo (single core, best of "
-                "repeats)", rows, notes)
+    print_table(
+        "guidance: footprint, command cycle, Monte Carlo (single core, best of repeats)",
+        rows,
+        notes,
+    )
     for name, res, ol in tables:
         print()
         print(f"Monte Carlo per run: {name}, {res['n_runs']} runs, seed {res['seed']}")
-        print("run  density  dfpa_deg  abias_deg  wind_mps  from_deg  outcome      miss_m   "
-              "open_loop_m  peak_g  rho_est")
+        print(
+            "run  density  dfpa_deg  abias_deg  wind_mps  from_deg  outcome      miss_m   "
+            "open_loop_m  peak_g  rho_est"
+        )
         for r, o in zip(res["runs"], ol):
             d = r["dispersion"]
-            print(f"{r['run']:3d}  {d['density_factor']:7.3f}  {d['fpa_delta_deg']:+8.3f}  "
-                  f"{d['alpha_bias_deg']:+9.3f}  {d['wind_mps']:8.1f}  {d['wind_from_deg']:8.0f}"
-                  f"  {r['outcome']:11s}  {r['miss_m']:7.0f}  {o:11.0f}  "
-                  f"{r['peak_load_g']:6.2f}  {r['guidance']['density_estimate']:7.3f}")
+            print(
+                f"{r['run']:3d}  {d['density_factor']:7.3f}  {d['fpa_delta_deg']:+8.3f}  "
+                f"{d['alpha_bias_deg']:+9.3f}  {d['wind_mps']:8.1f}  {d['wind_from_deg']:8.0f}"
+                f"  {r['outcome']:11s}  {r['miss_m']:7.0f}  {o:11.0f}  "
+                f"{r['peak_load_g']:6.2f}  {r['guidance']['density_estimate']:7.3f}"
+            )
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 Not a benchmark itself (only modules named bench_* are run).
 """
+
 from __future__ import annotations
 
 import os
@@ -11,8 +12,12 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 
-def best_of(run: Callable[..., Any], setup: Callable[[], tuple] | None = None,
-            repeats: int = 5, budget_s: float = 5.0):
+def best_of(
+    run: Callable[..., Any],
+    setup: Callable[[], tuple] | None = None,
+    repeats: int = 5,
+    budget_s: float = 5.0,
+):
     """(best seconds, result of the last run, all times) of `run(*setup())`.
 
     `setup` (not timed) makes fresh inputs for each repeat, for kernels that
@@ -36,9 +41,9 @@ class Row:
     what: str
     value: float | None
     unit: str
-    ratio: str = ""            # the same-run baseline, or the ratio against it
+    ratio: str = ""  # the same-run baseline, or the ratio against it
     target: str = ""
-    ok: bool | None = None     # None: no target
+    ok: bool | None = None  # None: no target
 
     @property
     def mark(self) -> str:

@@ -18,6 +18,7 @@ Prints one JSON line: {"jit_disabled": bool, "rhs_type": str,
 "RK45"|"DOP853": {t, times, steps, nfev, outcome, t_end, x}}.
 Not a benchmark module itself (not named bench_*).
 """
+
 from __future__ import annotations
 
 import json
@@ -41,8 +42,10 @@ def main() -> int:
     pb = Problem()
     x0, a0, _, k0 = pb.sc.initial()
     att = (a0[A_ALPHA], a0[A_BANK], k0[K_ATTACHED])
-    out = {"jit_disabled": not hasattr(dynamics.deriv, "py_func"),
-           "rhs_type": type(dynamics.deriv).__name__}
+    out = {
+        "jit_disabled": not hasattr(dynamics.deriv, "py_func"),
+        "rhs_type": type(dynamics.deriv).__name__,
+    }
     for name, rtol, pos_atol in (("RK45", RK45_RTOL, 1e-3), ("DOP853", DOP853_RTOL, 1e-5)):
         times = []
         for i in range(REPEATS):
@@ -52,9 +55,15 @@ def main() -> int:
             if times[0] >= REPEAT_BELOW_S:
                 break
         outcome, t_end, x_end = _scipy_end(sol)
-        out[name] = dict(t=min(times), times=times, steps=len(sol.t) - 1, nfev=int(sol.nfev),
-                         outcome=OUTCOME_NAMES[outcome] if outcome >= 0 else sol.message,
-                         t_end=float(t_end), x=[float(v) for v in x_end])
+        out[name] = dict(
+            t=min(times),
+            times=times,
+            steps=len(sol.t) - 1,
+            nfev=int(sol.nfev),
+            outcome=OUTCOME_NAMES[outcome] if outcome >= 0 else sol.message,
+            t_end=float(t_end),
+            x=[float(v) for v in x_end],
+        )
     print(json.dumps(out))
     return 0
 

@@ -7,6 +7,7 @@ peers do not forward for each other: a message from the pilot reaches the
 recorder only over a link between those two). `--listen` / `--connect` take any zenoh endpoint, so nodes on other
 hosts, a router (zenohd) or an outside tool join the same way.
 """
+
 from __future__ import annotations
 
 import functools
@@ -38,7 +39,7 @@ def ephemeral_range() -> tuple[int, int]:
             lo, hi = map(int, f.read().split())
         return lo, hi
     except (OSError, ValueError):
-        return 32_768, 60_999          # Linux's default
+        return 32_768, 60_999  # Linux's default
 
 
 @functools.cache
@@ -67,7 +68,7 @@ def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
                 continue
         _HANDED_OUT.add(port)
         return f"tcp/{host}:{port}"
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:      # all taken: the OS's
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:  # all taken: the OS's
         s.bind((host, 0))
         return f"tcp/{host}:{s.getsockname()[1]}"
 
@@ -89,18 +90,22 @@ def _base(zenoh_config: str | None) -> tuple[zenoh.Config, bool]:
         raise BusConfigError(f"zenoh config {path}: no such file")
     try:
         c = zenoh.Config.from_file(path)
-    except Exception as e:          # noqa: BLE001 - zenoh raises its own error types
+    except Exception as e:  # noqa: BLE001 - zenoh raises its own error types
         raise BusConfigError(f"zenoh config {path}: {e}") from None
     try:
         secure = c.get_json("transport/link/tls/root_ca_certificate") is not None
-    except Exception:               # noqa: BLE001
+    except Exception:  # noqa: BLE001
         secure = False
     return c, secure
 
 
-def config(listen: list[str] | None = None, connect: list[str] | None = None,
-           lease_ms: int | None = None, extra_json5: dict | None = None,
-           zenoh_config: str | None = None) -> zenoh.Config:
+def config(
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    lease_ms: int | None = None,
+    extra_json5: dict | None = None,
+    zenoh_config: str | None = None,
+) -> zenoh.Config:
     """A peer config: the given endpoints, no multicast scouting, fast reconnect, on top
     of the node's zenoh config file if it has one (TLS, authentication, ACL: see
     reentry.security). With TLS set up there, the default listener is tls/ too."""
@@ -114,8 +119,10 @@ def config(listen: list[str] | None = None, connect: list[str] | None = None,
     c.insert_json5("listen/endpoints", json.dumps(list(listen)))
     c.insert_json5("connect/endpoints", json.dumps(list(connect or [])))
     # connect to a listener that starts later, retrying every 100 ms (stack-notes)
-    c.insert_json5("connect/retry", json.dumps({"period_init_ms": 100, "period_max_ms": 1000,
-                                                "period_increase_factor": 2}))
+    c.insert_json5(
+        "connect/retry",
+        json.dumps({"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}),
+    )
     if lease_ms is not None:
         c.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
         c.insert_json5("transport/link/tx/keep_alive", "4")
@@ -124,8 +131,9 @@ def config(listen: list[str] | None = None, connect: list[str] | None = None,
     return c
 
 
-def open_session(listen=None, connect=None, lease_ms=None,
-                 zenoh_config: str | None = None) -> zenoh.Session:
+def open_session(
+    listen=None, connect=None, lease_ms=None, zenoh_config: str | None = None
+) -> zenoh.Session:
     return zenoh.open(config(listen, connect, lease_ms, zenoh_config=zenoh_config))
 
 
@@ -139,8 +147,9 @@ class SimWatch:
     def __init__(self, z: zenoh.Session, session: str):
         self._seen = False
         self._gone_at: float | None = None
-        self._sub = z.liveliness().declare_subscriber(f"{M.PREFIX}/{session}/alive/sim/*",
-                                                      self._on, history=True)
+        self._sub = z.liveliness().declare_subscriber(
+            f"{M.PREFIX}/{session}/alive/sim/*", self._on, history=True
+        )
 
     def _on(self, sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
@@ -154,8 +163,15 @@ class SimWatch:
         return t is not None and time.monotonic() - t > SIM_GONE_GRACE_S
 
 
-def scenario_info(z: zenoh.Session, session: str, timeout_s: float = 30.0, accept=None,
-                  on_refused=None, stop=None, with_payload: bool = False):
+def scenario_info(
+    z: zenoh.Session,
+    session: str,
+    timeout_s: float = 30.0,
+    accept=None,
+    on_refused=None,
+    stop=None,
+    with_payload: bool = False,
+):
     """The sim's `sim/scenario`, asked of its queryable until a valid answer comes, or
     None after timeout_s (or once stop() is true). accept(info) → the value returned
     (raise ValueError to refuse an answer); on_refused(reason, detail) hears each refused
@@ -177,7 +193,7 @@ def scenario_info(z: zenoh.Session, session: str, timeout_s: float = 30.0, accep
             try:
                 info = M.decode("sim/scenario", payload)
                 value = accept(info) if accept is not None else info
-            except ValueError as e:         # MessageError, ScenarioError
+            except ValueError as e:  # MessageError, ScenarioError
                 if on_refused is not None:
                     on_refused(getattr(e, "reason", "bad_scenario"), str(e))
                 continue
@@ -195,14 +211,32 @@ def _use_zenoh_config(path: str) -> str:
 
 def add_bus_args(ap) -> None:
     """--listen / --connect / --session for every command that joins a session."""
-    ap.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                    help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
-    ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                    help="zenoh endpoint to connect to (repeatable)")
+    ap.add_argument(
+        "--listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)",
+    )
+    ap.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="zenoh endpoint to connect to (repeatable)",
+    )
     ap.add_argument("--session", default="default", help="session id (topics reentry/<id>/...)")
-    ap.add_argument("--lease-ms", type=int,
-                    help="zenoh link lease: how soon others see this node gone if it freezes "
-                         f"(default {DEFAULT_LEASE_MS} ms)")
-    ap.add_argument("--zenoh-config", metavar="FILE", default=None, type=_use_zenoh_config,
-                    help="a zenoh config file under ours: TLS, authentication, access control "
-                         f"(see `reentry secure-setup`; default ${ZENOH_CONFIG_ENV})")
+    ap.add_argument(
+        "--lease-ms",
+        type=int,
+        help="zenoh link lease: how soon others see this node gone if it freezes "
+        f"(default {DEFAULT_LEASE_MS} ms)",
+    )
+    ap.add_argument(
+        "--zenoh-config",
+        metavar="FILE",
+        default=None,
+        type=_use_zenoh_config,
+        help="a zenoh config file under ours: TLS, authentication, access control "
+        f"(see `reentry secure-setup`; default ${ZENOH_CONFIG_ENV})",
+    )

@@ -6,6 +6,7 @@ topic is dropped and counted by topic and reason, never raised, and the counts
 go out about once a second on `node/status` so that the recorder logs them
 and anyone watching the session sees hostile or broken input as it happens.
 """
+
 from __future__ import annotations
 
 import collections
@@ -17,7 +18,7 @@ import zenoh
 
 from contract import messages as M
 
-WARN_EVERY_S = 5.0          # stderr notes of refused input, at most this often per node
+WARN_EVERY_S = 5.0  # stderr notes of refused input, at most this often per node
 
 
 class InputHealth:
@@ -53,15 +54,23 @@ class InputHealth:
             if warn:
                 self._last_warn = now
         if warn:
-            self._log(f"{self.role}: refused {topic} ({reason}: {detail[:120]}); "
-                      f"{self.rejected} refused so far")
+            self._log(
+                f"{self.role}: refused {topic} ({reason}: {detail[:120]}); "
+                f"{self.rejected} refused so far"
+            )
 
     def status(self, detail: str = "") -> M.NodeStatus:
         with self._lock:
-            return M.make(M.NodeStatus, role=self.role, node_id=self.node_id,
-                          uptime_s=time.monotonic() - self._t0, received=self.received,
-                          rejected=sum(self.rejected_by_reason.values()),
-                          rejected_by_reason=dict(self.rejected_by_reason), detail=detail)
+            return M.make(
+                M.NodeStatus,
+                role=self.role,
+                node_id=self.node_id,
+                uptime_s=time.monotonic() - self._t0,
+                received=self.received,
+                rejected=sum(self.rejected_by_reason.values()),
+                rejected_by_reason=dict(self.rejected_by_reason),
+                detail=detail,
+            )
 
 
 class StatusPublisher:
@@ -70,8 +79,9 @@ class StatusPublisher:
 
     def __init__(self, z, session: str, health: InputHealth, period_s: float = 1.0):
         self.health = health
-        self._pub = z.declare_publisher(M.TOPICS["node/status"].key(session),
-                                        congestion_control=zenoh.CongestionControl.BLOCK)
+        self._pub = z.declare_publisher(
+            M.TOPICS["node/status"].key(session), congestion_control=zenoh.CongestionControl.BLOCK
+        )
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, args=(period_s,), daemon=True)
         self._thread.start()
@@ -83,7 +93,7 @@ class StatusPublisher:
     def publish(self):
         try:
             self._pub.put(M.encode(self.health.status()))
-        except Exception:           # noqa: BLE001 - the session may be closing
+        except Exception:  # noqa: BLE001 - the session may be closing
             pass
 
     def close(self):

@@ -9,6 +9,7 @@ Schema of each comes from the type itself (`schema_of`). Every message carries
 The simulator owns time: `t_ns` is the integer sim time of the state a
 message refers to, `step` the control tick it belongs to.
 """
+
 from __future__ import annotations
 
 import functools
@@ -27,6 +28,7 @@ class _Msg(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
 
 class SimState(_Msg):
     """sim/state, every tick: the vehicle as the simulator has it."""
+
     step: int
     t_ns: int
     lat_deg: float
@@ -60,19 +62,21 @@ class SimState(_Msg):
 
 class SimEvent(_Msg):
     """sim/event: something happened, at a located sim time."""
+
     step: int
     t_ns: int
-    event: str          # entry_interface, skip_out, load_limit_start, ..., pilot_joined,
-                        # pilot_lost, control_rejected, control_clamped, pause, resume, reset
+    event: str  # entry_interface, skip_out, load_limit_start, ..., pilot_joined,
+    # pilot_lost, control_rejected, control_clamped, pause, resume, reset
     value: float = 0.0
     detail: str = ""
 
 
 class SimStatus(_Msg):
     """sim/status, about 1 Hz: how the loop is keeping up."""
+
     step: int
     t_ns: int
-    clock: str                  # realtime | scaled:N | lockstep
+    clock: str  # realtime | scaled:N | lockstep
     rate_hz: float
     paused: bool
     overruns: int
@@ -83,17 +87,18 @@ class SimStatus(_Msg):
     controls_accepted: int
     controls_rejected: int
     controls_clamped: int
-    rejected_by_reason: dict[str, int]     # pilot/control reasons; "sim/command <reason>"
-    pilot_id: Optional[str]     # who holds control authority
-    pilots: list[str]           # pilots whose liveliness token is up
-    pilot_silent: bool          # holding the last command: the pilot said nothing in time
+    rejected_by_reason: dict[str, int]  # pilot/control reasons; "sim/command <reason>"
+    pilot_id: Optional[str]  # who holds control authority
+    pilots: list[str]  # pilots whose liveliness token is up
+    pilot_silent: bool  # holding the last command: the pilot said nothing in time
 
 
 class ScenarioInfo(_Msg):
     """sim/scenario (queryable): the scenario, so other nodes configure from the bus."""
+
     name: str
     toml: str
-    epoch_ns: int               # wall-clock ns of sim time 0: MCAP log_time = epoch + t_ns
+    epoch_ns: int  # wall-clock ns of sim time 0: MCAP log_time = epoch + t_ns
     planet: str
     vehicle: str
     rate_hz: float
@@ -114,21 +119,23 @@ class ScenarioInfo(_Msg):
 class PilotControl(_Msg):
     """pilot/control: the attitude command. `step` is the sim step it answers
     (lockstep waits for it), or -1."""
+
     pilot_id: str
     seq: int
     step: int = -1
     alpha_deg: Optional[float] = None
     bank_deg: Optional[float] = None
     jettison: bool = False
-    source: str = ""                     # e.g. "profile", "autopilot", "autopilot:holding"
+    source: str = ""  # e.g. "profile", "autopilot", "autopilot:holding"
 
 
 class SimCommand(_Msg):
     """sim/command: pause, resume, reset, single step, stop, hand-over of control."""
+
     action: Literal["pause", "resume", "reset", "step", "stop", "handover"]
     pilot_id: str
     seq: int = 0
-    target: str = ""            # handover: the pilot that takes control
+    target: str = ""  # handover: the pilot that takes control
 
 
 class GuidanceFootprint(_Msg):
@@ -136,6 +143,7 @@ class GuidanceFootprint(_Msg):
     `step` (Wingrove & Coate; lecture Fig. 22). The grid is α-major: trim i is
     (alphas_deg[i // len(banks_deg)], banks_deg[i % len(banks_deg)]); constant-α
     and constant-σ lines are its rows and columns."""
+
     step: int
     t_ns: int
     alphas_deg: list[float]
@@ -143,14 +151,14 @@ class GuidanceFootprint(_Msg):
     landing_lat_deg: list[float]
     landing_lon_deg: list[float]
     peak_load_g: list[float]
-    flags: list[int]            # per trim: FLAG_SKIP | FLAG_LOAD | FLAG_HEAT | FLAG_NO_LANDING
-    boundary: list[tuple[float, float]]     # (lat_deg, lon_deg) of the reachable area
+    flags: list[int]  # per trim: FLAG_SKIP | FLAG_LOAD | FLAG_HEAT | FLAG_NO_LANDING
+    boundary: list[tuple[float, float]]  # (lat_deg, lon_deg) of the reachable area
     destination_lat_deg: Optional[float]
     destination_lon_deg: Optional[float]
     destination_inside: Optional[bool]
-    current_lat_deg: float      # where the current trim lands
+    current_lat_deg: float  # where the current trim lands
     current_lon_deg: float
-    density_factor: float       # the predictor's estimate from the sensed drag
+    density_factor: float  # the predictor's estimate from the sensed drag
     trajectories: int
     compute_ms: float
 
@@ -167,8 +175,17 @@ class GuidanceFootprint(_Msg):
 #   no_lift         the vehicle has no lift to steer with (holds the trim flown)
 #   paused          the sim is paused (real time; holds the last command)
 #   ended           the entry is over (the last answer of the session)
-GuidanceReason = Literal["too_short", "too_long", "sideways", "limits", "coast",
-                         "no_destination", "no_lift", "paused", "ended"]
+GuidanceReason = Literal[
+    "too_short",
+    "too_long",
+    "sideways",
+    "limits",
+    "coast",
+    "no_destination",
+    "no_lift",
+    "paused",
+    "ended",
+]
 NOT_REACHABLE_REASONS = frozenset({"too_short", "too_long", "sideways", "limits"})
 HOLD_REASONS = frozenset({"coast", "no_destination", "no_lift", "paused", "ended"})
 
@@ -176,18 +193,19 @@ HOLD_REASONS = frozenset({"coast", "no_destination", "no_lift", "paused", "ended
 class GuidanceCommand(_Msg):
     """guidance/command: the recommended constant trim to the destination, or the trim
     held and why (`reason`). Every state guidance is asked to answer gets one."""
+
     step: int
     t_ns: int
     alpha_deg: float
     bank_deg: float
     mode: Literal["alpha_bank", "bank_only", "predictor_corrector"]
-    reachable: bool             # the destination: predicted_miss_m within tolerance
+    reachable: bool  # the destination: predicted_miss_m within tolerance
     converged: bool
     reason: Optional[GuidanceReason]
     detail: str
-    predicted_lat_deg: float    # where the command lands, as predicted
+    predicted_lat_deg: float  # where the command lands, as predicted
     predicted_lon_deg: float
-    predicted_miss_m: Optional[float]       # to the destination; None without one
+    predicted_miss_m: Optional[float]  # to the destination; None without one
     peak_load_g: float
     peak_heat_rate_wpm2: float
     time_to_go_s: float
@@ -201,18 +219,19 @@ class NodeStatus(_Msg):
     """node/status, about 1 Hz from every node but the sim (which has sim/status):
     what it received and what it refused, so that hostile or broken input is
     visible on the bus and in the log, not only in a node's stderr."""
-    role: str                   # pilot | guidance | recorder | console | replay
+
+    role: str  # pilot | guidance | recorder | console | replay
     node_id: str
     uptime_s: float
-    received: int               # payloads taken off the bus
+    received: int  # payloads taken off the bus
     rejected: int
-    rejected_by_reason: dict[str, int]     # "<topic> <reason>" -> count
+    rejected_by_reason: dict[str, int]  # "<topic> <reason>" -> count
     detail: str = ""
 
 
 @dataclass(frozen=True)
 class Topic:
-    name: str                   # key below reentry/<session>/
+    name: str  # key below reentry/<session>/
     type: type
     version: int
     doc: str
@@ -221,20 +240,30 @@ class Topic:
         return f"{PREFIX}/{session}/{self.name}"
 
 
-TOPICS: dict[str, Topic] = {t.name: t for t in (
-    # sim/state v2 (control_seq, control_pilot_id); v1 logs are upgraded by
-    # flightlog.upgrade
-    Topic("sim/state", SimState, 2, "vehicle state, every tick"),
-    Topic("sim/event", SimEvent, 1, "events, at their located time (queryable: the events so far)"),
-    Topic("sim/status", SimStatus, 1, "loop health, ~1 Hz"),
-    Topic("sim/scenario", ScenarioInfo, 2, "queryable: the scenario"),  # v2: lockstep_timeout_s
-    Topic("sim/command", SimCommand, 1, "pause / resume / reset / step / stop / handover"),
-    Topic("pilot/control", PilotControl, 1, "attitude command"),
-    Topic("guidance/footprint", GuidanceFootprint, 1, "reachable area of constant trims"),
-    # guidance/command v2: reason a closed set, predicted_miss_m None without a destination
-    Topic("guidance/command", GuidanceCommand, 2, "recommended constant trim, or the trim held and why"),
-    Topic("node/status", NodeStatus, 1, "inputs received and refused by a node, ~1 Hz"),
-)}
+TOPICS: dict[str, Topic] = {
+    t.name: t
+    for t in (
+        # sim/state v2 (control_seq, control_pilot_id); v1 logs are upgraded by
+        # flightlog.upgrade
+        Topic("sim/state", SimState, 2, "vehicle state, every tick"),
+        Topic(
+            "sim/event", SimEvent, 1, "events, at their located time (queryable: the events so far)"
+        ),
+        Topic("sim/status", SimStatus, 1, "loop health, ~1 Hz"),
+        Topic("sim/scenario", ScenarioInfo, 2, "queryable: the scenario"),  # v2: lockstep_timeout_s
+        Topic("sim/command", SimCommand, 1, "pause / resume / reset / step / stop / handover"),
+        Topic("pilot/control", PilotControl, 1, "attitude command"),
+        Topic("guidance/footprint", GuidanceFootprint, 1, "reachable area of constant trims"),
+        # guidance/command v2: reason a closed set, predicted_miss_m None without a destination
+        Topic(
+            "guidance/command",
+            GuidanceCommand,
+            2,
+            "recommended constant trim, or the trim held and why",
+        ),
+        Topic("node/status", NodeStatus, 1, "inputs received and refused by a node, ~1 Hz"),
+    )
+}
 BY_TYPE = {t.type: t for t in TOPICS.values()}
 
 
@@ -253,15 +282,19 @@ def guidance_wait_s(lockstep_timeout_s: float | None = None) -> float:
 
 
 # GuidanceFootprint.flags: the bits of one trim's flag
-FLAG_SKIP = 1               # skipped out, or came back within 5 km of the interface
-FLAG_LOAD = 2               # over the load limit on the way down
-FLAG_HEAT = 4               # over the heat-rate limit
-FLAG_NO_LANDING = 8         # did not come down (timeout, numerical error)
+FLAG_SKIP = 1  # skipped out, or came back within 5 km of the interface
+FLAG_LOAD = 2  # over the load limit on the way down
+FLAG_HEAT = 4  # over the heat-rate limit
+FLAG_NO_LANDING = 8  # did not come down (timeout, numerical error)
 FLAG_OVER = FLAG_LOAD | FLAG_HEAT
 
 # sim/event names that end an entry, and the summary's outcome each gives
-TERMINAL_EVENTS = {"end_of_entry": "landed", "skip_out": "skipped_out",
-                   "ground_impact": "ground_impact", "timeout": "timeout"}
+TERMINAL_EVENTS = {
+    "end_of_entry": "landed",
+    "skip_out": "skipped_out",
+    "ground_impact": "ground_impact",
+    "timeout": "timeout",
+}
 
 # In lockstep, guidance answers fixed steps: a command every 2 s of sim time and a
 # footprint every 20 s (the launchers' and the in-process closed loop's rule).
@@ -315,16 +348,18 @@ def encode(msg) -> bytes:
 # refused at the edge as `out_of_range`, so a node never computes with them. The bounds
 # are wide (physical nonsense, not operating limits: α and σ beyond the vehicle's range
 # are the control gate's business, clamped and counted).
-FLOAT_ABS_MAX = 1e15                 # no field in SI of an entry comes near (heat load ~1e9 J/m²)
-INT_ABS_MAX = 2 ** 62                # epoch_ns ~1.8e18 fits; 2**63 and beyond do not
-_BOUNDS = {                          # field name -> (lo, hi), for every topic that has it
-    "lat_deg": (-90.0, 90.0), "lon_deg": (-360.0, 360.0),
-    "step": (-1, INT_ABS_MAX), "seq": (0, INT_ABS_MAX),
+FLOAT_ABS_MAX = 1e15  # no field in SI of an entry comes near (heat load ~1e9 J/m²)
+INT_ABS_MAX = 2**62  # epoch_ns ~1.8e18 fits; 2**63 and beyond do not
+_BOUNDS = {  # field name -> (lo, hi), for every topic that has it
+    "lat_deg": (-90.0, 90.0),
+    "lon_deg": (-360.0, 360.0),
+    "step": (-1, INT_ABS_MAX),
+    "seq": (0, INT_ABS_MAX),
 }
 _SUFFIX_BOUNDS = {"_deg": (-720.0, 720.0), "lat_deg": (-90.0, 90.0), "lon_deg": (-360.0, 360.0)}
 
 
-@functools.cache                     # per field name, not per value: decode is on every hot path
+@functools.cache  # per field name, not per value: decode is on every hot path
 def _bounds_of(name: str):
     if name in _BOUNDS:
         return _BOUNDS[name]
@@ -363,14 +398,16 @@ def decode(topic: str, payload: bytes):
     except msgspec.ValidationError as e:
         ver = _peek_version(payload)
         if ver is not None and ver != t.version:
-            raise MessageError("schema_version",
-                               f"{topic} v{ver}, this node speaks v{t.version}") from None
+            raise MessageError(
+                "schema_version", f"{topic} v{ver}, this node speaks v{t.version}"
+            ) from None
         raise MessageError("wrong_type", str(e)) from None
     except msgspec.DecodeError as e:
         raise MessageError("malformed_json", str(e)) from None
     if msg.schema_version != t.version:
-        raise MessageError("schema_version",
-                           f"{topic} v{msg.schema_version}, this node speaks v{t.version}")
+        raise MessageError(
+            "schema_version", f"{topic} v{msg.schema_version}, this node speaks v{t.version}"
+        )
     for name in msg.__struct_fields__:
         v = getattr(msg, name)
         if isinstance(v, list):

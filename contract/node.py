@@ -15,6 +15,7 @@ token, the fetch of `sim/scenario`, and the shutdown: SIGINT and SIGTERM set
 token back and closes the session. The token is declared by `announce()`,
 after the node's subscriptions, so that whoever sees it can count on them.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -33,27 +34,37 @@ from contract.health import InputHealth, StatusPublisher
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class NodeConfig:
-    role: str                           # the token's role: sim, guidance, pilot, observer, ...
-    node_id: str                        # unique in the session
+    role: str  # the token's role: sim, guidance, pilot, observer, ...
+    node_id: str  # unique in the session
     session: str = "default"
-    listen: tuple[str, ...] = ()        # zenoh endpoints; none: an ephemeral loopback port
+    listen: tuple[str, ...] = ()  # zenoh endpoints; none: an ephemeral loopback port
     connect: tuple[str, ...] = ()
     lease_ms: int | None = None
-    status: bool = True                 # publish node/status (the sim has sim/status instead)
-    watch_sim: bool = True              # follow the sim's token (the sim does not)
-    signals: bool = True                # SIGINT / SIGTERM set node.stop (main thread only)
+    status: bool = True  # publish node/status (the sim has sim/status instead)
+    watch_sim: bool = True  # follow the sim's token (the sim does not)
+    signals: bool = True  # SIGINT / SIGTERM set node.stop (main thread only)
 
     @classmethod
     def from_args(cls, role: str, args, node_id: str | None = None, **kw) -> "NodeConfig":
         """From the options of `bus.add_bus_args`."""
-        return cls(role=role, node_id=node_id or uuid.uuid4().hex[:8],
-                   session=args.session, listen=tuple(args.listen or ()),
-                   connect=tuple(args.connect or ()), lease_ms=args.lease_ms, **kw)
+        return cls(
+            role=role,
+            node_id=node_id or uuid.uuid4().hex[:8],
+            session=args.session,
+            listen=tuple(args.listen or ()),
+            connect=tuple(args.connect or ()),
+            lease_ms=args.lease_ms,
+            **kw,
+        )
 
 
 class Node:
-    def __init__(self, config: NodeConfig, log: Callable[[str], None] | None = None,
-                 on_signal: Callable[[int], None] | None = None):
+    def __init__(
+        self,
+        config: NodeConfig,
+        log: Callable[[str], None] | None = None,
+        on_signal: Callable[[int], None] | None = None,
+    ):
         """log: where refused input is noted (stderr by default); on_signal(signum): called
         on SIGINT / SIGTERM after node.stop is set."""
         self.config = config
@@ -98,7 +109,8 @@ class Node:
         """Declare the liveliness token: call it once the subscriptions are in place."""
         if self._token is None:
             self._token = self.z.liveliness().declare_token(
-                M.alive_key(self.session, self.config.role, self.node_id))
+                M.alive_key(self.session, self.config.role, self.node_id)
+            )
 
     def close(self) -> None:
         """The last status, the token back, the session closed, the signals restored."""
@@ -112,7 +124,7 @@ class Node:
                     continue
                 try:
                     obj.undeclare()
-                except Exception:           # noqa: BLE001 - closing anyway
+                except Exception:  # noqa: BLE001 - closing anyway
                     pass
         finally:
             self.z.close()
@@ -128,13 +140,15 @@ class Node:
     def publisher(self, topic: str, *, express: bool = False):
         """A publisher of `topic` that blocks rather than drop (our messages are small and
         every one counts: a lost control in lockstep stalls the session)."""
-        return self.z.declare_publisher(self.key(topic), express=express,
-                                        congestion_control=zenoh.CongestionControl.BLOCK)
+        return self.z.declare_publisher(
+            self.key(topic), express=express, congestion_control=zenoh.CongestionControl.BLOCK
+        )
 
     def subscribe(self, topic: str, on_message: Callable, *, decode: bool = True):
         """on_message(msg) for each valid message of `topic` (a payload that is not one is
         counted in node/status and dropped); decode=False: on_message(sample)."""
         if decode:
+
             def cb(sample):
                 msg = self.health.decode(topic, sample.payload.to_bytes())
                 if msg is not None:
@@ -148,11 +162,15 @@ class Node:
     def scenario(self, timeout_s: float = 30.0, accept=None):
         """The sim's sim/scenario (or accept(info), see `bus.scenario_info`); refused
         answers are counted. TimeoutError when no sim answers within timeout_s."""
-        got = bus.scenario_info(self.z, self.session, timeout_s, accept=accept,
-                                on_refused=lambda r, d: self.health.refuse("sim/scenario", r, d))
+        got = bus.scenario_info(
+            self.z,
+            self.session,
+            timeout_s,
+            accept=accept,
+            on_refused=lambda r, d: self.health.refuse("sim/scenario", r, d),
+        )
         if got is None:
-            raise TimeoutError(f"no sim answered {self.key('sim/scenario')} "
-                               f"within {timeout_s:g} s")
+            raise TimeoutError(f"no sim answered {self.key('sim/scenario')} within {timeout_s:g} s")
         return got
 
     def sim_gone(self) -> bool:

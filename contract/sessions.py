@@ -8,6 +8,7 @@ a console linked to the sim alone would not hear guidance). The file lives in
 `$REENTRY_RUNTIME_DIR`, else `$XDG_RUNTIME_DIR/reentry`, else
 /tmp/reentry-sessions, and is removed when the launcher ends.
 """
+
 from __future__ import annotations
 
 import json
@@ -41,8 +42,11 @@ def write(session: str, endpoints: dict[str, list[str]], **info) -> Path:
     p = path_of(session)
     p.parent.mkdir(parents=True, exist_ok=True)
     tmp = p.with_suffix(f".tmp{os.getpid()}")
-    tmp.write_text(json.dumps({"session": session, "pid": os.getpid(),
-                               "endpoints": endpoints, **info}, indent=1))
+    tmp.write_text(
+        json.dumps(
+            {"session": session, "pid": os.getpid(), "endpoints": endpoints, **info}, indent=1
+        )
+    )
     tmp.replace(p)
     return p
 
@@ -53,18 +57,21 @@ def read(session: str) -> dict:
     try:
         doc = json.loads(p.read_text())
     except FileNotFoundError:
-        known = sorted(q.stem for q in runtime_dir().glob("*.json")) if runtime_dir().is_dir() \
-            else []
-        raise SessionError(f"no running session {session!r} (no {p}); running: "
-                           f"{', '.join(known) or 'none'}") from None
+        known = (
+            sorted(q.stem for q in runtime_dir().glob("*.json")) if runtime_dir().is_dir() else []
+        )
+        raise SessionError(
+            f"no running session {session!r} (no {p}); running: {', '.join(known) or 'none'}"
+        ) from None
     except (OSError, ValueError) as e:
         raise SessionError(f"{p}: unreadable session file: {e}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("endpoints"), dict):
         raise SessionError(f"{p}: not a session file (no endpoints)")
     pid = doc.get("pid")
     if isinstance(pid, int) and not _alive(pid):
-        raise SessionError(f"session {session!r} is not running any more (launcher pid {pid} "
-                           f"gone; stale file {p})")
+        raise SessionError(
+            f"session {session!r} is not running any more (launcher pid {pid} gone; stale file {p})"
+        )
     return doc
 
 

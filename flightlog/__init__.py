@@ -15,5 +15,14 @@ from contract.messages import TERMINAL_EVENTS
 # sim/event names that end an entry (the recorder stops after them and a short quiet)
 END_EVENTS = frozenset(TERMINAL_EVENTS)
 # sim/event names shown as warnings (Rerun TextLog level WARN, foxglove.Log WARNING)
-WARN_EVENTS = frozenset({"skip_out", "ground_impact", "timeout", "load_limit_start",
-                         "heat_limit_start", "control_rejected", "pilot_lost"})
+WARN_EVENTS = frozenset(
+    {
+        "skip_out",
+        "ground_impact",
+        "timeout",
+        "load_limit_start",
+        "heat_limit_start",
+        "control_rejected",
+        "pilot_lost",
+    }
+)

@@ -4,6 +4,7 @@ Field names follow foxglove/foxglove-sdk schemas/jsonschema/{LocationFix,GeoJSON
 (required fields kept; the optional newer ones we do not fill, such as color,
 metadata, message_id and lineage, are left out of the schemas).
 """
+
 from __future__ import annotations
 
 import json
@@ -12,9 +13,12 @@ import math
 import msgspec
 
 _TIME = {
-    "type": "object", "title": "time",
-    "properties": {"sec": {"type": "integer", "minimum": 0},
-                   "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}},
+    "type": "object",
+    "title": "time",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
+    },
 }
 
 LOCATION_FIX = {
@@ -27,26 +31,44 @@ LOCATION_FIX = {
         "latitude": {"type": "number", "description": "Latitude in degrees"},
         "longitude": {"type": "number", "description": "Longitude in degrees"},
         "altitude": {"type": "number", "description": "Altitude in meters"},
-        "position_covariance": {"type": "array", "items": {"type": "number"},
-                                "minItems": 9, "maxItems": 9},
-        "position_covariance_type": {"title": "foxglove.PositionCovarianceType",
-                                     "oneOf": [{"title": "UNKNOWN", "const": 0},
-                                               {"title": "APPROXIMATED", "const": 1},
-                                               {"title": "DIAGONAL_KNOWN", "const": 2},
-                                               {"title": "KNOWN", "const": 3}]},
-        "heading": {"type": "number",
-                    "description": "Heading (yaw angle), in radians, measured clockwise from north"},
+        "position_covariance": {
+            "type": "array",
+            "items": {"type": "number"},
+            "minItems": 9,
+            "maxItems": 9,
+        },
+        "position_covariance_type": {
+            "title": "foxglove.PositionCovarianceType",
+            "oneOf": [
+                {"title": "UNKNOWN", "const": 0},
+                {"title": "APPROXIMATED", "const": 1},
+                {"title": "DIAGONAL_KNOWN", "const": 2},
+                {"title": "KNOWN", "const": 3},
+            ],
+        },
+        "heading": {
+            "type": "number",
+            "description": "Heading (yaw angle), in radians, measured clockwise from north",
+        },
     },
-    "required": ["timestamp", "frame_id", "latitude", "longitude", "altitude",
-                 "position_covariance", "position_covariance_type"],
+    "required": [
+        "timestamp",
+        "frame_id",
+        "latitude",
+        "longitude",
+        "altitude",
+        "position_covariance",
+        "position_covariance_type",
+    ],
 }
 
 GEOJSON = {
     "title": "foxglove.GeoJSON",
     "description": "GeoJSON data for annotating maps",
     "type": "object",
-    "properties": {"geojson": {"type": "string",
-                               "description": "GeoJSON data encoded as a UTF-8 string"}},
+    "properties": {
+        "geojson": {"type": "string", "description": "GeoJSON data encoded as a UTF-8 string"}
+    },
     "required": ["geojson"],
 }
 
@@ -57,10 +79,17 @@ LOG = {
     "type": "object",
     "properties": {
         "timestamp": dict(_TIME, description="Timestamp of log message"),
-        "level": {"title": "foxglove.LogLevel",
-                  "oneOf": [{"title": "UNKNOWN", "const": 0}, {"title": "DEBUG", "const": 1},
-                            {"title": "INFO", "const": 2}, {"title": "WARNING", "const": 3},
-                            {"title": "ERROR", "const": 4}, {"title": "FATAL", "const": 5}]},
+        "level": {
+            "title": "foxglove.LogLevel",
+            "oneOf": [
+                {"title": "UNKNOWN", "const": 0},
+                {"title": "DEBUG", "const": 1},
+                {"title": "INFO", "const": 2},
+                {"title": "WARNING", "const": 3},
+                {"title": "ERROR", "const": 4},
+                {"title": "FATAL", "const": 5},
+            ],
+        },
         "message": {"type": "string"},
         "name": {"type": "string", "description": "Process or node name"},
         "file": {"type": "string"},
@@ -84,11 +113,23 @@ def wrap_lon(lon_deg: float) -> float:
     return (lon_deg + 180.0) % 360.0 - 180.0
 
 
-def location_fix(log_time_ns: int, lat_deg: float, lon_deg: float, alt_m: float,
-                 heading_deg: float | None = None, frame_id: str = "vehicle") -> bytes:
-    d = {"timestamp": stamp(log_time_ns), "frame_id": frame_id, "latitude": lat_deg,
-         "longitude": wrap_lon(lon_deg), "altitude": alt_m, "position_covariance": _ZERO9,
-         "position_covariance_type": 0}
+def location_fix(
+    log_time_ns: int,
+    lat_deg: float,
+    lon_deg: float,
+    alt_m: float,
+    heading_deg: float | None = None,
+    frame_id: str = "vehicle",
+) -> bytes:
+    d = {
+        "timestamp": stamp(log_time_ns),
+        "frame_id": frame_id,
+        "latitude": lat_deg,
+        "longitude": wrap_lon(lon_deg),
+        "altitude": alt_m,
+        "position_covariance": _ZERO9,
+        "position_covariance_type": 0,
+    }
     if heading_deg is not None and math.isfinite(heading_deg):
         d["heading"] = math.radians(heading_deg)
     return _enc.encode(d)
@@ -99,18 +140,32 @@ def geojson(features: list[dict]) -> bytes:
 
 
 def point_feature(lat_deg: float, lon_deg: float, **properties) -> dict:
-    return {"type": "Feature", "properties": properties,
-            "geometry": {"type": "Point", "coordinates": [wrap_lon(lon_deg), lat_deg]}}
+    return {
+        "type": "Feature",
+        "properties": properties,
+        "geometry": {"type": "Point", "coordinates": [wrap_lon(lon_deg), lat_deg]},
+    }
 
 
 def polygon_feature(lat_lon: list[tuple[float, float]], **properties) -> dict:
     ring = [[wrap_lon(lon), lat] for lat, lon in lat_lon]
     if ring and ring[0] != ring[-1]:
         ring.append(ring[0])
-    return {"type": "Feature", "properties": properties,
-            "geometry": {"type": "Polygon", "coordinates": [ring]}}
+    return {
+        "type": "Feature",
+        "properties": properties,
+        "geometry": {"type": "Polygon", "coordinates": [ring]},
+    }
 
 
 def log(log_time_ns: int, level: int, message: str, name: str = "sim") -> bytes:
-    return _enc.encode({"timestamp": stamp(log_time_ns), "level": level, "message": message,
-                        "name": name, "file": "", "line": 0})
+    return _enc.encode(
+        {
+            "timestamp": stamp(log_time_ns),
+            "level": level,
+            "message": message,
+            "name": name,
+            "file": "",
+            "line": 0,
+        }
+    )

@@ -15,6 +15,7 @@ Export flattens a topic's messages to one row each: `log_time_ns`,
 CSV through the stdlib; Parquet through pyarrow (a dependency of rerun-sdk,
 so always there).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,7 +40,7 @@ class LogError(Exception):
 @dataclass
 class Flight:
     path: str
-    records: list            # (topic, log_time, publish_time, message), in file order
+    records: list  # (topic, log_time, publish_time, message), in file order
     report: ReadReport
     metadata: dict = field(default_factory=dict)
     scenario: m.ScenarioInfo | None = None
@@ -56,8 +57,9 @@ class Flight:
         if self.report.undecodable:
             out.append(self.report.skipped())
         for (topic, ver), n in sorted(self.report.upgraded.items()):
-            out.append(f"{n} {topic} messages upgraded from schema v{ver} to "
-                       f"v{m.TOPICS[topic].version}")
+            out.append(
+                f"{n} {topic} messages upgraded from schema v{ver} to v{m.TOPICS[topic].version}"
+            )
         return out
 
 
@@ -71,8 +73,9 @@ def load(path: str, topics=None) -> Flight:
         raise LogError(f"{path}: not readable (permissions)")
     report = ReadReport(path)
     try:
-        records = list(read_mcap(path, topics, report=report, order="file", warn=False,
-                                 publish_time=True))
+        records = list(
+            read_mcap(path, topics, report=report, order="file", warn=False, publish_time=True)
+        )
     except OSError as e:
         raise LogError(f"{path}: cannot read: {e}") from None
     if not records:
@@ -89,8 +92,9 @@ def load(path: str, topics=None) -> Flight:
             break
     if fl.scenario is None and "scenario_info" in meta.get("scenario", {}):
         try:
-            fl.scenario, _ = upgrade.decode("sim/scenario",
-                                            meta["scenario"]["scenario_info"].encode())
+            fl.scenario, _ = upgrade.decode(
+                "sim/scenario", meta["scenario"]["scenario_info"].encode()
+            )
         except m.MessageError:
             pass
     fl.session = meta.get("recorder", {}).get("session") or meta.get("scenario", {}).get("session")
@@ -102,7 +106,7 @@ def info(fl: Flight) -> dict:
     """Topics and counts, durations, scenario, clock, outcome, what was lost."""
     counts = Counter(r[0] for r in fl.records)
     states = fl.of("sim/state")
-    sim_s = 0.0                       # sim time flown and ticks, over every flight (resets)
+    sim_s = 0.0  # sim time flown and ticks, over every flight (resets)
     ticks = 0
     prev = None
     for s in states:
@@ -128,11 +132,21 @@ def info(fl: Flight) -> dict:
         "complete": fl.report.complete,
         "notes": fl.notes(),
         "session": fl.session,
-        "scenario": None if sc is None else {
-            "name": sc.name, "planet": sc.planet, "vehicle": sc.vehicle, "rate_hz": sc.rate_hz,
-            "dt_s": sc.dt_s, "seed": sc.seed, "destination": (
+        "scenario": None
+        if sc is None
+        else {
+            "name": sc.name,
+            "planet": sc.planet,
+            "vehicle": sc.vehicle,
+            "rate_hz": sc.rate_hz,
+            "dt_s": sc.dt_s,
+            "seed": sc.seed,
+            "destination": (
                 [sc.destination_lat_deg, sc.destination_lon_deg]
-                if sc.destination_lat_deg is not None else None)},
+                if sc.destination_lat_deg is not None
+                else None
+            ),
+        },
         "clock": statuses[-1].clock if statuses else None,
         "topics": dict(sorted(counts.items())),
         "messages": len(fl.records),
@@ -142,10 +156,16 @@ def info(fl: Flight) -> dict:
         "resets": sum(1 for e in events if e.event == "reset"),
         "paused_states": sum(1 for s in states if s.paused),
         "outcome": outcome,
-        "final_state": None if not states else {
-            "step": states[-1].step, "t_s": states[-1].t_ns * 1e-9, "alt_m": states[-1].alt_m,
-            "speed_mps": states[-1].speed_mps, "lat_deg": states[-1].lat_deg,
-            "lon_deg": states[-1].lon_deg},
+        "final_state": None
+        if not states
+        else {
+            "step": states[-1].step,
+            "t_s": states[-1].t_ns * 1e-9,
+            "alt_m": states[-1].alt_m,
+            "speed_mps": states[-1].speed_mps,
+            "lat_deg": states[-1].lat_deg,
+            "lon_deg": states[-1].lon_deg,
+        },
         "recorder_stopped": rec.get("stopped") or None,
         "versions": fl.metadata.get("versions", {}),
     }
@@ -156,18 +176,24 @@ def print_info(d: dict, out=None) -> None:
     p(f"file            {d['file']}" + ("" if d["complete"] else "   (INCOMPLETE)"))
     sc = d["scenario"]
     if sc:
-        p(f"scenario        {sc['name']}: {sc['vehicle']} at {sc['planet']}, {sc['rate_hz']:g} Hz, "
-          f"seed {sc['seed']}")
+        p(
+            f"scenario        {sc['name']}: {sc['vehicle']} at {sc['planet']}, {sc['rate_hz']:g} Hz, "
+            f"seed {sc['seed']}"
+        )
     else:
         p("scenario        (not in the log)")
     p(f"session         {d['session'] or '?'}   clock {d['clock'] or '?'}")
-    p(f"duration        {d['sim_time_s']:.1f} s of sim time, {d['steps']} steps; "
-      f"{d['wall_time_s']:.1f} s of wall time")
+    p(
+        f"duration        {d['sim_time_s']:.1f} s of sim time, {d['steps']} steps; "
+        f"{d['wall_time_s']:.1f} s of wall time"
+    )
     p(f"outcome         {d['outcome']}")
     fs = d["final_state"]
     if fs:
-        p(f"final state     step {fs['step']}, t {fs['t_s']:.1f} s, alt {fs['alt_m']:,.0f} m, "
-          f"speed {fs['speed_mps']:,.0f} m/s, at {fs['lat_deg']:.4f}°, {fs['lon_deg']:.4f}°")
+        p(
+            f"final state     step {fs['step']}, t {fs['t_s']:.1f} s, alt {fs['alt_m']:,.0f} m, "
+            f"speed {fs['speed_mps']:,.0f} m/s, at {fs['lat_deg']:.4f}°, {fs['lon_deg']:.4f}°"
+        )
     if d["resets"] or d["paused_states"]:
         p(f"session         {d['resets']} reset(s), {d['paused_states']} paused states")
     if d["recorder_stopped"]:
@@ -184,8 +210,7 @@ def rows(fl: Flight, topic: str) -> tuple[list[str], list[dict]]:
     """(columns, rows) of a topic: times, then the fields; nested values as JSON text."""
     if topic not in m.TOPICS:
         raise LogError(f"topic {topic!r}: expected one of {', '.join(m.TOPICS)}")
-    cols = ["log_time_ns", "publish_time_ns"] + [
-        f for f in m.TOPICS[topic].type.__struct_fields__]
+    cols = ["log_time_ns", "publish_time_ns"] + [f for f in m.TOPICS[topic].type.__struct_fields__]
     out = []
     for t, lt, pt, msg in fl.records:
         if t != topic:
@@ -212,6 +237,7 @@ def write_csv(path: str, cols: list[str], data: list[dict]) -> None:
 def write_parquet(path: str, cols: list[str], data: list[dict]) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
+
     table = pa.Table.from_pylist(data, schema=None) if data else pa.table({c: [] for c in cols})
     pq.write_table(table.select([c for c in cols if c in table.column_names]), path)
 

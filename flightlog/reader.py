@@ -9,6 +9,7 @@ the streaming reader up to the last complete record (the recorder closes a chunk
 every half second, so that is about all but the last half second); what was lost
 is in the `ReadReport` and, unless `warn=False`, printed to stderr.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,28 +30,37 @@ from flightlog import upgrade
 
 MAGIC = b"\x89MCAP0\r\n"
 # what a truncated chunk can raise besides McapError (short reads parse as garbage)
-_TRUNCATION_ERRORS = (McapError, struct.error, EOFError, ValueError, IndexError, KeyError,
-                      OSError, MemoryError)
-try:                                  # a truncated zstd frame
+_TRUNCATION_ERRORS = (
+    McapError,
+    struct.error,
+    EOFError,
+    ValueError,
+    IndexError,
+    KeyError,
+    OSError,
+    MemoryError,
+)
+try:  # a truncated zstd frame
     import zstandard
+
     _TRUNCATION_ERRORS += (zstandard.ZstdError,)
-except ImportError:                   # pragma: no cover
+except ImportError:  # pragma: no cover
     pass
 
 
 @dataclass
 class ReadReport:
     path: str
-    complete: bool = True                 # footer present, every record read
-    messages: int = 0                     # yielded
+    complete: bool = True  # footer present, every record read
+    messages: int = 0  # yielded
     by_topic: Counter = field(default_factory=Counter)
-    undecodable: Counter = field(default_factory=Counter)   # topic → messages refused by decode
-    refusals: dict = field(default_factory=dict)            # topic → the first refusal's reason
-    upgraded: Counter = field(default_factory=Counter)      # (topic, from_version) → messages
-    error: str | None = None              # why reading stopped early
+    undecodable: Counter = field(default_factory=Counter)  # topic → messages refused by decode
+    refusals: dict = field(default_factory=dict)  # topic → the first refusal's reason
+    upgraded: Counter = field(default_factory=Counter)  # (topic, from_version) → messages
+    error: str | None = None  # why reading stopped early
     file_bytes: int = 0
-    good_bytes: int = 0                   # up to the end of the last complete record read
-    corrupt: bool = False                 # the file is whole but a record in it is not
+    good_bytes: int = 0  # up to the end of the last complete record read
+    corrupt: bool = False  # the file is whole but a record in it is not
     first_log_time: int | None = None
     last_log_time: int | None = None
 
@@ -59,7 +69,8 @@ class ReadReport:
         if not self.undecodable:
             return "no message refused"
         return f"{self.path}: skipped messages that do not decode: " + "; ".join(
-            f"{t} {n} ({self.refusals.get(t, '?')})" for t, n in self.undecodable.items())
+            f"{t} {n} ({self.refusals.get(t, '?')})" for t, n in self.undecodable.items()
+        )
 
     def lost(self) -> str:
         """One line: what was recovered and what could not be read."""
@@ -69,14 +80,21 @@ class ReadReport:
         if self.first_log_time is not None:
             span = f" ({(self.last_log_time - self.first_log_time) / 1e9:.1f} s of log time)"
         if self.corrupt:
-            return (f"{self.path}: corrupt ({self.error}): recovered the {self.messages} "
-                    f"messages{span} before the damage; the rest of the file is lost")
+            return (
+                f"{self.path}: corrupt ({self.error}): recovered the {self.messages} "
+                f"messages{span} before the damage; the rest of the file is lost"
+            )
         tail = self.file_bytes - self.good_bytes
-        return (f"{self.path}: no footer (writer killed?): recovered {self.messages} messages"
-                f"{span} from the complete records; "
-                + (f"an incomplete last record of {tail} bytes is lost" if tail
-                   else "the file ends on a record boundary")
-                + f"; whatever the writer had not flushed yet is lost ({self.error})")
+        return (
+            f"{self.path}: no footer (writer killed?): recovered {self.messages} messages"
+            f"{span} from the complete records; "
+            + (
+                f"an incomplete last record of {tail} bytes is lost"
+                if tail
+                else "the file ends on a record boundary"
+            )
+            + f"; whatever the writer had not flushed yet is lost ({self.error})"
+        )
 
 
 def _complete(path: str) -> bool:
@@ -92,11 +110,13 @@ def _decoder(topic: str, channel, schema, report: ReadReport):
     """bytes → value: our messages as msgspec Structs (older schema versions upgraded,
     see upgrade.py), other JSON as dicts, the rest bytes."""
     if topic in m.TOPICS and schema is not None and schema.encoding == "jsonschema":
+
         def ours(data):
             msg, old = upgrade.decode(topic, data)
             if old is not None:
                 report.upgraded[(topic, old)] += 1
             return msg
+
         return ours
     if channel.message_encoding == "json":
         return json.loads
@@ -117,8 +137,9 @@ def _records(path: str, topics, report: ReadReport, order: str):
             if summary is not None:
                 n = 0
                 try:
-                    for item in reader.iter_messages(topics=topics,
-                                                     log_time_order=(order == "log_time")):
+                    for item in reader.iter_messages(
+                        topics=topics, log_time_order=(order == "log_time")
+                    ):
                         n += 1
                         yield item
                 except _TRUNCATION_ERRORS as e:
@@ -139,7 +160,7 @@ def _records(path: str, topics, report: ReadReport, order: str):
     with open(path, "rb") as f:
         try:
             for rec in StreamReader(f, validate_crcs=True).records:
-                report.good_bytes = f.tell()    # records of a chunk come once it is whole
+                report.good_bytes = f.tell()  # records of a chunk come once it is whole
                 if isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
@@ -164,9 +185,15 @@ def _records(path: str, topics, report: ReadReport, order: str):
         yield from got
 
 
-def read_mcap(path: str, topics: Iterable[str] | str | None = None, *,
-              report: ReadReport | None = None, order: str = "log_time",
-              warn: bool = True, publish_time: bool = False) -> Iterator[tuple]:
+def read_mcap(
+    path: str,
+    topics: Iterable[str] | str | None = None,
+    *,
+    report: ReadReport | None = None,
+    order: str = "log_time",
+    warn: bool = True,
+    publish_time: bool = False,
+) -> Iterator[tuple]:
     """(topic, log_time, message) of a flight log.
 
     topics: None for every topic of contract.messages (what a replay needs), or the

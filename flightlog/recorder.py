@@ -37,6 +37,7 @@ phase "ended") or the sim's liveliness token goes, each followed by `quiet_s` of
 quiet (or, if the sim keeps talking, after `end_grace_s`). It holds the token
 reentry/<session>/alive/recorder/<id>.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -62,17 +63,23 @@ from flightlog import END_EVENTS, WARN_EVENTS, views
 from flightlog import foxglove as fx
 from simnode.sources import sources_digest
 
-FIX_PERIOD_NS = 200_000_000          # foxglove.LocationFix at ~5 Hz of sim time
+FIX_PERIOD_NS = 200_000_000  # foxglove.LocationFix at ~5 Hz of sim time
 REJECTED_ENCODING = "application/octet-stream"
-REJECTED_KEEP_BYTES = 4096           # of a refused payload, the head is kept in <topic>/rejected
+REJECTED_KEEP_BYTES = 4096  # of a refused payload, the head is kept in <topic>/rejected
 FOXGLOVE_TOPICS = {
     "foxglove/vehicle": "foxglove.LocationFix",
     "foxglove/destination": "foxglove.GeoJSON",
     "foxglove/footprint": "foxglove.GeoJSON",
     "foxglove/events": "foxglove.Log",
 }
-_DISTRIBUTIONS = {"reentry": "reentry", "zenoh": "eclipse-zenoh", "mcap": "mcap",
-                  "rerun": "rerun-sdk", "numpy": "numpy", "msgspec": "msgspec"}
+_DISTRIBUTIONS = {
+    "reentry": "reentry",
+    "zenoh": "eclipse-zenoh",
+    "mcap": "mcap",
+    "rerun": "rerun-sdk",
+    "numpy": "numpy",
+    "msgspec": "msgspec",
+}
 
 
 def versions() -> dict[str, str]:
@@ -105,8 +112,9 @@ class McapLog:
     def _schema(self, name: str, schema: dict) -> int:
         sid = self._schemas.get(name)
         if sid is None:
-            sid = self.w.register_schema(name=name, encoding="jsonschema",
-                                         data=json.dumps(schema).encode())
+            sid = self.w.register_schema(
+                name=name, encoding="jsonschema", data=json.dumps(schema).encode()
+            )
             self._schemas[name] = sid
         return sid
 
@@ -117,17 +125,23 @@ class McapLog:
         if topic in m.TOPICS:
             t = m.TOPICS[topic]
             sid = self._schema(t.type.__name__, m.schema_of(topic))
-            cid = self.w.register_channel(topic=topic, message_encoding="json", schema_id=sid,
-                                          metadata={"zenoh_key": t.key(self.session),
-                                                    "schema_version": str(t.version)})
+            cid = self.w.register_channel(
+                topic=topic,
+                message_encoding="json",
+                schema_id=sid,
+                metadata={"zenoh_key": t.key(self.session), "schema_version": str(t.version)},
+            )
         elif topic in FOXGLOVE_TOPICS:
             name = FOXGLOVE_TOPICS[topic]
             sid = self._schema(name, fx.SCHEMAS[name])
             cid = self.w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
         else:
             cid = self.w.register_channel(
-                topic=topic, message_encoding=REJECTED_ENCODING, schema_id=0,
-                metadata={"note": "payloads refused by contract.messages.decode, as received"})
+                topic=topic,
+                message_encoding=REJECTED_ENCODING,
+                schema_id=0,
+                metadata={"note": "payloads refused by contract.messages.decode, as received"},
+            )
         self._channels[topic] = cid
         return cid
 
@@ -135,8 +149,9 @@ class McapLog:
         cid = self.channel(topic)
         seq = self._seq[topic]
         self._seq[topic] = (seq + 1) & 0xFFFFFFFF
-        self.w.add_message(channel_id=cid, log_time=log_time, data=data,
-                           publish_time=publish_time, sequence=seq)
+        self.w.add_message(
+            channel_id=cid, log_time=log_time, data=data, publish_time=publish_time, sequence=seq
+        )
         self.counts[topic] += 1
 
     def metadata(self, name: str, data: dict) -> None:
@@ -153,11 +168,25 @@ class McapLog:
 
 
 class Recorder:
-    def __init__(self, session: str, mcap_path: str, *, listen=(), connect=(),
-                 rrd: str | None = None, viewer: str | None = None, node_id: str | None = None,
-                 quiet_s: float = 0.5, end_grace_s: float = 5.0, flush_s: float = 0.5,
-                 scenario_wait_s: float = 5.0, linger: bool = False, out=None, err=None,
-                 lease_ms: int | None = None):
+    def __init__(
+        self,
+        session: str,
+        mcap_path: str,
+        *,
+        listen=(),
+        connect=(),
+        rrd: str | None = None,
+        viewer: str | None = None,
+        node_id: str | None = None,
+        quiet_s: float = 0.5,
+        end_grace_s: float = 5.0,
+        flush_s: float = 0.5,
+        scenario_wait_s: float = 5.0,
+        linger: bool = False,
+        out=None,
+        err=None,
+        lease_ms: int | None = None,
+    ):
         self.session = session
         self.mcap_path = mcap_path
         self.listen = list(listen or [])
@@ -195,8 +224,8 @@ class Recorder:
         self._auto_at = 0.0
         self._sims: set[str] = set()
         self._had_sim = False
-        self.rejected: Counter = Counter()       # (topic, reason) → count
-        self.rejected_bytes_cut = 0             # bytes of rejected payloads not kept
+        self.rejected: Counter = Counter()  # (topic, reason) → count
+        self.rejected_bytes_cut = 0  # bytes of rejected payloads not kept
         self._events_seen: set[bytes] = set()
         self._t0 = time.monotonic()
 
@@ -227,21 +256,32 @@ class Recorder:
         try:
             self._log.metadata("versions", versions())
             if self.rrd or self.viewer:
-                self._rerun = views.open_output(f"{self.session}-{self.node_id}", rrd=self.rrd,
-                                                viewer=self.viewer, say=self.say)
+                self._rerun = views.open_output(
+                    f"{self.session}-{self.node_id}", rrd=self.rrd, viewer=self.viewer, say=self.say
+                )
                 if self._rerun is not None:
                     self._views = views.FlightViews(self._rerun.rec)
             # the recorder counts what it refuses in its log, and follows the sim itself:
             # it closes its file as soon as the sim goes
-            node = Node(NodeConfig(role="recorder", node_id=self.node_id, session=self.session,
-                                   listen=tuple(self.listen), connect=tuple(self.connect),
-                                   lease_ms=self.lease_ms, status=False, watch_sim=False,
-                                   signals=False)).open()
+            node = Node(
+                NodeConfig(
+                    role="recorder",
+                    node_id=self.node_id,
+                    session=self.session,
+                    listen=tuple(self.listen),
+                    connect=tuple(self.connect),
+                    lease_ms=self.lease_ms,
+                    status=False,
+                    watch_sim=False,
+                    signals=False,
+                )
+            ).open()
             z = node.z
             prefix = f"{m.PREFIX}/{self.session}"
             sub = z.declare_subscriber(f"{prefix}/**", self._on_sample)
-            alive = z.liveliness().declare_subscriber(m.alive_key(self.session, "sim", "*"),
-                                                      self._on_alive, history=True)
+            alive = z.liveliness().declare_subscriber(
+                m.alive_key(self.session, "sim", "*"), self._on_alive, history=True
+            )
             node.announce()
             writer = threading.Thread(target=self._write_loop, name="mcap-writer", daemon=True)
             writer.start()
@@ -250,22 +290,28 @@ class Recorder:
             self._query_history(z, f"{prefix}/sim/event")
             while writer.is_alive():
                 writer.join(0.2)
-            if self.linger and self._rerun is not None and self._rerun.child is not None \
-                    and not self._stop.is_set():
-                self.say(f"flight recorded; the viewer keeps serving at {self._rerun.address} "
-                         "until Ctrl-C")
+            if (
+                self.linger
+                and self._rerun is not None
+                and self._rerun.child is not None
+                and not self._stop.is_set()
+            ):
+                self.say(
+                    f"flight recorded; the viewer keeps serving at {self._rerun.address} "
+                    "until Ctrl-C"
+                )
                 while not self._stop.wait(0.5):
                     pass
             for obj in (sub, alive):
                 try:
                     obj.undeclare()
-                except Exception:           # noqa: BLE001 - closing anyway
+                except Exception:  # noqa: BLE001 - closing anyway
                     pass
         finally:
             if writer is not None and writer.is_alive():
                 self.stop("shutting down")
                 writer.join(10)
-            if not self._log.closed:         # the writer never ran (or is stuck)
+            if not self._log.closed:  # the writer never ran (or is stuck)
                 self._finish()
             if node is not None:
                 node.close()
@@ -279,12 +325,15 @@ class Recorder:
         own = {t: n for t, n in counts.items() if t in m.TOPICS}
         parts = ", ".join(f"{t} {n}" for t, n in sorted(own.items()))
         rej = sum(self.rejected.values())
-        rej_s = (", ".join(f"{t} {r} {n}" for (t, r), n in sorted(self.rejected.items()))
-                 if rej else "")
-        return (f"recorded {sum(own.values())} messages ({parts or 'none'}) to {self.mcap_path} "
-                f"in {time.monotonic() - self._t0:.1f} s; rejected {rej}"
-                + (f" ({rej_s})" if rej else "")
-                + f"; stopped: {self.stop_reason or 'unknown'}")
+        rej_s = (
+            ", ".join(f"{t} {r} {n}" for (t, r), n in sorted(self.rejected.items())) if rej else ""
+        )
+        return (
+            f"recorded {sum(own.values())} messages ({parts or 'none'}) to {self.mcap_path} "
+            f"in {time.monotonic() - self._t0:.1f} s; rejected {rej}"
+            + (f" ({rej_s})" if rej else "")
+            + f"; stopped: {self.stop_reason or 'unknown'}"
+        )
 
     def _query_scenario(self, z: zenoh.Session, writer: threading.Thread) -> None:
         refused = []
@@ -293,9 +342,15 @@ class Recorder:
             if not refused:
                 self.warn(f"sim/scenario answer refused: {reason}: {detail}")
             refused.append(reason)
-        got = bus.scenario_info(z, self.session, float("inf"), on_refused=on_refused,
-                                stop=lambda: self._stop.is_set() or not writer.is_alive(),
-                                with_payload=True)
+
+        got = bus.scenario_info(
+            z,
+            self.session,
+            float("inf"),
+            on_refused=on_refused,
+            stop=lambda: self._stop.is_set() or not writer.is_alive(),
+            with_payload=True,
+        )
         if got is not None:
             info, data = got
             self._q.put(("scenario", info, data, time.time_ns()))
@@ -316,14 +371,14 @@ class Recorder:
     def _write_loop(self) -> None:
         try:
             self._loop()
-        except BaseException as e:       # noqa: BLE001 - the file must still be closed
+        except BaseException as e:  # noqa: BLE001 - the file must still be closed
             self.error = e
             self.stop(f"error: {e!r}")
             traceback.print_exc(file=self.err)
         finally:
             try:
                 self._finish()
-            except BaseException as e:   # noqa: BLE001
+            except BaseException as e:  # noqa: BLE001
                 self.error = self.error or e
                 traceback.print_exc(file=self.err)
 
@@ -336,14 +391,17 @@ class Recorder:
                 item = None
             if item is not None:
                 self._handle(item)
-                for _ in range(2000):             # what is already waiting, then the timers
+                for _ in range(2000):  # what is already waiting, then the timers
                     try:
                         self._handle(q.get_nowait())
                     except queue.Empty:
                         break
             now = time.monotonic()
-            if self.epoch_ns is None and self._first_rx is not None \
-                    and now - self._first_rx >= self.scenario_wait_s:
+            if (
+                self.epoch_ns is None
+                and self._first_rx is not None
+                and now - self._first_rx >= self.scenario_wait_s
+            ):
                 self._fallback_epoch()
             if now - self._last_flush >= self.flush_s:
                 if self.epoch_ns is not None:
@@ -352,7 +410,7 @@ class Recorder:
             if self._views is not None and self._views.due():
                 self._view(self._views.flush)
             if self._stop.is_set():
-                while True:                        # what arrived before the signal
+                while True:  # what arrived before the signal
                     try:
                         self._handle(q.get_nowait())
                     except queue.Empty:
@@ -360,12 +418,13 @@ class Recorder:
                 return
             # (the ended flight still waits for the sim/scenario answer, or the fallback)
             # (a sim that keeps talking after the end is cut off after end_grace_s)
-            if self._auto_reason is not None \
-                    and (self.epoch_ns is not None or self._first_rx is None) \
-                    and now - self._auto_at >= self.quiet_s \
-                    and (now - self._last_rx >= self.quiet_s
-                         or now - self._auto_at >= self.end_grace_s):
-                if self.stop_reason is None:   # not _stop: that one is for signals (--linger)
+            if (
+                self._auto_reason is not None
+                and (self.epoch_ns is not None or self._first_rx is None)
+                and now - self._auto_at >= self.quiet_s
+                and (now - self._last_rx >= self.quiet_s or now - self._auto_at >= self.end_grace_s)
+            ):
+                if self.stop_reason is None:  # not _stop: that one is for signals (--linger)
                     self.stop_reason = self._auto_reason
                 return
 
@@ -393,7 +452,7 @@ class Recorder:
             else:
                 reason = "unknown_topic"
             if name == "sim/event" and msg is not None:
-                if payload in self._events_seen:      # live and from the history query
+                if payload in self._events_seen:  # live and from the history query
                     return
                 self._events_seen.add(payload)
             t_ns = getattr(msg, "t_ns", None)
@@ -431,17 +490,37 @@ class Recorder:
         if self.epoch_ns is None:
             self.epoch_ns, self.epoch_source = info.epoch_ns, "sim/scenario"
         elif self.epoch_ns != info.epoch_ns:
-            self.warn(f"sim/scenario answered late: keeping the fallback epoch, "
-                      f"{(self.epoch_ns - info.epoch_ns) / 1e6:+.1f} ms off the sim's")
-        self._log.metadata("scenario", {
-            "name": info.name, "toml": info.toml, "seed": info.seed, "epoch_ns": info.epoch_ns,
-            "planet": info.planet, "vehicle": info.vehicle, "session": self.session,
-            "scenario_info": data.decode("utf-8", "replace")})
+            self.warn(
+                f"sim/scenario answered late: keeping the fallback epoch, "
+                f"{(self.epoch_ns - info.epoch_ns) / 1e6:+.1f} ms off the sim's"
+            )
+        self._log.metadata(
+            "scenario",
+            {
+                "name": info.name,
+                "toml": info.toml,
+                "seed": info.seed,
+                "epoch_ns": info.epoch_ns,
+                "planet": info.planet,
+                "vehicle": info.vehicle,
+                "session": self.session,
+                "scenario_info": data.decode("utf-8", "replace"),
+            },
+        )
         self._log.add("sim/scenario", self.epoch_ns, recv_ns, data)
         if info.destination_lat_deg is not None and info.destination_lon_deg is not None:
-            self._log.add("foxglove/destination", self.epoch_ns, recv_ns, fx.geojson(
-                [fx.point_feature(info.destination_lat_deg, info.destination_lon_deg,
-                                  name="destination")]))
+            self._log.add(
+                "foxglove/destination",
+                self.epoch_ns,
+                recv_ns,
+                fx.geojson(
+                    [
+                        fx.point_feature(
+                            info.destination_lat_deg, info.destination_lon_deg, name="destination"
+                        )
+                    ]
+                ),
+            )
         if self._views is not None:
             self._view(self._views.scenario, info)
         self._drain_pending()
@@ -449,8 +528,10 @@ class Recorder:
     def _fallback_epoch(self) -> None:
         name, payload, recv_ns, msg, t_ns, reason = self._pending[0]
         self.epoch_ns, self.epoch_source = recv_ns - t_ns, "receive time (no sim/scenario answer)"
-        self.warn(f"no answer from sim/scenario after {self.scenario_wait_s:g} s: log_time from "
-                  "the receive time of the first message")
+        self.warn(
+            f"no answer from sim/scenario after {self.scenario_wait_s:g} s: log_time from "
+            "the receive time of the first message"
+        )
         self._drain_pending()
 
     def _drain_pending(self) -> None:
@@ -474,9 +555,12 @@ class Recorder:
         if name == "sim/state":
             lf = self._last_fix_t
             if lf is None or t_ns - lf >= FIX_PERIOD_NS or t_ns < lf or msg.phase == "ended":
-                lg.add("foxglove/vehicle", log_time, recv_ns,
-                       fx.location_fix(log_time, msg.lat_deg, msg.lon_deg, msg.alt_m,
-                                       msg.heading_deg))
+                lg.add(
+                    "foxglove/vehicle",
+                    log_time,
+                    recv_ns,
+                    fx.location_fix(log_time, msg.lat_deg, msg.lon_deg, msg.alt_m, msg.heading_deg),
+                )
                 self._last_fix_t = t_ns
         elif name == "sim/event":
             text = f"{msg.event} value={msg.value:g}" + (f" ({msg.detail})" if msg.detail else "")
@@ -485,13 +569,22 @@ class Recorder:
         elif name == "guidance/footprint":
             feats = []
             if len(msg.boundary) >= 3:
-                feats.append(fx.polygon_feature(msg.boundary, name="footprint",
-                                                destination_inside=msg.destination_inside))
+                feats.append(
+                    fx.polygon_feature(
+                        msg.boundary, name="footprint", destination_inside=msg.destination_inside
+                    )
+                )
             info = self.scenario
-            if info is not None and info.destination_lat_deg is not None \
-                    and info.destination_lon_deg is not None:
-                feats.append(fx.point_feature(info.destination_lat_deg, info.destination_lon_deg,
-                                              name="destination"))
+            if (
+                info is not None
+                and info.destination_lat_deg is not None
+                and info.destination_lon_deg is not None
+            ):
+                feats.append(
+                    fx.point_feature(
+                        info.destination_lat_deg, info.destination_lon_deg, name="destination"
+                    )
+                )
             lg.add("foxglove/footprint", log_time, recv_ns, fx.geojson(feats))
         if self._views is not None:
             self._view(self._views.log, name, msg, t_ns)
@@ -500,7 +593,7 @@ class Recorder:
         """Rerun must never cost the MCAP: errors are counted, the first one printed."""
         try:
             fn(*args)
-        except Exception:                  # noqa: BLE001
+        except Exception:  # noqa: BLE001
             self.view_errors += 1
             if self.view_errors == 1:
                 self.warn("Rerun view error (recording continues):\n" + traceback.format_exc())
@@ -513,17 +606,23 @@ class Recorder:
             self._fallback_epoch()
         if self._views is not None:
             self._view(self._views.close)
-        lg.metadata("recorder", {
-            "session": self.session, "id": self.node_id,
-            "epoch_ns": self.epoch_ns if self.epoch_ns is not None else "",
-            "epoch_source": self.epoch_source,
-            "scenario": self.scenario.name if self.scenario else "(no answer from sim/scenario)",
-            "stopped": self.stop_reason or "",
-            "counts": json.dumps(dict(lg.counts)),
-            "rejected": json.dumps({f"{t} {r}": n for (t, r), n in self.rejected.items()}),
-            "rejected_bytes_not_kept": self.rejected_bytes_cut,
-            "rerun_view_errors": self.view_errors,
-        })
+        lg.metadata(
+            "recorder",
+            {
+                "session": self.session,
+                "id": self.node_id,
+                "epoch_ns": self.epoch_ns if self.epoch_ns is not None else "",
+                "epoch_source": self.epoch_source,
+                "scenario": self.scenario.name
+                if self.scenario
+                else "(no answer from sim/scenario)",
+                "stopped": self.stop_reason or "",
+                "counts": json.dumps(dict(lg.counts)),
+                "rejected": json.dumps({f"{t} {r}": n for (t, r), n in self.rejected.items()}),
+                "rejected_bytes_not_kept": self.rejected_bytes_cut,
+                "rerun_view_errors": self.view_errors,
+            },
+        )
         lg.close()
 
 
@@ -532,42 +631,82 @@ def add_args(ap: argparse.ArgumentParser) -> None:
     bus.add_bus_args(ap)
     ap.add_argument("--mcap", required=True, metavar="OUT", help="MCAP file to write")
     ap.add_argument("--rrd", metavar="OUT", help="also write the Rerun views to this .rrd file")
-    ap.add_argument("--viewer", metavar="spawn|web|URL",
-                    help="also show the Rerun views: spawn the native viewer, serve the web "
-                         "viewer on 127.0.0.1 (prints its address), or send to a "
-                         "rerun+http://host:port/proxy URL")
-    ap.add_argument("--id", dest="node_id", metavar="ID",
-                    help="recorder id in its liveliness token (default rec-<pid>)")
-    ap.add_argument("--quiet-s", type=float, default=0.5,
-                    help="after the entry ended, stop once nothing arrived for this long")
-    ap.add_argument("--end-grace-s", type=float, default=5.0,
-                    help="after the entry ended, stop after this long even if messages keep coming")
-    ap.add_argument("--scenario-wait-s", type=float, default=5.0,
-                    help="hold messages this long for the sim/scenario answer, then take "
-                         "log_time from receive time")
-    ap.add_argument("--linger", action="store_true",
-                    help="with --viewer web: keep serving after the flight until Ctrl-C")
+    ap.add_argument(
+        "--viewer",
+        metavar="spawn|web|URL",
+        help="also show the Rerun views: spawn the native viewer, serve the web "
+        "viewer on 127.0.0.1 (prints its address), or send to a "
+        "rerun+http://host:port/proxy URL",
+    )
+    ap.add_argument(
+        "--id",
+        dest="node_id",
+        metavar="ID",
+        help="recorder id in its liveliness token (default rec-<pid>)",
+    )
+    ap.add_argument(
+        "--quiet-s",
+        type=float,
+        default=0.5,
+        help="after the entry ended, stop once nothing arrived for this long",
+    )
+    ap.add_argument(
+        "--end-grace-s",
+        type=float,
+        default=5.0,
+        help="after the entry ended, stop after this long even if messages keep coming",
+    )
+    ap.add_argument(
+        "--scenario-wait-s",
+        type=float,
+        default=5.0,
+        help="hold messages this long for the sim/scenario answer, then take "
+        "log_time from receive time",
+    )
+    ap.add_argument(
+        "--linger",
+        action="store_true",
+        help="with --viewer web: keep serving after the flight until Ctrl-C",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
     viewer = args.viewer
-    if viewer and viewer not in ("spawn", "web") and \
-            not viewer.startswith(("rerun://", "rerun+http://", "rerun+https://")):
-        print(f"reentry record: --viewer {viewer!r}: expected spawn, web or a "
-              "rerun+http://host:port/proxy URL", file=sys.stderr)
+    if (
+        viewer
+        and viewer not in ("spawn", "web")
+        and not viewer.startswith(("rerun://", "rerun+http://", "rerun+https://"))
+    ):
+        print(
+            f"reentry record: --viewer {viewer!r}: expected spawn, web or a "
+            "rerun+http://host:port/proxy URL",
+            file=sys.stderr,
+        )
         return 2
     for opt, path in (("--mcap", args.mcap), ("--rrd", args.rrd)):
         out_dir = os.path.dirname(os.path.abspath(path)) if path else None
         if out_dir and not os.path.isdir(out_dir):
             print(f"reentry record: {opt} {path}: no directory {out_dir}", file=sys.stderr)
             return 2
-    rec = Recorder(args.session, args.mcap, listen=args.listen, connect=args.connect,
-                   rrd=args.rrd, viewer=viewer, node_id=args.node_id, quiet_s=args.quiet_s,
-                   end_grace_s=args.end_grace_s, scenario_wait_s=args.scenario_wait_s,
-                   linger=args.linger, lease_ms=args.lease_ms)
+    rec = Recorder(
+        args.session,
+        args.mcap,
+        listen=args.listen,
+        connect=args.connect,
+        rrd=args.rrd,
+        viewer=viewer,
+        node_id=args.node_id,
+        quiet_s=args.quiet_s,
+        end_grace_s=args.end_grace_s,
+        scenario_wait_s=args.scenario_wait_s,
+        linger=args.linger,
+        lease_ms=args.lease_ms,
+    )
     previous = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
-        previous[sig] = signal.signal(sig, lambda s, f: rec.stop(f"signal {signal.Signals(s).name}"))
+        previous[sig] = signal.signal(
+            sig, lambda s, f: rec.stop(f"signal {signal.Signals(s).name}")
+        )
     try:
         return rec.run()
     finally:
@@ -576,7 +715,10 @@ def main(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    _ap = argparse.ArgumentParser(prog="reentry record", description=__doc__,
-                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    _ap = argparse.ArgumentParser(
+        prog="reentry record",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_args(_ap)
     sys.exit(main(_ap.parse_args()))

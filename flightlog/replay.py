@@ -33,6 +33,7 @@ toggles; p, r, s, q). The replayer ignores its own republished sim/commands
 (subscribed remote-only). `--paused` starts paused; `--wait-for observer,...`
 starts once nodes of these roles hold a liveliness token on the session.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,15 +56,23 @@ from flightlog.logtool import Flight, LogError, load
 
 
 # -- into Rerun ------------------------------------------------------------------------------
-def to_rerun(fl: Flight, rrd: str | None = None, viewer: str | None = None, say=print,
-             recording_id: str | None = None, linger: bool | None = None) -> dict:
+def to_rerun(
+    fl: Flight,
+    rrd: str | None = None,
+    viewer: str | None = None,
+    say=print,
+    recording_id: str | None = None,
+    linger: bool | None = None,
+) -> dict:
     """Feed the log to the live view code; returns counts and seconds."""
     t0 = time.perf_counter()
     rid = recording_id or f"{fl.session or 'session'}-replay"
     out = views.open_output(rid, rrd=rrd, viewer=viewer, say=say)
     if out is None:
-        raise LogError("no Rerun output: the native viewer could not be spawned "
-                       "(no display?); use --viewer web or --rrd")
+        raise LogError(
+            "no Rerun output: the native viewer could not be spawned "
+            "(no display?); use --viewer web or --rrd"
+        )
     fv = views.FlightViews(out.rec)
     n = 0
     last_state_t = 0
@@ -78,8 +87,7 @@ def to_rerun(fl: Flight, rrd: str | None = None, viewer: str | None = None, say=
         fv.close()
         seconds = time.perf_counter() - t0
         if out.child is not None and (linger if linger is not None else True):
-            say(f"replayed {n} messages; the viewer keeps serving at {out.address} "
-                "until Ctrl-C")
+            say(f"replayed {n} messages; the viewer keeps serving at {out.address} until Ctrl-C")
             try:
                 while out.child.poll() is None:
                     time.sleep(0.5)
@@ -109,7 +117,7 @@ def schedule(fl: Flight, timing: str = "sim") -> list[tuple[str, float, bytes]]:
             if prev is None:
                 prev = pub_ns
             pos = max(pos, (pub_ns - prev) * 1e-9)
-        out.append((topic, pos, m.encode(msg)))      # current schema: upgraded if it was old
+        out.append((topic, pos, m.encode(msg)))  # current schema: upgraded if it was old
     return out
 
 
@@ -126,10 +134,22 @@ def parse_speed(text: str) -> float:
 class BusReplay:
     """Publishes a schedule on a zenoh session, paced, pausable."""
 
-    def __init__(self, fl: Flight, session: str, *, speed: float = 1.0, loop: bool = False,
-                 timing: str = "sim", listen=(), connect=(), wait_for=(),
-                 wait_timeout_s: float = 30.0, paused: bool = False, node_id: str | None = None,
-                 say=print):
+    def __init__(
+        self,
+        fl: Flight,
+        session: str,
+        *,
+        speed: float = 1.0,
+        loop: bool = False,
+        timing: str = "sim",
+        listen=(),
+        connect=(),
+        wait_for=(),
+        wait_timeout_s: float = 30.0,
+        paused: bool = False,
+        node_id: str | None = None,
+        say=print,
+    ):
         self.fl = fl
         self.session = session
         self.speed = speed
@@ -147,8 +167,8 @@ class BusReplay:
         self._paused = paused
         self._stepping = False
         self._stop = False
-        self._pos = 0.0                 # log seconds at _wall (frozen while paused)
-        self._sent_offset = 0.0         # log seconds of the last message sent
+        self._pos = 0.0  # log seconds at _wall (frozen while paused)
+        self._sent_offset = 0.0  # log seconds of the last message sent
         self._wall = time.monotonic()
         self._z = None
 
@@ -156,7 +176,7 @@ class BusReplay:
     def _position(self, now: float) -> float:
         if self._paused and not self._stepping:
             return self._pos
-        if math.isinf(self.speed):         # unpaced: as far as it got
+        if math.isinf(self.speed):  # unpaced: as far as it got
             return self._sent_offset
         return self._pos + (now - self._wall) * self.speed
 
@@ -187,8 +207,18 @@ class BusReplay:
             self.command(cmd.action)
 
     def _stdin_loop(self) -> None:
-        keys = {"": None, "p": "pause", "pause": "pause", "r": "resume", "resume": "resume",
-                "s": "step", "step": "step", "q": "stop", "quit": "stop", "stop": "stop"}
+        keys = {
+            "": None,
+            "p": "pause",
+            "pause": "pause",
+            "r": "resume",
+            "resume": "resume",
+            "s": "step",
+            "step": "step",
+            "q": "stop",
+            "quit": "stop",
+            "stop": "stop",
+        }
         for line in sys.stdin:
             k = line.strip().lower()
             if k not in keys:
@@ -201,21 +231,39 @@ class BusReplay:
 
     # -- the loop ------------------------------------------------------------------------
     def open(self) -> None:
-        self._node = Node(NodeConfig(role="replay", node_id=self.node_id, session=self.session,
-                                     listen=tuple(self.listen), connect=tuple(self.connect),
-                                     status=False, watch_sim=False, signals=False)).open()
+        self._node = Node(
+            NodeConfig(
+                role="replay",
+                node_id=self.node_id,
+                session=self.session,
+                listen=tuple(self.listen),
+                connect=tuple(self.connect),
+                status=False,
+                watch_sim=False,
+                signals=False,
+            )
+        ).open()
         z = self._z = self._node.z
         block = zenoh.CongestionControl.BLOCK
-        self._pubs = {name: z.declare_publisher(t.key(self.session), congestion_control=block,
-                                                reliability=zenoh.Reliability.RELIABLE)
-                      for name, t in m.TOPICS.items() if name != "sim/scenario"}
-        self._sub = z.declare_subscriber(m.TOPICS["sim/command"].key(self.session),
-                                         self._on_command,
-                                         allowed_origin=zenoh.Locality.REMOTE)
+        self._pubs = {
+            name: z.declare_publisher(
+                t.key(self.session),
+                congestion_control=block,
+                reliability=zenoh.Reliability.RELIABLE,
+            )
+            for name, t in m.TOPICS.items()
+            if name != "sim/scenario"
+        }
+        self._sub = z.declare_subscriber(
+            m.TOPICS["sim/command"].key(self.session),
+            self._on_command,
+            allowed_origin=zenoh.Locality.REMOTE,
+        )
         if self.fl.scenario is not None:
             payload = m.encode(self.fl.scenario)
-            self._queryable = z.declare_queryable(m.TOPICS["sim/scenario"].key(self.session),
-                                                  lambda q: q.reply(q.key_expr, payload))
+            self._queryable = z.declare_queryable(
+                m.TOPICS["sim/scenario"].key(self.session), lambda q: q.reply(q.key_expr, payload)
+            )
         self._node.announce()
 
     def _wait_for_roles(self) -> bool:
@@ -228,7 +276,7 @@ class BusReplay:
                 if time.monotonic() > deadline or self._stop:
                     return False
                 time.sleep(0.05)
-        time.sleep(0.1)       # let their subscriptions reach us
+        time.sleep(0.1)  # let their subscriptions reach us
         return True
 
     def _wait_until(self, offset: float) -> bool:
@@ -257,15 +305,18 @@ class BusReplay:
             self.sent += 1
             self._sent_offset = offset
             if self._stepping and topic == "sim/state":
-                with self._cv:             # one state on: paused again there
+                with self._cv:  # one state on: paused again there
                     self._stepping = False
                     self._pos, self._wall = offset, time.monotonic()
         return True
 
     def run(self) -> int:
         if self.wait_for and not self._wait_for_roles():
-            self.say(f"replay: no {', '.join(self.wait_for)} joined session "
-                     f"{self.session!r} within {self.wait_timeout_s:g} s", file=sys.stderr)
+            self.say(
+                f"replay: no {', '.join(self.wait_for)} joined session "
+                f"{self.session!r} within {self.wait_timeout_s:g} s",
+                file=sys.stderr,
+            )
             return 3
         t0 = time.perf_counter()
         while True:
@@ -275,7 +326,7 @@ class BusReplay:
                 break
             self.say(f"replay: pass {self.passes} done; again")
         self.elapsed_s = time.perf_counter() - t0
-        time.sleep(0.2)       # let the last samples leave before the session closes
+        time.sleep(0.2)  # let the last samples leave before the session closes
         return 0
 
     def close(self) -> None:
@@ -301,26 +352,51 @@ def _stdin_usable() -> bool:
 def add_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("file", help="flight log (.mcap) written by `reentry record`")
     ap.add_argument("--rrd", metavar="OUT", help="write the Rerun views of the log to this .rrd")
-    ap.add_argument("--viewer", metavar="spawn|web|URL",
-                    help="show the Rerun views: spawn the native viewer, serve the web viewer "
-                         "on 127.0.0.1 (until Ctrl-C), or send to a rerun+http://…/proxy URL")
-    ap.add_argument("--bus", action="store_true",
-                    help="republish every topic on zenoh with the recorded timing")
+    ap.add_argument(
+        "--viewer",
+        metavar="spawn|web|URL",
+        help="show the Rerun views: spawn the native viewer, serve the web viewer "
+        "on 127.0.0.1 (until Ctrl-C), or send to a rerun+http://…/proxy URL",
+    )
+    ap.add_argument(
+        "--bus", action="store_true", help="republish every topic on zenoh with the recorded timing"
+    )
     ap.add_argument("--speed", default="1", help="bus: N times the recorded pace, or max")
-    ap.add_argument("--timing", choices=("sim", "wall"), default="sim",
-                    help="bus: pace by sim time (default) or by the recorded receive times")
+    ap.add_argument(
+        "--timing",
+        choices=("sim", "wall"),
+        default="sim",
+        help="bus: pace by sim time (default) or by the recorded receive times",
+    )
     ap.add_argument("--loop", action="store_true", help="bus: start over at the end, until stopped")
-    ap.add_argument("--paused", action="store_true",
-                    help="bus: start paused (resume: sim/command resume, or Enter)")
-    ap.add_argument("--wait-for", default="",
-                    help="bus: roles to wait for before the first message, e.g. observer,pilot")
+    ap.add_argument(
+        "--paused",
+        action="store_true",
+        help="bus: start paused (resume: sim/command resume, or Enter)",
+    )
+    ap.add_argument(
+        "--wait-for",
+        default="",
+        help="bus: roles to wait for before the first message, e.g. observer,pilot",
+    )
     ap.add_argument("--wait-timeout-s", type=float, default=30.0)
-    ap.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                    help="bus: zenoh endpoint to listen on (default: a free loopback port)")
-    ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                    help="bus: zenoh endpoint to connect to (repeatable)")
-    ap.add_argument("--session", help="bus: session id to publish under "
-                                      "(default replay-<recorded session>)")
+    ap.add_argument(
+        "--listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="bus: zenoh endpoint to listen on (default: a free loopback port)",
+    )
+    ap.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="bus: zenoh endpoint to connect to (repeatable)",
+    )
+    ap.add_argument(
+        "--session", help="bus: session id to publish under (default replay-<recorded session>)"
+    )
     ap.add_argument("--id", dest="node_id", help="bus: replayer id in its liveliness token")
 
 
@@ -332,14 +408,20 @@ def main(args: argparse.Namespace) -> int:
     def fail(msg):
         print(f"reentry replay: {msg}", file=sys.stderr)
         return 2
+
     if not (args.rrd or args.viewer or args.bus):
         return fail("say where to: --rrd OUT, --viewer spawn|web|URL, or --bus")
     if args.bus and (args.rrd or args.viewer):
         return fail("--bus replays onto zenoh; --rrd / --viewer into Rerun: one at a time")
     viewer = args.viewer
-    if viewer and viewer not in ("spawn", "web") and \
-            not viewer.startswith(("rerun://", "rerun+http://", "rerun+https://")):
-        return fail(f"--viewer {viewer!r}: expected spawn, web or a rerun+http://host:port/proxy URL")
+    if (
+        viewer
+        and viewer not in ("spawn", "web")
+        and not viewer.startswith(("rerun://", "rerun+http://", "rerun+https://"))
+    ):
+        return fail(
+            f"--viewer {viewer!r}: expected spawn, web or a rerun+http://host:port/proxy URL"
+        )
     if args.rrd:
         d = os.path.dirname(os.path.abspath(args.rrd))
         if not os.path.isdir(d):
@@ -355,8 +437,10 @@ def main(args: argparse.Namespace) -> int:
     for n in fl.notes():
         _say(f"replay: note: {n}", file=sys.stderr)
     if not args.bus:
+
         def interrupt(*_):
             raise KeyboardInterrupt
+
         # SIGTERM as Ctrl-C: the web viewer child must go with us
         previous = signal.signal(signal.SIGTERM, interrupt)
         try:
@@ -367,27 +451,47 @@ def main(args: argparse.Namespace) -> int:
             return 130
         finally:
             signal.signal(signal.SIGTERM, previous)
-        _say(f"replayed {r['messages']} messages into Rerun in {r['seconds']:.2f} s"
-             + (f" → {args.rrd}" if args.rrd else ""))
+        _say(
+            f"replayed {r['messages']} messages into Rerun in {r['seconds']:.2f} s"
+            + (f" → {args.rrd}" if args.rrd else "")
+        )
         return 0
 
     session = args.session or f"replay-{fl.session or uuid.uuid4().hex[:8]}"
-    rp = BusReplay(fl, session, speed=speed, loop=args.loop, timing=args.timing,
-                   listen=args.listen, connect=args.connect,
-                   wait_for=args.wait_for.split(","), wait_timeout_s=args.wait_timeout_s,
-                   paused=args.paused, node_id=args.node_id, say=_say)
-    previous = {sig: signal.signal(sig, lambda *a: rp.stop())
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+    rp = BusReplay(
+        fl,
+        session,
+        speed=speed,
+        loop=args.loop,
+        timing=args.timing,
+        listen=args.listen,
+        connect=args.connect,
+        wait_for=args.wait_for.split(","),
+        wait_timeout_s=args.wait_timeout_s,
+        paused=args.paused,
+        node_id=args.node_id,
+        say=_say,
+    )
+    previous = {
+        sig: signal.signal(sig, lambda *a: rp.stop()) for sig in (signal.SIGINT, signal.SIGTERM)
+    }
     try:
         rp.open()
         span = rp.items[-1][1] if rp.items else 0.0
-        _say(f"replay {fl.path}: {len(rp.items)} messages, {span:.1f} s of "
-             f"{args.timing} time → session {session!r} at speed {args.speed}"
-             + (", looping" if args.loop else "") + (", paused" if args.paused else ""))
-        _say(f"replay: listening on {' '.join(rp.listen)}  (e.g. reentry console --session "
-             f"{session} --connect {rp.listen[0]})")
-        _say("replay: pause/resume/step/stop: sim/command on the session"
-             + (", or Enter / p r s q on stdin" if _stdin_usable() else ""))
+        _say(
+            f"replay {fl.path}: {len(rp.items)} messages, {span:.1f} s of "
+            f"{args.timing} time → session {session!r} at speed {args.speed}"
+            + (", looping" if args.loop else "")
+            + (", paused" if args.paused else "")
+        )
+        _say(
+            f"replay: listening on {' '.join(rp.listen)}  (e.g. reentry console --session "
+            f"{session} --connect {rp.listen[0]})"
+        )
+        _say(
+            "replay: pause/resume/step/stop: sim/command on the session"
+            + (", or Enter / p r s q on stdin" if _stdin_usable() else "")
+        )
         if _stdin_usable():
             threading.Thread(target=rp._stdin_loop, name="replay-stdin", daemon=True).start()
         code = rp.run()
@@ -401,7 +505,10 @@ def main(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    _ap = argparse.ArgumentParser(prog="reentry replay", description=__doc__,
-                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    _ap = argparse.ArgumentParser(
+        prog="reentry replay",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_args(_ap)
     sys.exit(main(_ap.parse_args()))

@@ -31,6 +31,7 @@ Where the log cannot say exactly, resim says so in `notes`:
 - a log recorded with other physics (its `versions` metadata holds the hash of
   the model's sources, simnode/sources.py): a difference is the model's change.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -56,20 +57,20 @@ class ResimReport:
     file: str
     scenario: str = ""
     clock: str | None = None
-    steps_compared: int = 0          # distinct (segment, step) pairs
-    states_compared: int = 0         # every recorded state (paused ones repeat a step)
-    identical_states: int = 0        # equal to the recorded state in every field
-    exact: bool = False              # every state identical
+    steps_compared: int = 0  # distinct (segment, step) pairs
+    states_compared: int = 0  # every recorded state (paused ones repeat a step)
+    identical_states: int = 0  # equal to the recorded state in every field
+    exact: bool = False  # every state identical
     max_position_deviation_m: float = 0.0
     max_speed_deviation_mps: float = 0.0
     max_deviation_step: int | None = None
-    first_difference: str | None = None    # the first state that differs, and in what
-    segments: int = 0                # 1 + resets
+    first_difference: str | None = None  # the first state that differs, and in what
+    segments: int = 0  # 1 + resets
     paused_states: int = 0
-    gaps: int = 0                    # steps ticked without a recorded state
-    inputs_applied: int = 0          # recorded controls applied
-    inputs_from_state: int = 0       # commands taken from a state's alpha/bank_cmd_deg
-    controls_missing: int = 0        # named by a state, not in the log
+    gaps: int = 0  # steps ticked without a recorded state
+    inputs_applied: int = 0  # recorded controls applied
+    inputs_from_state: int = 0  # commands taken from a state's alpha/bank_cmd_deg
+    controls_missing: int = 0  # named by a state, not in the log
     recorded_outcome: str | None = None
     resim_outcome: str | None = None
     complete: bool = True
@@ -83,8 +84,10 @@ def _scenario(fl: Flight):
     info = fl.scenario
     toml = info.toml if info is not None else fl.metadata.get("scenario", {}).get("toml")
     if not toml:
-        raise LogError(f"{fl.path}: the log holds no scenario (no sim/scenario message, no "
-                       "scenario metadata): nothing to re-simulate from")
+        raise LogError(
+            f"{fl.path}: the log holds no scenario (no sim/scenario message, no "
+            "scenario metadata): nothing to re-simulate from"
+        )
     name = info.name if info is not None else fl.metadata["scenario"].get("name", "scenario")
     try:
         sc = parse(toml, f"{name} (from {fl.path})")
@@ -93,9 +96,11 @@ def _scenario(fl: Flight):
     except ScenarioError as e:
         raise LogError(f"the recorded scenario does not load with this reentry: {e}") from None
     if info is not None and (sc.dt_s != info.dt_s or sc.seed != info.seed):
-        raise LogError(f"{fl.path}: the recorded scenario gives dt {sc.dt_s} s / seed {sc.seed} "
-                       f"here, the session had dt {info.dt_s} s / seed {info.seed}: this reentry "
-                       "does not step it the same way")
+        raise LogError(
+            f"{fl.path}: the recorded scenario gives dt {sc.dt_s} s / seed {sc.seed} "
+            f"here, the session had dt {info.dt_s} s / seed {info.seed}: this reentry "
+            "does not step it the same way"
+        )
     return sc
 
 
@@ -154,8 +159,10 @@ def resim(fl: Flight) -> ResimReport:
             rep.inputs_from_state += 1
         if not st.drag_body_attached and cur["drag_body_attached"] and not jettison_warned:
             jettison_warned = True
-            rep.notes.append("a jettison that the log does not attribute to a control is "
-                             "left to the scenario (match point) or lost")
+            rep.notes.append(
+                "a jettison that the log does not attribute to a control is "
+                "left to the scenario (match point) or lost"
+            )
 
     segment = 0
     for i, (t, _, _, msg) in enumerate(fl.records):
@@ -176,10 +183,10 @@ def resim(fl: Flight) -> ResimReport:
             first_state = reset_pending = False
             rep.segments += 1
         if st.step == sim.tick_index:
-            apply(st, i)                       # the start, or paused at this step
+            apply(st, i)  # the start, or paused at this step
         else:
             gap = st.step - sim.tick_index - 1
-            while gap > 0 and not sim.done:    # steps the log has no state of
+            while gap > 0 and not sim.done:  # steps the log has no state of
                 sim.tick()
                 rep.gaps += 1
                 gap -= 1
@@ -195,19 +202,24 @@ def resim(fl: Flight) -> ResimReport:
             continue
         if rep.first_difference is None:
             diff = [f for f in m.SimState.__struct_fields__ if getattr(got, f) != getattr(st, f)]
-            rep.first_difference = (f"step {st.step} (segment {segment + 1}): "
-                                    + ", ".join(diff[:6]) + (" ..." if len(diff) > 6 else ""))
+            rep.first_difference = (
+                f"step {st.step} (segment {segment + 1}): "
+                + ", ".join(diff[:6])
+                + (" ..." if len(diff) > 6 else "")
+            )
         a = to_xyz(st.lat_deg, st.lon_deg, st.alt_m, radius)
         b = to_xyz(got.lat_deg, got.lon_deg, got.alt_m, radius)
-        dpos = math.dist(a, b) * 1e6                    # to_xyz is in Mm
+        dpos = math.dist(a, b) * 1e6  # to_xyz is in Mm
         dv = abs(got.speed_mps - st.speed_mps)
         if dpos > rep.max_position_deviation_m or dv > rep.max_speed_deviation_mps:
             rep.max_deviation_step = st.step
         rep.max_position_deviation_m = max(rep.max_position_deviation_m, dpos)
         rep.max_speed_deviation_mps = max(rep.max_speed_deviation_mps, dv)
     if rep.states_compared == 0:
-        raise LogError(f"{fl.path}: no sim/state in the log to compare with"
-                       + (f" ({fl.report.skipped()})" if fl.report.undecodable else ""))
+        raise LogError(
+            f"{fl.path}: no sim/state in the log to compare with"
+            + (f" ({fl.report.skipped()})" if fl.report.undecodable else "")
+        )
     rep.steps_compared = len(seen_steps)
     rep.exact = rep.identical_states == rep.states_compared
     last = fl.of("sim/state")[-1]
@@ -216,14 +228,19 @@ def resim(fl: Flight) -> ResimReport:
     if rep.segments > 1:
         rep.notes.append(f"{rep.segments - 1} reset(s): {rep.segments} flights compared")
     if rep.controls_missing:
-        rep.notes.append(f"{rep.controls_missing} controls named by the states are not in the "
-                         "log: their commands were taken from alpha_cmd_deg / bank_cmd_deg")
+        rep.notes.append(
+            f"{rep.controls_missing} controls named by the states are not in the "
+            "log: their commands were taken from alpha_cmd_deg / bank_cmd_deg"
+        )
     elif rep.inputs_from_state:
-        rep.notes.append(f"{rep.inputs_from_state} commands taken from the states' "
-                         "alpha_cmd_deg / bank_cmd_deg (the states name no control: a v1 log?)")
+        rep.notes.append(
+            f"{rep.inputs_from_state} commands taken from the states' "
+            "alpha_cmd_deg / bank_cmd_deg (the states name no control: a v1 log?)"
+        )
     if rep.gaps:
-        rep.notes.append(f"{rep.gaps} steps had no recorded state: ticked with the command "
-                         "in effect")
+        rep.notes.append(
+            f"{rep.gaps} steps had no recorded state: ticked with the command in effect"
+        )
     rep.notes += _physics_note(fl.metadata.get("versions", {}).get("physics"), rep.exact)
     return rep
 
@@ -232,12 +249,20 @@ def _physics_note(recorded: str | None, exact: bool) -> list[str]:
     """What to read into a difference when the log was recorded with other physics."""
     ours = sources_digest()
     if recorded is None:
-        return [] if exact else ["the log does not say which physics recorded it (a recorder "
-                                 "older than the physics hash): a difference may be a "
-                                 "change of the model"]
+        return (
+            []
+            if exact
+            else [
+                "the log does not say which physics recorded it (a recorder "
+                "older than the physics hash): a difference may be a "
+                "change of the model"
+            ]
+        )
     if recorded != ours:
-        return [f"recorded with other physics (sources {recorded}, these are {ours}): a "
-                "difference is the change of the model, not of the inputs"]
+        return [
+            f"recorded with other physics (sources {recorded}, these are {ours}): a "
+            "difference is the change of the model, not of the inputs"
+        ]
     return []
 
 
@@ -245,15 +270,21 @@ def print_report(r: ResimReport, out=None) -> None:
     p = lambda *a: print(*a, file=out or sys.stdout)
     verdict = "EXACT (bit for bit)" if r.exact else "DIFFERS"
     p(f"resim           {r.file}: {r.scenario}, clock {r.clock or '?'}")
-    p(f"result          {verdict}: {r.identical_states} of {r.states_compared} states identical "
-      f"({r.steps_compared} steps, {r.segments} flight(s), {r.paused_states} paused states)")
-    p(f"max deviation   position {r.max_position_deviation_m:.6g} m, speed "
-      f"{r.max_speed_deviation_mps:.6g} m/s"
-      + (f" (at step {r.max_deviation_step})" if r.max_deviation_step is not None else ""))
+    p(
+        f"result          {verdict}: {r.identical_states} of {r.states_compared} states identical "
+        f"({r.steps_compared} steps, {r.segments} flight(s), {r.paused_states} paused states)"
+    )
+    p(
+        f"max deviation   position {r.max_position_deviation_m:.6g} m, speed "
+        f"{r.max_speed_deviation_mps:.6g} m/s"
+        + (f" (at step {r.max_deviation_step})" if r.max_deviation_step is not None else "")
+    )
     if r.first_difference:
         p(f"first differs   {r.first_difference}")
-    p(f"inputs          {r.inputs_applied} recorded controls applied at their steps"
-      + (f", {r.inputs_from_state} commands from the states" if r.inputs_from_state else ""))
+    p(
+        f"inputs          {r.inputs_applied} recorded controls applied at their steps"
+        + (f", {r.inputs_from_state} commands from the states" if r.inputs_from_state else "")
+    )
     p(f"outcome         recorded {r.recorded_outcome}, re-simulated {r.resim_outcome}")
     for n in r.notes:
         p(f"note: {n}")

@@ -12,6 +12,7 @@ MessageError (reason "schema_version") that says which and what to do.
 This is the one place to add an upgrade when a topic's version is bumped in
 contract/messages.py.
 """
+
 from __future__ import annotations
 
 from typing import Callable
@@ -72,21 +73,25 @@ def decode(topic: str, data: bytes, table: dict[tuple[str, int], Upgrade] | None
             raise
     current = m.TOPICS[topic].version
     ver = version_of(data)
-    if ver is None:                                    # pragma: no cover - decode said so
+    if ver is None:  # pragma: no cover - decode said so
         raise m.MessageError("schema_version", f"{topic}: no schema_version")
     if ver > current:
-        raise m.MessageError("schema_version",
-                             f"{topic} v{ver} is newer than this reentry reads (v{current}): "
-                             "read the log with the reentry that wrote it, or a newer one")
+        raise m.MessageError(
+            "schema_version",
+            f"{topic} v{ver} is newer than this reentry reads (v{current}): "
+            "read the log with the reentry that wrote it, or a newer one",
+        )
     d = _probe.decode(data)
     v = ver
     while v < current:
         fn = table.get((topic, v))
         if fn is None:
-            raise m.MessageError("schema_version",
-                                 f"{topic} v{ver}: no upgrade from v{v} to v{v + 1} "
-                                 f"(this reentry reads v{current}; see "
-                                 "flightlog/upgrade.py)")
+            raise m.MessageError(
+                "schema_version",
+                f"{topic} v{ver}: no upgrade from v{v} to v{v + 1} "
+                f"(this reentry reads v{current}; see "
+                "flightlog/upgrade.py)",
+            )
         d = fn(dict(d))
         v += 1
         d["schema_version"] = v

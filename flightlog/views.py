@@ -22,6 +22,7 @@ Cost: per-state scalars and the vehicle point are buffered and sent with
 every `log` of one row), flushed when `batch_rows` rows are waiting or the oldest
 is `batch_latency_s` old (wall clock), so the live view lags by at most that.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,8 @@ from contract import messages as m
 from flightlog import WARN_EVENTS
 from simnode.physics.planets import PLANETS
 
-MM = 1e-6                      # metres → Mm
-EARTH_RADIUS_M = 6_371_000.0   # used only when no scenario is known
+MM = 1e-6  # metres → Mm
+EARTH_RADIUS_M = 6_371_000.0  # used only when no scenario is known
 
 # time series: entity → (series names, colours)
 SERIES = {
@@ -53,7 +54,10 @@ SERIES = {
     "plots/fpa_deg": (["flight-path angle"], [(70, 130, 230)]),
     "plots/load_g": (["load factor", "limit"], [(70, 130, 230), (220, 50, 50)]),
     "plots/heat_rate_wpcm2": (["heat rate"], [(230, 120, 40)]),
-    "plots/temperature_k": (["radiative equilibrium", "heat sink"], [(230, 80, 40), (120, 80, 200)]),
+    "plots/temperature_k": (
+        ["radiative equilibrium", "heat sink"],
+        [(230, 80, 40), (120, 80, 200)],
+    ),
     "plots/alpha_deg": (["α commanded", "α"], [(150, 150, 150), (70, 130, 230)]),
     "plots/bank_deg": (["σ commanded", "σ"], [(150, 150, 150), (70, 130, 230)]),
 }
@@ -78,15 +82,19 @@ def blueprint() -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.Spatial3DView(origin="/world", name="Flight (Mm)"),
                 rrb.TextLogView(origin="/events", name="Events"),
-                row_shares=[3, 1]),
+                row_shares=[3, 1],
+            ),
             rrb.Grid(*plots, grid_columns=3),
-            column_shares=[2, 3]),
+            column_shares=[2, 3],
+        ),
         rrb.TimePanel(timeline="sim_time"),
         collapse_panels=True,
     )
 
 
-def to_xyz(lat_deg: float, lon_deg: float, alt_m: float, radius_m: float) -> tuple[float, float, float]:
+def to_xyz(
+    lat_deg: float, lon_deg: float, alt_m: float, radius_m: float
+) -> tuple[float, float, float]:
     """Planet-fixed position in Mm (x through lat 0 lon 0, z through the north pole)."""
     r = (radius_m + alt_m) * MM
     la, lo = math.radians(lat_deg), math.radians(lon_deg)
@@ -102,6 +110,7 @@ def planet_radius_m(planet: str) -> float:
 @dataclass
 class _Batch:
     """Rows waiting for send_columns: times and, per entity, one row of values each."""
+
     times: list = field(default_factory=list)
     cols: dict = field(default_factory=dict)
     vehicle: list = field(default_factory=list)
@@ -113,9 +122,16 @@ class FlightViews:
     message in sim order (t_ns: the message's own, or for messages without one the
     sim time they arrived at), `flush()` now and then, `close()` at the end."""
 
-    def __init__(self, rec: rr.RecordingStream, *, batch_rows: int = 50,
-                 batch_latency_s: float = 0.25, trajectory_period_s: float = 1.0,
-                 trajectory_point_s: float = 1.0, max_trajectory_points: int = 4000):
+    def __init__(
+        self,
+        rec: rr.RecordingStream,
+        *,
+        batch_rows: int = 50,
+        batch_latency_s: float = 0.25,
+        trajectory_period_s: float = 1.0,
+        trajectory_point_s: float = 1.0,
+        max_trajectory_points: int = 4000,
+    ):
         self.rec = rec
         self.batch_rows = batch_rows
         self.batch_latency_s = batch_latency_s
@@ -128,8 +144,8 @@ class FlightViews:
         self.scenario_info: m.ScenarioInfo | None = None
         self._b = _Batch()
         self._traj: list[tuple[float, float, float]] = []
-        self._traj_t_ns = -1          # sim time of the last trajectory point
-        self._traj_sent_ns = -1       # sim time the strip was last logged
+        self._traj_t_ns = -1  # sim time of the last trajectory point
+        self._traj_sent_ns = -1  # sim time the strip was last logged
         self._traj_dirty = False
         self._last_state_t_ns = 0
         self.errors = 0
@@ -141,34 +157,62 @@ class FlightViews:
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for path, (names, colors) in SERIES.items():
             rec.log(path, rr.SeriesLines(names=names, colors=colors), static=True)
-        rec.log("plots/loop_ms", rr.SeriesLines(names=["jitter p50", "jitter p99", "jitter max"]),
-                static=True)
-        rec.log("plots/alpha_deg/guidance",
-                rr.SeriesPoints(names="guidance", colors=(40, 170, 80), marker_sizes=2), static=True)
-        rec.log("plots/bank_deg/guidance",
-                rr.SeriesPoints(names="guidance", colors=(40, 170, 80), marker_sizes=2), static=True)
-        rec.log("world/vehicle", rr.Points3D.from_fields(radii=0.02, colors=[(255, 80, 40)]),
-                static=True)
+        rec.log(
+            "plots/loop_ms",
+            rr.SeriesLines(names=["jitter p50", "jitter p99", "jitter max"]),
+            static=True,
+        )
+        rec.log(
+            "plots/alpha_deg/guidance",
+            rr.SeriesPoints(names="guidance", colors=(40, 170, 80), marker_sizes=2),
+            static=True,
+        )
+        rec.log(
+            "plots/bank_deg/guidance",
+            rr.SeriesPoints(names="guidance", colors=(40, 170, 80), marker_sizes=2),
+            static=True,
+        )
+        rec.log(
+            "world/vehicle",
+            rr.Points3D.from_fields(radii=0.02, colors=[(255, 80, 40)]),
+            static=True,
+        )
         self._planet(EARTH_RADIUS_M)
 
     def _planet(self, radius_m: float) -> None:
         R = radius_m * MM
-        self.rec.log("world/planet", rr.Ellipsoids3D(half_sizes=[[R, R, R]], colors=[(60, 90, 140)],
-                                                     fill_mode="solid"), static=True)
+        self.rec.log(
+            "world/planet",
+            rr.Ellipsoids3D(half_sizes=[[R, R, R]], colors=[(60, 90, 140)], fill_mode="solid"),
+            static=True,
+        )
         strips = []
         ang = np.radians(np.linspace(0.0, 360.0, 145))
         k = 1.002 * R
-        for lat in range(-60, 61, 30):                   # parallels
+        for lat in range(-60, 61, 30):  # parallels
             la = math.radians(lat)
-            strips.append(np.c_[k * math.cos(la) * np.cos(ang), k * math.cos(la) * np.sin(ang),
-                                np.full_like(ang, k * math.sin(la))])
+            strips.append(
+                np.c_[
+                    k * math.cos(la) * np.cos(ang),
+                    k * math.cos(la) * np.sin(ang),
+                    np.full_like(ang, k * math.sin(la)),
+                ]
+            )
         half = np.radians(np.linspace(-90.0, 90.0, 73))
-        for lon in range(0, 360, 30):                    # meridians
+        for lon in range(0, 360, 30):  # meridians
             lo = math.radians(lon)
-            strips.append(np.c_[k * np.cos(half) * math.cos(lo), k * np.cos(half) * math.sin(lo),
-                                k * np.sin(half)])
-        self.rec.log("world/planet/graticule",
-                     rr.LineStrips3D(strips, colors=[(150, 170, 200)], radii=0.004), static=True)
+            strips.append(
+                np.c_[
+                    k * np.cos(half) * math.cos(lo),
+                    k * np.cos(half) * math.sin(lo),
+                    k * np.sin(half),
+                ]
+            )
+        self.rec.log(
+            "world/planet/graticule",
+            rr.LineStrips3D(strips, colors=[(150, 170, 200)], radii=0.004),
+            static=True,
+        )
 
     def scenario(self, info: m.ScenarioInfo) -> None:
         """Planet, destination and limit lines of the scenario (static)."""
@@ -178,21 +222,39 @@ class FlightViews:
         hl = info.heat_limit_wpm2
         heat_limit = hl / 1e4 if hl is not None and hl > 0 else None
         if heat_limit != self.heat_limit_wpcm2:
-            self.flush()                                 # the heat series' width changes
+            self.flush()  # the heat series' width changes
             self.heat_limit_wpcm2 = heat_limit
         if heat_limit is not None:
-            self.rec.log("plots/heat_rate_wpcm2",
-                         rr.SeriesLines(names=["heat rate", "limit"],
-                                        colors=[(230, 120, 40), (220, 50, 50)]), static=True)
+            self.rec.log(
+                "plots/heat_rate_wpcm2",
+                rr.SeriesLines(
+                    names=["heat rate", "limit"], colors=[(230, 120, 40), (220, 50, 50)]
+                ),
+                static=True,
+            )
         self._planet(self.radius_m)
         if info.destination_lat_deg is not None and info.destination_lon_deg is not None:
             p = to_xyz(info.destination_lat_deg, info.destination_lon_deg, 0.0, self.radius_m)
-            self.rec.log("world/destination",
-                         rr.Points3D([p], radii=0.03, colors=[(40, 200, 80)],
-                                     labels=["destination"], show_labels=True), static=True)
-        self.rec.log("events", rr.TextLog(
-            f"scenario {info.name}: {info.vehicle} at {info.planet}, {info.rate_hz:g} Hz, "
-            f"seed {info.seed}", level="INFO"), static=True)
+            self.rec.log(
+                "world/destination",
+                rr.Points3D(
+                    [p],
+                    radii=0.03,
+                    colors=[(40, 200, 80)],
+                    labels=["destination"],
+                    show_labels=True,
+                ),
+                static=True,
+            )
+        self.rec.log(
+            "events",
+            rr.TextLog(
+                f"scenario {info.name}: {info.vehicle} at {info.planet}, {info.rate_hz:g} Hz, "
+                f"seed {info.seed}",
+                level="INFO",
+            ),
+            static=True,
+        )
 
     # -- messages ------------------------------------------------------------------
     def log(self, topic: str, msg, t_ns: int | None = None) -> None:
@@ -208,8 +270,12 @@ class FlightViews:
         elif topic == "sim/status":
             self.status(msg)
         elif topic == "sim/command":
-            self._text(t_ns, f"command {msg.action} by {msg.pilot_id}"
-                       + (f" → {msg.target}" if msg.target else ""), "INFO")
+            self._text(
+                t_ns,
+                f"command {msg.action} by {msg.pilot_id}"
+                + (f" → {msg.target}" if msg.target else ""),
+                "INFO",
+            )
         elif topic == "guidance/command":
             self.guidance(msg)
         elif topic == "guidance/footprint":
@@ -218,7 +284,7 @@ class FlightViews:
 
     def state(self, s: m.SimState) -> None:
         t_ns = s.t_ns
-        if t_ns < self._last_state_t_ns:                # the sim was reset: a new path
+        if t_ns < self._last_state_t_ns:  # the sim was reset: a new path
             self.flush()
             self._traj.clear()
             self._traj_t_ns = self._traj_sent_ns = -1
@@ -229,16 +295,21 @@ class FlightViews:
         b.times.append(t_ns * 1e-9)
         c = b.cols
         load = [s.load_g, self.load_limit_g if self.load_limit_g is not None else math.nan]
-        heat = ([s.heat_rate_wpm2 / 1e4, self.heat_limit_wpcm2] if self.heat_limit_wpcm2 is not None
-                else [s.heat_rate_wpm2 / 1e4])
-        for path, row in (("plots/altitude_km", [s.alt_m / 1e3]),
-                          ("plots/speed_kmps", [s.speed_mps / 1e3]),
-                          ("plots/fpa_deg", [s.fpa_deg]),
-                          ("plots/load_g", load),
-                          ("plots/heat_rate_wpcm2", heat),
-                          ("plots/temperature_k", [s.rad_eq_temp_k, s.heatsink_temp_k]),
-                          ("plots/alpha_deg", [s.alpha_cmd_deg, s.alpha_deg]),
-                          ("plots/bank_deg", [s.bank_cmd_deg, s.bank_deg])):
+        heat = (
+            [s.heat_rate_wpm2 / 1e4, self.heat_limit_wpcm2]
+            if self.heat_limit_wpcm2 is not None
+            else [s.heat_rate_wpm2 / 1e4]
+        )
+        for path, row in (
+            ("plots/altitude_km", [s.alt_m / 1e3]),
+            ("plots/speed_kmps", [s.speed_mps / 1e3]),
+            ("plots/fpa_deg", [s.fpa_deg]),
+            ("plots/load_g", load),
+            ("plots/heat_rate_wpcm2", heat),
+            ("plots/temperature_k", [s.rad_eq_temp_k, s.heatsink_temp_k]),
+            ("plots/alpha_deg", [s.alpha_cmd_deg, s.alpha_deg]),
+            ("plots/bank_deg", [s.bank_cmd_deg, s.bank_deg]),
+        ):
             c.setdefault(path, []).append(row)
         p = to_xyz(s.lat_deg, s.lon_deg, s.alt_m, self.radius_m)
         b.vehicle.append(p)
@@ -249,8 +320,11 @@ class FlightViews:
             self._traj_dirty = True
             if len(self._traj) > self.max_trajectory_points:
                 self._traj = self._traj[::2] if len(self._traj) % 2 else self._traj[::2] + [p]
-        if self._traj_dirty and (self._traj_sent_ns < 0 or ended
-                                 or t_ns - self._traj_sent_ns >= self.trajectory_period_ns):
+        if self._traj_dirty and (
+            self._traj_sent_ns < 0
+            or ended
+            or t_ns - self._traj_sent_ns >= self.trajectory_period_ns
+        ):
             self._send_trajectory(t_ns)
         if len(b.times) >= self.batch_rows:
             self.flush()
@@ -258,18 +332,26 @@ class FlightViews:
     def _send_trajectory(self, t_ns: int) -> None:
         if len(self._traj) >= 2:
             self.rec.set_time("sim_time", duration=t_ns * 1e-9)
-            self.rec.log("world/trajectory",
-                         rr.LineStrips3D([self._traj], colors=[(255, 200, 60)], radii=0.006))
+            self.rec.log(
+                "world/trajectory",
+                rr.LineStrips3D([self._traj], colors=[(255, 200, 60)], radii=0.006),
+            )
         self._traj_sent_ns = t_ns
         self._traj_dirty = False
 
     def event(self, e: m.SimEvent) -> None:
-        text = f"{e.event}" + (f" {e.value:g}" if e.value else "") + (f" ({e.detail})" if e.detail else "")
+        text = (
+            f"{e.event}"
+            + (f" {e.value:g}" if e.value else "")
+            + (f" ({e.detail})" if e.detail else "")
+        )
         self._text(e.t_ns, text, "WARN" if e.event in WARN_EVENTS else "INFO")
 
     def status(self, s: m.SimStatus) -> None:
         self.rec.set_time("sim_time", duration=s.t_ns * 1e-9)
-        self.rec.log("plots/loop_ms", rr.Scalars([s.jitter_p50_ms, s.jitter_p99_ms, s.jitter_max_ms]))
+        self.rec.log(
+            "plots/loop_ms", rr.Scalars([s.jitter_p50_ms, s.jitter_p99_ms, s.jitter_max_ms])
+        )
 
     def guidance(self, g: m.GuidanceCommand) -> None:
         self.rec.set_time("sim_time", duration=g.t_ns * 1e-9)
@@ -309,8 +391,11 @@ class FlightViews:
             if k > 1:
                 cols = cols.partition(np.full(n, k))
             self.rec.send_columns(path, indexes=idx, columns=cols)
-        self.rec.send_columns("world/vehicle", indexes=idx,
-                              columns=rr.Points3D.columns(positions=np.asarray(b.vehicle)))
+        self.rec.send_columns(
+            "world/vehicle",
+            indexes=idx,
+            columns=rr.Points3D.columns(positions=np.asarray(b.vehicle)),
+        )
         self._b = _Batch()
 
     def close(self) -> None:
@@ -322,10 +407,12 @@ class FlightViews:
 # ---------------------------------------------------------------------------------------
 # sinks: --rrd FILE and --viewer spawn | web | URL
 
+
 def _rerun_cli() -> list[str]:
     """The real viewer binary (the venv's `rerun` is a shim that starts it as a child)."""
     try:
         import rerun_cli
+
         exe = os.path.join(os.path.dirname(rerun_cli.__file__), "rerun")
         if os.access(exe, os.X_OK):
             return [exe]
@@ -344,7 +431,7 @@ def _free_port() -> int:
 @dataclass
 class RerunOutput:
     rec: rr.RecordingStream
-    address: str | None = None       # what to print: the web viewer's URL, the gRPC URL
+    address: str | None = None  # what to print: the web viewer's URL, the gRPC URL
     child: subprocess.Popen | None = None
 
     def close(self, timeout_s: float = 5.0) -> None:
@@ -369,9 +456,14 @@ class RerunOutput:
                 self.child.wait(timeout=3)
 
 
-def open_output(recording_id: str, rrd: str | None = None, viewer: str | None = None,
-                application_id: str = "reentry", memory_limit: str = "512MiB",
-                say=print) -> RerunOutput | None:
+def open_output(
+    recording_id: str,
+    rrd: str | None = None,
+    viewer: str | None = None,
+    application_id: str = "reentry",
+    memory_limit: str = "512MiB",
+    say=print,
+) -> RerunOutput | None:
     """A recording stream sending to a file and/or a viewer, with the default blueprint.
 
     viewer: "spawn" (native viewer, needs a display), "web" (a web viewer and its gRPC
@@ -389,31 +481,53 @@ def open_output(recording_id: str, rrd: str | None = None, viewer: str | None = 
         # the native viewer, detached (it outlives the recorder); it needs a display
         port = _free_port()
         try:
-            rr.spawn(port=port, connect=False, memory_limit="25%", recording=rec,
-                     executable_path=_rerun_cli()[0])
-        except Exception as e:                          # noqa: BLE001 - record anyway
-            say(f"rerun viewer: cannot spawn the native viewer ({str(e).splitlines()[0]}); "
-                "recording without it")
+            rr.spawn(
+                port=port,
+                connect=False,
+                memory_limit="25%",
+                recording=rec,
+                executable_path=_rerun_cli()[0],
+            )
+        except Exception as e:  # noqa: BLE001 - record anyway
+            say(
+                f"rerun viewer: cannot spawn the native viewer ({str(e).splitlines()[0]}); "
+                "recording without it"
+            )
         else:
             url = f"rerun+http://127.0.0.1:{port}/proxy"
             sinks.append(rr.GrpcSink(url))
             out.address = url
     elif viewer == "web":
         grpc_port, web_port = _free_port(), _free_port()
-        cmd = _rerun_cli() + ["--serve-web", "--bind", "127.0.0.1", "--port", str(grpc_port),
-                              "--web-viewer-port", str(web_port),
-                              "--server-memory-limit", memory_limit]
-        out.child = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.DEVNULL, start_new_session=True)
+        cmd = _rerun_cli() + [
+            "--serve-web",
+            "--bind",
+            "127.0.0.1",
+            "--port",
+            str(grpc_port),
+            "--web-viewer-port",
+            str(web_port),
+            "--server-memory-limit",
+            memory_limit,
+        ]
+        out.child = subprocess.Popen(
+            cmd,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
         sinks.append(rr.GrpcSink(url))
         out.address = f"http://127.0.0.1:{web_port}/?url={quote(url, safe='')}"
     elif viewer:
         if not viewer.startswith(("rerun://", "rerun+http://", "rerun+https://")):
-            raise ValueError(f"--viewer {viewer!r}: expected spawn, web or a rerun+http://…/proxy URL")
+            raise ValueError(
+                f"--viewer {viewer!r}: expected spawn, web or a rerun+http://…/proxy URL"
+            )
         sinks.append(rr.GrpcSink(viewer))
         out.address = viewer
-    if not sinks:                      # only a viewer that failed to spawn: no Rerun at all
+    if not sinks:  # only a viewer that failed to spawn: no Rerun at all
         return None
     rec.set_sinks(*sinks, default_blueprint=blueprint())
     try:

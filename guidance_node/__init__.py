@@ -7,6 +7,7 @@ trims into the reachable area of the lecture's Figs. 21-22 (Wingrove & Coate,
 NASA TN D-787); `steering.steer` finds the trim whose predicted landing point
 is the destination; `cli` is `reentry footprint`.
 """
+
 from guidance_node.footprint import Footprint
 from guidance_node.predictor import Prediction, Predictor, initial_state
 from guidance_node.results import Steering

@@ -12,6 +12,7 @@ The trims start at rest at their (α, σ) at the scenario's start, as
 within metres of the footprint's point: the same kernel at 0.01 s rather
 than the guidance step of 2 s).
 """
+
 from __future__ import annotations
 
 import json
@@ -29,16 +30,25 @@ from simnode.scenario import ScenarioError, load
 def add_args(ap) -> None:
     ap.add_argument("scenario", help="scenario file or preset name (see `reentry scenarios`)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--png", metavar="OUT",
-                    help="draw the footprint map (as the lecture's Fig. 22)")
-    ap.add_argument("--n-alpha", type=int, default=9,
-                    help="α values across the vehicle's range (default 9)")
-    ap.add_argument("--n-bank", type=int, default=13,
-                    help="σ values across ±the σ span (default 13)")
-    ap.add_argument("--bank-span-deg", type=float,
-                    help="σ grid across ±this (default the bank limit, at most 90°)")
-    ap.add_argument("--destination", metavar="LAT,LON",
-                    help="destination (default the scenario's [destination])")
+    ap.add_argument(
+        "--png", metavar="OUT", help="draw the footprint map (as the lecture's Fig. 22)"
+    )
+    ap.add_argument(
+        "--n-alpha", type=int, default=9, help="α values across the vehicle's range (default 9)"
+    )
+    ap.add_argument(
+        "--n-bank", type=int, default=13, help="σ values across ±the σ span (default 13)"
+    )
+    ap.add_argument(
+        "--bank-span-deg",
+        type=float,
+        help="σ grid across ±this (default the bank limit, at most 90°)",
+    )
+    ap.add_argument(
+        "--destination",
+        metavar="LAT,LON",
+        help="destination (default the scenario's [destination])",
+    )
 
 
 def _fail(msg: str, code: int = 2) -> int:
@@ -84,8 +94,9 @@ def run(scenario, n_alpha=9, n_bank=13, bank_span_deg=None, destination=None):
     # load the compiled kernels once, so that compute_ms is the footprint's own time
     pred.predict(initial_state(scenario), [(scenario.alpha_deg, scenario.bank_deg)], slew=False)
     pred.trajectories = pred.batches = 0
-    fp = footprint(pred, None, n_alpha, n_bank, destination=destination,
-                   bank_span_deg=bank_span_deg)
+    fp = footprint(
+        pred, None, n_alpha, n_bank, destination=destination, bank_span_deg=bank_span_deg
+    )
     st = None
     if fp.destination is not None:
         st = steer(pred, initial_state(scenario), fp.destination, footprint=fp, slew=False)
@@ -122,32 +133,44 @@ def footprint_main(args) -> int:
 def _print(fp, st, sc) -> None:
     g = fp.grid
     print(f"scenario            {sc.name}")
-    print(f"trims               {len(g)} ({len(fp.alphas_deg)} α × {len(fp.banks_deg)} σ), "
-          f"{int(g.valid.sum())} valid, {int(g.skipped_out.sum())} skip out, "
-          f"{int(g.over_load.sum())} over the load limit, "
-          f"{int(g.over_heat.sum())} over the heat limit")
+    print(
+        f"trims               {len(g)} ({len(fp.alphas_deg)} α × {len(fp.banks_deg)} σ), "
+        f"{int(g.valid.sum())} valid, {int(g.skipped_out.sum())} skip out, "
+        f"{int(g.over_load.sum())} over the load limit, "
+        f"{int(g.over_heat.sum())} over the heat limit"
+    )
     print(f"compute             {fp.compute_ms:.1f} ms")
     c = fp.current
-    print(f"current trim        α {c['alpha_deg']:.1f}°, σ {c['bank_deg']:.1f}° → "
-          f"{c['landing_lat_deg']:.3f}°, {c['landing_lon_deg']:.3f}° ({c['outcome']})")
+    print(
+        f"current trim        α {c['alpha_deg']:.1f}°, σ {c['bank_deg']:.1f}° → "
+        f"{c['landing_lat_deg']:.3f}°, {c['landing_lon_deg']:.3f}° ({c['outcome']})"
+    )
     if not fp.has_lift:
-        print("footprint           one landing point: no lift at any α of the vehicle's "
-              "range (σ does not move it)")
+        print(
+            "footprint           one landing point: no lift at any α of the vehicle's "
+            "range (σ does not move it)"
+        )
     for name, e in fp.edges.items() if fp.has_lift else ():
-        print(f"{name + ' edge':20s}α {e['alpha_deg']:.1f}°, σ {e['bank_deg']:.1f}° → "
-              f"{e['lat_deg']:.2f}°, {e['lon_deg']:.2f}° (bounded by "
-              f"{', '.join(e['limited_by']) or 'the grid only'})")
+        print(
+            f"{name + ' edge':20s}α {e['alpha_deg']:.1f}°, σ {e['bank_deg']:.1f}° → "
+            f"{e['lat_deg']:.2f}°, {e['lon_deg']:.2f}° (bounded by "
+            f"{', '.join(e['limited_by']) or 'the grid only'})"
+        )
     if fp.destination is None:
         print("destination         none")
         return
-    print(f"destination         {fp.destination[0]:.3f}°, {fp.destination[1]:.3f}° "
-          f"({'inside' if fp.destination_inside else 'outside'} the footprint)")
+    print(
+        f"destination         {fp.destination[0]:.3f}°, {fp.destination[1]:.3f}° "
+        f"({'inside' if fp.destination_inside else 'outside'} the footprint)"
+    )
     if st is not None:
-        print(f"recommended trim    α {st.alpha_deg:.2f}°, σ {st.bank_deg:.2f}° → "
-              f"predicted miss "
-              f"{st.predicted_miss_m / 1000:.2f} km, peak {st.peak_load_g:.2f} g, "
-              f"{st.peak_heat_rate_wpm2 / 1e4:.1f} W/cm² ({st.iterations} iterations, "
-              f"{st.trajectories} trajectories)")
+        print(
+            f"recommended trim    α {st.alpha_deg:.2f}°, σ {st.bank_deg:.2f}° → "
+            f"predicted miss "
+            f"{st.predicted_miss_m / 1000:.2f} km, peak {st.peak_load_g:.2f} g, "
+            f"{st.peak_heat_rate_wpm2 / 1e4:.1f} W/cm² ({st.iterations} iterations, "
+            f"{st.trajectories} trajectories)"
+        )
         if not st.reachable:
             print(f"out of reach        {st.reason}: {st.detail}")
 
@@ -160,6 +183,7 @@ def draw(fp, st, path: str, title: str = "") -> None:
     constant roll angle σ (dashed) over the map, the reachable area, the destination, the
     predicted landing point of the current trim and the recommended trim."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon
@@ -171,69 +195,150 @@ def draw(fp, st, path: str, title: str = "") -> None:
         ax.add_patch(Polygon(poly, closed=True, facecolor="#d8e6f3", edgecolor="none", zorder=0))
     if fp.boundary:
         b = fp.boundary + fp.boundary[:1]
-        ax.plot([p[1] for p in b], [p[0] for p in b], color="#1f3b73", lw=2.0, zorder=3,
-                label="reachable area")
+        ax.plot(
+            [p[1] for p in b],
+            [p[0] for p in b],
+            color="#1f3b73",
+            lw=2.0,
+            zorder=3,
+            label="reachable area",
+        )
     for c in fp.contours_alpha:
         for k, line in enumerate(c["lines"]):
             ax.plot([p[1] for p in line], [p[0] for p in line], color="#1f77b4", lw=1.0, zorder=2)
         if c["lines"]:
             longest = max(c["lines"], key=len)
             mid = longest[len(longest) // 2]
-            ax.annotate(f"α {c['alpha_deg']:.0f}°", (mid[1], mid[0]), fontsize=7, color="#1f77b4",
-                        ha="center", va="bottom", zorder=5,
-                        bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.7))
+            ax.annotate(
+                f"α {c['alpha_deg']:.0f}°",
+                (mid[1], mid[0]),
+                fontsize=7,
+                color="#1f77b4",
+                ha="center",
+                va="bottom",
+                zorder=5,
+                bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.7),
+            )
     for c in fp.contours_bank:
         for line in c["lines"]:
-            ax.plot([p[1] for p in line], [p[0] for p in line], color="#c0392b", lw=0.8, ls="--",
-                    zorder=2)
+            ax.plot(
+                [p[1] for p in line],
+                [p[0] for p in line],
+                color="#c0392b",
+                lw=0.8,
+                ls="--",
+                zorder=2,
+            )
         if c["lines"]:
             # at the end of the line away from the short-range apex, where they spread out
             longest = max(c["lines"], key=len)
             ref = fp.edges.get("short", {"lat_deg": longest[-1][0], "lon_deg": longest[-1][1]})
-            end = max((longest[0], longest[-1]), key=lambda q: math.hypot(
-                q[0] - ref["lat_deg"], q[1] - ref["lon_deg"]))
-            ax.annotate(f"σ {c['bank_deg']:+.0f}°", (end[1], end[0]), fontsize=7, color="#c0392b",
-                        ha="center", va="top", zorder=5, xytext=(0, -3), textcoords="offset points")
+            end = max(
+                (longest[0], longest[-1]),
+                key=lambda q: math.hypot(q[0] - ref["lat_deg"], q[1] - ref["lon_deg"]),
+            )
+            ax.annotate(
+                f"σ {c['bank_deg']:+.0f}°",
+                (end[1], end[0]),
+                fontsize=7,
+                color="#c0392b",
+                ha="center",
+                va="top",
+                zorder=5,
+                xytext=(0, -3),
+                textcoords="offset points",
+            )
     g = fp.grid
     bad = ~g.valid & g.landed
     if bad.any():
-        ax.plot(unwrap_lon(g.lon_deg[bad], lon0), g.lat_deg[bad], "x", color="0.55", ms=4,
-                zorder=1, label="over the load / heat limit")
+        ax.plot(
+            unwrap_lon(g.lon_deg[bad], lon0),
+            g.lat_deg[bad],
+            "x",
+            color="0.55",
+            ms=4,
+            zorder=1,
+            label="over the load / heat limit",
+        )
     # the edges of Fig. 21, each labelled outward from the middle of the area
-    notes = ({"short": "g / heating limit", "long": "max L/D", "left": "max manoeuvre",
-              "right": "max manoeuvre"} if fp.has_lift else dict.fromkeys(fp.edges, "no lift"))
+    notes = (
+        {
+            "short": "g / heating limit",
+            "long": "max L/D",
+            "left": "max manoeuvre",
+            "right": "max manoeuvre",
+        }
+        if fp.has_lift
+        else dict.fromkeys(fp.edges, "no lift")
+    )
     at: dict[tuple, list[str]] = {}
     for name, e in fp.edges.items():
-        at.setdefault((round(e["lon_deg"], 6), round(e["lat_deg"], 6), e["alpha_deg"],
-                       e["bank_deg"]), []).append(notes[name])
+        at.setdefault(
+            (round(e["lon_deg"], 6), round(e["lat_deg"], 6), e["alpha_deg"], e["bank_deg"]), []
+        ).append(notes[name])
     if g.valid.any():
         clon = float(np.mean(unwrap_lon(g.lon_deg[g.valid], lon0)))
         clat = float(np.mean(g.lat_deg[g.valid]))
     for (lo, la, a, b), names in at.items():
         dx, dy = lo - clon, la - clat
         n = math.hypot(dx, dy) or 1.0
-        ax.annotate(" / ".join(dict.fromkeys(names)) + f"\n(α {a:.0f}°, σ {b:+.0f}°)", (lo, la),
-                    fontsize=7, color="#1f3b73", xytext=(26 * dx / n, 26 * dy / n),
-                    textcoords="offset points", ha="left" if dx >= 0 else "right",
-                    va="bottom" if dy >= 0 else "top",
-                    arrowprops=dict(arrowstyle="-", color="#1f3b73", lw=0.6), zorder=6)
+        ax.annotate(
+            " / ".join(dict.fromkeys(names)) + f"\n(α {a:.0f}°, σ {b:+.0f}°)",
+            (lo, la),
+            fontsize=7,
+            color="#1f3b73",
+            xytext=(26 * dx / n, 26 * dy / n),
+            textcoords="offset points",
+            ha="left" if dx >= 0 else "right",
+            va="bottom" if dy >= 0 else "top",
+            arrowprops=dict(arrowstyle="-", color="#1f3b73", lw=0.6),
+            zorder=6,
+        )
     c = fp.current
-    ax.plot(unwrap_lon(c["landing_lon_deg"], lon0), c["landing_lat_deg"], "P", color="black",
-            ms=9, zorder=7,
-            label=f"predicted (current trim α {c['alpha_deg']:.0f}°, σ {c['bank_deg']:+.0f}°)")
+    ax.plot(
+        unwrap_lon(c["landing_lon_deg"], lon0),
+        c["landing_lat_deg"],
+        "P",
+        color="black",
+        ms=9,
+        zorder=7,
+        label=f"predicted (current trim α {c['alpha_deg']:.0f}°, σ {c['bank_deg']:+.0f}°)",
+    )
     if fp.destination is not None:
-        ax.plot(unwrap_lon(fp.destination[1], lon0), fp.destination[0], "*", color="#e67e22",
-                ms=16, mec="black", zorder=8,
-                label="destination (" + ("inside" if fp.destination_inside else "outside") + ")")
+        ax.plot(
+            unwrap_lon(fp.destination[1], lon0),
+            fp.destination[0],
+            "*",
+            color="#e67e22",
+            ms=16,
+            mec="black",
+            zorder=8,
+            label="destination (" + ("inside" if fp.destination_inside else "outside") + ")",
+        )
     if st is not None:
-        ax.plot(unwrap_lon(st.predicted_lon_deg, lon0), st.predicted_lat_deg, "o", mfc="none",
-                mec="#27ae60", mew=2, ms=12, zorder=8,
-                label=f"recommended α {st.alpha_deg:.1f}°, σ {st.bank_deg:+.1f}° "
-                      f"(miss {st.predicted_miss_m / 1000:.2f} km)")
+        ax.plot(
+            unwrap_lon(st.predicted_lon_deg, lon0),
+            st.predicted_lat_deg,
+            "o",
+            mfc="none",
+            mec="#27ae60",
+            mew=2,
+            ms=12,
+            zorder=8,
+            label=f"recommended α {st.alpha_deg:.1f}°, σ {st.bank_deg:+.1f}° "
+            f"(miss {st.predicted_miss_m / 1000:.2f} km)",
+        )
         if not st.reachable and st.nearest_reachable is not None:
             nl = st.nearest_reachable
-            ax.plot(unwrap_lon(nl[1], lon0), nl[0], "D", color="#27ae60", ms=6, zorder=8,
-                    label=f"nearest reachable ({st.reason})")
+            ax.plot(
+                unwrap_lon(nl[1], lon0),
+                nl[0],
+                "D",
+                color="#27ae60",
+                ms=6,
+                zorder=8,
+                label=f"nearest reachable ({st.reason})",
+            )
     lat_mid = fp.plane.lat0
     c = max(math.cos(math.radians(lat_mid)), 0.2)
     ax.set_aspect(1.0 / c)
@@ -253,9 +358,12 @@ def draw(fp, st, path: str, title: str = "") -> None:
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg)")
     ax.grid(True, lw=0.3, color="0.8")
-    ax.set_title(f"{title}: footprint of constant trims (Wingrove & Coate; lecture Fig. 22)\n"
-                 f"{len(g)} trims, {int(g.valid.sum())} valid, {fp.compute_ms:.0f} ms, "
-                 f"density factor {fp.density_factor:.3f}", fontsize=10)
+    ax.set_title(
+        f"{title}: footprint of constant trims (Wingrove & Coate; lecture Fig. 22)\n"
+        f"{len(g)} trims, {int(g.valid.sum())} valid, {fp.compute_ms:.0f} ms, "
+        f"density factor {fp.density_factor:.3f}",
+        fontsize=10,
+    )
     ax.plot([], [], color="#1f77b4", lw=1.0, label="constant α")
     ax.plot([], [], color="#c0392b", lw=0.8, ls="--", label="constant roll angle σ")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9)

@@ -11,6 +11,7 @@ for a ballistic lunar return, over 100 miles with lift modulation.
 Each boundary is found by bisection on the entry angle, every probe a batch
 of trajectories of the same kernel at the guidance step.
 """
+
 from __future__ import annotations
 
 import sys
@@ -61,10 +62,10 @@ def corridor(scenario, alpha_deg: float | None = None) -> dict:
     sc = scenario
     m, v = sc.model, sc.model.vehicle
     alpha = sc.alpha_deg if alpha_deg is None else alpha_deg
-    neg = v.bank_max_deg                 # as far toward lift-down as the vehicle banks
+    neg = v.bank_max_deg  # as far toward lift-down as the vehicle banks
     lim_load, lim_heat = m.load_limit_g, m.heat_limit_wpm2
 
-    def captured(K):                     # does not skip out
+    def captured(K):  # does not skip out
         return K[:, K_OUTCOME] != OUT_SKIPPED_OUT
 
     def within_limits(K):
@@ -80,24 +81,42 @@ def corridor(scenario, alpha_deg: float | None = None) -> dict:
 
     def perigee(fpa):
         st = sc.start
-        x6 = from_flight(st.alt_m, st.lat_deg, st.lon_deg, st.speed_mps, fpa, st.heading_deg,
-                         m.planet.radius_m)
+        x6 = from_flight(
+            st.alt_m, st.lat_deg, st.lon_deg, st.speed_mps, fpa, st.heading_deg, m.planet.radius_m
+        )
         return perigee_alt_m(x6, m)
+
     out = {
-        "scenario": sc.name, "vehicle": v.name, "speed_mps": sc.start.speed_mps,
-        "entry_alt_m": sc.start.alt_m, "alpha_deg": alpha,
-        "overshoot_fpa_deg": float(over), "overshoot_bank_deg": float(neg),
-        "undershoot_fpa_deg": float(under), "undershoot_bank_deg": 0.0,
-        "load_limit_g": lim_load, "heat_limit_wpm2": lim_heat or None,
+        "scenario": sc.name,
+        "vehicle": v.name,
+        "speed_mps": sc.start.speed_mps,
+        "entry_alt_m": sc.start.alt_m,
+        "alpha_deg": alpha,
+        "overshoot_fpa_deg": float(over),
+        "overshoot_bank_deg": float(neg),
+        "undershoot_fpa_deg": float(under),
+        "undershoot_bank_deg": 0.0,
+        "load_limit_g": lim_load,
+        "heat_limit_wpm2": lim_heat or None,
         "found": bool(found_o and found_u),
     }
     if out["found"] and under < over:
         po, pu = perigee(over), perigee(under)
-        out.update(width_deg=float(over - under), overshoot_perigee_alt_m=po,
-                   undershoot_perigee_alt_m=pu, width_perigee_m=po - pu, exists=True)
+        out.update(
+            width_deg=float(over - under),
+            overshoot_perigee_alt_m=po,
+            undershoot_perigee_alt_m=pu,
+            width_perigee_m=po - pu,
+            exists=True,
+        )
     else:
-        out.update(width_deg=0.0, overshoot_perigee_alt_m=None, undershoot_perigee_alt_m=None,
-                   width_perigee_m=0.0, exists=False)
+        out.update(
+            width_deg=0.0,
+            overshoot_perigee_alt_m=None,
+            undershoot_perigee_alt_m=None,
+            width_perigee_m=0.0,
+            exists=False,
+        )
     out["compute_ms"] = (time.perf_counter() - t0) * 1e3
     return out
 
@@ -113,16 +132,24 @@ def corridor_main(args) -> int:
     if args.json:
         print(dumps(c))
         return 0
-    print(f"entry corridor of {c['scenario']} ({c['vehicle']}, {c['speed_mps']:.0f} m/s at "
-          f"{c['entry_alt_m'] / 1000:.1f} km)")
-    print(f"  overshoot  {c['overshoot_fpa_deg']:8.3f}°  (no skip-out with σ = "
-          f"{c['overshoot_bank_deg']:g}°)")
-    print(f"  undershoot {c['undershoot_fpa_deg']:8.3f}°  (within {c['load_limit_g']:g} g"
-          + (f" and {c['heat_limit_wpm2']:g} W/m²" if c["heat_limit_wpm2"] else "")
-          + " with σ = 0°)")
+    print(
+        f"entry corridor of {c['scenario']} ({c['vehicle']}, {c['speed_mps']:.0f} m/s at "
+        f"{c['entry_alt_m'] / 1000:.1f} km)"
+    )
+    print(
+        f"  overshoot  {c['overshoot_fpa_deg']:8.3f}°  (no skip-out with σ = "
+        f"{c['overshoot_bank_deg']:g}°)"
+    )
+    print(
+        f"  undershoot {c['undershoot_fpa_deg']:8.3f}°  (within {c['load_limit_g']:g} g"
+        + (f" and {c['heat_limit_wpm2']:g} W/m²" if c["heat_limit_wpm2"] else "")
+        + " with σ = 0°)"
+    )
     if c["exists"]:
-        print(f"  width      {c['width_deg']:8.3f}°  = {c['width_perigee_m'] / 1000:.1f} km "
-              f"({c['width_perigee_m'] / MILE_M:.1f} mi) of vacuum perigee")
+        print(
+            f"  width      {c['width_deg']:8.3f}°  = {c['width_perigee_m'] / 1000:.1f} km "
+            f"({c['width_perigee_m'] / MILE_M:.1f} mi) of vacuum perigee"
+        )
     else:
         print("  no corridor: every angle that avoids skip-out breaks a limit")
     return 0

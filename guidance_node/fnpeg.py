@@ -88,6 +88,7 @@ of the one-sign profile is what later reversals take out, not a miss).
 The constants were tuned by hand on the lunar-return capsule and the lecture
 glider (nominal and the first dispersions of seed 0), nowhere else.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -125,22 +126,22 @@ SIGMA_F_DEG = 60.0
 VF_DEFAULT_MPS = 1200.0
 V_GAP_MPS = 300.0
 V_REF_MPS = 11000.0
-V_LOCK_FACTOR = 1.3           # below V_LOCK_FACTOR · Vf the sign is held: no more reversals
-CORRIDOR_HALF = 0.25          # reversal when the current sign is needed < 0.5 − half ...
-CORRIDOR_HALF_SLOPE = 0.0     # ... half = CORRIDOR_HALF + CORRIDOR_HALF_SLOPE · V / V_REF
+V_LOCK_FACTOR = 1.3  # below V_LOCK_FACTOR · Vf the sign is held: no more reversals
+CORRIDOR_HALF = 0.25  # reversal when the current sign is needed < 0.5 − half ...
+CORRIDOR_HALF_SLOPE = 0.0  # ... half = CORRIDOR_HALF + CORRIDOR_HALF_SLOPE · V / V_REF
 WARM_HALF_WIDTH_DEG = 4.0
-LIMIT_SCAN = 9                # rows of the limit's scan of u below the range solution
-TERMINAL_V_FACTOR = 10.0      # α-flown: reversals end, the terminal phase begins at this × Vf
-TERMINAL_ITER = 6             # Newton steps of the terminal (α, σ0) correction
-TERMINAL_MAX_STEP = np.array([5.0, 10.0])   # its step bounds, α and σ0 (deg)
-ALPHA_UP_DEG = 27.0           # α_hi = α_ref + this at most (Knob)
-SIGMA_LO_FRAC = 0.15          # σ0 on the α segments of the knob, × bank max
+LIMIT_SCAN = 9  # rows of the limit's scan of u below the range solution
+TERMINAL_V_FACTOR = 10.0  # α-flown: reversals end, the terminal phase begins at this × Vf
+TERMINAL_ITER = 6  # Newton steps of the terminal (α, σ0) correction
+TERMINAL_MAX_STEP = np.array([5.0, 10.0])  # its step bounds, α and σ0 (deg)
+ALPHA_UP_DEG = 27.0  # α_hi = α_ref + this at most (Knob)
+SIGMA_LO_FRAC = 0.15  # σ0 on the α segments of the knob, × bank max
 SIGMA_HI_FRAC = 0.85
-LOAD_MARGIN_G = 0.5           # the limit feedback holds the load at the limit less this
-HEAT_MARGIN = 0.05            # ... and the heat rate at the limit × (1 − this)
-FEEDBACK_TAU_S = 10.0         # approach time constant of the limit feedback
-FEEDBACK_TAUH_S = 5.0         # its altitude-rate loop's
-BIG_M = 1.0e8                 # along-track residual of a trajectory that does not land
+LOAD_MARGIN_G = 0.5  # the limit feedback holds the load at the limit less this
+HEAT_MARGIN = 0.05  # ... and the heat rate at the limit × (1 − this)
+FEEDBACK_TAU_S = 10.0  # approach time constant of the limit feedback
+FEEDBACK_TAUH_S = 5.0  # its altitude-rate loop's
+BIG_M = 1.0e8  # along-track residual of a trajectory that does not land
 
 
 def sigma_f_deg(vehicle) -> float:
@@ -162,8 +163,7 @@ def bearing_deg(lat_deg, lon_deg, lat2_deg, lon2_deg) -> float:
 
 def heading_error_deg(state, dest) -> float:
     """Heading − bearing to the destination, in (−180, 180]; > 0: the destination is left."""
-    b = bearing_deg(float(_get(state, "lat_deg")), float(_get(state, "lon_deg")),
-                    dest[0], dest[1])
+    b = bearing_deg(float(_get(state, "lat_deg")), float(_get(state, "lon_deg")), dest[0], dest[1])
     return (float(_get(state, "heading_deg")) - b + 180.0) % 360.0 - 180.0
 
 
@@ -197,8 +197,9 @@ class Knob:
         ld = np.where(cd > 0, cl / np.where(cd > 0, cd, 1.0), 0.0)
         self.alpha_ref = float(alpha_ref)
         self.alpha_lo = min(float(a[int(np.argmax(ld))]), self.alpha_ref)
-        self.alpha_hi = max(min(vehicle.alpha_max_deg, self.alpha_ref + ALPHA_UP_DEG),
-                            self.alpha_ref)
+        self.alpha_hi = max(
+            min(vehicle.alpha_max_deg, self.alpha_ref + ALPHA_UP_DEG), self.alpha_ref
+        )
         self.s_lo = SIGMA_LO_FRAC * self.bmax
         self.s_hi = SIGMA_HI_FRAC * self.bmax
         self.lo, self.hi = 0.0, 3.0
@@ -243,8 +244,9 @@ def feedback_limits(model, on: bool = True):
     return (n, q, FEEDBACK_TAU_S, FEEDBACK_TAUH_S)
 
 
-def predict_profile(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
-                    slew=None, limits=None) -> Prediction:
+def predict_profile(
+    predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf, slew=None, limits=None
+) -> Prediction:
     """Fly the linear-in-speed bank profile from `state`, one row per σ0 (deg); α, sign
     and σf one per row or one for all; limits: the altitude-rate feedback's
     (`feedback_limits`)."""
@@ -253,12 +255,14 @@ def predict_profile(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, v
     sign = np.broadcast_to(np.asarray(sign, float), sig0.shape)
     sigf_deg = np.broadcast_to(np.asarray(sigf_deg, float), sig0.shape)
     trims = np.stack([alpha, sign * sig0], axis=1)
-    return predictor.predict(state, trims, slew,
-                             tune=lambda P: law_rows(P, sig0, sign, sigf_deg, v0, vf, limits))
+    return predictor.predict(
+        state, trims, slew, tune=lambda P: law_rows(P, sig0, sign, sigf_deg, v0, vf, limits)
+    )
 
 
-def live_bank_deg(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
-                  limits=None) -> float:
+def live_bank_deg(
+    predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf, limits=None
+) -> float:
     """The law's bank command at the live state: the profile at its speed (σ0 at V0),
     lifted by the limit feedback. The feedback reads the load and heat rate the vehicle
     senses now: the model's at the state times the instantaneous sensed-drag ratio (the
@@ -269,17 +273,19 @@ def live_bank_deg(predictor, state, alpha_deg, sig0_deg, sign, sigf_deg, v0, vf,
     ratio = predictor.measured_ratio(state)
     P[0, P_DENS_FACTOR] = ratio if ratio is not None else predictor.density_factor
     law_rows(P, np.array([sig0_deg]), sign, sigf_deg, v0, vf, limits)
-    return math.degrees(law_bank(x, math.radians(al), k[K_ATTACHED], P[0], predictor.lnrho,
-                                 predictor.aero))
+    return math.degrees(
+        law_bank(x, math.radians(al), k[K_ATTACHED], P[0], predictor.lnrho, predictor.aero)
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class _Landing:
     """One profile of the corrector's knob, flown: where it lands against the
     destination."""
+
     prediction: Prediction
     row: int
-    along_m: float               # landing − destination along the track (±BIG_M: skip, short)
+    along_m: float  # landing − destination along the track (±BIG_M: skip, short)
     cross_m: float
     valid: bool
 
@@ -287,11 +293,12 @@ class _Landing:
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class _TerminalTrim:
     """The terminal phase's constant trim and where it lands."""
+
     alpha_deg: float
     bank_deg: float
     prediction: Prediction
     row: int
-    residual_m: np.ndarray           # (2,) along, cross
+    residual_m: np.ndarray  # (2,) along, cross
     trajectories: int
 
 
@@ -300,8 +307,14 @@ class _PC:
 
     def __init__(self, predictor, state, dest, frame, knob, sign, sigf, v0, vf, slew, limits):
         self.pr, self.state, self.dest, self.frame = predictor, state, dest, frame
-        self.knob, self.sign, self.sigf, self.v0, self.vf, self.slew = (knob, sign, sigf, v0,
-                                                                        vf, slew)
+        self.knob, self.sign, self.sigf, self.v0, self.vf, self.slew = (
+            knob,
+            sign,
+            sigf,
+            v0,
+            vf,
+            slew,
+        )
         self.limits = limits
         self.da, self.dc = (float(q) for q in frame.coords(dest[0], dest[1]))
         self.n = 0
@@ -311,8 +324,18 @@ class _PC:
     def __call__(self, us):
         us = [float(u) for u in us]
         alpha, sig0 = self.knob.at(us)
-        p = predict_profile(self.pr, self.state, alpha, sig0, self.sign, self.sigf,
-                            self.v0, self.vf, self.slew, self.limits)
+        p = predict_profile(
+            self.pr,
+            self.state,
+            alpha,
+            sig0,
+            self.sign,
+            self.sigf,
+            self.v0,
+            self.vf,
+            self.slew,
+            self.limits,
+        )
         self.n += len(p)
         self.batches += 1
         a, c = self.frame.coords(p.lat_deg, p.lon_deg)
@@ -321,12 +344,11 @@ class _PC:
             if p.outcome[i] == OUT_LANDED:
                 f = float(a[i] - self.da)
             elif p.outcome[i] == OUT_SKIPPED_OUT:
-                f = BIG_M                  # skips out: too long
+                f = BIG_M  # skips out: too long
             else:
-                f = -BIG_M                 # does not reach the end of entry: too short
+                f = -BIG_M  # does not reach the end of entry: too short
             ok = bool(p.valid[i])
-            rec = _Landing(prediction=p, row=i, along_m=f, cross_m=float(c[i] - self.dc),
-                           valid=ok)
+            rec = _Landing(prediction=p, row=i, along_m=f, cross_m=float(c[i] - self.dc), valid=ok)
             self.seen[s] = rec
             out.append(rec)
         return out
@@ -377,7 +399,7 @@ def _solve(ev: _PC, tol_along, max_iter, warm):
             best = m
         if abs(f) <= tol_along or b - a < 1e-6:
             return m, abs(f) <= tol_along, iters
-        if f > 0.0:        # still long: more bank
+        if f > 0.0:  # still long: more bank
             a, fa = m, f
             if side == 1:
                 fb *= 0.5
@@ -412,10 +434,13 @@ def _limit(ev: _PC, u, iters, tgt, hard=None):
     `hard` (the targets without their margins) take their place: the margin is given up
     before the range is; when none keeps within those either, the range solution stays
     (the least bad: flagged). (u, limited, iters)."""
+
     def good(rec, t):
         return rec.prediction.outcome[rec.row] == OUT_LANDED and _within(rec, t)
-    if _within(ev.seen[u], tgt) or (ev.limits is not None and hard is not None and
-                                    _within(ev.seen[u], hard)):
+
+    if _within(ev.seen[u], tgt) or (
+        ev.limits is not None and hard is not None and _within(ev.seen[u], hard)
+    ):
         # with the feedback flown, within the hard limits is enough: the margin is the
         # live feedback's, for what the prediction gets wrong
         return u, False, iters
@@ -439,8 +464,9 @@ def _limit(ev: _PC, u, iters, tgt, hard=None):
     return u, True, iters
 
 
-def _terminal(pr, state, dest, frame, v0, vf, slew, limits, alpha, bank, tol_m,
-              max_iter=TERMINAL_ITER):
+def _terminal(
+    pr, state, dest, frame, v0, vf, slew, limits, alpha, bank, tol_m, max_iter=TERMINAL_ITER
+):
     """The terminal phase on a vehicle flown in α (no more reversals): a constant trim
     (α, σ), σ of either sign, both corrected to null the along- and the cross-track
     residual together (2 × 2 Newton on the predictor, the Jacobian by finite
@@ -456,8 +482,9 @@ def _terminal(pr, state, dest, frame, v0, vf, slew, limits, alpha, bank, tol_m,
     def fly(xs):
         nonlocal n
         mag = np.abs(xs[:, 1])
-        p = predict_profile(pr, state, xs[:, 0], mag, np.where(xs[:, 1] >= 0, 1.0, -1.0),
-                            mag, v0, vf, slew, limits)
+        p = predict_profile(
+            pr, state, xs[:, 0], mag, np.where(xs[:, 1] >= 0, 1.0, -1.0), mag, v0, vf, slew, limits
+        )
         n += len(p)
         a, c = frame.coords(p.lat_deg, p.lon_deg)
         r = np.stack([a - da, c - dc], axis=1)
@@ -491,13 +518,26 @@ def _terminal(pr, state, dest, frame, v0, vf, slew, limits, alpha, bank, tol_m,
     if best is None:
         return None
     _, al, bk, p, i, res = best
-    return _TerminalTrim(alpha_deg=al, bank_deg=bk, prediction=p, row=i, residual_m=res,
-                         trajectories=n)
+    return _TerminalTrim(
+        alpha_deg=al, bank_deg=bk, prediction=p, row=i, residual_m=res, trajectories=n
+    )
 
 
-def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, tol_m=100.0,
-                              max_iter=15, slew=None, start=None, t0=None, alpha_ref=None,
-                              limit_feedback=True, memory: SteeringMemory | None = None):
+def steer_predictor_corrector(
+    predictor,
+    state,
+    destination,
+    frame,
+    alpha_deg,
+    tol_m=100.0,
+    max_iter=15,
+    slew=None,
+    start=None,
+    t0=None,
+    alpha_ref=None,
+    limit_feedback=True,
+    memory: SteeringMemory | None = None,
+):
     """One cycle (see the module doc). alpha_deg: the current trim α; alpha_ref: the α the
     corrector returns to (α joins the corrector, `Knob`), None for a vehicle flown at
     trim; limit_feedback: the altitude-rate limit feedback on (off: only the predicted
@@ -518,8 +558,10 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     knob = Knob(v, alpha_deg, alpha_ref)
     m = predictor.model
     # without the feedback: the earlier scheme, the predicted peaks held to the limits
-    hard = (m.load_limit_g if m.load_limit_g > 0 else math.inf,
-            m.heat_limit_wpm2 if m.heat_limit_wpm2 > 0 else math.inf)
+    hard = (
+        m.load_limit_g if m.load_limit_g > 0 else math.inf,
+        m.heat_limit_wpm2 if m.heat_limit_wpm2 > 0 else math.inf,
+    )
     tgt = targets(m) if limit_feedback else hard
     u_last = memory.pc_knob
     warm = u_last if (start is not None and u_last is not None) else None
@@ -549,7 +591,8 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     here = ev.seen[u]
     p0, i0, c_cur = here.prediction, here.row, here.cross_m
     v_lock = (TERMINAL_V_FACTOR if knob.flies_alpha else V_LOCK_FACTOR) * (
-        vf_est if vf_est else VF_DEFAULT_MPS)
+        vf_est if vf_est else VF_DEFAULT_MPS
+    )
     if speed > v_lock and knob.at(u)[1][0] > 0.0 and p0.outcome[i0] == OUT_LANDED:
         ev_o = _PC(predictor, state, dest, frame, knob, -sign, sigf, speed, vf, slew, limits)
         c_opp = ev_o([u])[0].cross_m
@@ -559,8 +602,9 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
             lam = -c_opp / span
             if lam < 0.5 - corridor_half(speed):
                 reversed_ = True
-                ev_r = _PC(predictor, state, dest, frame, knob, -sign, sigf, speed, vf, slew,
-                           limits)
+                ev_r = _PC(
+                    predictor, state, dest, frame, knob, -sign, sigf, speed, vf, slew, limits
+                )
                 ev_r.n = ev.n
                 sign, ev = -sign, ev_r
                 u, conv, it2 = _solve(ev, 0.25 * tol_m, max_iter, u)
@@ -577,8 +621,9 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
         t = None
         warm_t = memory.pc_terminal if start is not None else None
         for x0 in ([warm_t] if warm_t is not None else []) + [(alpha_u, sign * sig0_u)]:
-            t = _terminal(predictor, state, dest, frame, speed, vf, slew, limits, x0[0], x0[1],
-                          0.25 * tol_m)
+            t = _terminal(
+                predictor, state, dest, frame, speed, vf, slew, limits, x0[0], x0[1], 0.25 * tol_m
+            )
             if t is not None:
                 ev.n += t.trajectories
                 if math.hypot(*t.residual_m) <= tol_m:
@@ -594,14 +639,14 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
                 conv = conv or math.hypot(f, c) <= tol_m
                 terminal = True
     if p.outcome[i] == OUT_LANDED:
-        memory.pc_final_speed_mps = float(np.linalg.norm(p.X[i, X_VX:X_VZ + 1]))
+        memory.pc_final_speed_mps = float(np.linalg.norm(p.X[i, X_VX : X_VZ + 1]))
     bank_cmd = live_bank_deg(predictor, state, alpha_u, sig0_u, sign, sigf, speed, vf, limits)
     R = predictor.model.planet.radius_m
     miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], dest[0], dest[1], R))
     reason, detail = None, ""
     converged = conv and not limited and ok
     f_solve = f
-    f = float(frame.coords(p.lat_deg[i], p.lon_deg[i])[0] - ev.da)   # the true residual
+    f = float(frame.coords(p.lat_deg[i], p.lon_deg[i])[0] - ev.da)  # the true residual
     if limited:
         reason = "limits"
         detail = "σ0 reduced (more lift up) to hold the predicted load / heat-rate peak"
@@ -614,18 +659,36 @@ def steer_predictor_corrector(predictor, state, destination, frame, alpha_deg, t
     if reachable and abs(bank_cmd - sign * sig0_u) > 0.05:
         detail = "limit feedback" + (", bank reversal" if reversed_ else "")
     elif reachable:
-        detail = "terminal phase: α and σ0 corrected" if terminal else (
-            "bank reversal" if reversed_ else "")
+        detail = (
+            "terminal phase: α and σ0 corrected"
+            if terminal
+            else ("bank reversal" if reversed_ else "")
+        )
     return Steering(
-        mode="predictor_corrector", alpha_deg=alpha_u, bank_deg=float(bank_cmd),
-        predicted_lat_deg=float(p.lat_deg[i]), predicted_lon_deg=float(p.lon_deg[i]),
-        predicted_miss_m=miss, along_track_miss_m=float(f), cross_track_miss_m=float(c),
-        peak_load_g=float(p.peak_load_g[i]), peak_heat_rate_wpm2=float(p.peak_heat_rate_wpm2[i]),
-        outcome=p.outcome_name(i), time_to_go_s=float(p.time_to_go_s[i]), reachable=reachable,
-        converged=converged, reason=None if reachable else reason, detail=detail,
+        mode="predictor_corrector",
+        alpha_deg=alpha_u,
+        bank_deg=float(bank_cmd),
+        predicted_lat_deg=float(p.lat_deg[i]),
+        predicted_lon_deg=float(p.lon_deg[i]),
+        predicted_miss_m=miss,
+        along_track_miss_m=float(f),
+        cross_track_miss_m=float(c),
+        peak_load_g=float(p.peak_load_g[i]),
+        peak_heat_rate_wpm2=float(p.peak_heat_rate_wpm2[i]),
+        outcome=p.outcome_name(i),
+        time_to_go_s=float(p.time_to_go_s[i]),
+        reachable=reachable,
+        converged=converged,
+        reason=None if reachable else reason,
+        detail=detail,
         nearest_reachable=None if reachable else (float(p.lat_deg[i]), float(p.lon_deg[i])),
-        destination=dest, iterations=iters, trajectories=ev.n, residual_m=(float(f), float(c)),
-        density_factor=p.density_factor, compute_ms=(time.perf_counter() - t0) * 1e3)
+        destination=dest,
+        iterations=iters,
+        trajectories=ev.n,
+        residual_m=(float(f), float(c)),
+        density_factor=p.density_factor,
+        compute_ms=(time.perf_counter() - t0) * 1e3,
+    )
 
 
 def one_sign_reach(predictor, state, destination, alpha_ref=None, slew=False):
@@ -641,8 +704,19 @@ def one_sign_reach(predictor, state, destination, alpha_ref=None, slew=False):
     alpha = float(_get(state, "alpha_cmd_deg", "alpha_deg"))
     out = []
     for sign in (-1.0, 1.0):
-        ev = _PC(predictor, state, tuple(destination), frame, Knob(v, alpha, alpha_ref), sign,
-                 sigma_f_deg(v), speed, min(VF_DEFAULT_MPS, speed - V_GAP_MPS), slew, None)
+        ev = _PC(
+            predictor,
+            state,
+            tuple(destination),
+            frame,
+            Knob(v, alpha, alpha_ref),
+            sign,
+            sigma_f_deg(v),
+            speed,
+            min(VF_DEFAULT_MPS, speed - V_GAP_MPS),
+            slew,
+            None,
+        )
         u, conv, _ = _solve(ev, 25.0, 15, None)
         out.append((bool(conv), float(ev.seen[u].cross_m)))
     return tuple(out)

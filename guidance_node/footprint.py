@@ -54,6 +54,7 @@ and `destination_inside` says whether the destination lies within
 POINT_INSIDE_TOL_M of it (and the trim is valid). The same rule decides
 `destination_inside` for any footprint of a single trim (a 1 × 1 grid).
 """
+
 from __future__ import annotations
 
 import math
@@ -89,15 +90,18 @@ class TrackFrame:
         self.p0 = _unit(lat_deg, lon_deg)
         la, lo, h = math.radians(lat_deg), math.radians(lon_deg), math.radians(heading_deg)
         east = np.array([-math.sin(lo), math.cos(lo), 0.0])
-        north = np.array([-math.sin(la) * math.cos(lo), -math.sin(la) * math.sin(lo),
-                          math.cos(la)])
+        north = np.array([-math.sin(la) * math.cos(lo), -math.sin(la) * math.sin(lo), math.cos(la)])
         self.t0 = math.cos(h) * north + math.sin(h) * east
-        self.n = np.cross(self.p0, self.t0)          # left of the track
+        self.n = np.cross(self.p0, self.t0)  # left of the track
 
     @classmethod
     def of_state(cls, state, radius_m: float) -> "TrackFrame":
-        return cls(float(_get(state, "lat_deg")), float(_get(state, "lon_deg")),
-                   float(_get(state, "heading_deg")), radius_m)
+        return cls(
+            float(_get(state, "lat_deg")),
+            float(_get(state, "lon_deg")),
+            float(_get(state, "heading_deg")),
+            radius_m,
+        )
 
     def coords(self, lat_deg, lon_deg):
         """(along, cross) in m; along from −45° to 315° of arc ahead (an entry may fly more
@@ -122,8 +126,10 @@ def _tri_contains(tris, pt, eps=1e-12):
     a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
 
     def cross(o, p, q):
-        return (p[..., 0] - o[..., 0]) * (q[..., 1] - o[..., 1]) - \
-               (p[..., 1] - o[..., 1]) * (q[..., 0] - o[..., 0])
+        return (p[..., 0] - o[..., 0]) * (q[..., 1] - o[..., 1]) - (p[..., 1] - o[..., 1]) * (
+            q[..., 0] - o[..., 0]
+        )
+
     area = cross(a, b, c)
     d1, d2, d3 = cross(a, b, pt), cross(b, c, pt), cross(c, a, pt)
     s = np.sign(area)
@@ -145,14 +151,15 @@ def _strips(segs, width):
 def _rasterize(tris, res, segs=None):
     """Boolean raster of the union of triangles (T, 3, 2) and of strips 1.5 pixels wide
     around segments (S, 2, 2); and its pixel-centre axes."""
-    pts = np.concatenate([tris.reshape(-1, 2)] + ([segs.reshape(-1, 2)] if segs is not None
-                                                  and len(segs) else []))
+    pts = np.concatenate(
+        [tris.reshape(-1, 2)] + ([segs.reshape(-1, 2)] if segs is not None and len(segs) else [])
+    )
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     pix = max(float(np.max(hi - lo)), 1e-9) / res
     if segs is not None and len(segs):
         tris = np.concatenate([tris.reshape(-1, 3, 2), _strips(segs, 1.5 * pix)])
     lo = lo - 2.5 * pix
-    nx, ny = (np.ceil((hi - lo) / pix).astype(int) + 3)
+    nx, ny = np.ceil((hi - lo) / pix).astype(int) + 3
     xs = lo[0] + (np.arange(nx) + 0.5) * pix
     ys = lo[1] + (np.arange(ny) + 0.5) * pix
     mask = np.zeros((ny, nx), bool)
@@ -191,7 +198,7 @@ def _rdp(pts, eps):
         a, b = pts[i], pts[j]
         ab = b - a
         L = math.hypot(ab[0], ab[1])
-        seg = pts[i + 1:j] - a
+        seg = pts[i + 1 : j] - a
         if L == 0.0:
             d = np.hypot(seg[:, 0], seg[:, 1])
         else:
@@ -216,13 +223,14 @@ def outer_rings(tris, res=400, segs=None, min_px=6.0, eps_px=1.0):
     if len(tris) == 0 and (segs is None or len(segs) == 0):
         return []
     mask, xs, ys, pix = _rasterize(np.asarray(tris, float).reshape(-1, 3, 2), res, segs)
-    gen = contourpy.contour_generator(x=xs, y=ys, z=mask.astype(float),
-                                      line_type=contourpy.LineType.Separate)
+    gen = contourpy.contour_generator(
+        x=xs, y=ys, z=mask.astype(float), line_type=contourpy.LineType.Separate
+    )
     rings = []
     for line in gen.lines(0.5):
         a = _shoelace(line)
         if len(line) < 4 or abs(a) < min_px * pix * pix:
-            continue                           # specks: slivers thinner than the raster
+            continue  # specks: slivers thinner than the raster
         rings.append((a, line))
     if not rings:
         return []
@@ -231,15 +239,16 @@ def outer_rings(tris, res=400, segs=None, min_px=6.0, eps_px=1.0):
     out = []
     for a, line in sorted(rings, key=lambda r: -abs(r[0])):
         if a * big_sign <= 0:
-            continue                           # a hole
+            continue  # a hole
         ring = line if a > 0 else line[::-1]
         closed = np.allclose(ring[0], ring[-1])
         body = ring[:-1] if closed else ring
         # simplify: split at the farthest point from the start so both halves are open
         k = int(np.argmax(np.hypot(*(body - body[0]).T)))
         eps = eps_px * pix
-        simp = np.vstack([_rdp(body[:k + 1], eps)[:-1],
-                          _rdp(np.vstack([body[k:], body[:1]]), eps)[:-1]])
+        simp = np.vstack(
+            [_rdp(body[: k + 1], eps)[:-1], _rdp(np.vstack([body[k:], body[:1]]), eps)[:-1]]
+        )
         out.append(simp)
     return out
 
@@ -284,7 +293,7 @@ class MapPlane:
 
     def back(self, uv):
         uv = np.asarray(uv, float)
-        return uv[..., 1] + self.lat0, uv[..., 0] / self.c + self.lon0   # lat, lon (unwrapped)
+        return uv[..., 1] + self.lat0, uv[..., 0] / self.c + self.lon0  # lat, lon (unwrapped)
 
 
 # --------------------------------------------------------------------------- the footprint
@@ -292,17 +301,17 @@ class MapPlane:
 
 @dataclass(frozen=True, kw_only=True)
 class Footprint:
-    alphas_deg: np.ndarray              # grid axes
+    alphas_deg: np.ndarray  # grid axes
     banks_deg: np.ndarray
-    grid: Prediction                    # n_alpha × n_bank rows, α-major
-    current: dict                       # the current trim's prediction (Prediction.row)
+    grid: Prediction  # n_alpha × n_bank rows, α-major
+    current: dict  # the current trim's prediction (Prediction.row)
     current_trim: tuple[float, float]
-    boundary: list[list[float]]         # [[lat, lon], ...] of the largest outer ring
+    boundary: list[list[float]]  # [[lat, lon], ...] of the largest outer ring
     boundaries: list[list[list[float]]]
-    contours_alpha: list[dict]          # {"alpha_deg": a, "lines": [[[lat, lon], ...], ...]}
-    contours_bank: list[dict]           # {"bank_deg": s, "lines": [...]}
-    edges: dict                         # short / long / left / right extreme valid trims
-    edge_trims: list[dict]              # the refined trims at the edges of validity
+    contours_alpha: list[dict]  # {"alpha_deg": a, "lines": [[[lat, lon], ...], ...]}
+    contours_bank: list[dict]  # {"bank_deg": s, "lines": [...]}
+    edges: dict  # short / long / left / right extreme valid trims
+    edge_trims: list[dict]  # the refined trims at the edges of validity
     destination: tuple[float, float] | None
     destination_inside: bool | None
     density_factor: float
@@ -310,9 +319,9 @@ class Footprint:
     compute_ms: float
     plane: MapPlane = field(repr=False)
     frame: TrackFrame = field(repr=False)
-    cells: np.ndarray = field(repr=False)   # valid triangles (T, 3, 2) in plane coordinates
+    cells: np.ndarray = field(repr=False)  # valid triangles (T, 3, 2) in plane coordinates
     cell_trims: np.ndarray = field(repr=False)  # their corners' (α, σ) (T, 3, 2)
-    has_lift: bool = True                   # False: one trim, one landing point (`has_lift`)
+    has_lift: bool = True  # False: one trim, one landing point (`has_lift`)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -346,7 +355,7 @@ DEFAULT_BANK_SPAN_DEG = 90.0
 # steering's default reachable tolerance (`steer(tol_m=100)`), twice the 50 m bound on the
 # 2 s predictor's landing error against DOP853 (tests/validation/test_convergence.py)
 POINT_INSIDE_TOL_M = 100.0
-_LIFT_SAMPLES = 181          # α samples of `has_lift` across the vehicle's range
+_LIFT_SAMPLES = 181  # α samples of `has_lift` across the vehicle's range
 # |L/D| at or below this is no lift: it moves a landing by ~L/D × the range, a hundredth of
 # a millimetre over 10,000 km (and it absorbs cos 90° = 6e-17 in the Newtonian delta's CL)
 _NO_LIFT_LD = 1e-9
@@ -366,8 +375,13 @@ def has_lift(vehicle) -> bool:
     return bool(np.any(np.abs(cl) > _NO_LIFT_LD * np.abs(cd)))
 
 
-def grid_axes(vehicle, n_alpha: int, n_bank: int, bank_span_deg: float | None = None,
-              alpha_deg: float | None = None):
+def grid_axes(
+    vehicle,
+    n_alpha: int,
+    n_bank: int,
+    bank_span_deg: float | None = None,
+    alpha_deg: float | None = None,
+):
     """α across the vehicle's range; σ across ±bank_max, at most ±90° unless
     bank_span_deg says otherwise (up to ±bank_max).
 
@@ -385,8 +399,11 @@ def grid_axes(vehicle, n_alpha: int, n_bank: int, bank_span_deg: float | None = 
         a = a0 if alpha_deg is None else min(max(float(alpha_deg), a0), a1)
         return np.array([a]), np.array([0.0])
     alphas = np.linspace(a0, a1, n_alpha) if a1 > a0 else np.array([a0])
-    span = (min(vehicle.bank_max_deg, DEFAULT_BANK_SPAN_DEG) if bank_span_deg is None
-            else min(bank_span_deg, vehicle.bank_max_deg))
+    span = (
+        min(vehicle.bank_max_deg, DEFAULT_BANK_SPAN_DEG)
+        if bank_span_deg is None
+        else min(bank_span_deg, vehicle.bank_max_deg)
+    )
     banks = np.linspace(-span, span, n_bank) if span > 0 else np.array([0.0])
     return alphas, banks
 
@@ -427,13 +444,14 @@ def _limited_by(grid: Prediction, shape, i, j):
 class _Edges:
     """The grid's edges between a valid and an invalid trim, each refined toward the
     invalid end: the last valid trim (lo) found there, and where it lands."""
-    mixed: list[tuple[int, int]]        # (valid node, invalid node) per edge
-    edge_of: dict                       # frozenset of the two nodes → edge index
-    lo_trims: np.ndarray                # (M, 2) the last valid (α, σ) on each edge
+
+    mixed: list[tuple[int, int]]  # (valid node, invalid node) per edge
+    edge_of: dict  # frozenset of the two nodes → edge index
+    lo_trims: np.ndarray  # (M, 2) the last valid (α, σ) on each edge
     lat_deg: np.ndarray
     lon_deg: np.ndarray
     peak_load_g: np.ndarray
-    trajectories: int                   # flown by the refinement
+    trajectories: int  # flown by the refinement
 
 
 def _grid_prediction(predictor, state, alphas, banks, cur, slew):
@@ -442,8 +460,16 @@ def _grid_prediction(predictor, state, alphas, banks, cur, slew):
     trims = np.array([(a, b) for a in alphas for b in banks] + [cur])
     pred = predictor.predict(state, trims, slew=slew)
     n = len(alphas) * len(banks)
-    grid = Prediction(**{k: (getattr(pred, k)[:n] if isinstance(getattr(pred, k), np.ndarray)
-                             else getattr(pred, k)) for k in pred.__dataclass_fields__})
+    grid = Prediction(
+        **{
+            k: (
+                getattr(pred, k)[:n]
+                if isinstance(getattr(pred, k), np.ndarray)
+                else getattr(pred, k)
+            )
+            for k in pred.__dataclass_fields__
+        }
+    )
     return pred, grid, pred.row(n)
 
 
@@ -457,9 +483,9 @@ def _map_lon0(grid, ok, frame, state) -> float:
     mid_k = sel[np.argmin(np.abs(g_along - 0.5 * (g_along.min() + g_along.max())))]
     lon_v, hdg = float(_get(state, "lon_deg")), math.radians(float(_get(state, "heading_deg")))
     lon0 = float(unwrap_lon(grid.lon_deg[mid_k], lon_v))
-    if math.sin(hdg) > 0.0 and lon0 < lon_v:       # eastward: east of the vehicle
+    if math.sin(hdg) > 0.0 and lon0 < lon_v:  # eastward: east of the vehicle
         lon0 += 360.0
-    elif math.sin(hdg) < 0.0 and lon0 > lon_v:     # westward: west of it
+    elif math.sin(hdg) < 0.0 and lon0 > lon_v:  # westward: west of it
         lon0 -= 360.0
     return lon0
 
@@ -488,11 +514,20 @@ def _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew) -> _Edge
         n_traj += len(pm)
         good = pm.valid
         lo_t[good], hi_t[~good] = mid[good], mid[~good]
-        e_lat[good], e_lon[good], e_load[good] = (pm.lat_deg[good], pm.lon_deg[good],
-                                                  pm.peak_load_g[good])
-    return _Edges(mixed=mixed, edge_of={frozenset(e): m for m, e in enumerate(mixed)},
-                  lo_trims=lo_t, lat_deg=e_lat, lon_deg=e_lon, peak_load_g=e_load,
-                  trajectories=n_traj)
+        e_lat[good], e_lon[good], e_load[good] = (
+            pm.lat_deg[good],
+            pm.lon_deg[good],
+            pm.peak_load_g[good],
+        )
+    return _Edges(
+        mixed=mixed,
+        edge_of={frozenset(e): m for m, e in enumerate(mixed)},
+        lo_trims=lo_t,
+        lat_deg=e_lat,
+        lon_deg=e_lon,
+        peak_load_g=e_load,
+        trajectories=n_traj,
+    )
 
 
 def _cell_triangles(ok, edge_of, P_uv, P_trim, na, nb):
@@ -515,8 +550,7 @@ def _cell_triangles(ok, edge_of, P_uv, P_trim, na, nb):
                 t = (poly[0], poly[q], poly[q + 1])
                 tris.append(P_uv[list(t)])
                 tri_trims.append(P_trim[list(t)])
-    return (np.array(tris, float).reshape(-1, 3, 2),
-            np.array(tri_trims, float).reshape(-1, 3, 2))
+    return (np.array(tris, float).reshape(-1, 3, 2), np.array(tri_trims, float).reshape(-1, 3, 2))
 
 
 def _contour_lines(ok, edge_of, P_lat, P_lonu, alphas, banks):
@@ -546,10 +580,15 @@ def _contour_lines(ok, edge_of, P_lat, P_lonu, alphas, banks):
         for ln in lines:
             segs.extend(zip(ln, ln[1:]))
         return [[[float(P_lat[k]), float(P_lonu[k])] for k in ln] for ln in lines]
-    contours_alpha = [{"alpha_deg": float(alphas[i]),
-                       "lines": runs([i * nb + j for j in range(nb)])} for i in range(na)]
-    contours_bank = [{"bank_deg": float(banks[j]),
-                      "lines": runs([i * nb + j for i in range(na)])} for j in range(nb)]
+
+    contours_alpha = [
+        {"alpha_deg": float(alphas[i]), "lines": runs([i * nb + j for j in range(nb)])}
+        for i in range(na)
+    ]
+    contours_bank = [
+        {"bank_deg": float(banks[j]), "lines": runs([i * nb + j for i in range(na)])}
+        for j in range(nb)
+    ]
     return contours_alpha, contours_bank, segs
 
 
@@ -565,8 +604,7 @@ def _outline(tris, segs, P_uv, plane, resolution) -> list[list[list[float]]]:
     return boundaries
 
 
-def _extremes(grid, edges: _Edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, shape,
-              lift) -> dict:
+def _extremes(grid, edges: _Edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, shape, lift) -> dict:
     """The short, long, left and right extreme valid points, each with its trim, where
     it lands and what limits it."""
     out = {}
@@ -576,9 +614,12 @@ def _extremes(grid, edges: _Edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, sh
     n = na * nb
     along, cross = frame.coords(P_lat, P_lon)
     idx = np.flatnonzero(P_ok)
-    for name, k in (("short", idx[np.argmin(along[idx])]), ("long", idx[np.argmax(along[idx])]),
-                    ("left", idx[np.argmin(cross[idx])]),
-                    ("right", idx[np.argmax(cross[idx])])):
+    for name, k in (
+        ("short", idx[np.argmin(along[idx])]),
+        ("long", idx[np.argmax(along[idx])]),
+        ("left", idx[np.argmin(cross[idx])]),
+        ("right", idx[np.argmax(cross[idx])]),
+    ):
         k = int(k)
         if not lift:
             why = ["no_lift"]
@@ -590,10 +631,16 @@ def _extremes(grid, edges: _Edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, sh
         else:
             why = _reasons(grid, edges.mixed[k - n][1])
             load = float(edges.peak_load_g[k - n])
-        out[name] = {"alpha_deg": float(P_trim[k, 0]), "bank_deg": float(P_trim[k, 1]),
-                     "lat_deg": float(P_lat[k]), "lon_deg": float(P_lonu[k]),
-                     "along_track_m": float(along[k]), "cross_track_m": float(cross[k]),
-                     "peak_load_g": load, "limited_by": why}
+        out[name] = {
+            "alpha_deg": float(P_trim[k, 0]),
+            "bank_deg": float(P_trim[k, 1]),
+            "lat_deg": float(P_lat[k]),
+            "lon_deg": float(P_lonu[k]),
+            "along_track_m": float(along[k]),
+            "cross_track_m": float(cross[k]),
+            "peak_load_g": load,
+            "limited_by": why,
+        }
     return out
 
 
@@ -602,17 +649,27 @@ def _inside(destination, grid, ok, tris, plane, R) -> bool | None:
     if destination is None:
         return None
     if len(grid) == 1:
-        miss = float(great_circle_m(float(grid.lat_deg[0]), float(grid.lon_deg[0]),
-                                    destination[0], destination[1], R))
+        miss = float(
+            great_circle_m(
+                float(grid.lat_deg[0]), float(grid.lon_deg[0]), destination[0], destination[1], R
+            )
+        )
         return bool(ok[0]) and miss <= POINT_INSIDE_TOL_M
     d = plane.to(destination[0], destination[1])
     return bool(len(tris) and _tri_contains(tris, d).any())
 
 
-def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 13,
-              destination: tuple[float, float] | None = None,
-              bank_span_deg: float | None = None, slew: bool | None = None,
-              refine: int = 1, resolution: int = 400) -> Footprint:
+def footprint(
+    predictor: Predictor,
+    state=None,
+    n_alpha: int = 9,
+    n_bank: int = 13,
+    destination: tuple[float, float] | None = None,
+    bank_span_deg: float | None = None,
+    slew: bool | None = None,
+    refine: int = 1,
+    resolution: int = 400,
+) -> Footprint:
     """The footprint of constant trims from `state` (default: the scenario's start).
 
     destination: (lat, lon), default the scenario's. slew: see `Predictor`; at
@@ -653,24 +710,41 @@ def footprint(predictor: Predictor, state=None, n_alpha: int = 9, n_bank: int = 
     P_lonu = unwrap_lon(P_lon, lon0)
 
     tris, tri_trims = _cell_triangles(ok, edges.edge_of, P_uv, P_trim, na, nb)
-    contours_alpha, contours_bank, segs = _contour_lines(ok, edges.edge_of, P_lat, P_lonu,
-                                                         alphas, banks)
+    contours_alpha, contours_bank, segs = _contour_lines(
+        ok, edges.edge_of, P_lat, P_lonu, alphas, banks
+    )
     boundaries = _outline(tris, segs, P_uv, plane, resolution)
-    edge_trims = [{"alpha_deg": float(edges.lo_trims[m, 0]),
-                   "bank_deg": float(edges.lo_trims[m, 1]),
-                   "landing_lat_deg": float(edges.lat_deg[m]),
-                   "landing_lon_deg": float(edges.lon_deg[m]),
-                   "peak_load_g": float(edges.peak_load_g[m]),
-                   "beyond": _reasons(grid, edges.mixed[m][1])}
-                  for m in range(len(edges.mixed))]
+    edge_trims = [
+        {
+            "alpha_deg": float(edges.lo_trims[m, 0]),
+            "bank_deg": float(edges.lo_trims[m, 1]),
+            "landing_lat_deg": float(edges.lat_deg[m]),
+            "landing_lon_deg": float(edges.lon_deg[m]),
+            "peak_load_g": float(edges.peak_load_g[m]),
+            "beyond": _reasons(grid, edges.mixed[m][1]),
+        }
+        for m in range(len(edges.mixed))
+    ]
     return Footprint(
-        alphas_deg=alphas, banks_deg=banks, grid=grid, current=current, current_trim=cur,
-        boundary=boundaries[0] if boundaries else [], boundaries=boundaries,
-        contours_alpha=contours_alpha, contours_bank=contours_bank,
-        edges=_extremes(grid, edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, (na, nb),
-                        lift),
-        edge_trims=edge_trims, destination=tuple(destination) if destination else None,
+        alphas_deg=alphas,
+        banks_deg=banks,
+        grid=grid,
+        current=current,
+        current_trim=cur,
+        boundary=boundaries[0] if boundaries else [],
+        boundaries=boundaries,
+        contours_alpha=contours_alpha,
+        contours_bank=contours_bank,
+        edges=_extremes(grid, edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, (na, nb), lift),
+        edge_trims=edge_trims,
+        destination=tuple(destination) if destination else None,
         destination_inside=_inside(destination, grid, ok, tris, plane, R),
-        density_factor=pred.density_factor, trajectories=len(pred) + edges.trajectories,
-        compute_ms=(time.perf_counter() - t0) * 1e3, plane=plane, frame=frame, cells=tris,
-        cell_trims=tri_trims, has_lift=lift)
+        density_factor=pred.density_factor,
+        trajectories=len(pred) + edges.trajectories,
+        compute_ms=(time.perf_counter() - t0) * 1e3,
+        plane=plane,
+        frame=frame,
+        cells=tris,
+        cell_trims=tri_trims,
+        has_lift=lift,
+    )

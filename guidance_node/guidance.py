@@ -20,6 +20,7 @@ A state whose step is lower than the last one's is a sim reset: every memory
 memo, the predictor-corrector's parameters, which steps were answered) starts
 over, so a flight after a reset is the fresh flight's.
 """
+
 from __future__ import annotations
 
 import math
@@ -35,48 +36,71 @@ from simnode.physics.frames import great_circle_m
 
 # --mode: the steering mode of `steer` each guidance mode uses
 STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
-REACHABLE_TOL_M = 100.0       # steer's tolerance: a landing this close is on the destination
+REACHABLE_TOL_M = 100.0  # steer's tolerance: a landing this close is on the destination
 
 
 def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
     g = fp.grid
-    flags = ((g.skipped_out | g.near_skip) * M.FLAG_SKIP + g.over_load * M.FLAG_LOAD
-             + g.over_heat * M.FLAG_HEAT
-             + ~(g.landed | g.skipped_out) * M.FLAG_NO_LANDING)
+    flags = (
+        (g.skipped_out | g.near_skip) * M.FLAG_SKIP
+        + g.over_load * M.FLAG_LOAD
+        + g.over_heat * M.FLAG_HEAT
+        + ~(g.landed | g.skipped_out) * M.FLAG_NO_LANDING
+    )
     dest = fp.destination
-    return M.make(M.GuidanceFootprint, step=step, t_ns=t_ns,
-                  alphas_deg=[float(a) for a in fp.alphas_deg],
-                  banks_deg=[float(b) for b in fp.banks_deg],
-                  landing_lat_deg=g.lat_deg.tolist(), landing_lon_deg=g.lon_deg.tolist(),
-                  peak_load_g=g.peak_load_g.tolist(), flags=[int(f) for f in flags],
-                  boundary=[(float(a), float(b)) for a, b in fp.boundary],
-                  destination_lat_deg=dest[0] if dest else None,
-                  destination_lon_deg=dest[1] if dest else None,
-                  destination_inside=(None if fp.destination_inside is None
-                                      else bool(fp.destination_inside)),
-                  current_lat_deg=float(fp.current["landing_lat_deg"]),
-                  current_lon_deg=float(fp.current["landing_lon_deg"]),
-                  density_factor=float(fp.density_factor), trajectories=int(fp.trajectories),
-                  compute_ms=float(fp.compute_ms))
+    return M.make(
+        M.GuidanceFootprint,
+        step=step,
+        t_ns=t_ns,
+        alphas_deg=[float(a) for a in fp.alphas_deg],
+        banks_deg=[float(b) for b in fp.banks_deg],
+        landing_lat_deg=g.lat_deg.tolist(),
+        landing_lon_deg=g.lon_deg.tolist(),
+        peak_load_g=g.peak_load_g.tolist(),
+        flags=[int(f) for f in flags],
+        boundary=[(float(a), float(b)) for a, b in fp.boundary],
+        destination_lat_deg=dest[0] if dest else None,
+        destination_lon_deg=dest[1] if dest else None,
+        destination_inside=(None if fp.destination_inside is None else bool(fp.destination_inside)),
+        current_lat_deg=float(fp.current["landing_lat_deg"]),
+        current_lon_deg=float(fp.current["landing_lon_deg"]),
+        density_factor=float(fp.density_factor),
+        trajectories=int(fp.trajectories),
+        compute_ms=float(fp.compute_ms),
+    )
 
 
 def command_message(s, step: int, t_ns: int) -> M.GuidanceCommand:
     """The guidance/command of a `results.Steering` answer."""
     f = float
-    return M.make(M.GuidanceCommand, step=step, t_ns=t_ns, alpha_deg=f(s.alpha_deg),
-                  bank_deg=f(s.bank_deg), mode=str(s.mode), reachable=bool(s.reachable),
-                  converged=bool(s.converged), reason=s.reason and str(s.reason),
-                  detail=str(s.detail), predicted_lat_deg=f(s.predicted_lat_deg),
-                  predicted_lon_deg=f(s.predicted_lon_deg),
-                  predicted_miss_m=f(s.predicted_miss_m), peak_load_g=f(s.peak_load_g),
-                  peak_heat_rate_wpm2=f(s.peak_heat_rate_wpm2), time_to_go_s=f(s.time_to_go_s),
-                  density_factor=f(s.density_factor), iterations=int(s.iterations),
-                  trajectories=int(s.trajectories), compute_ms=f(s.compute_ms))
+    return M.make(
+        M.GuidanceCommand,
+        step=step,
+        t_ns=t_ns,
+        alpha_deg=f(s.alpha_deg),
+        bank_deg=f(s.bank_deg),
+        mode=str(s.mode),
+        reachable=bool(s.reachable),
+        converged=bool(s.converged),
+        reason=s.reason and str(s.reason),
+        detail=str(s.detail),
+        predicted_lat_deg=f(s.predicted_lat_deg),
+        predicted_lon_deg=f(s.predicted_lon_deg),
+        predicted_miss_m=f(s.predicted_miss_m),
+        peak_load_g=f(s.peak_load_g),
+        peak_heat_rate_wpm2=f(s.peak_heat_rate_wpm2),
+        time_to_go_s=f(s.time_to_go_s),
+        density_factor=f(s.density_factor),
+        iterations=int(s.iterations),
+        trajectories=int(s.trajectories),
+        compute_ms=f(s.compute_ms),
+    )
 
 
 @dataclass(frozen=True)
 class Due:
     """What a lockstep guidance owes a state."""
+
     command: bool
     footprint: bool
 
@@ -85,8 +109,13 @@ class Guidance:
     """One session's guidance: `observe` every state in order, then `command` /
     `footprint` the states to answer. `mode`: a key of STEER_MODES."""
 
-    def __init__(self, scenario, mode: str = "wingrove", every_steps: int = 20,
-                 footprint_every_steps: int = 200):
+    def __init__(
+        self,
+        scenario,
+        mode: str = "wingrove",
+        every_steps: int = 20,
+        footprint_every_steps: int = 200,
+    ):
         if mode not in STEER_MODES:
             raise ValueError(f"guidance mode {mode!r}: one of {', '.join(STEER_MODES)}")
         self.scenario = scenario
@@ -96,8 +125,7 @@ class Guidance:
         self.destination = scenario.destination
         v = scenario.model.vehicle
         self.lift = has_lift(v)
-        self.steer_mode = ("predictor_corrector" if mode == "predictor-corrector"
-                           else auto_mode(v))
+        self.steer_mode = "predictor_corrector" if mode == "predictor-corrector" else auto_mode(v)
         self.resets = 0
         self._clear()
 
@@ -125,7 +153,7 @@ class Guidance:
         repeats its state)."""
         ended = st.phase == "ended"
         cmd = (ended or st.step % self.every == 0) and st.step > self._cmd_step
-        fp = (not ended and st.step % self.fp_every == 0 and st.step > self._fp_step)
+        fp = not ended and st.step % self.fp_every == 0 and st.step > self._fp_step
         return Due(command=cmd, footprint=fp)
 
     # -- answers -------------------------------------------------------------------
@@ -136,21 +164,43 @@ class Guidance:
         if st.phase == "ended":
             msg = self._ended(st)
         elif paused:
-            msg = self._held(st, *self._held_trim(st), "paused",
-                             "the sim is paused: holding the last command", predict=False)
+            msg = self._held(
+                st,
+                *self._held_trim(st),
+                "paused",
+                "the sim is paused: holding the last command",
+                predict=False,
+            )
         elif st.phase == "exo":
-            msg = self._held(st, *current_trim(st), "coast",
-                             "above the entry interface: holding the trim flown")
+            msg = self._held(
+                st, *current_trim(st), "coast", "above the entry interface: holding the trim flown"
+            )
         elif not self.lift:
-            msg = self._held(st, *current_trim(st), "no_lift",
-                             "the vehicle has no lift to steer with: holding the trim flown")
+            msg = self._held(
+                st,
+                *current_trim(st),
+                "no_lift",
+                "the vehicle has no lift to steer with: holding the trim flown",
+            )
         elif self.destination is None:
             sc = self.scenario
-            msg = self._held(st, sc.alpha_deg, sc.bank_deg, "no_destination",
-                             "the scenario has no destination: holding its trim")
+            msg = self._held(
+                st,
+                sc.alpha_deg,
+                sc.bank_deg,
+                "no_destination",
+                "the scenario has no destination: holding its trim",
+            )
         else:
-            s = steer(self.predictor, st, self.destination, start=self._warm,
-                      mode=STEER_MODES[self.mode], tol_m=REACHABLE_TOL_M, memory=self.memory)
+            s = steer(
+                self.predictor,
+                st,
+                self.destination,
+                start=self._warm,
+                mode=STEER_MODES[self.mode],
+                tol_m=REACHABLE_TOL_M,
+                memory=self.memory,
+            )
             if s.converged or s.reachable:
                 self._warm = (s.alpha_deg, s.bank_deg)
             msg = command_message(s, st.step, st.t_ns)
@@ -170,11 +220,19 @@ class Guidance:
     def _miss_m(self, lat_deg: float, lon_deg: float) -> float | None:
         if self.destination is None:
             return None
-        return float(great_circle_m(lat_deg, lon_deg, self.destination[0],
-                                    self.destination[1], self.predictor.model.planet.radius_m))
+        return float(
+            great_circle_m(
+                lat_deg,
+                lon_deg,
+                self.destination[0],
+                self.destination[1],
+                self.predictor.model.planet.radius_m,
+            )
+        )
 
-    def _held(self, st, alpha_deg: float, bank_deg: float, reason: str, detail: str,
-              predict: bool = True) -> M.GuidanceCommand:
+    def _held(
+        self, st, alpha_deg: float, bank_deg: float, reason: str, detail: str, predict: bool = True
+    ) -> M.GuidanceCommand:
         """A command holding (α, σ), with that trim's predicted landing from `st`."""
         if predict or self.last is None:
             p = self.predictor.predict(st, [(alpha_deg, bank_deg)])
@@ -189,29 +247,54 @@ class Guidance:
             load, heat, ttg = last.peak_load_g, last.peak_heat_rate_wpm2, last.time_to_go_s
             valid, n, ms = last.reachable, 0, 0.0
         miss = self._miss_m(lat, lon)
-        return M.make(M.GuidanceCommand, step=st.step, t_ns=st.t_ns, alpha_deg=float(alpha_deg),
-                      bank_deg=float(bank_deg), mode=self.steer_mode,
-                      reachable=bool(valid and miss is not None and miss <= REACHABLE_TOL_M),
-                      converged=False, reason=reason, detail=detail,
-                      predicted_lat_deg=_finite(lat), predicted_lon_deg=_finite(lon),
-                      predicted_miss_m=None if miss is None else _finite(miss),
-                      peak_load_g=_finite(load), peak_heat_rate_wpm2=_finite(heat),
-                      time_to_go_s=_finite(ttg),
-                      density_factor=float(self.predictor.density_factor), iterations=0,
-                      trajectories=int(n), compute_ms=float(ms))
+        return M.make(
+            M.GuidanceCommand,
+            step=st.step,
+            t_ns=st.t_ns,
+            alpha_deg=float(alpha_deg),
+            bank_deg=float(bank_deg),
+            mode=self.steer_mode,
+            reachable=bool(valid and miss is not None and miss <= REACHABLE_TOL_M),
+            converged=False,
+            reason=reason,
+            detail=detail,
+            predicted_lat_deg=_finite(lat),
+            predicted_lon_deg=_finite(lon),
+            predicted_miss_m=None if miss is None else _finite(miss),
+            peak_load_g=_finite(load),
+            peak_heat_rate_wpm2=_finite(heat),
+            time_to_go_s=_finite(ttg),
+            density_factor=float(self.predictor.density_factor),
+            iterations=0,
+            trajectories=int(n),
+            compute_ms=float(ms),
+        )
 
     def _ended(self, st) -> M.GuidanceCommand:
         a, b = current_trim(st)
         miss = st.range_to_go_m
-        return M.make(M.GuidanceCommand, step=st.step, t_ns=st.t_ns, alpha_deg=a, bank_deg=b,
-                      mode=self.steer_mode,
-                      reachable=bool(miss is not None and miss <= REACHABLE_TOL_M),
-                      converged=False, reason="ended", detail="the entry is over",
-                      predicted_lat_deg=st.lat_deg, predicted_lon_deg=st.lon_deg,
-                      predicted_miss_m=None if miss is None else float(miss),
-                      peak_load_g=float(st.load_g), peak_heat_rate_wpm2=float(st.heat_rate_wpm2),
-                      time_to_go_s=0.0, density_factor=float(self.predictor.density_factor),
-                      iterations=0, trajectories=0, compute_ms=0.0)
+        return M.make(
+            M.GuidanceCommand,
+            step=st.step,
+            t_ns=st.t_ns,
+            alpha_deg=a,
+            bank_deg=b,
+            mode=self.steer_mode,
+            reachable=bool(miss is not None and miss <= REACHABLE_TOL_M),
+            converged=False,
+            reason="ended",
+            detail="the entry is over",
+            predicted_lat_deg=st.lat_deg,
+            predicted_lon_deg=st.lon_deg,
+            predicted_miss_m=None if miss is None else float(miss),
+            peak_load_g=float(st.load_g),
+            peak_heat_rate_wpm2=float(st.heat_rate_wpm2),
+            time_to_go_s=0.0,
+            density_factor=float(self.predictor.density_factor),
+            iterations=0,
+            trajectories=0,
+            compute_ms=0.0,
+        )
 
 
 def _finite(v) -> float:

@@ -9,6 +9,7 @@ multiple of `--every-steps` (the command) and of `--footprint-every-steps`,
 once, and the final state; the sim cannot pass such a step before the
 autopilot, which waits for that command, has answered it.
 """
+
 from __future__ import annotations
 
 import queue
@@ -26,9 +27,17 @@ from simnode.scenario import from_info
 class GuidanceNode:
     """Guidance on a `Node`: configured from the sim's scenario, it answers its states."""
 
-    def __init__(self, node: Node, lockstep=False, every_steps=20, footprint_every_steps=200,
-                 command_period_s=0.5, footprint_period_s=1.0, mode="wingrove",
-                 scenario_timeout_s: float = 30.0):
+    def __init__(
+        self,
+        node: Node,
+        lockstep=False,
+        every_steps=20,
+        footprint_every_steps=200,
+        command_period_s=0.5,
+        footprint_period_s=1.0,
+        mode="wingrove",
+        scenario_timeout_s: float = 30.0,
+    ):
         if mode not in STEER_MODES:
             raise ValueError(f"guidance mode {mode!r}: one of {', '.join(STEER_MODES)}")
         self.node = node
@@ -37,8 +46,9 @@ class GuidanceNode:
         self.command_period_s = command_period_s
         self.footprint_period_s = footprint_period_s
         self._states: queue.Queue = queue.Queue()
-        self.info, self.scenario = node.scenario(scenario_timeout_s,
-                                                   accept=lambda i: (i, from_info(i)))
+        self.info, self.scenario = node.scenario(
+            scenario_timeout_s, accept=lambda i: (i, from_info(i))
+        )
         self.guidance = Guidance(self.scenario, mode, every_steps, footprint_every_steps)
         self._pub_cmd = node.publisher("guidance/command", express=True)
         self._pub_fp = node.publisher("guidance/footprint")
@@ -61,10 +71,13 @@ class GuidanceNode:
     def _cycle(self, what, fn, st, **kw):
         try:
             fn(st, **kw)
-        except Exception as e:          # noqa: BLE001 - one bad cycle must not end guidance
+        except Exception as e:  # noqa: BLE001 - one bad cycle must not end guidance
             self.failures += 1
-            print(f"guidance: {what} for step {st.step} failed: {type(e).__name__}: {e}",
-                  file=sys.stderr, flush=True)
+            print(
+                f"guidance: {what} for step {st.step} failed: {type(e).__name__}: {e}",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def run(self, stop: threading.Event) -> int:
         next_cmd = next_fp = 0.0
@@ -86,7 +99,7 @@ class GuidanceNode:
                     self._cycle("footprint", self._footprint, st)
                 continue
             if not self._states.empty():
-                continue            # behind: feed the estimate, answer the latest state
+                continue  # behind: feed the estimate, answer the latest state
             now = time.monotonic()
             if now >= next_cmd:
                 self._cycle("command", self._command, st, paused=st.paused)
@@ -100,8 +113,13 @@ class GuidanceNode:
 def main(args) -> int:
     with Node(NodeConfig.from_args("guidance", args)) as node:
         try:
-            g = GuidanceNode(node, args.lockstep, args.every_steps, args.footprint_every_steps,
-                             mode=getattr(args, "mode", "wingrove"))
+            g = GuidanceNode(
+                node,
+                args.lockstep,
+                args.every_steps,
+                args.footprint_every_steps,
+                mode=getattr(args, "mode", "wingrove"),
+            )
         except TimeoutError as e:
             print(f"reentry guidance: {e}", file=sys.stderr)
             return 3
@@ -110,20 +128,33 @@ def main(args) -> int:
 
 def add_args(ap) -> None:
     bus.add_bus_args(ap)
-    ap.add_argument("--lockstep", action="store_true",
-                    help="answer fixed steps (deterministic), for a lockstep sim")
-    ap.add_argument("--every-steps", type=int, default=20,
-                    help="lockstep: a command for every N-th step")
-    ap.add_argument("--footprint-every-steps", type=int, default=200,
-                    help="lockstep: a footprint for every N-th step")
-    ap.add_argument("--mode", default="wingrove", choices=tuple(STEER_MODES),
-                    help="guidance: wingrove (footprint + constant-trim steering, default) or "
-                         "predictor-corrector (bank profile corrected every cycle, "
-                         "guidance_node.fnpeg)")
+    ap.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="answer fixed steps (deterministic), for a lockstep sim",
+    )
+    ap.add_argument(
+        "--every-steps", type=int, default=20, help="lockstep: a command for every N-th step"
+    )
+    ap.add_argument(
+        "--footprint-every-steps",
+        type=int,
+        default=200,
+        help="lockstep: a footprint for every N-th step",
+    )
+    ap.add_argument(
+        "--mode",
+        default="wingrove",
+        choices=tuple(STEER_MODES),
+        help="guidance: wingrove (footprint + constant-trim steering, default) or "
+        "predictor-corrector (bank profile corrected every cycle, "
+        "guidance_node.fnpeg)",
+    )
 
 
 if __name__ == "__main__":
     import argparse
+
     ap = argparse.ArgumentParser(prog="python -m guidance_node.node")
     add_args(ap)
     sys.exit(main(ap.parse_args()))

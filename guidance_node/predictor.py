@@ -53,6 +53,7 @@ sim's actuator will; with `slew=False` the attitude starts at the trim,
 which is what `Scenario.initial(alpha, bank)` and `reentry trajectory
 --alpha-deg --bank-deg` do at the start of a scenario.
 """
+
 from __future__ import annotations
 
 import math
@@ -94,15 +95,15 @@ from simnode.physics.layout import (
 # practice and costs twice as much.
 GUIDANCE_DT_S = 2.0
 
-DEFAULT_TAU_S = 10.0        # density filter time constant
-MIN_LOAD_G = 0.05           # below this the drag is too small to say anything about ρ
-WIND_SCALE_MPS = 50.0       # the wind the density estimate is made robust to
-RATIO_ACCURACY = 0.02       # the accuracy of the density factor the wind weight is set for
-LD_MIN_LOAD_G = 1.0         # the L/D (α bias) estimate only from here up (see update)
-LD_TAU_S = 10.0             # its filter's time constant
-ALPHA_BIAS_MAX_DEG = 3.0    # and its bound
+DEFAULT_TAU_S = 10.0  # density filter time constant
+MIN_LOAD_G = 0.05  # below this the drag is too small to say anything about ρ
+WIND_SCALE_MPS = 50.0  # the wind the density estimate is made robust to
+RATIO_ACCURACY = 0.02  # the accuracy of the density factor the wind weight is set for
+LD_MIN_LOAD_G = 1.0  # the L/D (α bias) estimate only from here up (see update)
+LD_TAU_S = 10.0  # its filter's time constant
+ALPHA_BIAS_MAX_DEG = 3.0  # and its bound
 SKIP_APOGEE_MARGIN_M = 5_000.0  # a landed path climbing back within this of the interface
-                                # is a near skip-out, not a valid trim (Prediction.near_skip)
+# is a near skip-out, not a valid trim (Prediction.near_skip)
 
 _MISSING = object()
 
@@ -133,8 +134,10 @@ def state_time_s(state) -> float:
 
 def current_trim(state) -> tuple[float, float]:
     """The trim the vehicle is flying now: the command if the state says it, else the attitude."""
-    return (float(_get(state, "alpha_cmd_deg", "alpha_deg")),
-            float(_get(state, "bank_cmd_deg", "bank_deg")))
+    return (
+        float(_get(state, "alpha_cmd_deg", "alpha_deg")),
+        float(_get(state, "bank_cmd_deg", "bank_deg")),
+    )
 
 
 def initial_state(scenario, alpha_deg: float | None = None, bank_deg: float | None = None) -> dict:
@@ -142,31 +145,44 @@ def initial_state(scenario, alpha_deg: float | None = None, bank_deg: float | No
     s, v = scenario.start, scenario.model.vehicle
     a = scenario.alpha_deg if alpha_deg is None else alpha_deg
     b = scenario.bank_deg if bank_deg is None else bank_deg
-    return {"t_s": 0.0, "lat_deg": s.lat_deg, "lon_deg": s.lon_deg, "alt_m": s.alt_m,
-            "speed_mps": s.speed_mps, "fpa_deg": s.fpa_deg, "heading_deg": s.heading_deg,
-            "alpha_deg": a, "bank_deg": b, "alpha_cmd_deg": a, "bank_cmd_deg": b,
-            "drag_body_attached": v.drag_body is not None, "heat_load_jpm2": 0.0,
-            "heatsink_temp_k": v.initial_temp_k, "load_g": 0.0}
+    return {
+        "t_s": 0.0,
+        "lat_deg": s.lat_deg,
+        "lon_deg": s.lon_deg,
+        "alt_m": s.alt_m,
+        "speed_mps": s.speed_mps,
+        "fpa_deg": s.fpa_deg,
+        "heading_deg": s.heading_deg,
+        "alpha_deg": a,
+        "bank_deg": b,
+        "alpha_cmd_deg": a,
+        "bank_cmd_deg": b,
+        "drag_body_attached": v.drag_body is not None,
+        "heat_load_jpm2": 0.0,
+        "heatsink_temp_k": v.initial_temp_k,
+        "load_g": 0.0,
+    }
 
 
 @dataclass(frozen=True, kw_only=True)
 class Prediction:
     """Per-trim results of one batch, arrays of one row per trim."""
-    alpha_deg: np.ndarray           # the trim flown (clamped to the vehicle's range)
+
+    alpha_deg: np.ndarray  # the trim flown (clamped to the vehicle's range)
     bank_deg: np.ndarray
-    lat_deg: np.ndarray             # where the trajectory ended (for a skip-out: where it left;
-    lon_deg: np.ndarray             # numerical_error: its last finite state); lon in [-180, 180]
-    outcome: np.ndarray             # OUT_* codes
-    peak_load_g: np.ndarray         # peaks over the predicted path (from the state on)
+    lat_deg: np.ndarray  # where the trajectory ended (for a skip-out: where it left;
+    lon_deg: np.ndarray  # numerical_error: its last finite state); lon in [-180, 180]
+    outcome: np.ndarray  # OUT_* codes
+    peak_load_g: np.ndarray  # peaks over the predicted path (from the state on)
     peak_heat_rate_wpm2: np.ndarray
-    t_end_s: np.ndarray             # sim time at the end
+    t_end_s: np.ndarray  # sim time at the end
     time_to_go_s: np.ndarray
-    heat_load_jpm2: np.ndarray      # at the end (the state's plus the path's)
+    heat_load_jpm2: np.ndarray  # at the end (the state's plus the path's)
     load_limit_g: float
-    heat_limit_wpm2: float          # 0: none
-    density_factor: float           # the one the rows were flown with (their mean if several)
+    heat_limit_wpm2: float  # 0: none
+    density_factor: float  # the one the rows were flown with (their mean if several)
     compute_ms: float
-    X: np.ndarray = field(repr=False)   # final states, actuators, trackers (the kernel's rows)
+    X: np.ndarray = field(repr=False)  # final states, actuators, trackers (the kernel's rows)
     K: np.ndarray = field(repr=False)
     # a landed path that climbs above this inside the atmosphere is a near skip-out
     near_skip_alt_m: float = math.inf
@@ -218,26 +234,32 @@ class Prediction:
         if not self.numerical_error[i]:
             return None
         j = int(self.K[i, K_BAD_VAR])
-        return {"step": int(self.K[i, K_STEP]) + 1, "t_s": float(self.K[i, K_T]),
-                "variable": f"x[{j}] ({X_NAMES[j]})" if 0 <= j < len(X_NAMES) else f"x[{j}]"}
+        return {
+            "step": int(self.K[i, K_STEP]) + 1,
+            "t_s": float(self.K[i, K_T]),
+            "variable": f"x[{j}] ({X_NAMES[j]})" if 0 <= j < len(X_NAMES) else f"x[{j}]",
+        }
 
     def outcome_name(self, i: int) -> str:
         return OUTCOME_NAMES[int(self.outcome[i])]
 
     def row(self, i: int) -> dict:
-        return {"alpha_deg": float(self.alpha_deg[i]), "bank_deg": float(self.bank_deg[i]),
-                "landing_lat_deg": float(self.lat_deg[i]),
-                "landing_lon_deg": float(self.lon_deg[i]),
-                "outcome": self.outcome_name(i),
-                "peak_load_g": float(self.peak_load_g[i]),
-                "peak_heat_rate_wpm2": float(self.peak_heat_rate_wpm2[i]),
-                "t_end_s": float(self.t_end_s[i]),
-                "time_to_go_s": float(self.time_to_go_s[i]),
-                "skipped_out": bool(self.skipped_out[i]),
-                "over_load_limit": bool(self.over_load[i]),
-                "over_heat_limit": bool(self.over_heat[i]),
-                "numerical_error": self.numerical_error_of(i),
-                "valid": bool(self.valid[i])}
+        return {
+            "alpha_deg": float(self.alpha_deg[i]),
+            "bank_deg": float(self.bank_deg[i]),
+            "landing_lat_deg": float(self.lat_deg[i]),
+            "landing_lon_deg": float(self.lon_deg[i]),
+            "outcome": self.outcome_name(i),
+            "peak_load_g": float(self.peak_load_g[i]),
+            "peak_heat_rate_wpm2": float(self.peak_heat_rate_wpm2[i]),
+            "t_end_s": float(self.t_end_s[i]),
+            "time_to_go_s": float(self.time_to_go_s[i]),
+            "skipped_out": bool(self.skipped_out[i]),
+            "over_load_limit": bool(self.over_load[i]),
+            "over_heat_limit": bool(self.over_heat[i]),
+            "numerical_error": self.numerical_error_of(i),
+            "valid": bool(self.valid[i]),
+        }
 
 
 def wind_weight(speed_mps: float) -> float:
@@ -262,9 +284,15 @@ class Predictor:
     `trajectories` (rows integrated so far), `batches`.
     """
 
-    def __init__(self, scenario, dt_s: float = GUIDANCE_DT_S, tau_s: float = DEFAULT_TAU_S,
-                 min_load_g: float = MIN_LOAD_G, slew: bool = True,
-                 density_prior: float = 1.0):
+    def __init__(
+        self,
+        scenario,
+        dt_s: float = GUIDANCE_DT_S,
+        tau_s: float = DEFAULT_TAU_S,
+        min_load_g: float = MIN_LOAD_G,
+        slew: bool = True,
+        density_prior: float = 1.0,
+    ):
         model = getattr(scenario, "model", scenario)
         self.scenario = scenario if model is not scenario else None
         # the world's dispersions are not the vehicle's to know
@@ -283,8 +311,11 @@ class Predictor:
         self.density_prior = float(density_prior)
         v = self.vehicle
         if v.alpha_max_deg > v.alpha_min_deg:
-            self._ld_alpha = np.linspace(v.alpha_min_deg, v.alpha_max_deg,
-                                         max(2, int(4 * (v.alpha_max_deg - v.alpha_min_deg)) + 1))
+            self._ld_alpha = np.linspace(
+                v.alpha_min_deg,
+                v.alpha_max_deg,
+                max(2, int(4 * (v.alpha_max_deg - v.alpha_min_deg)) + 1),
+            )
             cl, cd = v.coefficients(self._ld_alpha)
             self._ld = np.where(cd > 0, cl / np.where(cd > 0, cd, 1.0), 0.0)
         else:
@@ -311,10 +342,17 @@ class Predictor:
         m = self.model
         attached = bool(_get(state, "drag_body_attached", default=m.vehicle.drag_body is not None))
         alt = float(_get(state, "alt_m"))
-        x, a, c, k = m.initial(alt, float(_get(state, "lat_deg")), float(_get(state, "lon_deg")),
-                               float(_get(state, "speed_mps")), float(_get(state, "fpa_deg")),
-                               float(_get(state, "heading_deg")), alpha_deg, bank_deg,
-                               attached=attached)
+        x, a, c, k = m.initial(
+            alt,
+            float(_get(state, "lat_deg")),
+            float(_get(state, "lon_deg")),
+            float(_get(state, "speed_mps")),
+            float(_get(state, "fpa_deg")),
+            float(_get(state, "heading_deg")),
+            alpha_deg,
+            bank_deg,
+            attached=attached,
+        )
         x[X_Q] = float(_get(state, "heat_load_jpm2", default=0.0))
         x[X_TS] = float(_get(state, "heatsink_temp_k", default=m.vehicle.initial_temp_k))
         phase = _get(state, "phase", default=None)
@@ -333,8 +371,16 @@ class Predictor:
         x, a, c, k = self._start_x(state, al, float(_get(state, "bank_deg")))
         p = self.p.copy()
         p[P_DENS_FACTOR] = 1.0
-        observe(x, a[A_ALPHA], math.radians(float(_get(state, "bank_deg"))), k[K_ATTACHED],
-                p, self.lnrho, self.aero, self._o)
+        observe(
+            x,
+            a[A_ALPHA],
+            math.radians(float(_get(state, "bank_deg"))),
+            k[K_ATTACHED],
+            p,
+            self.lnrho,
+            self.aero,
+            self._o,
+        )
         model_load = self._o[O_LOAD]
         if not model_load > 1e-12:
             return None
@@ -349,11 +395,19 @@ class Predictor:
     def _update_ld(self, state, t: float) -> None:
         """The α-bias estimate from the measured L/D (see the module doc)."""
         load = float(_get(state, "load_g", default=0.0))
-        kin = (t, float(_get(state, "speed_mps")), math.radians(float(_get(state, "fpa_deg"))),
-               float(_get(state, "alt_m")), load)
+        kin = (
+            t,
+            float(_get(state, "speed_mps")),
+            math.radians(float(_get(state, "fpa_deg"))),
+            float(_get(state, "alt_m")),
+            load,
+        )
         prev, self._kin_prev = self._kin_prev, kin
-        if (self._ld_alpha is None or prev is None or
-                bool(_get(state, "drag_body_attached", default=False))):
+        if (
+            self._ld_alpha is None
+            or prev is None
+            or bool(_get(state, "drag_body_attached", default=False))
+        ):
             return
         dt = kin[0] - prev[0]
         n = 0.5 * (kin[4] + prev[4])
@@ -368,15 +422,15 @@ class Predictor:
         ld_meas = math.sqrt(a * a - d * d) / d
         al = self._alpha(float(_get(state, "alpha_deg")))
         ld = float(np.interp(al, self._ld_alpha, self._ld))
-        slope = float(np.interp(al, self._ld_alpha[:-1], np.diff(self._ld) /
-                                np.diff(self._ld_alpha)))
+        slope = float(
+            np.interp(al, self._ld_alpha[:-1], np.diff(self._ld) / np.diff(self._ld_alpha))
+        )
         if abs(slope) < 1e-4:
             return
         b_meas = self.alpha_bias_deg + (ld_meas - ld) / slope
         b_meas = min(max(b_meas, -ALPHA_BIAS_MAX_DEG), ALPHA_BIAS_MAX_DEG)
         w = wind_weight(kin[1])
-        self.alpha_bias_deg += (1.0 - math.exp(-w * dt / LD_TAU_S)) * (b_meas -
-                                                                       self.alpha_bias_deg)
+        self.alpha_bias_deg += (1.0 - math.exp(-w * dt / LD_TAU_S)) * (b_meas - self.alpha_bias_deg)
         self.ld_samples += 1
 
     def update(self, state) -> float:
@@ -393,16 +447,18 @@ class Predictor:
             # the first state seen has no interval to weigh it by: it only starts the clock;
             # the gain weighted against the wind's error in the ratio (module doc)
             w = wind_weight(float(_get(state, "speed_mps")))
-            gain = (0.0 if self._t_prev is None
-                    else 1.0 - math.exp(-w * max(0.0, t - self._t_prev) / self.tau_s))
+            gain = (
+                0.0
+                if self._t_prev is None
+                else 1.0 - math.exp(-w * max(0.0, t - self._t_prev) / self.tau_s)
+            )
             self._rho_est += gain * (ratio - self._rho_est)
             self.density_samples += 1
         self._t_prev = t
         return self._rho_est
 
     # -- prediction ------------------------------------------------------------------
-    def start_rows(self, state, trims, slew: bool | None = None,
-                   density_factor=None):
+    def start_rows(self, state, trims, slew: bool | None = None, density_factor=None):
         """Kernel rows (X, A, C, K, P) for flying each trim (α, σ) (deg) from the state."""
         trims = np.atleast_2d(np.asarray(trims, dtype=float))
         n = trims.shape[0]
@@ -414,22 +470,25 @@ class Predictor:
         K = np.tile(k0, (n, 1))
         v = self.vehicle
         # the α the vehicle will fly: the trim plus the estimated bias
-        al = np.radians(np.clip(trims[:, 0] + self.alpha_bias_deg, v.alpha_min_deg,
-                                v.alpha_max_deg))
+        al = np.radians(
+            np.clip(trims[:, 0] + self.alpha_bias_deg, v.alpha_min_deg, v.alpha_max_deg)
+        )
         bk = np.radians(np.clip(trims[:, 1], -v.bank_max_deg, v.bank_max_deg))
         C[:, 0], C[:, 1] = al, bk
         if slew:
             A[:, A_ALPHA] = math.radians(self._alpha(float(_get(state, "alpha_deg"))))
-            A[:, A_BANK] = math.radians(min(max(float(_get(state, "bank_deg")),
-                                                -v.bank_max_deg), v.bank_max_deg))
+            A[:, A_BANK] = math.radians(
+                min(max(float(_get(state, "bank_deg")), -v.bank_max_deg), v.bank_max_deg)
+            )
         else:
             A[:, A_ALPHA], A[:, A_BANK] = al, bk
         P = np.tile(self.p, (n, 1))
         P[:, P_DENS_FACTOR] = self._rho_est if density_factor is None else density_factor
         return X, A, C, K, P
 
-    def predict(self, state, trims, slew: bool | None = None, density_factor=None,
-                tune=None) -> Prediction:
+    def predict(
+        self, state, trims, slew: bool | None = None, density_factor=None, tune=None
+    ) -> Prediction:
         """Fly every trim (rows of (α, σ), degrees) from `state` to the end of entry.
 
         density_factor: override the estimate (a number, or one per row).
@@ -456,13 +515,23 @@ class Predictor:
         return Prediction(
             alpha_deg=np.clip(trims[:, 0], v.alpha_min_deg, v.alpha_max_deg),
             bank_deg=np.clip(trims[:, 1], -v.bank_max_deg, v.bank_max_deg),
-            lat_deg=lat, lon_deg=lon, outcome=K[:, K_OUTCOME].astype(int),
-            peak_load_g=K[:, K_PEAK_LOAD].copy(), peak_heat_rate_wpm2=K[:, K_PEAK_Q].copy(),
-            t_end_s=K[:, K_T].copy(), time_to_go_s=K[:, K_T] - t_start,
-            heat_load_jpm2=X[:, X_Q].copy(), load_limit_g=self.model.load_limit_g,
+            lat_deg=lat,
+            lon_deg=lon,
+            outcome=K[:, K_OUTCOME].astype(int),
+            peak_load_g=K[:, K_PEAK_LOAD].copy(),
+            peak_heat_rate_wpm2=K[:, K_PEAK_Q].copy(),
+            t_end_s=K[:, K_T].copy(),
+            time_to_go_s=K[:, K_T] - t_start,
+            heat_load_jpm2=X[:, X_Q].copy(),
+            load_limit_g=self.model.load_limit_g,
             heat_limit_wpm2=self.model.heat_limit_wpm2,
-            density_factor=(float(P[0, P_DENS_FACTOR]) if np.all(P[:, P_DENS_FACTOR] ==
-                                                                  P[0, P_DENS_FACTOR])
-                            else float(np.mean(P[:, P_DENS_FACTOR]))),
-            compute_ms=(time.perf_counter() - t0) * 1e3, X=X, K=K,
-            near_skip_alt_m=self.model.ei_alt_m - SKIP_APOGEE_MARGIN_M)
+            density_factor=(
+                float(P[0, P_DENS_FACTOR])
+                if np.all(P[:, P_DENS_FACTOR] == P[0, P_DENS_FACTOR])
+                else float(np.mean(P[:, P_DENS_FACTOR]))
+            ),
+            compute_ms=(time.perf_counter() - t0) * 1e3,
+            X=X,
+            K=K,
+            near_skip_alt_m=self.model.ei_alt_m - SKIP_APOGEE_MARGIN_M,
+        )

@@ -2,6 +2,7 @@
 search (`steering.py`) and by the predictor-corrector (`fnpeg.py`), read by the
 guidance node (`guidance.py`) and the campaigns.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
@@ -12,23 +13,24 @@ class Steering:
     """One steering answer: the recommended trim, where it lands, and why it cannot
     reach when it cannot. Built by `steering.steer` and `fnpeg`; the guidance node
     turns it into a guidance/command."""
-    mode: str                       # alpha_bank | bank_only | predictor_corrector
-    alpha_deg: float                # the recommended constant trim
+
+    mode: str  # alpha_bank | bank_only | predictor_corrector
+    alpha_deg: float  # the recommended constant trim
     bank_deg: float
     predicted_lat_deg: float
     predicted_lon_deg: float
-    predicted_miss_m: float         # great circle, predicted landing to destination
-    along_track_miss_m: float       # landing − destination along the current ground track
-    cross_track_miss_m: float       # and across it (positive: landing right of the destination)
-    peak_load_g: float              # on the recommended path
+    predicted_miss_m: float  # great circle, predicted landing to destination
+    along_track_miss_m: float  # landing − destination along the current ground track
+    cross_track_miss_m: float  # and across it (positive: landing right of the destination)
+    peak_load_g: float  # on the recommended path
     peak_heat_rate_wpm2: float
     outcome: str
     time_to_go_s: float
     reachable: bool
     converged: bool
-    reason: str | None              # None, too_short, too_long, sideways, limits
+    reason: str | None  # None, too_short, too_long, sideways, limits
     detail: str
-    nearest_reachable: tuple[float, float] | None   # (lat, lon) when out of reach
+    nearest_reachable: tuple[float, float] | None  # (lat, lon) when out of reach
     destination: tuple[float, float]
     iterations: int
     trajectories: int
@@ -50,9 +52,10 @@ class SteeringMemory:
     the owner (the guidance node's `Guidance`, a campaign's run) passes the same object
     to every `steer` of the flight and starts a new one when the flight starts over.
     A `steer` without one remembers nothing."""
-    pc_knob: object = None                      # predictor-corrector: the last solution's knob u
-    pc_final_speed_mps: float | None = None     # the speed at the end of the last landing plan
+
+    pc_knob: object = None  # predictor-corrector: the last solution's knob u
+    pc_final_speed_mps: float | None = None  # the speed at the end of the last landing plan
     pc_terminal: tuple[float, float] | None = None  # the terminal phase's last (α, σ), deg
-    pc_alpha_ref_deg: float | None = None       # the α the corrector returns to
+    pc_alpha_ref_deg: float | None = None  # the α the corrector returns to
     # bank only: ((sign flown, destination), the other sign's reach) of the last cycle
     lateral: tuple | None = None

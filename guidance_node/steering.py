@@ -42,6 +42,7 @@ call, bank reversals from a predicted cross-track corridor, σ reduced when
 the predicted load or heat rate is over its limit; `bank_deg` is the profile
 at the current speed. `start` (the last answer) warm-starts its bracket.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -65,7 +66,7 @@ MAX_D_BANK_DEG = 20.0
 # whose destination lay beyond its long-range edge skipped out (scenariogen seed 130);
 # 5° inside, it lands 111 km from the destination.
 EDGE_MARGIN_BANK_DEG = 5.0
-H_ALPHA_DEG = 0.05          # finite-difference steps
+H_ALPHA_DEG = 0.05  # finite-difference steps
 H_BANK_DEG = 0.1
 
 
@@ -97,23 +98,49 @@ class _Eval:
         return p, np.stack([a - self.da, c - self.dc], axis=-1)
 
 
-def _result(mode, ev: _Eval, p, i, res, reachable_tol, t0, iterations, converged,
-            reason=None, detail="", nearest=None) -> Steering:
+def _result(
+    mode,
+    ev: _Eval,
+    p,
+    i,
+    res,
+    reachable_tol,
+    t0,
+    iterations,
+    converged,
+    reason=None,
+    detail="",
+    nearest=None,
+) -> Steering:
     """Steering from row i of prediction p; res its (along, cross) residual."""
     R = ev.pr.model.planet.radius_m
     miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], ev.dest[0], ev.dest[1], R))
     reachable = bool(p.valid[i]) and miss <= reachable_tol
     return Steering(
-        mode=mode, alpha_deg=float(p.alpha_deg[i]), bank_deg=float(p.bank_deg[i]),
-        predicted_lat_deg=float(p.lat_deg[i]), predicted_lon_deg=float(p.lon_deg[i]),
-        predicted_miss_m=miss, along_track_miss_m=float(res[0]),
-        cross_track_miss_m=float(res[1]), peak_load_g=float(p.peak_load_g[i]),
-        peak_heat_rate_wpm2=float(p.peak_heat_rate_wpm2[i]), outcome=p.outcome_name(i),
-        time_to_go_s=float(p.time_to_go_s[i]), reachable=reachable, converged=bool(converged),
-        reason=None if reachable else reason, detail="" if reachable else detail,
-        nearest_reachable=None if reachable else nearest, destination=tuple(ev.dest),
-        iterations=iterations, trajectories=ev.n, residual_m=(float(res[0]), float(res[1])),
-        density_factor=p.density_factor, compute_ms=(time.perf_counter() - t0) * 1e3)
+        mode=mode,
+        alpha_deg=float(p.alpha_deg[i]),
+        bank_deg=float(p.bank_deg[i]),
+        predicted_lat_deg=float(p.lat_deg[i]),
+        predicted_lon_deg=float(p.lon_deg[i]),
+        predicted_miss_m=miss,
+        along_track_miss_m=float(res[0]),
+        cross_track_miss_m=float(res[1]),
+        peak_load_g=float(p.peak_load_g[i]),
+        peak_heat_rate_wpm2=float(p.peak_heat_rate_wpm2[i]),
+        outcome=p.outcome_name(i),
+        time_to_go_s=float(p.time_to_go_s[i]),
+        reachable=reachable,
+        converged=bool(converged),
+        reason=None if reachable else reason,
+        detail="" if reachable else detail,
+        nearest_reachable=None if reachable else nearest,
+        destination=tuple(ev.dest),
+        iterations=iterations,
+        trajectories=ev.n,
+        residual_m=(float(res[0]), float(res[1])),
+        density_factor=p.density_factor,
+        compute_ms=(time.perf_counter() - t0) * 1e3,
+    )
 
 
 # --------------------------------------------------------------------------- α and σ
@@ -153,7 +180,7 @@ def _newton(ev: _Eval, p0, vehicle, tol_m, max_iter):
         d = d / s
         pn = np.array([min(max(p[0] + d[0], amin), amax), min(max(p[1] + d[1], -bmax), bmax)])
         if np.max(np.abs(pn - p)) < 1e-6:
-            break                                   # pinned at a bound or a limit
+            break  # pinned at a bound or a limit
         prn, rn, Jn = batch(pn)
         fn = float(np.hypot(*rn[0])) if prn.valid[0] else math.inf
         if fn < f or not math.isfinite(f):
@@ -177,8 +204,9 @@ def _starts(fp, dest, n=3):
         hit = np.flatnonzero(_tri_contains(fp.cells, d))
         for k in hit:
             t, tr = fp.cells[k], fp.cell_trims[k]
-            M = np.array([[t[0, 0] - t[2, 0], t[1, 0] - t[2, 0]],
-                          [t[0, 1] - t[2, 1], t[1, 1] - t[2, 1]]])
+            M = np.array(
+                [[t[0, 0] - t[2, 0], t[1, 0] - t[2, 0]], [t[0, 1] - t[2, 1], t[1, 1] - t[2, 1]]]
+            )
             try:
                 w01 = np.linalg.solve(M, d - t[2])
             except np.linalg.LinAlgError:
@@ -227,15 +255,21 @@ def _why_2d(fp, dest, frame: TrackFrame):
     i, j = divmod(int(k), nb)
     bounded = ", ".join(_limited_by(g, (na, nb), i, j)) or "the grid"
     if da < along.min():
-        return "too_short", (f"{(along.min() - da) / 1000:.0f} km short of the shortest valid "
-                             f"landing (short-range edge: load / heating limit; nearest trim "
-                             f"bounded by {bounded})")
+        return "too_short", (
+            f"{(along.min() - da) / 1000:.0f} km short of the shortest valid "
+            f"landing (short-range edge: load / heating limit; nearest trim "
+            f"bounded by {bounded})"
+        )
     if da > along.max():
-        return "too_long", (f"{(da - along.max()) / 1000:.0f} km beyond the longest valid "
-                            f"landing (long-range edge: max L/D, skip-out; nearest trim bounded "
-                            f"by {bounded})")
-    return "sideways", (f"beyond the maximum manoeuvre boundary ({dc / 1000:+.0f} km across the "
-                        f"track; nearest trim bounded by {bounded})")
+        return "too_long", (
+            f"{(da - along.max()) / 1000:.0f} km beyond the longest valid "
+            f"landing (long-range edge: max L/D, skip-out; nearest trim bounded "
+            f"by {bounded})"
+        )
+    return "sideways", (
+        f"beyond the maximum manoeuvre boundary ({dc / 1000:+.0f} km across the "
+        f"track; nearest trim bounded by {bounded})"
+    )
 
 
 def _descend(ev, fp, target, vehicle, tol_m, max_iter, n_starts):
@@ -259,8 +293,9 @@ def _steer_2d(ev, fp, vehicle, tol_m, max_iter, t0):
     R = ev.pr.model.planet.radius_m
     # inside: from the triangles that hold it; outside: one descent from the nearest valid
     # trim straight at it (it may end past the outline, which is drawn at grid resolution)
-    best, iters = _descend(ev, fp, dest, vehicle, tol_m, max_iter,
-                           3 if fp.destination_inside else 1)
+    best, iters = _descend(
+        ev, fp, dest, vehicle, tol_m, max_iter, 3 if fp.destination_inside else 1
+    )
     if best is None or not best[2]:
         # out of reach (or Newton failed): aim at the nearest point of the reachable
         # area's outline, from the valid trims nearest to it
@@ -273,8 +308,11 @@ def _steer_2d(ev, fp, vehicle, tol_m, max_iter, t0):
             iters += it2
             if b2 is not None:
                 m2 = great_circle_m(b2[1].lat_deg[0], b2[1].lon_deg[0], dest[0], dest[1], R)
-                m1 = (great_circle_m(best[1].lat_deg[0], best[1].lon_deg[0], dest[0], dest[1], R)
-                      if best is not None else math.inf)
+                m1 = (
+                    great_circle_m(best[1].lat_deg[0], best[1].lon_deg[0], dest[0], dest[1], R)
+                    if best is not None
+                    else math.inf
+                )
                 if m2 < m1:
                     best = (m2, b2[1], False)
     ev.aim(dest)
@@ -293,8 +331,9 @@ def _steer_2d(ev, fp, vehicle, tol_m, max_iter, t0):
         if fp.destination_inside and reason == "sideways":
             detail = "inside the grid's footprint, but Newton did not converge: " + detail
         nearest = (float(pr.lat_deg[0]), float(pr.lon_deg[0])) if pr.valid[0] else None
-    return _result("alpha_bank", ev, pr, 0, res, tol_m, t0, iters, bool(conv), reason, detail,
-                   nearest)
+    return _result(
+        "alpha_bank", ev, pr, 0, res, tol_m, t0, iters, bool(conv), reason, detail, nearest
+    )
 
 
 # --------------------------------------------------------------------------- σ only
@@ -313,17 +352,17 @@ def _steer_2d(ev, fp, vehicle, tol_m, max_iter, t0):
 # sign's landing is past the destination by the deadband, which is true of both signs
 # whenever the destination lies between them (a destination near the track: a reversal
 # every cycle, 40-50 a run, misses of 100 km and the load limit broken).
-LATERAL_DEADBAND_MIN_M = 300.0       # the corridor's half-width at the target
-LATERAL_DEADBAND_PER_M = 0.01        # ... plus this × the along-track range to go
-LATERAL_REVERSE_AT = 1.5             # reverse when the other sign's landing is within
-                                     # this × the deadband of the destination: a lead,
-                                     # as the reversal itself (the bank swung through lift
-                                     # up at the rate limit) carries the landing on toward
-                                     # the old turn. Capsule Monte Carlo p95, destination
-                                     # on the track: lead 0 12.8 km, 1 4.9 km, 2 1.9 km
-                                     # (no trend); 1.5 with the trend 1.8 km
-LATERAL_LOCK_SPEED_MPS = 1500.0      # below this the sign is held: a reversal then costs
-                                     # more range and heading than it buys back
+LATERAL_DEADBAND_MIN_M = 300.0  # the corridor's half-width at the target
+LATERAL_DEADBAND_PER_M = 0.01  # ... plus this × the along-track range to go
+LATERAL_REVERSE_AT = 1.5  # reverse when the other sign's landing is within
+# this × the deadband of the destination: a lead,
+# as the reversal itself (the bank swung through lift
+# up at the rate limit) carries the landing on toward
+# the old turn. Capsule Monte Carlo p95, destination
+# on the track: lead 0 12.8 km, 1 4.9 km, 2 1.9 km
+# (no trend); 1.5 with the trend 1.8 km
+LATERAL_LOCK_SPEED_MPS = 1500.0  # below this the sign is held: a reversal then costs
+# more range and heading than it buys back
 
 
 def deadband_m(range_to_go_m: float) -> float:
@@ -335,12 +374,13 @@ def deadband_m(range_to_go_m: float) -> float:
 class _Candidate:
     """One constant bank the bank-only search found: where it lands against the
     destination."""
-    miss_m: float                # the residual's length, along and across
-    prediction: object           # the Prediction it is a row of
+
+    miss_m: float  # the residual's length, along and across
+    prediction: object  # the Prediction it is a row of
     row: int
-    residual_m: np.ndarray       # (1, 2): along, cross
-    converged: bool              # the along-track residual within tolerance
-    sign: int                    # of σ
+    residual_m: np.ndarray  # (1, 2): along, cross
+    converged: bool  # the along-track residual within tolerance
+    sign: int  # of σ
 
     @property
     def along_m(self) -> float:
@@ -357,8 +397,13 @@ def _reached_m(per_sign: dict, current_sign: int) -> float:
     return current_sign * per_sign[-current_sign].cross_m
 
 
-def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps: float,
-             last_reached_m: float | None = None) -> _Candidate:
+def _lateral(
+    per_sign: dict,
+    current_sign: int,
+    range_to_go_m: float,
+    speed_mps: float,
+    last_reached_m: float | None = None,
+) -> _Candidate:
     """The candidate to fly, from each sign's range-matching constant bank: the current
     sign's, unless the other sign's landing has come to within the deadband of the
     destination, or past it, on the side the current sign turns toward (then the
@@ -378,7 +423,10 @@ def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps:
     if last_reached_m is not None:
         # the crossing, extrapolated, falls nearer this cycle than the next: act now
         reached += 0.5 * max(reached - last_reached_m, 0.0)
-    if reached > -LATERAL_REVERSE_AT * deadband_m(range_to_go_m) and speed_mps > LATERAL_LOCK_SPEED_MPS:
+    if (
+        reached > -LATERAL_REVERSE_AT * deadband_m(range_to_go_m)
+        and speed_mps > LATERAL_LOCK_SPEED_MPS
+    ):
         return other
     return per_sign[current_sign]
 
@@ -386,11 +434,12 @@ def _lateral(per_sign: dict, current_sign: int, range_to_go_m: float, speed_mps:
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class _BankScan:
     """Constant banks at one α, both signs, flown from the state."""
-    mags: np.ndarray             # |σ| of the scan, from 0
-    trims: list                  # (α, σ): 0 first, then +|σ|, then −|σ|
+
+    mags: np.ndarray  # |σ| of the scan, from 0
+    trims: list  # (α, σ): 0 first, then +|σ|, then −|σ|
     prediction: object
-    residual_m: np.ndarray       # (n, 2) along, cross per trim
-    sides: dict                  # sign → the scan's rows of that sign, from σ = 0
+    residual_m: np.ndarray  # (n, 2) along, cross per trim
+    sides: dict  # sign → the scan's rows of that sign, from σ = 0
 
 
 def _bank_scan(ev, alpha, bmax, n_scan) -> _BankScan:
@@ -413,8 +462,13 @@ def _range_brackets(scan: _BankScan) -> dict:
             if pr.valid[a] and pr.valid[b] and r[a, 0] * r[b, 0] <= 0.0:
                 key = min(abs(r[a, 1]), abs(r[b, 1]))
                 if sgn not in brackets or key < brackets[sgn][0]:
-                    brackets[sgn] = (key, scan.mags[rows.index(a)], r[a, 0],
-                                     scan.mags[rows.index(b)], r[b, 0])
+                    brackets[sgn] = (
+                        key,
+                        scan.mags[rows.index(a)],
+                        r[a, 0],
+                        scan.mags[rows.index(b)],
+                        r[b, 0],
+                    )
     return brackets
 
 
@@ -422,7 +476,7 @@ def _solve_brackets(ev, alpha, brackets, tol_along, max_iter):
     """Illinois regula falsi on |σ| inside each bracket, both signs in one batch per
     iteration: sign → (prediction, row, residual) of its last iterate, and the
     iterations."""
-    state = {s: list(v[1:]) + [0] for s, v in brackets.items()}   # m0, f0, m1, f1, side
+    state = {s: list(v[1:]) + [0] for s, v in brackets.items()}  # m0, f0, m1, f1, side
     last = {}
     iters = 0
     for _ in range(max_iter):
@@ -440,30 +494,38 @@ def _solve_brackets(ev, alpha, brackets, tol_along, max_iter):
             ms.append(m)
         p2, r2 = ev([(alpha, s * m) for s, m in zip(live, ms)])
         for k, (s, m) in enumerate(zip(live, ms)):
-            if not p2.valid[k]:      # an invalid hole inside the bracket: give this side up
+            if not p2.valid[k]:  # an invalid hole inside the bracket: give this side up
                 del state[s]
                 continue
-            last[s] = (p2, k, r2[k:k + 1])
+            last[s] = (p2, k, r2[k : k + 1])
             m0, f0, m1_, f1, side = state[s]
             f = r2[k, 0]
             if f * f1 > 0:
                 state[s] = [m0, f0 * (0.5 if side == -1 else 1.0), m, f, -1]
             else:
-                state[s] = [m1_, f1, m, f, 1]        # m1 retained for the first time
+                state[s] = [m1_, f1, m, f, 1]  # m1 retained for the first time
     return last, iters
 
 
 def _candidates(scan: _BankScan, brackets, last, alpha, tol_along) -> list[_Candidate]:
     """The solved banks, then the brackets' own ends (should a search have failed)."""
+
     def cand(p, k, rr, s):
-        return _Candidate(miss_m=float(np.hypot(*rr[0])), prediction=p, row=k, residual_m=rr,
-                          converged=bool(abs(rr[0, 0]) <= tol_along), sign=s)
+        return _Candidate(
+            miss_m=float(np.hypot(*rr[0])),
+            prediction=p,
+            row=k,
+            residual_m=rr,
+            converged=bool(abs(rr[0, 0]) <= tol_along),
+            sign=s,
+        )
+
     out = [cand(p2, k, rr, s) for s, (p2, k, rr) in last.items()]
     r = scan.residual_m
     for s, br in brackets.items():
         for m in (br[1], br[3]):
             k = scan.trims.index((alpha, s * m)) if m > 0 else 0
-            out.append(cand(scan.prediction, k, r[k:k + 1], s))
+            out.append(cand(scan.prediction, k, r[k : k + 1], s))
     return out
 
 
@@ -472,7 +534,9 @@ def _best_per_sign(cands: list[_Candidate]) -> dict:
     per_sign = {}
     for c in cands:
         if c.sign not in per_sign or (not c.converged, abs(c.along_m)) < (
-                not per_sign[c.sign].converged, abs(per_sign[c.sign].along_m)):
+            not per_sign[c.sign].converged,
+            abs(per_sign[c.sign].along_m),
+        ):
             per_sign[c.sign] = c
     return per_sign
 
@@ -481,15 +545,23 @@ def _out_of_reach(pr, r) -> tuple[str, str]:
     """Why no constant bank at this α matches the range: (reason, detail)."""
     valid = np.flatnonzero(pr.valid)
     landed = np.flatnonzero(pr.landed)
-    if len(landed) and np.any(r[landed, 0] > 0) and np.any(r[landed, 0] < 0) and (
-            not len(valid) or np.all(r[valid, 0] > 0) or np.all(r[valid, 0] < 0)):
+    if (
+        len(landed)
+        and np.any(r[landed, 0] > 0)
+        and np.any(r[landed, 0] < 0)
+        and (not len(valid) or np.all(r[valid, 0] > 0) or np.all(r[valid, 0] < 0))
+    ):
         return "limits", "only banks over the load / heat limit land at this range"
     if len(valid) and np.all(r[valid, 0] > 0):
-        return "too_short", ("every valid bank lands beyond the destination (the "
-                             "short-range edge: load / heating limit)")
+        return "too_short", (
+            "every valid bank lands beyond the destination (the "
+            "short-range edge: load / heating limit)"
+        )
     if len(valid):
-        return "too_long", ("every valid bank lands short of the destination (the "
-                            "long-range edge: max L/D, skip-out)")
+        return "too_long", (
+            "every valid bank lands short of the destination (the "
+            "long-range edge: max L/D, skip-out)"
+        )
     return "limits", "no bank at this α lands within the limits"
 
 
@@ -504,7 +576,7 @@ def _toward_the_edge(ev, alpha, scan: _BankScan, bmax):
     rows = scan.sides[sgn]
     pos = rows.index(k)
     nb_rows = [rows[q] for q in (pos - 1, pos + 1) if 0 <= q < len(rows) and not pr.valid[rows[q]]]
-    best = (pr, k, r[k:k + 1])
+    best = (pr, k, r[k : k + 1])
     iters = 0
     if nb_rows:
         m_ok, m_bad = mags[pos], mags[rows.index(nb_rows[0])]
@@ -526,8 +598,18 @@ def _toward_the_edge(ev, alpha, scan: _BankScan, bmax):
     return best, iters
 
 
-def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
-                speed_mps=math.inf, memory: SteeringMemory | None = None):
+def _steer_bank(
+    ev,
+    alpha,
+    vehicle,
+    tol_m,
+    max_iter,
+    n_scan,
+    t0,
+    current_sign=0,
+    speed_mps=math.inf,
+    memory: SteeringMemory | None = None,
+):
     """Bank only at α: the constant |σ| of each sign that matches the range, and the sign
     the lateral logic picks; out of reach along the track, the valid bank nearest the
     destination, off the edge."""
@@ -555,21 +637,46 @@ def _steer_bank(ev, alpha, vehicle, tol_m, max_iter, n_scan, t0, current_sign=0,
         reason = detail = None
         if miss > tol_m:
             reason = "sideways"
-            detail = (f"along-track matched; the constant bank of sign {c.sign:+d} (lateral "
-                      f"deadband {deadband_m(ev.da) / 1000:.1f} km) lands "
-                      f"{c.cross_m / 1000:+.1f} km across the track from the destination "
-                      f"(bank reversals take it out)")
-        return _result("bank_only", ev, p2, k, c.residual_m[0], tol_m, t0, iters, c.converged,
-                       reason, detail, (float(p2.lat_deg[k]), float(p2.lon_deg[k])))
+            detail = (
+                f"along-track matched; the constant bank of sign {c.sign:+d} (lateral "
+                f"deadband {deadband_m(ev.da) / 1000:.1f} km) lands "
+                f"{c.cross_m / 1000:+.1f} km across the track from the destination "
+                f"(bank reversals take it out)"
+            )
+        return _result(
+            "bank_only",
+            ev,
+            p2,
+            k,
+            c.residual_m[0],
+            tol_m,
+            t0,
+            iters,
+            c.converged,
+            reason,
+            detail,
+            (float(p2.lat_deg[k]), float(p2.lon_deg[k])),
+        )
     # no valid bracket: out of reach along the track
     pr, r = scan.prediction, scan.residual_m
     reason, detail = _out_of_reach(pr, r)
     if not pr.valid.any():
-        return _result("bank_only", ev, pr, 0, r[0], tol_m, t0, iters, False, reason, detail,
-                       None)
+        return _result("bank_only", ev, pr, 0, r[0], tol_m, t0, iters, False, reason, detail, None)
     (p2, k2, rr), more = _toward_the_edge(ev, alpha, scan, bmax)
-    return _result("bank_only", ev, p2, k2, rr[0], tol_m, t0, iters + more, False, reason,
-                   detail, (float(p2.lat_deg[k2]), float(p2.lon_deg[k2])))
+    return _result(
+        "bank_only",
+        ev,
+        p2,
+        k2,
+        rr[0],
+        tol_m,
+        t0,
+        iters + more,
+        False,
+        reason,
+        detail,
+        (float(p2.lat_deg[k2]), float(p2.lon_deg[k2])),
+    )
 
 
 # --------------------------------------------------------------------------- entry point
@@ -587,13 +694,39 @@ def _held_alpha(predictor: Predictor, state, fixed_alpha_deg: float | None) -> f
     return current_trim(state)[0]
 
 
-def steer(predictor: Predictor, state=None, destination: tuple[float, float] | None = None,
-          footprint=None, tol_m: float = 100.0, max_iter: int = 15, mode: str = "auto",
-          slew: bool | None = None, n_scan: int = 37, fixed_alpha_deg: float | None = None,
-          n_alpha: int = 9, n_bank: int = 13,
-          start: tuple[float, float] | None = None,
-          pc_options: dict | None = None,
-          memory: SteeringMemory | None = None) -> Steering:
+def _steer_alpha_bank(ev, state, start, footprint, grid, slew, v, tol_m, max_iter, t0):
+    """α and σ: Newton from the last cycle's answer when there is one, else (or when
+    that does not converge) from the footprint's grid."""
+    iters = 0
+    if start is not None:
+        # warm start (the last cycle's answer): Newton from it, the grid only if that fails
+        pr, r, iters, conv, p = _newton(ev, start, v, tol_m, max_iter)
+        if conv:
+            return _result("alpha_bank", ev, pr, 0, r[0], tol_m, t0, iters, True)
+    if footprint is None:
+        footprint = make_footprint(ev.pr, state, *grid, tuple(ev.dest), slew=slew)
+        ev.n += footprint.trajectories
+    out = _steer_2d(ev, footprint, v, tol_m, max_iter, t0)
+    return dataclasses.replace(out, iterations=out.iterations + iters)
+
+
+def steer(
+    predictor: Predictor,
+    state=None,
+    destination: tuple[float, float] | None = None,
+    footprint=None,
+    tol_m: float = 100.0,
+    max_iter: int = 15,
+    mode: str = "auto",
+    slew: bool | None = None,
+    n_scan: int = 37,
+    fixed_alpha_deg: float | None = None,
+    n_alpha: int = 9,
+    n_bank: int = 13,
+    start: tuple[float, float] | None = None,
+    pc_options: dict | None = None,
+    memory: SteeringMemory | None = None,
+) -> Steering:
     """The recommended constant trim to the destination from `state` (default the
     scenario's start, trims at rest there; see `Predictor` for slew).
 
@@ -622,8 +755,9 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
     if mode == "auto":
         mode = auto_mode(v)
     if mode not in ("alpha_bank", "bank_only", "predictor_corrector"):
-        raise ValueError(f"steer: mode {mode!r}: alpha_bank, bank_only, predictor_corrector "
-                         f"or auto")
+        raise ValueError(
+            f"steer: mode {mode!r}: alpha_bank, bank_only, predictor_corrector or auto"
+        )
     frame = TrackFrame.of_state(state, predictor.model.planet.radius_m)
     if mode == "predictor_corrector":
         alpha = _held_alpha(predictor, state, fixed_alpha_deg)
@@ -636,26 +770,38 @@ def steer(predictor: Predictor, state=None, destination: tuple[float, float] | N
             if alpha_ref is None:
                 alpha_ref = sc.alpha_deg if sc is not None else alpha
                 memory.pc_alpha_ref_deg = alpha_ref
-        return steer_predictor_corrector(predictor, state, destination, frame, alpha, tol_m,
-                                         max_iter, slew, start, t0, alpha_ref=alpha_ref,
-                                         memory=memory, **(pc_options or {}))
+        return steer_predictor_corrector(
+            predictor,
+            state,
+            destination,
+            frame,
+            alpha,
+            tol_m,
+            max_iter,
+            slew,
+            start,
+            t0,
+            alpha_ref=alpha_ref,
+            memory=memory,
+            **(pc_options or {}),
+        )
     ev = _Eval(predictor, state, slew, tuple(destination), frame)
     if mode == "bank_only":
         alpha = _held_alpha(predictor, state, fixed_alpha_deg)
         alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
         bank_now = current_trim(state)[1]
         sign_now = 0 if abs(bank_now) < 1e-9 else int(math.copysign(1.0, bank_now))
-        return _steer_bank(ev, alpha, v, tol_m, max_iter, n_scan, t0, sign_now,
-                           float(_get(state, "speed_mps")), memory)
-    iters = 0
-    if start is not None:
-        # warm start (the last cycle's answer): Newton from it, the grid only if that fails
-        pr, r, iters, conv, p = _newton(ev, start, v, tol_m, max_iter)
-        if conv:
-            return _result("alpha_bank", ev, pr, 0, r[0], tol_m, t0, iters, True)
-    if footprint is None:
-        footprint = make_footprint(predictor, state, n_alpha, n_bank, tuple(destination),
-                                   slew=slew)
-        ev.n += footprint.trajectories
-    out = _steer_2d(ev, footprint, v, tol_m, max_iter, t0)
-    return dataclasses.replace(out, iterations=out.iterations + iters)
+        return _steer_bank(
+            ev,
+            alpha,
+            v,
+            tol_m,
+            max_iter,
+            n_scan,
+            t0,
+            sign_now,
+            float(_get(state, "speed_mps")),
+            memory,
+        )
+    grid = (n_alpha, n_bank)
+    return _steer_alpha_bank(ev, state, start, footprint, grid, slew, v, tol_m, max_iter, t0)

@@ -7,6 +7,7 @@ so nothing flickers. At 80 × 24 the map is 44 × 17 cells; a bigger terminal
 gives the map the room. `reentry console` (pilot_console/cli.py) and
 `reentry fly` (reentry/fly.py) run it.
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -20,8 +21,10 @@ from textual.widgets import Static
 
 from pilot_console import display as D
 
-LEGEND = ("↑↓ α ±0.5°  ←→ σ ±2°  (shift: ×5; hold: repeats)  r reverse σ  j jettison",
-          "a autopilot on/off  p pause  R reset  t take control  h hand over  q quit")
+LEGEND = (
+    "↑↓ α ±0.5°  ←→ σ ±2°  (shift: ×5; hold: repeats)  r reverse σ  j jettison",
+    "a autopilot on/off  p pause  R reset  t take control  h hand over  q quit",
+)
 
 
 def _text(lines) -> Text:
@@ -77,6 +80,7 @@ def _hangup_safe(driver_class):
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
             self._file = _DroppedAfterHangup(self._file)
+
     return HangupSafeDriver
 
 
@@ -93,16 +97,23 @@ class ConsoleApp(App):
     #legend { height: 2; color: $text-muted; }
     """
     BINDINGS = [
-        Binding("up", "alpha(1)", show=False), Binding("down", "alpha(-1)", show=False),
-        Binding("shift+up", "alpha(5)", show=False), Binding("shift+down", "alpha(-5)", show=False),
-        Binding("right", "bank(1)", show=False), Binding("left", "bank(-1)", show=False),
+        Binding("up", "alpha(1)", show=False),
+        Binding("down", "alpha(-1)", show=False),
+        Binding("shift+up", "alpha(5)", show=False),
+        Binding("shift+down", "alpha(-5)", show=False),
+        Binding("right", "bank(1)", show=False),
+        Binding("left", "bank(-1)", show=False),
         Binding("shift+right", "bank(5)", show=False),
         Binding("shift+left", "bank(-5)", show=False),
-        Binding("r", "reverse", show=False), Binding("j", "jettison", show=False),
-        Binding("a", "autopilot", show=False), Binding("t", "take", show=False),
+        Binding("r", "reverse", show=False),
+        Binding("j", "jettison", show=False),
+        Binding("a", "autopilot", show=False),
+        Binding("t", "take", show=False),
         Binding("h", "hand_over", show=False),
-        Binding("p", "pause", show=False), Binding("space", "pause", show=False),
-        Binding("R", "reset", show=False), Binding("q", "quit", show=False, priority=True),
+        Binding("p", "pause", show=False),
+        Binding("space", "pause", show=False),
+        Binding("R", "reset", show=False),
+        Binding("q", "quit", show=False, priority=True),
         Binding("ctrl+c", "quit", show=False, priority=True),
     ]
     REDRAW_HZ = 15.0
@@ -127,8 +138,10 @@ class ConsoleApp(App):
         a raw handler between two bytecodes of whatever the main thread was doing.
         (What wedged `reentry fly` after a hang-up was textual's dead output thread:
         see `_DroppedAfterHangup`.)"""
+
         def early(*_):
-            self._exit_requested = True      # before the loop runs: on_mount acts on it
+            self._exit_requested = True  # before the loop runs: on_mount acts on it
+
         for sig in self.exit_signals:
             signal.signal(sig, early)
         try:
@@ -176,19 +189,35 @@ class ConsoleApp(App):
         st, lim = snap["state"], snap["limits"]
         radius = lim.radius_m
         if size[0] > 0 and size[1] > 0:
-            view = D.footprint_cells(snap["footprint"], st, size[0], size[1], radius,
-                                     snap["command"])
+            view = D.footprint_cells(
+                snap["footprint"], st, size[0], size[1], radius, snap["command"]
+            )
             self._show("map", _text(view.cells.rows()))
             self._show("caption", Text(view.caption or " "))
         iw = self.query_one("#instruments").size.width or 34
-        self._show("instruments", _text(D.instrument_lines(
-            st, lim, snap["command"], snap["load_time"], snap["status"], width=iw)))
-        sit = D.Situation(state=st, footprint=snap["footprint"], command=snap["command"],
-                          state_age_s=snap["state_age_s"], command_age_s=snap["command_age_s"],
-                          guidance_expected=self.link.guidance_expected, holder=snap["holder"],
-                          me=self.link.pilot_id, autopilot_id=self.link.autopilot_id,
-                          observer=self.link.observer, outcome=snap["outcome"],
-                          note=snap["note"], sim_gone=snap["sim_gone"])
+        self._show(
+            "instruments",
+            _text(
+                D.instrument_lines(
+                    st, lim, snap["command"], snap["load_time"], snap["status"], width=iw
+                )
+            ),
+        )
+        sit = D.Situation(
+            state=st,
+            footprint=snap["footprint"],
+            command=snap["command"],
+            state_age_s=snap["state_age_s"],
+            command_age_s=snap["command_age_s"],
+            guidance_expected=self.link.guidance_expected,
+            holder=snap["holder"],
+            me=self.link.pilot_id,
+            autopilot_id=self.link.autopilot_id,
+            observer=self.link.observer,
+            outcome=snap["outcome"],
+            note=snap["note"],
+            sim_gone=snap["sim_gone"],
+        )
         warn = D.warnings(sit, lim)[:3]
         self._show("warnings", _text([[(f" {t} ", lvl)] for lvl, t in warn]))
         if self.link.holds:
@@ -198,10 +227,21 @@ class ConsoleApp(App):
         else:
             role = ("OBSERVER", "caution")
         name = snap["info"].name if snap["info"] is not None else "…"
-        self._show("header", _text([[
-            (" REENTRY ", "value"), (f"{name} ", ""), (f"session {self.link.session} ", "dim"),
-            (f" {role[0]} ", role[1]), (f" {self.link.pilot_id} ", "dim"),
-            (f" {self.title_text}", "dim")]]))
+        self._show(
+            "header",
+            _text(
+                [
+                    [
+                        (" REENTRY ", "value"),
+                        (f"{name} ", ""),
+                        (f"session {self.link.session} ", "dim"),
+                        (f" {role[0]} ", role[1]),
+                        (f" {self.link.pilot_id} ", "dim"),
+                        (f" {self.title_text}", "dim"),
+                    ]
+                ]
+            ),
+        )
 
     def _show(self, widget: str, text: Text) -> None:
         """Update a widget only if its text changed (an unchanged widget costs nothing)."""
@@ -217,8 +257,11 @@ class ConsoleApp(App):
 
     def _fly(self, change) -> None:
         if not self.link.holds:
-            self._say("observer: you do not hold control" if self.link.observer else
-                      f"control is with {self.link.holder or 'nobody'} (t: take it when free)")
+            self._say(
+                "observer: you do not hold control"
+                if self.link.observer
+                else f"control is with {self.link.holder or 'nobody'} (t: take it when free)"
+            )
         elif not change():
             self._say("no state yet")
         else:

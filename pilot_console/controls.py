@@ -6,14 +6,20 @@ control comes back from the autopilot or another console). Steps are
 clamped to the vehicle's range, so the command shown is the command flown.
 A held key steps repeatedly at the terminal's key-repeat rate.
 """
+
 from __future__ import annotations
 
 import threading
 
 
 class Stick:
-    def __init__(self, alpha_range_deg=(0.0, 90.0), bank_max_deg: float = 180.0,
-                 alpha_step_deg: float = 0.5, bank_step_deg: float = 2.0):
+    def __init__(
+        self,
+        alpha_range_deg=(0.0, 90.0),
+        bank_max_deg: float = 180.0,
+        alpha_step_deg: float = 0.5,
+        bank_step_deg: float = 2.0,
+    ):
         self.alpha_min, self.alpha_max = alpha_range_deg
         self.bank_max = bank_max_deg
         self.alpha_step, self.bank_step = alpha_step_deg, bank_step_deg

@@ -16,6 +16,7 @@
 Lines are lists of (text, style) segments; styles are names the app maps to
 colours (`STYLES`), so the logic is tested on plain text.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,18 +27,32 @@ from simnode.physics.constants import FT_M, MILE_M
 
 MPH_MPS = MILE_M / 3600.0
 SIGMA_SB = 5.670374419e-8
-STYLES = {"": "", "alpha": "cyan", "bank": "yellow", "boundary": "bold white",
-          "over": "red", "dest": "bold red", "pred": "bold green", "rec": "bold magenta",
-          "label": "dim", "ok": "green", "caution": "bold yellow", "alert": "bold white on red",
-          "info": "bold cyan", "value": "bold", "dim": "dim"}
+STYLES = {
+    "": "",
+    "alpha": "cyan",
+    "bank": "yellow",
+    "boundary": "bold white",
+    "over": "red",
+    "dest": "bold red",
+    "pred": "bold green",
+    "rec": "bold magenta",
+    "label": "dim",
+    "ok": "green",
+    "caution": "bold yellow",
+    "alert": "bold white on red",
+    "info": "bold cyan",
+    "value": "bold",
+    "dim": "dim",
+}
 
 
 @dataclass(frozen=True)
 class Limits:
     """What the instruments measure against, from the scenario."""
+
     load_g: float = 10.0
     heat_wpm2: float | None = None
-    temp_k: float | None = None          # radiation-equilibrium temperature at the heat limit
+    temp_k: float | None = None  # radiation-equilibrium temperature at the heat limit
     radius_m: float = 6.371e6
     mu_m3ps2: float = 3.986004418e14
     alpha_range_deg: tuple[float, float] = (0.0, 90.0)
@@ -50,11 +65,19 @@ class Limits:
         eps = getattr(m.vehicle, "emissivity", None) or 0.8
         temp = (heat / (eps * SIGMA_SB)) ** 0.25 if heat else None
         v = m.vehicle
-        return cls(m.load_limit_g, heat, temp, m.planet.radius_m, m.planet.mu_m3ps2,
-                   (v.alpha_min_deg, v.alpha_max_deg), v.bank_max_deg)
+        return cls(
+            m.load_limit_g,
+            heat,
+            temp,
+            m.planet.radius_m,
+            m.planet.mu_m3ps2,
+            (v.alpha_min_deg, v.alpha_max_deg),
+            v.bank_max_deg,
+        )
 
 
 # ---------------------------------------------------------------- the footprint map
+
 
 def track_frame(lat_deg: float, lon_deg: float, heading_deg: float, radius_m: float):
     """A function (lat, lon) → (downrange_km, crossrange_km, left of track positive)
@@ -75,13 +98,24 @@ def track_frame(lat_deg: float, lon_deg: float, heading_deg: float, radius_m: fl
         cross = math.asin(max(-1.0, min(1.0, dot(q, n))))
         along = math.atan2(dot(q, d), dot(q, p))
         return along * km, cross * km
+
     return to_track
 
 
 class CellMap:
     """A width × height grid of (char, style); later marks win where they rank higher."""
-    RANK = {"": 0, "label": 1, "bank": 2, "alpha": 3, "over": 3, "boundary": 4,
-            "rec": 5, "pred": 6, "dest": 7}
+
+    RANK = {
+        "": 0,
+        "label": 1,
+        "bank": 2,
+        "alpha": 3,
+        "over": 3,
+        "boundary": 4,
+        "rec": 5,
+        "pred": 6,
+        "dest": 7,
+    }
 
     def __init__(self, width: int, height: int):
         self.width, self.height = width, height
@@ -138,7 +172,7 @@ class CellMap:
 @dataclass
 class MapView:
     cells: CellMap
-    caption: str                     # the extents, e.g. "downrange 1,200-3,400 km ..."
+    caption: str  # the extents, e.g. "downrange 1,200-3,400 km ..."
 
 
 def _fmt_km(v: float) -> str:
@@ -153,8 +187,9 @@ def _label(cm: CellMap, c: int, r: int, label: str) -> None:
             return
 
 
-def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e6,
-                    recommended=None) -> MapView:
+def footprint_cells(
+    fp, state, width: int, height: int, radius_m: float = 6.371e6, recommended=None
+) -> MapView:
     """The footprint message `fp` (GuidanceFootprint) seen from `state` (SimState;
     None: from the footprint's own current landing point). `recommended`: the
     guidance/command, whose predicted landing point is marked 'o'."""
@@ -174,12 +209,17 @@ def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e
         ok = not bad and math.isfinite(la) and math.isfinite(lo)
         pts.append(to(la, lo) if ok else None)
     boundary = [to(la, lo) for la, lo in fp.boundary]
-    dest = (to(fp.destination_lat_deg, fp.destination_lon_deg)
-            if fp.destination_lat_deg is not None and fp.destination_lon_deg is not None
-            else None)
+    dest = (
+        to(fp.destination_lat_deg, fp.destination_lon_deg)
+        if fp.destination_lat_deg is not None and fp.destination_lon_deg is not None
+        else None
+    )
     pred = to(fp.current_lat_deg, fp.current_lon_deg)
-    rec = (to(recommended.predicted_lat_deg, recommended.predicted_lon_deg)
-           if recommended is not None else None)
+    rec = (
+        to(recommended.predicted_lat_deg, recommended.predicted_lon_deg)
+        if recommended is not None
+        else None
+    )
     every = [p for p in pts if p] + boundary + [p for p in (dest, pred) if p]
     if not every:
         cm.text(0, height // 2, "footprint: no landing trims"[:width], "dim")
@@ -193,8 +233,7 @@ def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e
     W, H = cm.width, cm.height
 
     def cell(p):
-        return (round((p[0] - x0) / (x1 - x0) * (W - 1)),
-                round((y1 - p[1]) / (y1 - y0) * (H - 1)))
+        return (round((p[0] - x0) / (x1 - x0) * (W - 1)), round((y1 - p[1]) / (y1 - y0) * (H - 1)))
 
     def over(i):
         return i < len(fp.flags) and fp.flags[i] & M.FLAG_OVER
@@ -209,14 +248,17 @@ def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e
         for ia in range(na - 1):
             i, j = ia * nb + ib, (ia + 1) * nb + ib
             if pts[i] and pts[j]:
-                cm.line(*cell(pts[i]), *cell(pts[j]), "over" if over(i) or over(j) else "bank",
-                        "·")
+                cm.line(*cell(pts[i]), *cell(pts[j]), "over" if over(i) or over(j) else "bank", "·")
     for a, b in zip(boundary, boundary[1:] + boundary[:1]):
         c0, c1 = cell(a), cell(b)
         n = max(abs(c1[0] - c0[0]), abs(c1[1] - c0[1]), 1)
         for k in range(n + 1):
-            cm.put(round(c0[0] + (c1[0] - c0[0]) * k / n),
-                   round(c0[1] + (c1[1] - c0[1]) * k / n), "#", "boundary")
+            cm.put(
+                round(c0[0] + (c1[0] - c0[0]) * k / n),
+                round(c0[1] + (c1[1] - c0[1]) * k / n),
+                "#",
+                "boundary",
+            )
     # labels at the line ends, where there is room: α at the high-σ end, σ at the low-α end
     for ia in range(na):
         ends = [pts[ia * nb + ib] for ib in range(nb) if pts[ia * nb + ib]]
@@ -231,12 +273,15 @@ def footprint_cells(fp, state, width: int, height: int, radius_m: float = 6.371e
     cm.put(*cell(pred), "+", "pred")
     if dest is not None:
         cm.put(*cell(dest), "X", "dest")
-    caption = (f"→ {_fmt_km(x0 + padx)}-{_fmt_km(x1 - padx)} km  "
-               f"↑ {_fmt_km(y0 + pady)}…{_fmt_km(y1 - pady)} km  X dest + now o rec")
+    caption = (
+        f"→ {_fmt_km(x0 + padx)}-{_fmt_km(x1 - padx)} km  "
+        f"↑ {_fmt_km(y0 + pady)}…{_fmt_km(y1 - pady)} km  X dest + now o rec"
+    )
     return MapView(cm, caption)
 
 
 # ---------------------------------------------------------------- instruments
+
 
 class NearLimit:
     """Sim time spent near (≥ `fraction` of) and over a limit, from the states."""
@@ -248,7 +293,7 @@ class NearLimit:
 
     def update(self, t_s: float, value: float) -> None:
         if self._t is not None and t_s < self._t:
-            self.near_s = self.over_s = 0.0       # the sim was reset
+            self.near_s = self.over_s = 0.0  # the sim was reset
         if self._t is not None and t_s > self._t:
             dt = t_s - self._t
             if value >= self.fraction * self.limit:
@@ -278,56 +323,116 @@ def _num(v: float, digits: int = 0) -> str:
     return f"{v:,.{digits}f}"
 
 
-def instrument_lines(state, limits: Limits, command=None, load_time: NearLimit | None = None,
-                     status=None, width: int = 34) -> list[list[tuple[str, str]]]:
+def _thermal_lines(s, limits: Limits, width: int) -> list[list[tuple[str, str]]]:
+    """The heat rate against its limit, the temperatures, and the heat load."""
+    lines: list[list[tuple[str, str]]] = []
+    L = lambda *segs: lines.append(list(segs))
+    q = s.heat_rate_wpm2 / 1e4
+    if limits.heat_wpm2:
+        L(
+            ("HEAT  ", "label"),
+            (f"{q:5.1f} W/cm² ", "value"),
+            *bar(s.heat_rate_wpm2, limits.heat_wpm2, max(4, width - 22)),
+        )
+    else:
+        L(("HEAT  ", "label"), (f"{q:5.1f} W/cm²", "value"), ("  (no limit)", "dim"))
+    t_rad = s.rad_eq_temp_k
+    if limits.temp_k:
+        st = (
+            "ok"
+            if t_rad < 0.95 * limits.temp_k
+            else "caution"
+            if t_rad <= limits.temp_k
+            else "alert"
+        )
+        L(
+            ("TEMP  ", "label"),
+            (f"{_num(t_rad):>5} K", st),
+            (f" / {_num(limits.temp_k)} K", "dim"),
+            (f" sink {_num(s.heatsink_temp_k)}", ""),
+        )
+    else:
+        L(
+            ("TEMP  ", "label"),
+            (f"{_num(t_rad):>5} K", "value"),
+            (f" rad-eq, sink {_num(s.heatsink_temp_k)} K", ""),
+        )
+    L(("Q     ", "label"), (f"{s.heat_load_jpm2 / 1e7:6.2f} kJ/cm²", "value"))
+    return lines
+
+
+def instrument_lines(
+    state,
+    limits: Limits,
+    command=None,
+    load_time: NearLimit | None = None,
+    status=None,
+    width: int = 34,
+) -> list[list[tuple[str, str]]]:
     """The instrument panel: one list of (text, style) per line, each ≤ width."""
     if state is None:
         return [[("waiting for sim/state", "dim")]]
     s = state
     lines: list[list[tuple[str, str]]] = []
     L = lambda *segs: lines.append(list(segs))
-    L(("ALT   ", "label"), (f"{s.alt_m / 1000:7.1f} km", "value"),
-      (f"  {_num(s.alt_m / FT_M)} ft", ""))
-    L(("SPEED ", "label"), (f"{_num(s.speed_mps):>7} m/s", "value"),
-      (f" {_num(s.speed_mps / MPH_MPS)} mph", ""))
+    L(
+        ("ALT   ", "label"),
+        (f"{s.alt_m / 1000:7.1f} km", "value"),
+        (f"  {_num(s.alt_m / FT_M)} ft", ""),
+    )
+    L(
+        ("SPEED ", "label"),
+        (f"{_num(s.speed_mps):>7} m/s", "value"),
+        (f" {_num(s.speed_mps / MPH_MPS)} mph", ""),
+    )
     L(("γ     ", "label"), (f"{s.fpa_deg:+7.2f}°", "value"), (f"   hdg {s.heading_deg:5.1f}°", ""))
     bw = max(6, width - 16)
     L(("LOAD  ", "label"), (f"{s.load_g:4.1f} g ", "value"), *bar(s.load_g, limits.load_g, bw))
     if load_time is not None:
-        L(("      ", ""), (f"limit {limits.load_g:g} g  near {load_time.near_s:.1f} s", "dim"),
-          *([(f"  over {load_time.over_s:.1f} s", "alert")] if load_time.over_s > 0 else []))
-    q = s.heat_rate_wpm2 / 1e4
-    if limits.heat_wpm2:
-        L(("HEAT  ", "label"), (f"{q:5.1f} W/cm² ", "value"),
-          *bar(s.heat_rate_wpm2, limits.heat_wpm2, max(4, width - 22)))
-    else:
-        L(("HEAT  ", "label"), (f"{q:5.1f} W/cm²", "value"), ("  (no limit)", "dim"))
-    t_rad = s.rad_eq_temp_k
-    if limits.temp_k:
-        st = "ok" if t_rad < 0.95 * limits.temp_k else "caution" if t_rad <= limits.temp_k \
-            else "alert"
-        L(("TEMP  ", "label"), (f"{_num(t_rad):>5} K", st), (f" / {_num(limits.temp_k)} K", "dim"),
-          (f" sink {_num(s.heatsink_temp_k)}", ""))
-    else:
-        L(("TEMP  ", "label"), (f"{_num(t_rad):>5} K", "value"),
-          (f" rad-eq, sink {_num(s.heatsink_temp_k)} K", ""))
-    L(("Q     ", "label"), (f"{s.heat_load_jpm2 / 1e7:6.2f} kJ/cm²", "value"))
+        L(
+            ("      ", ""),
+            (f"limit {limits.load_g:g} g  near {load_time.near_s:.1f} s", "dim"),
+            *([(f"  over {load_time.over_s:.1f} s", "alert")] if load_time.over_s > 0 else []),
+        )
+    lines += _thermal_lines(s, limits, width)
     if s.range_to_go_m is not None:
-        L(("TO GO ", "label"), (f"{_num(s.range_to_go_m / 1000)} km", "value"),
-          (f" ({_num(s.range_to_go_m / MILE_M)} mi)", ""))
+        L(
+            ("TO GO ", "label"),
+            (f"{_num(s.range_to_go_m / 1000)} km", "value"),
+            (f" ({_num(s.range_to_go_m / MILE_M)} mi)", ""),
+        )
     else:
-        L(("RANGE ", "label"), (f"{_num(s.range_m / 1000)} km", "value"), (" (no destination)", "dim"))
+        L(
+            ("RANGE ", "label"),
+            (f"{_num(s.range_m / 1000)} km", "value"),
+            (" (no destination)", "dim"),
+        )
     rec_a = f" rec {command.alpha_deg:5.1f}" if command is not None else ""
     rec_b = f" rec {command.bank_deg:+6.1f}" if command is not None else ""
-    L(("α     ", "label"), (f"{s.alpha_deg:5.1f}°", "value"), (f" cmd {s.alpha_cmd_deg:5.1f}", ""),
-      (rec_a, "rec"))
-    L(("σ     ", "label"), (f"{s.bank_deg:+6.1f}°", "value"), (f" cmd {s.bank_cmd_deg:+6.1f}", ""),
-      (rec_b, "rec"))
-    L(("PHASE ", "label"), (f"{s.phase}", "value"),
-      (f"  drag body {'on' if s.drag_body_attached else 'off'}", ""))
+    L(
+        ("α     ", "label"),
+        (f"{s.alpha_deg:5.1f}°", "value"),
+        (f" cmd {s.alpha_cmd_deg:5.1f}", ""),
+        (rec_a, "rec"),
+    )
+    L(
+        ("σ     ", "label"),
+        (f"{s.bank_deg:+6.1f}°", "value"),
+        (f" cmd {s.bank_cmd_deg:+6.1f}", ""),
+        (rec_b, "rec"),
+    )
+    L(
+        ("PHASE ", "label"),
+        (f"{s.phase}", "value"),
+        (f"  drag body {'on' if s.drag_body_attached else 'off'}", ""),
+    )
     clock = f"  ×{status.real_time_factor:.2f} {status.clock}" if status is not None else ""
-    L(("T+    ", "label"), (f"{s.t_ns * 1e-9:7.1f} s", "value"), (clock, "")
-      , *([("  PAUSED", "caution")] if s.paused else []))
+    L(
+        ("T+    ", "label"),
+        (f"{s.t_ns * 1e-9:7.1f} s", "value"),
+        (clock, ""),
+        *([("  PAUSED", "caution")] if s.paused else []),
+    )
     return [_clip(line, width) for line in lines]
 
 
@@ -336,7 +441,7 @@ def _clip(segs, width):
     for text, style in segs:
         if n >= width:
             break
-        text = text[:width - n]
+        text = text[: width - n]
         out.append((text, style))
         n += len(text)
     return out
@@ -348,22 +453,24 @@ def plain(lines) -> list[str]:
 
 # ---------------------------------------------------------------- warnings
 
+
 @dataclass
 class Situation:
     """What the warnings are decided from (the console's latest view)."""
+
     state: object = None
     footprint: object = None
     command: object = None
-    state_age_s: float | None = None        # wall seconds since the last sim/state
-    command_age_s: float | None = None      # since the last guidance/command (None: never)
+    state_age_s: float | None = None  # wall seconds since the last sim/state
+    command_age_s: float | None = None  # since the last guidance/command (None: never)
     guidance_expected: bool = True
-    holder: str | None = None               # who holds control
+    holder: str | None = None  # who holds control
     me: str = ""
     autopilot_id: str = "autopilot"
     observer: bool = False
-    outcome: str | None = None              # the sim's terminal event, if any
-    note: str = ""                          # the last thing the console was told (a rejection)
-    sim_gone: bool = False                  # the sim's liveliness token went away
+    outcome: str | None = None  # the sim's terminal event, if any
+    note: str = ""  # the last thing the console was told (a rejection)
+    sim_gone: bool = False  # the sim's liveliness token went away
 
 
 GUIDANCE_LOST_S = 3.0
@@ -379,15 +486,21 @@ def warnings(sit: Situation, limits: Limits) -> list[tuple[str, str]]:
         out.append(("alert", "SIM GONE: the sim node left the session (q quits)"))
     elif s is None:
         out.append(("info", "waiting for the sim"))
-    elif not ended and not sit.sim_gone and sit.state_age_s is not None \
-            and sit.state_age_s > STATE_LOST_S and not s.paused:
+    elif (
+        not ended
+        and not sit.sim_gone
+        and sit.state_age_s is not None
+        and sit.state_age_s > STATE_LOST_S
+        and not s.paused
+    ):
         out.append(("alert", f"SIM SILENT: no state for {sit.state_age_s:.0f} s"))
     if s is not None and not ended:
         if s.load_g > limits.load_g:
             out.append(("alert", f"LOAD {s.load_g:.1f} g OVER the {limits.load_g:g} g limit"))
         elif s.load_g >= 0.8 * limits.load_g:
-            out.append(("caution", f"LOAD {s.load_g:.1f} g approaching the {limits.load_g:g} g "
-                                   f"limit"))
+            out.append(
+                ("caution", f"LOAD {s.load_g:.1f} g approaching the {limits.load_g:g} g limit")
+            )
         if limits.heat_wpm2:
             q, ql = s.heat_rate_wpm2 / 1e4, limits.heat_wpm2 / 1e4
             if s.heat_rate_wpm2 > limits.heat_wpm2:
@@ -397,22 +510,35 @@ def warnings(sit: Situation, limits: Limits) -> list[tuple[str, str]]:
         v_circ = math.sqrt(limits.mu_m3ps2 / (limits.radius_m + s.alt_m))
         ratio = s.speed_mps / v_circ
         if s.fpa_deg > 0.0 and ratio >= 0.9:
-            out.append(("alert" if ratio >= 1.0 else "caution",
-                        f"SKIP-OUT RISK: climbing at {ratio:.2f} × circular speed"))
+            out.append(
+                (
+                    "alert" if ratio >= 1.0 else "caution",
+                    f"SKIP-OUT RISK: climbing at {ratio:.2f} × circular speed",
+                )
+            )
     fp, cmd = sit.footprint, sit.command
     if not ended and s is not None and s.phase == "entry":
         if fp is not None and fp.destination_inside is False:
-            out.append(("alert", "DESTINATION OUTSIDE THE FOOTPRINT"
-                        + (f" ({cmd.reason})" if cmd is not None and cmd.reason else "")))
-        elif (cmd is not None and not cmd.reachable
-              and cmd.reason in M.NOT_REACHABLE_REASONS):
+            out.append(
+                (
+                    "alert",
+                    "DESTINATION OUTSIDE THE FOOTPRINT"
+                    + (f" ({cmd.reason})" if cmd is not None and cmd.reason else ""),
+                )
+            )
+        elif cmd is not None and not cmd.reachable and cmd.reason in M.NOT_REACHABLE_REASONS:
             out.append(("caution", f"destination at the footprint's edge: {cmd.reason or '?'}"))
-        if sit.guidance_expected and (sit.command_age_s is None
-                                      or sit.command_age_s > GUIDANCE_LOST_S):
-            age = "no command yet" if sit.command_age_s is None else \
-                f"no command for {sit.command_age_s:.0f} s"
-            out.append(("alert" if sit.command_age_s is not None else "caution",
-                        f"GUIDANCE LOST: {age}"))
+        if sit.guidance_expected and (
+            sit.command_age_s is None or sit.command_age_s > GUIDANCE_LOST_S
+        ):
+            age = (
+                "no command yet"
+                if sit.command_age_s is None
+                else f"no command for {sit.command_age_s:.0f} s"
+            )
+            out.append(
+                ("alert" if sit.command_age_s is not None else "caution", f"GUIDANCE LOST: {age}")
+            )
     if ended:
         out.append(("info", f"ENTRY ENDED: {sit.outcome or 'ended'} (q quits)"))
     elif s is not None and s.paused:
@@ -424,8 +550,13 @@ def warnings(sit: Situation, limits: Limits) -> list[tuple[str, str]]:
     elif sit.observer:
         out.append(("info", f"OBSERVER: control held by {sit.holder or 'nobody'}"))
     else:
-        out.append(("info", f"control held by {sit.holder or 'nobody'}: t takes it when free, "
-                            f"or the holder hands over (h)"))
+        out.append(
+            (
+                "info",
+                f"control held by {sit.holder or 'nobody'}: t takes it when free, "
+                f"or the holder hands over (h)",
+            )
+        )
     if sit.note:
         out.append(("caution", sit.note))
     order = {"alert": 0, "caution": 1, "info": 2}

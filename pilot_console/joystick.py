@@ -8,6 +8,7 @@ vehicle can follow (α 5°/s, σ 20°/s). Button south/A: bank reversal, button
 east/B: jettison. evdev is imported only here and only when asked; without
 it (or without a device) `open_joystick()` returns None and the keys alone fly.
 """
+
 from __future__ import annotations
 
 import threading
@@ -15,7 +16,7 @@ import threading
 DEADBAND = 0.08
 ALPHA_RATE_DPS = 5.0
 BANK_RATE_DPS = 20.0
-EXPO = 0.6            # 0: linear, 1: cubic
+EXPO = 0.6  # 0: linear, 1: cubic
 
 
 def shaped(value: float, deadband: float = DEADBAND, expo: float = EXPO) -> float:
@@ -25,7 +26,7 @@ def shaped(value: float, deadband: float = DEADBAND, expo: float = EXPO) -> floa
     if abs(v) <= deadband:
         return 0.0
     x = (abs(v) - deadband) / (1.0 - deadband)
-    y = (1.0 - expo) * x + expo * x ** 3
+    y = (1.0 - expo) * x + expo * x**3
     return y if v > 0 else -y
 
 
@@ -40,6 +41,7 @@ class Joystick:
 
     def __init__(self, device):
         from evdev import ecodes
+
         self.dev = device
         self.ec = ecodes
         caps = dict(device.capabilities(absinfo=True)).get(ecodes.EV_ABS, [])
@@ -66,7 +68,7 @@ class Joystick:
                     elif e.type == ec.EV_KEY and e.value == 1 and e.code in buttons:
                         self.pressed.append(buttons[e.code])
         except OSError:
-            pass                 # unplugged: the keys still fly
+            pass  # unplugged: the keys still fly
 
     def poll(self, dt_s: float):
         with self.lock:
@@ -84,8 +86,9 @@ def open_joystick():
     try:
         for path in evdev.list_devices():
             dev = evdev.InputDevice(path)
-            abs_codes = [c for c, _ in dict(dev.capabilities(absinfo=True)).get(
-                evdev.ecodes.EV_ABS, [])]
+            abs_codes = [
+                c for c, _ in dict(dev.capabilities(absinfo=True)).get(evdev.ecodes.EV_ABS, [])
+            ]
             if evdev.ecodes.ABS_X in abs_codes and evdev.ecodes.ABS_Y in abs_codes:
                 return Joystick(dev)
     except OSError:

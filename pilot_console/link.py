@@ -9,6 +9,7 @@ thread. It holds a liveliness token `alive/pilot/<id>` (or
 `alive/observer/<id>`) so the sim sees it come and go. An observer sends
 nothing.
 """
+
 from __future__ import annotations
 
 import collections
@@ -27,9 +28,17 @@ from simnode.scenario import from_info
 
 
 class ConsoleLink:
-    def __init__(self, session: str, pilot_id: str | None = None, connect=(), listen=(),
-                 observer: bool = False, autopilot_id: str = "autopilot", lease_ms=None,
-                 guidance_expected: bool = True):
+    def __init__(
+        self,
+        session: str,
+        pilot_id: str | None = None,
+        connect=(),
+        listen=(),
+        observer: bool = False,
+        autopilot_id: str = "autopilot",
+        lease_ms=None,
+        guidance_expected: bool = True,
+    ):
         self.session = session
         self.pilot_id = pilot_id or f"console-{uuid.uuid4().hex[:6]}"
         self.observer = observer
@@ -50,32 +59,45 @@ class ConsoleLink:
         self.load_time = NearLimit(self.limits.load_g)
         self.seq = 0
         self.sent = 0
-        self.version = 0                   # bumped on every update: the app redraws on change
+        self.version = 0  # bumped on every update: the app redraws on change
         self._closed = False
         role = "observer" if observer else "pilot"
         # refused input is counted (node/status), not printed: the terminal is the display's
-        self.node = Node(NodeConfig(role=role, node_id=self.pilot_id, session=session,
-                                    listen=tuple(listen), connect=tuple(connect),
-                                    lease_ms=lease_ms, watch_sim=False, signals=False),
-                         log=lambda msg: None).open()
+        self.node = Node(
+            NodeConfig(
+                role=role,
+                node_id=self.pilot_id,
+                session=session,
+                listen=tuple(listen),
+                connect=tuple(connect),
+                lease_ms=lease_ms,
+                watch_sim=False,
+                signals=False,
+            ),
+            log=lambda msg: None,
+        ).open()
         self._z = self.node.z
         self.health = self.node.health
         self._pub = self.node.publisher("pilot/control", express=True)
         self._cmd_pub = self.node.publisher("sim/command")
-        for t in ("sim/state", "sim/event", "sim/status", "guidance/footprint",
-                  "guidance/command"):
+        for t in ("sim/state", "sim/event", "sim/status", "guidance/footprint", "guidance/command"):
             self.node.subscribe(t, getattr(self, "_on_" + t.replace("/", "_")))
-        self.sim_alive: bool | None = None        # None: not seen yet
+        self.sim_alive: bool | None = None  # None: not seen yet
         self._sim_alive_sub = self._z.liveliness().declare_subscriber(
-            f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True)
+            f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True
+        )
         threading.Thread(target=self._fetch_scenario, daemon=True).start()
         self.node.announce()
 
     # -- receiving -------------------------------------------------------------
     def _fetch_scenario(self):
-        got = bus.scenario_info(self._z, self.session, float("inf"),
-                                accept=lambda info: (info, from_info(info)),
-                                stop=lambda: self._closed)
+        got = bus.scenario_info(
+            self._z,
+            self.session,
+            float("inf"),
+            accept=lambda info: (info, from_info(info)),
+            stop=lambda: self._closed,
+        )
         if got is None:
             return
         info, sc = got
@@ -94,7 +116,7 @@ class ConsoleLink:
     def _on_sim_state(self, st):
         with self.lock:
             if self.state is not None and st.t_ns < self.state.t_ns:
-                self.outcome = None            # reset: flying again, from the scenario's trim
+                self.outcome = None  # reset: flying again, from the scenario's trim
                 self.stick.release()
             self.state, self.state_wall = st, time.monotonic()
             self.load_time.update(st.t_ns * 1e-9, st.load_g)
@@ -104,7 +126,7 @@ class ConsoleLink:
             self.version += 1
         if mine and st.phase != "ended":
             if not self.stick.engaged:
-                self.stick.engage(st)          # bumpless: start from what the sim flies
+                self.stick.engage(st)  # bumpless: start from what the sim flies
             self._send_control()
 
     def _on_sim_event(self, ev):
@@ -139,7 +161,7 @@ class ConsoleLink:
     def _set_holder(self, holder):
         # under self.lock
         if holder != self.pilot_id and self.holder == self.pilot_id:
-            self.stick.release()               # next time control comes, re-engage bumplessly
+            self.stick.release()  # next time control comes, re-engage bumplessly
         if holder == self.pilot_id and self.holder != self.pilot_id:
             self.note = ""
         self.holder = holder
@@ -157,9 +179,20 @@ class ConsoleLink:
         # the sim never sees seq n+1 before n (it would refuse n as stale)
         with self._send_lock:
             self.seq += 1
-            self._pub.put(M.encode(M.make(M.PilotControl, pilot_id=self.pilot_id, seq=self.seq,
-                                          step=-1, alpha_deg=a, bank_deg=b, jettison=j,
-                                          source="console")))
+            self._pub.put(
+                M.encode(
+                    M.make(
+                        M.PilotControl,
+                        pilot_id=self.pilot_id,
+                        seq=self.seq,
+                        step=-1,
+                        alpha_deg=a,
+                        bank_deg=b,
+                        jettison=j,
+                        source="console",
+                    )
+                )
+            )
             self.sent += 1
 
     def control_changed(self):
@@ -177,8 +210,9 @@ class ConsoleLink:
         if self.observer:
             self.tell("observer: sends nothing")
             return False
-        self._cmd_pub.put(M.encode(M.make(M.SimCommand, action=action, pilot_id=self.pilot_id,
-                                          target=target)))
+        self._cmd_pub.put(
+            M.encode(M.make(M.SimCommand, action=action, pilot_id=self.pilot_id, target=target))
+        )
         return True
 
     def toggle_autopilot(self) -> str:
@@ -213,11 +247,18 @@ class ConsoleLink:
         now = time.monotonic()
         with self.lock:
             return {
-                "state": self.state, "status": self.status, "footprint": self.footprint,
-                "command": self.command, "holder": self.holder, "outcome": self.outcome,
-                "note": self.note, "limits": self.limits, "info": self.info,
+                "state": self.state,
+                "status": self.status,
+                "footprint": self.footprint,
+                "command": self.command,
+                "holder": self.holder,
+                "outcome": self.outcome,
+                "note": self.note,
+                "limits": self.limits,
+                "info": self.info,
                 "sim_gone": self.sim_alive is False,
-                "load_time": self.load_time, "version": self.version,
+                "load_time": self.load_time,
+                "version": self.version,
                 "state_age_s": None if self.state_wall is None else now - self.state_wall,
                 "command_age_s": None if self.command_wall is None else now - self.command_wall,
                 "events": list(self.events)[-5:],

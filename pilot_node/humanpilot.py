@@ -33,6 +33,7 @@ AutopilotPilot's (the guidance/command in force at a state, with its
 lockstep semantics), so the model sees exactly what the autopilot would fly.
 Selected with `--pilot human-model` or `human-model:reaction_s=0.8,seed=3`.
 """
+
 from __future__ import annotations
 
 import collections
@@ -41,10 +42,17 @@ import random
 
 from pilot_node.pilots import AutopilotPilot, RateLimiter
 
-SAME_DEG = 1e-6                 # the same number, through the wire's float round trips
+SAME_DEG = 1e-6  # the same number, through the wire's float round trips
 
-DEFAULTS = {"reaction_s": 0.4, "correction_s": 1.0, "noise_alpha_deg": 0.5,
-            "noise_bank_deg": 2.0, "alpha_rate_dps": 3.0, "bank_rate_dps": 8.0, "seed": 0.0}
+DEFAULTS = {
+    "reaction_s": 0.4,
+    "correction_s": 1.0,
+    "noise_alpha_deg": 0.5,
+    "noise_bank_deg": 2.0,
+    "alpha_rate_dps": 3.0,
+    "bank_rate_dps": 8.0,
+    "seed": 0.0,
+}
 
 
 class HumanModelPilot:
@@ -52,10 +60,18 @@ class HumanModelPilot:
     subscriptions = AutopilotPilot.subscriptions
     threaded = True
 
-    def __init__(self, every_steps: int | None = None, reaction_s: float = 0.4,
-                 correction_s: float = 1.0, noise_alpha_deg: float = 0.5,
-                 noise_bank_deg: float = 2.0, alpha_rate_dps: float = 3.0,
-                 bank_rate_dps: float = 8.0, seed: int = 0, log=None):
+    def __init__(
+        self,
+        every_steps: int | None = None,
+        reaction_s: float = 0.4,
+        correction_s: float = 1.0,
+        noise_alpha_deg: float = 0.5,
+        noise_bank_deg: float = 2.0,
+        alpha_rate_dps: float = 3.0,
+        bank_rate_dps: float = 8.0,
+        seed: int = 0,
+        log=None,
+    ):
         self.guide = AutopilotPilot(every_steps, log=log)
         self.reaction_s = reaction_s
         self.correction_s = correction_s
@@ -82,15 +98,18 @@ class HumanModelPilot:
         for item in filter(None, (p.strip() for p in text.split(","))):
             key, sep, val = item.partition("=")
             if not sep or key not in DEFAULTS:
-                raise ValueError(f"human-model option {item!r}: expected key=value with key "
-                                 f"one of {', '.join(DEFAULTS)}")
+                raise ValueError(
+                    f"human-model option {item!r}: expected key=value with key "
+                    f"one of {', '.join(DEFAULTS)}"
+                )
             try:
                 v = float(val)
             except ValueError:
                 raise ValueError(f"human-model option {key} = {val!r} is not a number") from None
             if not math.isfinite(v) or (v < 0 and key != "seed"):
-                raise ValueError(f"human-model option {key} = {val!r}: expected a finite "
-                                 f"number >= 0")
+                raise ValueError(
+                    f"human-model option {key} = {val!r}: expected a finite number >= 0"
+                )
             opts[key] = v
         return cls(every_steps, log=log, **opts)
 
@@ -104,7 +123,7 @@ class HumanModelPilot:
     def command(self, state):
         t = state.t_ns * 1e-9
         if t < self._last_t:
-            self._reset()                      # the sim was reset
+            self._reset()  # the sim was reset
         self._last_t = t
         a_rec, b_rec, _ = self.guide.command(state)
         self._seen.append((t, a_rec, b_rec, state.alpha_cmd_deg, state.bank_cmd_deg))
@@ -119,13 +138,15 @@ class HumanModelPilot:
         shown = t_shown <= t - self.reaction_s
         hand = self._bank.value
         if shown and b_seen is not None and hand is not None and b_seen * hand < 0.0:
-            self._bank.seed(-hand, t)          # the reversal key, then a fresh aim
+            self._bank.seed(-hand, t)  # the reversal key, then a fresh aim
             self._next_correction_s = -math.inf
         if shown and t >= self._next_correction_s:
             na, nb = self.noise
             ea, eb = self.rng.gauss(0.0, na), self.rng.gauss(0.0, nb)
-            self._aim = (self._aim_at(a_seen, a_cmd, ea, self._alpha, False),
-                         self._aim_at(b_seen, b_cmd, eb, self._bank, True))
+            self._aim = (
+                self._aim_at(a_seen, a_cmd, ea, self._alpha, False),
+                self._aim_at(b_seen, b_cmd, eb, self._bank, True),
+            )
             self._next_correction_s = t + self.correction_s
         return self._alpha.step(self._aim[0], t), self._bank.step(self._aim[1], t), False
 
@@ -140,5 +161,5 @@ class HumanModelPilot:
             return hand.value
         aim = rec + error
         if signed and aim * rec < 0.0:
-            return 0.0                        # an error past zero: wings level, not the other way
+            return 0.0  # an error past zero: wings level, not the other way
         return aim

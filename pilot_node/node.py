@@ -8,6 +8,7 @@ on this round trip), holds a liveliness token, and ends with the entry.
 (`pilots.Bumpless`) and goes quiet again when control moves on: the standby
 autopilot of `reentry fly`.
 """
+
 from __future__ import annotations
 
 import queue
@@ -115,25 +116,37 @@ class PilotNode:
 
     def _answer(self, st):
         if self._last_step is not None and st.step < self._last_step:
-            self.seq = 0            # the sim was reset: its gate forgot our sequence too
+            self.seq = 0  # the sim was reset: its gate forgot our sequence too
         self._last_step = st.step
         a, b, j = self.pilot.command(st)
         self.seq += 1
-        self._pub.put(M.encode(M.make(M.PilotControl, pilot_id=self.pilot_id, seq=self.seq,
-                                      step=st.step, alpha_deg=a, bank_deg=b, jettison=j,
-                                      source=getattr(self.pilot, "source", self.pilot.name))))
+        self._pub.put(
+            M.encode(
+                M.make(
+                    M.PilotControl,
+                    pilot_id=self.pilot_id,
+                    seq=self.seq,
+                    step=st.step,
+                    alpha_deg=a,
+                    bank_deg=b,
+                    jettison=j,
+                    source=getattr(self.pilot, "source", self.pilot.name),
+                )
+            )
+        )
         self.answered += 1
 
     def wait(self, timeout_s: float | None = None) -> bool:
-        if self.node.sim_gone():        # the session ended, or its sim was killed
+        if self.node.sim_gone():  # the session ended, or its sim was killed
             self.done.set()
         return self.done.wait(timeout_s)
 
 
 def main(args) -> int:
     try:
-        pilot = from_spec(args.pilot, args.every_steps,
-                          log=lambda msg: print(msg, file=sys.stderr, flush=True))
+        pilot = from_spec(
+            args.pilot, args.every_steps, log=lambda msg: print(msg, file=sys.stderr, flush=True)
+        )
     except (ProfileError, ValueError) as e:
         print(f"reentry pilot: {e}", file=sys.stderr)
         return 2
@@ -145,18 +158,28 @@ def main(args) -> int:
 
 
 def add_args(ap) -> None:
-    ap.add_argument("--pilot", default="hold",
-                    help="hold | profile:FILE | autopilot | human-model[:key=value,...]")
-    ap.add_argument("--standby", action="store_true",
-                    help="send nothing until the sim hands this pilot control; take over bumplessly")
+    ap.add_argument(
+        "--pilot",
+        default="hold",
+        help="hold | profile:FILE | autopilot | human-model[:key=value,...]",
+    )
+    ap.add_argument(
+        "--standby",
+        action="store_true",
+        help="send nothing until the sim hands this pilot control; take over bumplessly",
+    )
     ap.add_argument("--pilot-id", default="pilot-1")
-    ap.add_argument("--every-steps", type=int,
-                    help="autopilot in lockstep: guidance answers every N-th step; wait for it")
+    ap.add_argument(
+        "--every-steps",
+        type=int,
+        help="autopilot in lockstep: guidance answers every N-th step; wait for it",
+    )
     bus.add_bus_args(ap)
 
 
 if __name__ == "__main__":
     import argparse
+
     ap = argparse.ArgumentParser(prog="python -m pilot_node.node")
     add_args(ap)
     sys.exit(main(ap.parse_args()))

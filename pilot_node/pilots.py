@@ -11,6 +11,7 @@
 - Bumpless: wraps a pilot that takes control mid-flight (the standby
   autopilot) so its command starts at what the sim was commanding.
 """
+
 from __future__ import annotations
 
 import threading
@@ -57,7 +58,7 @@ class RateLimiter:
             self.t_s = t_s
             return self.value
         if self.value is None or self.t_s is None or t_s < self.t_s:
-            self.seed(target, t_s)         # first value, or the sim was reset
+            self.seed(target, t_s)  # first value, or the sim was reset
             return target
         room = self.rate * (t_s - self.t_s)
         self.value = self.value + max(-room, min(room, target - self.value))
@@ -124,13 +125,19 @@ class AutopilotPilot:
     either stream starts a new timeline of that stream; commands are kept by (timeline,
     step) and looked up in the state's timeline: a command guidance computed before
     the reset is never flown after it."""
+
     name = "autopilot"
     subscriptions = ("guidance/command",)
-    threaded = True         # it may wait for guidance: not on zenoh's thread
+    threaded = True  # it may wait for guidance: not on zenoh's thread
     RECOVER_FRACTION = 0.05
 
-    def __init__(self, every_steps: int | None = None, wait_s: float | None = None,
-                 stale_s: float = 3.0, log=None):
+    def __init__(
+        self,
+        every_steps: int | None = None,
+        wait_s: float | None = None,
+        stale_s: float = 3.0,
+        log=None,
+    ):
 
         self.every = every_steps
         self.wait_s = guidance_wait_s() if wait_s is None else wait_s
@@ -138,9 +145,9 @@ class AutopilotPilot:
         self.log = log or (lambda msg: None)
         self._cv = threading.Condition()
         self._cmds: dict[tuple[int, int], object] = {}
-        self._cmd_line = 0              # commands' timeline, and the last command's step
+        self._cmd_line = 0  # commands' timeline, and the last command's step
         self._cmd_step: int | None = None
-        self._state_line = 0            # states' timeline, and the last state's step
+        self._state_line = 0  # states' timeline, and the last state's step
         self._state_step: int | None = None
         self._latest = None
         self._latest_wall = None
@@ -149,11 +156,11 @@ class AutopilotPilot:
 
     def on_message(self, topic, msg):
         with self._cv:
-            if self.every:              # lockstep looks commands up by step; real time
+            if self.every:  # lockstep looks commands up by step; real time
                 if self._cmd_step is not None and msg.step <= self._cmd_step:
-                    self._cmd_line += 1          # guidance answers a step once: a reset
+                    self._cmd_line += 1  # guidance answers a step once: a reset
                 self._cmd_step = msg.step
-                self._cmds[(self._cmd_line, msg.step)] = msg   # needs only the latest
+                self._cmds[(self._cmd_line, msg.step)] = msg  # needs only the latest
             self._latest = msg
             self._latest_wall = time.monotonic()
             self._missed = False
@@ -187,8 +194,11 @@ class AutopilotPilot:
                     del self._cmds[k]
                 if cmd is None and state.phase != "ended":
                     self._hold(f"no guidance for step {want[1]} within {self.wait_s:g} s")
-                    cmd = self._latest if self._latest is not None and (
-                        self._latest.step <= state.step) else None
+                    cmd = (
+                        self._latest
+                        if self._latest is not None and (self._latest.step <= state.step)
+                        else None
+                    )
                 elif cmd is not None:
                     self.holding = False
             else:

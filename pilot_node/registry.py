@@ -2,6 +2,7 @@
 
 A spec is `hold`, `profile:FILE`, `autopilot` or `human-model[:key=value,...]`.
 """
+
 from __future__ import annotations
 
 from pilot_node.humanpilot import HumanModelPilot
@@ -20,8 +21,9 @@ def from_spec(spec: str, every_steps: int | None = None, log=None):
         return AutopilotPilot(every_steps, log=log)
     if spec == "human-model" or spec.startswith("human-model:"):
         return HumanModelPilot.from_options(spec.partition(":")[2], every_steps, log=log)
-    raise ValueError(f"pilot {spec!r}: expected hold, profile:FILE, autopilot or "
-                     f"human-model[:key=value,...]")
+    raise ValueError(
+        f"pilot {spec!r}: expected hold, profile:FILE, autopilot or human-model[:key=value,...]"
+    )
 
 
 def needs_guidance(spec: str) -> bool:

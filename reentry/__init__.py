@@ -9,4 +9,5 @@
 - soak.py, fuzz.py, security.py, warm.py   long sessions, hostile input,
                   credentials, the kernels compiled once
 """
+
 __version__ = "0.1.0"

@@ -4,6 +4,7 @@ The command table names each command's module; a command's module is imported
 when that command runs (or shows its --help), so that `reentry --help` imports
 none of them.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -17,40 +18,84 @@ class Command:
     name: str
     module: str
     help: str
-    main: str = "main"               # the module's entry point: main(args) -> exit code
-    add_args: str = "add_args"       # and its arguments: add_args(parser)
+    main: str = "main"  # the module's entry point: main(args) -> exit code
+    add_args: str = "add_args"  # and its arguments: add_args(parser)
 
 
 COMMANDS = (
-    Command("trajectory", "reentry.trajectory", "fly a scenario open loop, no bus",
-            main="trajectory_main", add_args="add_trajectory_args"),
-    Command("scenarios", "reentry.trajectory", "list the shipped scenario presets",
-            main="scenarios_main", add_args="add_scenarios_args"),
+    Command(
+        "trajectory",
+        "reentry.trajectory",
+        "fly a scenario open loop, no bus",
+        main="trajectory_main",
+        add_args="add_trajectory_args",
+    ),
+    Command(
+        "scenarios",
+        "reentry.trajectory",
+        "list the shipped scenario presets",
+        main="scenarios_main",
+        add_args="add_scenarios_args",
+    ),
     Command("sim", "simnode.sim.node", "the sim node"),
-    Command("pilot", "pilot_node.node",
-            "a scripted pilot node (hold, profile:FILE, autopilot, human-model)"),
+    Command(
+        "pilot",
+        "pilot_node.node",
+        "a scripted pilot node (hold, profile:FILE, autopilot, human-model)",
+    ),
     Command("guidance", "guidance_node.node", "the guidance node (footprint, recommended trim)"),
     Command("record", "flightlog.recorder", "record a session to MCAP (and Rerun)"),
-    Command("footprint", "guidance_node.cli",
-            "landing area of constant trims (Figs. 21-22)", main="footprint_main"),
-    Command("corridor", "guidance_node.corridor",
-            "the entry corridor: overshoot to undershoot (Fig. 20)", main="corridor_main"),
+    Command(
+        "footprint",
+        "guidance_node.cli",
+        "landing area of constant trims (Figs. 21-22)",
+        main="footprint_main",
+    ),
+    Command(
+        "corridor",
+        "guidance_node.corridor",
+        "the entry corridor: overshoot to undershoot (Fig. 20)",
+        main="corridor_main",
+    ),
     Command("montecarlo", "reentry.montecarlo", "dispersed closed-loop runs of the guidance"),
-    Command("fuzz", "reentry.fuzz",
-            "send hostile messages to every topic of a session (robustness testing)"),
-    Command("secure-setup", "reentry.security",
-            "credentials and zenoh configs for a session over a network: TLS, passwords, ACL"),
-    Command("soak", "reentry.soak",
-            "a long real-time session with guidance and autopilot: memory, overruns, a complete log"),
-    Command("run", "reentry.launch",
-            "sim + recorder + pilot (+ guidance) as processes on one zenoh network", main="run"),
-    Command("replay", "flightlog.replay",
-            "a flight log into Rerun (--rrd, --viewer) or back onto the bus (--bus)"),
-    Command("resim", "flightlog.resim",
-            "re-fly a flight log from its recorded inputs; the largest deviation"),
+    Command(
+        "fuzz",
+        "reentry.fuzz",
+        "send hostile messages to every topic of a session (robustness testing)",
+    ),
+    Command(
+        "secure-setup",
+        "reentry.security",
+        "credentials and zenoh configs for a session over a network: TLS, passwords, ACL",
+    ),
+    Command(
+        "soak",
+        "reentry.soak",
+        "a long real-time session with guidance and autopilot: memory, overruns, a complete log",
+    ),
+    Command(
+        "run",
+        "reentry.launch",
+        "sim + recorder + pilot (+ guidance) as processes on one zenoh network",
+        main="run",
+    ),
+    Command(
+        "replay",
+        "flightlog.replay",
+        "a flight log into Rerun (--rrd, --viewer) or back onto the bus (--bus)",
+    ),
+    Command(
+        "resim",
+        "flightlog.resim",
+        "re-fly a flight log from its recorded inputs; the largest deviation",
+    ),
     Command("log", "flightlog.logtool", "flight log info, export (CSV, Parquet)"),
-    Command("fly", "reentry.fly",
-            "fly an entry yourself: sim, guidance, recorder and the console", main="fly"),
+    Command(
+        "fly",
+        "reentry.fly",
+        "fly an entry yourself: sim, guidance, recorder and the console",
+        main="fly",
+    ),
     Command("console", "pilot_console.cli", "attach a console to a running session"),
 )
 NAMES = {c.name: c for c in COMMANDS}

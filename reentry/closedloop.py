@@ -18,6 +18,7 @@ so a flight here equals the bus's bit for bit (tested). It is for flying many
 scenarios quickly (the generated scenarios, `bench scenarios`), not instead
 of the bus: the nodes, their timing and their faults are tested over zenoh.
 """
+
 from __future__ import annotations
 
 import collections
@@ -36,20 +37,27 @@ PILOT_ID = "pilot-1"
 @dataclass(frozen=True)
 class Flight:
     """One closed-loop flight: the sim's summary and what went over the wire."""
+
     summary: dict
-    commands: int                       # guidance/command answers
-    reasons: dict[str, int]             # their `reason` (None as "steered")
+    commands: int  # guidance/command answers
+    reasons: dict[str, int]  # their `reason` (None as "steered")
     last_command: M.GuidanceCommand | None
     controls_accepted: int
     controls_rejected: dict[str, int]
-    pilot_holding_steps: int            # states answered with the pilot holding
+    pilot_holding_steps: int  # states answered with the pilot holding
     wall_s: float
     messages: dict[str, list] = field(default_factory=dict, repr=False)
 
 
-def fly(scenario, pilot: str = "autopilot", mode: str = "wingrove",
-        rate_hz: float | None = 10.0, footprints: bool = False, keep: bool = False,
-        on_state=None) -> Flight:
+def fly(
+    scenario,
+    pilot: str = "autopilot",
+    mode: str = "wingrove",
+    rate_hz: float | None = 10.0,
+    footprints: bool = False,
+    keep: bool = False,
+    on_state=None,
+) -> Flight:
     """Fly `scenario` closed loop in lockstep; see the module doc.
 
     pilot: a `--pilot` spec (hold, profile:FILE, autopilot, human-model[:...]);
@@ -63,8 +71,11 @@ def fly(scenario, pilot: str = "autopilot", mode: str = "wingrove",
     every = M.lockstep_every_steps(sc.rate_hz)
     guided = needs_guidance(pilot)
     the_pilot = from_spec(pilot, every if guided else None)
-    guidance = (Guidance(sc, mode, every, M.lockstep_every_steps(sc.rate_hz, M.LOCKSTEP_FOOTPRINT_PERIOD_S))
-                if guided else None)
+    guidance = (
+        Guidance(sc, mode, every, M.lockstep_every_steps(sc.rate_hz, M.LOCKSTEP_FOOTPRINT_PERIOD_S))
+        if guided
+        else None
+    )
     sim = Simulation(sc)
     v = sc.model.vehicle
     gate = ControlGate((v.alpha_min_deg, v.alpha_max_deg), v.bank_max_deg, PILOT_ID)
@@ -83,9 +94,14 @@ def fly(scenario, pilot: str = "autopilot", mode: str = "wingrove",
         return out
 
     while True:
-        st = wire("sim/state", sim.state_message(
-            False, applied.seq if applied is not None else -1,
-            applied.pilot_id if applied is not None else ""))
+        st = wire(
+            "sim/state",
+            sim.state_message(
+                False,
+                applied.seq if applied is not None else -1,
+                applied.pilot_id if applied is not None else "",
+            ),
+        )
         if on_state is not None:
             on_state(st)
         if guidance is not None:
@@ -102,20 +118,34 @@ def fly(scenario, pilot: str = "autopilot", mode: str = "wingrove",
         a, b, j = the_pilot.command(st)
         holding += int(getattr(the_pilot, "source", "").endswith(":holding"))
         seq += 1
-        ctl = M.make(M.PilotControl, pilot_id=PILOT_ID, seq=seq, step=st.step, alpha_deg=a,
-                     bank_deg=b, jettison=j,
-                     source=getattr(the_pilot, "source", the_pilot.name))
-        gate.submit(M.encode(ctl), sim.tick_index)     # accepted: it is gate.latest
+        ctl = M.make(
+            M.PilotControl,
+            pilot_id=PILOT_ID,
+            seq=seq,
+            step=st.step,
+            alpha_deg=a,
+            bank_deg=b,
+            jettison=j,
+            source=getattr(the_pilot, "source", the_pilot.name),
+        )
+        gate.submit(M.encode(ctl), sim.tick_index)  # accepted: it is gate.latest
         if keep:
             kept["pilot/control"].append(ctl)
         msg = gate.latest
-        if msg is not None and (applied is None or (msg.seq, msg.pilot_id) !=
-                                (applied.seq, applied.pilot_id)):
+        if msg is not None and (
+            applied is None or (msg.seq, msg.pilot_id) != (applied.seq, applied.pilot_id)
+        ):
             applied = msg
             sim.command(msg.alpha_deg, msg.bank_deg, msg.jettison)
         sim.tick()
-    return Flight(summary=sim.summary(), commands=sum(reasons.values()), reasons=dict(reasons),
-                  last_command=last_cmd, controls_accepted=gate.accepted,
-                  controls_rejected=dict(gate.rejected_by_reason),
-                  pilot_holding_steps=holding, wall_s=time.perf_counter() - t0,
-                  messages=dict(kept))
+    return Flight(
+        summary=sim.summary(),
+        commands=sum(reasons.values()),
+        reasons=dict(reasons),
+        last_command=last_cmd,
+        controls_accepted=gate.accepted,
+        controls_rejected=dict(gate.rejected_by_reason),
+        pilot_holding_steps=holding,
+        wall_s=time.perf_counter() - t0,
+        messages=dict(kept),
+    )

@@ -10,6 +10,7 @@ Quitting (q) stops every node (the sim first, so the log has its last state),
 leaves the MCAP (and .rrd) behind and prints the summary. The nodes' output
 goes to OUT/<session>.log: the terminal belongs to the console.
 """
+
 from __future__ import annotations
 
 import os
@@ -31,12 +32,60 @@ from simnode.sim.clock import parse_clock
 PILOT_ID, AUTOPILOT_ID = "pilot-1", "autopilot"
 
 
+def _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd) -> None:
+    """The sim (on its own core), the recorder, guidance and the standby autopilot, each
+    out of the terminal's signals (the launcher stops them in order)."""
+    sim_cpus, other_cpus = cpu_plan(not args.no_pin)
+    sim_cmd = node_command(
+        "sim",
+        session,
+        mesh.net("sim"),
+        args.scenario,
+        clock=args.clock,
+        authority=PILOT_ID,
+        autopilot_id=AUTOPILOT_ID,
+        on_pilot_lost=args.on_pilot_lost,
+        wait_for=f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
+        wait_timeout_s=60,
+        json=True,
+        rate_hz=args.rate_hz,
+    )
+    procs["sim"] = spawn(sim_cmd, sim_out, sim_cpus, stderr=log, own_session=True)
+    rec = node_command(
+        "recorder", session, mesh.net("recorder"), mcap=mcap, rrd=rrd, viewer=args.viewer
+    )
+    procs["recorder"] = spawn(rec, log, other_cpus, stderr=log, own_session=True)
+    procs["guidance"] = spawn(
+        node_command("guidance", session, mesh.net("guidance"), mode=args.guidance_mode),
+        log,
+        other_cpus,
+        stderr=log,
+        own_session=True,
+    )
+    procs["autopilot"] = spawn(
+        node_command(
+            "pilot",
+            session,
+            mesh.net("autopilot"),
+            pilot="autopilot",
+            standby=True,
+            pilot_id=AUTOPILOT_ID,
+        ),
+        log,
+        other_cpus,
+        stderr=log,
+        own_session=True,
+    )
+
+
 def fly(args) -> int:
     try:
         load(args.scenario).with_rate(args.rate_hz)
         if parse_clock(args.clock)[0] == "lockstep":
-            raise ValueError("--clock lockstep waits for a reply to every step: a person "
-                             "flies in realtime or scaled:N")
+            raise ValueError(
+                "--clock lockstep waits for a reply to every step: a person "
+                "flies in realtime or scaled:N"
+            )
         session = args.session or f"fly-{uuid.uuid4().hex[:8]}"
         sessions.path_of(session)
     except (ScenarioError, ValueError) as e:
@@ -51,38 +100,37 @@ def fly(args) -> int:
     log_path = os.path.join(args.out, f"{session}.log")
     roles = ["sim", "recorder", "guidance", "autopilot", "console"]
     mesh = Mesh(roles, extra_connect=args.connect)
-    sim_cpus, other_cpus = cpu_plan(not args.no_pin)
-    ensure_kernels()                 # before the console takes the terminal
+    ensure_kernels()  # before the console takes the terminal
     log = open(log_path, "ab")
-    sim_out = tempfile.TemporaryFile()          # the sim's JSON summary
+    sim_out = tempfile.TemporaryFile()  # the sim's JSON summary
     procs: dict[str, subprocess.Popen] = {}
     link = None
     try:
-        sim_cmd = node_command(
-            "sim", session, mesh.net("sim"), args.scenario, clock=args.clock,
-            authority=PILOT_ID, autopilot_id=AUTOPILOT_ID, on_pilot_lost=args.on_pilot_lost,
-            wait_for=f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
-            wait_timeout_s=60, json=True, rate_hz=args.rate_hz)
-        procs["sim"] = spawn(sim_cmd, sim_out, sim_cpus, stderr=log, own_session=True)
-        rec = node_command("recorder", session, mesh.net("recorder"), mcap=mcap, rrd=rrd,
-                           viewer=args.viewer)
-        procs["recorder"] = spawn(rec, log, other_cpus, stderr=log, own_session=True)
-        procs["guidance"] = spawn(node_command("guidance", session, mesh.net("guidance"),
-                                               mode=args.guidance_mode),
-                                  log, other_cpus, stderr=log, own_session=True)
-        procs["autopilot"] = spawn(node_command("pilot", session, mesh.net("autopilot"),
-                                                pilot="autopilot", standby=True,
-                                                pilot_id=AUTOPILOT_ID),
-                                   log, other_cpus, stderr=log, own_session=True)
-        sessions.write(session, {r: mesh.endpoints[r] for r in roles}, launcher="fly",
-                       scenario=args.scenario, authority=PILOT_ID, autopilot_id=AUTOPILOT_ID,
-                       mcap=mcap, rrd=rrd)
-        link = ConsoleLink(session, PILOT_ID, connect=mesh.peers("console"),
-                           listen=mesh.endpoints["console"], autopilot_id=AUTOPILOT_ID)
+        _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd)
+        sessions.write(
+            session,
+            {r: mesh.endpoints[r] for r in roles},
+            launcher="fly",
+            scenario=args.scenario,
+            authority=PILOT_ID,
+            autopilot_id=AUTOPILOT_ID,
+            mcap=mcap,
+            rrd=rrd,
+        )
+        link = ConsoleLink(
+            session,
+            PILOT_ID,
+            connect=mesh.peers("console"),
+            listen=mesh.endpoints["console"],
+            autopilot_id=AUTOPILOT_ID,
+        )
         # the terminal closed, or a kill: quit as with q, so the nodes stop in order
-        app = ConsoleApp(link, title=f"log {mcap}",
-                         joystick=None if args.no_joystick else open_joystick(),
-                         exit_signals=(signal.SIGHUP, signal.SIGTERM))
+        app = ConsoleApp(
+            link,
+            title=f"log {mcap}",
+            joystick=None if args.no_joystick else open_joystick(),
+            exit_signals=(signal.SIGHUP, signal.SIGTERM),
+        )
         app.run_until_signalled()
     finally:
         # the sim first (the recorder logs its last state and final status), then the
@@ -106,7 +154,7 @@ def fly(args) -> int:
     try:
         _report(summary, mcap, rrd, log_path, failed)
     except OSError:
-        pass                    # the terminal is gone (hang-up): the files are the report
+        pass  # the terminal is gone (hang-up): the files are the report
     return 1 if failed else 0
 
 
@@ -130,14 +178,27 @@ def add_args(ap) -> None:
     ap.add_argument("--mcap", help="flight log (default OUT/<session>.mcap)")
     ap.add_argument("--rrd", help="Rerun recording (default OUT/<session>.rrd)")
     ap.add_argument("--no-rrd", action="store_true", help="no Rerun recording")
-    ap.add_argument("--viewer", metavar="spawn|web|URL",
-                    help="also show the Rerun views live (see reentry record)")
-    ap.add_argument("--on-pilot-lost", default="autopilot", choices=("autopilot", "hold"),
-                    help="when the console holding control goes away: the autopilot takes "
-                         "over, or the last command holds")
-    ap.add_argument("--guidance-mode", default="wingrove",
-                    choices=("wingrove", "predictor-corrector"))
-    ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                    help="also connect every node to this endpoint (a router or another peer)")
+    ap.add_argument(
+        "--viewer",
+        metavar="spawn|web|URL",
+        help="also show the Rerun views live (see reentry record)",
+    )
+    ap.add_argument(
+        "--on-pilot-lost",
+        default="autopilot",
+        choices=("autopilot", "hold"),
+        help="when the console holding control goes away: the autopilot takes "
+        "over, or the last command holds",
+    )
+    ap.add_argument(
+        "--guidance-mode", default="wingrove", choices=("wingrove", "predictor-corrector")
+    )
+    ap.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="also connect every node to this endpoint (a router or another peer)",
+    )
     ap.add_argument("--no-pin", action="store_true", help="do not pin the sim to one core")
     ap.add_argument("--no-joystick", action="store_true", help="ignore a joystick or gamepad")

@@ -10,6 +10,7 @@ does not hold control authority (the sim must refuse and count them).
 A valid message of each topic is built from its msgspec type, so that every
 field of the contract gets its turn at being broken.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,8 +28,17 @@ from contract import bus
 from contract import messages as M
 from contract.node import Node, NodeConfig
 
-CLASSES = ("random_bytes", "truncated_json", "invalid_json", "wrong_type", "non_finite",
-           "huge", "oversized", "old_schema", "future_schema")
+CLASSES = (
+    "random_bytes",
+    "truncated_json",
+    "invalid_json",
+    "wrong_type",
+    "non_finite",
+    "huge",
+    "oversized",
+    "old_schema",
+    "future_schema",
+)
 # what a class must be refused as (any of), by contract.messages.decode
 EXPECTED_REASONS = {
     "random_bytes": {"malformed_json", "wrong_type"},
@@ -41,8 +51,22 @@ EXPECTED_REASONS = {
     "old_schema": {"schema_version"},
     "future_schema": {"schema_version"},
 }
-_INVALID_JSON = (b"", b"{", b"}", b"[", b"nul", b"{'a': 1}", b'{"a":}', b'{"a" 1}', b"\xff\xfe",
-                 b'{"schema_version": 1,}', b"[1, 2", b'"unterminated', b"{}}", b"NaN")
+_INVALID_JSON = (
+    b"",
+    b"{",
+    b"}",
+    b"[",
+    b"nul",
+    b"{'a': 1}",
+    b'{"a":}',
+    b'{"a" 1}',
+    b"\xff\xfe",
+    b'{"schema_version": 1,}',
+    b"[1, 2",
+    b'"unterminated',
+    b"{}}",
+    b"NaN",
+)
 
 
 def _sample_value(t):
@@ -79,7 +103,7 @@ def _sample(topic: str) -> dict:
     info = msgspec.inspect.type_info(tp.type)
     d = {f.name: _sample_value(f.type) for f in info.fields}
     d["schema_version"] = tp.version
-    M.decode(topic, json.dumps(d).encode())       # the sample itself must be valid
+    M.decode(topic, json.dumps(d).encode())  # the sample itself must be valid
     return d
 
 
@@ -97,28 +121,39 @@ def hostile(topic: str, rng: np.random.Generator, cls: str | None = None) -> tup
         return cls, rng.bytes(int(rng.integers(1, 512)))
     if cls == "truncated_json":
         full = json.dumps(base).encode()
-        return cls, full[:int(rng.integers(1, len(full) - 1))]
+        return cls, full[: int(rng.integers(1, len(full) - 1))]
     if cls == "invalid_json":
         return cls, _INVALID_JSON[rng.integers(len(_INVALID_JSON))]
     if cls == "wrong_type":
         f = _fields(topic)[rng.integers(len(_fields(topic)))]
-        bad = {ti.StrType: 12345, ti.BoolType: "yes", ti.IntType: "1", ti.FloatType: "1.0",
-               ti.ListType: {"a": 1}, ti.DictType: [1, 2], ti.LiteralType: "no-such-value"}
+        bad = {
+            ti.StrType: 12345,
+            ti.BoolType: "yes",
+            ti.IntType: "1",
+            ti.FloatType: "1.0",
+            ti.ListType: {"a": 1},
+            ti.DictType: [1, 2],
+            ti.LiteralType: "no-such-value",
+        }
         base[f.name] = next((v for k, v in bad.items() if isinstance(f.type, k)), [[["x"]]])
         return cls, json.dumps(base).encode()
-    numeric = [f.name for f in _fields(topic)
-               if isinstance(f.type, (ti.FloatType, ti.IntType)) and f.name != "schema_version"]
+    numeric = [
+        f.name
+        for f in _fields(topic)
+        if isinstance(f.type, (ti.FloatType, ti.IntType)) and f.name != "schema_version"
+    ]
     if cls == "non_finite":
         if not numeric:
             return hostile(topic, rng, "wrong_type")
         base[numeric[rng.integers(len(numeric))]] = float(
-            (np.nan, np.inf, -np.inf)[rng.integers(3)])
-        return cls, json.dumps(base, allow_nan=True).encode()     # NaN / Infinity tokens
+            (np.nan, np.inf, -np.inf)[rng.integers(3)]
+        )
+        return cls, json.dumps(base, allow_nan=True).encode()  # NaN / Infinity tokens
     if cls == "huge":
         if not numeric:
             return hostile(topic, rng, "wrong_type")
         name = numeric[rng.integers(len(numeric))]
-        base[name] = (1e308, -1e300, 1e16, 2 ** 63, -(2 ** 62) - 7, 2 ** 80)[rng.integers(6)]
+        base[name] = (1e308, -1e300, 1e16, 2**63, -(2**62) - 7, 2**80)[rng.integers(6)]
         return cls, json.dumps(base).encode()
     if cls == "oversized":
         base["padding"] = "x" * (M.MAX_PAYLOAD_BYTES + 1)
@@ -134,14 +169,25 @@ def hostile(topic: str, rng: np.random.Generator, cls: str | None = None) -> tup
 
 def intruder_control(seq: int, step: int) -> bytes:
     """A well-formed control from a pilot that does not hold authority."""
-    return M.encode(M.make(M.PilotControl, pilot_id="intruder", seq=seq, step=step,
-                           alpha_deg=0.0, bank_deg=80.0, jettison=True, source="fuzz"))
+    return M.encode(
+        M.make(
+            M.PilotControl,
+            pilot_id="intruder",
+            seq=seq,
+            step=step,
+            alpha_deg=0.0,
+            bank_deg=80.0,
+            jettison=True,
+            source="fuzz",
+        )
+    )
 
 
 def intruder_command(seq: int) -> bytes:
     action = ("pause", "reset", "stop", "handover")[seq % 4]
-    return M.encode(M.make(M.SimCommand, action=action, pilot_id="intruder", seq=seq,
-                           target="intruder"))
+    return M.encode(
+        M.make(M.SimCommand, action=action, pilot_id="intruder", seq=seq, target="intruder")
+    )
 
 
 def plan(count: int, seed: int = 0, topics=None):
@@ -157,11 +203,23 @@ def plan(count: int, seed: int = 0, topics=None):
             out.append((topic, *hostile(topic, rng, cls)))
     # well-formed, but not ours to take
     for i in range(count // 10):
-        out.append(("pilot/control", "no_authority", intruder_control(10 ** 9 + i, -1)))
+        out.append(("pilot/control", "no_authority", intruder_control(10**9 + i, -1)))
         out.append(("sim/command", "no_authority", intruder_command(i)))
-        out.append(("@other/pilot/control", "other_session",
-                    M.encode(M.make(M.PilotControl, pilot_id="pilot-1", seq=10 ** 9 + i,
-                                    alpha_deg=0.0, bank_deg=80.0))))
+        out.append(
+            (
+                "@other/pilot/control",
+                "other_session",
+                M.encode(
+                    M.make(
+                        M.PilotControl,
+                        pilot_id="pilot-1",
+                        seq=10**9 + i,
+                        alpha_deg=0.0,
+                        bank_deg=80.0,
+                    )
+                ),
+            )
+        )
     order = rng.permutation(len(out))
     return [out[i] for i in order]
 
@@ -172,12 +230,16 @@ def send(z, session: str, items, rate_per_s: float | None = None, progress=None)
     pubs = {}
     t0 = time.perf_counter()
     for n, (topic, cls, payload) in enumerate(items):
-        key = (f"{M.PREFIX}/other-{session}/{topic[len('@other/'):]}" if topic.startswith("@other/")
-               else M.TOPICS[topic].key(session))
+        key = (
+            f"{M.PREFIX}/other-{session}/{topic[len('@other/') :]}"
+            if topic.startswith("@other/")
+            else M.TOPICS[topic].key(session)
+        )
         pub = pubs.get(key)
         if pub is None:
-            pub = pubs[key] = z.declare_publisher(key,
-                                                  congestion_control=zenoh.CongestionControl.BLOCK)
+            pub = pubs[key] = z.declare_publisher(
+                key, congestion_control=zenoh.CongestionControl.BLOCK
+            )
         pub.put(payload)
         counts[cls] = counts.get(cls, 0) + 1
         if rate_per_s:
@@ -203,6 +265,7 @@ def _wait_for_roles(z, session: str, roles, timeout_s: float) -> bool:
             with cond:
                 seen.add(parts[3])
                 cond.notify_all()
+
     sub = z.liveliness().declare_subscriber(f"{M.PREFIX}/{session}/alive/**", on, history=True)
     try:
         with cond:
@@ -218,34 +281,54 @@ def add_args(ap) -> None:
     ap.add_argument("--rate", type=float, help="messages per second (default: as fast as possible)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--wait-s", type=float, default=1.0, help="let the links come up first")
-    ap.add_argument("--linger-s", type=float, default=2.0,
-                    help="keep the session open this long after the last message")
-    ap.add_argument("--wait-for", default="sim", metavar="ROLES",
-                    help="first wait until nodes of these roles are seen, e.g. sim,pilot,recorder")
+    ap.add_argument(
+        "--linger-s",
+        type=float,
+        default=2.0,
+        help="keep the session open this long after the last message",
+    )
+    ap.add_argument(
+        "--wait-for",
+        default="sim",
+        metavar="ROLES",
+        help="first wait until nodes of these roles are seen, e.g. sim,pilot,recorder",
+    )
 
 
 def main(args) -> int:
     bad = [t for t in args.topic or () if t not in M.TOPICS]
     if bad:
-        print(f"reentry fuzz: unknown topic {bad[0]!r}; topics: {', '.join(M.TOPICS)}",
-              file=sys.stderr)
+        print(
+            f"reentry fuzz: unknown topic {bad[0]!r}; topics: {', '.join(M.TOPICS)}",
+            file=sys.stderr,
+        )
         return 2
     items = plan(args.count, args.seed, args.topic)
-    node = Node(NodeConfig.from_args("fuzz", args, node_id=f"fuzz-{args.seed}", status=False,
-                                     watch_sim=False, signals=False)).open()
+    node = Node(
+        NodeConfig.from_args(
+            "fuzz", args, node_id=f"fuzz-{args.seed}", status=False, watch_sim=False, signals=False
+        )
+    ).open()
     z = node.z
     try:
         roles = [r for r in (args.wait_for or "").split(",") if r]
         if roles and not _wait_for_roles(z, args.session, roles, args.wait_s + 20.0):
-            print(f"reentry fuzz: no {', '.join(roles)} in session {args.session!r}",
-                  file=sys.stderr)
+            print(
+                f"reentry fuzz: no {', '.join(roles)} in session {args.session!r}", file=sys.stderr
+            )
             return 3
         time.sleep(args.wait_s)
         # a sim started with --wait-for fuzz holds t = 0 until now
         node.announce()
-        counts = send(z, args.session, items, args.rate,
-                      progress=lambda n, total: print(f"\rfuzz {n}/{total}", end="",
-                                                      file=sys.stderr, flush=True))
+        counts = send(
+            z,
+            args.session,
+            items,
+            args.rate,
+            progress=lambda n, total: print(
+                f"\rfuzz {n}/{total}", end="", file=sys.stderr, flush=True
+            ),
+        )
         # closing the session drops what still waits in its transmit queues: the slowest
         # receiver (the recorder, writing every refused payload) lost the last ~40 of 93,000
         time.sleep(args.linger_s)

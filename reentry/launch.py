@@ -8,6 +8,7 @@ before t = 0, so nothing is lost at the start. The run ends with the entry
 runs, the session's endpoints are in its session file (contract.sessions), so
 `reentry console --session ID` can watch it.
 """
+
 from __future__ import annotations
 
 import json
@@ -28,15 +29,18 @@ from simnode.sources import kernels_cached
 
 PY = sys.executable
 SIM_STOP_GRACE_S = 15.0
-ABORTED_EXIT = 4        # the session ended before the flight did (summary outcome "aborted")
+ABORTED_EXIT = 4  # the session ended before the flight did (summary outcome "aborted")
 
 
-NODE_MODULES = {"sim": "simnode.sim", "recorder": "flightlog.recorder",
-                "guidance": "guidance_node.node", "pilot": "pilot_node.node"}
+NODE_MODULES = {
+    "sim": "simnode.sim",
+    "recorder": "flightlog.recorder",
+    "guidance": "guidance_node.node",
+    "pilot": "pilot_node.node",
+}
 
 
-def node_command(role: str, session: str, net: list[str], *positional: str,
-                 **options) -> list[str]:
+def node_command(role: str, session: str, net: list[str], *positional: str, **options) -> list[str]:
     """The command line (after `python -m`) of one node of a launched session, for `run`,
     `fly` and `soak` alike. role: a key of NODE_MODULES; net: its `Mesh.net(...)`;
     options by name (rate_hz → --rate-hz VALUE; True → the bare flag; None or False:
@@ -55,13 +59,20 @@ def lockstep_options(rate_hz: float) -> tuple[dict, dict]:
     pilot flying its commands waits for each."""
     every = M.lockstep_every_steps(rate_hz)
     footprint = M.lockstep_every_steps(rate_hz, M.LOCKSTEP_FOOTPRINT_PERIOD_S)
-    return ({"lockstep": True, "every_steps": every, "footprint_every_steps": footprint},
-            {"every_steps": every})
+    return (
+        {"lockstep": True, "every_steps": every, "footprint_every_steps": footprint},
+        {"every_steps": every},
+    )
 
 
-def spawn(args: list[str], stdout=None, cpus: set[int] | None = None,
-          stderr=None, own_session: bool = False,
-          zenoh_config: str | None = None) -> subprocess.Popen:
+def spawn(
+    args: list[str],
+    stdout=None,
+    cpus: set[int] | None = None,
+    stderr=None,
+    own_session: bool = False,
+    zenoh_config: str | None = None,
+) -> subprocess.Popen:
     """`python -m ARGS` as a child node (no stdin: a console may own the terminal).
     own_session: out of the terminal's signals (a hang-up reaches only the
     launcher, which then stops the nodes in order). zenoh_config: the node's own
@@ -69,8 +80,14 @@ def spawn(args: list[str], stdout=None, cpus: set[int] | None = None,
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     if zenoh_config:
         env[bus.ZENOH_CONFIG_ENV] = zenoh_config
-    p = subprocess.Popen([PY, "-m", *args], stdout=stdout, stderr=stderr,
-                         stdin=subprocess.DEVNULL, env=env, start_new_session=own_session)
+    p = subprocess.Popen(
+        [PY, "-m", *args],
+        stdout=stdout,
+        stderr=stderr,
+        stdin=subprocess.DEVNULL,
+        env=env,
+        start_new_session=own_session,
+    )
     if cpus:
         try:
             os.sched_setaffinity(p.pid, cpus)
@@ -95,16 +112,22 @@ class Mesh:
     """A full mesh on loopback: each role listens on its own free port (or the
     given endpoints) and connects to every other role (peers do not forward)."""
 
-    def __init__(self, roles: list[str], listen: dict[str, list[str]] | None = None,
-                 extra_connect=(), scheme: str = "tcp"):
+    def __init__(
+        self,
+        roles: list[str],
+        listen: dict[str, list[str]] | None = None,
+        extra_connect=(),
+        scheme: str = "tcp",
+    ):
         self.roles = list(roles)
         free = lambda: bus.free_tcp_endpoint().replace("tcp/", f"{scheme}/", 1)
         self.endpoints = {r: list((listen or {}).get(r) or [free()]) for r in self.roles}
         self.extra_connect = list(extra_connect)
 
     def peers(self, role: str) -> list[str]:
-        return [ep for r in self.roles if r != role for ep in self.endpoints[r]] \
-            + self.extra_connect
+        return [
+            ep for r in self.roles if r != role for ep in self.endpoints[r]
+        ] + self.extra_connect
 
     def net(self, role: str) -> list[str]:
         """--listen / --connect arguments of a role."""
@@ -149,6 +172,30 @@ def last_json_line(out: bytes | None) -> dict | None:
     return None
 
 
+def _sim_output(procs) -> tuple[bytes, bool]:
+    """The sim's output once it ends, and whether Ctrl-C came first (every node is then
+    interrupted, and a sim that does not stop in SIM_STOP_GRACE_S is killed: it must not
+    hold the launcher and its terminal)."""
+    try:
+        out, _ = procs["sim"].communicate()
+        return out, False
+    except KeyboardInterrupt:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        try:
+            out, _ = procs["sim"].communicate(timeout=SIM_STOP_GRACE_S)
+        except subprocess.TimeoutExpired:
+            print(
+                f"reentry run: the sim did not stop within {SIM_STOP_GRACE_S:g} s of "
+                "the interrupt; killing it",
+                file=sys.stderr,
+            )
+            procs["sim"].kill()
+            out, _ = procs["sim"].communicate()
+        return out, True
+
+
 def run(args) -> int:
     try:
         load(args.scenario).with_rate(args.rate_hz)
@@ -161,62 +208,65 @@ def run(args) -> int:
         return 2
     recording = bool(args.mcap or args.rrd)
     guided = needs_guidance(args.pilot)
-    roles = ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) \
-        + ["pilot"]
+    roles = (
+        ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) + ["pilot"]
+    )
     secure = _secure_configs(args.secure, roles) if args.secure else {}
     if secure is None:
         return 2
-    mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect,
-                scheme="tls" if secure else "tcp")
+    mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect, scheme="tls" if secure else "tcp")
     net = mesh.net
-    zc = secure.get          # a role's zenoh config, None without --secure
+    zc = secure.get  # a role's zenoh config, None without --secure
     wait_for = [r for r in roles if r != "sim"] + [r for r in args.wait_for if r not in roles]
 
-    sim_cmd = node_command("sim", session, net("sim"), args.scenario, clock=args.clock,
-                           authority="pilot-1", wait_for=",".join(wait_for), json=True,
-                           rate_hz=args.rate_hz)
+    sim_cmd = node_command(
+        "sim",
+        session,
+        net("sim"),
+        args.scenario,
+        clock=args.clock,
+        authority="pilot-1",
+        wait_for=",".join(wait_for),
+        json=True,
+        rate_hz=args.rate_hz,
+    )
     sim_cpus, other_cpus = cpu_plan(not args.no_pin)
     ensure_kernels()
-    procs: dict[str, subprocess.Popen] = {"sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus,
-                                                       zenoh_config=zc("sim"))}
+    procs: dict[str, subprocess.Popen] = {
+        "sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus, zenoh_config=zc("sim"))
+    }
     if recording:
         rec = node_command("recorder", session, net("recorder"), mcap=args.mcap, rrd=args.rrd)
         procs["recorder"] = spawn(rec, cpus=other_cpus, zenoh_config=zc("recorder"))
     g_opts, p_opts = {}, {}
     if parse_clock(args.clock)[0] == "lockstep":
         g_opts, p_opts = lockstep_options(args.rate_hz or load(args.scenario).rate_hz)
-    pilot_cmd = node_command("pilot", session, net("pilot"), pilot=args.pilot,
-                             pilot_id="pilot-1", **(p_opts if guided else {}))
+    pilot_cmd = node_command(
+        "pilot",
+        session,
+        net("pilot"),
+        pilot=args.pilot,
+        pilot_id="pilot-1",
+        **(p_opts if guided else {}),
+    )
     if guided:
-        g_cmd = node_command("guidance", session, net("guidance"), mode=args.guidance_mode,
-                             **g_opts)
+        g_cmd = node_command(
+            "guidance", session, net("guidance"), mode=args.guidance_mode, **g_opts
+        )
         procs["guidance"] = spawn(g_cmd, cpus=other_cpus, zenoh_config=zc("guidance"))
     procs["pilot"] = spawn(pilot_cmd, cpus=other_cpus, zenoh_config=zc("pilot"))
-    sessions.write(session, mesh.endpoints, launcher="run", scenario=args.scenario,
-                   authority="pilot-1")
-    interrupted = False
+    sessions.write(
+        session, mesh.endpoints, launcher="run", scenario=args.scenario, authority="pilot-1"
+    )
     try:
-        try:
-            out, _ = procs["sim"].communicate()
-        except KeyboardInterrupt:
-            interrupted = True
-            for p in procs.values():
-                if p.poll() is None:
-                    p.send_signal(signal.SIGINT)
-            try:
-                out, _ = procs["sim"].communicate(timeout=SIM_STOP_GRACE_S)
-            except subprocess.TimeoutExpired:
-                # a sim that does not stop must not hold the launcher (and its terminal)
-                print(f"reentry run: the sim did not stop within {SIM_STOP_GRACE_S:g} s of "
-                      "the interrupt; killing it", file=sys.stderr)
-                procs["sim"].kill()
-                out, _ = procs["sim"].communicate()
+        out, interrupted = _sim_output(procs)
         # the recorder ends by itself on the end of entry; the pilot with the sim
         stopped_by_us = stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0)))
     finally:
         sessions.remove(session)
-    failed = {n: p.returncode for n, p in procs.items()
-              if p.returncode != 0 and n not in stopped_by_us}
+    failed = {
+        n: p.returncode for n, p in procs.items() if p.returncode != 0 and n not in stopped_by_us
+    }
     summary = last_json_line(out)
     if summary is not None:
         summary["session"] = session
@@ -227,7 +277,7 @@ def run(args) -> int:
             print_summary(summary)
     aborted = summary is not None and summary.get("abort") is not None
     for n, rc in failed.items():
-        if not (n == "sim" and aborted):        # the sim has said why, in one line
+        if not (n == "sim" and aborted):  # the sim has said why, in one line
             print(f"reentry run: node {n} exited with {rc}", file=sys.stderr)
     if interrupted:
         return 130
@@ -242,8 +292,11 @@ def _secure_configs(directory: str, roles) -> dict[str, str] | None:
     for r in roles:
         p = os.path.join(directory, f"{r}.json5")
         if not os.path.isfile(p):
-            print(f"reentry run: --secure {directory}: no {r}.json5 "
-                  f"(make it with `reentry secure-setup {directory}`)", file=sys.stderr)
+            print(
+                f"reentry run: --secure {directory}: no {r}.json5 "
+                f"(make it with `reentry secure-setup {directory}`)",
+                file=sys.stderr,
+            )
             return None
         out[r] = os.path.abspath(p)
     return out
@@ -251,26 +304,53 @@ def _secure_configs(directory: str, roles) -> dict[str, str] | None:
 
 def add_args(ap) -> None:
     ap.add_argument("scenario", help="scenario file or preset name")
-    ap.add_argument("--pilot", default="hold",
-                    help="hold | profile:FILE | autopilot (flies the guidance node's command) | "
-                         "human-model[:key=value,...] (follows it like a person)")
+    ap.add_argument(
+        "--pilot",
+        default="hold",
+        help="hold | profile:FILE | autopilot (flies the guidance node's command) | "
+        "human-model[:key=value,...] (follows it like a person)",
+    )
     ap.add_argument("--clock", default="realtime", help="realtime | scaled:N | lockstep")
     ap.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's, 50)")
     ap.add_argument("--session", help="session id (default: a fresh one)")
-    ap.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                    help="the sim's zenoh endpoint (default: a free loopback port)")
-    ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                    help="also connect to this endpoint (a router or another peer)")
+    ap.add_argument(
+        "--listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="the sim's zenoh endpoint (default: a free loopback port)",
+    )
+    ap.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="also connect to this endpoint (a router or another peer)",
+    )
     ap.add_argument("--mcap", help="write the flight log here")
     ap.add_argument("--rrd", help="write the Rerun recording here")
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    ap.add_argument("--guidance-mode", default="wingrove",
-                    choices=("wingrove", "predictor-corrector"),
-                    help="with a guided pilot: constant trims (1961) or the bank predictor-corrector")
-    ap.add_argument("--wait-for", action="append", default=[], metavar="ROLE",
-                    help="also hold t = 0 until a node of this role joins (e.g. observer, fuzz)")
-    ap.add_argument("--secure", metavar="DIR",
-                    help="TLS links, passwords and the ACL of `reentry secure-setup DIR`: each "
-                         "node gets its role's credentials")
-    ap.add_argument("--no-pin", action="store_true",
-                    help="do not pin the sim to one core and the other nodes to the rest")
+    ap.add_argument(
+        "--guidance-mode",
+        default="wingrove",
+        choices=("wingrove", "predictor-corrector"),
+        help="with a guided pilot: constant trims (1961) or the bank predictor-corrector",
+    )
+    ap.add_argument(
+        "--wait-for",
+        action="append",
+        default=[],
+        metavar="ROLE",
+        help="also hold t = 0 until a node of this role joins (e.g. observer, fuzz)",
+    )
+    ap.add_argument(
+        "--secure",
+        metavar="DIR",
+        help="TLS links, passwords and the ACL of `reentry secure-setup DIR`: each "
+        "node gets its role's credentials",
+    )
+    ap.add_argument(
+        "--no-pin",
+        action="store_true",
+        help="do not pin the sim to one core and the other nodes to the rest",
+    )

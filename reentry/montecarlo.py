@@ -88,6 +88,7 @@ The lead wires the command into reentry/cli.py:
     montecarlo.add_args(s)
     s.set_defaults(func=montecarlo.main)
 """
+
 from __future__ import annotations
 
 import math
@@ -125,22 +126,26 @@ from simnode.sim.simulation import Simulation
 MODES = ("wingrove", "predictor-corrector")
 IMPLEMENTED_MODES = ("wingrove", "predictor-corrector")
 STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
-TARGET_MISS_M = 5000.0          # the target: p95 miss < 5 km
+TARGET_MISS_M = 5000.0  # the target: p95 miss < 5 km
 
 
 @dataclass(frozen=True)
 class Bounds:
     """The dispersion ranges (all drawn uniform)."""
+
     density_factor: tuple[float, float] = (0.7, 1.3)
-    fpa_deg: float = 0.2            # ± about the scenario's entry flight-path angle
-    alpha_bias_deg: float = 1.0     # ±
-    wind_max_mps: float = 50.0      # 0 .. this, from any direction
+    fpa_deg: float = 0.2  # ± about the scenario's entry flight-path angle
+    alpha_bias_deg: float = 1.0  # ±
+    wind_max_mps: float = 50.0  # 0 .. this, from any direction
 
     def to_dict(self) -> dict:
-        return {"density_factor": list(self.density_factor), "fpa_deg": [-self.fpa_deg,
-                                                                         self.fpa_deg],
-                "alpha_bias_deg": [-self.alpha_bias_deg, self.alpha_bias_deg],
-                "wind_mps": [0.0, self.wind_max_mps], "wind_from_deg": [0.0, 360.0]}
+        return {
+            "density_factor": list(self.density_factor),
+            "fpa_deg": [-self.fpa_deg, self.fpa_deg],
+            "alpha_bias_deg": [-self.alpha_bias_deg, self.alpha_bias_deg],
+            "wind_mps": [0.0, self.wind_max_mps],
+            "wind_from_deg": [0.0, 360.0],
+        }
 
 
 BOUNDS = Bounds()
@@ -167,20 +172,24 @@ def draw(n: int, seed: int, bounds: Bounds = BOUNDS) -> list[Dispersion]:
     lo, hi = bounds.density_factor
     for i in range(n):
         u = rng.random(5)
-        out.append(Dispersion(
-            run=i,
-            density_factor=float(lo + (hi - lo) * u[0]),
-            fpa_delta_deg=float(bounds.fpa_deg * (2.0 * u[1] - 1.0)),
-            alpha_bias_deg=float(bounds.alpha_bias_deg * (2.0 * u[2] - 1.0)),
-            wind_mps=float(bounds.wind_max_mps * u[3]),
-            wind_from_deg=float(360.0 * u[4])))
+        out.append(
+            Dispersion(
+                run=i,
+                density_factor=float(lo + (hi - lo) * u[0]),
+                fpa_delta_deg=float(bounds.fpa_deg * (2.0 * u[1] - 1.0)),
+                alpha_bias_deg=float(bounds.alpha_bias_deg * (2.0 * u[2] - 1.0)),
+                wind_mps=float(bounds.wind_max_mps * u[3]),
+                wind_from_deg=float(360.0 * u[4]),
+            )
+        )
     return out
 
 
 def truth_scenario(scenario, d: Dispersion):
     """The world of run d: the scenario with its density factor, wind and entry angle."""
-    model = scenario.model.with_(density_factor=d.density_factor, wind_mps=d.wind_mps,
-                                 wind_from_deg=d.wind_from_deg % 360.0)
+    model = scenario.model.with_(
+        density_factor=d.density_factor, wind_mps=d.wind_mps, wind_from_deg=d.wind_from_deg % 360.0
+    )
     start = replace(scenario.start, fpa_deg=scenario.start.fpa_deg + d.fpa_delta_deg)
     return replace(scenario, model=model, start=start)
 
@@ -210,20 +219,30 @@ def destination_inside(scenario, d: Dispersion) -> dict:
     alpha_ref = scenario.alpha_deg if auto_mode(pr.vehicle) == "alpha_bank" else None
     st = initial_state(truth, alpha_deg=scenario.alpha_deg, bank_deg=scenario.bank_deg)
     (ok_l, c_l), (ok_r, c_r) = one_sign_reach(pr, st, scenario.destination, alpha_ref)
-    return {"inside": bool(ok_l and ok_r and c_l * c_r <= 0.0),
-            "cross_track_left_m": c_l, "cross_track_right_m": c_r}
+    return {
+        "inside": bool(ok_l and ok_r and c_l * c_r <= 0.0),
+        "cross_track_left_m": c_l,
+        "cross_track_right_m": c_r,
+    }
 
 
 def _sensed(st, bias: float):
     """The state as the guidance sees it: α and α command without the bias."""
     if bias == 0.0:
         return st
-    return msgspec.structs.replace(st, alpha_deg=st.alpha_deg - bias,
-                                   alpha_cmd_deg=st.alpha_cmd_deg - bias)
+    return msgspec.structs.replace(
+        st, alpha_deg=st.alpha_deg - bias, alpha_cmd_deg=st.alpha_cmd_deg - bias
+    )
 
 
-def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
-        on_cycle=None, mode: str = "wingrove", steer_options: dict | None = None) -> dict:
+def fly(
+    scenario,
+    d: Dispersion | None = None,
+    guidance_period_s: float = 2.0,
+    on_cycle=None,
+    mode: str = "wingrove",
+    steer_options: dict | None = None,
+) -> dict:
     """One closed-loop run of `scenario` (the nominal one: the guidance's view) in the
     world of dispersion d (default none). Returns its row of the per-run table.
 
@@ -231,7 +250,6 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
     guidance saw it), e.g. to keep states or timings; it must not change them.
     mode: wingrove or predictor-corrector (`MODES`); steer_options: `steer`'s pc_options
     (e.g. {"limit_feedback": False})."""
-
 
     if mode not in IMPLEMENTED_MODES:
         raise ValueError(refusal(mode))
@@ -250,10 +268,10 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         while not sim.done:
             sim.tick()
         return _row_without_destination(scenario, truth, d, sim.summary(), t_wall)
-    pred = Predictor(scenario)                 # density factor 1, no wind: its own estimate
+    pred = Predictor(scenario)  # density factor 1, no wind: its own estimate
     every = M.lockstep_every_steps(scenario.rate_hz, guidance_period_s)
-    last = None                                # the warm start, as Guidance._warm
-    memory = SteeringMemory()                  # and the steering memory, as Guidance.memory
+    last = None  # the warm start, as Guidance._warm
+    memory = SteeringMemory()  # and the steering memory, as Guidance.memory
     cycles = unconverged = errors = reversals = 0
     sign = 0.0
     first_error = None
@@ -266,9 +284,16 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
         pred.update(st)
         if st.phase == "entry" and st.step % every == 0:
             try:
-                s_new = steer(pred, st, dest, start=last, mode=steer_mode,
-                              pc_options=steer_options, memory=memory)
-            except Exception as e:          # noqa: BLE001
+                s_new = steer(
+                    pred,
+                    st,
+                    dest,
+                    start=last,
+                    mode=steer_mode,
+                    pc_options=steer_options,
+                    memory=memory,
+                )
+            except Exception as e:  # noqa: BLE001
                 # as the node: the cycle is reported, not fatal; the autopilot, with no
                 # command for this step, holds its last one
                 errors += 1
@@ -296,8 +321,10 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
     e, n = east_north_m(sm["landing_lat_deg"], sm["landing_lon_deg"], dest[0], dest[1], R)
     return {
         "run": d.run,
-        "dispersion": {**{k: v for k, v in asdict(d).items() if k != "run"},
-                       "entry_fpa_deg": truth.start.fpa_deg},
+        "dispersion": {
+            **{k: v for k, v in asdict(d).items() if k != "run"},
+            "entry_fpa_deg": truth.start.fpa_deg,
+        },
         "outcome": sm["outcome"],
         "miss_m": sm["miss_m"],
         "east_km": float(e) / 1000.0,
@@ -327,14 +354,16 @@ def fly(scenario, d: Dispersion | None = None, guidance_period_s: float = 2.0,
             "alpha_bias_estimate_deg": pred.alpha_bias_deg,
         },
         # wall-clock figures: the only part of a row that differs between identical runs
-        "timing": {"wall_s": time.perf_counter() - t_wall,
-                   "steer_ms_mean": float(ms.mean()), "steer_ms_p95":
-                   float(np.percentile(ms, 95)), "steer_ms_max": float(ms.max())},
+        "timing": {
+            "wall_s": time.perf_counter() - t_wall,
+            "steer_ms_mean": float(ms.mean()),
+            "steer_ms_p95": float(np.percentile(ms, 95)),
+            "steer_ms_max": float(ms.max()),
+        },
     }
 
 
-def _row_without_destination(scenario, truth, d: Dispersion, sm: dict,
-                             t_wall: float) -> dict:
+def _row_without_destination(scenario, truth, d: Dispersion, sm: dict, t_wall: float) -> dict:
     """The per-run row of a scenario without a destination: the keys of a guided run's
     row, the miss and reach null, the landing along and across the nominal ground track
     (`downrange_m`, `crossrange_m`), no guidance cycles and no estimates."""
@@ -346,8 +375,10 @@ def _row_without_destination(scenario, truth, d: Dispersion, sm: dict,
         along, cross = float(a), float(c)
     return {
         "run": d.run,
-        "dispersion": {**{k: v for k, v in asdict(d).items() if k != "run"},
-                       "entry_fpa_deg": truth.start.fpa_deg},
+        "dispersion": {
+            **{k: v for k, v in asdict(d).items() if k != "run"},
+            "entry_fpa_deg": truth.start.fpa_deg,
+        },
         "outcome": sm["outcome"],
         "miss_m": None,
         "east_km": None,
@@ -377,8 +408,12 @@ def _row_without_destination(scenario, truth, d: Dispersion, sm: dict,
             "density_estimate": None,
             "alpha_bias_estimate_deg": None,
         },
-        "timing": {"wall_s": time.perf_counter() - t_wall, "steer_ms_mean": 0.0,
-                   "steer_ms_p95": 0.0, "steer_ms_max": 0.0},
+        "timing": {
+            "wall_s": time.perf_counter() - t_wall,
+            "steer_ms_mean": 0.0,
+            "steer_ms_p95": 0.0,
+            "steer_ms_max": 0.0,
+        },
     }
 
 
@@ -399,8 +434,7 @@ class Progress:
     """A progress line on stderr: rich's bar on a terminal if rich is installed, else a
     carriage-return line; off a terminal, a line at every tenth of the runs."""
 
-    def __init__(self, total: int, label: str = "montecarlo", stream=None,
-                 enabled: bool = True):
+    def __init__(self, total: int, label: str = "montecarlo", stream=None, enabled: bool = True):
         self.total, self.label, self.n = total, label, 0
         self.stream = stream or sys.stderr
         self.enabled = enabled and total > 0
@@ -414,10 +448,17 @@ class Progress:
         self.t0 = time.perf_counter()
         if not (self.enabled and self.tty) or self._rich is not None:
             return
-        self._rich = RP(TextColumn(self.label), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
-                        TextColumn("{task.fields[info]}"),
-                        console=Console(file=self.stream), transient=True)
+        self._rich = RP(
+            TextColumn(self.label),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TextColumn("eta"),
+            TimeRemainingColumn(),
+            TextColumn("{task.fields[info]}"),
+            console=Console(file=self.stream),
+            transient=True,
+        )
         self._task = self._rich.add_task(self.label, total=self.total, info="")
         self._rich.start()
 
@@ -437,8 +478,9 @@ class Progress:
             return
         el = time.perf_counter() - self.t0
         eta = el / self.n * (self.total - self.n)
-        line = (f"{self.label}: {self.n}/{self.total} runs, {el:.0f} s, eta {eta:.0f} s"
-                + (f"; {self._info()}" if self._info() else ""))
+        line = f"{self.label}: {self.n}/{self.total} runs, {el:.0f} s, eta {eta:.0f} s" + (
+            f"; {self._info()}" if self._info() else ""
+        )
         if self.tty:
             w = 30
             k = round(w * self.n / self.total)
@@ -469,16 +511,21 @@ def summarize(rows: list[dict]) -> dict:
     def pct(a, q):
         if not len(a):
             return None
-        with np.errstate(invalid="ignore"):        # inf − inf between two infinite misses
+        with np.errstate(invalid="ignore"):  # inf − inf between two infinite misses
             v = float(np.percentile(a, q))
-        return math.inf if math.isnan(v) else v    # (the misses hold no NaN: see above)
+        return math.inf if math.isnan(v) else v  # (the misses hold no NaN: see above)
+
     p95 = pct(miss, 95)
     ins = np.array([bool(r.get("destination_inside", True)) for r in rows], bool)
     mi = miss[ins]
     p95_in = pct(mi, 95)
     return {
-        "miss_m": {"p50": pct(miss, 50), "p95": p95, "max": float(miss.max()) if len(miss)
-                   else None, "mean": float(miss.mean()) if len(miss) else None},
+        "miss_m": {
+            "p50": pct(miss, 50),
+            "p95": p95,
+            "max": float(miss.max()) if len(miss) else None,
+            "mean": float(miss.mean()) if len(miss) else None,
+        },
         "within_target": int(np.sum(miss < TARGET_MISS_M)),
         "target_miss_m": TARGET_MISS_M,
         "p95_within_target": bool(p95 is not None and p95 < TARGET_MISS_M),
@@ -488,13 +535,17 @@ def summarize(rows: list[dict]) -> dict:
         "outcomes": dict(sorted(Counter(r["outcome"] for r in rows).items())),
         "guidance_errors": sum(r["guidance"]["errors"] for r in rows),
         # the runs whose destination is inside the true footprint (the issue's clause)
-        "inside": {"runs": int(ins.sum()),
-                   "miss_m": {"p50": pct(mi, 50), "p95": p95_in,
-                              "max": float(mi.max()) if len(mi) else None},
-                   "within_target": int(np.sum(mi < TARGET_MISS_M)),
-                   "p95_within_target": bool(p95_in is not None and p95_in < TARGET_MISS_M),
-                   "limits_exceeded": sum(1 for r, k in zip(rows, ins) if k and
-                                          r["limits_exceeded"])},
+        "inside": {
+            "runs": int(ins.sum()),
+            "miss_m": {
+                "p50": pct(mi, 50),
+                "p95": p95_in,
+                "max": float(mi.max()) if len(mi) else None,
+            },
+            "within_target": int(np.sum(mi < TARGET_MISS_M)),
+            "p95_within_target": bool(p95_in is not None and p95_in < TARGET_MISS_M),
+            "limits_exceeded": sum(1 for r, k in zip(rows, ins) if k and r["limits_exceeded"]),
+        },
     }
 
 
@@ -509,32 +560,50 @@ def summarize_landings(rows: list[dict]) -> dict:
     point), in the along / cross-track plane of the nominal start's ground track
     (`downrange_m`, `crossrange_m` of the rows): the mean, the RMS of each about it and
     the largest distance from it; the peak loads, limits exceeded and outcomes of all."""
-    down = [r for r in rows if r["outcome"] in ("landed", "ground_impact")
-            and r["downrange_m"] is not None and r["crossrange_m"] is not None]
+    down = [
+        r
+        for r in rows
+        if r["outcome"] in ("landed", "ground_impact")
+        and r["downrange_m"] is not None
+        and r["crossrange_m"] is not None
+    ]
     load = np.array([_finite(r["peak_load_g"]) for r in rows], float)
     load = load[np.isfinite(load)]
     limits = Counter(k for r in rows for k in r["limits_exceeded"])
-    landing = {"runs": len(down), "mean_downrange_m": None, "mean_crossrange_m": None,
-               "mean_lat_deg": None, "mean_lon_deg": None, "downrange_rms_m": None,
-               "crossrange_rms_m": None, "max_from_mean_m": None}
+    landing = {
+        "runs": len(down),
+        "mean_downrange_m": None,
+        "mean_crossrange_m": None,
+        "mean_lat_deg": None,
+        "mean_lon_deg": None,
+        "downrange_rms_m": None,
+        "crossrange_rms_m": None,
+        "max_from_mean_m": None,
+    }
     if down:
         a = np.array([r["downrange_m"] for r in down], float)
         c = np.array([r["crossrange_m"] for r in down], float)
-        la, lo = np.radians([r["landing_lat_deg"] for r in down]), np.radians(
-            [r["landing_lon_deg"] for r in down])
+        la, lo = (
+            np.radians([r["landing_lat_deg"] for r in down]),
+            np.radians([r["landing_lon_deg"] for r in down]),
+        )
         u = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)]).mean(1)
         da, dc = a - a.mean(), c - c.mean()
         landing.update(
-            mean_downrange_m=float(a.mean()), mean_crossrange_m=float(c.mean()),
+            mean_downrange_m=float(a.mean()),
+            mean_crossrange_m=float(c.mean()),
             mean_lat_deg=math.degrees(math.atan2(u[2], math.hypot(u[0], u[1]))),
             mean_lon_deg=math.degrees(math.atan2(u[1], u[0])),
             downrange_rms_m=float(np.sqrt(np.mean(da * da))),
             crossrange_rms_m=float(np.sqrt(np.mean(dc * dc))),
-            max_from_mean_m=float(np.max(np.hypot(da, dc))))
+            max_from_mean_m=float(np.max(np.hypot(da, dc))),
+        )
     return {
         "landing": landing,
-        "peak_load_g": {"p50": float(np.percentile(load, 50)) if len(load) else None,
-                        "max": float(load.max()) if len(load) else None},
+        "peak_load_g": {
+            "p50": float(np.percentile(load, 50)) if len(load) else None,
+            "max": float(load.max()) if len(load) else None,
+        },
         "limits_exceeded": sum(1 for r in rows if r["limits_exceeded"]),
         "limits": dict(sorted(limits.items())),
         "outcomes": dict(sorted(Counter(r["outcome"] for r in rows).items())),
@@ -542,9 +611,16 @@ def summarize_landings(rows: list[dict]) -> dict:
     }
 
 
-def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float = 2.0,
-        workers: int = 1, mode: str = "wingrove", bounds: Bounds = BOUNDS,
-        progress: bool | Progress = False) -> dict:
+def run(
+    scenario,
+    runs: int,
+    seed: int | None = None,
+    guidance_period_s: float = 2.0,
+    workers: int = 1,
+    mode: str = "wingrove",
+    bounds: Bounds = BOUNDS,
+    progress: bool | Progress = False,
+) -> dict:
     """`runs` dispersed closed-loop runs of `scenario` (its rate as given: see
     `Scenario.with_rate`). Returns the result: settings, summary, per-run table."""
     if mode not in IMPLEMENTED_MODES:
@@ -552,7 +628,7 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
     seed = scenario.seed if seed is None else int(seed)
     t0 = time.perf_counter()
     disp = draw(runs, seed, bounds)
-    warm(scenario)          # the kernels loaded once, before timing or forking
+    warm(scenario)  # the kernels loaded once, before timing or forking
     bar = progress if isinstance(progress, Progress) else Progress(runs, enabled=bool(progress))
     rows: list[dict] = []
     try:
@@ -563,11 +639,14 @@ def run(scenario, runs: int, seed: int | None = None, guidance_period_s: float =
                 bar.advance(rows[-1])
         else:
             ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-            with ProcessPoolExecutor(min(workers, runs), mp_context=ctx,
-                                     initializer=_init_worker,
-                                     initargs=(scenario, guidance_period_s, mode)) as ex:
+            with ProcessPoolExecutor(
+                min(workers, runs),
+                mp_context=ctx,
+                initializer=_init_worker,
+                initargs=(scenario, guidance_period_s, mode),
+            ) as ex:
                 futs = [ex.submit(_fly_in_worker, d) for d in disp]
-                bar.start()                 # the workers are forked by now
+                bar.start()  # the workers are forked by now
                 for f in as_completed(futs):
                     rows.append(f.result())
                     bar.advance(rows[-1])
@@ -600,8 +679,14 @@ def refusal(mode: str) -> str:
 
 # --------------------------------------------------------------------------- the map
 
-OUTCOME_COLORS = {"landed": "#27ae60", "skipped_out": "#c0392b", "ground_impact": "#8e44ad",
-                  "timeout": "#7f8c8d", "flying": "#7f8c8d", "numerical_error": "#000000"}
+OUTCOME_COLORS = {
+    "landed": "#27ae60",
+    "skipped_out": "#c0392b",
+    "ground_impact": "#8e44ad",
+    "timeout": "#7f8c8d",
+    "flying": "#7f8c8d",
+    "numerical_error": "#000000",
+}
 
 
 def _plot_xy_km(result: dict) -> list[tuple[dict, float, float]]:
@@ -621,9 +706,54 @@ def _plot_xy_km(result: dict) -> list[tuple[dict, float, float]]:
     for r in result["runs"]:
         if r["downrange_m"] is None or r["crossrange_m"] is None:
             continue
-        out.append((r, (r["crossrange_m"] - ld["mean_crossrange_m"]) / 1000.0,
-                    (r["downrange_m"] - ld["mean_downrange_m"]) / 1000.0))
+        out.append(
+            (
+                r,
+                (r["crossrange_m"] - ld["mean_crossrange_m"]) / 1000.0,
+                (r["downrange_m"] - ld["mean_downrange_m"]) / 1000.0,
+            )
+        )
     return out
+
+
+def _plot_points(a, pts, guided, legend=True):
+    """The landing points on axes a, by outcome, those over a limit ringed."""
+    a.plot(
+        0.0,
+        0.0,
+        "+",
+        color="black",
+        ms=14,
+        mew=1.2,
+        zorder=1,
+        label=("destination" if guided else "mean landing point") if legend else None,
+    )
+    for outcome in sorted({r["outcome"] for r, _, _ in pts}):
+        sel = [(x, y) for r, x, y in pts if r["outcome"] == outcome]
+        a.plot(
+            [x for x, _ in sel],
+            [y for _, y in sel],
+            "o",
+            ms=5,
+            color=OUTCOME_COLORS.get(outcome, "black"),
+            alpha=0.75,
+            mec="none",
+            zorder=3,
+            label=f"{outcome} ({len(sel)})" if legend else None,
+        )
+    over = [(x, y) for r, x, y in pts if r["limits_exceeded"]]
+    if over:
+        a.plot(
+            [x for x, _ in over],
+            [y for _, y in over],
+            "o",
+            ms=10,
+            mfc="none",
+            mec="#e67e22",
+            mew=1.5,
+            zorder=4,
+            label=f"limit exceeded ({len(over)})" if legend else None,
+        )
 
 
 def draw_png(result: dict, path: str) -> None:
@@ -631,6 +761,7 @@ def draw_png(result: dict, path: str) -> None:
     over a load or heat limit ringed; the 5 km circle. Without a destination, the landing
     points about their mean, crossrange / downrange of the nominal ground track."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -641,28 +772,21 @@ def draw_png(result: dict, path: str) -> None:
     r_km = TARGET_MISS_M / 1000.0
     if guided:
         th = np.linspace(0.0, 2.0 * math.pi, 361)
-        ax.plot(r_km * np.cos(th), r_km * np.sin(th), color="#1f3b73", lw=1.2, ls="--",
-                label=f"{r_km:g} km")
+        ax.plot(
+            r_km * np.cos(th),
+            r_km * np.sin(th),
+            color="#1f3b73",
+            lw=1.2,
+            ls="--",
+            label=f"{r_km:g} km",
+        )
 
-    def points(a, legend=True):
-        a.plot(0.0, 0.0, "+", color="black", ms=14, mew=1.2, zorder=1,
-               label=("destination" if guided else "mean landing point") if legend else None)
-        for outcome in sorted({r["outcome"] for r, _, _ in pts}):
-            sel = [(x, y) for r, x, y in pts if r["outcome"] == outcome]
-            a.plot([x for x, _ in sel], [y for _, y in sel], "o", ms=5,
-                   color=OUTCOME_COLORS.get(outcome, "black"), alpha=0.75, mec="none", zorder=3,
-                   label=f"{outcome} ({len(sel)})" if legend else None)
-        over = [(x, y) for r, x, y in pts if r["limits_exceeded"]]
-        if over:
-            a.plot([x for x, _ in over], [y for _, y in over], "o", ms=10,
-                   mfc="none", mec="#e67e22", mew=1.5, zorder=4,
-                   label=f"limit exceeded ({len(over)})" if legend else None)
-    points(ax)
+    _plot_points(ax, pts, guided)
     spread = max([max(abs(x), abs(y)) for _, x, y in pts] + [1e-3])
     if guided and spread < 0.2 * r_km:
         # all well inside the circle: a close-up of the cluster
         ins = ax.inset_axes([0.04, 0.04, 0.34, 0.34])
-        points(ins, legend=False)
+        _plot_points(ins, pts, guided, legend=False)
         ins.set_xlim(-1.2 * spread, 1.2 * spread)
         ins.set_ylim(-1.2 * spread, 1.2 * spread)
         ins.set_aspect("equal", adjustable="box")
@@ -680,19 +804,25 @@ def draw_png(result: dict, path: str) -> None:
         ax.set_xlabel("east of the destination (km)")
         ax.set_ylabel("north of the destination (km)")
         m = sm["miss_m"]
-        ax.set_title(f"{result['scenario']}: {result['n_runs']} dispersed runs, mode "
-                     f"{result['mode']}, seed {result['seed']}\nmiss p50 {_km(m['p50'])}, "
-                     f"p95 {_km(m['p95'])}, max {_km(m['max'])}; guidance every "
-                     f"{result['guidance_period_s']:g} s", fontsize=10)
+        ax.set_title(
+            f"{result['scenario']}: {result['n_runs']} dispersed runs, mode "
+            f"{result['mode']}, seed {result['seed']}\nmiss p50 {_km(m['p50'])}, "
+            f"p95 {_km(m['p95'])}, max {_km(m['max'])}; guidance every "
+            f"{result['guidance_period_s']:g} s",
+            fontsize=10,
+        )
     else:
         ld = sm["landing"]
         ax.set_xlabel("crossrange from the mean landing point (km, right of the ground track)")
         ax.set_ylabel("downrange from the mean landing point (km)")
-        ax.set_title(f"{result['scenario']}: {result['n_runs']} dispersed runs at the "
-                     f"scenario's trim (no destination), seed {result['seed']}\n"
-                     f"downrange RMS {_km(ld['downrange_rms_m'])}, crossrange RMS "
-                     f"{_km(ld['crossrange_rms_m'])}, farthest from the mean "
-                     f"{_km(ld['max_from_mean_m'])}", fontsize=10)
+        ax.set_title(
+            f"{result['scenario']}: {result['n_runs']} dispersed runs at the "
+            f"scenario's trim (no destination), seed {result['seed']}\n"
+            f"downrange RMS {_km(ld['downrange_rms_m'])}, crossrange RMS "
+            f"{_km(ld['crossrange_rms_m'])}, farthest from the mean "
+            f"{_km(ld['max_from_mean_m'])}",
+            fontsize=10,
+        )
     ax.legend(fontsize=8, loc="upper right", framealpha=0.9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -705,20 +835,39 @@ def draw_png(result: dict, path: str) -> None:
 def add_args(ap) -> None:
     ap.add_argument("scenario", help="scenario file or preset name (see `reentry scenarios`)")
     ap.add_argument("--runs", type=int, required=True, help="number of dispersed runs")
-    ap.add_argument("--mode", default="wingrove", choices=MODES,
-                    help="guidance: wingrove (footprint + constant-trim steering) or "
-                         "predictor-corrector (bank profile corrected every cycle)")
-    ap.add_argument("--seed", type=int,
-                    help="dispersion seed (default the scenario's [dispersions] seed)")
-    ap.add_argument("--json", action="store_true",
-                    help="print one JSON object (settings, summary, per-run table)")
+    ap.add_argument(
+        "--mode",
+        default="wingrove",
+        choices=MODES,
+        help="guidance: wingrove (footprint + constant-trim steering) or "
+        "predictor-corrector (bank profile corrected every cycle)",
+    )
+    ap.add_argument(
+        "--seed", type=int, help="dispersion seed (default the scenario's [dispersions] seed)"
+    )
+    ap.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object (settings, summary, per-run table)",
+    )
     ap.add_argument("--png", metavar="OUT", help="draw the landing dispersion map")
-    ap.add_argument("--guidance-period-s", type=float, default=2.0,
-                    help="sim time between guidance commands (default 2 s)")
-    ap.add_argument("--workers", type=int, default=1,
-                    help="processes flying runs side by side (default 1; results identical)")
-    ap.add_argument("--rate-hz", type=float,
-                    help="the sim's control rate (default the scenario's, as the sim node)")
+    ap.add_argument(
+        "--guidance-period-s",
+        type=float,
+        default=2.0,
+        help="sim time between guidance commands (default 2 s)",
+    )
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="processes flying runs side by side (default 1; results identical)",
+    )
+    ap.add_argument(
+        "--rate-hz",
+        type=float,
+        help="the sim's control rate (default the scenario's, as the sim node)",
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
 
 
@@ -736,39 +885,49 @@ def _print(res: dict) -> None:
     m = sm["miss_m"]
     b = res["dispersions"]
     print(f"scenario            {res['scenario']} (mode {res['mode']}, seed {res['seed']})")
-    print(f"runs                {res['n_runs']}, guidance every {res['guidance_period_s']:g} s "
-          f"of sim time, sim at {res['rate_hz']:g} Hz, {res['workers']} worker(s), "
-          f"{res['wall_s']:.1f} s")
-    print(f"dispersions         density factor {b['density_factor'][0]:g}-"
-          f"{b['density_factor'][1]:g}, entry angle ±{b['fpa_deg'][1]:g}°, α bias "
-          f"±{b['alpha_bias_deg'][1]:g}°, wind 0-{b['wind_mps'][1]:g} m/s from anywhere")
+    print(
+        f"runs                {res['n_runs']}, guidance every {res['guidance_period_s']:g} s "
+        f"of sim time, sim at {res['rate_hz']:g} Hz, {res['workers']} worker(s), "
+        f"{res['wall_s']:.1f} s"
+    )
+    print(
+        f"dispersions         density factor {b['density_factor'][0]:g}-"
+        f"{b['density_factor'][1]:g}, entry angle ±{b['fpa_deg'][1]:g}°, α bias "
+        f"±{b['alpha_bias_deg'][1]:g}°, wind 0-{b['wind_mps'][1]:g} m/s from anywhere"
+    )
     print("outcomes            " + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items()))
     tgt = sm["target_miss_m"] / 1000.0
-    print(f"miss                p50 {_km(m['p50'])}, p95 {_km(m['p95'])}, max {_km(m['max'])}; "
-          f"{sm['within_target']} of {res['n_runs']} within {tgt:g} km "
-          f"(p95 target < {tgt:g} km: "
-          f"{'PASS' if sm['p95_within_target'] else 'MISS'})")
+    print(
+        f"miss                p50 {_km(m['p50'])}, p95 {_km(m['p95'])}, max {_km(m['max'])}; "
+        f"{sm['within_target']} of {res['n_runs']} within {tgt:g} km "
+        f"(p95 target < {tgt:g} km: "
+        f"{'PASS' if sm['p95_within_target'] else 'MISS'})"
+    )
     si = sm["inside"]
     mi = si["miss_m"]
-    print(f"inside footprint    {si['runs']} of {res['n_runs']} runs (the destination within "
-          f"the true world's lateral reach): miss p50 {_km(mi['p50'])}, p95 {_km(mi['p95'])}, "
-          f"max {_km(mi['max'])} ({'PASS' if si['p95_within_target'] else 'MISS'}); limits "
-          f"exceeded {si['limits_exceeded']}")
+    print(
+        f"inside footprint    {si['runs']} of {res['n_runs']} runs (the destination within "
+        f"the true world's lateral reach): miss p50 {_km(mi['p50'])}, p95 {_km(mi['p95'])}, "
+        f"max {_km(mi['max'])} ({'PASS' if si['p95_within_target'] else 'MISS'}); limits "
+        f"exceeded {si['limits_exceeded']}"
+    )
     _print_loads(res)
-    _print_runs("worst runs", "miss   ", res["runs"],
-                lambda r: _finite(r["miss_m"], math.inf), 8)
+    _print_runs("worst runs", "miss   ", res["runs"], lambda r: _finite(r["miss_m"], math.inf), 8)
 
 
 def _print_runs(title: str, column: str, runs: list, by, width: int) -> None:
     """The five runs with the largest by(run) (m), their dispersions and outcomes."""
-    print(f"{title:<20}run  density  Δfpa°   α bias°  wind m/s  from°  outcome      "
-          f"{column}  peak g")
+    print(
+        f"{title:<20}run  density  Δfpa°   α bias°  wind m/s  from°  outcome      {column}  peak g"
+    )
     for r in sorted(runs, key=lambda r: -by(r))[:5]:
         d = r["dispersion"]
-        print(f"                    {r['run']:3d}  {d['density_factor']:7.3f}  "
-              f"{d['fpa_delta_deg']:+.3f}  {d['alpha_bias_deg']:+7.3f}  {d['wind_mps']:8.1f}  "
-              f"{d['wind_from_deg']:5.0f}  {r['outcome']:11s}  {_km(by(r)):>{width}s}  "
-              f"{_g(r['peak_load_g'])}")
+        print(
+            f"                    {r['run']:3d}  {d['density_factor']:7.3f}  "
+            f"{d['fpa_delta_deg']:+.3f}  {d['alpha_bias_deg']:+7.3f}  {d['wind_mps']:8.1f}  "
+            f"{d['wind_from_deg']:5.0f}  {r['outcome']:11s}  {_km(by(r)):>{width}s}  "
+            f"{_g(r['peak_load_g'])}"
+        )
 
 
 def _g(v) -> str:
@@ -778,8 +937,10 @@ def _g(v) -> str:
 def _print_loads(res: dict) -> None:
     sm = res["summary"]
     pl = sm["peak_load_g"]
-    print(f"peak load           p50 {_g(pl['p50']).strip()} g, max {_g(pl['max']).strip()} g "
-          f"(limit {res['load_limit_g']:g} g)")
+    print(
+        f"peak load           p50 {_g(pl['p50']).strip()} g, max {_g(pl['max']).strip()} g "
+        f"(limit {res['load_limit_g']:g} g)"
+    )
     lim = ", ".join(f"{k} {v}" for k, v in sm["limits"].items())
     print(f"limits exceeded     {sm['limits_exceeded']} run(s)" + (f" ({lim})" if lim else ""))
     if sm["guidance_errors"]:
@@ -790,22 +951,32 @@ def _print_landings(res: dict) -> None:
     """The text summary of runs without a destination: the landing dispersion."""
     sm = res["summary"]
     b = res["dispersions"]
-    print(f"scenario            {res['scenario']} (no destination: each run holds the "
-          f"scenario's trim; seed {res['seed']})")
-    print(f"runs                {res['n_runs']}, sim at {res['rate_hz']:g} Hz, "
-          f"{res['workers']} worker(s), {res['wall_s']:.1f} s")
-    print(f"dispersions         density factor {b['density_factor'][0]:g}-"
-          f"{b['density_factor'][1]:g}, entry angle ±{b['fpa_deg'][1]:g}°, α bias "
-          f"±{b['alpha_bias_deg'][1]:g}°, wind 0-{b['wind_mps'][1]:g} m/s from anywhere")
+    print(
+        f"scenario            {res['scenario']} (no destination: each run holds the "
+        f"scenario's trim; seed {res['seed']})"
+    )
+    print(
+        f"runs                {res['n_runs']}, sim at {res['rate_hz']:g} Hz, "
+        f"{res['workers']} worker(s), {res['wall_s']:.1f} s"
+    )
+    print(
+        f"dispersions         density factor {b['density_factor'][0]:g}-"
+        f"{b['density_factor'][1]:g}, entry angle ±{b['fpa_deg'][1]:g}°, α bias "
+        f"±{b['alpha_bias_deg'][1]:g}°, wind 0-{b['wind_mps'][1]:g} m/s from anywhere"
+    )
     print("outcomes            " + ", ".join(f"{k} {v}" for k, v in sm["outcomes"].items()))
     ld = sm["landing"]
     if ld["runs"]:
-        print(f"landing dispersion  {ld['runs']} run(s) down, about the mean landing point "
-              f"{ld['mean_lat_deg']:.4f}°, {ld['mean_lon_deg']:.4f}° "
-              f"({ld['mean_downrange_m'] / 1000:,.1f} km downrange)")
-        print(f"                    downrange RMS {_km(ld['downrange_rms_m'])}, crossrange RMS "
-              f"{_km(ld['crossrange_rms_m'])}, largest distance from the mean "
-              f"{_km(ld['max_from_mean_m'])}")
+        print(
+            f"landing dispersion  {ld['runs']} run(s) down, about the mean landing point "
+            f"{ld['mean_lat_deg']:.4f}°, {ld['mean_lon_deg']:.4f}° "
+            f"({ld['mean_downrange_m'] / 1000:,.1f} km downrange)"
+        )
+        print(
+            f"                    downrange RMS {_km(ld['downrange_rms_m'])}, crossrange RMS "
+            f"{_km(ld['crossrange_rms_m'])}, largest distance from the mean "
+            f"{_km(ld['max_from_mean_m'])}"
+        )
     else:
         print("landing dispersion  none: no run came down")
     _print_loads(res)
@@ -815,6 +986,7 @@ def _print_landings(res: dict) -> None:
         if r["downrange_m"] is None or mean[0] is None:
             return math.inf
         return math.hypot(r["downrange_m"] - mean[0], r["crossrange_m"] - mean[1])
+
     _print_runs("farthest runs", "from mean", res["runs"], off, 9)
 
 
@@ -833,8 +1005,15 @@ def main(args) -> int:
         sc = load(args.scenario).with_rate(args.rate_hz)
     except ScenarioError as e:
         return _fail(str(e))
-    res = run(sc, args.runs, args.seed, args.guidance_period_s, args.workers, args.mode,
-              progress=not args.no_progress)
+    res = run(
+        sc,
+        args.runs,
+        args.seed,
+        args.guidance_period_s,
+        args.workers,
+        args.mode,
+        progress=not args.no_progress,
+    )
     if args.png:
         try:
             draw_png(res, args.png)
@@ -851,7 +1030,9 @@ def main(args) -> int:
 
 if __name__ == "__main__":
     import argparse
-    ap = argparse.ArgumentParser(prog="python -m reentry.montecarlo",
-                                 description=__doc__.splitlines()[0])
+
+    ap = argparse.ArgumentParser(
+        prog="python -m reentry.montecarlo", description=__doc__.splitlines()[0]
+    )
     add_args(ap)
     sys.exit(main(ap.parse_args()))

@@ -1,4 +1,5 @@
 """A flight's summary for a person, as `trajectory`, `run` and `fly` print it."""
+
 from __future__ import annotations
 
 from simnode.physics.constants import FT_M, MILE_M, k_to_f
@@ -12,7 +13,9 @@ def print_summary(s: dict) -> None:
     print(f"time of flight      {s['time_of_flight_s']:.1f} s")
     print(f"peak load           {s['peak_load_g']:.2f} g at {s['t_peak_load_s']:.1f} s")
     print(f"peak heat rate      {s['peak_heat_rate_wpm2'] / 1e4:.1f} W/cm²")
-    print(f"peak rad-eq temp    {s['peak_rad_eq_temp_k']:.0f} K ({k_to_f(s['peak_rad_eq_temp_k']):.0f} °F)")
+    print(
+        f"peak rad-eq temp    {s['peak_rad_eq_temp_k']:.0f} K ({k_to_f(s['peak_rad_eq_temp_k']):.0f} °F)"
+    )
     print(f"heat load           {s['heat_load_jpm2'] / 1e7:.2f} kJ/cm²")
     print(f"first dip           {ft(s['first_dip_alt_m'])}")
     print(f"range               {s['range_m'] / 1000:,.1f} km ({s['range_m'] / MILE_M:,.0f} mi)")
@@ -22,9 +25,13 @@ def print_summary(s: dict) -> None:
     if s["miss_m"] is not None:
         print(f"miss                {s['miss_m'] / 1000:,.2f} km")
     for name, d in s["limits_exceeded"].items():
-        print(f"LIMIT EXCEEDED      {name} > {d['limit']:g} for {d['duration_s']:.1f} s "
-              f"(longest {d['longest_s']:.1f} s)")
+        print(
+            f"LIMIT EXCEEDED      {name} > {d['limit']:g} for {d['duration_s']:.1f} s "
+            f"(longest {d['longest_s']:.1f} s)"
+        )
     if ne:
-        print(f"NUMERICAL ERROR     {ne['variable']} went non-finite in physics step "
-              f"{ne['step']} (from t = {ne['t_s']:.2f} s): the flight ended at the last "
-              f"finite state; the figures above are up to there")
+        print(
+            f"NUMERICAL ERROR     {ne['variable']} went non-finite in physics step "
+            f"{ne['step']} (from t = {ne['t_s']:.2f} s): the flight ended at the last "
+            f"finite state; the figures above are up to there"
+        )

@@ -1,6 +1,7 @@
 """`reentry trajectory` and `reentry scenarios`: a scenario flown open loop, no bus;
 the shipped presets; and the flight summary that `run` and `fly` print too.
 """
+
 from __future__ import annotations
 
 import csv
@@ -45,11 +46,15 @@ def trajectory_main(args) -> int:
             return fail(f"--{name.replace('_', '-')} must be a finite number, not {v}")
     veh = sc.model.vehicle
     if args.alpha_deg is not None and not veh.alpha_min_deg <= args.alpha_deg <= veh.alpha_max_deg:
-        return fail(f"--alpha-deg {args.alpha_deg:g} is outside vehicle {veh.name!r}'s range "
-                     f"{veh.alpha_min_deg:g} to {veh.alpha_max_deg:g}")
+        return fail(
+            f"--alpha-deg {args.alpha_deg:g} is outside vehicle {veh.name!r}'s range "
+            f"{veh.alpha_min_deg:g} to {veh.alpha_max_deg:g}"
+        )
     if args.bank_deg is not None and abs(args.bank_deg) > veh.bank_max_deg:
-        return fail(f"--bank-deg {args.bank_deg:g} is outside vehicle {veh.name!r}'s range "
-                     f"±{veh.bank_max_deg:g}")
+        return fail(
+            f"--bank-deg {args.bank_deg:g} is outside vehicle {veh.name!r}'s range "
+            f"±{veh.bank_max_deg:g}"
+        )
     summary, rows = fly(sc, args.alpha_deg, args.bank_deg, prof, record=bool(args.csv))
     if args.csv:
         with open(args.csv, "w", newline="") as f:

@@ -9,6 +9,7 @@ integrate.py say why); after it, each process loads them in about 0.3 s.
 Without this the first `make demo`, or the first test of a node, pays the
 compile in every node that starts at once.
 """
+
 from __future__ import annotations
 
 import sys
@@ -23,14 +24,12 @@ def warm(scenario) -> None:
     """Step the sim once and run one prediction: every kernel on their paths."""
 
     Simulation(scenario).tick()
-    Predictor(scenario).predict(initial_state(scenario), [(scenario.alpha_deg,
-                                                           scenario.bank_deg)])
+    Predictor(scenario).predict(initial_state(scenario), [(scenario.alpha_deg, scenario.bank_deg)])
 
 
 def main() -> int:
     t0 = time.perf_counter()
-    print("physics kernels: compiling, or loading from the cache ...", file=sys.stderr,
-          flush=True)
+    print("physics kernels: compiling, or loading from the cache ...", file=sys.stderr, flush=True)
     warm(load("etkin-glider-earth"))
     print(f"physics kernels: ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0

@@ -19,6 +19,7 @@ table's α (an angle of attack) and the deorbit burn with its errors (a retro
 burn). A vehicle's `steering` (bank_only, alpha_bank) is what the guidance may
 command; alpha_bank needs an α range.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,15 +49,15 @@ Heading = Annotated[float, msgspec.Meta(ge=0, lt=360)]
 Frac = Annotated[float, msgspec.Meta(gt=0, le=1)]
 
 # --- the bounds of what the model holds (module doc); each message gives the reason
-SPEED_MAX_ESCAPE = 3.0          # entry speed ≤ this × the planet's (surface) escape speed
-ALT_MAX_RADII = 100.0           # start and orbit altitude ≤ this × the planet's radius
-RADIUS_MAX_M = 1e12             # float64 holds r − R to ~0.1 mm up to here
-ESCAPE_MAX_MPS = 0.01 * 299_792_458.0   # Newtonian gravity: (v/c)² ≤ 1e-4
-SURFACE_PERIOD_MIN_S = 100.0    # 50 steps of the predictor's 2 s to a surface orbit
-RHO0_MAX_KGPM3 = 1000.0         # an exponential atmosphere denser than water is no gas
-SCALE_HEIGHT_MIN_M = 1000.0     # ~100 m a step at 11 km/s and 0.01 s
-NOSE_RADIUS_MIN_M = 1e-3        # Sutton–Graves: a continuum stagnation flow
-RK4_STABILITY = 2.785           # classical RK4 is stable for a decay rate λ with λ dt ≤ this
+SPEED_MAX_ESCAPE = 3.0  # entry speed ≤ this × the planet's (surface) escape speed
+ALT_MAX_RADII = 100.0  # start and orbit altitude ≤ this × the planet's radius
+RADIUS_MAX_M = 1e12  # float64 holds r − R to ~0.1 mm up to here
+ESCAPE_MAX_MPS = 0.01 * 299_792_458.0  # Newtonian gravity: (v/c)² ≤ 1e-4
+SURFACE_PERIOD_MIN_S = 100.0  # 50 steps of the predictor's 2 s to a surface orbit
+RHO0_MAX_KGPM3 = 1000.0  # an exponential atmosphere denser than water is no gas
+SCALE_HEIGHT_MIN_M = 1000.0  # ~100 m a step at 11 km/s and 0.01 s
+NOSE_RADIUS_MIN_M = 1e-3  # Sutton–Graves: a continuum stagnation flow
+RK4_STABILITY = 2.785  # classical RK4 is stable for a decay rate λ with λ dt ≤ this
 
 
 class _S(msgspec.Struct, forbid_unknown_fields=True, omit_defaults=True):
@@ -87,7 +88,9 @@ class VehicleSection(_S):
     area_m2: Optional[Pos] = None
     cd: Optional[Pos] = None
     cl: Optional[NonNeg] = None
-    aero_table: Optional[list[Annotated[list[float], msgspec.Meta(min_length=3, max_length=3)]]] = None
+    aero_table: Optional[list[Annotated[list[float], msgspec.Meta(min_length=3, max_length=3)]]] = (
+        None
+    )
     nose_radius_m: Optional[Pos] = None
     emissivity: Optional[Frac] = None
     heatsink_mass_fraction: Optional[Frac] = None
@@ -208,7 +211,7 @@ class Scenario:
     bank_deg: float
     destination: tuple[float, float] | None
     rate_hz: float
-    dt_s: float           # physics step: the largest ≤ dt_max_s that divides the tick
+    dt_s: float  # physics step: the largest ≤ dt_max_s that divides the tick
     substeps: int
     seed: int
     toml_text: str
@@ -216,10 +219,16 @@ class Scenario:
     def initial(self, alpha_deg: float | None = None, bank_deg: float | None = None):
         """(x, a, c, k) rows at the start, at the scenario's trim or the one given."""
         s = self.start
-        return self.model.initial(s.alt_m, s.lat_deg, s.lon_deg, s.speed_mps, s.fpa_deg,
-                                  s.heading_deg,
-                                  self.alpha_deg if alpha_deg is None else alpha_deg,
-                                  self.bank_deg if bank_deg is None else bank_deg)
+        return self.model.initial(
+            s.alt_m,
+            s.lat_deg,
+            s.lon_deg,
+            s.speed_mps,
+            s.fpa_deg,
+            s.heading_deg,
+            self.alpha_deg if alpha_deg is None else alpha_deg,
+            self.bank_deg if bank_deg is None else bank_deg,
+        )
 
     def with_rate(self, rate_hz: float | None) -> "Scenario":
         """The same scenario ticked at another control rate (physics step re-derived)."""
@@ -233,14 +242,24 @@ class Scenario:
     def info(self, epoch_ns: int):
         """The sim/scenario message: what other nodes configure themselves from."""
         m, v, dest = self.model, self.model.vehicle, self.destination
-        return M.make(M.ScenarioInfo, name=self.name, toml=self.toml_text, epoch_ns=epoch_ns,
-                      planet=m.planet.name, vehicle=v.name, rate_hz=self.rate_hz,
-                      dt_s=self.dt_s, seed=self.seed,
-                      destination_lat_deg=dest[0] if dest else None,
-                      destination_lon_deg=dest[1] if dest else None,
-                      load_limit_g=m.load_limit_g, heat_limit_wpm2=m.heat_limit_wpm2 or None,
-                      alpha_min_deg=v.alpha_min_deg, alpha_max_deg=v.alpha_max_deg,
-                      bank_max_deg=v.bank_max_deg)
+        return M.make(
+            M.ScenarioInfo,
+            name=self.name,
+            toml=self.toml_text,
+            epoch_ns=epoch_ns,
+            planet=m.planet.name,
+            vehicle=v.name,
+            rate_hz=self.rate_hz,
+            dt_s=self.dt_s,
+            seed=self.seed,
+            destination_lat_deg=dest[0] if dest else None,
+            destination_lon_deg=dest[1] if dest else None,
+            load_limit_g=m.load_limit_g,
+            heat_limit_wpm2=m.heat_limit_wpm2 or None,
+            alpha_min_deg=v.alpha_min_deg,
+            alpha_max_deg=v.alpha_max_deg,
+            bank_max_deg=v.bank_max_deg,
+        )
 
     def to_dict(self) -> dict:
         return msgspec.to_builtins(self.spec)
@@ -271,10 +290,17 @@ def _describe(ti) -> str:
         return "a table with keys " + ", ".join(f.name for f in ti.fields)
     if isinstance(ti, i.ListType):
         n0, n1 = ti.min_length, ti.max_length
-        size = (f" of exactly {n0} items" if n0 is not None and n0 == n1 else
-                f" of at least {n0} items" if n0 is not None and n1 is None else
-                f" of at most {n1} items" if n1 is not None and n0 is None else
-                f" of {n0} to {n1} items" if n0 is not None else "")
+        size = (
+            f" of exactly {n0} items"
+            if n0 is not None and n0 == n1
+            else f" of at least {n0} items"
+            if n0 is not None and n1 is None
+            else f" of at most {n1} items"
+            if n1 is not None and n0 is None
+            else f" of {n0} to {n1} items"
+            if n0 is not None
+            else ""
+        )
         return f"a list{size}, each {_describe(ti.item_type)}"
     return str(ti)
 
@@ -323,26 +349,34 @@ def _lookup(raw, path):
 def _validation_message(src: str, raw: dict, err: msgspec.ValidationError) -> str:
     text = str(err)
     where = text.split(" - at `$", 1)
-    path = [p for p in where[1].rstrip("`").replace("[", ".").replace("]", "").split(".") if p] \
-        if len(where) == 2 else []
+    path = (
+        [p for p in where[1].rstrip("`").replace("[", ".").replace("]", "").split(".") if p]
+        if len(where) == 2
+        else []
+    )
     what = where[0]
     if what.startswith("Object contains unknown field"):
         name = what.split("`")[1]
         full = path + [name]
         parent = _field_type(path) if path else msgspec.inspect.type_info(ScenarioFile)
         allowed = _describe(parent) if parent is not None else "?"
-        return (f"{src}: unknown key `{'.'.join(full)}` = {_lookup(raw, full)!r}; "
-                f"allowed here: {allowed.removeprefix('a table with keys ')}")
+        return (
+            f"{src}: unknown key `{'.'.join(full)}` = {_lookup(raw, full)!r}; "
+            f"allowed here: {allowed.removeprefix('a table with keys ')}"
+        )
     if what.startswith("Object missing required field"):
         name = what.split("`")[1]
         full = path + [name]
         ti = _field_type(full)
-        return (f"{src}: missing key `{'.'.join(full)}` (required: "
-                f"{_describe(ti) if ti is not None else 'a value'})")
+        return (
+            f"{src}: missing key `{'.'.join(full)}` (required: "
+            f"{_describe(ti) if ti is not None else 'a value'})"
+        )
     ti = _field_type(path)
     allowed = _describe(ti) if ti is not None else what
-    return (f"{src}: key `{'.'.join(path)}` = {_lookup(raw, path)!r} is not allowed; "
-            f"expected {allowed}")
+    return (
+        f"{src}: key `{'.'.join(path)}` = {_lookup(raw, path)!r} is not allowed; expected {allowed}"
+    )
 
 
 def _err(src, key, value, allowed) -> ScenarioError:
@@ -353,25 +387,59 @@ def _vehicle(src: str, v: VehicleSection) -> Vehicle:
     if v.preset == "custom":
         for key in ("mass_kg", "area_m2"):
             if getattr(v, key) is None:
-                raise ScenarioError(f"{src}: missing key `vehicle.{key}` (required for preset "
-                                    f"'custom': a number > 0)")
+                raise ScenarioError(
+                    f"{src}: missing key `vehicle.{key}` (required for preset "
+                    f"'custom': a number > 0)"
+                )
         if v.cd is None and v.aero_table is None:
-            raise ScenarioError(f"{src}: missing key `vehicle.cd` (preset 'custom' needs "
-                                f"`cd` (and `cl`) or an `aero_table` of [alpha_deg, cl, cd] rows)")
-        base = Vehicle("custom", v.mass_kg, v.area_m2,
-                       AERO_TABLE if v.aero_table else AERO_CONSTANT, cl=v.cl or 0.0,
-                       cd=v.cd or 0.0, alpha_min_deg=0.0, alpha_max_deg=0.0)
+            raise ScenarioError(
+                f"{src}: missing key `vehicle.cd` (preset 'custom' needs "
+                f"`cd` (and `cl`) or an `aero_table` of [alpha_deg, cl, cd] rows)"
+            )
+        base = Vehicle(
+            "custom",
+            v.mass_kg,
+            v.area_m2,
+            AERO_TABLE if v.aero_table else AERO_CONSTANT,
+            cl=v.cl or 0.0,
+            cd=v.cd or 0.0,
+            alpha_min_deg=0.0,
+            alpha_max_deg=0.0,
+        )
     else:
         base = VEHICLES[v.preset]
         if v.aero_table is not None or v.cl is not None:
             if base.aero_mode != AERO_CONSTANT and v.aero_table is None:
-                raise _err(src, "vehicle.cl", v.cl, f"no `cl` for preset {v.preset!r} (its "
-                           f"lift comes from its aero model; use preset 'custom')")
-    over = {k: getattr(v, k) for k in (
-        "mass_kg", "area_m2", "nose_radius_m", "emissivity", "heatsink_mass_fraction",
-        "heatsink_cp_jpkgk", "heatsink_area_m2", "heatsink_q_fraction", "initial_temp_k",
-        "alpha_min_deg", "alpha_max_deg", "bank_max_deg", "bank_rate_dps", "bank_accel_dps2",
-        "alpha_rate_dps", "alpha_accel_dps2", "steering") if getattr(v, k) is not None}
+                raise _err(
+                    src,
+                    "vehicle.cl",
+                    v.cl,
+                    f"no `cl` for preset {v.preset!r} (its "
+                    f"lift comes from its aero model; use preset 'custom')",
+                )
+    over = {
+        k: getattr(v, k)
+        for k in (
+            "mass_kg",
+            "area_m2",
+            "nose_radius_m",
+            "emissivity",
+            "heatsink_mass_fraction",
+            "heatsink_cp_jpkgk",
+            "heatsink_area_m2",
+            "heatsink_q_fraction",
+            "initial_temp_k",
+            "alpha_min_deg",
+            "alpha_max_deg",
+            "bank_max_deg",
+            "bank_rate_dps",
+            "bank_accel_dps2",
+            "alpha_rate_dps",
+            "alpha_accel_dps2",
+            "steering",
+        )
+        if getattr(v, k) is not None
+    }
     if v.cd is not None:
         over["cd"] = v.cd
     if v.cl is not None and base.aero_mode == AERO_CONSTANT:
@@ -380,12 +448,20 @@ def _vehicle(src: str, v: VehicleSection) -> Vehicle:
         rows = [tuple(r) for r in v.aero_table]
         alphas = [r[0] for r in rows]
         if any(not -180.0 <= a <= 180.0 for a in alphas):
-            raise _err(src, "vehicle.aero_table", v.aero_table,
-                       "every row's alpha_deg from -180 to 180 (an angle of attack: the "
-                       "vehicle's α range is bounded so, and a row outside it is never flown)")
+            raise _err(
+                src,
+                "vehicle.aero_table",
+                v.aero_table,
+                "every row's alpha_deg from -180 to 180 (an angle of attack: the "
+                "vehicle's α range is bounded so, and a row outside it is never flown)",
+            )
         if len(rows) < 2 or any(b <= a for a, b in zip(alphas, alphas[1:])):
-            raise _err(src, "vehicle.aero_table", v.aero_table,
-                       "at least two [alpha_deg, cl, cd] rows with alpha increasing")
+            raise _err(
+                src,
+                "vehicle.aero_table",
+                v.aero_table,
+                "at least two [alpha_deg, cl, cd] rows with alpha increasing",
+            )
         if any(r[2] <= 0 for r in rows):
             raise _err(src, "vehicle.aero_table", v.aero_table, "cd > 0 in every row")
         over.update(aero_mode=AERO_TABLE, aero_table=tuple(rows))
@@ -394,21 +470,34 @@ def _vehicle(src: str, v: VehicleSection) -> Vehicle:
         if v.alpha_max_deg is None:
             over["alpha_max_deg"] = alphas[-1]
     if v.drag_body is not None:
-        over["drag_body"] = DragBody(v.drag_body.cd_area_m2, v.drag_body.mass_kg,
-                                     v.drag_body.jettison)
+        over["drag_body"] = DragBody(
+            v.drag_body.cd_area_m2, v.drag_body.mass_kg, v.drag_body.jettison
+        )
     veh = base.with_(**over)
     if veh.nose_radius_m < NOSE_RADIUS_MIN_M:
-        raise _err(src, "vehicle.nose_radius_m", veh.nose_radius_m,
-                   f"a nose radius of at least {NOSE_RADIUS_MIN_M:g} m: the model's heating "
-                   f"(Sutton–Graves, q ∝ 1/√Rn) is a correlation for the continuum "
-                   f"stagnation flow of a blunt nose, and grows without bound for a sharp one")
+        raise _err(
+            src,
+            "vehicle.nose_radius_m",
+            veh.nose_radius_m,
+            f"a nose radius of at least {NOSE_RADIUS_MIN_M:g} m: the model's heating "
+            f"(Sutton–Graves, q ∝ 1/√Rn) is a correlation for the continuum "
+            f"stagnation flow of a blunt nose, and grows without bound for a sharp one",
+        )
     if veh.alpha_min_deg > veh.alpha_max_deg:
-        raise _err(src, "vehicle.alpha_min_deg", veh.alpha_min_deg,
-                   f"a number ≤ vehicle.alpha_max_deg ({veh.alpha_max_deg:g})")
+        raise _err(
+            src,
+            "vehicle.alpha_min_deg",
+            veh.alpha_min_deg,
+            f"a number ≤ vehicle.alpha_max_deg ({veh.alpha_max_deg:g})",
+        )
     if veh.steering == "alpha_bank" and veh.alpha_max_deg <= veh.alpha_min_deg:
-        raise _err(src, "vehicle.steering", veh.steering,
-                   f"'bank_only' for an α range of one value ({veh.alpha_min_deg:g}°): "
-                   f"alpha_bank steers α too and needs vehicle.alpha_min_deg < alpha_max_deg")
+        raise _err(
+            src,
+            "vehicle.steering",
+            veh.steering,
+            f"'bank_only' for an α range of one value ({veh.alpha_min_deg:g}°): "
+            f"alpha_bank steers α too and needs vehicle.alpha_min_deg < alpha_max_deg",
+        )
     return veh
 
 
@@ -426,62 +515,96 @@ def _check_planet(src: str, pl: PlanetSection, planet) -> None:
     if pl.radius_m is None and pl.mu_m3ps2 is None:
         return
     if planet.radius_m > RADIUS_MAX_M:
-        raise _err(src, "planet.radius_m", pl.radius_m,
-                   f"a radius of at most {RADIUS_MAX_M:g} m (Jupiter's: 6.99e+07 m): beyond "
-                   f"it the model's float64 holds the altitude r − R to less than 0.1 mm")
-    key, value = (("planet.mu_m3ps2", pl.mu_m3ps2) if pl.mu_m3ps2 is not None
-                  else ("planet.radius_m", pl.radius_m))
+        raise _err(
+            src,
+            "planet.radius_m",
+            pl.radius_m,
+            f"a radius of at most {RADIUS_MAX_M:g} m (Jupiter's: 6.99e+07 m): beyond "
+            f"it the model's float64 holds the altitude r − R to less than 0.1 mm",
+        )
+    key, value = (
+        ("planet.mu_m3ps2", pl.mu_m3ps2)
+        if pl.mu_m3ps2 is not None
+        else ("planet.radius_m", pl.radius_m)
+    )
     v_esc = planet.escape_speed_mps()
     if v_esc > ESCAPE_MAX_MPS:
-        raise _err(src, key, value,
-                   f"a planet whose escape speed √(2μ/R) is at most 1 % of the speed of light "
-                   f"({ESCAPE_MAX_MPS / 1000:,.0f} km/s; this one's: {v_esc / 1000:,.0f} km/s): "
-                   f"the model's gravity is Newtonian, off by (v/c)² beyond")
+        raise _err(
+            src,
+            key,
+            value,
+            f"a planet whose escape speed √(2μ/R) is at most 1 % of the speed of light "
+            f"({ESCAPE_MAX_MPS / 1000:,.0f} km/s; this one's: {v_esc / 1000:,.0f} km/s): "
+            f"the model's gravity is Newtonian, off by (v/c)² beyond",
+        )
     period = 2.0 * math.pi * math.sqrt(planet.radius_m**3 / planet.mu_m3ps2)
     if period < SURFACE_PERIOD_MIN_S:
-        raise _err(src, key, value,
-                   f"a planet whose surface orbit period 2π√(R³/μ) is at least "
-                   f"{SURFACE_PERIOD_MIN_S:g} s (Earth's: 5,061 s; this one's: {period:.3g} s): "
-                   f"the fixed steps (the guidance predictor's: 2 s) must follow an orbit "
-                   f"in 50 or more")
+        raise _err(
+            src,
+            key,
+            value,
+            f"a planet whose surface orbit period 2π√(R³/μ) is at least "
+            f"{SURFACE_PERIOD_MIN_S:g} s (Earth's: 5,061 s; this one's: {period:.3g} s): "
+            f"the fixed steps (the guidance predictor's: 2 s) must follow an orbit "
+            f"in 50 or more",
+        )
 
 
 def _check_altitude(src: str, key: str, alt_m: float, planet) -> None:
     top = ALT_MAX_RADII * planet.radius_m
     if alt_m > top:
-        raise _err(src, key, alt_m,
-                   f"an altitude of at most {ALT_MAX_RADII:g} planet radii ({top / 1000:,.0f} km "
-                   f"for {planet.name}): the model's gravity is the planet's alone, and "
-                   f"farther out the Sun's pull (5 % of Earth's at 100 radii) is not small "
-                   f"beside it")
+        raise _err(
+            src,
+            key,
+            alt_m,
+            f"an altitude of at most {ALT_MAX_RADII:g} planet radii ({top / 1000:,.0f} km "
+            f"for {planet.name}): the model's gravity is the planet's alone, and "
+            f"farther out the Sun's pull (5 % of Earth's at 100 radii) is not small "
+            f"beside it",
+        )
 
 
-def _check_burn(src: str, d: DeorbitSection, o: OrbitSection, model, v_max: float,
-                speed_why: str) -> None:
+def _check_burn(
+    src: str, d: DeorbitSection, o: OrbitSection, model, v_max: float, speed_why: str
+) -> None:
     """The deorbit burn with its errors: a retro burn, leaving a speed the model holds."""
     dv = d.dv_mps + d.dv_error_mps
     if dv <= 0.0:
-        raise _err(src, "deorbit.dv_error_mps", d.dv_error_mps,
-                   f"an error that leaves a retro burn, deorbit.dv_mps + dv_error_mps > 0 "
-                   f"(this one: {dv:g} m/s): the burn is against the orbital velocity")
+        raise _err(
+            src,
+            "deorbit.dv_error_mps",
+            d.dv_error_mps,
+            f"an error that leaves a retro burn, deorbit.dv_mps + dv_error_mps > 0 "
+            f"(this one: {dv:g} m/s): the burn is against the orbital velocity",
+        )
     pitch = d.pitch_deg + d.pitch_error_deg
     if abs(pitch) > 90.0:
-        raise _err(src, "deorbit.pitch_error_deg", d.pitch_error_deg,
-                   f"an error that keeps deorbit.pitch_deg + pitch_error_deg within ±90° "
-                   f"(this one: {pitch:g}°): past it the impulse points forward, no retro burn")
+        raise _err(
+            src,
+            "deorbit.pitch_error_deg",
+            d.pitch_error_deg,
+            f"an error that keeps deorbit.pitch_deg + pitch_error_deg within ±90° "
+            f"(this one: {pitch:g}°): past it the impulse points forward, no retro burn",
+        )
     pl = model.planet
     r0 = pl.radius_m + o.altitude_m
     vc = math.sqrt(pl.mu_m3ps2 / r0)
     pt = math.radians(pitch)
     v_burn = math.hypot(vc - dv * math.cos(pt), dv * math.sin(pt))
     r_ei = pl.radius_m + model.ei_alt_m
-    gain = {"inverse_square": 2.0 * pl.mu_m3ps2 * (1.0 / r_ei - 1.0 / r0),
-            "constant": 2.0 * pl.surface_gravity_mps2 * (r0 - r_ei), "none": 0.0}[model.gravity]
-    v_ei = math.sqrt(v_burn * v_burn + gain)      # energy: the inertial speed at the interface
-    if v_ei > v_max + pl.omega_radps * r_ei:      # (planet-relative: within Ω r of it)
-        raise _err(src, "deorbit.dv_mps", d.dv_mps,
-                   f"a burn after which the entry speed is {speed_why} (this one: "
-                   f"{v_ei / 1000:.1f} km/s)")
+    gain = {
+        "inverse_square": 2.0 * pl.mu_m3ps2 * (1.0 / r_ei - 1.0 / r0),
+        "constant": 2.0 * pl.surface_gravity_mps2 * (r0 - r_ei),
+        "none": 0.0,
+    }[model.gravity]
+    v_ei = math.sqrt(v_burn * v_burn + gain)  # energy: the inertial speed at the interface
+    if v_ei > v_max + pl.omega_radps * r_ei:  # (planet-relative: within Ω r of it)
+        raise _err(
+            src,
+            "deorbit.dv_mps",
+            d.dv_mps,
+            f"a burn after which the entry speed is {speed_why} (this one: {v_ei / 1000:.1f} km/s)",
+        )
 
 
 def _check_ballistic(src: str, spec: ScenarioFile, model, start: Start) -> None:
@@ -521,15 +644,20 @@ def _check_ballistic(src: str, spec: ScenarioFile, model, start: Start) -> None:
         vt = math.sqrt(2.0 * beta * g / rho_low)
         where = f"at {h_low:,.0f} m, falling at its terminal speed ({vt:.3g} m/s),"
         tau = vt / (2.0 * g)
-    key = next((k for k in ("mass_kg", "area_m2", "cd") if getattr(spec.vehicle, k) is not None),
-               "mass_kg")
+    key = next(
+        (k for k in ("mass_kg", "area_m2", "cd") if getattr(spec.vehicle, k) is not None), "mass_kg"
+    )
     value = getattr(spec.vehicle, key)
-    raise _err(src, f"vehicle.{key}", value if value is not None else v.mass_kg,
-               f"a ballistic coefficient m/(CD S) of at least {floor:.3g} kg/m² (this "
-               f"vehicle's{' with its drag body' if db else ''}: {beta:.3g} kg/m² at CD "
-               f"{cd:.3g}): lighter, its drag {where} changes its speed with a time constant "
-               f"of {tau:.3g} s, under 1/{RK4_STABILITY:.1f} of the physics step "
-               f"(sim.dt_max_s = {dt:g} s): past the stability limit of the model's RK4")
+    raise _err(
+        src,
+        f"vehicle.{key}",
+        value if value is not None else v.mass_kg,
+        f"a ballistic coefficient m/(CD S) of at least {floor:.3g} kg/m² (this "
+        f"vehicle's{' with its drag body' if db else ''}: {beta:.3g} kg/m² at CD "
+        f"{cd:.3g}): lighter, its drag {where} changes its speed with a time constant "
+        f"of {tau:.3g} s, under 1/{RK4_STABILITY:.1f} of the physics step "
+        f"(sim.dt_max_s = {dt:g} s): past the stability limit of the model's RK4",
+    )
 
 
 def parse(text: str, src: str = "<scenario>") -> Scenario:
@@ -540,11 +668,16 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
         raise ScenarioError(f"{src}: not valid TOML: {e}") from None
     for path, value in _non_finite(raw):
         ti = _field_type(path)
-        if ti is not None:      # an unknown key is reported as such by msgspec below
+        if ti is not None:  # an unknown key is reported as such by msgspec below
             allowed = _describe(ti)
-            raise _err(src, ".".join(path), value,
-                       allowed.replace("a number", "a finite number") if "a number" in allowed
-                       else allowed)
+            raise _err(
+                src,
+                ".".join(path),
+                value,
+                allowed.replace("a number", "a finite number")
+                if "a number" in allowed
+                else allowed,
+            )
     try:
         spec = msgspec.convert(raw, ScenarioFile)
     except msgspec.ValidationError as e:
@@ -553,140 +686,261 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
     pl = spec.planet
     planet = PLANETS[pl.name]
     if pl.radius_m is not None or pl.mu_m3ps2 is not None:
-        planet = replace(planet, radius_m=pl.radius_m or planet.radius_m,
-                         mu_m3ps2=pl.mu_m3ps2 or planet.mu_m3ps2)
+        planet = replace(
+            planet, radius_m=pl.radius_m or planet.radius_m, mu_m3ps2=pl.mu_m3ps2 or planet.mu_m3ps2
+        )
     _check_planet(src, pl, planet)
     aname = pl.atmosphere or ("us1976" if pl.name == "earth" else "modern")
     if aname == "exponential":
         for key in ("rho0_kgpm3", "scale_height_m"):
             if getattr(pl, key) is None:
-                raise ScenarioError(f"{src}: missing key `planet.{key}` (required with "
-                                    f"atmosphere = 'exponential': a number > 0)")
+                raise ScenarioError(
+                    f"{src}: missing key `planet.{key}` (required with "
+                    f"atmosphere = 'exponential': a number > 0)"
+                )
         if pl.rho0_kgpm3 > RHO0_MAX_KGPM3:
-            raise _err(src, "planet.rho0_kgpm3", pl.rho0_kgpm3,
-                       f"a surface density of at most {RHO0_MAX_KGPM3:g} kg/m³ (Venus's: 65): "
-                       f"the exponential law is an isothermal gas's, and a fluid denser "
-                       f"than water is no gas")
+            raise _err(
+                src,
+                "planet.rho0_kgpm3",
+                pl.rho0_kgpm3,
+                f"a surface density of at most {RHO0_MAX_KGPM3:g} kg/m³ (Venus's: 65): "
+                f"the exponential law is an isothermal gas's, and a fluid denser "
+                f"than water is no gas",
+            )
         if pl.scale_height_m < SCALE_HEIGHT_MIN_M:
-            raise _err(src, "planet.scale_height_m", pl.scale_height_m,
-                       f"a scale height of at least {SCALE_HEIGHT_MIN_M:g} m (real "
-                       f"atmospheres: 5 to 60 km): the fixed step (110 m of path at 11 km/s "
-                       f"and 0.01 s) must be a small part of the length over which the "
-                       f"density changes")
+            raise _err(
+                src,
+                "planet.scale_height_m",
+                pl.scale_height_m,
+                f"a scale height of at least {SCALE_HEIGHT_MIN_M:g} m (real "
+                f"atmospheres: 5 to 60 km): the fixed step (110 m of path at 11 km/s "
+                f"and 0.01 s) must be a small part of the length over which the "
+                f"density changes",
+            )
         atmos = atm.exponential(pl.rho0_kgpm3, pl.scale_height_m)
     else:
         if pl.rho0_kgpm3 is not None or pl.scale_height_m is not None:
             key = "rho0_kgpm3" if pl.rho0_kgpm3 is not None else "scale_height_m"
-            raise _err(src, f"planet.{key}", getattr(pl, key),
-                       "no value unless planet.atmosphere = 'exponential'")
+            raise _err(
+                src,
+                f"planet.{key}",
+                getattr(pl, key),
+                "no value unless planet.atmosphere = 'exponential'",
+            )
         try:
             atmos = atm.preset(pl.name, aname)
         except ValueError:
-            raise _err(src, "planet.atmosphere", aname,
-                       "'etkin1961', 'modern' or 'exponential' for "
-                       f"{pl.name} ('us1976' is Earth's only)") from None
+            raise _err(
+                src,
+                "planet.atmosphere",
+                aname,
+                f"'etkin1961', 'modern' or 'exponential' for {pl.name} ('us1976' is Earth's only)",
+            ) from None
     veh = _vehicle(src, spec.vehicle)
-    end_alt = spec.end.altitude_m if spec.end.altitude_m is not None else (
-        DEFAULT_END_ALT_M if spec.end.speed_mps is None else 0.0)
+    end_alt = (
+        spec.end.altitude_m
+        if spec.end.altitude_m is not None
+        else (DEFAULT_END_ALT_M if spec.end.speed_mps is None else 0.0)
+    )
     lim = spec.limits
     disp = spec.dispersions
-    model = Model(planet, atmos, veh, rotating=pl.rotating, gravity=pl.gravity,
-                  entry_interface_m=pl.entry_interface_m, end_alt_m=end_alt,
-                  end_speed_mps=spec.end.speed_mps or 0.0, load_limit_g=lim.load_g,
-                  heat_limit_wpm2=lim.heat_rate_wpm2 or 0.0,
-                  density_factor=disp.density_factor, wind_mps=disp.wind_mps,
-                  wind_from_deg=disp.wind_from_deg, t_max_s=spec.sim.t_max_s)
+    model = Model(
+        planet,
+        atmos,
+        veh,
+        rotating=pl.rotating,
+        gravity=pl.gravity,
+        entry_interface_m=pl.entry_interface_m,
+        end_alt_m=end_alt,
+        end_speed_mps=spec.end.speed_mps or 0.0,
+        load_limit_g=lim.load_g,
+        heat_limit_wpm2=lim.heat_rate_wpm2 or 0.0,
+        density_factor=disp.density_factor,
+        wind_mps=disp.wind_mps,
+        wind_from_deg=disp.wind_from_deg,
+        t_max_s=spec.sim.t_max_s,
+    )
 
     if spec.entry is not None and (spec.orbit is not None or spec.deorbit is not None):
-        raise _err(src, "orbit" if spec.orbit is not None else "deorbit",
-                   msgspec.to_builtins(spec.orbit or spec.deorbit),
-                   "either [entry] or [orbit] with [deorbit], not both")
+        raise _err(
+            src,
+            "orbit" if spec.orbit is not None else "deorbit",
+            msgspec.to_builtins(spec.orbit or spec.deorbit),
+            "either [entry] or [orbit] with [deorbit], not both",
+        )
     v_max = SPEED_MAX_ESCAPE * planet.escape_speed_mps()
-    speed_why = (f"at most {SPEED_MAX_ESCAPE:g} × the planet's escape speed "
-                 f"({v_max / 1000:.1f} km/s for {planet.name}): the model (Sutton–Graves "
-                 f"convective heating only, a fixed step) is made for returns from orbit, the "
-                 f"Moon and the planets, all under 2 × escape speed")
+    speed_why = (
+        f"at most {SPEED_MAX_ESCAPE:g} × the planet's escape speed "
+        f"({v_max / 1000:.1f} km/s for {planet.name}): the model (Sutton–Graves "
+        f"convective heating only, a fixed step) is made for returns from orbit, the "
+        f"Moon and the planets, all under 2 × escape speed"
+    )
     if spec.entry is not None:
         e = spec.entry
         if e.speed_mps > v_max:
             raise _err(src, "entry.speed_mps", e.speed_mps, "an entry speed of " + speed_why)
         if e.altitude_m is not None:
             _check_altitude(src, "entry.altitude_m", e.altitude_m, planet)
-        start = Start(e.altitude_m if e.altitude_m is not None else model.ei_alt_m,
-                      e.lat_deg, e.lon_deg, e.speed_mps, e.fpa_deg, e.heading_deg)
+        start = Start(
+            e.altitude_m if e.altitude_m is not None else model.ei_alt_m,
+            e.lat_deg,
+            e.lon_deg,
+            e.speed_mps,
+            e.fpa_deg,
+            e.heading_deg,
+        )
     elif spec.orbit is not None and spec.deorbit is not None:
         o, d = spec.orbit, spec.deorbit
         if o.altitude_m <= model.ei_alt_m:
-            raise _err(src, "orbit.altitude_m", o.altitude_m,
-                       f"a number > the entry interface ({model.ei_alt_m:.0f} m)")
+            raise _err(
+                src,
+                "orbit.altitude_m",
+                o.altitude_m,
+                f"a number > the entry interface ({model.ei_alt_m:.0f} m)",
+            )
         _check_altitude(src, "orbit.altitude_m", o.altitude_m, planet)
         _check_burn(src, d, o, model, v_max, speed_why)
-        st = coast_to_interface(model, o.altitude_m, o.lat_deg, o.lon_deg, o.heading_deg,
-                                d.dv_mps + d.dv_error_mps, d.pitch_deg + d.pitch_error_deg)
+        st = coast_to_interface(
+            model,
+            o.altitude_m,
+            o.lat_deg,
+            o.lon_deg,
+            o.heading_deg,
+            d.dv_mps + d.dv_error_mps,
+            d.pitch_deg + d.pitch_error_deg,
+        )
         if st is None:
-            errs = "".join(f" with deorbit.{k} = {getattr(d, k)!r}"
-                           for k in ("dv_error_mps", "pitch_error_deg") if getattr(d, k))
-            raise _err(src, "deorbit.dv_mps", d.dv_mps,
-                       "a burn that brings the vacuum perigee below the entry interface "
-                       f"({model.ei_alt_m:.0f} m): this one{errs} never reaches the atmosphere")
+            errs = "".join(
+                f" with deorbit.{k} = {getattr(d, k)!r}"
+                for k in ("dv_error_mps", "pitch_error_deg")
+                if getattr(d, k)
+            )
+            raise _err(
+                src,
+                "deorbit.dv_mps",
+                d.dv_mps,
+                "a burn that brings the vacuum perigee below the entry interface "
+                f"({model.ei_alt_m:.0f} m): this one{errs} never reaches the atmosphere",
+            )
         start = Start(*st)
         if start.speed_mps > v_max:
-            raise _err(src, "deorbit.dv_mps", d.dv_mps,
-                       f"a burn after which the entry speed is {speed_why} (this one: "
-                       f"{start.speed_mps / 1000:.1f} km/s)")
+            raise _err(
+                src,
+                "deorbit.dv_mps",
+                d.dv_mps,
+                f"a burn after which the entry speed is {speed_why} (this one: "
+                f"{start.speed_mps / 1000:.1f} km/s)",
+            )
     else:
-        missing = "entry" if spec.orbit is None and spec.deorbit is None else (
-            "deorbit" if spec.deorbit is None else "orbit")
-        raise ScenarioError(f"{src}: missing table `[{missing}]` (a scenario needs [entry] "
-                            f"with speed_mps and fpa_deg, or [orbit] with [deorbit])")
+        missing = (
+            "entry"
+            if spec.orbit is None and spec.deorbit is None
+            else ("deorbit" if spec.deorbit is None else "orbit")
+        )
+        raise ScenarioError(
+            f"{src}: missing table `[{missing}]` (a scenario needs [entry] "
+            f"with speed_mps and fpa_deg, or [orbit] with [deorbit])"
+        )
 
     if start.alt_m <= end_alt:
-        raise _err(src, "entry.altitude_m", start.alt_m,
-                   f"a start above the end-of-entry altitude ({end_alt:.0f} m)")
-    x6 = from_flight(start.alt_m, start.lat_deg, start.lon_deg, start.speed_mps,
-                     start.fpa_deg, start.heading_deg, planet.radius_m)
+        raise _err(
+            src,
+            "entry.altitude_m",
+            start.alt_m,
+            f"a start above the end-of-entry altitude ({end_alt:.0f} m)",
+        )
+    x6 = from_flight(
+        start.alt_m,
+        start.lat_deg,
+        start.lon_deg,
+        start.speed_mps,
+        start.fpa_deg,
+        start.heading_deg,
+        planet.radius_m,
+    )
     perigee = perigee_alt_m(x6, model)
     at_ei = abs(start.alt_m - model.ei_alt_m) <= 1e-3
     if at_ei and (start.fpa_deg > 0.0 or perigee >= model.ei_alt_m - 1.0):
         # counted as entered at once, then outbound: a skip-out at t = 0
-        raise _err(src, "entry.fpa_deg", start.fpa_deg,
-                   f"a number < 0 at the entry interface ({model.ei_alt_m / 1000:.1f} km): "
-                   f"this entry {'climbs' if start.fpa_deg > 0.0 else 'grazes'} out at once "
-                   f"and never reaches the atmosphere")
+        raise _err(
+            src,
+            "entry.fpa_deg",
+            start.fpa_deg,
+            f"a number < 0 at the entry interface ({model.ei_alt_m / 1000:.1f} km): "
+            f"this entry {'climbs' if start.fpa_deg > 0.0 else 'grazes'} out at once "
+            f"and never reaches the atmosphere",
+        )
     if perigee > model.ei_alt_m and start.alt_m >= model.ei_alt_m:
-        raise _err(src, "entry.fpa_deg", start.fpa_deg,
-                   f"an entry that reaches the atmosphere: this one's vacuum perigee is "
-                   f"{perigee / 1000:.1f} km, above the entry interface "
-                   f"({model.ei_alt_m / 1000:.1f} km)")
+        raise _err(
+            src,
+            "entry.fpa_deg",
+            start.fpa_deg,
+            f"an entry that reaches the atmosphere: this one's vacuum perigee is "
+            f"{perigee / 1000:.1f} km, above the entry interface "
+            f"({model.ei_alt_m / 1000:.1f} km)",
+        )
     if start.alt_m > model.ei_alt_m and not at_ei:
         t = coast_time_s(x6, model, model.ei_alt_m)
         if t is not None and t > model.t_max_s:
-            took = ("never comes down to it (gravity 'none': a straight line)"
-                    if math.isinf(t) else f"takes {_duration(t)} in vacuum")
-            raise _err(src, "entry.altitude_m", start.alt_m,
-                       f"a start whose coast down to the entry interface "
-                       f"({model.ei_alt_m / 1000:.1f} km) ends within sim.t_max_s "
-                       f"({model.t_max_s:g} s), the flight's time limit: this one {took}")
+            took = (
+                "never comes down to it (gravity 'none': a straight line)"
+                if math.isinf(t)
+                else f"takes {_duration(t)} in vacuum"
+            )
+            raise _err(
+                src,
+                "entry.altitude_m",
+                start.alt_m,
+                f"a start whose coast down to the entry interface "
+                f"({model.ei_alt_m / 1000:.1f} km) ends within sim.t_max_s "
+                f"({model.t_max_s:g} s), the flight's time limit: this one {took}",
+            )
 
     _check_ballistic(src, spec, model, start)
     v = veh
-    alpha = spec.control.alpha_deg if spec.control.alpha_deg is not None else (
-        v.default_alpha_deg if v.alpha_min_deg <= v.default_alpha_deg <= v.alpha_max_deg
-        else v.alpha_min_deg)
+    alpha = (
+        spec.control.alpha_deg
+        if spec.control.alpha_deg is not None
+        else (
+            v.default_alpha_deg
+            if v.alpha_min_deg <= v.default_alpha_deg <= v.alpha_max_deg
+            else v.alpha_min_deg
+        )
+    )
     if not v.alpha_min_deg <= alpha <= v.alpha_max_deg:
-        raise _err(src, "control.alpha_deg", alpha,
-                   f"a number from {v.alpha_min_deg:g} to {v.alpha_max_deg:g} "
-                   f"(the range of vehicle {v.name!r})")
+        raise _err(
+            src,
+            "control.alpha_deg",
+            alpha,
+            f"a number from {v.alpha_min_deg:g} to {v.alpha_max_deg:g} "
+            f"(the range of vehicle {v.name!r})",
+        )
     if abs(spec.control.bank_deg) > v.bank_max_deg:
-        raise _err(src, "control.bank_deg", spec.control.bank_deg,
-                   f"a number from {-v.bank_max_deg:g} to {v.bank_max_deg:g} "
-                   f"(the bank limit of vehicle {v.name!r})")
+        raise _err(
+            src,
+            "control.bank_deg",
+            spec.control.bank_deg,
+            f"a number from {-v.bank_max_deg:g} to {v.bank_max_deg:g} "
+            f"(the bank limit of vehicle {v.name!r})",
+        )
     dest = (spec.destination.lat_deg, spec.destination.lon_deg) if spec.destination else None
     rate = spec.sim.rate_hz
     substeps = _substeps(rate, spec.sim.dt_max_s)
-    return Scenario(src, spec.meta.name or Path(src).stem, spec, model, start, alpha,
-                    spec.control.bank_deg, dest, rate, 1.0 / (rate * substeps), substeps,
-                    disp.seed, text)
+    return Scenario(
+        src,
+        spec.meta.name or Path(src).stem,
+        spec,
+        model,
+        start,
+        alpha,
+        spec.control.bank_deg,
+        dest,
+        rate,
+        1.0 / (rate * substeps),
+        substeps,
+        disp.seed,
+        text,
+    )
 
 
 def _substeps(rate_hz: float, dt_max_s: float) -> int:
@@ -701,8 +955,10 @@ def load(path: str | Path) -> Scenario:
         preset = resources.files("simnode.scenarios").joinpath(f"{path}.toml")
         if preset.is_file():
             return parse(preset.read_text(), f"{path}.toml")
-        raise ScenarioError(f"{path}: no such file, and no preset of that name "
-                            f"(presets: {', '.join(preset_names())})")
+        raise ScenarioError(
+            f"{path}: no such file, and no preset of that name "
+            f"(presets: {', '.join(preset_names())})"
+        )
     try:
         text = p.read_text()
     except (OSError, UnicodeDecodeError) as e:

@@ -7,6 +7,7 @@ named after it (simnode/physics/__init__.py says why). Kept out of that package
 so that asking does not import numba and the kernels: the launchers ask whether
 the kernels are compiled before they start the nodes.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -42,9 +43,14 @@ def kernel_cache_dir(folder: Path = PHYSICS_DIR, environ=os.environ) -> Path | N
     set, else the package's __pycache__, else ~/.cache/reentry (an install the user
     cannot write to); None if none is writable (numba then compiles each run)."""
     name = _PREFIX + sources_digest(folder)
-    bases = ([Path(environ["NUMBA_CACHE_DIR"])] if environ.get("NUMBA_CACHE_DIR") else
-             [Path(folder) / "__pycache__",
-              Path(environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "reentry"])
+    bases = (
+        [Path(environ["NUMBA_CACHE_DIR"])]
+        if environ.get("NUMBA_CACHE_DIR")
+        else [
+            Path(folder) / "__pycache__",
+            Path(environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "reentry",
+        ]
+    )
     for base in bases:
         if _writable(base / name):
             _prune(base, keep=name)
@@ -60,8 +66,9 @@ def _prune(base: Path, keep: str) -> None:
             shutil.rmtree(d, ignore_errors=True)
 
 
-def kernels_cached(kernel: str = "integrate.advance", folder: Path = PHYSICS_DIR,
-                   environ=os.environ) -> bool:
+def kernels_cached(
+    kernel: str = "integrate.advance", folder: Path = PHYSICS_DIR, environ=os.environ
+) -> bool:
     """Whether `kernel` (module.function) of these sources is in the cache already."""
     d = kernel_cache_dir(folder, environ)
     return d is not None and any(d.glob(f"*/{kernel}-*.nbi"))

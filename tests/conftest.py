@@ -1,4 +1,5 @@
 """Shared helpers for the test layers (unit, validation, system)."""
+
 import math
 import os
 import sys
@@ -18,6 +19,7 @@ def default_sigint():
     running the tests in the background (`make test &`, nohup) starts them with SIGINT
     ignored, and Python then leaves it ignored in every child: the interrupt would be lost."""
     import signal
+
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
@@ -33,15 +35,27 @@ def flat_model(planet="earth", vehicle=None, **kw):
     """The lecture's flat-planet, no-gravity approximation (Figs. 6, 9):
     a planet of radius 1e13 m (a 1,000 km path drops 0.05 m below a tangent) with gravity off."""
     from dataclasses import replace
+
     pl = replace(PLANETS[planet], radius_m=1e13)
-    return Model(pl, atm.preset(planet, "etkin1961"), vehicle or lecture_glider(),
-                 rotating=False, gravity="none", **kw)
+    return Model(
+        pl,
+        atm.preset(planet, "etkin1961"),
+        vehicle or lecture_glider(),
+        rotating=False,
+        gravity="none",
+        **kw,
+    )
 
 
 def lecture_model(planet="earth", vehicle=None, **kw):
     """Full equations on the lecture's non-rotating planet and 1961 atmosphere."""
-    return Model(PLANETS[planet], atm.preset(planet, "etkin1961"), vehicle or lecture_glider(),
-                 rotating=False, **kw)
+    return Model(
+        PLANETS[planet],
+        atm.preset(planet, "etkin1961"),
+        vehicle or lecture_glider(),
+        rotating=False,
+        **kw,
+    )
 
 
 _MARK_BY_DIRECTORY = {"system": "system", "validation": "validation"}
@@ -51,9 +65,9 @@ def pytest_collection_modifyitems(config, items):
     """The markers follow the directory: tests/system/ is `system`, tests/validation/
     `validation` (`make test-fast` leaves out the system tests)."""
     import pytest
+
     for item in items:
         parts = item.path.relative_to(REPO).parts
-        mark = _MARK_BY_DIRECTORY.get(parts[1]) if len(parts) > 2 and parts[0] == "tests" \
-            else None
+        mark = _MARK_BY_DIRECTORY.get(parts[1]) if len(parts) > 2 and parts[0] == "tests" else None
         if mark is not None:
             item.add_marker(getattr(pytest.mark, mark))

@@ -14,6 +14,7 @@ change to any of them starts a fresh cache. The directory is set for the
 decoration of this package's kernels only (numba fixes a function's cache
 path when it is decorated), and the process's setting is restored after.
 """
+
 from __future__ import annotations
 
 import importlib

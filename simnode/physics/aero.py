@@ -8,6 +8,7 @@
 - Constant CL, CD (ballistic body, custom).
 Coefficients refer to the vehicle's reference area S.
 """
+
 from __future__ import annotations
 
 import math
@@ -42,8 +43,10 @@ def coefficients(alpha, p, tab):
     while tab[i + 1, 0] < alpha:
         i += 1
     f = (alpha - tab[i, 0]) / (tab[i + 1, 0] - tab[i, 0])
-    return (tab[i, 1] + f * (tab[i + 1, 1] - tab[i, 1]),
-            tab[i, 2] + f * (tab[i + 1, 2] - tab[i, 2]))
+    return (
+        tab[i, 1] + f * (tab[i + 1, 1] - tab[i, 1]),
+        tab[i, 2] + f * (tab[i + 1, 2] - tab[i, 2]),
+    )
 
 
 @njit(cache=True)

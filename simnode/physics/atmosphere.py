@@ -20,6 +20,7 @@
 The entry interface differs with the atmosphere: where the density is that of
 the 1961 Earth at 400,000 ft (6.6e-8 kg/m³), rounded.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,8 @@ from simnode.physics.layout import (
     P_RHO0,
 )
 
-EARTH_1961_RHO0 = 0.002377 * SLUGPFT3_KGPM3        # 1.2250 kg/m³
-EARTH_1961_SCALE_HEIGHT_M = 23_900.0 * FT_M        # 7284.7 m
+EARTH_1961_RHO0 = 0.002377 * SLUGPFT3_KGPM3  # 1.2250 kg/m³
+EARTH_1961_SCALE_HEIGHT_M = 23_900.0 * FT_M  # 7284.7 m
 
 # Fig. 8: β relative to Earth.
 LECTURE_BETA_RATIO = {"venus": 1.175, "earth": 1.0, "mars": 0.392, "jupiter": 0.392}
@@ -53,15 +54,15 @@ LECTURE_BETA_RATIO = {"venus": 1.175, "earth": 1.0, "mars": 0.392, "jupiter": 0.
 def _mars_1961_rho0() -> float:
     """ρ0 such that Fig. 9's y_min = (1/β) ln(CL S ρ0 / (m β γ²)) is 508,000 ft."""
     h = EARTH_1961_SCALE_HEIGHT_M / LECTURE_BETA_RATIO["mars"]
-    cl_s_over_m = FT_M**2 / 14.5939029           # 1 ft²/slug in m²/kg
+    cl_s_over_m = FT_M**2 / 14.5939029  # 1 ft²/slug in m²/kg
     gamma = math.radians(3.0)
     return math.exp(508_000.0 * FT_M / h) * gamma**2 / (cl_s_over_m * h)
 
 
 @dataclass(frozen=True)
 class Atmosphere:
-    name: str                     # "etkin1961" | "modern" | "us1976" | "exponential" | "vacuum"
-    mode: int                     # layout.ATM_*
+    name: str  # "etkin1961" | "modern" | "us1976" | "exponential" | "vacuum"
+    mode: int  # layout.ATM_*
     rho0_kgpm3: float = 0.0
     scale_height_m: float = 1.0
     entry_interface_m: float | None = None
@@ -127,16 +128,28 @@ def us1976_table() -> np.ndarray:
     return _US1976_CACHE["t"]
 
 
-def exponential(rho0_kgpm3: float, scale_height_m: float, name: str = "exponential",
-                entry_interface_m: float | None = None) -> Atmosphere:
+def exponential(
+    rho0_kgpm3: float,
+    scale_height_m: float,
+    name: str = "exponential",
+    entry_interface_m: float | None = None,
+) -> Atmosphere:
     return Atmosphere(name, ATM_EXPONENTIAL, rho0_kgpm3, scale_height_m, entry_interface_m)
 
 
 def us1976() -> Atmosphere:
     t = us1976_table()
     step = float(t[1, 0] - t[0, 0])
-    return Atmosphere("us1976", ATM_TABLE, float(t[0, 3]), 1.0, 400_000.0 * FT_M,
-                      np.log(t[:, 3]).copy(), float(t[0, 0]), step)
+    return Atmosphere(
+        "us1976",
+        ATM_TABLE,
+        float(t[0, 3]),
+        1.0,
+        400_000.0 * FT_M,
+        np.log(t[:, 3]).copy(),
+        float(t[0, 0]),
+        step,
+    )
 
 
 VACUUM = Atmosphere("vacuum", ATM_VACUUM)
@@ -147,8 +160,7 @@ _MODERN = {  # rho0 kg/m³, scale height m, entry interface m
     "mars": (0.020, 11_100.0, 125_000.0),
     "jupiter": (0.16, 27_000.0, 450_000.0),
 }
-_EI_1961 = {"venus": 128_000.0, "earth": 400_000.0 * FT_M, "mars": 265_000.0,
-            "jupiter": 275_000.0}
+_EI_1961 = {"venus": 128_000.0, "earth": 400_000.0 * FT_M, "mars": 265_000.0, "jupiter": 275_000.0}
 
 
 def preset(planet: str, name: str) -> Atmosphere:

@@ -4,8 +4,8 @@ SI everywhere inside; the lecture's imperial figures (ft, mph, slug, psf, °R)
 are converted here and only here.
 """
 
-G0_MPS2 = 9.80665            # standard gravity: load factor is in Earth-surface g
-SIGMA_SB = 5.670374419e-8    # Stefan-Boltzmann, W/(m² K⁴)
+G0_MPS2 = 9.80665  # standard gravity: load factor is in Earth-surface g
+SIGMA_SB = 5.670374419e-8  # Stefan-Boltzmann, W/(m² K⁴)
 
 FT_M = 0.3048
 MILE_M = 1609.344

@@ -15,6 +15,7 @@ lecture's Fig. 5. `vinh_rates` gives the spherical form for cross-checks.
 Gravity: inverse-square μ/r², constant μ/R², or none (the lecture's
 flat-planet, no-gravity approximations of Figs. 6 and 9).
 """
+
 from __future__ import annotations
 
 import math
@@ -212,8 +213,9 @@ def observe_held(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho, o):
     """The event observables of state x into o, the attitude held as (CL, CD, cos σ,
     sin σ). A call, not inlined: for the cold paths (event location, a trajectory's
     last step), so that each of them does not get a copy of the forces."""
-    _event_observables(x, _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho),
-                       cos_bank, p, o)
+    _event_observables(
+        x, _forces(x, cl, cd, cos_bank, sin_bank, attached, p, lnrho), cos_bank, p, o
+    )
 
 
 @njit(cache=True)
@@ -275,9 +277,16 @@ def vinh_rates(r, lon, lat, v, fpa, hdg, lift_over_m, drag_over_m, bank, mu, ome
     dlon = v * cg * sp / (r * cl)
     dlat = v * cg * cp / r
     dv = -drag_over_m - g * sg + omega**2 * r * cl * (sg * cl - cg * sl * cp)
-    dfpa = (lift_over_m * math.cos(bank) - (g - v * v / r) * cg + 2 * omega * v * cl * sp
-            + omega**2 * r * cl * (cg * cl + sg * cp * sl)) / v
-    dhdg = (lift_over_m * math.sin(bank) / cg + v * v / r * cg * sp * math.tan(lat)
-            - 2 * omega * v * (math.tan(fpa) * cp * cl - sl)
-            + omega**2 * r * sp * sl * cl / cg) / v
+    dfpa = (
+        lift_over_m * math.cos(bank)
+        - (g - v * v / r) * cg
+        + 2 * omega * v * cl * sp
+        + omega**2 * r * cl * (cg * cl + sg * cp * sl)
+    ) / v
+    dhdg = (
+        lift_over_m * math.sin(bank) / cg
+        + v * v / r * cg * sp * math.tan(lat)
+        - 2 * omega * v * (math.tan(fpa) * cp * cl - sl)
+        + omega**2 * r * sp * sl * cl / cg
+    ) / v
     return dr, dlon, dlat, dv, dfpa, dhdg

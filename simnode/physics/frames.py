@@ -4,6 +4,7 @@ Spherical planet, geocentric latitude. Flight-path angle γ positive up (the
 lecture's γ is measured below the horizon: its 3° entry is γ = −3° here),
 heading ψ from north, clockwise. Speed is planet-relative.
 """
+
 from __future__ import annotations
 
 import math
@@ -55,7 +56,9 @@ def from_flight(alt_m, lat_deg, lon_deg, speed_mps, fpa_deg, heading_deg, radius
     up = np.array([math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon), math.sin(lat)])
     east = np.array([-math.sin(lon), math.cos(lon), 0.0])
     north = np.cross(up, east)
-    v = speed_mps * (math.sin(g) * up + math.cos(g) * (math.cos(psi) * north + math.sin(psi) * east))
+    v = speed_mps * (
+        math.sin(g) * up + math.cos(g) * (math.cos(psi) * north + math.sin(psi) * east)
+    )
     return np.concatenate([r * up, v])
 
 

@@ -11,6 +11,7 @@
   stagnation value.
 - Heat load Q = ∫ q dt (J/m², stagnation point).
 """
+
 from __future__ import annotations
 
 import math

@@ -21,6 +21,7 @@ sink whose time constant is shorter than the step) is not taken: the trajectory
 ends there with OUT_NUMERICAL_ERROR, the variable in K_BAD_VAR, at the last
 finite state.
 """
+
 from __future__ import annotations
 
 import math
@@ -113,9 +114,10 @@ from simnode.physics.layout import (
 # their observables; the located sub-step's state and observables (an event's, read
 # by the callers after a call); RK4's stages; the derivatives at the step's start and
 # end; and the cross-call cache (the memo of the last step, the p it was made with).
-(W_X0, W_O0, W_X1, W_O1, W_XS, W_OS, W_K1, W_K2, W_K3, W_K4, W_XT, W_K0, W_DX1,
- W_MEMO, W_PCOPY) = range(15)
-SCRATCH_SHAPE = (18, 16)   # rows W_PCOPY..17 hold the p copy
+(W_X0, W_O0, W_X1, W_O1, W_XS, W_OS, W_K1, W_K2, W_K3, W_K4, W_XT, W_K0, W_DX1, W_MEMO, W_PCOPY) = (
+    range(15)
+)
+SCRATCH_SHAPE = (18, 16)  # rows W_PCOPY..17 hold the p copy
 # W_MEMO: valid, α, σ, drag-body flag, CL, CD, cos σ, sin σ of the last step
 assert (SCRATCH_SHAPE[0] - W_PCOPY) * SCRATCH_SHAPE[1] >= NP
 
@@ -125,13 +127,17 @@ F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = m
 # the terminal events, in the order they are checked (the earliest located in a step
 # ends it): (event function, rising (1) or falling (0), outcome, event, the p slot that
 # must be > 0 for it to count (-1: always), only once inside the atmosphere (1))
-_TERMINAL_EVENTS = ((F_ALT_EI, 1, OUT_SKIPPED_OUT, EV_SKIP_OUT, -1, 1),
-                    (F_ALT_END, 0, OUT_LANDED, EV_END_OF_ENTRY, P_H_END, 1),
-                    (F_SPEED_END, 0, OUT_LANDED, EV_END_OF_ENTRY, P_V_END, 1),
-                    (F_ALT_GROUND, 0, OUT_GROUND_IMPACT, EV_GROUND_IMPACT, -1, 0))
+_TERMINAL_EVENTS = (
+    (F_ALT_EI, 1, OUT_SKIPPED_OUT, EV_SKIP_OUT, -1, 1),
+    (F_ALT_END, 0, OUT_LANDED, EV_END_OF_ENTRY, P_H_END, 1),
+    (F_SPEED_END, 0, OUT_LANDED, EV_END_OF_ENTRY, P_V_END, 1),
+    (F_ALT_GROUND, 0, OUT_GROUND_IMPACT, EV_GROUND_IMPACT, -1, 0),
+)
 # the over-limit intervals: (event function, tracker slot, start event, limit in p)
-_LIMIT_EVENTS = ((F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
-                 (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT))
+_LIMIT_EVENTS = (
+    (F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
+    (F_HEAT, K_HEAT_OVER, EV_HEAT_LIMIT_START, P_HEAT_LIMIT),
+)
 
 
 @njit(cache=True)
@@ -204,11 +210,13 @@ def _track(pos, rate, target, vmax, amax, dt):
 def actuate(a, c, p, dt):
     """Move the actual attitude a toward the command c within the vehicle's limits."""
     tgt = min(max(c[C_ALPHA], p[P_ALPHA_MIN]), p[P_ALPHA_MAX])
-    a[A_ALPHA], a[A_ALPHA_RATE] = _track(a[A_ALPHA], a[A_ALPHA_RATE], tgt,
-                                         p[P_ALPHA_RATE_MAX], p[P_ALPHA_ACC_MAX], dt)
+    a[A_ALPHA], a[A_ALPHA_RATE] = _track(
+        a[A_ALPHA], a[A_ALPHA_RATE], tgt, p[P_ALPHA_RATE_MAX], p[P_ALPHA_ACC_MAX], dt
+    )
     tgt = min(max(c[C_BANK], -p[P_BANK_MAX]), p[P_BANK_MAX])
-    a[A_BANK], a[A_BANK_RATE] = _track(a[A_BANK], a[A_BANK_RATE], tgt,
-                                       p[P_BANK_RATE_MAX], p[P_BANK_ACC_MAX], dt)
+    a[A_BANK], a[A_BANK_RATE] = _track(
+        a[A_BANK], a[A_BANK_RATE], tgt, p[P_BANK_RATE_MAX], p[P_BANK_ACC_MAX], dt
+    )
 
 
 @njit(cache=True, inline="always")
@@ -334,7 +342,7 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
     prev_al, prev_bk, prev_att = math.nan, math.nan, math.nan
     cl, cd, cs, sn = 0.0, 0.0, 1.0, 0.0
     same = memo[0] == 1.0
-    pc = w[W_PCOPY:].reshape(-1)        # the rows are contiguous: a view
+    pc = w[W_PCOPY:].reshape(-1)  # the rows are contiguous: a view
     for j in range(p.shape[0]):
         if pc[j] != p[j]:
             same = False
@@ -436,16 +444,21 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             # the arc comes back up
             if o1[O_VR] > 0.0 and o1[O_ALT] > k[K_APOGEE_ALT]:
                 k[K_APOGEE_ALT] = o1[O_ALT]
-            if p[P_JETTISON_MODE] == JETTISON_MATCH_POINT and att > 0.0 and k[K_JETT_PENDING] == 0.0:
+            if (
+                p[P_JETTISON_MODE] == JETTISON_MATCH_POINT
+                and att > 0.0
+                and k[K_JETT_PENDING] == 0.0
+            ):
                 f0, f1 = _value(F_LIFT, o0, p), _value(F_LIFT, o1, p)
                 if _crossed(f0, f1, True):
                     tau = _locate(F_LIFT, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     k[K_JETT_PENDING] = 1.0
                     _emit(k, ev, EV_MATCH_POINT, t0 + tau, w[W_OS][O_ALT])
                     if outcome == OUT_FLYING:
-                        att = _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p,
-                                                lnrho, k, ev, w)
-                        prev_att = att       # dx1, o1 are the clean path's: reusable
+                        att = _jettison_in_step(
+                            x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, w
+                        )
+                        prev_att = att  # dx1, o1 are the clean path's: reusable
                         reflown = True
 
         # --- commit the step (checked again if the located end or the jettison re-flew it)
@@ -486,7 +499,7 @@ def _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, 
     (to within the rest of the step)."""
     xm, om, km, x1, o1, dx1 = w[W_XS], w[W_OS], w[W_K1], w[W_X1], w[W_O1], w[W_DX1]
     t_j = t0 + tau
-    if om[O_LOAD] > k[K_PEAK_LOAD]:                      # the located state, body on
+    if om[O_LOAD] > k[K_PEAK_LOAD]:  # the located state, body on
         k[K_PEAK_LOAD], k[K_T_PEAK_LOAD] = om[O_LOAD], t_j
     _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau, xm, w)
     k[K_ATTACHED] = 0.0

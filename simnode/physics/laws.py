@@ -6,6 +6,7 @@ parameters; `integrate.advance` calls `law_bank` every step).
 Here, in the physics package, because the kernels inline them: their sources are in
 the hash that names the kernel cache (simnode/sources.py).
 """
+
 from __future__ import annotations
 
 import math

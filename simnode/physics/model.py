@@ -5,6 +5,7 @@
 start. Dispersions (density factor, wind) are parameters too, so a batch can
 carry a different one on every row.
 """
+
 from __future__ import annotations
 
 import math
@@ -57,10 +58,12 @@ from simnode.physics.layout import (
 from simnode.physics.planets import Planet
 from simnode.physics.vehicles import Vehicle
 
-GRAVITY_MODES = {"inverse_square": GRAV_INVERSE_SQUARE, "constant": GRAV_CONSTANT,
-                 "none": GRAV_NONE}
-DEFAULT_END_ALT_M = 100_000.0 * FT_M     # the lecture: ~100,000 ft, low supersonic
-
+GRAVITY_MODES = {
+    "inverse_square": GRAV_INVERSE_SQUARE,
+    "constant": GRAV_CONSTANT,
+    "none": GRAV_NONE,
+}
+DEFAULT_END_ALT_M = 100_000.0 * FT_M  # the lecture: ~100,000 ft, low supersonic
 
 
 @dataclass(frozen=True)
@@ -71,13 +74,13 @@ class Model:
     rotating: bool = True
     gravity: str = "inverse_square"
     entry_interface_m: float | None = None
-    end_alt_m: float = DEFAULT_END_ALT_M     # ≤ 0: not used
-    end_speed_mps: float = 0.0               # ≤ 0: not used
-    load_limit_g: float = 10.0               # lecture Fig. 3
-    heat_limit_wpm2: float = 0.0             # ≤ 0: not used
+    end_alt_m: float = DEFAULT_END_ALT_M  # ≤ 0: not used
+    end_speed_mps: float = 0.0  # ≤ 0: not used
+    load_limit_g: float = 10.0  # lecture Fig. 3
+    heat_limit_wpm2: float = 0.0  # ≤ 0: not used
     density_factor: float = 1.0
     wind_mps: float = 0.0
-    wind_from_deg: float = 270.0             # meteorological: from the west
+    wind_from_deg: float = 270.0  # meteorological: from the west
     t_max_s: float = 4 * 3600.0
 
     @property
@@ -123,12 +126,23 @@ class Model:
     def aero(self) -> np.ndarray:
         return self.vehicle.table_array()
 
-    def initial(self, alt_m, lat_deg, lon_deg, speed_mps, fpa_deg, heading_deg,
-                alpha_deg, bank_deg, attached: bool | None = None):
+    def initial(
+        self,
+        alt_m,
+        lat_deg,
+        lon_deg,
+        speed_mps,
+        fpa_deg,
+        heading_deg,
+        alpha_deg,
+        bank_deg,
+        attached: bool | None = None,
+    ):
         """(x, a, c, k) rows for a start at the given flight state and trim."""
         x = np.zeros(NX)
-        x[:6] = from_flight(alt_m, lat_deg, lon_deg, speed_mps, fpa_deg, heading_deg,
-                            self.planet.radius_m)
+        x[:6] = from_flight(
+            alt_m, lat_deg, lon_deg, speed_mps, fpa_deg, heading_deg, self.planet.radius_m
+        )
         x[X_Q] = 0.0
         x[X_TS] = self.vehicle.initial_temp_k
         if attached is None:

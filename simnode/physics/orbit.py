@@ -6,6 +6,7 @@ the impulse's size and direction become range errors. The coast is flown
 with the same kernel (atmosphere off, the entry interface as the end
 condition), so that rotation and gravity are treated exactly as in entry.
 """
+
 from __future__ import annotations
 
 import math
@@ -42,8 +43,9 @@ def perigee_alt_m(x6, model) -> float:
     return rp - model.planet.radius_m
 
 
-def coast_to_interface(model, orbit_alt_m, lat_deg, lon_deg, heading_deg, dv_mps, pitch_deg,
-                       dt_s: float = 1.0):
+def coast_to_interface(
+    model, orbit_alt_m, lat_deg, lon_deg, heading_deg, dv_mps, pitch_deg, dt_s: float = 1.0
+):
     """Entry state at the interface after a retro burn from a circular orbit.
 
     The burn point is on a circular orbit of the given inertial heading. The
@@ -66,15 +68,19 @@ def coast_to_interface(model, orbit_alt_m, lat_deg, lon_deg, heading_deg, dv_mps
     v_in = vc * that + dv_mps * (-math.cos(pt) * that - math.sin(pt) * up)
     v_rel = v_in - np.cross([0.0, 0.0, omega], r)
 
-    coast = model.with_(atmosphere=VACUUM, end_alt_m=model.ei_alt_m, end_speed_mps=0.0,
-                        t_max_s=3 * 2 * math.pi * math.sqrt(r0**3 / pl.mu_m3ps2))
-    x, a, c, k = coast.initial(orbit_alt_m, lat_deg, lon_deg, 1.0, 0.0, heading_deg, 0.0, 0.0,
-                               attached=False)
+    coast = model.with_(
+        atmosphere=VACUUM,
+        end_alt_m=model.ei_alt_m,
+        end_speed_mps=0.0,
+        t_max_s=3 * 2 * math.pi * math.sqrt(r0**3 / pl.mu_m3ps2),
+    )
+    x, a, c, k = coast.initial(
+        orbit_alt_m, lat_deg, lon_deg, 1.0, 0.0, heading_deg, 0.0, 0.0, attached=False
+    )
     x[:3], x[3:6] = r, v_rel
     k[K_ENTERED] = 1.0
     X, A, C, K = (np.array([x]), np.array([a]), np.array([c]), np.array([k]))
-    propagate_batch(X, A, C, K, np.array([coast.params()]), coast.lnrho, coast.aero, dt_s,
-                    10**7)
+    propagate_batch(X, A, C, K, np.array([coast.params()]), coast.lnrho, coast.aero, dt_s, 10**7)
     if K[0, K_OUTCOME] != OUT_LANDED:
         return None
     alt, lat, lon, v, fpa, hdg = to_flight(X[0], pl.radius_m)
@@ -107,19 +113,19 @@ def coast_time_s(x6, model, alt_m: float) -> float | None:
     hv = np.cross(r, v)
     e = math.sqrt(max(0.0, 1.0 + 2.0 * energy * float(hv @ hv) / mu**2))
     p = float(hv @ hv) / mu
-    if p / (1.0 + e) >= rt or e == 0.0:          # the perigee is above alt_m
+    if p / (1.0 + e) >= rt or e == 0.0:  # the perigee is above alt_m
         return math.inf
-    if energy < 0.0:                             # ellipse: eccentric anomaly E
+    if energy < 0.0:  # ellipse: eccentric anomaly E
         a = -mu / (2.0 * energy)
         n = math.sqrt(mu / a**3)
         e0 = math.acos(min(1.0, max(-1.0, (1.0 - r0 / a) / e)))
         if rv < 0.0:
-            e0 = 2.0 * math.pi - e0              # inbound: past the apoapsis
+            e0 = 2.0 * math.pi - e0  # inbound: past the apoapsis
         e1 = 2.0 * math.pi - math.acos(min(1.0, max(-1.0, (1.0 - rt / a) / e)))
         return ((e1 - e * math.sin(e1)) - (e0 - e * math.sin(e0))) / n
-    if rv >= 0.0:                                # hyperbola (or parabola), outbound
+    if rv >= 0.0:  # hyperbola (or parabola), outbound
         return math.inf
-    a = mu / (2.0 * max(energy, 1e-300))         # hyperbolic anomaly F < 0 inbound
+    a = mu / (2.0 * max(energy, 1e-300))  # hyperbolic anomaly F < 0 inbound
     n = math.sqrt(mu / a**3)
     f0 = -math.acosh(max(1.0, (1.0 + r0 / a) / e))
     f1 = -math.acosh(max(1.0, (1.0 + rt / a) / e))

@@ -22,6 +22,7 @@ Heat sink (Fig. 27): 50 % of the mass with the specific heat of steel
 fraction `heatsink_q_fraction` of the stagnation value (an assumption of this
 model, set per vehicle: the lecture does not give it).
 """
+
 from __future__ import annotations
 
 import math
@@ -63,9 +64,9 @@ from simnode.physics.layout import (
 
 @dataclass(frozen=True)
 class DragBody:
-    cd_area_m2: float             # CD × S of the towed body
-    mass_kg: float = 0.0          # dropped with it
-    jettison: str = "command"     # "command" | "match_point"
+    cd_area_m2: float  # CD × S of the towed body
+    mass_kg: float = 0.0  # dropped with it
+    jettison: str = "command"  # "command" | "match_point"
 
 
 @dataclass(frozen=True)
@@ -74,9 +75,9 @@ class Vehicle:
     mass_kg: float
     area_m2: float
     aero_mode: int
-    cl: float = 0.0                    # AERO_CONSTANT
-    cd: float = 0.0                    # AERO_CONSTANT; CD0 for the Newtonian delta
-    aero_table: tuple = ()             # ((alpha_deg, cl, cd), ...) for AERO_TABLE
+    cl: float = 0.0  # AERO_CONSTANT
+    cd: float = 0.0  # AERO_CONSTANT; CD0 for the Newtonian delta
+    aero_table: tuple = ()  # ((alpha_deg, cl, cd), ...) for AERO_TABLE
     nose_radius_m: float = 1.0
     emissivity: float = 0.8
     heatsink_mass_fraction: float = 0.5
@@ -93,7 +94,7 @@ class Vehicle:
     bank_accel_dps2: float = 10.0
     default_alpha_deg: float = 0.0
     drag_body: DragBody | None = None
-    steering: str | None = None        # "bank_only" | "alpha_bank"; None: by the α range
+    steering: str | None = None  # "bank_only" | "alpha_bank"; None: by the α range
 
     def with_(self, **kw) -> "Vehicle":
         return replace(self, **kw)
@@ -125,8 +126,9 @@ class Vehicle:
         db = v.drag_body
         p[P_DB_CDA] = db.cd_area_m2 if db else 0.0
         p[P_DB_MASS] = db.mass_kg if db else 0.0
-        p[P_JETTISON_MODE] = (JETTISON_MATCH_POINT if db and db.jettison == "match_point"
-                              else JETTISON_COMMAND)
+        p[P_JETTISON_MODE] = (
+            JETTISON_MATCH_POINT if db and db.jettison == "match_point" else JETTISON_COMMAND
+        )
         p[P_NOSE_R] = v.nose_radius_m
         p[P_EMISS] = v.emissivity
         p[P_HS_MCP] = v.heatsink_mass_fraction * v.mass_kg * v.heatsink_cp_jpkgk
@@ -144,8 +146,9 @@ class Vehicle:
         """(CL, CD) at α (deg), arrays welcome: the same kernel the dynamics use."""
         p = np.zeros(NP)
         self.pack(p)
-        return _coefficients_vec(np.radians(np.atleast_1d(np.asarray(alpha_deg, float))), p,
-                                 self.table_array())
+        return _coefficients_vec(
+            np.radians(np.atleast_1d(np.asarray(alpha_deg, float))), p, self.table_array()
+        )
 
 
 _GLIDER_W_LB = 10_000.0
@@ -153,19 +156,47 @@ _GLIDER_WS_PSF = 22.7
 
 VEHICLES: dict[str, Vehicle] = {
     "etkin-glider": Vehicle(
-        "etkin-glider", mass_kg=_GLIDER_W_LB * LBF_N / G0_MPS2,
-        area_m2=_GLIDER_W_LB / _GLIDER_WS_PSF * FT_M**2, aero_mode=AERO_NEWTONIAN_DELTA,
-        cd=0.03, nose_radius_m=2.0 * FT_M, emissivity=0.8, heatsink_area_m2=2.2 * 40.9,
-        alpha_min_deg=10.0, alpha_max_deg=90.0, bank_max_deg=80.0, default_alpha_deg=63.0),
+        "etkin-glider",
+        mass_kg=_GLIDER_W_LB * LBF_N / G0_MPS2,
+        area_m2=_GLIDER_W_LB / _GLIDER_WS_PSF * FT_M**2,
+        aero_mode=AERO_NEWTONIAN_DELTA,
+        cd=0.03,
+        nose_radius_m=2.0 * FT_M,
+        emissivity=0.8,
+        heatsink_area_m2=2.2 * 40.9,
+        alpha_min_deg=10.0,
+        alpha_max_deg=90.0,
+        bank_max_deg=80.0,
+        default_alpha_deg=63.0,
+    ),
     "capsule": Vehicle(
-        "capsule", mass_kg=5_560.0, area_m2=math.pi * 3.91**2 / 4, aero_mode=AERO_TABLE,
-        aero_table=((0.0, 0.0, 1.60), (10.0, 0.20, 1.50), (20.0, 0.39, 1.30),
-                    (30.0, 0.52, 1.05)),
-        nose_radius_m=4.69, emissivity=0.85, heatsink_area_m2=34.0,
-        alpha_min_deg=0.0, alpha_max_deg=30.0, bank_max_deg=180.0, alpha_rate_dps=2.0,
-        alpha_accel_dps2=2.0, default_alpha_deg=20.0, steering="bank_only"),
+        "capsule",
+        mass_kg=5_560.0,
+        area_m2=math.pi * 3.91**2 / 4,
+        aero_mode=AERO_TABLE,
+        aero_table=((0.0, 0.0, 1.60), (10.0, 0.20, 1.50), (20.0, 0.39, 1.30), (30.0, 0.52, 1.05)),
+        nose_radius_m=4.69,
+        emissivity=0.85,
+        heatsink_area_m2=34.0,
+        alpha_min_deg=0.0,
+        alpha_max_deg=30.0,
+        bank_max_deg=180.0,
+        alpha_rate_dps=2.0,
+        alpha_accel_dps2=2.0,
+        default_alpha_deg=20.0,
+        steering="bank_only",
+    ),
     "ballistic": Vehicle(
-        "ballistic", mass_kg=1_000.0, area_m2=1.0, aero_mode=AERO_CONSTANT, cl=0.0, cd=1.0,
-        nose_radius_m=0.5, heatsink_area_m2=3.0, alpha_min_deg=0.0, alpha_max_deg=0.0,
-        bank_max_deg=0.0),
+        "ballistic",
+        mass_kg=1_000.0,
+        area_m2=1.0,
+        aero_mode=AERO_CONSTANT,
+        cl=0.0,
+        cd=1.0,
+        nose_radius_m=0.5,
+        heatsink_area_m2=3.0,
+        alpha_min_deg=0.0,
+        alpha_max_deg=0.0,
+        bank_max_deg=0.0,
+    ),
 }

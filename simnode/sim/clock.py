@@ -6,6 +6,7 @@ deadlines give p99 jitter 0.44-0.7 ms at 100 Hz; relative sleeps drift 2 %).
 Scaled is real time with the period divided by the factor. Lockstep has no
 deadline: the loop runs as fast as its replies come (the node waits for them).
 """
+
 from __future__ import annotations
 
 import time

@@ -6,6 +6,7 @@ schema versions and control from a pilot without authority are rejected and
 counted by reason; out-of-range α and σ are clamped to the vehicle's range and
 counted; nothing raises.
 """
+
 from __future__ import annotations
 
 import collections
@@ -17,14 +18,15 @@ from contract import messages as M
 @dataclass
 class Decision:
     accepted: bool
-    reason: str = ""                   # rejection reason, or "clamped"
+    reason: str = ""  # rejection reason, or "clamped"
     detail: str = ""
     msg: M.PilotControl | None = None
 
 
 class ControlGate:
-    def __init__(self, alpha_range_deg: tuple[float, float], bank_max_deg: float,
-                 authority: str | None):
+    def __init__(
+        self, alpha_range_deg: tuple[float, float], bank_max_deg: float, authority: str | None
+    ):
         self.alpha_min, self.alpha_max = alpha_range_deg
         self.bank_max = bank_max_deg
         self.authority = authority
@@ -42,8 +44,9 @@ class ControlGate:
         self.rejected_by_reason[reason] += 1
         return Decision(False, reason, detail)
 
-    def submit(self, payload: bytes, current_step: int | None = None,
-               late_ok: bool = False) -> Decision:
+    def submit(
+        self, payload: bytes, current_step: int | None = None, late_ok: bool = False
+    ) -> Decision:
         """Decide on one pilot/control. current_step: the sim's step; a control answering
         a later one is refused (`future_step`), and an earlier one too (`stale_step`)
         unless late_ok (real time: the sim ticks on while the answer travels)."""
@@ -52,8 +55,10 @@ class ControlGate:
         except M.MessageError as e:
             return self._reject(e.reason, str(e))
         if self.authority is None or msg.pilot_id != self.authority:
-            return self._reject("no_authority", f"pilot {msg.pilot_id!r} does not hold control "
-                                                f"(held by {self.authority!r})")
+            return self._reject(
+                "no_authority",
+                f"pilot {msg.pilot_id!r} does not hold control (held by {self.authority!r})",
+            )
         last = self._last_seq.get(msg.pilot_id)
         if last is not None and msg.seq <= last:
             return self._reject("stale_seq", f"seq {msg.seq} after {last}")
@@ -83,9 +88,16 @@ class ControlGate:
             notes.append(f"bank_deg {b:g} → {min(max(b, -self.bank_max), self.bank_max):g}")
             b = min(max(b, -self.bank_max), self.bank_max)
         if notes:
-            msg = M.PilotControl(schema_version=msg.schema_version, pilot_id=msg.pilot_id,
-                                 seq=msg.seq, step=msg.step, alpha_deg=a, bank_deg=b,
-                                 jettison=msg.jettison, source=msg.source)
+            msg = M.PilotControl(
+                schema_version=msg.schema_version,
+                pilot_id=msg.pilot_id,
+                seq=msg.seq,
+                step=msg.step,
+                alpha_deg=a,
+                bank_deg=b,
+                jettison=msg.jettison,
+                source=msg.source,
+            )
         return msg, "; ".join(notes)
 
     def handover(self, pilot_id: str | None) -> None:
@@ -106,8 +118,9 @@ class Authority:
     "autopilot"`, with an `autopilot_id`) or the last command holds ("hold").
     """
 
-    def __init__(self, holder: str | None, autopilot_id: str | None = None,
-                 on_pilot_lost: str = "hold"):
+    def __init__(
+        self, holder: str | None, autopilot_id: str | None = None, on_pilot_lost: str = "hold"
+    ):
         if on_pilot_lost not in ("hold", "autopilot"):
             raise ValueError(f"on_pilot_lost {on_pilot_lost!r}: expected hold or autopilot")
         if on_pilot_lost == "autopilot" and not autopilot_id:
@@ -120,12 +133,16 @@ class Authority:
 
     @property
     def unclaimed(self) -> bool:
-        return (self.holder is None or self.holder not in self.alive
-                or (self.holder == self.autopilot_id and self.delegator is None))
+        return (
+            self.holder is None
+            or self.holder not in self.alive
+            or (self.holder == self.autopilot_id and self.delegator is None)
+        )
 
     def may_command(self, pilot_id: str, action: str, target: str = "") -> bool:
-        if pilot_id in ("operator", self.holder) or (pilot_id == self.delegator
-                                                     and self.delegator is not None):
+        if pilot_id in ("operator", self.holder) or (
+            pilot_id == self.delegator and self.delegator is not None
+        ):
             return True
         return action == "handover" and target == pilot_id and self.unclaimed
 
@@ -136,8 +153,9 @@ class Authority:
         if target is not None and target == self.autopilot_id:
             # the pilot who switched the autopilot on may switch it off again
             human = by not in ("operator", self.autopilot_id)
-            self.delegator = (by if human and by == old else
-                              self.delegator if by == self.delegator else None)
+            self.delegator = (
+                by if human and by == old else self.delegator if by == self.delegator else None
+            )
         else:
             self.delegator = None
         self.holder = target

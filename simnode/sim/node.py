@@ -10,6 +10,7 @@ state. In lockstep the node publishes state k and steps only when the pilot's
 control answering k has arrived (deterministic, as fast as the loop allows);
 a missing reply is a clear error, not a hang.
 """
+
 from __future__ import annotations
 
 import collections
@@ -35,8 +36,8 @@ from simnode.sim.simulation import Simulation
 PILOT_GONE_GRACE_S = 1.0
 # lockstep: a state unanswered this long is published again
 LOCKSTEP_RESEND_S = 1.0
-EVENT_HISTORY = 10_000         # events kept for late joiners (queryable sim/event)
-EVENTS_PER_S_MAX = 20          # rejected/clamped control events published at most this often
+EVENT_HISTORY = 10_000  # events kept for late joiners (queryable sim/event)
+EVENTS_PER_S_MAX = 20  # rejected/clamped control events published at most this often
 
 
 def node_config(args, **kw) -> NodeConfig:
@@ -47,11 +48,20 @@ def node_config(args, **kw) -> NodeConfig:
 class SimNode:
     """The sim on a `Node` (opened with `node_config`)."""
 
-    def __init__(self, node: Node, scenario: Scenario, clock: str = "realtime",
-                 authority: str | None = None, wait_for=(),
-                 wait_timeout_s: float = 20.0, pilot_timeout_s: float = 1.0,
-                 lockstep_timeout_s: float = M.LOCKSTEP_TIMEOUT_S, log=print,
-                 autopilot_id: str | None = None, on_pilot_lost: str = "hold"):
+    def __init__(
+        self,
+        node: Node,
+        scenario: Scenario,
+        clock: str = "realtime",
+        authority: str | None = None,
+        wait_for=(),
+        wait_timeout_s: float = 20.0,
+        pilot_timeout_s: float = 1.0,
+        lockstep_timeout_s: float = M.LOCKSTEP_TIMEOUT_S,
+        log=print,
+        autopilot_id: str | None = None,
+        on_pilot_lost: str = "hold",
+    ):
         self.node = node
         self.scenario = scenario
         self.session_id = node.session
@@ -85,8 +95,8 @@ class SimNode:
         self._single_step = False
         self.pilot_silent = False
         self._applied_seq = None
-        self.resent = 0                     # lockstep states published again, unanswered
-        self.abort: dict | None = None      # why the session ended early (node, step, reason)
+        self.resent = 0  # lockstep states published again, unanswered
+        self.abort: dict | None = None  # why the session ended early (node, step, reason)
         self._z = node.z
         self._declare()
 
@@ -94,13 +104,16 @@ class SimNode:
     def _declare(self):
         s, z = self.session_id, self._z
         block = zenoh.CongestionControl.BLOCK
-        self._pub = {name: z.declare_publisher(M.TOPICS[name].key(s), congestion_control=block)
-                     for name in ("sim/state", "sim/event", "sim/status")}
+        self._pub = {
+            name: z.declare_publisher(M.TOPICS[name].key(s), congestion_control=block)
+            for name in ("sim/state", "sim/event", "sim/status")
+        }
         self._subs = [
             z.declare_subscriber(M.TOPICS["pilot/control"].key(s), self._on_control),
             z.declare_subscriber(M.TOPICS["sim/command"].key(s), self._on_command),
-            z.liveliness().declare_subscriber(f"{M.PREFIX}/{s}/alive/**", self._on_alive,
-                                              history=True),
+            z.liveliness().declare_subscriber(
+                f"{M.PREFIX}/{s}/alive/**", self._on_alive, history=True
+            ),
         ]
         self._queryable = z.declare_queryable(M.TOPICS["sim/scenario"].key(s), self._on_query)
         # the events so far, for a node that (re)joins late: a restarted recorder logs the
@@ -169,8 +182,9 @@ class SimNode:
                 self.gate.handover(self.auth.holder)
         if changed:
             self._note("authority", detail=self.auth.holder or "")
-            self._note("control_returned", detail=f"pilot {nid} lost; control to "
-                                                  f"{self.auth.holder}")
+            self._note(
+                "control_returned", detail=f"pilot {nid} lost; control to {self.auth.holder}"
+            )
         elif was_holder and not joined:
             # the holder left and the session holds: its last command stays in force
             self._note("control_held", detail=f"pilot {nid} lost; holding its last command")
@@ -182,7 +196,7 @@ class SimNode:
             if now - t0 >= 1.0:
                 self._event_budget[:] = [now, 0]
             elif n >= EVENTS_PER_S_MAX:
-                return            # still counted in the gate and in sim/status
+                return  # still counted in the gate and in sim/status
             self._event_budget[1] += 1
         self._pending_events.append((event, value, detail))
 
@@ -192,13 +206,19 @@ class SimNode:
 
     def _publish_state(self):
         seq = self._applied_seq if self._applied_seq is not None else -1
-        self._pub["sim/state"].put(M.encode(self.sim.state_message(
-            self.paused, seq, self._applied_id or "")))
+        self._pub["sim/state"].put(
+            M.encode(self.sim.state_message(self.paused, seq, self._applied_id or ""))
+        )
 
     def _publish_event(self, event, value=0.0, detail="", t_ns=None):
-        msg = M.make(M.SimEvent, step=self.sim.tick_index,
-                     t_ns=self._t_ns() if t_ns is None else t_ns,
-                     event=event, value=float(value), detail=detail)
+        msg = M.make(
+            M.SimEvent,
+            step=self.sim.tick_index,
+            t_ns=self._t_ns() if t_ns is None else t_ns,
+            event=event,
+            value=float(value),
+            detail=detail,
+        )
         payload = M.encode(msg)
         self._event_log.append(payload)
         self._pub["sim/event"].put(payload)
@@ -213,15 +233,29 @@ class SimNode:
         g = self.gate
         with self._lock:
             pilots = sorted(self._alive.get("pilot", ()))
-        msg = M.make(M.SimStatus, step=self.sim.tick_index, t_ns=self._t_ns(),
-                     clock=self.clock_text, rate_hz=self.scenario.rate_hz, paused=self.paused,
-                     overruns=clock.overruns, jitter_p50_ms=p50, jitter_p99_ms=p99,
-                     jitter_max_ms=mx, real_time_factor=self.sim.t_s / wall if wall > 0 else 0.0,
-                     controls_accepted=g.accepted, controls_rejected=g.rejected,
-                     controls_clamped=g.clamped,
-                     rejected_by_reason={**g.rejected_by_reason, **{
-                         f"sim/command {r}": n for r, n in self._commands_rejected.items()}},
-                     pilot_id=g.authority, pilots=pilots, pilot_silent=self.pilot_silent)
+        msg = M.make(
+            M.SimStatus,
+            step=self.sim.tick_index,
+            t_ns=self._t_ns(),
+            clock=self.clock_text,
+            rate_hz=self.scenario.rate_hz,
+            paused=self.paused,
+            overruns=clock.overruns,
+            jitter_p50_ms=p50,
+            jitter_p99_ms=p99,
+            jitter_max_ms=mx,
+            real_time_factor=self.sim.t_s / wall if wall > 0 else 0.0,
+            controls_accepted=g.accepted,
+            controls_rejected=g.rejected,
+            controls_clamped=g.clamped,
+            rejected_by_reason={
+                **g.rejected_by_reason,
+                **{f"sim/command {r}": n for r, n in self._commands_rejected.items()},
+            },
+            pilot_id=g.authority,
+            pilots=pilots,
+            pilot_silent=self.pilot_silent,
+        )
         self._pub["sim/status"].put(M.encode(msg))
         return msg
 
@@ -234,7 +268,7 @@ class SimNode:
                 if left <= 0 or self._stop.is_set():
                     return False
                 self._lock.wait(min(left, 0.1))
-        time.sleep(0.05)    # let their subscriptions settle on our side
+        time.sleep(0.05)  # let their subscriptions settle on our side
         return True
 
     def _has_joined(self, want: str) -> bool:
@@ -253,8 +287,11 @@ class SimNode:
                 allowed = self.auth.may_command(cmd.pilot_id, cmd.action, cmd.target)
             if not allowed:
                 self._commands_rejected["no_authority"] += 1
-                self._note("command_rejected",
-                           detail=f"{cmd.action} from {cmd.pilot_id!r}: no authority", limited=True)
+                self._note(
+                    "command_rejected",
+                    detail=f"{cmd.action} from {cmd.pilot_id!r}: no authority",
+                    limited=True,
+                )
                 continue
             if cmd.action == "pause":
                 self.paused = True
@@ -277,8 +314,11 @@ class SimNode:
                     self.gate.handover(self.auth.holder)
                 if changed:
                     self._note("authority", detail=self.auth.holder or "")
-            self._note(cmd.action, detail=f"by {cmd.pilot_id}" + (
-                f" to {cmd.target}" if cmd.action == "handover" else ""))
+            self._note(
+                cmd.action,
+                detail=f"by {cmd.pilot_id}"
+                + (f" to {cmd.target}" if cmd.action == "handover" else ""),
+            )
 
     def _apply_control(self):
         with self._lock:
@@ -304,19 +344,25 @@ class SimNode:
                 now = time.monotonic()
                 holder = self.gate.authority
                 # gone: seen and lost (a pilot that has not joined yet may still come)
-                gone = holder is None or (holder in self._seen_pilots and
-                                          holder not in self._alive.get("pilot", ()))
+                gone = holder is None or (
+                    holder in self._seen_pilots and holder not in self._alive.get("pilot", ())
+                )
                 gone_since = (gone_since or now) if gone else None
                 if gone_since is not None and now - gone_since > PILOT_GONE_GRACE_S:
-                    why = ("nobody holds control authority" if holder is None else
-                           f"pilot {holder!r} is gone (its liveliness token was lost)")
-                    self._abort("pilot" if holder is None else f"pilot {holder}", k, "gone",
-                                why)
+                    why = (
+                        "nobody holds control authority"
+                        if holder is None
+                        else f"pilot {holder!r} is gone (its liveliness token was lost)"
+                    )
+                    self._abort("pilot" if holder is None else f"pilot {holder}", k, "gone", why)
                     return False
                 if now >= deadline:
-                    self._abort(f"pilot {holder}", k, "silent",
-                                f"no control from pilot {holder!r} within "
-                                f"{self.lockstep_timeout_s:g} s")
+                    self._abort(
+                        f"pilot {holder}",
+                        k,
+                        "silent",
+                        f"no control from pilot {holder!r} within {self.lockstep_timeout_s:g} s",
+                    )
                     return False
                 if now >= resend:
                     # a state published before a late joiner's subscription reached us is
@@ -339,10 +385,16 @@ class SimNode:
         if self.wait_for and not self._wait_for_nodes():
             with self._lock:
                 missing = [r for r in self.wait_for if not self._has_joined(r)]
-            line = (f"{', '.join(missing)} did not join session {self.session_id!r} "
-                    f"within {self.wait_timeout_s:g} s")
-            self.abort = {"node": ", ".join(missing), "step": 0, "reason": "not_joined",
-                          "detail": line}
+            line = (
+                f"{', '.join(missing)} did not join session {self.session_id!r} "
+                f"within {self.wait_timeout_s:g} s"
+            )
+            self.abort = {
+                "node": ", ".join(missing),
+                "step": 0,
+                "reason": "not_joined",
+                "detail": line,
+            }
             self.log(f"sim: {line}", file=sys.stderr)
             return 3
         lockstep = self.mode == "lockstep"
@@ -376,13 +428,17 @@ class SimNode:
                     code = 4
                     break
             elif not lockstep:
-                silent = (self.gate.authority is not None and
-                          time.monotonic() - self._last_control_wall > self.pilot_timeout_s)
+                silent = (
+                    self.gate.authority is not None
+                    and time.monotonic() - self._last_control_wall > self.pilot_timeout_s
+                )
                 if silent != self.pilot_silent:
                     self.pilot_silent = silent
-                    self._note("pilot_silent" if silent else "pilot_heard",
-                               detail=f"pilot {self.gate.authority}: "
-                                      + ("holding the last command" if silent else "commanding"))
+                    self._note(
+                        "pilot_silent" if silent else "pilot_heard",
+                        detail=f"pilot {self.gate.authority}: "
+                        + ("holding the last command" if silent else "commanding"),
+                    )
             self._apply_control()
             if stepping:
                 self._single_step = False
@@ -400,7 +456,7 @@ class SimNode:
                 break
         self._flush_notes()
         self.final_status = self._publish_status(clock, wall0)
-        time.sleep(0.2)     # let the last samples leave before the session closes
+        time.sleep(0.2)  # let the last samples leave before the session closes
         return code
 
     def summary(self) -> dict:
@@ -424,16 +480,26 @@ def main(args) -> int:
     # opened first: a signal during the warm-up (compiling the kernels takes seconds on a
     # cold cache) stops the node as promptly as one in flight
     with Node(node_config(args)) as bus_node:
-        node = SimNode(bus_node, sc, args.clock, authority=args.authority or None,
-                       wait_for=[w for w in (args.wait_for or "").split(",") if w],
-                       wait_timeout_s=args.wait_timeout_s, pilot_timeout_s=args.pilot_timeout_s,
-                       lockstep_timeout_s=args.lockstep_timeout_s,
-                       autopilot_id=args.autopilot_id or None, on_pilot_lost=args.on_pilot_lost)
+        node = SimNode(
+            bus_node,
+            sc,
+            args.clock,
+            authority=args.authority or None,
+            wait_for=[w for w in (args.wait_for or "").split(",") if w],
+            wait_timeout_s=args.wait_timeout_s,
+            pilot_timeout_s=args.pilot_timeout_s,
+            lockstep_timeout_s=args.lockstep_timeout_s,
+            autopilot_id=args.autopilot_id or None,
+            on_pilot_lost=args.on_pilot_lost,
+        )
         code = node.run()
     if args.json:
         s = node.summary()
-        s["status"] = {k: v for k, v in msgspec_builtins(node.final_status).items()
-                       if k != "schema_version"} if hasattr(node, "final_status") else None
+        s["status"] = (
+            {k: v for k, v in msgspec_builtins(node.final_status).items() if k != "schema_version"}
+            if hasattr(node, "final_status")
+            else None
+        )
         print(json.dumps(s))
     return code
 
@@ -447,28 +513,47 @@ def add_args(ap) -> None:
     ap.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's, 50)")
     ap.add_argument("--clock", default="realtime", help="realtime | scaled:N | lockstep")
     bus.add_bus_args(ap)
-    ap.add_argument("--authority", default="pilot-1",
-                    help="pilot id that holds control authority ('' for none)")
-    ap.add_argument("--wait-for", default="",
-                    help="roles (or role/id) to wait for before t=0, e.g. pilot/pilot-1,recorder")
-    ap.add_argument("--autopilot-id", default="",
-                    help="pilot id of the standby autopilot (control goes to it on hand-over "
-                         "or, with --on-pilot-lost autopilot, when the holder leaves)")
-    ap.add_argument("--on-pilot-lost", default="hold", choices=("hold", "autopilot"),
-                    help="the holder's token gone: its last command holds, or the autopilot "
-                         "takes over")
+    ap.add_argument(
+        "--authority", default="pilot-1", help="pilot id that holds control authority ('' for none)"
+    )
+    ap.add_argument(
+        "--wait-for",
+        default="",
+        help="roles (or role/id) to wait for before t=0, e.g. pilot/pilot-1,recorder",
+    )
+    ap.add_argument(
+        "--autopilot-id",
+        default="",
+        help="pilot id of the standby autopilot (control goes to it on hand-over "
+        "or, with --on-pilot-lost autopilot, when the holder leaves)",
+    )
+    ap.add_argument(
+        "--on-pilot-lost",
+        default="hold",
+        choices=("hold", "autopilot"),
+        help="the holder's token gone: its last command holds, or the autopilot takes over",
+    )
     ap.add_argument("--wait-timeout-s", type=float, default=20.0)
-    ap.add_argument("--pilot-timeout-s", type=float, default=1.0,
-                    help="real time: a pilot silent this long is flagged; its last command holds")
-    ap.add_argument("--lockstep-timeout-s", type=float, default=M.LOCKSTEP_TIMEOUT_S,
-                    help="lockstep: end the session (outcome aborted, exit 4) when the pilot "
-                         "holding control sends no answer to a step for this long; pilots "
-                         "waiting on guidance give up at a fraction of it (sim/scenario says it)")
+    ap.add_argument(
+        "--pilot-timeout-s",
+        type=float,
+        default=1.0,
+        help="real time: a pilot silent this long is flagged; its last command holds",
+    )
+    ap.add_argument(
+        "--lockstep-timeout-s",
+        type=float,
+        default=M.LOCKSTEP_TIMEOUT_S,
+        help="lockstep: end the session (outcome aborted, exit 4) when the pilot "
+        "holding control sends no answer to a step for this long; pilots "
+        "waiting on guidance give up at a fraction of it (sim/scenario says it)",
+    )
     ap.add_argument("--json", action="store_true", help="print the summary as JSON at the end")
 
 
 if __name__ == "__main__":
     import argparse
+
     ap = argparse.ArgumentParser(prog="python -m simnode.sim")
     add_args(ap)
     sys.exit(main(ap.parse_args()))

@@ -5,6 +5,7 @@ trajectory` calls it from a plain loop, and both get the same numbers. A tick
 holds the command for `substeps` physics steps (the command applies from the
 step after it was accepted).
 """
+
 from __future__ import annotations
 
 import math
@@ -87,12 +88,14 @@ class Simulation:
         self.tick_index = 0
         self.events: list[dict] = []
         if self.k[K_ENTERED] > 0:
-            self.events.append({"event": "entry_interface", "t_s": 0.0,
-                                "value": self.scenario.start.speed_mps})
+            self.events.append(
+                {"event": "entry_interface", "t_s": 0.0, "value": self.scenario.start.speed_mps}
+            )
 
     # -- commands ------------------------------------------------------------
-    def command(self, alpha_deg: float | None = None, bank_deg: float | None = None,
-                jettison: bool = False) -> None:
+    def command(
+        self, alpha_deg: float | None = None, bank_deg: float | None = None, jettison: bool = False
+    ) -> None:
         """Set the command for the next tick (None keeps the current one)."""
         if alpha_deg is not None:
             self.c[C_ALPHA] = math.radians(alpha_deg)
@@ -115,8 +118,19 @@ class Simulation:
         left = self.substeps
         while left > 0 and not self.done:
             self.k[K_NEV] = 0
-            left -= advance(self.x, self.a, self.c, self.k, self.p, self.lnrho, self.aero,
-                            self.dt, left, self._ev, self._w)
+            left -= advance(
+                self.x,
+                self.a,
+                self.c,
+                self.k,
+                self.p,
+                self.lnrho,
+                self.aero,
+                self.dt,
+                left,
+                self._ev,
+                self._w,
+            )
             for i in range(int(self.k[K_NEV])):
                 code, t, val = self._ev[i]
                 new.append({"event": EVENT_NAMES[int(code)], "t_s": float(t), "value": float(val)})
@@ -128,8 +142,16 @@ class Simulation:
     # -- observation -----------------------------------------------------------
     def observe(self) -> dict:
         o = self._o
-        observe(self.x, self.a[A_ALPHA], self.a[A_BANK], self.k[K_ATTACHED], self.p,
-                self.lnrho, self.aero, o)
+        observe(
+            self.x,
+            self.a[A_ALPHA],
+            self.a[A_BANK],
+            self.k[K_ATTACHED],
+            self.p,
+            self.lnrho,
+            self.aero,
+            o,
+        )
         k = self.k
         lat, lon = math.degrees(o[O_LAT]), math.degrees(o[O_LON])
         R = self.model.planet.radius_m
@@ -137,33 +159,48 @@ class Simulation:
         st = {
             "step": self.tick_index,
             "t_s": float(k[K_T]),
-            "lat_deg": lat, "lon_deg": lon, "alt_m": float(o[O_ALT]),
-            "speed_mps": float(o[O_SPEED]), "fpa_deg": math.degrees(o[O_FPA]),
+            "lat_deg": lat,
+            "lon_deg": lon,
+            "alt_m": float(o[O_ALT]),
+            "speed_mps": float(o[O_SPEED]),
+            "fpa_deg": math.degrees(o[O_FPA]),
             "heading_deg": math.degrees(o[O_HEADING]),
-            "alpha_deg": math.degrees(self.a[A_ALPHA]), "bank_deg": math.degrees(self.a[A_BANK]),
+            "alpha_deg": math.degrees(self.a[A_ALPHA]),
+            "bank_deg": math.degrees(self.a[A_BANK]),
             "alpha_cmd_deg": math.degrees(self.c[C_ALPHA]),
             "bank_cmd_deg": math.degrees(self.c[C_BANK]),
-            "load_g": float(o[O_LOAD]), "heat_rate_wpm2": float(o[O_Q]),
-            "rad_eq_temp_k": float(o[O_TRAD]), "heatsink_temp_k": float(o[O_TS]),
-            "heat_load_jpm2": float(o[O_QLOAD]), "density_kgpm3": float(o[O_RHO]),
+            "load_g": float(o[O_LOAD]),
+            "heat_rate_wpm2": float(o[O_Q]),
+            "rad_eq_temp_k": float(o[O_TRAD]),
+            "heatsink_temp_k": float(o[O_TS]),
+            "heat_load_jpm2": float(o[O_QLOAD]),
+            "density_kgpm3": float(o[O_RHO]),
             "dyn_pressure_pa": float(o[O_QDYN]),
             "range_m": great_circle_m(float(k[K_LAT0]), float(k[K_LON0]), lat, lon, R),
             "phase": PHASES[phase],
             "drag_body_attached": bool(k[K_ATTACHED] > 0),
         }
         dest = self.scenario.destination
-        st["range_to_go_m"] = (great_circle_m(lat, lon, float(dest[0]), float(dest[1]), R)
-                               if dest else None)
+        st["range_to_go_m"] = (
+            great_circle_m(lat, lon, float(dest[0]), float(dest[1]), R) if dest else None
+        )
         return st
 
-    def state_message(self, paused: bool = False, control_seq: int = -1,
-                      control_pilot_id: str = ""):
+    def state_message(
+        self, paused: bool = False, control_seq: int = -1, control_pilot_id: str = ""
+    ):
         """The sim/state message of the current tick (t_ns: sim time, integer ns);
         control_*: which pilot/control set the command in effect (the node knows)."""
         d = self.observe()
         t_ns = round(d.pop("t_s") * 1e9)
-        return M.make(M.SimState, t_ns=t_ns, paused=paused, control_seq=control_seq,
-                      control_pilot_id=control_pilot_id, **d)
+        return M.make(
+            M.SimState,
+            t_ns=t_ns,
+            paused=paused,
+            control_seq=control_seq,
+            control_pilot_id=control_pilot_id,
+            **d,
+        )
 
     def numerical_error(self) -> dict | None:
         """Where the flight went non-finite (outcome numerical_error), else None: the
@@ -174,8 +211,11 @@ class Simulation:
         if int(k[K_OUTCOME]) != OUT_NUMERICAL_ERROR:
             return None
         i = int(k[K_BAD_VAR])
-        return {"step": int(k[K_STEP]) + 1, "t_s": float(k[K_T]),
-                "variable": f"x[{i}] ({X_NAMES[i]})" if 0 <= i < len(X_NAMES) else f"x[{i}]"}
+        return {
+            "step": int(k[K_STEP]) + 1,
+            "t_s": float(k[K_T]),
+            "variable": f"x[{i}] ({X_NAMES[i]})" if 0 <= i < len(X_NAMES) else f"x[{i}]",
+        }
 
     def summary(self) -> dict:
         """The outcome and figures of `reentry trajectory --json` (after a numerical
@@ -184,13 +224,17 @@ class Simulation:
         st = self.observe()
         lim = {}
         if k[K_LOAD_OVER_S] > 0:
-            lim["load_g"] = {"limit": self.model.load_limit_g,
-                             "duration_s": float(k[K_LOAD_OVER_S]),
-                             "longest_s": float(k[K_LOAD_OVER_MAX_S])}
+            lim["load_g"] = {
+                "limit": self.model.load_limit_g,
+                "duration_s": float(k[K_LOAD_OVER_S]),
+                "longest_s": float(k[K_LOAD_OVER_MAX_S]),
+            }
         if k[K_HEAT_OVER_S] > 0:
-            lim["heat_rate_wpm2"] = {"limit": self.model.heat_limit_wpm2,
-                                     "duration_s": float(k[K_HEAT_OVER_S]),
-                                     "longest_s": float(k[K_HEAT_OVER_MAX_S])}
+            lim["heat_rate_wpm2"] = {
+                "limit": self.model.heat_limit_wpm2,
+                "duration_s": float(k[K_HEAT_OVER_S]),
+                "longest_s": float(k[K_HEAT_OVER_MAX_S]),
+            }
         dest = self.scenario.destination
         return {
             "scenario": self.scenario.name,

@@ -1,4 +1,5 @@
 """Real processes on a real zenoh network (loopback), for the system tests."""
+
 import os
 import subprocess
 import sys
@@ -36,8 +37,9 @@ class Proc:
 
     def __init__(self, *args, stdout=subprocess.PIPE):
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.p = subprocess.Popen([sys.executable, "-m", *args], stdout=stdout,
-                                  stderr=subprocess.PIPE, env=env)
+        self.p = subprocess.Popen(
+            [sys.executable, "-m", *args], stdout=stdout, stderr=subprocess.PIPE, env=env
+        )
 
     def wait(self, timeout):
         out, err = self.p.communicate(timeout=timeout)
@@ -59,6 +61,7 @@ def procs():
         pr = Proc(*args, **kw)
         started.append(pr)
         return pr
+
     yield start
     for pr in started:
         pr.kill()
@@ -70,17 +73,24 @@ class Observer:
 
     def __init__(self, session, connect, zenoh_config=None, listen=None, token=True):
         import zenoh
+
         self.session = session
-        self.z = bus.open_session(listen=listen,
-                                  connect=[connect] if isinstance(connect, str) else connect,
-                                  zenoh_config=zenoh_config)
+        self.z = bus.open_session(
+            listen=listen,
+            connect=[connect] if isinstance(connect, str) else connect,
+            zenoh_config=zenoh_config,
+        )
         self.lock = threading.Lock()
         self.msgs: list[tuple[float, str, object]] = []
         # not its own puts: what it hears came over a link
-        self.sub = self.z.declare_subscriber(f"{M.PREFIX}/{session}/**", self._on,
-                                             allowed_origin=zenoh.Locality.REMOTE)
-        self.token = self.z.liveliness().declare_token(
-            M.alive_key(session, "observer", "test")) if token else None
+        self.sub = self.z.declare_subscriber(
+            f"{M.PREFIX}/{session}/**", self._on, allowed_origin=zenoh.Locality.REMOTE
+        )
+        self.token = (
+            self.z.liveliness().declare_token(M.alive_key(session, "observer", "test"))
+            if token
+            else None
+        )
 
     def _on(self, sample):
         key = M.topic_of_key(sample.key_expr)
@@ -102,8 +112,10 @@ class Observer:
     def command(self, action, pilot_id="operator", **kw):
         """A sim/command from this peer, numbered as a console numbers them."""
         self._cmd_seq += 1
-        self.put("sim/command", M.make(M.SimCommand, action=action, pilot_id=pilot_id,
-                                       seq=self._cmd_seq, **kw))
+        self.put(
+            "sim/command",
+            M.make(M.SimCommand, action=action, pilot_id=pilot_id, seq=self._cmd_seq, **kw),
+        )
 
     def put(self, topic, msg):
         self.z.put(M.TOPICS[topic].key(self.session), M.encode(msg))

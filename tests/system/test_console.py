@@ -2,6 +2,7 @@
 key presses change the published control, bus updates change the display, and
 the control-authority rules hold (observer, rejection, autopilot hand-over both
 ways and bumpless, hand-over to a second console, holder leaving)."""
+
 import asyncio
 import time
 
@@ -14,7 +15,7 @@ from tests.system.conftest import Observer
 from tests.unit.test_console_display import footprint
 from tests.unit.test_console_pilots import guidance
 
-TIMEOUT_S = 20.0          # generous: a noisy 2-core machine
+TIMEOUT_S = 20.0  # generous: a noisy 2-core machine
 
 
 async def until(pred, timeout=TIMEOUT_S):
@@ -40,8 +41,19 @@ def text_of(app, widget_id):
 
 
 def _sim(procs, session, ep, *extra):
-    return procs("simnode.sim", "etkin-glider-earth", "--session", session, "--listen", ep,
-                 "--authority", "pilot-1", "--pilot-timeout-s", "30", *extra)
+    return procs(
+        "simnode.sim",
+        "etkin-glider-earth",
+        "--session",
+        session,
+        "--listen",
+        ep,
+        "--authority",
+        "pilot-1",
+        "--pilot-timeout-s",
+        "30",
+        *extra,
+    )
 
 
 def _run(scenario, sim, obs, *links):
@@ -65,8 +77,9 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
 
     async def scenario():
         async with app.run_test(size=(80, 24)) as pilot:
-            assert await until(lambda: link.holds and link.state is not None
-                               and link.info is not None)
+            assert await until(
+                lambda: link.holds and link.state is not None and link.info is not None
+            )
             assert await until(lambda: controls(obs, "pilot-1"))
             await pilot.pause(0.2)
             header, inst = text_of(app, "header"), text_of(app, "instruments")
@@ -77,8 +90,12 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
             # ↑ four times: α +2° (0.5° a step); → three times: σ +6°; r: σ reversed
             for key in ("up",) * 4 + ("right",) * 3:
                 await pilot.press(key)
-            assert await until(lambda: controls(obs, "pilot-1")[-1].alpha_deg == a0 + 2.0
-                               and controls(obs, "pilot-1")[-1].bank_deg == b0 + 6.0)
+            assert await until(
+                lambda: (
+                    controls(obs, "pilot-1")[-1].alpha_deg == a0 + 2.0
+                    and controls(obs, "pilot-1")[-1].bank_deg == b0 + 6.0
+                )
+            )
             # the sim flies it: its α / σ commands follow
             assert await until(lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg, a0 + 2.0))
             await pilot.press("r")
@@ -99,8 +116,9 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
             fp.current_lon_deg = st.lon_deg + 10.0
             obs.put("guidance/footprint", fp)
             obs.put("guidance/command", guidance(st.step, 47.5, -12.5))
-            assert await until(lambda: "X" in text_of(app, "map")
-                               and "rec  47.5" in text_of(app, "instruments"))
+            assert await until(
+                lambda: "X" in text_of(app, "map") and "rec  47.5" in text_of(app, "instruments")
+            )
             assert "+" in text_of(app, "map") and "km" in text_of(app, "caption")
 
             # p pauses, p resumes (the sim's own state says so)
@@ -127,13 +145,18 @@ def test_keys_change_the_control_and_bus_updates_the_display(procs, session_net)
 
                 def poll(self, dt_s):
                     return self.moves.pop() if self.moves else (0.0, 0.0, [])
+
             await pilot.press("right")
             await pilot.press("right")
             a1, b1 = link.stick.command()[:2]
             assert b1 == pytest.approx(4.0)
             app.joystick = Pad()
-            assert await until(lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg, a1 + 1.0)
-                               and near(obs.of("sim/state")[-1][1].bank_cmd_deg, -b1))
+            assert await until(
+                lambda: (
+                    near(obs.of("sim/state")[-1][1].alpha_cmd_deg, a1 + 1.0)
+                    and near(obs.of("sim/state")[-1][1].bank_cmd_deg, -b1)
+                )
+            )
 
             status = obs.of("sim/status")[-1][1]
             assert status.controls_rejected == 0, status.rejected_by_reason
@@ -153,10 +176,29 @@ def test_authority_rules(procs, session_net):
     console-b leaves, control returns to the autopilot."""
     session, ep = session_net
     obs = Observer(session, ep)
-    sim = _sim(procs, session, ep, "--autopilot-id", "autopilot", "--on-pilot-lost", "autopilot",
-               "--wait-for", "observer,pilot/pilot-1,pilot/autopilot")
-    procs("pilot_node.node", "--pilot", "autopilot", "--standby", "--pilot-id", "autopilot",
-          "--session", session, "--connect", ep)
+    sim = _sim(
+        procs,
+        session,
+        ep,
+        "--autopilot-id",
+        "autopilot",
+        "--on-pilot-lost",
+        "autopilot",
+        "--wait-for",
+        "observer,pilot/pilot-1,pilot/autopilot",
+    )
+    procs(
+        "pilot_node.node",
+        "--pilot",
+        "autopilot",
+        "--standby",
+        "--pilot-id",
+        "autopilot",
+        "--session",
+        session,
+        "--connect",
+        ep,
+    )
     link = ConsoleLink(session, "pilot-1", connect=[ep], guidance_expected=False)
     second = ConsoleLink(session, "console-b", connect=[ep], guidance_expected=False)
     app = ConsoleApp(link)
@@ -172,25 +214,33 @@ def test_authority_rules(procs, session_net):
             second.control_changed()
             await asyncio.sleep(0.3)
             assert second.sent == 0 and not controls(obs, "console-b")
-            assert not controls(obs, "autopilot")          # the standby stays silent
+            assert not controls(obs, "autopilot")  # the standby stays silent
             # it may not grab control from a live holder: the sim refuses, and says so
             second.take_control()
             assert await until(lambda: second.note.startswith("sim refused"))
             assert link.holds and not second.holds
             # control from a pilot without authority: rejected, counted, an event
-            obs.put("pilot/control", M.make(M.PilotControl, pilot_id="console-b", seq=1,
-                                            bank_deg=45.0))
-            assert await until(lambda: any(s.rejected_by_reason.get("no_authority", 0) >= 1
-                                           for _, s in obs.of("sim/status")))
-            assert any(m.event == "control_rejected" and "console-b" in m.detail
-                       for _, m in obs.of("sim/event"))
+            obs.put(
+                "pilot/control", M.make(M.PilotControl, pilot_id="console-b", seq=1, bank_deg=45.0)
+            )
+            assert await until(
+                lambda: any(
+                    s.rejected_by_reason.get("no_authority", 0) >= 1
+                    for _, s in obs.of("sim/status")
+                )
+            )
+            assert any(
+                m.event == "control_rejected" and "console-b" in m.detail
+                for _, m in obs.of("sim/event")
+            )
             # the intruder's σ was not flown
             assert obs.of("sim/state")[-1][1].bank_cmd_deg != 45.0
 
             for _ in range(6):
-                await pilot.press("up")                    # pilot-1 flies α + 3°
-            assert await until(lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg,
-                                            link.stick.command()[0]))
+                await pilot.press("up")  # pilot-1 flies α + 3°
+            assert await until(
+                lambda: near(obs.of("sim/state")[-1][1].alpha_cmd_deg, link.stick.command()[0])
+            )
             a_flown = link.stick.command()[0]
 
             # a: autopilot on. Its first control continues from what the sim flies
@@ -198,37 +248,38 @@ def test_authority_rules(procs, session_net):
             assert await until(lambda: controls(obs, "autopilot"))
             assert "autopilot" in authority_events()
             first = controls(obs, "autopilot")[0]
-            assert first.alpha_deg == pytest.approx(a_flown)           # bumpless
+            assert first.alpha_deg == pytest.approx(a_flown)  # bumpless
             assert await until(lambda: "AUTOPILOT" in text_of(app, "header"))
             n1 = len(controls(obs, "pilot-1"))
             await asyncio.sleep(0.3)
-            assert len(controls(obs, "pilot-1")) == n1                 # pilot-1 went quiet
+            assert len(controls(obs, "pilot-1")) == n1  # pilot-1 went quiet
 
             # a again: autopilot off, pilot-1 flies on from the current command
             await pilot.press("a")
             assert await until(lambda: len(controls(obs, "pilot-1")) > n1)
             assert controls(obs, "pilot-1")[n1].alpha_deg == pytest.approx(
-                obs.of("sim/state")[-1][1].alpha_cmd_deg, abs=1e-9)
+                obs.of("sim/state")[-1][1].alpha_cmd_deg, abs=1e-9
+            )
             assert authority_events()[-1] == "pilot-1"
             n_ap = len(controls(obs, "autopilot"))
             await asyncio.sleep(0.3)
-            assert len(controls(obs, "autopilot")) == n_ap             # standby again
+            assert len(controls(obs, "autopilot")) == n_ap  # standby again
 
             # h: hand over to console-b, which now flies (and pilot-1 only watches)
             assert await until(lambda: "console-b" in (obs.of("sim/status")[-1][1].pilots))
             await pilot.press("h")
             assert await until(lambda: second.holds and controls(obs, "console-b"))
             assert await until(lambda: "OBSERVER" in text_of(app, "header"))
-            await pilot.press("up")                                    # refused locally
-            assert "do not hold" in text_of(app, "warnings") or \
-                "control is with console-b" in text_of(app, "warnings")
+            await pilot.press("up")  # refused locally
+            assert "do not hold" in text_of(
+                app, "warnings"
+            ) or "control is with console-b" in text_of(app, "warnings")
             # the count from a status published after the hand-over: pilot-1's control
             # for a step that was in flight as authority moved is refused, and counted,
             # and the status is only ~1 Hz (a run once read one from before that refusal)
             n_status = len(obs.of("sim/status"))
             assert await until(lambda: len(obs.of("sim/status")) > n_status + 1)
-            rejected_before = obs.of("sim/status")[-1][1].rejected_by_reason.get(
-                "no_authority", 0)
+            rejected_before = obs.of("sim/status")[-1][1].rejected_by_reason.get("no_authority", 0)
 
             # console-b leaves: control goes to the autopilot
             second.close()

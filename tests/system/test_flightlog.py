@@ -5,6 +5,7 @@ publishes real states of `etkin-glider-earth` (simnode.sim.simulation.Simulation
 pilot controls and loop status; the recorder (`python -m
 flightlog.recorder`) listens on a free loopback endpoint.
 """
+
 from __future__ import annotations
 
 import importlib.metadata
@@ -45,20 +46,44 @@ def flight(every: int = 100):
     out = [("sim/state", sim.state_message())]
     while not sim.done:
         for e in sim.tick():
-            out.append(("sim/event", m.make(m.SimEvent, step=sim.tick_index,
-                                            t_ns=round(e["t_s"] * 1e9), event=e["event"],
-                                            value=e["value"])))
+            out.append(
+                (
+                    "sim/event",
+                    m.make(
+                        m.SimEvent,
+                        step=sim.tick_index,
+                        t_ns=round(e["t_s"] * 1e9),
+                        event=e["event"],
+                        value=e["value"],
+                    ),
+                )
+            )
         if sim.tick_index % every == 0 or sim.done:
             out.append(("sim/state", sim.state_message()))
     return sc, sim, out
 
 
 def status_msg(st: m.SimState) -> m.SimStatus:
-    return m.make(m.SimStatus, step=st.step, t_ns=st.t_ns, clock="realtime", rate_hz=50.0,
-                  paused=False, overruns=0, jitter_p50_ms=0.1, jitter_p99_ms=0.5,
-                  jitter_max_ms=1.2, real_time_factor=1.0, controls_accepted=st.step,
-                  controls_rejected=0, controls_clamped=0, rejected_by_reason={"stale": 0},
-                  pilot_id="test-pilot", pilots=["test-pilot"], pilot_silent=False)
+    return m.make(
+        m.SimStatus,
+        step=st.step,
+        t_ns=st.t_ns,
+        clock="realtime",
+        rate_hz=50.0,
+        paused=False,
+        overruns=0,
+        jitter_p50_ms=0.1,
+        jitter_p99_ms=0.5,
+        jitter_max_ms=1.2,
+        real_time_factor=1.0,
+        controls_accepted=st.step,
+        controls_rejected=0,
+        controls_clamped=0,
+        rejected_by_reason={"stale": 0},
+        pilot_id="test-pilot",
+        pilots=["test-pilot"],
+        pilot_silent=False,
+    )
 
 
 @contextmanager
@@ -75,8 +100,18 @@ def recorder(tmp_path, sid: str, ep: str, *extra: str):
     """The recorder as a subprocess; killed in the end whatever happened."""
     out = open(tmp_path / "recorder.out", "w")
     err = open(tmp_path / "recorder.err", "w")
-    cmd = [sys.executable, "-m", "flightlog.recorder", "--session", sid,
-           "--listen", ep, "--id", "t", *extra]
+    cmd = [
+        sys.executable,
+        "-m",
+        "flightlog.recorder",
+        "--session",
+        sid,
+        "--listen",
+        ep,
+        "--id",
+        "t",
+        *extra,
+    ]
     p = subprocess.Popen(cmd, cwd=REPO, stdout=out, stderr=err, stdin=subprocess.DEVNULL)
     try:
         yield p
@@ -89,8 +124,11 @@ def recorder(tmp_path, sid: str, ep: str, *extra: str):
 
 
 def logs(tmp_path) -> str:
-    return ((tmp_path / "recorder.out").read_text() + "\n--- stderr ---\n"
-            + (tmp_path / "recorder.err").read_text())
+    return (
+        (tmp_path / "recorder.out").read_text()
+        + "\n--- stderr ---\n"
+        + (tmp_path / "recorder.err").read_text()
+    )
 
 
 def wait_for_token(z: zenoh.Session, key: str, proc, tmp_path, timeout_s: float = 30.0) -> None:
@@ -104,15 +142,22 @@ def wait_for_token(z: zenoh.Session, key: str, proc, tmp_path, timeout_s: float 
 
 
 def publishers(z: zenoh.Session, sid: str) -> dict:
-    return {name: z.declare_publisher(t.key(sid), congestion_control=zenoh.CongestionControl.BLOCK,
-                                      reliability=zenoh.Reliability.RELIABLE)
-            for name, t in m.TOPICS.items() if name != "sim/scenario"}
+    return {
+        name: z.declare_publisher(
+            t.key(sid),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            reliability=zenoh.Reliability.RELIABLE,
+        )
+        for name, t in m.TOPICS.items()
+        if name != "sim/scenario"
+    }
 
 
 def serve_scenario(z: zenoh.Session, sid: str, info: m.ScenarioInfo):
     payload = m.encode(info)
-    return z.declare_queryable(m.TOPICS["sim/scenario"].key(sid),
-                               lambda q: q.reply(q.key_expr, payload))
+    return z.declare_queryable(
+        m.TOPICS["sim/scenario"].key(sid), lambda q: q.reply(q.key_expr, payload)
+    )
 
 
 def new_session_id() -> str:
@@ -131,16 +176,20 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
     t_start = time.time_ns()
     sc, sim, seq = flight()
     n_states = sum(1 for t, _ in seq if t == "sim/state")
-    assert 300 < n_states < 600 and any(e.event == "end_of_entry" for t, e in seq if t == "sim/event")
+    assert 300 < n_states < 600 and any(
+        e.event == "end_of_entry" for t, e in seq if t == "sim/event"
+    )
     epoch = time.time_ns() - 5_000_000_000
     info = sc.info(epoch)
     sid, ep = new_session_id(), bus.free_tcp_endpoint()
     mcap_path, rrd_path = str(tmp_path / "flight.mcap"), str(tmp_path / "flight.rrd")
     garbage = b'{"schema_version": 1, "step": "not a number"'
-    sent = defaultdict(list)                   # topic → [(payload, expected t_ns)]
+    sent = defaultdict(list)  # topic → [(payload, expected t_ns)]
     t_run = time.monotonic()
-    with recorder(tmp_path, sid, ep, "--mcap", mcap_path, "--rrd", rrd_path) as proc, \
-            zenoh_session(ep) as z:
+    with (
+        recorder(tmp_path, sid, ep, "--mcap", mcap_path, "--rrd", rrd_path) as proc,
+        zenoh_session(ep) as z,
+    ):
         sim_token = z.liveliness().declare_token(m.alive_key(sid, "sim", "test"))
         wait_for_token(z, m.alive_key(sid, "recorder", "t"), proc, tmp_path)
         pubs = publishers(z, sid)
@@ -148,7 +197,7 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
         last_state_t = garbage_t = 0
         k = 0
         for i, (topic, msg) in enumerate(seq):
-            if i == 50:      # the first 50 wait in the recorder for the scenario's answer
+            if i == 50:  # the first 50 wait in the recorder for the scenario's answer
                 queryable = serve_scenario(z, sid, info)
             payload = m.encode(msg)
             pubs[topic].put(payload)
@@ -158,8 +207,14 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
             last_state_t = msg.t_ns
             k += 1
             if k % 4 == 0:
-                pc = m.make(m.PilotControl, pilot_id="test-pilot", seq=k, step=msg.step,
-                            alpha_deg=63.0, bank_deg=float(k % 30))
+                pc = m.make(
+                    m.PilotControl,
+                    pilot_id="test-pilot",
+                    seq=k,
+                    step=msg.step,
+                    alpha_deg=63.0,
+                    bank_deg=float(k % 30),
+                )
                 pubs["pilot/control"].put(m.encode(pc))
                 sent["pilot/control"].append((m.encode(pc), last_state_t))
             if k % 100 == 0:
@@ -167,7 +222,7 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
                 pubs["sim/status"].put(m.encode(st))
                 sent["sim/status"].append((m.encode(st), st.t_ns))
             if k == 120:
-                pubs["sim/state"].put(garbage)                     # refused, kept raw
+                pubs["sim/state"].put(garbage)  # refused, kept raw
                 garbage_t = last_state_t
                 cmd = m.make(m.SimCommand, action="pause", pilot_id="test-pilot", seq=1)
                 pubs["sim/command"].put(m.encode(cmd))
@@ -206,7 +261,7 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
     lt = [msg.log_time for _, _, msg in got["sim/state"]]
     assert lt == sorted(lt) and lt[0] == epoch
     assert [msg.data for _, _, msg in got["sim/state/rejected"]] == [garbage]
-    assert got["sim/state/rejected"][0][0] is None                  # schemaless
+    assert got["sim/state/rejected"][0][0] is None  # schemaless
     assert got["sim/state/rejected"][0][2].log_time == epoch + garbage_t
     (sc_rec,) = got["sim/scenario"]
     assert m.decode("sim/scenario", sc_rec[2].data) == info and sc_rec[2].log_time == epoch
@@ -234,8 +289,11 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
     assert fixes[0][0].name == "foxglove.LocationFix" and len(fixes) == len(states)
     for (_, _, fx), st in zip(fixes, states):
         d = json.loads(fx.data)
-        assert (d["latitude"], d["longitude"], d["altitude"]) == \
-            (st.lat_deg, wrap_lon(st.lon_deg), st.alt_m)
+        assert (d["latitude"], d["longitude"], d["altitude"]) == (
+            st.lat_deg,
+            wrap_lon(st.lon_deg),
+            st.alt_m,
+        )
         assert fx.log_time == epoch + st.t_ns
         assert d["timestamp"] == {"sec": fx.log_time // 10**9, "nsec": fx.log_time % 10**9}
     (dest,) = got["foxglove/destination"]
@@ -247,17 +305,32 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
     assert got["foxglove/events"][0][0].name == "foxglove.Log"
     assert [d["message"].split()[0] for d in logs_] == [e.event for e in events]
     assert [x[2].log_time for x in got["foxglove/events"]] == [epoch + e.t_ns for e in events]
-    assert not [t for t in got if t not in OUR_TOPICS + (
-        "sim/scenario", "sim/state/rejected", "foxglove/vehicle", "foxglove/destination",
-        "foxglove/events")], sorted(got)
+    assert not [
+        t
+        for t in got
+        if t
+        not in OUR_TOPICS
+        + (
+            "sim/scenario",
+            "sim/state/rejected",
+            "foxglove/vehicle",
+            "foxglove/destination",
+            "foxglove/events",
+        )
+    ], sorted(got)
 
     # metadata
     assert meta["scenario"]["name"] == SCENARIO
     assert meta["scenario"]["toml"] == sc.toml_text
     assert meta["scenario"]["seed"] == str(sc.seed)
     assert meta["scenario"]["epoch_ns"] == str(epoch)
-    for key, dist in (("reentry", "reentry"), ("zenoh", "eclipse-zenoh"), ("mcap", "mcap"),
-                      ("rerun", "rerun-sdk"), ("numpy", "numpy")):
+    for key, dist in (
+        ("reentry", "reentry"),
+        ("zenoh", "eclipse-zenoh"),
+        ("mcap", "mcap"),
+        ("rerun", "rerun-sdk"),
+        ("numpy", "numpy"),
+    ):
         assert meta["versions"][key] == importlib.metadata.version(dist)
     counts = json.loads(meta["recorder"]["counts"])
     assert counts["sim/state"] == len(sent["sim/state"])
@@ -268,13 +341,15 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
     back = list(read_mcap(mcap_path, report=rep))
     assert rep.complete and rep.undecodable == Counter()
     assert Counter(t for t, _, _ in back) == Counter(
-        {t: len(v) for t, v in sent.items()} | {"sim/scenario": 1})
+        {t: len(v) for t, v in sent.items()} | {"sim/scenario": 1}
+    )
     assert [lt for _, lt, _ in back] == sorted(lt for _, lt, _ in back)
     assert [x for t, _, x in back if t == "sim/state"] == states
     assert read_metadata(mcap_path)["scenario"]["name"] == SCENARIO
 
     # the .rrd: the views' entities are there
     from rerun.chunk import RrdReader
+
     rrd = RrdReader(rrd_path)
     rows = Counter()
     static = set()
@@ -283,12 +358,20 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
             static.add(chunk.entity_path)
         else:
             rows[chunk.entity_path] += chunk.num_rows
-    for path in ("/plots/altitude_km", "/plots/speed_kmps", "/plots/fpa_deg", "/plots/load_g",
-                 "/plots/heat_rate_wpcm2", "/plots/temperature_k", "/plots/alpha_deg",
-                 "/plots/bank_deg", "/world/vehicle"):
+    for path in (
+        "/plots/altitude_km",
+        "/plots/speed_kmps",
+        "/plots/fpa_deg",
+        "/plots/load_g",
+        "/plots/heat_rate_wpcm2",
+        "/plots/temperature_k",
+        "/plots/alpha_deg",
+        "/plots/bank_deg",
+        "/world/vehicle",
+    ):
         assert rows[path] == len(states), (path, rows[path])
     assert rows["/world/trajectory"] >= 10
-    assert rows["/events"] == len(events) + 1                     # + the sim/command
+    assert rows["/events"] == len(events) + 1  # + the sim/command
     assert rows["/plots/loop_ms"] == len(sent["sim/status"])
     assert {"/world/planet", "/world/planet/graticule", "/world/destination"} <= static
     assert rrd.blueprints(), "no default blueprint in the .rrd"
@@ -308,7 +391,7 @@ def test_sigkill_leaves_a_file_recovered_up_to_the_last_second(tmp_path):
         pub = publishers(z, sid)["sim/state"]
         period = 1.0 / sc.rate_hz
         t0 = time.monotonic()
-        for i in range(int(3.0 * sc.rate_hz)):        # 3 s at 50 Hz, on absolute deadlines
+        for i in range(int(3.0 * sc.rate_hz)):  # 3 s at 50 Hz, on absolute deadlines
             sim.tick()
             st = sim.state_message()
             pub.put(m.encode(st))
@@ -320,12 +403,12 @@ def test_sigkill_leaves_a_file_recovered_up_to_the_last_second(tmp_path):
         proc.wait(timeout=10)
         del queryable, token
     with open(mcap_path, "rb") as f, pytest.raises(Exception):
-        list(make_reader(f).iter_messages())                  # no footer: the plain reader fails
+        list(make_reader(f).iter_messages())  # no footer: the plain reader fails
     rep = ReadReport(mcap_path)
     back = [x for t, _, x in read_mcap(mcap_path, report=rep, warn=False) if t == "sim/state"]
     assert not rep.complete and rep.error
     assert "lost" in rep.lost()
-    assert back == sent[:len(back)], "recovered states are not the first ones sent"
+    assert back == sent[: len(back)], "recovered states are not the first ones sent"
     older = sum(1 for w in sent_wall if w < kill_at - 1.0)
     assert len(back) >= older, (len(back), older, len(sent), rep.lost())
     assert read_metadata(mcap_path)["scenario"]["name"] == SCENARIO

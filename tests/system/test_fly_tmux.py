@@ -2,6 +2,7 @@
 instruments and the footprint, takes keys (the control change reaches the
 flight log), a second console attaches by session id as an observer, `q`
 quits, and afterwards no node is left and the MCAP reads back."""
+
 import json
 import os
 import re
@@ -27,8 +28,13 @@ class Tmux:
         self.sock = name
 
     def __call__(self, *args, check=True):
-        return subprocess.run(["tmux", "-L", self.sock, *args], capture_output=True,
-                              text=True, check=check, timeout=30)
+        return subprocess.run(
+            ["tmux", "-L", self.sock, *args],
+            capture_output=True,
+            text=True,
+            check=check,
+            timeout=30,
+        )
 
     def screen(self, target):
         return self("capture-pane", "-p", "-t", target).stdout
@@ -52,8 +58,9 @@ class Tmux:
 
 def _nodes_left(session):
     """Pids of this session's node processes (pgrep: 0 found, 1 none, else an error)."""
-    r = subprocess.run(["pgrep", "-f", "--", NODES + f".*{session}"], capture_output=True,
-                       text=True)
+    r = subprocess.run(
+        ["pgrep", "-f", "--", NODES + f".*{session}"], capture_output=True, text=True
+    )
     assert r.returncode in (0, 1), r.stderr
     return r.stdout.split()
 
@@ -68,13 +75,25 @@ def test_fly_in_tmux(tmp_path):
     run_dir, out = tmp_path / "run", tmp_path / "out"
     env = f"REENTRY_RUNTIME_DIR={run_dir}"
     tm = Tmux(f"reentry-test-{session}")
-    fly = (f"{env} {BIN} fly etkin-glider-earth --clock scaled:4 --session {session} "
-           f"--out {out}; echo FLY-EXIT $?; sleep 120")
+    fly = (
+        f"{env} {BIN} fly etkin-glider-earth --clock scaled:4 --session {session} "
+        f"--out {out}; echo FLY-EXIT $?; sleep 120"
+    )
     try:
         screen = tm.fly(fly)
         assert "REENTRY etkin-glider-earth" in screen
-        for word in ("SPEED", "mph", "LOAD", "HEAT", "TEMP", "TO GO", "PHASE", "T+",
-                     "q quit", "a autopilot"):
+        for word in (
+            "SPEED",
+            "mph",
+            "LOAD",
+            "HEAT",
+            "TEMP",
+            "TO GO",
+            "PHASE",
+            "T+",
+            "q quit",
+            "a autopilot",
+        ):
             assert word in screen, word
         assert all(len(line) <= 80 for line in screen.splitlines())
         # guidance comes up: the footprint is drawn (destination X, the boundary)
@@ -83,8 +102,14 @@ def test_fly_in_tmux(tmp_path):
         # the session file lets a second console attach by id alone; it only watches
         doc = json.loads((run_dir / f"{session}.json").read_text())
         assert {"sim", "recorder", "guidance", "autopilot", "console"} <= set(doc["endpoints"])
-        tm("new-window", "-t", "fly", "-n", "second",
-           f"{env} {BIN} console --session {session}; echo CONSOLE-EXIT $?; sleep 120")
+        tm(
+            "new-window",
+            "-t",
+            "fly",
+            "-n",
+            "second",
+            f"{env} {BIN} console --session {session}; echo CONSOLE-EXIT $?; sleep 120",
+        )
         tm.wait_for("fly:second", lambda s: "OBSERVER" in s and "ALT" in s)
 
         a0 = _alpha_cmd(tm.screen("fly:0"))
@@ -110,10 +135,10 @@ def test_fly_in_tmux(tmp_path):
     assert mcap.exists() and rrd.exists() and os.path.getsize(rrd) > 0
     ctl = [m for _, _, m in read_mcap(str(mcap), "pilot/control")]
     mine = [m for m in ctl if m.pilot_id == "pilot-1"]
-    assert mine and any(m.alpha_deg == a0 + 2.0 for m in mine)      # the keys reached the log
+    assert mine and any(m.alpha_deg == a0 + 2.0 for m in mine)  # the keys reached the log
     states = [m for _, _, m in read_mcap(str(mcap), "sim/state")]
     assert len(states) > 100 and any(abs(s.alpha_cmd_deg - (a0 + 2.0)) < 1e-9 for s in states)
-    assert all(m.pilot_id != "autopilot" for m in ctl)             # the standby stayed quiet
+    assert all(m.pilot_id != "autopilot" for m in ctl)  # the standby stayed quiet
 
 
 def test_terminal_closed_stops_the_nodes_in_order(tmp_path):
@@ -121,12 +146,15 @@ def test_terminal_closed_stops_the_nodes_in_order(tmp_path):
     stops its nodes as on q, and the MCAP is complete (its summary reads back
     without recovery)."""
     from mcap.reader import make_reader
+
     session = f"hup-{uuid.uuid4().hex[:8]}"
     out = tmp_path / "out"
     tm = Tmux(f"reentry-test-{session}")
     try:
-        tm.fly(f"REENTRY_RUNTIME_DIR={tmp_path} {BIN} fly etkin-glider-earth --clock scaled:4 "
-               f"--session {session} --out {out} --no-rrd")
+        tm.fly(
+            f"REENTRY_RUNTIME_DIR={tmp_path} {BIN} fly etkin-glider-earth --clock scaled:4 "
+            f"--session {session} --out {out} --no-rrd"
+        )
         # mid-flight: the instruments can be up 0.15 s after the sim starts (a fresh run
         # logged 87 messages by then); 1 s more is ~200 states at scaled:4
         time.sleep(1.0)

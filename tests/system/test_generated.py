@@ -8,6 +8,7 @@ error), guidance answering every step it owes (a command per 20 steps and
 the end; the pilot never holding for want of it), in the reasons of the
 contract. The miss targets are the bench's (`python -m bench scenarios`).
 """
+
 import functools
 import json
 import subprocess
@@ -19,7 +20,7 @@ from reentry import scenariogen
 from tests.conftest import BIN
 
 SEEDS = range(20)
-OVER_THE_BUS = (1, 4, 7)            # a capsule above the interface, a capsule, a glider
+OVER_THE_BUS = (1, 4, 7)  # a capsule above the interface, a capsule, a glider
 REASONS = set(M.GuidanceReason.__args__) | {"steered"}
 
 
@@ -61,16 +62,34 @@ def test_generated_in_process(seed):
 @pytest.mark.parametrize("seed", OVER_THE_BUS)
 def test_generated_over_the_bus(seed, tmp_path):
     from reentry import closedloop
+
     g = _gen(seed)
     f = tmp_path / f"{g.name}.toml"
     f.write_text(g.toml)
-    r = subprocess.run([BIN, "run", str(f), "--clock", "lockstep", "--rate-hz", "10",
-                        "--pilot", "autopilot", "--json"],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            BIN,
+            "run",
+            str(f),
+            "--clock",
+            "lockstep",
+            "--rate-hz",
+            "10",
+            "--pilot",
+            "autopilot",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     assert "holding" not in r.stderr and "Traceback" not in r.stderr, r.stderr[-3000:]
     bus_summary = json.loads(r.stdout.strip().splitlines()[-1])
     here = closedloop.fly(g.scenario(), "autopilot").summary
-    assert {k: v for k, v in bus_summary.items()
-            if k not in ("status", "session", "nodes_failed", "abort")} == here
+    assert {
+        k: v
+        for k, v in bus_summary.items()
+        if k not in ("status", "session", "nodes_failed", "abort")
+    } == here
     assert bus_summary["outcome"] in scenariogen.COMPLETE

@@ -1,6 +1,7 @@
 """Guidance on the bus: the autopilot closes the loop to the destination;
 guidance killed mid-run → the sim and the autopilot go on, holding; guidance
 restarted → resumes."""
+
 import json
 import signal
 import subprocess
@@ -12,9 +13,24 @@ from tests.system.conftest import Observer
 
 
 def _run(*extra, scenario="etkin-glider-earth"):
-    r = subprocess.run([BIN, "run", scenario, "--clock", "lockstep", "--rate-hz",
-                        "10", "--pilot", "autopilot", "--json", *extra],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            BIN,
+            "run",
+            scenario,
+            "--clock",
+            "lockstep",
+            "--rate-hz",
+            "10",
+            "--pilot",
+            "autopilot",
+            "--json",
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout.strip().splitlines()[-1])
 
@@ -54,14 +70,24 @@ def test_guidance_killed_and_restarted(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
     try:
-        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "scaled:10", "--session", session,
-                    "--listen", ep, "--wait-for", "pilot,guidance,observer")
+        sim = procs(
+            "simnode.sim",
+            "etkin-glider-earth",
+            "--clock",
+            "scaled:10",
+            "--session",
+            session,
+            "--listen",
+            ep,
+            "--wait-for",
+            "pilot,guidance,observer",
+        )
         guidance = procs("guidance_node.node", "--session", session, "--connect", ep)
-        procs("pilot_node.node", "--pilot", "autopilot", "--session", session,
-              "--connect", ep)
+        procs("pilot_node.node", "--pilot", "autopilot", "--session", session, "--connect", ep)
 
         def sources(since):
             return {m.source for t, m in obs.of("pilot/control") if t >= since}
+
         deadline = time.monotonic() + 40
         while not obs.of("guidance/command") and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -76,19 +102,21 @@ def test_guidance_killed_and_restarted(procs, session_net):
         assert "autopilot:holding" in sources(t_kill)
         n = len(obs.of("sim/state"))
         time.sleep(1.0)
-        assert len(obs.of("sim/state")) - n > 300            # the sim goes on (500 states/s)
+        assert len(obs.of("sim/state")) - n > 300  # the sim goes on (500 states/s)
         events = [m.event for _, m in obs.of("sim/event")]
         assert "guidance_lost" in events
 
         procs("guidance_node.node", "--session", session, "--connect", ep)
         t_back = time.monotonic()
         deadline = t_back + 30
-        while not [1 for t, _ in obs.of("guidance/command") if t > t_back] \
-                and time.monotonic() < deadline:
+        while (
+            not [1 for t, _ in obs.of("guidance/command") if t > t_back]
+            and time.monotonic() < deadline
+        ):
             time.sleep(0.05)
         time.sleep(1.0)
         assert sources(time.monotonic() - 0.5) == {"autopilot"}
-        assert "guidance_joined" in [m.event for _, m in obs.of("sim/event")][len(events):]
+        assert "guidance_joined" in [m.event for _, m in obs.of("sim/event")][len(events) :]
         obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
         assert sim.wait(20) == 0, sim.err
     finally:

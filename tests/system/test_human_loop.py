@@ -1,6 +1,7 @@
 """The human pilot model in the loop over the bus: `reentry run --pilot human-model`
 (lockstep, so the run is repeatable) lands the glider on its destination, with
 the model's finite rates visible in the logged controls."""
+
 import json
 import subprocess
 
@@ -10,9 +11,25 @@ from tests.conftest import BIN
 
 def test_human_model_flies_guidance_to_the_destination(tmp_path):
     mcap = tmp_path / "h.mcap"
-    r = subprocess.run([BIN, "run", "etkin-glider-earth", "--clock", "lockstep", "--rate-hz", "10",
-                        "--pilot", "human-model:reaction_s=0.5,seed=7", "--mcap", str(mcap),
-                        "--json"], capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            BIN,
+            "run",
+            "etkin-glider-earth",
+            "--clock",
+            "lockstep",
+            "--rate-hz",
+            "10",
+            "--pilot",
+            "human-model:reaction_s=0.5,seed=7",
+            "--mcap",
+            str(mcap),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout.strip().splitlines()[-1])
     # a person is less exact than the autopilot (measured: autopilot 2 m, this model

@@ -1,6 +1,7 @@
 """A lockstep session cannot hang: its pilot gone or silent ends it in one line, with
 outcome `aborted` and exit 4; a pilot waiting on absent guidance holds before the sim
 gives up on it (the pilot learns the sim's timeout from sim/scenario)."""
+
 import json
 import signal
 import time
@@ -10,13 +11,35 @@ from tests.system.conftest import Observer, wait_for
 
 
 def _sim(procs, session, ep, *extra, scenario="etkin-glider-earth"):
-    return procs("simnode.sim", scenario, "--clock", "lockstep", "--rate-hz", "10", "--session",
-                 session, "--listen", ep, "--wait-for", "pilot,observer", "--json", *extra)
+    return procs(
+        "simnode.sim",
+        scenario,
+        "--clock",
+        "lockstep",
+        "--rate-hz",
+        "10",
+        "--session",
+        session,
+        "--listen",
+        ep,
+        "--wait-for",
+        "pilot,observer",
+        "--json",
+        *extra,
+    )
 
 
 def _pilot(procs, session, ep, *extra):
-    return procs("pilot_node.node", "--session", session, "--connect", ep,
-                 "--listen", bus.free_tcp_endpoint(), *extra)
+    return procs(
+        "pilot_node.node",
+        "--session",
+        session,
+        "--connect",
+        ep,
+        "--listen",
+        bus.free_tcp_endpoint(),
+        *extra,
+    )
 
 
 def _summary(p):
@@ -54,7 +77,7 @@ def test_a_silent_pilot_aborts_the_session_after_the_timeout(procs):
         sim = _sim(procs, session, ep, "--lockstep-timeout-s", "2")
         pilot = _pilot(procs, session, ep, "--pilot", "hold", "--lease-ms", "60000")
         wait_for(lambda: len(obs.of("sim/state")) > 200, 60, "states")
-        pilot.p.send_signal(signal.SIGSTOP)         # frozen: its token stays for its lease
+        pilot.p.send_signal(signal.SIGSTOP)  # frozen: its token stays for its lease
         try:
             assert sim.wait(30) == 4
         finally:

@@ -16,6 +16,7 @@ drag body at the match point. The capsule flying the bank profile skips out.
 The matrix takes about 10 minutes on the 2-core machine (the deorbit glider's
 32-minute flight and the capsule's predictor-corrector are the longest cells).
 """
+
 import json
 import subprocess
 
@@ -26,7 +27,7 @@ from tests.conftest import BIN
 
 PILOTS = ("hold", "profile", "autopilot", "autopilot-pc", "human-model")
 LANDS = {p: "landed" for p in PILOTS}
-EXPECTED = {                        # preset -> pilot -> outcome
+EXPECTED = {  # preset -> pilot -> outcome
     "etkin-glider-earth": LANDS,
     # the bank profile (lift up at first, ±30° later) carries the capsule's lift up
     # through the pull-up at 11 km/s: it skips out, as `reentry trajectory` says too
@@ -38,12 +39,14 @@ EXPECTED = {                        # preset -> pilot -> outcome
 }
 # the guided pilots must bring the presets with a destination in (the autopilot's
 # nominal misses: glider 2 m, capsule 0.55 km; the human model's p95 is in the README)
-MISS_MAX_M = {("etkin-glider-earth", "autopilot"): 1000.0,
-              ("etkin-glider-earth", "autopilot-pc"): 1000.0,
-              ("etkin-glider-earth", "human-model"): 1000.0,
-              ("lunar-return-capsule", "autopilot"): 1000.0,
-              ("lunar-return-capsule", "autopilot-pc"): 1000.0,
-              ("lunar-return-capsule", "human-model"): 5000.0}
+MISS_MAX_M = {
+    ("etkin-glider-earth", "autopilot"): 1000.0,
+    ("etkin-glider-earth", "autopilot-pc"): 1000.0,
+    ("etkin-glider-earth", "human-model"): 1000.0,
+    ("lunar-return-capsule", "autopilot"): 1000.0,
+    ("lunar-return-capsule", "autopilot-pc"): 1000.0,
+    ("lunar-return-capsule", "human-model"): 5000.0,
+}
 # keys of `reentry run --json` that `reentry trajectory --json` has not: the session's
 RUN_ONLY = {"status", "session", "nodes_failed", "abort"}
 
@@ -76,9 +79,22 @@ def _json(text):
 @pytest.mark.parametrize("pilot", PILOTS)
 @pytest.mark.parametrize("preset", sorted(EXPECTED))
 def test_cell(preset, pilot, tmp_path):
-    r = subprocess.run([BIN, "run", preset, "--clock", "lockstep", "--rate-hz", "10", "--json",
-                        *_spec(pilot, tmp_path, preset)],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            BIN,
+            "run",
+            preset,
+            "--clock",
+            "lockstep",
+            "--rate-hz",
+            "10",
+            "--json",
+            *_spec(pilot, tmp_path, preset),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     assert "Traceback" not in r.stderr and "holding" not in r.stderr, r.stderr[-3000:]
     s = _json(r.stdout)
@@ -88,8 +104,12 @@ def test_cell(preset, pilot, tmp_path):
         assert s["miss_m"] < MISS_MAX_M[preset, pilot], s["miss_m"]
     if pilot in ("hold", "profile"):
         extra = ["--profile", _profile(tmp_path, preset)] if pilot == "profile" else []
-        t = subprocess.run([BIN, "trajectory", preset, "--rate-hz", "10", "--json", *extra],
-                           capture_output=True, text=True, timeout=300)
+        t = subprocess.run(
+            [BIN, "trajectory", preset, "--rate-hz", "10", "--json", *extra],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert t.returncode == 0, t.stderr
         open_loop = _json(t.stdout)
         assert {k: v for k, v in s.items() if k not in RUN_ONLY} == open_loop

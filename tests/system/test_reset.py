@@ -10,6 +10,7 @@ Guidance's density and L/D estimates, its warm starts, the autopilot's stored
 commands and the pilot's sequence all start over; a command computed before
 the reset is never flown after it.
 """
+
 import json
 import subprocess
 import threading
@@ -27,9 +28,26 @@ TOPICS = ("sim/state", "pilot/control", "guidance/command")
 
 def _run(tmp_path, name, *extra):
     mcap = tmp_path / f"{name}.mcap"
-    r = subprocess.run([BIN, "run", "etkin-glider-earth", "--clock", "lockstep", "--rate-hz",
-                        "10", "--pilot", "autopilot", "--json", "--mcap", str(mcap), *extra],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            BIN,
+            "run",
+            "etkin-glider-earth",
+            "--clock",
+            "lockstep",
+            "--rate-hz",
+            "10",
+            "--pilot",
+            "autopilot",
+            "--json",
+            "--mcap",
+            str(mcap),
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads(r.stdout.strip().splitlines()[-1]), str(mcap)
 
@@ -68,8 +86,9 @@ def test_after_a_reset_the_flight_is_the_fresh_flight(tmp_path):
 
     threading.Thread(target=watch, daemon=True).start()
     try:
-        reset_summary, reset_mcap = _run(tmp_path, "reset", "--session", "reset-test",
-                                         "--connect", ep, "--wait-for", "observer")
+        reset_summary, reset_mcap = _run(
+            tmp_path, "reset", "--session", "reset-test", "--connect", ep, "--wait-for", "observer"
+        )
     finally:
         sent.set()
         obs.close()
@@ -80,8 +99,7 @@ def test_after_a_reset_the_flight_is_the_fresh_flight(tmp_path):
     assert a["sim/state"][len(a["sim/state"]) - len(states) - 1]["t_ns"] >= RESET_AT_S * 1e9
     assert states[0]["step"] == 0
     assert states == b["sim/state"]
-    assert _strip(_after_last_drop(a["guidance/command"], "step")) == \
-        _strip(b["guidance/command"])
+    assert _strip(_after_last_drop(a["guidance/command"], "step")) == _strip(b["guidance/command"])
     assert _after_last_drop(a["pilot/control"], "seq") == b["pilot/control"]
     for k in ("outcome", "miss_m", "landing_lat_deg", "landing_lon_deg", "peak_load_g"):
         assert reset_summary[k] == fresh_summary[k], k

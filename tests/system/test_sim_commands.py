@@ -1,6 +1,7 @@
 """Pause, single step, resume and reset through the bus; control rules seen
 from outside: intruders rejected and counted, out-of-range clamped, garbage
 rejected; state still published while paused."""
+
 import time
 
 from contract import messages as M
@@ -14,9 +15,22 @@ def test_pause_step_resume_reset_and_control_rules(procs, session_net):
 
     def last_state():
         return obs.of("sim/state")[-1][1]
+
     try:
-        sim = procs("simnode.sim", "etkin-glider-earth", "--session", session, "--listen", ep,
-                    "--authority", "tester", "--wait-for", "observer", "--pilot-timeout-s", "30")
+        sim = procs(
+            "simnode.sim",
+            "etkin-glider-earth",
+            "--session",
+            session,
+            "--listen",
+            ep,
+            "--authority",
+            "tester",
+            "--wait-for",
+            "observer",
+            "--pilot-timeout-s",
+            "30",
+        )
         assert until(lambda: len(obs.of("sim/state")) > 25, 30)
 
         command("pause")
@@ -25,19 +39,17 @@ def test_pause_step_resume_reset_and_control_rules(procs, session_net):
         n = len(obs.of("sim/state"))
         time.sleep(0.5)
         held = [m for _, m in obs.of("sim/state")[n:]]
-        assert len(held) >= 20                               # still published at 50 Hz
-        assert {m.t_ns for m in held} == {t_paused}          # dt = 0
+        assert len(held) >= 20  # still published at 50 Hz
+        assert {m.t_ns for m in held} == {t_paused}  # dt = 0
 
         command("step")
         assert until(lambda: last_state().t_ns == t_paused + 20_000_000)
         time.sleep(0.2)
-        assert last_state().t_ns == t_paused + 20_000_000    # exactly one tick
+        assert last_state().t_ns == t_paused + 20_000_000  # exactly one tick
 
         # control: from the authority, out of range → clamped; garbage, intruders → rejected
-        obs.put("pilot/control", M.make(M.PilotControl, pilot_id="tester", seq=1,
-                                        bank_deg=200.0))
-        obs.put("pilot/control", M.make(M.PilotControl, pilot_id="intruder", seq=1,
-                                        bank_deg=10.0))
+        obs.put("pilot/control", M.make(M.PilotControl, pilot_id="tester", seq=1, bank_deg=200.0))
+        obs.put("pilot/control", M.make(M.PilotControl, pilot_id="intruder", seq=1, bank_deg=10.0))
         obs.z.put(M.TOPICS["pilot/control"].key(session), b'{"schema_version":1,"seq":"x"}')
         command("resume")
         assert until(lambda: not last_state().paused and last_state().t_ns > t_paused + 5e8)

@@ -1,5 +1,6 @@
 """The sim node over zenoh, with real processes: lockstep equals `reentry
 trajectory`, real-time rate, a pilot killed mid-run."""
+
 import json
 import signal
 import time
@@ -13,9 +14,11 @@ from simnode.sim.trajectory import fly
 from tests.system.conftest import Observer
 
 PROFILE = "t_s,alpha_deg,bank_deg\n0,63,0\n120,63,35\n300.05,50,-35\n"
-STATE_FIELDS = [f for f in M.SimState.__struct_fields__
-                if f not in ("schema_version", "t_ns", "paused", "control_seq",
-                              "control_pilot_id")]
+STATE_FIELDS = [
+    f
+    for f in M.SimState.__struct_fields__
+    if f not in ("schema_version", "t_ns", "paused", "control_seq", "control_pilot_id")
+]
 
 
 def test_lockstep_run_equals_the_trajectory_command(tmp_path, procs, session_net):
@@ -27,10 +30,24 @@ def test_lockstep_run_equals_the_trajectory_command(tmp_path, procs, session_net
     prof.write_text(PROFILE)
     obs = Observer(session, ep)
     try:
-        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "lockstep", "--rate-hz", "10",
-                    "--session", session, "--listen", ep, "--wait-for", "pilot,observer", "--json")
-        pilot = procs("pilot_node.node", "--pilot", f"profile:{prof}", "--session", session,
-                      "--connect", ep)
+        sim = procs(
+            "simnode.sim",
+            "etkin-glider-earth",
+            "--clock",
+            "lockstep",
+            "--rate-hz",
+            "10",
+            "--session",
+            session,
+            "--listen",
+            ep,
+            "--wait-for",
+            "pilot,observer",
+            "--json",
+        )
+        pilot = procs(
+            "pilot_node.node", "--pilot", f"profile:{prof}", "--session", session, "--connect", ep
+        )
         assert sim.wait(120) == 0, sim.err
         assert pilot.wait(20) == 0, pilot.err
         time.sleep(0.3)
@@ -55,8 +72,19 @@ def test_realtime_50hz_for_5s(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
     try:
-        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "realtime", "--session", session,
-                    "--listen", ep, "--wait-for", "pilot,observer", "--json")
+        sim = procs(
+            "simnode.sim",
+            "etkin-glider-earth",
+            "--clock",
+            "realtime",
+            "--session",
+            session,
+            "--listen",
+            ep,
+            "--wait-for",
+            "pilot,observer",
+            "--json",
+        )
         procs("pilot_node.node", "--pilot", "hold", "--session", session, "--connect", ep)
         deadline = time.monotonic() + 30
         while not obs.of("sim/state") and time.monotonic() < deadline:
@@ -78,12 +106,12 @@ def test_realtime_50hz_for_5s(procs, session_net):
     t_s = np.array([t for t, _ in in5])
     step = np.array([k for _, k in in5], dtype=float)
     period_s = np.polyfit(step, t_s, 1)[0]
-    assert abs(5.0 / period_s - 250) <= 2, period_s     # 250 ± 2 states in 5 s
+    assert abs(5.0 / period_s - 250) <= 2, period_s  # 250 ± 2 states in 5 s
     # and arrivals stay on the fitted schedule, without drift
     resid_ms = (t_s - np.polyval(np.polyfit(step, t_s, 1), step)) * 1e3
     assert np.percentile(np.abs(resid_ms), 90) < 20.0
     steps = [m.step for _, m in states]
-    assert steps == list(range(steps[0], steps[0] + len(steps)))       # none missing
+    assert steps == list(range(steps[0], steps[0] + len(steps)))  # none missing
     assert status and all(s.overruns >= 0 and s.clock == "realtime" for s in status)
     # jitter: each status says p50/p99 of its own second (50 ticks). The clock's own
     # accuracy is sub-ms (stack-notes: p99 0.44-0.7 ms); a shared machine can still stall
@@ -104,10 +132,21 @@ def test_killed_pilot_leaves_the_sim_running(procs, session_net):
     session, ep = session_net
     obs = Observer(session, ep)
     try:
-        sim = procs("simnode.sim", "etkin-glider-earth", "--clock", "realtime", "--session", session,
-                    "--listen", ep, "--wait-for", "pilot,observer", "--pilot-timeout-s", "0.5")
-        pilot = procs("pilot_node.node", "--pilot", "hold", "--session", session,
-                      "--connect", ep)
+        sim = procs(
+            "simnode.sim",
+            "etkin-glider-earth",
+            "--clock",
+            "realtime",
+            "--session",
+            session,
+            "--listen",
+            ep,
+            "--wait-for",
+            "pilot,observer",
+            "--pilot-timeout-s",
+            "0.5",
+        )
+        pilot = procs("pilot_node.node", "--pilot", "hold", "--session", session, "--connect", ep)
         deadline = time.monotonic() + 30
         while len(obs.of("sim/state")) < 50 and time.monotonic() < deadline:
             time.sleep(0.01)
@@ -121,6 +160,6 @@ def test_killed_pilot_leaves_the_sim_running(procs, session_net):
         assert sim.wait(20) == 0, sim.err
     finally:
         obs.close()
-    assert n_after - n_at_kill >= 90                 # ~100 states in 2 s at 50 Hz
+    assert n_after - n_at_kill >= 90  # ~100 states in 2 s at 50 Hz
     assert "pilot_joined" in events and "pilot_lost" in events
     assert "pilot_silent" in events and "control_held" in events

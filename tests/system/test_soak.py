@@ -2,6 +2,7 @@
 60 s real time at 100 Hz with guidance, autopilot and recorder as processes.
 Memory growth after warm-up < 10 % per node, every late tick counted, nothing
 missing from the MCAP (reentry.soak judges; here each judgement is asserted)."""
+
 import json
 import subprocess
 
@@ -9,9 +10,23 @@ from tests.conftest import BIN
 
 
 def test_soak_60_s(tmp_path):
-    r = subprocess.run([BIN, "soak", "--scenario", "etkin-glider-earth", "--seconds", "60",
-                        "--out", str(tmp_path), "--png", str(tmp_path / "mem.png")],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            BIN,
+            "soak",
+            "--scenario",
+            "etkin-glider-earth",
+            "--seconds",
+            "60",
+            "--out",
+            str(tmp_path),
+            "--png",
+            str(tmp_path / "mem.png"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     rep = json.loads(r.stdout.strip().splitlines()[-1])
     assert r.returncode == 0, (rep["failures"], r.stderr[-2000:])
     assert rep["pass"] and not rep["failures"]

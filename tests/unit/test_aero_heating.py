@@ -1,5 +1,6 @@
 """Aerodynamics (lecture Fig. 13) and heating (Sutton-Graves, radiation
 equilibrium, heat sink) through the compiled kernels."""
+
 import math
 
 import numpy as np
@@ -15,9 +16,16 @@ from simnode.physics.layout import NP, P_EMISS, P_HS_AREA, P_HS_MCP, P_HS_QFRAC,
 from simnode.physics.vehicles import VEHICLES
 
 
-@pytest.mark.parametrize("alpha,ld,cl", [(90.0, 0.00, 0.00), (63.0, 0.50, 0.72),
-                                         (43.7, 1.00, 0.69), (31.0, 1.50, 0.45),
-                                         (20.0, 2.00, 0.22)])
+@pytest.mark.parametrize(
+    "alpha,ld,cl",
+    [
+        (90.0, 0.00, 0.00),
+        (63.0, 0.50, 0.72),
+        (43.7, 1.00, 0.69),
+        (31.0, 1.50, 0.45),
+        (20.0, 2.00, 0.22),
+    ],
+)
 def test_fig13_table(alpha, ld, cl):
     """Fig. 13's table, printed to two decimals: ±0.011 on CL and L/D (±0.03 on L/D at 20°,
     where L/D is steep in α: 2 sin²α cosα / (0.03 + 2 sin³α))."""

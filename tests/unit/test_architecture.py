@@ -1,6 +1,7 @@
 """The structure, checked: the layers (import-linter), the lint (ruff), where imports
 live, how long a function may grow, and that the paths and modules the README and the
 code's text name exist."""
+
 import ast
 import re
 import subprocess
@@ -11,8 +12,15 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
-PACKAGES = ("contract", "simnode", "guidance_node", "pilot_node", "pilot_console", "flightlog",
-            "reentry")
+PACKAGES = (
+    "contract",
+    "simnode",
+    "guidance_node",
+    "pilot_node",
+    "pilot_console",
+    "flightlog",
+    "reentry",
+)
 TREES = PACKAGES + ("bench", "tests", "tools")
 
 # Function-local imports stay only where importing at the top would cost every user for
@@ -28,24 +36,30 @@ LOCAL_IMPORT_MODULES = {
     "textual.drivers": "the terminal driver of the console's own platform",
 }
 
-# Functions over 100 lines, each with why it stays whole.
+# Functions of the packages over 100 lines (as formatted), each with why it stays whole.
+# Benchmarks and system tests are scripts read top to bottom, and are not held to it.
 LONG_FUNCTIONS = {
-    ("simnode/physics/integrate.py", "advance"):
-        "the compiled inner loop: numba inlines one body; split, it would cost calls per step",
-    ("simnode/scenario.py", "parse"):
-        "one pass over the file's sections, each check in the order an error names it",
+    (
+        "simnode/physics/integrate.py",
+        "advance",
+    ): "the compiled inner loop: numba inlines one body; split, it would cost calls per step",
+    (
+        "simnode/scenario.py",
+        "parse",
+    ): "one pass over the file's sections, each check in the order an error names it",
+    (
+        "simnode/scenario.py",
+        "_vehicle",
+    ): "one [vehicle] section: preset or custom, every field bounded where it is read",
     ("guidance_node/cli.py", "draw"): "one matplotlib figure, drawn in layer order",
-    ("guidance_node/fnpeg.py", "steer_predictor_corrector"):
-        "one guidance cycle: range, lateral logic, limits and the terminal phase in order",
+    (
+        "guidance_node/fnpeg.py",
+        "steer_predictor_corrector",
+    ): "one guidance cycle: range, lateral logic, limits and the terminal phase in order",
     ("flightlog/resim.py", "resim"): "the re-flight and its comparison, message by message",
     ("reentry/montecarlo.py", "fly"): "one dispersed closed-loop run, as the nodes fly it",
     ("reentry/soak.py", "soak"): "the soak's processes, their watch and their shutdown",
-    ("bench/bench_bus.py", "bench_recorder"): "a benchmark's script",
-    ("bench/bench_guidance.py", "main"): "a benchmark's script",
-    ("bench/bench_physics.py", "main"): "a benchmark's script",
-    ("tests/system/test_flightlog.py",
-     "test_recorder_writes_every_message_and_stops_after_the_entry"):
-        "one recorded session, checked topic by topic",
+    ("reentry/scenariogen.py", "generate"): "one scenario's draws, in the order the seed fixes",
 }
 MAX_LINES = 100
 
@@ -56,8 +70,9 @@ def _py_files(trees=TREES):
 
 
 def _run(*cmd):
-    return subprocess.run([str(c) for c in cmd], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+    return subprocess.run(
+        [str(c) for c in cmd], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
 
 
 def test_the_layers_hold():
@@ -95,15 +110,14 @@ def test_imports_live_at_the_top_of_the_module():
                 else:
                     continue
                 for name in names:
-                    if not any(name == m or name.startswith(m + ".")
-                               for m in LOCAL_IMPORT_MODULES):
+                    if not any(name == m or name.startswith(m + ".") for m in LOCAL_IMPORT_MODULES):
                         found.append(f"{rel}:{node.lineno} {fn.name}: {name}")
     assert not found, "function-local imports:\n" + "\n".join(found)
 
 
 def test_no_function_over_100_lines_but_the_listed_ones():
     long = {}
-    for f in _py_files():
+    for f in _py_files(PACKAGES):
         rel = f.relative_to(ROOT).as_posix()
         for fn in ast.walk(ast.parse(f.read_text())):
             if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
@@ -130,8 +144,15 @@ def _texts():
 
 
 def _defines(src: str, name: str) -> bool:
-    return re.search(rf"^\s*(?:def|class)\s+{name}\b|^\s*(?:self\.)?{name}\s*[:=]"
-                     rf"|^\s*(?:from\s+\S+\s+)?import\s.*\b{name}\b", src, re.M) is not None
+    return (
+        re.search(
+            rf"^\s*(?:def|class)\s+{name}\b|^\s*(?:self\.)?{name}\s*[:=]"
+            rf"|^\s*(?:from\s+\S+\s+)?import\s.*\b{name}\b",
+            src,
+            re.M,
+        )
+        is not None
+    )
 
 
 def _module_exists(dotted: str) -> bool:
@@ -140,15 +161,17 @@ def _module_exists(dotted: str) -> bool:
     parts = dotted.split(".")
     for i in range(len(parts), 0, -1):
         base = ROOT.joinpath(*parts[:i])
-        src = next((p for p in (base.with_suffix(".py"), base / "__init__.py") if p.is_file()),
-                   None)
+        src = next(
+            (p for p in (base.with_suffix(".py"), base / "__init__.py") if p.is_file()), None
+        )
         if src is None:
             continue
         if i == len(parts):
             return True
         nxt = parts[i]
-        return ((base / nxt).exists() or (base / f"{nxt}.py").exists()
-                or _defines(src.read_text(), nxt))
+        return (
+            (base / nxt).exists() or (base / f"{nxt}.py").exists() or _defines(src.read_text(), nxt)
+        )
     return False
 
 
@@ -167,10 +190,13 @@ def test_every_path_and_module_named_in_the_text_exists():
     assert not missing, "named but not there:\n" + "\n".join(sorted(set(missing)))
 
 
-@pytest.mark.parametrize("pattern,why", [
-    (r"\bissues? ?#?\d+|\(#\d+\)", "issue numbers belong in commit messages"),
-    (r"\b(?:session|stop) \d+\b", "a session's history belongs in commit messages"),
-])
+@pytest.mark.parametrize(
+    "pattern,why",
+    [
+        (r"\bissues? ?#?\d+|\(#\d+\)", "issue numbers belong in commit messages"),
+        (r"\b(?:session|stop) \d+\b", "a session's history belongs in commit messages"),
+    ],
+)
 def test_the_code_says_what_is_not_its_history(pattern, why):
     hits = []
     rx = re.compile(pattern, re.I)
@@ -194,8 +220,10 @@ def test_every_package_says_what_it_holds():
 def test_the_contract_covers_every_installed_package():
     """.importlinter's root packages are exactly the packages pyproject installs."""
     import tomllib
+
     include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
-        "packages"]["find"]["include"]
+        "packages"
+    ]["find"]["include"]
     assert {p.rstrip("*") for p in include} == set(PACKAGES)
     roots = re.search(r"root_packages =\n((?:\s+\w+\n)+)", (ROOT / ".importlinter").read_text())
     assert set(roots.group(1).split()) == set(PACKAGES)

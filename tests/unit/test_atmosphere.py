@@ -1,5 +1,6 @@
 """Atmospheres: the U.S. Standard Atmosphere 1976 against its published table,
 and the exponential presets against the lecture's numbers."""
+
 import math
 
 import numpy as np
@@ -11,15 +12,32 @@ from simnode.physics.constants import FT_M
 # U.S. Standard Atmosphere 1976 (NOAA/NASA/USAF, 1976), Table I: geometric
 # altitude (m) -> density (kg/m³).
 US1976_PUBLISHED = {
-    0: 1.2250, 1_000: 1.1117, 5_000: 0.73643, 11_000: 0.36480, 80_000: 1.8458e-5, 86_000: 6.958e-6, 90_000: 3.416e-6, 100_000: 5.604e-7,
-    110_000: 9.708e-8, 120_000: 2.222e-8, 150_000: 2.076e-9, 200_000: 2.541e-10,
-    300_000: 1.916e-11, 500_000: 5.215e-13, 1_000_000: 3.561e-15,
+    0: 1.2250,
+    1_000: 1.1117,
+    5_000: 0.73643,
+    11_000: 0.36480,
+    80_000: 1.8458e-5,
+    86_000: 6.958e-6,
+    90_000: 3.416e-6,
+    100_000: 5.604e-7,
+    110_000: 9.708e-8,
+    120_000: 2.222e-8,
+    150_000: 2.076e-9,
+    200_000: 2.541e-10,
+    300_000: 1.916e-11,
+    500_000: 5.215e-13,
+    1_000_000: 3.561e-15,
 }
 
 
 # The layer bases, defined at geopotential heights H (m); z = r0 H / (r0 - H).
-US1976_BASES_GEOPOTENTIAL = {20_000: 0.088035, 32_000: 0.013225, 47_000: 1.4275e-3,
-                             51_000: 8.6160e-4, 71_000: 6.4211e-5}
+US1976_BASES_GEOPOTENTIAL = {
+    20_000: 0.088035,
+    32_000: 0.013225,
+    47_000: 1.4275e-3,
+    51_000: 8.6160e-4,
+    71_000: 6.4211e-5,
+}
 R0_M = 6_356_766.0
 
 
@@ -59,7 +77,7 @@ def test_us1976_between_table_points_is_smooth():
 
 def test_exponential_presets_follow_the_law():
     a = atm.preset("earth", "etkin1961")
-    assert a.rho0_kgpm3 == pytest.approx(1.2250, rel=1e-3)          # 0.002377 slug/ft³
+    assert a.rho0_kgpm3 == pytest.approx(1.2250, rel=1e-3)  # 0.002377 slug/ft³
     assert a.scale_height_m / FT_M == pytest.approx(23_900, rel=1e-9)
     h = np.array([0.0, 10_000.0, 50_000.0])
     assert np.allclose(a.density(h), a.rho0_kgpm3 * np.exp(-h / a.scale_height_m), rtol=1e-14)

@@ -1,4 +1,5 @@
 """free_tcp_endpoint: ports for nodes to listen on, out of the way of outgoing links."""
+
 import socket
 
 from contract import bus

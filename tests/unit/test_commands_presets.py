@@ -8,6 +8,7 @@ Kept to about a minute on two shared cores: the 48 commands run two at a time (o
 core), the Monte Carlo with --runs 2 and its cheapest settings (the sim at 2 Hz, a guidance
 command every 10 s: a guided glider run costs ~1 s, the rest is the process starting).
 """
+
 from __future__ import annotations
 
 import copy
@@ -36,16 +37,19 @@ COMMANDS = {
     "trajectory": ([], ("simnode.sim", "schemas/trajectory.schema.json")),
     "footprint": ([], ("guidance_node", "schemas/footprint.schema.json")),
     "corridor": ([], ("guidance_node", "schemas/corridor.schema.json")),
-    "montecarlo": (["--runs", "2", "--rate-hz", "2", "--guidance-period-s", "10",
-                    "--no-progress"], ("reentry", "schemas/montecarlo.schema.json")),
+    "montecarlo": (
+        ["--runs", "2", "--rate-hz", "2", "--guidance-period-s", "10", "--no-progress"],
+        ("reentry", "schemas/montecarlo.schema.json"),
+    ),
 }
 CASES = [(c, p, j) for c in COMMANDS for p in PRESETS for j in (False, True)]
-WORKERS = 2                 # the machine's cores
+WORKERS = 2  # the machine's cores
 
 
 def _strict_json(text: str):
     def refuse(name):
         raise ValueError(f"{name} is not JSON")
+
     return json.loads(text, parse_constant=refuse)
 
 
@@ -81,15 +85,17 @@ def test_command_runs_on_the_preset(runs, case):
     assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr[-2000:]
     assert p.stdout.strip()
     if not as_json:
-        assert preset in p.stdout          # every text summary names its scenario
+        assert preset in p.stdout  # every text summary names its scenario
         return
     lines = p.stdout.strip().splitlines()
-    assert len(lines) == 1                 # one JSON object, one line
+    assert len(lines) == 1  # one JSON object, one line
     out = _strict_json(lines[0])
-    errors = sorted(Draft202012Validator(_schema(command)).iter_errors(out),
-                    key=lambda e: list(e.absolute_path))
-    assert not errors, [f"{'/'.join(map(str, e.absolute_path))}: {e.message[:300]}"
-                        for e in errors[:5]]
+    errors = sorted(
+        Draft202012Validator(_schema(command)).iter_errors(out), key=lambda e: list(e.absolute_path)
+    )
+    assert not errors, [
+        f"{'/'.join(map(str, e.absolute_path))}: {e.message[:300]}" for e in errors[:5]
+    ]
     assert out["scenario"] == preset
 
 
@@ -98,14 +104,14 @@ def test_the_schemas_are_schemas_and_name_what_the_code_names():
         Draft202012Validator.check_schema(_schema(command))
     tr = _schema("trajectory")
     assert tr["$defs"]["outcome"]["enum"] == list(OUTCOME_NAMES)
-    assert tr["properties"]["events"]["items"]["properties"]["event"]["enum"] == \
-        list(EVENT_NAMES)
+    assert tr["properties"]["events"]["items"]["properties"]["event"]["enum"] == list(EVENT_NAMES)
     for command in ("footprint", "montecarlo"):
         assert _schema(command)["$defs"]["outcome"]["enum"] == list(OUTCOME_NAMES)
 
 
 def _mutants(command: str, out: dict):
     """(what, a copy of a real output broken in one way) that its schema must refuse."""
+
     def drop(d, *path):
         for k in path[:-1]:
             d = d[k]
@@ -115,33 +121,42 @@ def _mutants(command: str, out: dict):
         for k in path[:-1]:
             d = d[k]
         d[path[-1]] = value
+
     if command == "trajectory":
-        edits = [("missing outcome", drop, ("outcome",)),
-                 ("peak load a string", put, ("2.3", "peak_load_g")),
-                 ("steps a float", put, (1.5, "steps")),
-                 ("unknown outcome", put, ("crashed", "outcome")),
-                 ("numerical_error a string", put, ("x", "numerical_error")),
-                 ("unknown key", put, (1.0, "surprise_m"))]
+        edits = [
+            ("missing outcome", drop, ("outcome",)),
+            ("peak load a string", put, ("2.3", "peak_load_g")),
+            ("steps a float", put, (1.5, "steps")),
+            ("unknown outcome", put, ("crashed", "outcome")),
+            ("numerical_error a string", put, ("x", "numerical_error")),
+            ("unknown key", put, (1.0, "surprise_m")),
+        ]
     elif command == "footprint":
-        edits = [("missing trims", drop, ("trims",)),
-                 ("a trim's valid a number", put, (1, "trims", 0, "valid")),
-                 ("a trim without its outcome", drop, ("trims", 0, "outcome")),
-                 ("destination_inside a string", put, ("yes", "destination_inside")),
-                 ("a boundary of two points", put, ([[0.0, 1.0], [1.0, 2.0]], "boundary")),
-                 ("recommended converged a number", put, (1, "recommended", "converged")),
-                 ("unknown key", put, (1.0, "surprise_m"))]
+        edits = [
+            ("missing trims", drop, ("trims",)),
+            ("a trim's valid a number", put, (1, "trims", 0, "valid")),
+            ("a trim without its outcome", drop, ("trims", 0, "outcome")),
+            ("destination_inside a string", put, ("yes", "destination_inside")),
+            ("a boundary of two points", put, ([[0.0, 1.0], [1.0, 2.0]], "boundary")),
+            ("recommended converged a number", put, (1, "recommended", "converged")),
+            ("unknown key", put, (1.0, "surprise_m")),
+        ]
     elif command == "corridor":
-        edits = [("missing width", drop, ("width_perigee_m",)),
-                 ("found a string", put, ("true", "found")),
-                 ("exists without perigees", put, (None, "overshoot_perigee_alt_m")),
-                 ("unknown key", put, (1.0, "surprise_m"))]
+        edits = [
+            ("missing width", drop, ("width_perigee_m",)),
+            ("found a string", put, ("true", "found")),
+            ("exists without perigees", put, (None, "overshoot_perigee_alt_m")),
+            ("unknown key", put, (1.0, "surprise_m")),
+        ]
     else:
-        edits = [("missing summary", drop, ("summary",)),
-                 ("n_runs a string", put, ("2", "n_runs")),
-                 ("a row without its outcome", drop, ("runs", 0, "outcome")),
-                 ("a miss as text", put, ("1 km", "runs", 0, "miss_m")),
-                 ("a row's unknown key", put, (1.0, "runs", 0, "surprise_m")),
-                 ("the summary without outcomes", drop, ("summary", "outcomes"))]
+        edits = [
+            ("missing summary", drop, ("summary",)),
+            ("n_runs a string", put, ("2", "n_runs")),
+            ("a row without its outcome", drop, ("runs", 0, "outcome")),
+            ("a miss as text", put, ("1 km", "runs", 0, "miss_m")),
+            ("a row's unknown key", put, (1.0, "runs", 0, "surprise_m")),
+            ("the summary without outcomes", drop, ("summary", "outcomes")),
+        ]
     for what, f, args in edits:
         x = copy.deepcopy(out)
         if f is drop:
@@ -154,8 +169,11 @@ def _mutants(command: str, out: dict):
 @pytest.mark.parametrize("command", list(COMMANDS))
 def test_the_schemas_refuse_a_wrong_type_or_a_missing_key(runs, command):
     # the preset with a destination, a recommended trim and a corridor: all keys filled in
-    case = (command, "etkin-glider-earth" if command != "corridor" else "lunar-return-capsule",
-            True)
+    case = (
+        command,
+        "etkin-glider-earth" if command != "corridor" else "lunar-return-capsule",
+        True,
+    )
     out = _strict_json(runs[case][0].stdout)
     v = Draft202012Validator(_schema(command))
     assert v.is_valid(out)
@@ -187,7 +205,8 @@ def test_footprint_of_the_ballistic_preset_is_one_point(runs):
 def test_the_schemas_install_with_the_package():
     """pyproject's package-data carries every schema file (else a wheel would ship none)."""
     data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
-        "package-data"]
+        "package-data"
+    ]
     for command, (_, (pkg, path)) in COMMANDS.items():
         assert (ROOT / pkg.replace(".", "/") / path).is_file(), path
         assert any(fnmatch(path, g) for g in data.get(pkg, [])), (pkg, path)

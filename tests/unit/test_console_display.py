@@ -1,4 +1,5 @@
 """The console's drawing and warning logic, on hand-made messages (no textual, no bus)."""
+
 import math
 
 import pytest
@@ -11,12 +12,31 @@ KM_PER_DEG = R * math.pi / 180 / 1000
 
 
 def state(**kw):
-    d = dict(step=10, t_ns=10 * 20_000_000, lat_deg=0.0, lon_deg=0.0, alt_m=70_000.0,
-             speed_mps=7000.0, fpa_deg=-1.0, heading_deg=90.0, alpha_deg=45.0, bank_deg=10.0,
-             alpha_cmd_deg=45.0, bank_cmd_deg=10.0, load_g=2.0, heat_rate_wpm2=1e6,
-             rad_eq_temp_k=1500.0, heatsink_temp_k=400.0, heat_load_jpm2=1e7,
-             density_kgpm3=1e-4, dyn_pressure_pa=2e3, range_m=1e6, range_to_go_m=2e6,
-             phase="entry", drag_body_attached=False)
+    d = dict(
+        step=10,
+        t_ns=10 * 20_000_000,
+        lat_deg=0.0,
+        lon_deg=0.0,
+        alt_m=70_000.0,
+        speed_mps=7000.0,
+        fpa_deg=-1.0,
+        heading_deg=90.0,
+        alpha_deg=45.0,
+        bank_deg=10.0,
+        alpha_cmd_deg=45.0,
+        bank_cmd_deg=10.0,
+        load_g=2.0,
+        heat_rate_wpm2=1e6,
+        rad_eq_temp_k=1500.0,
+        heatsink_temp_k=400.0,
+        heat_load_jpm2=1e7,
+        density_kgpm3=1e-4,
+        dyn_pressure_pa=2e3,
+        range_m=1e6,
+        range_to_go_m=2e6,
+        phase="entry",
+        drag_body_attached=False,
+    )
     d.update(kw)
     return M.make(M.SimState, **d)
 
@@ -31,12 +51,26 @@ def footprint(dest=(0.5, 20.0), inside=True):
             lat.append(banks[ib] / 40.0)
             lon.append(25.0 - 5.0 * ia)
     boundary = [(-1.0, 15.0), (-1.0, 25.0), (1.0, 25.0), (1.0, 15.0)]
-    return M.make(M.GuidanceFootprint, step=0, t_ns=0, alphas_deg=alphas, banks_deg=banks,
-                  landing_lat_deg=lat, landing_lon_deg=lon, peak_load_g=[3.0] * 15,
-                  flags=[0] * 15, boundary=boundary, destination_lat_deg=dest[0],
-                  destination_lon_deg=dest[1], destination_inside=inside,
-                  current_lat_deg=0.0, current_lon_deg=20.0, density_factor=1.0,
-                  trajectories=15, compute_ms=1.0)
+    return M.make(
+        M.GuidanceFootprint,
+        step=0,
+        t_ns=0,
+        alphas_deg=alphas,
+        banks_deg=banks,
+        landing_lat_deg=lat,
+        landing_lon_deg=lon,
+        peak_load_g=[3.0] * 15,
+        flags=[0] * 15,
+        boundary=boundary,
+        destination_lat_deg=dest[0],
+        destination_lon_deg=dest[1],
+        destination_inside=inside,
+        current_lat_deg=0.0,
+        current_lon_deg=20.0,
+        density_factor=1.0,
+        trajectories=15,
+        compute_ms=1.0,
+    )
 
 
 def test_track_frame_along_and_across():
@@ -48,7 +82,7 @@ def test_track_frame_along_and_across():
     assert to(1.0, 0.0)[1] == pytest.approx(KM_PER_DEG, rel=1e-6)
     north = D.track_frame(0.0, 0.0, 0.0, R)
     assert north(10.0, 0.0)[0] == pytest.approx(10 * KM_PER_DEG, rel=1e-9)
-    assert north(0.0, 1.0)[1] == pytest.approx(-KM_PER_DEG, rel=1e-6)   # east is right
+    assert north(0.0, 1.0)[1] == pytest.approx(-KM_PER_DEG, rel=1e-6)  # east is right
 
 
 def test_footprint_map_marks_and_lines():
@@ -64,15 +98,15 @@ def test_footprint_map_marks_and_lines():
     assert xr < pr and abs(xc - pc) <= 1
     # crossrange spans 2° + margins over 17 rows: 0.5° is about 3.5 rows
     assert 2 <= pr - xr <= 5
-    assert "#" in text                                 # boundary
-    assert "|" in text and "·" in text     # constant-α lines run across track here, σ along
+    assert "#" in text  # boundary
+    assert "|" in text and "·" in text  # constant-α lines run across track here, σ along
     assert "a30" in text or "a45" in text or "a60" in text
-    assert "→ 1,668-2,780 km" in view.caption          # lon 15° .. 25° downrange
+    assert "→ 1,668-2,780 km" in view.caption  # lon 15° .. 25° downrange
 
 
 def test_footprint_map_styles_and_skipped_trims():
     fp = footprint()
-    fp.flags[:5] = [1] * 5                 # α 30 row skipped out: no points, no α-30 line
+    fp.flags[:5] = [1] * 5  # α 30 row skipped out: no points, no α-30 line
     view = D.footprint_cells(fp, state(), 44, 17, R)
     styles = {st for row in view.cells.cells for _, st in row}
     assert {"alpha", "bank", "boundary", "dest", "pred"} <= styles
@@ -88,20 +122,21 @@ def test_footprint_map_waits_without_footprint():
 def test_instruments_fit_and_show_units(width):
     lim = D.Limits(load_g=10.0, heat_wpm2=2e6, temp_k=2500.0)
     nl = D.NearLimit(10.0)
-    lines = D.plain(D.instrument_lines(state(speed_mps=7000.0, alt_m=72_400.0), lim, None, nl,
-                                       width=width))
+    lines = D.plain(
+        D.instrument_lines(state(speed_mps=7000.0, alt_m=72_400.0), lim, None, nl, width=width)
+    )
     assert all(len(line) <= width for line in lines)
     text = "\n".join(lines)
     assert "72.4 km" in text
-    assert "7,000 m/s" in text and "15,659 mph" in text[:400]       # 7000 / 0.44704
+    assert "7,000 m/s" in text and "15,659 mph" in text[:400]  # 7000 / 0.44704
     assert "237,533 ft" in text or width < 34
 
 
 def test_load_bar_marks_the_limit():
     b = "".join(t for t, _ in D.bar(5.0, 10.0, 20))
     assert b.startswith("[") and b.endswith("]") and len(b) == 22
-    assert b.index("|") == 1 + 16                # limit at width / 1.25
-    assert b.count("█") == 8                      # 5 g of 12.5 g full scale
+    assert b.index("|") == 1 + 16  # limit at width / 1.25
+    assert b.count("█") == 8  # 5 g of 12.5 g full scale
     styles = {s for _, s in D.bar(11.0, 10.0, 20)}
     assert "alert" in styles
 
@@ -112,7 +147,7 @@ def test_near_limit_time_is_sim_time_and_resets():
         nl.update(k * 0.5, g)
     # 9.5 at 0.5 s: counted over [0.5, 1.0]; 9.5 at 1.0 s, 10.5 at 1.5 s → 1.5 s near, 0.5 s over
     assert nl.near_s == pytest.approx(1.5) and nl.over_s == pytest.approx(0.5)
-    nl.update(0.0, 2.0)                          # the sim went back: reset
+    nl.update(0.0, 2.0)  # the sim went back: reset
     assert nl.near_s == 0.0 and nl.over_s == 0.0
 
 
@@ -122,8 +157,7 @@ def _levels(sit, lim=D.Limits(heat_wpm2=2e6)):
 
 def test_warnings():
     fp, me = footprint(), "pilot-1"
-    base = dict(footprint=fp, holder=me, me=me, state_age_s=0.01, command_age_s=0.5,
-                command=None)
+    base = dict(footprint=fp, holder=me, me=me, state_age_s=0.01, command_age_s=0.5, command=None)
     assert _levels(D.Situation(state=state(), **base)) == []
     w = _levels(D.Situation(state=state(load_g=8.5), **base))
     assert w[0][0] == "caution" and "approaching the 10 g limit" in w[0][1]
@@ -134,9 +168,10 @@ def test_warnings():
     # climbing at 7.9 km/s at 80 km: above circular speed (7.8 km/s there)
     w = _levels(D.Situation(state=state(fpa_deg=0.5, speed_mps=7900.0, alt_m=80e3), **base))
     assert w[0][0] == "alert" and "SKIP-OUT RISK" in w[0][1]
-    assert not any("SKIP" in t for _, t in _levels(D.Situation(state=state(fpa_deg=-0.5,
-                                                                            speed_mps=7900.0),
-                                                                **base)))
+    assert not any(
+        "SKIP" in t
+        for _, t in _levels(D.Situation(state=state(fpa_deg=-0.5, speed_mps=7900.0), **base))
+    )
     w = _levels(D.Situation(state=state(), **{**base, "footprint": footprint(inside=False)}))
     assert ("alert", "DESTINATION OUTSIDE THE FOOTPRINT") in w
     w = _levels(D.Situation(state=state(), **{**base, "command_age_s": 5.0}))
@@ -145,8 +180,9 @@ def test_warnings():
     assert w[0] == ("alert", "SIM SILENT: no state for 3 s")
     w = _levels(D.Situation(state=state(), **{**base, "holder": "autopilot"}))
     assert ("info", "AUTOPILOT has control (a takes it back)") in w
-    w = _levels(D.Situation(state=state(), **{**base, "holder": "pilot-1", "me": "c2",
-                                              "observer": True}))
+    w = _levels(
+        D.Situation(state=state(), **{**base, "holder": "pilot-1", "me": "c2", "observer": True})
+    )
     assert ("info", "OBSERVER: control held by pilot-1") in w
     w = _levels(D.Situation(state=state(), **{**base, "state_age_s": 9.0, "sim_gone": True}))
     assert w[0] == ("alert", "SIM GONE: the sim node left the session (q quits)")
@@ -154,4 +190,4 @@ def test_warnings():
     w = _levels(D.Situation(sim_gone=True, me=me, holder=None))
     assert w[0][1].startswith("SIM GONE")
     w = _levels(D.Situation(state=state(load_g=11.0), **{**base, "outcome": "end_of_entry"}))
-    assert w == [("info", "ENTRY ENDED: end_of_entry (q quits)")]    # no alarms after the end
+    assert w == [("info", "ENTRY ENDED: end_of_entry (q quits)")]  # no alarms after the end

@@ -3,6 +3,7 @@ from guidance's own message, drawn in the vehicle's track frame, has its landing
 their great-circle distances put them (no wrap of longitude or latitude: the two track
 coordinates and the distance close a right spherical triangle), the destination and the
 current landing marked once each."""
+
 import math
 from importlib import resources
 
@@ -19,17 +20,22 @@ from simnode.sim.simulation import Simulation
 def _glider_at(lat_deg, lon_deg, heading_deg, dest):
     text = resources.files("simnode.scenarios").joinpath("etkin-glider-earth.toml").read_text()
     head, _, _ = text.partition("[entry]")
-    text = (head + f"[entry]\nspeed_mps = 7600.0\nfpa_deg = -2.0\nheading_deg = {heading_deg}\n"
-            f"lat_deg = {lat_deg}\nlon_deg = {lon_deg}\n\n[control]\nalpha_deg = 45.0\n\n"
-            f"[destination]\nlat_deg = {dest[0]}\nlon_deg = {dest[1]}\n")
+    text = (
+        head + f"[entry]\nspeed_mps = 7600.0\nfpa_deg = -2.0\nheading_deg = {heading_deg}\n"
+        f"lat_deg = {lat_deg}\nlon_deg = {lon_deg}\n\n[control]\nalpha_deg = 45.0\n\n"
+        f"[destination]\nlat_deg = {dest[0]}\nlon_deg = {dest[1]}\n"
+    )
     return parse(text, "anywhere.toml").with_rate(10.0)
 
 
-@pytest.mark.parametrize("lat,lon,heading", [
-    (86.0, 120.0, 0.0),          # over the north pole
-    (-10.0, 178.0, 90.0),        # east across the date line
-    (-84.0, -179.0, 200.0),      # near the south pole, across the date line
-])
+@pytest.mark.parametrize(
+    "lat,lon,heading",
+    [
+        (86.0, 120.0, 0.0),  # over the north pole
+        (-10.0, 178.0, 90.0),  # east across the date line
+        (-84.0, -179.0, 200.0),  # near the south pole, across the date line
+    ],
+)
 def test_the_map_holds_anywhere_on_the_globe(lat, lon, heading):
     probe = _glider_at(lat, lon, heading, (0.0, 0.0))
     st = Simulation(probe).state_message()
@@ -49,9 +55,10 @@ def test_the_map_holds_anywhere_on_the_globe(lat, lon, heading):
         # along and across the track's great circle are the legs of a right spherical
         # triangle whose hypotenuse is the distance: cos d = cos a cos c, exactly
         k = R / 1000.0
-        assert math.cos(gc_km / k) == pytest.approx(math.cos(along / k) * math.cos(cross / k),
-                                                    abs=1e-9)
-        assert 0.0 < along < math.pi * R / 1000.0       # downrange, short of the antipode
+        assert math.cos(gc_km / k) == pytest.approx(
+            math.cos(along / k) * math.cos(cross / k), abs=1e-9
+        )
+        assert 0.0 < along < math.pi * R / 1000.0  # downrange, short of the antipode
     view = D.footprint_cells(fp, st, 60, 20, R)
     text = "\n".join(view.cells.plain())
     assert text.count("X") == 1 and text.count("+") == 1

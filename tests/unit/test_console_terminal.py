@@ -1,4 +1,5 @@
 """The console's terminal output survives a hang-up (pilot_console.app)."""
+
 import errno
 import threading
 
@@ -31,17 +32,18 @@ def test_writes_after_a_hangup_are_dropped_and_the_writer_thread_stops():
     out = _DroppedAfterHangup(_HungUp())
     w = WriterThread(out)
     w.start()
-    for _ in range(100):                   # more than the writer's queue holds (30)
+    for _ in range(100):  # more than the writer's queue holds (30)
         w.write("frame")
     t = threading.Thread(target=w.stop, daemon=True)
     t.start()
     t.join(5.0)
     assert not t.is_alive() and not w.is_alive()
-    assert out.lost and out._f.writes == 1      # one failed write, the rest dropped
-    assert out.fileno() == 2                    # the rest passes through
+    assert out.lost and out._f.writes == 1  # one failed write, the rest dropped
+    assert out.fileno() == 2  # the rest passes through
 
 
 def test_the_console_uses_the_hangup_safe_driver():
     cls = ConsoleApp.get_driver_class(ConsoleApp.__new__(ConsoleApp))
     from textual.drivers.linux_driver import LinuxDriver
+
     assert issubclass(cls, LinuxDriver) and cls is not LinuxDriver

@@ -1,4 +1,5 @@
 """ControlGate: what the sim accepts from pilot/control (no bus needed)."""
+
 import pytest
 
 from contract import messages as M
@@ -22,15 +23,18 @@ def test_accepts_and_keeps_the_latest(gate):
     assert gate.latest.bank_deg == 20.0 and gate.accepted == 2 and gate.rejected == 0
 
 
-@pytest.mark.parametrize("payload,reason", [
-    (b"\x00\xff garbage", "malformed_json"),
-    (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "bank_deg": "left"}', "wrong_type"),
-    (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "bank_deg": 1e999}', "wrong_type"),
-    (b'{"schema_version": 9, "pilot_id": "p1", "seq": 1}', "schema_version"),
-    (b'{"schema_version": 1, "pilot_id": "p1"}', "wrong_type"),
-    (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "extra": 3}', "wrong_type"),
-    (b"[" * 70000, "oversized"),
-])
+@pytest.mark.parametrize(
+    "payload,reason",
+    [
+        (b"\x00\xff garbage", "malformed_json"),
+        (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "bank_deg": "left"}', "wrong_type"),
+        (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "bank_deg": 1e999}', "wrong_type"),
+        (b'{"schema_version": 9, "pilot_id": "p1", "seq": 1}', "schema_version"),
+        (b'{"schema_version": 1, "pilot_id": "p1"}', "wrong_type"),
+        (b'{"schema_version": 1, "pilot_id": "p1", "seq": 1, "extra": 3}', "wrong_type"),
+        (b"[" * 70000, "oversized"),
+    ],
+)
 def test_rejects_garbage_with_a_reason(gate, payload, reason):
     d = gate.submit(payload)
     assert not d.accepted and d.reason == reason

@@ -1,6 +1,7 @@
 """The 3-DOF dynamics against Vinh's spherical equations; poles, vertical
 flight, the attitude actuator, event location, determinism, a step that goes
 non-finite."""
+
 import math
 
 import numpy as np
@@ -45,8 +46,9 @@ def _model(rotating=True, vehicle="etkin-glider", **kw):
     return Model(PLANETS["earth"], atm.us1976(), VEHICLES[vehicle], rotating=rotating, **kw)
 
 
-@pytest.mark.parametrize("lat,hdg,bank", [(40.0, 30.0, 35.0), (-62.0, 250.0, -70.0),
-                                          (5.0, 90.0, 0.0)])
+@pytest.mark.parametrize(
+    "lat,hdg,bank", [(40.0, 30.0, 35.0), (-62.0, 250.0, -70.0), (5.0, 90.0, 0.0)]
+)
 def test_cartesian_derivative_equals_vinh_equations(lat, hdg, bank):
     """The planet-fixed Cartesian form is Vinh's system: the rates of
     (r, θ, φ, V, γ, ψ) from a central difference of the Cartesian flow agree
@@ -64,12 +66,26 @@ def test_cartesian_derivative_equals_vinh_equations(lat, hdg, bank):
     def flight(xx):
         alt, la, lo, v, g, h = to_flight(xx, m.planet.radius_m)
         return np.array([alt, lo, la, v, g, h])
+
     num = (flight(x + eps * dx) - flight(x - eps * dx)) / (2 * eps)
     *_, l_m, d_m = forces(x, u[0, 0], u[0, 1], 0.0, p, m.lnrho, m.aero)
     alt, la, lo, v, g, h = to_flight(x, m.planet.radius_m)
-    ref = np.array(vinh_rates(alt + m.planet.radius_m, lo, la, v, g, h, l_m, d_m,
-                              u[0, 1], m.planet.mu_m3ps2, m.planet.omega_radps))
-    floor = np.array([1e-6, 1e-13, 1e-13, 1e-9, 1e-13, 1e-13])   # m/s, rad/s, m/s²
+    ref = np.array(
+        vinh_rates(
+            alt + m.planet.radius_m,
+            lo,
+            la,
+            v,
+            g,
+            h,
+            l_m,
+            d_m,
+            u[0, 1],
+            m.planet.mu_m3ps2,
+            m.planet.omega_radps,
+        )
+    )
+    floor = np.array([1e-6, 1e-13, 1e-13, 1e-9, 1e-13, 1e-13])  # m/s, rad/s, m/s²
     assert np.all(np.abs(num - ref) <= 1e-7 * np.abs(ref) + floor), (num, ref)
 
 
@@ -79,8 +95,10 @@ def test_flight_over_the_pole_is_the_same_as_over_the_equator():
     history as one flown due east along the equator (1e-7 relative; Vinh's
     form would divide by cos φ = 0 here)."""
     m = _model(rotating=False)
-    rows = [m.initial(m.ei_alt_m, 70.0, 10.0, 7800.0, -2.0, 0.0, 50.0, 0.0),
-            m.initial(m.ei_alt_m, 0.0, 0.0, 7800.0, -2.0, 90.0, 50.0, 0.0)]
+    rows = [
+        m.initial(m.ei_alt_m, 70.0, 10.0, 7800.0, -2.0, 0.0, 50.0, 0.0),
+        m.initial(m.ei_alt_m, 0.0, 0.0, 7800.0, -2.0, 90.0, 50.0, 0.0),
+    ]
     X, A, K = fly_rows(m, rows, 0.05)
     assert K[0, K_OUTCOME] == K[1, K_OUTCOME] == OUT_LANDED
     assert K[0, K_T] == pytest.approx(K[1, K_T], rel=1e-7)
@@ -107,6 +125,7 @@ def test_bank_actuator_limits_rate_and_acceleration():
     the rate it drops there is under 2°/s (a tenth of the rate limit), as a
     real rate loop settles inside its deadband."""
     from simnode.physics.integrate import _track
+
     sc = load("lunar-return-capsule")
     sim = Simulation(sc)
     sim.reset(bank_deg=0.0)
@@ -128,7 +147,7 @@ def test_bank_actuator_limits_rate_and_acceleration():
         rates.append(rate)
     r = np.degrees(rates)
     jumps = np.abs(np.diff(r)) / h
-    arrive = int(np.argmax(r[1:] == 0.0))          # the step that lands on the target
+    arrive = int(np.argmax(r[1:] == 0.0))  # the step that lands on the target
     assert jumps[:arrive].max() <= 10.0 * (1 + 1e-9)
     assert r[arrive] < 2.0
 
@@ -137,8 +156,9 @@ def test_events_are_located_inside_the_step():
     """End of entry lands on the end speed (1 mm/s) with a 0.5 s step; the load
     limit crossings of a plunge found with a 0.5 s step agree with a 0.005 s
     run to 0.02 s (event location is on the RK4 sub-step, not the grid)."""
-    m = _model(rotating=False, vehicle="ballistic", load_limit_g=10.0, end_alt_m=0.0,
-               end_speed_mps=300.0)
+    m = _model(
+        rotating=False, vehicle="ballistic", load_limit_g=10.0, end_alt_m=0.0, end_speed_mps=300.0
+    )
     row = m.initial(m.ei_alt_m, 0, 0, 7800.0, -30.0, 90.0, 0.0, 0.0)
     res = {}
     for dt in (0.5, 0.005):
@@ -196,7 +216,7 @@ def test_one_step_calls_equal_one_long_call_bit_for_bit():
         done = 0
         for i, n in enumerate(chunks):
             if turn and done >= 3000:
-                c[C_BANK] = math.radians(40.0)       # the actuator moves: terms recomputed
+                c[C_BANK] = math.radians(40.0)  # the actuator moves: terms recomputed
             if poke is not None:
                 poke(i, x, pp, w)
             k[K_NEV] = 0.0
@@ -207,21 +227,22 @@ def test_one_step_calls_equal_one_long_call_bit_for_bit():
     xn, kn = run([3000] + [1] * 3000)
     assert np.array_equal(x1, xn) and np.array_equal(k1, kn)
 
-    def dens(i, x, pp, w):           # the density factor changes before call 2
+    def dens(i, x, pp, w):  # the density factor changes before call 2
         if i == 2:
             pp[P_DENS_FACTOR] = 1.1
 
-    def fresh(i, x, pp, w):          # ... or the cache is wiped: the reference
+    def fresh(i, x, pp, w):  # ... or the cache is wiped: the reference
         if i == 2:
             pp[P_DENS_FACTOR] = 1.1
         w[:] = np.nan
 
     # (the attitude held, so that the terms would be reused)
     assert not np.array_equal(run([3000, 1, 2000], dens, False)[0], run([5001], None, False)[0])
-    assert np.array_equal(run([3000, 1, 2000], dens, False)[0],
-                          run([3000, 1, 2000], fresh, False)[0])
+    assert np.array_equal(
+        run([3000, 1, 2000], dens, False)[0], run([3000, 1, 2000], fresh, False)[0]
+    )
 
-    def nudge(i, x, pp, w):          # the state is moved between calls
+    def nudge(i, x, pp, w):  # the state is moved between calls
         if i == 2:
             x[0] += 1.0
 
@@ -230,16 +251,20 @@ def test_one_step_calls_equal_one_long_call_bit_for_bit():
         if i == 2:
             w[:] = np.nan
 
-    assert np.array_equal(run([3000, 1, 2000], nudge, False)[0],
-                          run([3000, 1, 2000], nudge_fresh, False)[0])
+    assert np.array_equal(
+        run([3000, 1, 2000], nudge, False)[0], run([3000, 1, 2000], nudge_fresh, False)[0]
+    )
 
 
 def test_gravity_modes():
     """inverse_square: μ/r²; constant: μ/R² at every height; none: 0 (vacuum, 100 km up)."""
     from simnode.physics.atmosphere import VACUUM
-    for mode, expect in (("inverse_square", lambda r, R, mu: mu / r**2),
-                         ("constant", lambda r, R, mu: mu / R**2),
-                         ("none", lambda r, R, mu: 0.0)):
+
+    for mode, expect in (
+        ("inverse_square", lambda r, R, mu: mu / r**2),
+        ("constant", lambda r, R, mu: mu / R**2),
+        ("none", lambda r, R, mu: 0.0),
+    ):
         m = Model(PLANETS["earth"], VACUUM, VEHICLES["ballistic"], rotating=False, gravity=mode)
         x = np.zeros(8)
         x[:6] = from_flight(100_000.0, 10.0, 20.0, 0.0, 0.0, 0.0, m.planet.radius_m)
@@ -274,7 +299,7 @@ def test_a_non_finite_step_ends_that_row_at_its_last_finite_state():
     assert OUTCOME_NAMES[int(K[1, K_OUTCOME])] == "numerical_error"
     assert steps[1] == 0 and K[1, K_T] == 0.0 and K[1, K_STEP] == 0.0
     assert np.array_equal(X[1], rows[1][0]) and np.all(np.isfinite(X[1]))
-    assert K[1, K_BAD_VAR] == X_RX           # the position takes the velocity's inf first
+    assert K[1, K_BAD_VAR] == X_RX  # the position takes the velocity's inf first
     Xa, _, Ka = fly_rows(m, [sc.initial()], GUIDANCE_DT_S)
     for i in (0, 2):
         assert K[i, K_OUTCOME] == OUT_LANDED and K[i, K_BAD_VAR] == -1.0
@@ -286,8 +311,10 @@ def _heat_sink_of_a_gram(tmp_path):
     and its temperature rate (mean heat over its area / its capacity) is so large
     that the fixed step cannot hold it: RK4 overflows in the second step."""
     f = tmp_path / "thin-heat-sink.toml"
-    f.write_text('[vehicle]\npreset = "capsule"\nheatsink_mass_fraction = 1e-9\n'
-                 '[entry]\nspeed_mps = 11000.0\nfpa_deg = -6.5\n')
+    f.write_text(
+        '[vehicle]\npreset = "capsule"\nheatsink_mass_fraction = 1e-9\n'
+        "[entry]\nspeed_mps = 11000.0\nfpa_deg = -6.5\n"
+    )
     return f
 
 
@@ -317,10 +344,12 @@ def test_a_flight_that_starts_over_the_load_limit_opens_the_interval_at_the_star
     load-limit interval opens at t = 0 and closes where the load falls through the
     limit, once (not opened by that fall and left open to the end of the flight)."""
     f = tmp_path / "low.toml"
-    f.write_text('[planet]\nname = "earth"\natmosphere = "us1976"\nrotating = false\n'
-                 '[vehicle]\npreset = "ballistic"\n'
-                 '[entry]\naltitude_m = 30000.0\nspeed_mps = 7000.0\nfpa_deg = -20.0\n'
-                 '[end]\naltitude_m = 0.0\nspeed_mps = 300.0\n')
+    f.write_text(
+        '[planet]\nname = "earth"\natmosphere = "us1976"\nrotating = false\n'
+        '[vehicle]\npreset = "ballistic"\n'
+        "[entry]\naltitude_m = 30000.0\nspeed_mps = 7000.0\nfpa_deg = -20.0\n"
+        "[end]\naltitude_m = 0.0\nspeed_mps = 300.0\n"
+    )
     sim = Simulation(load(f))
     assert sim.observe()["load_g"] > 10.0
     while not sim.done:

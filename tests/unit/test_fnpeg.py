@@ -1,4 +1,5 @@
 """The predictor-corrector (guidance_node.fnpeg) and its kernel support (P_BANK_LAW)."""
+
 import dataclasses
 import math
 
@@ -42,8 +43,10 @@ def capsule():
 def _rows(sc, n=3):
     m = sc.model
     s = sc.start
-    return [m.initial(s.alt_m, s.lat_deg, s.lon_deg, s.speed_mps, s.fpa_deg, s.heading_deg,
-                      20.0, b) for b in np.linspace(30.0, 90.0, n)], m
+    return [
+        m.initial(s.alt_m, s.lat_deg, s.lon_deg, s.speed_mps, s.fpa_deg, s.heading_deg, 20.0, b)
+        for b in np.linspace(30.0, 90.0, n)
+    ], m
 
 
 def test_law_slots_appended_and_off_by_default(capsule):
@@ -69,8 +72,17 @@ def test_law_off_is_bit_identical(capsule):
     # and a law row flies differently
     P[:, P_BANK_LAW] = BANK_LAW_LINEAR
     X2 = np.array([r[0] for r in rows])
-    propagate_batch(X2, np.array([r[1] for r in rows]), np.array([r[2] for r in rows]),
-                    np.array([r[3] for r in rows]), P, m.lnrho, m.aero, 2.0, 10**8)
+    propagate_batch(
+        X2,
+        np.array([r[1] for r in rows]),
+        np.array([r[2] for r in rows]),
+        np.array([r[3] for r in rows]),
+        P,
+        m.lnrho,
+        m.aero,
+        2.0,
+        10**8,
+    )
     assert not np.array_equal(X2, X0)
 
 
@@ -120,12 +132,19 @@ def test_load_limit_feedback_or_reduced_bank(capsule):
     under 7.5 g. Without it (the earlier scheme) σ0 is reduced (more lift up) to hold the
     predicted peak and the answer is flagged: not converged, reason "limits"."""
     import dataclasses
+
     sc = dataclasses.replace(capsule, model=capsule.model.with_(load_limit_g=7.5))
-    free = steer(Predictor(capsule), initial_state(capsule), capsule.destination,
-                 mode="predictor_corrector")
+    free = steer(
+        Predictor(capsule), initial_state(capsule), capsule.destination, mode="predictor_corrector"
+    )
     fb = steer(Predictor(sc), initial_state(sc), sc.destination, mode="predictor_corrector")
-    old = steer(Predictor(sc), initial_state(sc), sc.destination, mode="predictor_corrector",
-                pc_options={"limit_feedback": False})
+    old = steer(
+        Predictor(sc),
+        initial_state(sc),
+        sc.destination,
+        mode="predictor_corrector",
+        pc_options={"limit_feedback": False},
+    )
     assert free.peak_load_g > 7.5
     assert fb.converged and abs(fb.along_track_miss_m) < 100.0 and fb.peak_load_g <= 7.5
     assert old.peak_load_g <= 7.5 and old.reason == "limits" and not old.converged
@@ -140,12 +159,12 @@ def test_limit_feedback_law(capsule):
     p = m.params()
     p[P_BANK_LAW], p[P_LAW_SIGN], p[P_LAW_TAU], p[P_LAW_TAUH] = BANK_LAW_LINEAR, -1.0, 10.0, 5.0
     bank = math.radians(-80.0)
-    p[P_LAW_NMAX] = 50.0                       # far above: the profile's bank as it is
+    p[P_LAW_NMAX] = 50.0  # far above: the profile's bank as it is
     assert limit_feedback(x, a[0], bank, 0.0, p, m.lnrho, m.aero) == bank
-    p[P_LAW_NMAX] = 3.0                        # a 3 g limit, descending at 630 m/s
+    p[P_LAW_NMAX] = 3.0  # a 3 g limit, descending at 630 m/s
     b = limit_feedback(x, a[0], bank, 0.0, p, m.lnrho, m.aero)
     assert -math.radians(80.0) < b <= 0.0
-    p[P_LAW_NMAX] = 0.5                        # hopeless: full lift up
+    p[P_LAW_NMAX] = 0.5  # hopeless: full lift up
     assert limit_feedback(x, a[0], bank, 0.0, p, m.lnrho, m.aero) == 0.0
 
 
@@ -158,8 +177,7 @@ def test_limit_feedback_holds_a_steep_case():
     # measured: the bank the plan needs, hence the load, depends on where it aims
     sc = dataclasses.replace(load(CAPSULE).with_rate(10.0), destination=(1.141, -160.099))
     d = mc.Dispersion(0, 1.3, -0.4, -1.0, 0.0, 270.0)
-    old = mc.fly(sc, d, 2.0, mode="predictor-corrector",
-                 steer_options={"limit_feedback": False})
+    old = mc.fly(sc, d, 2.0, mode="predictor-corrector", steer_options={"limit_feedback": False})
     new = mc.fly(sc, d, 2.0, mode="predictor-corrector")
     assert old["peak_load_g"] > 10.0 and "load_g" in old["limits_exceeded"]
     assert new["peak_load_g"] < 10.0 and new["limits_exceeded"] == {}
@@ -192,8 +210,9 @@ def test_closed_loop_dispersed_capsule():
         assert r["outcome"] == "landed" and r["guidance"]["errors"] == 0, d
         assert r["limits_exceeded"] == {} and r["destination_inside"], d
         assert r["miss_m"] < (1000.0 if d.run < 3 else 2500.0), (d, r["miss_m"])
-    r = mc.fly(dataclasses.replace(sc, destination=(1.333, -160.216)), d, 2.0,
-               mode="predictor-corrector")
+    r = mc.fly(
+        dataclasses.replace(sc, destination=(1.333, -160.216)), d, 2.0, mode="predictor-corrector"
+    )
     assert r["outcome"] == "landed" and r["limits_exceeded"] == {}
     reach = r["reach"]
     assert not r["destination_inside"]
@@ -222,21 +241,30 @@ def test_estimates_alpha_bias_and_resists_the_wind():
     and the density estimate stays on 1 (it no longer absorbs the L/D error). The glider
     in a 50 m/s headwind: the wind-weighted density estimate ends within 7 % of the true
     1 (measured 1.057; unweighted, as before, 1.183) and the α bias within 0.4° of 0."""
-    r = mc.fly(load(CAPSULE).with_rate(10.0), mc.Dispersion(0, 1.0, 0.0, 1.0, 0.0, 0.0), 2.0,
-               mode="predictor-corrector")
+    r = mc.fly(
+        load(CAPSULE).with_rate(10.0),
+        mc.Dispersion(0, 1.0, 0.0, 1.0, 0.0, 0.0),
+        2.0,
+        mode="predictor-corrector",
+    )
     g = r["guidance"]
     assert abs(g["alpha_bias_estimate_deg"] - 1.0) < 0.1
     assert abs(g["density_estimate"] - 1.0) < 0.02
-    r = mc.fly(load(GLIDER).with_rate(10.0), mc.Dispersion(0, 1.0, 0.0, 0.0, 50.0, 90.0), 2.0,
-               mode="predictor-corrector")
+    r = mc.fly(
+        load(GLIDER).with_rate(10.0),
+        mc.Dispersion(0, 1.0, 0.0, 0.0, 50.0, 90.0),
+        2.0,
+        mode="predictor-corrector",
+    )
     g = r["guidance"]
     assert abs(g["density_estimate"] - 1.0) < 0.07 and abs(g["alpha_bias_estimate_deg"]) < 0.4
     assert r["miss_m"] < 1000.0
 
 
 def test_montecarlo_mode_runs(capsule):
-    out = mc.run(capsule.with_rate(10.0), 1, seed=1, guidance_period_s=10.0,
-                 mode="predictor-corrector")
+    out = mc.run(
+        capsule.with_rate(10.0), 1, seed=1, guidance_period_s=10.0, mode="predictor-corrector"
+    )
     assert out["mode"] == "predictor-corrector" and out["runs"][0]["outcome"] == "landed"
     assert out["runs"][0]["guidance"]["steer_mode"] == "predictor_corrector"
 
@@ -245,6 +273,7 @@ def test_node_mode_flag():
     import argparse
 
     from guidance_node import node
+
     ap = argparse.ArgumentParser()
     node.add_args(ap)
     assert ap.parse_args([]).mode == "wingrove"

@@ -1,4 +1,5 @@
 """Guidance logic, no bus: predictor, density estimate, footprint, steering, CLI."""
+
 import argparse
 import dataclasses
 import json
@@ -30,8 +31,10 @@ PRESETS = ("etkin-glider-earth", "lunar-return-capsule")
 
 # destinations the steering reaches to < 1 km (the capsule's lie on its constant-bank
 # lines at its trim α = 20°: σ = +70° and −70° from the scenario's start)
-REACHABLE = {"etkin-glider-earth": [(1.5, 33.0), (5.0, 60.0), (-8.0, 45.0)],
-             "lunar-return-capsule": [(0.111, -152.476), (4.672, -156.146)]}
+REACHABLE = {
+    "etkin-glider-earth": [(1.5, 33.0), (5.0, 60.0), (-8.0, 45.0)],
+    "lunar-return-capsule": [(0.111, -152.476), (4.672, -156.146)],
+}
 
 
 def _at_guidance_step(sc):
@@ -61,6 +64,7 @@ def test_footprint_landing_points_are_the_sims(fps, name):
     trims = list(zip(g.alpha_deg, g.bank_deg))
     X, A, K = fly_rows(sc.model, [sc.initial(a, b) for a, b in trims], GUIDANCE_DT_S)
     from guidance_node.predictor import landing_lat_lon
+
     lat, lon = landing_lat_lon(X)
     assert np.array_equal(g.outcome, K[:, K_OUTCOME].astype(int))
     assert np.array_equal(g.lat_deg, lat) and np.array_equal(g.lon_deg, lon)
@@ -80,16 +84,27 @@ def test_footprint_flags_follow_the_trackers(fps):
         g = fp.grid
         assert np.array_equal(g.skipped_out, g.outcome == OUT_SKIPPED_OUT)
         assert np.array_equal(g.over_load, g.peak_load_g > sc.model.load_limit_g)
-        assert np.array_equal(g.valid, (g.outcome == OUT_LANDED) & ~g.over_load & ~g.over_heat
-                              & ~g.near_skip)
+        assert np.array_equal(
+            g.valid, (g.outcome == OUT_LANDED) & ~g.over_load & ~g.over_heat & ~g.near_skip
+        )
         row = fp.trims()[0]
-        assert set(row) >= {"alpha_deg", "bank_deg", "landing_lat_deg", "landing_lon_deg",
-                            "outcome", "peak_load_g", "peak_heat_rate_wpm2", "skipped_out",
-                            "over_load_limit", "over_heat_limit"}
+        assert set(row) >= {
+            "alpha_deg",
+            "bank_deg",
+            "landing_lat_deg",
+            "landing_lon_deg",
+            "outcome",
+            "peak_load_g",
+            "peak_heat_rate_wpm2",
+            "skipped_out",
+            "over_load_limit",
+            "over_heat_limit",
+        }
 
 
-@pytest.mark.parametrize("name,t_state", [("etkin-glider-earth", 120.0),
-                                          ("lunar-return-capsule", 40.0)])
+@pytest.mark.parametrize(
+    "name,t_state", [("etkin-glider-earth", 120.0), ("lunar-return-capsule", 40.0)]
+)
 def test_prediction_from_a_live_state_is_the_sims_future(name, t_state):
     """Start rows from a sim state (heat load, heat-sink temperature, entered flag, clock)
     and the slew of the actuator from the current attitude to the new trim: the
@@ -109,8 +124,10 @@ def test_prediction_from_a_live_state_is_the_sims_future(name, t_state):
     s = sim.summary()
     R = sc.model.planet.radius_m
     assert s["outcome"] == p.outcome_name(0)
-    assert great_circle_m(s["landing_lat_deg"], s["landing_lon_deg"], p.lat_deg[0],
-                          p.lon_deg[0], R) < 1.0
+    assert (
+        great_circle_m(s["landing_lat_deg"], s["landing_lon_deg"], p.lat_deg[0], p.lon_deg[0], R)
+        < 1.0
+    )
     assert s["time_of_flight_s"] == pytest.approx(p.t_end_s[0], abs=1e-6)
     assert s["heat_load_jpm2"] == pytest.approx(p.heat_load_jpm2[0], rel=1e-6)
     # without the slew (attitude at the trim at once) it lands elsewhere
@@ -133,18 +150,19 @@ def test_predictor_reads_sim_state_messages():
     assert pr.measured_ratio(msg) == pytest.approx(1.0, rel=1e-9)
 
 
-@pytest.mark.parametrize("name,factor", [("etkin-glider-earth", 1.2),
-                                         ("lunar-return-capsule", 0.8)])
+@pytest.mark.parametrize(
+    "name,factor", [("etkin-glider-earth", 1.2), ("lunar-return-capsule", 0.8)]
+)
 def test_density_estimate_recovers_the_true_factor(name, factor):
     """The world flies at density_factor ≠ 1; the predictor only sees the sensed load and
     recovers the factor from it, and with it predicts where the vehicle really lands."""
     sc = load(name).with_rate(1.0)
     sc = dataclasses.replace(sc, model=sc.model.with_(density_factor=factor))
     pr = Predictor(sc)
-    assert pr.model.density_factor == 1.0 and pr.p[P_DENS_FACTOR] == 1.0   # not told
+    assert pr.model.density_factor == 1.0 and pr.p[P_DENS_FACTOR] == 1.0  # not told
     sim = Simulation(sc)
     t_end = {"etkin-glider-earth": 300.0, "lunar-return-capsule": 120.0}[name]
-    assert pr.update(sim.observe()) == 1.0          # no drag yet: the prior
+    assert pr.update(sim.observe()) == 1.0  # no drag yet: the prior
     while sim.t_s < t_end:
         sim.tick()
         pr.update(sim.observe())
@@ -162,10 +180,12 @@ def test_density_estimate_recovers_the_true_factor(name, factor):
         sim.tick()
     s = sim.summary()
     R = sc.model.planet.radius_m
-    miss_est = great_circle_m(s["landing_lat_deg"], s["landing_lon_deg"], est.lat_deg[0],
-                              est.lon_deg[0], R)
-    miss_nom = great_circle_m(s["landing_lat_deg"], s["landing_lon_deg"], nominal.lat_deg[0],
-                              nominal.lon_deg[0], R)
+    miss_est = great_circle_m(
+        s["landing_lat_deg"], s["landing_lon_deg"], est.lat_deg[0], est.lon_deg[0], R
+    )
+    miss_nom = great_circle_m(
+        s["landing_lat_deg"], s["landing_lon_deg"], nominal.lat_deg[0], nominal.lon_deg[0], R
+    )
     assert miss_est < 0.1 * miss_nom and miss_est < 5_000.0
 
 
@@ -176,19 +196,19 @@ def test_density_estimate_ignores_thin_air_and_restarts_on_reset():
     # states, at one speed, would feed nonsense) stays out of it
     st = {**initial_state(sc), "alt_m": 85_000.0}
     for t in (0.0, 1.0, 2.0):
-        pr.update({**st, "t_s": t, "load_g": 0.04})     # below 0.05 g: no information
+        pr.update({**st, "t_s": t, "load_g": 0.04})  # below 0.05 g: no information
     assert pr.density_samples == 0 and pr.density_factor == 1.0
     model_load = 0.5 / pr.measured_ratio({**st, "load_g": 0.5})
     assert 1.5 * model_load > 0.05
     pr.update({**st, "t_s": 3.0, "load_g": 1.5 * model_load})
-    pr.update({**st, "t_s": 13.0, "load_g": 1.5 * model_load})   # one time constant later
-    w = wind_weight(st["speed_mps"])                   # 0.71 at 7.9 km/s
+    pr.update({**st, "t_s": 13.0, "load_g": 1.5 * model_load})  # one time constant later
+    w = wind_weight(st["speed_mps"])  # 0.71 at 7.9 km/s
     assert w == pytest.approx(0.02**2 / (0.02**2 + (100.0 / st["speed_mps"]) ** 2))
-    e1 = 1.0 + (1.0 - math.exp(-0.1 * w)) * 0.5       # 1 s after the last state seen
+    e1 = 1.0 + (1.0 - math.exp(-0.1 * w)) * 0.5  # 1 s after the last state seen
     e2 = e1 + (1.0 - math.exp(-1.0 * w)) * (1.5 - e1)
     assert pr.density_samples == 2 and pr.ld_samples == 0 and pr.alpha_bias_deg == 0.0
     assert pr.density_factor == pytest.approx(e2, rel=1e-9)
-    pr.update({**st, "t_s": 0.0, "load_g": 0.0})        # time went back: a reset
+    pr.update({**st, "t_s": 0.0, "load_g": 0.0})  # time went back: a reset
     assert pr.density_factor == 1.0 and pr.density_samples == 0
 
 
@@ -206,9 +226,10 @@ def test_footprint_geometry(fps):
         rings = [fp.plane.to(np.array(r)[:, 0], np.array(r)[:, 1]) for r in fp.boundaries]
         g = fp.grid
         pts = fp.plane.to(g.lat_deg[g.valid], g.lon_deg[g.valid])
-        tol = 3 * np.max(np.ptp(np.vstack(rings), axis=0)) / 400      # 3 raster pixels
-        inside = [any(point_in_polygon(p, uv) or _near_outline(p, uv, tol) for uv in rings)
-                  for p in pts]
+        tol = 3 * np.max(np.ptp(np.vstack(rings), axis=0)) / 400  # 3 raster pixels
+        inside = [
+            any(point_in_polygon(p, uv) or _near_outline(p, uv, tol) for uv in rings) for p in pts
+        ]
         assert all(inside), name
         # contours: one per α and σ of the grid, made of valid landing points
         assert len(d["contours"]["alpha"]) == 9 and len(d["contours"]["bank"]) == 13
@@ -225,6 +246,7 @@ def test_footprint_geometry(fps):
 
 def _near_outline(p, poly, tol):
     from guidance_node.footprint import nearest_on_polygon
+
     return float(np.hypot(*(nearest_on_polygon(p, poly) - p))) < tol
 
 
@@ -284,8 +306,15 @@ def test_capsule_flies_its_trim_and_picks_the_side():
 
 def _cand(cross_m, sign, miss_m=None):
     from guidance_node.steering import _Candidate
-    return _Candidate(miss_m=abs(cross_m) if miss_m is None else miss_m, prediction=None, row=0,
-                      residual_m=np.array([[0.0, cross_m]]), converged=True, sign=sign)
+
+    return _Candidate(
+        miss_m=abs(cross_m) if miss_m is None else miss_m,
+        prediction=None,
+        row=0,
+        residual_m=np.array([[0.0, cross_m]]),
+        converged=True,
+        sign=sign,
+    )
 
 
 def test_lateral_reverses_when_the_other_sign_reaches_the_destination():
@@ -302,37 +331,41 @@ def test_lateral_reverses_when_the_other_sign_reaches_the_destination():
         _lateral,
         deadband_m,
     )
+
     assert deadband_m(0.0) < deadband_m(500e3) < deadband_m(2000e3)
     fast = 5.0 * LATERAL_LOCK_SPEED_MPS
     rtg = 1000e3
     lead = LATERAL_REVERSE_AT * deadband_m(rtg)
     per = {1: _cand(+200e3, 1), -1: _cand(-100e3, -1)}
-    assert _lateral(per, 1, rtg, fast).sign == 1          # destination between: hold
-    assert _lateral(per, -1, rtg, fast).sign == -1        # either way
-    per[-1] = _cand(-0.5 * lead, -1)                # the other comes within the lead
-    assert _lateral(per, 1, rtg, fast).sign == -1         # reverse
-    assert _lateral(per, 1, 0.1 * rtg, fast).sign == 1    # nearer the target: not yet
-    assert _lateral(per, 1, rtg, 0.5 * LATERAL_LOCK_SPEED_MPS).sign == 1   # locked
-    per[-1] = _cand(+5e3, -1)                       # both land right of it
+    assert _lateral(per, 1, rtg, fast).sign == 1  # destination between: hold
+    assert _lateral(per, -1, rtg, fast).sign == -1  # either way
+    per[-1] = _cand(-0.5 * lead, -1)  # the other comes within the lead
+    assert _lateral(per, 1, rtg, fast).sign == -1  # reverse
+    assert _lateral(per, 1, 0.1 * rtg, fast).sign == 1  # nearer the target: not yet
+    assert _lateral(per, 1, rtg, 0.5 * LATERAL_LOCK_SPEED_MPS).sign == 1  # locked
+    per[-1] = _cand(+5e3, -1)  # both land right of it
     assert _lateral(per, 1, rtg, fast).sign == -1
-    per[-1] = _cand(-1.5 * lead, -1)                # outside the lead ...
+    per[-1] = _cand(-1.5 * lead, -1)  # outside the lead ...
     assert _lateral(per, 1, rtg, fast).sign == 1
-    assert _lateral(per, 1, rtg, fast, last_reached_m=-1.5 * lead).sign == 1   # ... still
+    assert _lateral(per, 1, rtg, fast, last_reached_m=-1.5 * lead).sign == 1  # ... still
     assert _lateral(per, 1, rtg, fast, last_reached_m=-3.2 * lead).sign == -1  # ... closing
-    per = {1: _cand(-3e3, 1), -1: _cand(-100e3, -1)}   # both left, turning right
+    per = {1: _cand(-3e3, 1), -1: _cand(-100e3, -1)}  # both left, turning right
     assert _lateral(per, 1, rtg, fast).sign == 1
-    assert _lateral(per, -1, rtg, fast).sign == 1         # turning left: reverse toward it
-    assert _lateral(per, 0, rtg, fast).sign == 1          # wings level: the nearer
-    assert _lateral({-1: per[-1]}, 1, rtg, fast).sign == -1   # the only range solution
+    assert _lateral(per, -1, rtg, fast).sign == 1  # turning left: reverse toward it
+    assert _lateral(per, 0, rtg, fast).sign == 1  # wings level: the nearer
+    assert _lateral({-1: per[-1]}, 1, rtg, fast).sign == -1  # the only range solution
 
 
-@pytest.mark.parametrize("name,dest,reason", [
-    ("etkin-glider-earth", (40.0, 60.0), "sideways"),
-    ("etkin-glider-earth", (0.5, 12.0), "too_short"),
-    ("lunar-return-capsule", (20.0, -100.0), "too_long"),
-    ("lunar-return-capsule", (-20.0, -160.0), "too_short"),
-    ("lunar-return-capsule", (-4.0, -163.0), "limits"),
-])
+@pytest.mark.parametrize(
+    "name,dest,reason",
+    [
+        ("etkin-glider-earth", (40.0, 60.0), "sideways"),
+        ("etkin-glider-earth", (0.5, 12.0), "too_short"),
+        ("lunar-return-capsule", (20.0, -100.0), "too_long"),
+        ("lunar-return-capsule", (-20.0, -160.0), "too_short"),
+        ("lunar-return-capsule", (-4.0, -163.0), "limits"),
+    ],
+)
 def test_steering_flags_destinations_out_of_reach(fps, name, dest, reason):
     sc, pr, _ = fps[name]
     fp = footprint(pr, destination=dest)
@@ -341,7 +374,7 @@ def test_steering_flags_destinations_out_of_reach(fps, name, dest, reason):
     assert not st.reachable and st.reason == reason and st.detail
     assert st.nearest_reachable is not None
     # the nearest reachable point is a valid landing, nearer than the trims of the grid
-    if st.mode == "alpha_bank":                 # no worse than the grid's best trim
+    if st.mode == "alpha_bank":  # no worse than the grid's best trim
         g = fp.grid
         R = sc.model.planet.radius_m
         grid_best = np.min(great_circle_m(g.lat_deg[g.valid], g.lon_deg[g.valid], *dest, R))
@@ -365,25 +398,35 @@ def test_cli_json_and_png(tmp_path, capsys):
     ap = argparse.ArgumentParser()
     guidance_cli.add_args(ap)
     png = tmp_path / "fp.png"
-    rc = guidance_cli.footprint_main(ap.parse_args(["etkin-glider-earth", "--json", "--png",
-                                                    str(png)]))
+    rc = guidance_cli.footprint_main(
+        ap.parse_args(["etkin-glider-earth", "--json", "--png", str(png)])
+    )
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
     assert {"trims", "boundary", "destination_inside", "recommended", "compute_ms"} <= set(d)
-    assert {"alpha_deg", "bank_deg", "landing_lat_deg", "landing_lon_deg", "outcome",
-            "peak_load_g"} <= set(d["trims"][0])
+    assert {
+        "alpha_deg",
+        "bank_deg",
+        "landing_lat_deg",
+        "landing_lon_deg",
+        "outcome",
+        "peak_load_g",
+    } <= set(d["trims"][0])
     assert d["destination_inside"] is True
     r = d["recommended"]
     assert r["predicted_miss_m"] < 1_000.0 and {"alpha_deg", "bank_deg"} <= set(r)
     assert png.stat().st_size > 20_000 and png.read_bytes()[:4] == b"\x89PNG"
-    rc = guidance_cli.footprint_main(ap.parse_args(["lunar-return-capsule",
-                                                    "--destination", "20,-100"]))
+    rc = guidance_cli.footprint_main(
+        ap.parse_args(["lunar-return-capsule", "--destination", "20,-100"])
+    )
     assert rc == 0
     out = capsys.readouterr().out
     assert "outside the footprint" in out and "too_long" in out
     assert guidance_cli.footprint_main(ap.parse_args(["nope"])) == 2
-    assert guidance_cli.footprint_main(ap.parse_args(["etkin-glider-earth",
-                                                      "--destination", "x"])) == 2
+    assert (
+        guidance_cli.footprint_main(ap.parse_args(["etkin-glider-earth", "--destination", "x"]))
+        == 2
+    )
 
 
 # --------------------------------------------------------------------------- no lift, drag body
@@ -415,19 +458,25 @@ load_g = 100.0
 def test_has_lift_reads_the_coefficients_not_the_name():
     from guidance_node.footprint import has_lift
     from simnode.scenario import parse
+
     assert has_lift(load("etkin-glider-earth").model.vehicle)
     assert has_lift(load("lunar-return-capsule").model.vehicle)
     assert not has_lift(load("ballistic-plunge").model.vehicle)
     wide = parse(_WIDE_BALLISTIC, "wide.toml").model.vehicle
     assert wide.alpha_max_deg == 20.0 and not has_lift(wide)
     # a table: no lift over α 0-10° (its lift starts beyond), lift over 0-15°
-    table = _WIDE_BALLISTIC.replace('preset = "ballistic"', 'preset = "custom"\nmass_kg = 1000.0\n'
-                                    'area_m2 = 1.0\naero_table = [[0.0, 0.0, 1.0], '
-                                    '[10.0, 0.0, 1.2], [20.0, 0.3, 1.4]]')
-    assert not has_lift(parse(table.replace("alpha_max_deg = 20.0", "alpha_max_deg = 10.0"),
-                              "t.toml").model.vehicle)
-    assert has_lift(parse(table.replace("alpha_max_deg = 20.0", "alpha_max_deg = 15.0"),
-                          "t.toml").model.vehicle)
+    table = _WIDE_BALLISTIC.replace(
+        'preset = "ballistic"',
+        'preset = "custom"\nmass_kg = 1000.0\n'
+        "area_m2 = 1.0\naero_table = [[0.0, 0.0, 1.0], "
+        "[10.0, 0.0, 1.2], [20.0, 0.3, 1.4]]",
+    )
+    assert not has_lift(
+        parse(table.replace("alpha_max_deg = 20.0", "alpha_max_deg = 10.0"), "t.toml").model.vehicle
+    )
+    assert has_lift(
+        parse(table.replace("alpha_max_deg = 20.0", "alpha_max_deg = 15.0"), "t.toml").model.vehicle
+    )
     # the Newtonian delta has no lift only at α = 90°
     g = load("etkin-glider-earth").model.vehicle
     assert not has_lift(g.with_(alpha_min_deg=90.0, alpha_max_deg=90.0))
@@ -437,6 +486,7 @@ def test_has_lift_reads_the_coefficients_not_the_name():
 def test_footprint_of_a_body_without_lift_is_one_landing_point():
     from guidance_node.footprint import POINT_INSIDE_TOL_M
     from simnode.scenario import parse
+
     sc = parse(_WIDE_BALLISTIC, "wide.toml")
     pr = Predictor(sc)
     fp = footprint(pr)
@@ -470,6 +520,7 @@ def test_drag_body_footprint_flies_the_body_and_its_jettison_rule():
     the 2 s guidance step (tests/validation/test_convergence.py; measured 0.2 m here).
     Flown without the body or without its jettison, the trim lands 2000-3200 km away."""
     from simnode.physics.layout import JETTISON_MATCH_POINT, K_T_JETTISON, P_JETTISON_MODE
+
     sc = load("utia-transition")
     pr = Predictor(sc)
     assert pr.p[P_JETTISON_MODE] == JETTISON_MATCH_POINT
@@ -478,8 +529,9 @@ def test_drag_body_footprint_flies_the_body_and_its_jettison_rule():
     assert (c["alpha_deg"], c["bank_deg"]) == (sc.alpha_deg, sc.bank_deg) == (31.0, 0.0)
     s, _ = fly(sc)
     R = sc.model.planet.radius_m
-    miss = great_circle_m(c["landing_lat_deg"], c["landing_lon_deg"], s["landing_lat_deg"],
-                          s["landing_lon_deg"], R)
+    miss = great_circle_m(
+        c["landing_lat_deg"], c["landing_lon_deg"], s["landing_lat_deg"], s["landing_lon_deg"], R
+    )
     assert miss < 50.0
     assert c["outcome"] == s["outcome"] == "landed"
     assert c["t_end_s"] == pytest.approx(s["time_of_flight_s"], abs=0.5)
@@ -489,12 +541,22 @@ def test_drag_body_footprint_flies_the_body_and_its_jettison_rule():
     assert p.K[0, K_T_JETTISON] == pytest.approx(s["jettison_t_s"], abs=0.1)
     # what the comparison tells apart: the same trim without the body, or keeping it
     v = sc.model.vehicle
-    for veh in (v.with_(drag_body=None),
-                v.with_(drag_body=dataclasses.replace(v.drag_body, jettison="command"))):
+    for veh in (
+        v.with_(drag_body=None),
+        v.with_(drag_body=dataclasses.replace(v.drag_body, jettison="command")),
+    ):
         sc2 = dataclasses.replace(sc, model=sc.model.with_(vehicle=veh))
         c2 = footprint(Predictor(sc2), n_alpha=1, n_bank=1).current
-        assert great_circle_m(c2["landing_lat_deg"], c2["landing_lon_deg"],
-                              s["landing_lat_deg"], s["landing_lon_deg"], R) > 1e6
+        assert (
+            great_circle_m(
+                c2["landing_lat_deg"],
+                c2["landing_lon_deg"],
+                s["landing_lat_deg"],
+                s["landing_lon_deg"],
+                R,
+            )
+            > 1e6
+        )
 
 
 def test_footprint_json_is_strict_json(capsys):
@@ -506,6 +568,13 @@ def test_footprint_json_is_strict_json(capsys):
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
     assert isinstance(d["recommended"]["converged"], bool)
-    assert json.loads(guidance_cli.dumps({"b": np.bool_(True), "i": np.int64(3),
-                                          "a": np.array([1.5, np.nan]), "t": (math.inf, 2)})) \
-        == {"b": True, "i": 3, "a": [1.5, None], "t": [None, 2]}
+    assert json.loads(
+        guidance_cli.dumps(
+            {
+                "b": np.bool_(True),
+                "i": np.int64(3),
+                "a": np.array([1.5, np.nan]),
+                "t": (math.inf, 2),
+            }
+        )
+    ) == {"b": True, "i": 3, "a": [1.5, None], "t": [None, 2]}

@@ -1,6 +1,7 @@
 """Guidance answers every state of every phase; the autopilot waits less than the sim;
 a reset forgets everything. Pure logic (guidance_node.guidance, pilot_node.pilots),
 on the presets' own states from `Simulation`."""
+
 import math
 
 import msgspec
@@ -33,8 +34,9 @@ def test_the_reasons_are_a_closed_set_in_the_contract():
     reasons = set(M.GuidanceReason.__args__)
     assert M.NOT_REACHABLE_REASONS | M.HOLD_REASONS == reasons
     assert not M.NOT_REACHABLE_REASONS & M.HOLD_REASONS
-    bad = msgspec.json.encode({**msgspec.to_builtins(_answer("etkin-glider-earth")),
-                               "reason": "because"})
+    bad = msgspec.json.encode(
+        {**msgspec.to_builtins(_answer("etkin-glider-earth")), "reason": "because"}
+    )
     with pytest.raises(M.MessageError):
         M.decode("guidance/command", bad)
 
@@ -50,6 +52,7 @@ def _above_interface(km=40.0):
     from importlib import resources
 
     from simnode.scenario import parse
+
     text = resources.files("simnode.scenarios").joinpath("etkin-glider-earth.toml").read_text()
     ei = load("etkin-glider-earth").model.ei_alt_m
     text = text.replace("[entry]\n", f"[entry]\naltitude_m = {ei + km * 1000.0}\n", 1)
@@ -75,9 +78,18 @@ def test_coast_above_the_interface_is_answered_from_the_coasting_state():
     # the coast's landing is the trim's landing: the open-loop flight's, to 2 km
     from simnode.physics.frames import great_circle_m
     from simnode.sim.trajectory import fly
+
     s, _ = fly(sc)
-    assert great_circle_m(c.predicted_lat_deg, c.predicted_lon_deg, s["landing_lat_deg"],
-                          s["landing_lon_deg"], sc.model.planet.radius_m) < 2000.0
+    assert (
+        great_circle_m(
+            c.predicted_lat_deg,
+            c.predicted_lon_deg,
+            s["landing_lat_deg"],
+            s["landing_lon_deg"],
+            sc.model.planet.radius_m,
+        )
+        < 2000.0
+    )
 
 
 def test_no_destination_holds_the_scenarios_trim():
@@ -104,12 +116,18 @@ def test_the_drag_body_and_its_jettison_rule_are_in_the_prediction():
     sim's 0.01 s: within 2 km of a 1,400 s flight of some 5,000 km)."""
     from simnode.physics.frames import great_circle_m
     from simnode.sim.trajectory import fly
+
     sc = load("utia-transition").with_rate(10.0)
     c = _wire(Guidance(sc).command(_states("utia-transition", 0)[0]))
     s, _ = fly(sc)
     assert s["jettison_t_s"] is not None
-    d = great_circle_m(c.predicted_lat_deg, c.predicted_lon_deg, s["landing_lat_deg"],
-                       s["landing_lon_deg"], sc.model.planet.radius_m)
+    d = great_circle_m(
+        c.predicted_lat_deg,
+        c.predicted_lon_deg,
+        s["landing_lat_deg"],
+        s["landing_lon_deg"],
+        sc.model.planet.radius_m,
+    )
     assert d < 2000.0, d
 
 
@@ -134,7 +152,7 @@ def test_lockstep_answers_each_due_step_once():
     g = Guidance(sc, every_steps=20, footprint_every_steps=200)
     sts = _states("etkin-glider-earth", 40)
     due = []
-    for st in sts + [sts[40]] * 3:                      # a paused sim repeats its state
+    for st in sts + [sts[40]] * 3:  # a paused sim repeats its state
         g.observe(st)
         d = g.due(st)
         if d.command:
@@ -162,8 +180,9 @@ def test_a_reset_forgets_every_memory():
         if g.due(st).command:
             again.append(g.command(st))
     assert g.resets == 1 and g.predictor is not old
-    strip = lambda cs: [{k: v for k, v in msgspec.to_builtins(c).items() if k != "compute_ms"}
-                        for c in cs]
+    strip = lambda cs: [
+        {k: v for k, v in msgspec.to_builtins(c).items() if k != "compute_ms"} for c in cs
+    ]
     assert strip(again) == strip(first)
 
 
@@ -175,6 +194,7 @@ def test_the_autopilot_waits_for_guidance_less_than_the_sim_waits_for_it():
 
 def _cmd(step, bank):
     from tests.unit.test_console_pilots import guidance
+
     return guidance(step, 40.0, bank)
 
 
@@ -185,14 +205,15 @@ def test_the_autopilot_never_flies_a_command_of_the_path_before_a_reset():
     import threading
 
     from tests.unit.test_console_display import state
+
     ap = AutopilotPilot(every_steps=20, wait_s=0.5)
     for k, b in ((0, 10.0), (20, 20.0)):
         ap.on_message("guidance/command", _cmd(k, b))
         assert ap.command(state(step=k, t_ns=k * 10**8))[1] == b
     ap.command(state(step=30, t_ns=30 * 10**8))
-    ap.command(state(step=0, t_ns=0))                  # the reset reaches the pilot
+    ap.command(state(step=0, t_ns=0))  # the reset reaches the pilot
     ap.on_message("guidance/command", _cmd(40, -99.0))  # late, from the old path
-    ap.on_message("guidance/command", _cmd(0, 11.0))    # the new path's first
+    ap.on_message("guidance/command", _cmd(0, 11.0))  # the new path's first
     assert ap.command(state(step=0, t_ns=0))[1] == 11.0
     ap.on_message("guidance/command", _cmd(20, 21.0))
     assert ap.command(state(step=20, t_ns=20 * 10**8))[1] == 21.0
@@ -205,15 +226,16 @@ def test_the_autopilot_holds_then_waits_briefly_until_guidance_speaks_again():
     import time
 
     from tests.unit.test_console_display import state
+
     ap = AutopilotPilot(every_steps=20, wait_s=0.4)
     ap.on_message("guidance/command", _cmd(0, 10.0))
     assert ap.command(state(step=0, t_ns=0))[1] == 10.0
     t0 = time.monotonic()
-    assert ap.command(state(step=20, t_ns=2 * 10**9))[1] == 10.0      # held
+    assert ap.command(state(step=20, t_ns=2 * 10**9))[1] == 10.0  # held
     assert ap.holding and 0.35 < time.monotonic() - t0 < 2.0
     t0 = time.monotonic()
     assert ap.command(state(step=40, t_ns=4 * 10**9))[1] == 10.0
-    assert time.monotonic() - t0 < 0.2                  # 5 % of the wait, not all of it
+    assert time.monotonic() - t0 < 0.2  # 5 % of the wait, not all of it
     ap.on_message("guidance/command", _cmd(60, 12.0))
     assert ap.command(state(step=60, t_ns=6 * 10**9))[1] == 12.0 and not ap.holding
 

@@ -9,6 +9,7 @@ the pilot's answer to state k given to the sim before the tick that follows
 it. (Seed 0 here and `reentry run lunar-return-capsule --pilot human-model
 --clock lockstep --rate-hz 10` land on the same point to the last digit.)
 """
+
 import pytest
 
 from guidance_node.guidance import command_message
@@ -20,7 +21,7 @@ from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 
 RATE_HZ = 10
-EVERY = 20                  # as `reentry run` in lockstep at 10 Hz: a command every 2 s
+EVERY = 20  # as `reentry run` in lockstep at 10 Hz: a command every 2 s
 
 
 def fly(name: str, pilot: str) -> dict:

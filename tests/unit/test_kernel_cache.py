@@ -6,6 +6,7 @@ compile `dynamics._deriv` (cached), change only heating.py (which _deriv
 inlines), run again in a new process. With numba's own per-file check the
 second process would load the stale machine code and print the old heat rate.
 """
+
 import shutil
 import subprocess
 import sys
@@ -33,8 +34,9 @@ print(repr(float(dx[L.X_Q])), sum(st.cache_hits.values()), sum(st.cache_misses.v
 def _copy_package(tmp_path) -> Path:
     root = tmp_path / "pkg"
     dst = root / "simnode" / "physics"
-    shutil.copytree(Path(physics.__file__).parent, dst,
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(
+        Path(physics.__file__).parent, dst, ignore=shutil.ignore_patterns("__pycache__")
+    )
     (root / "simnode" / "__init__.py").write_text("")
     shutil.copy(Path(physics.__file__).parent.parent / "sources.py", root / "simnode")
     return root
@@ -42,10 +44,17 @@ def _copy_package(tmp_path) -> Path:
 
 def _probe(root, env_extra=None):
     import os
+
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env.update(PYTHONPATH=str(root), **(env_extra or {}))
-    out = subprocess.run([sys.executable, "-c", PROBE], cwd=root, env=env, capture_output=True,
-                         text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE],
+        cwd=root,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     q, hits, misses = out.stdout.split()
     return float(q), int(hits), int(misses)
@@ -56,23 +65,24 @@ def test_a_change_to_an_inlined_module_recompiles_its_callers(tmp_path):
     folder = root / "simnode" / "physics"
     assert not kernels_cached("dynamics._deriv", folder, environ={})
     q1, _, misses = _probe(root)
-    assert misses == 1                      # compiled (and saved)
-    assert kernels_cached("dynamics._deriv", folder, environ={})      # what the launchers ask
+    assert misses == 1  # compiled (and saved)
+    assert kernels_cached("dynamics._deriv", folder, environ={})  # what the launchers ask
     assert not kernels_cached("integrate.advance", folder, environ={})
     q1_again, hits, misses = _probe(root)
-    assert (q1_again, hits, misses) == (q1, 1, 0)      # loaded from the cache
+    assert (q1_again, hits, misses) == (q1, 1, 0)  # loaded from the cache
     heating = root / "simnode" / "physics" / "heating.py"
     src = heating.read_text()
     old = "return p[P_K_SG] * math.sqrt(rho / p[P_NOSE_R]) * v * v * v"
     assert src.count(old) == 1
-    heating.write_text(src.replace(old, "return 2.0 * " + old[len("return "):]))
+    heating.write_text(src.replace(old, "return 2.0 * " + old[len("return ") :]))
     q2, hits, misses = _probe(root)
     assert (hits, misses) == (0, 1)
     # exactly twice: the new heating.py was compiled into _deriv, not the cached old one
     assert q2 == 2.0 * q1
     # one cache directory: the old version's was pruned
-    assert [d.name for d in (heating.parent / "__pycache__").glob("numba-*")] == \
-        [f"numba-{sources_digest(heating.parent)}"]
+    assert [d.name for d in (heating.parent / "__pycache__").glob("numba-*")] == [
+        f"numba-{sources_digest(heating.parent)}"
+    ]
 
 
 def test_the_cache_dir_is_named_for_the_sources_and_honours_numba_cache_dir(tmp_path):
@@ -89,11 +99,15 @@ def test_the_cache_dir_is_named_for_the_sources_and_honours_numba_cache_dir(tmp_
     import os
 
     from numba.core import config
+
     assert config.CACHE_DIR == os.environ.get("NUMBA_CACHE_DIR", "")
 
 
 def test_every_module_with_cached_kernels_is_decorated_under_the_hashed_dir():
     folder = Path(physics.__file__).parent
-    with_njit = sorted(f.stem for f in folder.glob("*.py")
-                       if f.stem != "__init__" and "@njit(cache=True)" in f.read_text())
+    with_njit = sorted(
+        f.stem
+        for f in folder.glob("*.py")
+        if f.stem != "__init__" and "@njit(cache=True)" in f.read_text()
+    )
     assert with_njit == sorted(physics._KERNEL_MODULES)

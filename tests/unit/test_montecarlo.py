@@ -5,6 +5,7 @@ workers), the JSON has its keys, the PNG is a PNG.
 Kept fast: the sim at 10 Hz (as tests/system/test_guidance_loop.py) and a command every
 10 s of sim time instead of 2 s; four runs take ~3 s.
 """
+
 import argparse
 import json
 import math
@@ -42,8 +43,9 @@ def test_dispersed_runs_land_on_the_destination(result):
         assert r["miss_m"] < 5000.0, r
         assert r["limits_exceeded"] == {}, r
         assert r["guidance"]["errors"] == 0 and r["guidance"]["cycles"] > 50
-        assert math.isclose(math.hypot(r["east_km"], r["north_km"]), r["miss_m"] / 1000.0,
-                            rel_tol=0.02)
+        assert math.isclose(
+            math.hypot(r["east_km"], r["north_km"]), r["miss_m"] / 1000.0, rel_tol=0.02
+        )
     sm = result["summary"]
     assert sm["outcomes"] == {"landed": RUNS}
     assert sm["within_target"] == RUNS and sm["p95_within_target"]
@@ -78,9 +80,13 @@ def test_dispersions_from_the_seed():
     assert a == b
     c = mc.draw(50, 8)
     assert all(x != y for x, y in zip(a, c))
-    assert mc.draw(5, 7) == a[:5]              # run i depends on the seed and i only
-    d = np.array([[x.density_factor, x.fpa_delta_deg, x.alpha_bias_deg, x.wind_mps,
-                   x.wind_from_deg] for x in mc.draw(2000, 3)])
+    assert mc.draw(5, 7) == a[:5]  # run i depends on the seed and i only
+    d = np.array(
+        [
+            [x.density_factor, x.fpa_delta_deg, x.alpha_bias_deg, x.wind_mps, x.wind_from_deg]
+            for x in mc.draw(2000, 3)
+        ]
+    )
     lo, hi = d.min(axis=0), d.max(axis=0)
     assert 0.7 <= lo[0] < 0.72 and 1.28 < hi[0] <= 1.3
     assert -0.2 <= lo[1] < -0.19 and 0.19 < hi[1] <= 0.2
@@ -94,8 +100,7 @@ def test_truth_and_guidance_views(scenario):
     sees the α bias (its states say α = what it commanded)."""
     d = mc.Dispersion(0, 1.25, -0.15, 0.8, 40.0, 120.0)
     t = mc.truth_scenario(scenario, d)
-    assert (t.model.density_factor, t.model.wind_mps, t.model.wind_from_deg) == (1.25, 40.0,
-                                                                                  120.0)
+    assert (t.model.density_factor, t.model.wind_mps, t.model.wind_from_deg) == (1.25, 40.0, 120.0)
     assert t.start.fpa_deg == pytest.approx(scenario.start.fpa_deg - 0.15)
     assert scenario.model.density_factor == 1.0 and scenario.start.fpa_deg == -3.0
 
@@ -111,32 +116,60 @@ def test_truth_and_guidance_views(scenario):
 
     with pytest.raises(Enough):
         mc.fly(scenario, d, 2.0, on_cycle=on_cycle)
-    assert seen[0][0] == pytest.approx(scenario.alpha_deg)       # starts at rest, biased
+    assert seen[0][0] == pytest.approx(scenario.alpha_deg)  # starts at rest, biased
     for prev, cur in zip(seen, seen[1:]):
-        assert cur[1] == pytest.approx(prev[3], abs=1e-9)         # command seen unbiased
-        assert cur[2] - prev[2] == 2_000_000_000                  # every 2 s of sim time
+        assert cur[1] == pytest.approx(prev[3], abs=1e-9)  # command seen unbiased
+        assert cur[2] - prev[2] == 2_000_000_000  # every 2 s of sim time
 
 
 def test_json_keys_and_png(result, tmp_path):
     out = json.loads(json.dumps(result))
-    assert {"scenario", "mode", "seed", "n_runs", "guidance_period_s", "rate_hz",
-            "every_steps", "destination", "dispersions", "summary", "runs",
-            "workers", "wall_s"} <= set(out)
+    assert {
+        "scenario",
+        "mode",
+        "seed",
+        "n_runs",
+        "guidance_period_s",
+        "rate_hz",
+        "every_steps",
+        "destination",
+        "dispersions",
+        "summary",
+        "runs",
+        "workers",
+        "wall_s",
+    } <= set(out)
     assert out["mode"] == "wingrove" and out["n_runs"] == RUNS and out["seed"] == SEED
     assert out["guidance_period_s"] == PERIOD_S and out["every_steps"] == 100
     assert {"p50", "p95", "max"} <= set(out["summary"]["miss_m"])
     assert {"p50", "max"} <= set(out["summary"]["peak_load_g"])
     assert {"limits_exceeded", "outcomes", "within_target"} <= set(out["summary"])
-    assert {"run", "dispersion", "outcome", "miss_m", "east_km", "north_km", "peak_load_g",
-            "limits_exceeded", "guidance", "timing"} <= set(out["runs"][0])
-    assert set(out["runs"][0]["dispersion"]) == {"density_factor", "fpa_delta_deg",
-                                                 "alpha_bias_deg", "wind_mps",
-                                                 "wind_from_deg", "entry_fpa_deg"}
+    assert {
+        "run",
+        "dispersion",
+        "outcome",
+        "miss_m",
+        "east_km",
+        "north_km",
+        "peak_load_g",
+        "limits_exceeded",
+        "guidance",
+        "timing",
+    } <= set(out["runs"][0])
+    assert set(out["runs"][0]["dispersion"]) == {
+        "density_factor",
+        "fpa_delta_deg",
+        "alpha_bias_deg",
+        "wind_mps",
+        "wind_from_deg",
+        "entry_fpa_deg",
+    }
     png = tmp_path / "mc.png"
     mc.draw_png(result, str(png))
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
     import matplotlib.image
+
     img = matplotlib.image.imread(str(png))
     assert img.shape[0] > 400 and img.shape[1] > 400
 
@@ -149,14 +182,45 @@ def _args(*argv):
 
 def test_cli(tmp_path, capsys):
     png = tmp_path / "cli.png"
-    code = mc.main(_args(SCENARIO, "--runs", "1", "--seed", "3", "--json", "--png", str(png),
-                         "--guidance-period-s", "10", "--rate-hz", "10", "--no-progress"))
+    code = mc.main(
+        _args(
+            SCENARIO,
+            "--runs",
+            "1",
+            "--seed",
+            "3",
+            "--json",
+            "--png",
+            str(png),
+            "--guidance-period-s",
+            "10",
+            "--rate-hz",
+            "10",
+            "--no-progress",
+        )
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["n_runs"] == 1 and out["runs"][0]["outcome"] == "landed"
     assert png.read_bytes()[:4] == b"\x89PNG"
-    assert mc.main(_args(SCENARIO, "--runs", "1", "--mode", "predictor-corrector", "--json",
-                         "--guidance-period-s", "10", "--rate-hz", "10", "--no-progress")) == 0
+    assert (
+        mc.main(
+            _args(
+                SCENARIO,
+                "--runs",
+                "1",
+                "--mode",
+                "predictor-corrector",
+                "--json",
+                "--guidance-period-s",
+                "10",
+                "--rate-hz",
+                "10",
+                "--no-progress",
+            )
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["mode"] == "predictor-corrector"
     assert out["runs"][0]["guidance"]["steer_mode"] == "predictor_corrector"
@@ -178,10 +242,13 @@ def test_nominal_closed_loop(scenario):
 
 # --------------------------------------------------------------------------- no destination
 
+
 def _strict(text: str):
     """JSON as a strict parser reads it: NaN and Infinity are not JSON."""
+
     def refuse(name):
         raise ValueError(f"not JSON: {name}")
+
     return json.loads(text, parse_constant=refuse)
 
 
@@ -189,12 +256,15 @@ def test_without_a_destination_each_run_holds_the_trim():
     """utia-transition has no destination: a nominal run is `reentry trajectory`'s flight
     of the scenario's trim (the same Simulation, the trim held from the start)."""
     from simnode.sim.trajectory import fly
+
     sc = load("utia-transition").with_rate(RATE_HZ)
     assert sc.destination is None
     r = mc.fly(sc, None)
     s, _ = fly(sc)
-    assert (r["landing_lat_deg"], r["landing_lon_deg"]) == (s["landing_lat_deg"],
-                                                            s["landing_lon_deg"])
+    assert (r["landing_lat_deg"], r["landing_lon_deg"]) == (
+        s["landing_lat_deg"],
+        s["landing_lon_deg"],
+    )
     assert r["peak_load_g"] == s["peak_load_g"] and r["outcome"] == "landed"
     assert r["miss_m"] is None and r["destination_inside"] is None and r["reach"] is None
     assert r["guidance"]["cycles"] == 0 and r["guidance"]["last_reason"] == "no_destination"
@@ -209,7 +279,8 @@ def test_without_a_destination_the_summary_is_the_landing_dispersion():
     rows = res["runs"]
     assert res["destination"] is None
     assert [r["dispersion"]["density_factor"] for r in rows] == [
-        d.density_factor for d in mc.draw(3, 0)]                 # the same draws
+        d.density_factor for d in mc.draw(3, 0)
+    ]  # the same draws
     sm = res["summary"]
     assert "miss_m" not in sm and sm["outcomes"] == {"landed": 3}
     # Fig. 7's ~160 g, over the 10 g limit in every run
@@ -222,23 +293,40 @@ def test_without_a_destination_the_summary_is_the_landing_dispersion():
     assert ld["downrange_rms_m"] == pytest.approx(np.std(a), rel=1e-12)
     assert ld["crossrange_rms_m"] == pytest.approx(np.std(c), rel=1e-12)
     assert ld["max_from_mean_m"] == pytest.approx(
-        np.max(np.hypot(a - a.mean(), c - c.mean())), rel=1e-12)
+        np.max(np.hypot(a - a.mean(), c - c.mean())), rel=1e-12
+    )
     # the dispersions move a vertical plunge by metres to a few hundred metres
     assert 1.0 < ld["max_from_mean_m"] < 2000.0
-    assert ld["mean_lat_deg"] == pytest.approx(np.mean([r["landing_lat_deg"] for r in rows]),
-                                               abs=1e-6)
+    assert ld["mean_lat_deg"] == pytest.approx(
+        np.mean([r["landing_lat_deg"] for r in rows]), abs=1e-6
+    )
 
 
 def test_cli_without_a_destination(tmp_path, capsys):
     png = tmp_path / "nodest.png"
-    assert mc.main(_args("ballistic-plunge", "--runs", "2", "--rate-hz", "10", "--json",
-                         "--png", str(png), "--no-progress")) == 0
+    assert (
+        mc.main(
+            _args(
+                "ballistic-plunge",
+                "--runs",
+                "2",
+                "--rate-hz",
+                "10",
+                "--json",
+                "--png",
+                str(png),
+                "--no-progress",
+            )
+        )
+        == 0
+    )
     out = _strict(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["destination"] is None and out["n_runs"] == 2
     assert out["summary"]["landing"]["runs"] == 2
     assert png.read_bytes()[:4] == b"\x89PNG"
-    assert mc.main(_args("ballistic-plunge", "--runs", "2", "--rate-hz", "10",
-                         "--no-progress")) == 0
+    assert (
+        mc.main(_args("ballistic-plunge", "--runs", "2", "--rate-hz", "10", "--no-progress")) == 0
+    )
     text = capsys.readouterr().out
     assert "landing dispersion  2 run(s) down" in text and "downrange RMS" in text
 
@@ -246,15 +334,30 @@ def test_cli_without_a_destination(tmp_path, capsys):
 def _broken_row(run, dest: bool):
     """A run the physics ended as numerical_error: its landing and miss not numbers."""
     nan = math.nan
-    disp = {**{k: v for k, v in mc.Dispersion.nominal().__dict__.items() if k != "run"},
-            "entry_fpa_deg": -3.0}
-    return {"run": run, "dispersion": disp, "outcome": "numerical_error",
-            "miss_m": nan if dest else None, "east_km": nan if dest else None,
-            "north_km": nan if dest else None, "downrange_m": None, "crossrange_m": None,
-            "landing_lat_deg": nan, "landing_lon_deg": nan, "peak_load_g": nan,
-            "peak_heat_rate_wpm2": nan, "limits_exceeded": {}, "time_of_flight_s": 12.0,
-            "destination_inside": True if dest else None, "reach": None,
-            "guidance": {"errors": 1}, "timing": {}}
+    disp = {
+        **{k: v for k, v in mc.Dispersion.nominal().__dict__.items() if k != "run"},
+        "entry_fpa_deg": -3.0,
+    }
+    return {
+        "run": run,
+        "dispersion": disp,
+        "outcome": "numerical_error",
+        "miss_m": nan if dest else None,
+        "east_km": nan if dest else None,
+        "north_km": nan if dest else None,
+        "downrange_m": None,
+        "crossrange_m": None,
+        "landing_lat_deg": nan,
+        "landing_lon_deg": nan,
+        "peak_load_g": nan,
+        "peak_heat_rate_wpm2": nan,
+        "limits_exceeded": {},
+        "time_of_flight_s": 12.0,
+        "destination_inside": True if dest else None,
+        "reach": None,
+        "guidance": {"errors": 1},
+        "timing": {},
+    }
 
 
 def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkeypatch):
@@ -272,12 +375,18 @@ def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkey
     mc.draw_png(res, str(tmp_path / "broken.png"))
     # without one: the physics' outcome through Simulation.summary(), as the sim gives it
     from simnode.sim.simulation import Simulation
+
     real = Simulation.summary
 
     def summary(self):
         s = real(self)
-        return {**s, "outcome": "numerical_error", "landing_lat_deg": math.nan,
-                "landing_lon_deg": math.nan}
+        return {
+            **s,
+            "outcome": "numerical_error",
+            "landing_lat_deg": math.nan,
+            "landing_lon_deg": math.nan,
+        }
+
     monkeypatch.setattr(Simulation, "summary", summary)
     res = mc.run(load("ballistic-plunge").with_rate(RATE_HZ), 2, 0)
     sm = res["summary"]

@@ -1,4 +1,5 @@
 """The predictor's rows that go non-finite: invalid trims, marked, never NaN."""
+
 import math
 
 import numpy as np
@@ -20,6 +21,7 @@ def test_a_row_that_goes_non_finite_is_an_invalid_trim_with_a_finite_point():
 
     def poison(P):
         P[1, P_DENS_FACTOR] = 1e308
+
     p = pr.predict(st, trims, slew=False, tune=poison)
     ref = pr.predict(st, trims, slew=False)
     assert p.outcome_name(1) == "numerical_error"
@@ -30,8 +32,9 @@ def test_a_row_that_goes_non_finite_is_an_invalid_trim_with_a_finite_point():
     assert math.isclose(p.lon_deg[1], st["lon_deg"], abs_tol=1e-9)
     row = p.row(1)
     assert row["numerical_error"] == {"step": 1, "t_s": 0.0, "variable": "x[0] (rx_m)"}
-    assert row["valid"] is False and all(math.isfinite(row[k]) for k in
-                                         ("landing_lat_deg", "landing_lon_deg", "peak_load_g"))
+    assert row["valid"] is False and all(
+        math.isfinite(row[k]) for k in ("landing_lat_deg", "landing_lon_deg", "peak_load_g")
+    )
     for i in (0, 2):
         assert p.row(i) == ref.row(i) and p.row(i)["numerical_error"] is None
         assert p.valid[i]

@@ -1,5 +1,6 @@
 """Command profiles: zero-order hold, the CSV and TOML forms, and every broken
 file refused with a ProfileError naming the file and the row."""
+
 import pytest
 
 from simnode.profile import Command, Profile, ProfileError
@@ -15,8 +16,9 @@ def write(tmp_path, text, name="profile.csv"):
 # zero-order hold
 @pytest.fixture
 def prof():
-    return Profile([Command(10.0, 40.0, 0.0), Command(20.0, 30.0, 45.0),
-                    Command(35.0, None, -45.0, True)])
+    return Profile(
+        [Command(10.0, 40.0, 0.0), Command(20.0, 30.0, 45.0), Command(35.0, None, -45.0, True)]
+    )
 
 
 def test_before_first_row_is_none(prof):
@@ -64,8 +66,9 @@ def test_csv_without_jettison_column(tmp_path):
 
 
 def test_csv_with_jettison_column(tmp_path):
-    p = Profile.load(write(tmp_path, "t_s,alpha_deg,bank_deg,jettison\n"
-                                     "0,40,0,0\n100,40,0,1\n200,35,10,\n"))
+    p = Profile.load(
+        write(tmp_path, "t_s,alpha_deg,bank_deg,jettison\n0,40,0,0\n100,40,0,1\n200,35,10,\n")
+    )
     assert [c.jettison for c in p.commands] == [False, True, False]
     assert p.at(150.0).jettison is True
 
@@ -77,8 +80,13 @@ def test_csv_columns_in_any_order_and_empty_cells(tmp_path):
 
 
 def test_csv_comments_blank_lines_and_spaces(tmp_path):
-    p = Profile.load(write(tmp_path, "# a comment\n\nt_s, alpha_deg, bank_deg\n"
-                                     "  # indented comment\n0, 40, 0\n\n10, 30, 20\n"))
+    p = Profile.load(
+        write(
+            tmp_path,
+            "# a comment\n\nt_s, alpha_deg, bank_deg\n"
+            "  # indented comment\n0, 40, 0\n\n10, 30, 20\n",
+        )
+    )
     assert p.commands == [Command(0.0, 40.0, 0.0), Command(10.0, 30.0, 20.0)]
 
 
@@ -88,7 +96,10 @@ def test_csv_jettison_words(tmp_path):
 
 
 def test_toml_command_tables(tmp_path):
-    p = Profile.load(write(tmp_path, """
+    p = Profile.load(
+        write(
+            tmp_path,
+            """
 # a TOML profile
 [[command]]
 t_s = 0
@@ -102,9 +113,15 @@ bank_deg = 60.0
 [[command]]
 t_s = 80.0
 jettison = true
-""", "profile.toml"))
-    assert p.commands == [Command(0.0, 40.0, 0.0, False), Command(50.0, None, 60.0, False),
-                          Command(80.0, None, None, True)]
+""",
+            "profile.toml",
+        )
+    )
+    assert p.commands == [
+        Command(0.0, 40.0, 0.0, False),
+        Command(50.0, None, 60.0, False),
+        Command(80.0, None, None, True),
+    ]
     assert p.at(60.0).bank_deg == 60.0 and p.at(60.0).alpha_deg is None
 
 
@@ -116,59 +133,131 @@ def test_toml_suffix_is_case_insensitive(tmp_path):
 # ---------------------------------------------------------------------------
 # broken files: (id, file name, text, [words the message must hold besides the path])
 BROKEN = [
-    ("missing-header", "p.csv", "0,40,0\n10,30,20\n",
-     ["line 1", "header", "t_s,alpha_deg,bank_deg", "'0,40,0'"]),
-    ("header-after-comment-lacks-t_s", "p.csv", "# c\nalpha_deg,bank_deg\n40,0\n",
-     ["line 2", "header", "t_s"]),
-    ("unknown-column", "p.csv", "t_s,alpha_deg,bank_deg,foo\n0,40,0,1\n",
-     ["line 1", "'foo'", "allowed: t_s, alpha_deg, bank_deg, jettison"]),
-    ("duplicate-column", "p.csv", "t_s,alpha_deg,alpha_deg\n0,40,30\n",
-     ["line 1", "'alpha_deg'", "twice"]),
-    ("non-numeric", "p.csv", "t_s,alpha_deg,bank_deg\n0,40,0\n10,abc,20\n",
-     ["row 2 (line 3)", "alpha_deg", "'abc'", "not a number"]),
-    ("non-numeric-time", "p.csv", "t_s,alpha_deg,bank_deg\nsoon,40,0\n",
-     ["row 1 (line 2)", "t_s", "'soon'", "not a number"]),
-    ("nan", "p.csv", "t_s,alpha_deg,bank_deg\n0,nan,0\n",
-     ["row 1 (line 2)", "alpha_deg", "'nan'", "finite"]),
-    ("inf", "p.csv", "t_s,alpha_deg,bank_deg\n0,40,0\n5,40,-inf\n",
-     ["row 2 (line 3)", "bank_deg", "'-inf'", "finite"]),
-    ("inf-time", "p.csv", "t_s,alpha_deg,bank_deg\ninf,40,0\n",
-     ["row 1 (line 2)", "t_s", "'inf'", "finite"]),
-    ("time-backwards", "p.csv", "t_s,alpha_deg,bank_deg\n0,40,0\n10,30,20\n5,30,20\n",
-     ["row 3 (line 4)", "t_s = 5", "back in time", "after 10"]),
-    ("time-backwards-lines-skip-comments", "p.csv",
-     "t_s,alpha_deg,bank_deg\n# note\n10,30,20\n\n5,30,20\n",
-     ["row 2 (line 5)", "back in time"]),
-    ("missing-time", "p.csv", "t_s,alpha_deg,bank_deg\n,40,0\n",
-     ["row 1 (line 2)", "missing t_s"]),
-    ("too-many-values", "p.csv", "t_s,alpha_deg,bank_deg\n0,40,0,1\n",
-     ["row 1 (line 2)", "4 values", "3 columns"]),
-    ("bad-jettison", "p.csv", "t_s,alpha_deg,bank_deg,jettison\n0,40,0,maybe\n",
-     ["row 1 (line 2)", "jettison", "'maybe'", "0 or 1"]),
+    (
+        "missing-header",
+        "p.csv",
+        "0,40,0\n10,30,20\n",
+        ["line 1", "header", "t_s,alpha_deg,bank_deg", "'0,40,0'"],
+    ),
+    (
+        "header-after-comment-lacks-t_s",
+        "p.csv",
+        "# c\nalpha_deg,bank_deg\n40,0\n",
+        ["line 2", "header", "t_s"],
+    ),
+    (
+        "unknown-column",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg,foo\n0,40,0,1\n",
+        ["line 1", "'foo'", "allowed: t_s, alpha_deg, bank_deg, jettison"],
+    ),
+    (
+        "duplicate-column",
+        "p.csv",
+        "t_s,alpha_deg,alpha_deg\n0,40,30\n",
+        ["line 1", "'alpha_deg'", "twice"],
+    ),
+    (
+        "non-numeric",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg\n0,40,0\n10,abc,20\n",
+        ["row 2 (line 3)", "alpha_deg", "'abc'", "not a number"],
+    ),
+    (
+        "non-numeric-time",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg\nsoon,40,0\n",
+        ["row 1 (line 2)", "t_s", "'soon'", "not a number"],
+    ),
+    (
+        "nan",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg\n0,nan,0\n",
+        ["row 1 (line 2)", "alpha_deg", "'nan'", "finite"],
+    ),
+    (
+        "inf",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg\n0,40,0\n5,40,-inf\n",
+        ["row 2 (line 3)", "bank_deg", "'-inf'", "finite"],
+    ),
+    (
+        "inf-time",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg\ninf,40,0\n",
+        ["row 1 (line 2)", "t_s", "'inf'", "finite"],
+    ),
+    (
+        "time-backwards",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg\n0,40,0\n10,30,20\n5,30,20\n",
+        ["row 3 (line 4)", "t_s = 5", "back in time", "after 10"],
+    ),
+    (
+        "time-backwards-lines-skip-comments",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg\n# note\n10,30,20\n\n5,30,20\n",
+        ["row 2 (line 5)", "back in time"],
+    ),
+    ("missing-time", "p.csv", "t_s,alpha_deg,bank_deg\n,40,0\n", ["row 1 (line 2)", "missing t_s"]),
+    (
+        "too-many-values",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg\n0,40,0,1\n",
+        ["row 1 (line 2)", "4 values", "3 columns"],
+    ),
+    (
+        "bad-jettison",
+        "p.csv",
+        "t_s,alpha_deg,bank_deg,jettison\n0,40,0,maybe\n",
+        ["row 1 (line 2)", "jettison", "'maybe'", "0 or 1"],
+    ),
     ("empty-file", "p.csv", "", ["empty file", "t_s,alpha_deg,bank_deg"]),
     ("only-comments", "p.csv", "# nothing\n\n", ["empty file"]),
     ("header-only", "p.csv", "t_s,alpha_deg,bank_deg\n", ["no commands"]),
     # TOML
     ("toml-syntax", "p.toml", "[[command]\nt_s = 0\n", ["not valid TOML", "line 1"]),
     ("toml-empty", "p.toml", "", ["empty file", "[[command]]"]),
-    ("toml-unknown-top-key", "p.toml", "[[commands]]\nt_s = 0.0\n",
-     ["'commands'", "[[command]]"]),
+    ("toml-unknown-top-key", "p.toml", "[[commands]]\nt_s = 0.0\n", ["'commands'", "[[command]]"]),
     ("toml-command-not-tables", "p.toml", "command = 3\n", ["`command`", "3", "[[command]]"]),
-    ("toml-command-list-of-numbers", "p.toml", "command = [1, 2]\n",
-     ["row 1", "not a table"]),
-    ("toml-unknown-key", "p.toml", "[[command]]\nt_s = 0.0\n[[command]]\nt_s = 1.0\nalpah_deg = 4.0\n",
-     ["row 2", "'alpah_deg'", "allowed: t_s, alpha_deg, bank_deg, jettison"]),
-    ("toml-string-value", "p.toml", "[[command]]\nt_s = 0.0\nalpha_deg = 'high'\n",
-     ["row 1", "alpha_deg", "'high'", "not a number"]),
-    ("toml-bool-value", "p.toml", "[[command]]\nt_s = 0.0\nbank_deg = true\n",
-     ["row 1", "bank_deg", "True", "not a number"]),
-    ("toml-nan", "p.toml", "[[command]]\nt_s = 0.0\nalpha_deg = nan\n",
-     ["row 1", "alpha_deg", "nan", "finite"]),
+    ("toml-command-list-of-numbers", "p.toml", "command = [1, 2]\n", ["row 1", "not a table"]),
+    (
+        "toml-unknown-key",
+        "p.toml",
+        "[[command]]\nt_s = 0.0\n[[command]]\nt_s = 1.0\nalpah_deg = 4.0\n",
+        ["row 2", "'alpah_deg'", "allowed: t_s, alpha_deg, bank_deg, jettison"],
+    ),
+    (
+        "toml-string-value",
+        "p.toml",
+        "[[command]]\nt_s = 0.0\nalpha_deg = 'high'\n",
+        ["row 1", "alpha_deg", "'high'", "not a number"],
+    ),
+    (
+        "toml-bool-value",
+        "p.toml",
+        "[[command]]\nt_s = 0.0\nbank_deg = true\n",
+        ["row 1", "bank_deg", "True", "not a number"],
+    ),
+    (
+        "toml-nan",
+        "p.toml",
+        "[[command]]\nt_s = 0.0\nalpha_deg = nan\n",
+        ["row 1", "alpha_deg", "nan", "finite"],
+    ),
     ("toml-missing-time", "p.toml", "[[command]]\nalpha_deg = 4.0\n", ["row 1", "missing t_s"]),
-    ("toml-time-backwards", "p.toml", "[[command]]\nt_s = 5.0\n[[command]]\nt_s = 1.0\n",
-     ["row 2", "back in time"]),
-    ("toml-bad-jettison", "p.toml", "[[command]]\nt_s = 0.0\njettison = 'later'\n",
-     ["row 1", "jettison", "'later'", "0 or 1"]),
+    (
+        "toml-time-backwards",
+        "p.toml",
+        "[[command]]\nt_s = 5.0\n[[command]]\nt_s = 1.0\n",
+        ["row 2", "back in time"],
+    ),
+    (
+        "toml-bad-jettison",
+        "p.toml",
+        "[[command]]\nt_s = 0.0\njettison = 'later'\n",
+        ["row 1", "jettison", "'later'", "0 or 1"],
+    ),
 ]
 
 

@@ -7,6 +7,7 @@ one; paused iterations apply controls and publish the state without a tick; a
 reset starts over), with controls arriving late and irregularly, as over a
 real-time link. tests/system/test_replay.py does the same with real processes.
 """
+
 from __future__ import annotations
 
 import random
@@ -50,8 +51,18 @@ bank_deg = 0.0
 """
 
 
-def write_session(path, *, steps=300, pause_at=None, reset_at=None, drop_controls=False,
-                  state_version=2, tamper=None, seed=1, physics=None):
+def write_session(
+    path,
+    *,
+    steps=300,
+    pause_at=None,
+    reset_at=None,
+    drop_controls=False,
+    state_version=2,
+    tamper=None,
+    seed=1,
+    physics=None,
+):
     """A real-time-like session to `path`; returns the states written. physics: the
     `versions` metadata's physics hash to write (default: none, as in a unit log)."""
     sc = parse(MID_ENTRY_TOML, "mid-entry.toml").with_rate(25)
@@ -91,9 +102,14 @@ def write_session(path, *, steps=300, pause_at=None, reset_at=None, drop_control
         # 0-3 controls arrive between two ticks (late, bunched, or none)
         for _ in range(rng.choice((0, 1, 1, 1, 2, 3))):
             seq += 1
-            ctl = M.make(M.PilotControl, pilot_id="p1", seq=seq, step=sim.tick_index,
-                         alpha_deg=rng.choice((None, rng.uniform(20, 85), 95.0)),
-                         bank_deg=rng.choice((None, rng.uniform(-90, 90))))
+            ctl = M.make(
+                M.PilotControl,
+                pilot_id="p1",
+                seq=seq,
+                step=sim.tick_index,
+                alpha_deg=rng.choice((None, rng.uniform(20, 85), 95.0)),
+                bank_deg=rng.choice((None, rng.uniform(-90, 90))),
+            )
             sent = ctl if tamper is None else tamper(ctl)
             if not drop_controls:
                 put("pilot/control", sent, last_t)
@@ -137,12 +153,14 @@ def test_a_changed_input_shows_as_a_deviation(tmp_path):
         if 40 <= ctl.seq <= 60 and ctl.bank_deg is not None:
             return msgspec.structs.replace(ctl, bank_deg=-ctl.bank_deg)
         return ctl
+
     write_session(path, tamper=tamper)
     rep = resim(load(str(path)))
     assert not rep.exact and rep.max_position_deviation_m > 0.0
     assert rep.first_difference.startswith("step ") and rep.max_deviation_step > 20
-    assert rep.identical_states >= 20             # up to the first tampered control
+    assert rep.identical_states >= 20  # up to the first tampered control
     from reentry.cli import main
+
     assert main(["resim", str(path)]) == 1
 
 
@@ -183,6 +201,7 @@ def test_upgrade_table_chains_and_refuses_clearly():
     def v0_to_v1(x):
         x["alt_m"] = x.pop("altitude_m")
         return x
+
     table = {**upgrade.UPGRADES, ("sim/state", 0): v0_to_v1}
     msg, old = upgrade.decode("sim/state", payload, table)
     assert old == 0 and msg == st
@@ -211,6 +230,7 @@ def test_resim_says_when_the_log_was_recorded_with_other_physics(tmp_path):
     mismatch, so that a difference after an upgrade is read as the model's change."""
     from flightlog.recorder import versions
     from simnode.sources import sources_digest
+
     ours = sources_digest()
     assert versions()["physics"] == ours and len(ours) == 16
     same, other, tampered = tmp_path / "same.mcap", tmp_path / "other.mcap", tmp_path / "t.mcap"
@@ -219,7 +239,7 @@ def test_resim_says_when_the_log_was_recorded_with_other_physics(tmp_path):
     rep = resim(load(str(same)))
     assert rep.exact and not any("physics" in n for n in rep.notes)
     rep = resim(load(str(other)))
-    assert rep.exact      # same model in fact: the note says only what to read into a difference
+    assert rep.exact  # same model in fact: the note says only what to read into a difference
     assert any("0123456789abcdef" in n and ours in n for n in rep.notes)
 
     # no hash in the log (an older recorder) and a difference: said too
@@ -227,6 +247,7 @@ def test_resim_says_when_the_log_was_recorded_with_other_physics(tmp_path):
         if 20 <= ctl.seq <= 40 and ctl.bank_deg is not None:
             return msgspec.structs.replace(ctl, bank_deg=-ctl.bank_deg)
         return ctl
+
     write_session(tampered, steps=120, tamper=tamper)
     rep = resim(load(str(tampered)))
     assert not rep.exact and any("does not say which physics" in n for n in rep.notes)

@@ -1,4 +1,5 @@
 """`reentry trajectory`: the headless command, as a user runs it (a real process)."""
+
 import csv
 import json
 import subprocess
@@ -10,9 +11,21 @@ from simnode.sim.simulation import Simulation
 from simnode.sim.trajectory import fly
 from tests.conftest import BIN
 
-KEYS = ("outcome", "limits_exceeded", "peak_load_g", "t_peak_load_s", "peak_heat_rate_wpm2",
-        "peak_rad_eq_temp_k", "heat_load_jpm2", "first_dip_alt_m", "time_of_flight_s",
-        "range_m", "landing_lat_deg", "landing_lon_deg", "miss_m")
+KEYS = (
+    "outcome",
+    "limits_exceeded",
+    "peak_load_g",
+    "t_peak_load_s",
+    "peak_heat_rate_wpm2",
+    "peak_rad_eq_temp_k",
+    "heat_load_jpm2",
+    "first_dip_alt_m",
+    "time_of_flight_s",
+    "range_m",
+    "landing_lat_deg",
+    "landing_lon_deg",
+    "miss_m",
+)
 
 
 def _run(*args):
@@ -46,8 +59,10 @@ def test_alpha_and_bank_overrides_change_the_flight():
     base = json.loads(_run("etkin-glider-earth", "--json").stdout)
     banked = json.loads(_run("etkin-glider-earth", "--json", "--bank-deg", "30").stdout)
     steep = json.loads(_run("etkin-glider-earth", "--json", "--alpha-deg", "90").stdout)
-    assert banked["landing_lat_deg"] < base["landing_lat_deg"] - 0.5      # σ > 0 turns right: heading east, to the south
-    assert steep["range_m"] < 0.5 * base["range_m"]                        # L/D = 0 at 90°
+    assert (
+        banked["landing_lat_deg"] < base["landing_lat_deg"] - 0.5
+    )  # σ > 0 turns right: heading east, to the south
+    assert steep["range_m"] < 0.5 * base["range_m"]  # L/D = 0 at 90°
 
 
 def test_profile_is_sampled_at_tick_starts(tmp_path):
@@ -106,11 +121,13 @@ def test_a_numerical_error_is_reported_with_its_step_and_variable(tmp_path):
     The JSON names the step, the time and the variable, the text says it in one line
     and the exit code is 1 (the figures are not a result)."""
     f = tmp_path / "thin-heat-sink.toml"
-    f.write_text('[vehicle]\npreset = "capsule"\nheatsink_mass_fraction = 1e-9\n'
-                 '[entry]\nspeed_mps = 11000.0\nfpa_deg = -6.5\n')
+    f.write_text(
+        '[vehicle]\npreset = "capsule"\nheatsink_mass_fraction = 1e-9\n'
+        "[entry]\nspeed_mps = 11000.0\nfpa_deg = -6.5\n"
+    )
     r = _run(str(f), "--json")
     assert r.returncode == 1, r.stderr
-    s = json.loads(r.stdout)          # no NaN in it: json.loads would take one, so look
+    s = json.loads(r.stdout)  # no NaN in it: json.loads would take one, so look
     assert "NaN" not in r.stdout and "Infinity" not in r.stdout
     assert s["outcome"] == "numerical_error"
     assert s["numerical_error"] == {"step": 2, "t_s": 0.01, "variable": "x[7] (heatsink_temp_k)"}

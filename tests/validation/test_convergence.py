@@ -6,6 +6,7 @@ presets. We check the sim node's step (0.01 s) and the candidate guidance steps 
 The reference integrates the very same compiled right-hand side, with a
 terminal event at the end-of-entry altitude.
 """
+
 import math
 
 import numpy as np
@@ -42,9 +43,18 @@ def _reference(sc):
 
     def end(t, x):
         return to_flight(x, m.planet.radius_m)[0] - m.end_alt_m
+
     end.terminal, end.direction = True, -1
-    sol = solve_ivp(rhs, (0.0, 20_000.0), x0, method="DOP853", rtol=1e-11, atol=1e-6,
-                    events=end, dense_output=True)
+    sol = solve_ivp(
+        rhs,
+        (0.0, 20_000.0),
+        x0,
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-6,
+        events=end,
+        dense_output=True,
+    )
     assert sol.status == 1
     t_end = sol.t_events[0][0]
     ts = np.linspace(0.0, t_end, 40_001)
@@ -82,10 +92,14 @@ def test_guidance_step_over_a_whole_footprint_grid(preset):
     steepest trims) and peak loads within 0.5 % (measured ≤ 0.38 %). At 4 s
     the capsule's loads are off by 0.9 %, which is why the step is 2 s."""
     from guidance_node.predictor import GUIDANCE_DT_S
+
     sc = load(preset)
     m, v = sc.model, sc.model.vehicle
-    rows = [sc.initial(a, b) for a in np.linspace(v.alpha_min_deg, v.alpha_max_deg, 9)
-            for b in np.linspace(-0.9 * v.bank_max_deg, 0.9 * v.bank_max_deg, 13)]
+    rows = [
+        sc.initial(a, b)
+        for a in np.linspace(v.alpha_min_deg, v.alpha_max_deg, 9)
+        for b in np.linspace(-0.9 * v.bank_max_deg, 0.9 * v.bank_max_deg, 13)
+    ]
     out = {}
     for dt in (0.05, GUIDANCE_DT_S):
         X, A, K = fly_rows(m, rows, dt)
@@ -110,6 +124,7 @@ def test_utia_drag_body_goes_at_the_located_match_point_whatever_the_step():
 
     from guidance_node.predictor import GUIDANCE_DT_S
     from simnode.sim.trajectory import fly
+
     sc = load("utia-transition")
     out = {}
     for dt in (0.005, 0.01, GUIDANCE_DT_S):
@@ -121,8 +136,14 @@ def test_utia_drag_body_goes_at_the_located_match_point_whatever_the_step():
     t_ref = out[0.005]["jettison_t_s"]
     for dt in (0.01, GUIDANCE_DT_S):
         assert out[dt]["jettison_t_s"] == pytest.approx(t_ref, abs=1e-3)
-        miss = great_circle_m(out[dt]["landing_lat_deg"], out[dt]["landing_lon_deg"],
-                              out[0.005]["landing_lat_deg"], out[0.005]["landing_lon_deg"],
-                              sc.model.planet.radius_m)
-        print(f"utia dt={dt}: jettison {out[dt]['jettison_t_s'] - t_ref:+.2e} s, landing {miss:.2f} m")
+        miss = great_circle_m(
+            out[dt]["landing_lat_deg"],
+            out[dt]["landing_lon_deg"],
+            out[0.005]["landing_lat_deg"],
+            out[0.005]["landing_lon_deg"],
+            sc.model.planet.radius_m,
+        )
+        print(
+            f"utia dt={dt}: jettison {out[dt]['jettison_t_s'] - t_ref:+.2e} s, landing {miss:.2f} m"
+        )
         assert miss < 50.0

@@ -2,6 +2,7 @@
 mission and using the purely ballistic entry technique ... of the order of
 only 8 miles in width', 'greater than 100 miles' with high L/D and rolling
 manoeuvres."""
+
 import json
 import subprocess
 
@@ -53,8 +54,12 @@ def test_lift_widens_the_corridor():
 
 
 def test_corridor_command_json():
-    r = subprocess.run([BIN, "corridor", "lunar-return-capsule", "--json"], capture_output=True,
-                       text=True, timeout=120)
+    r = subprocess.run(
+        [BIN, "corridor", "lunar-return-capsule", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     c = json.loads(r.stdout)
     assert c["exists"] and c["overshoot_fpa_deg"] > c["undershoot_fpa_deg"]

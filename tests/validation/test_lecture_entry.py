@@ -2,6 +2,7 @@
 
 Each test names its source and states its tolerance and why.
 """
+
 import math
 
 import numpy as np
@@ -114,13 +115,22 @@ def _fig9(planet, gamma_deg=3.0):
     x, k = fly_one(m, 7900.0, -gamma_deg, alpha=63.0)
     assert k[K_DIP_FOUND] == 1.0
     beta = 1.0 / a.scale_height_m
-    cl_s_m = 2 * math.sin(math.radians(63)) ** 2 * math.cos(math.radians(63)) * \
-        m.vehicle.area_m2 / m.vehicle.mass_kg
+    cl_s_m = (
+        2
+        * math.sin(math.radians(63)) ** 2
+        * math.cos(math.radians(63))
+        * m.vehicle.area_m2
+        / m.vehicle.mass_kg
+    )
     g = math.radians(gamma_deg)
     lecture = math.log(cl_s_m * a.rho0_kgpm3 / (beta * g**2)) / beta
     # exact for these equations (no small-angle step, finite start altitude)
-    exact = -math.log(2 * beta * (1 - math.cos(g)) / (cl_s_m * a.rho0_kgpm3)
-                      + math.exp(-beta * m.ei_alt_m)) / beta
+    exact = (
+        -math.log(
+            2 * beta * (1 - math.cos(g)) / (cl_s_m * a.rho0_kgpm3) + math.exp(-beta * m.ei_alt_m)
+        )
+        / beta
+    )
     return k[K_DIP_ALT], lecture, exact
 
 
@@ -152,6 +162,7 @@ def test_lecture_fig9_speed_at_first_bottom(alpha):
     (dV/dγ = V D/L): 1e-5 relative (RK4 + event location)."""
     from simnode.physics.integrate import SCRATCH_SHAPE, W_OS, advance
     from simnode.physics.layout import K_NEV, O_SPEED
+
     m = flat_model()
     x, a, c, k = m.initial(m.ei_alt_m, 0, 0, 7900.0, -3.0, 90.0, alpha, 0.0)
     p = m.params()
@@ -163,7 +174,7 @@ def test_lecture_fig9_speed_at_first_bottom(alpha):
         advance(x, a, c, k, p, m.lnrho, m.aero, 0.01, 1, ev, w)
     cl = 2 * math.sin(math.radians(alpha)) ** 2 * math.cos(math.radians(alpha))
     cd = 0.03 + 2 * math.sin(math.radians(alpha)) ** 3
-    v_b = w[W_OS][O_SPEED]   # the observables at the located dip
+    v_b = w[W_OS][O_SPEED]  # the observables at the located dip
     assert v_b == pytest.approx(7900.0 * math.exp(-math.radians(3.0) / (cl / cd)), rel=1e-5)
 
 
@@ -195,6 +206,7 @@ def _history(model, row, dt):
     """(t, alt, speed, load) every step, through the kernel one step at a time."""
     from simnode.physics.integrate import SCRATCH_SHAPE, W_O1, advance
     from simnode.physics.layout import K_NEV, K_OUTCOME, O_ALT, O_LOAD, O_SPEED, OUT_FLYING
+
     x, a, c, k = (np.array(v, float) for v in row)
     p = model.params()
     ev = np.zeros((8, 3))
@@ -203,7 +215,7 @@ def _history(model, row, dt):
     while k[K_OUTCOME] == OUT_FLYING:
         k[K_NEV] = 0
         advance(x, a, c, k, p, model.lnrho, model.aero, dt, 1, ev, w)
-        o = w[W_O1]          # the observables at the step's end
+        o = w[W_O1]  # the observables at the step's end
         out.append((o[O_ALT], o[O_SPEED], o[O_LOAD]))
     return np.array(out)
 
@@ -211,8 +223,10 @@ def _history(model, row, dt):
 def _at_speed(hist, v):
     i = int(np.argmax(hist[:, 1] <= v))
     f = (hist[i - 1, 1] - v) / (hist[i - 1, 1] - hist[i, 1])
-    return (hist[i - 1, 0] + f * (hist[i, 0] - hist[i - 1, 0]),
-            hist[i - 1, 2] + f * (hist[i, 2] - hist[i - 1, 2]))
+    return (
+        hist[i - 1, 0] + f * (hist[i, 0] - hist[i - 1, 0]),
+        hist[i - 1, 2] + f * (hist[i, 2] - hist[i - 1, 2]),
+    )
 
 
 def test_lecture_fig11_skip_out_at_26000_mph():
@@ -247,7 +261,9 @@ def test_lecture_fig8_relative_beta_v2():
     vE = PLANETS["earth"].lecture_circular_mph
     for name, pl in PLANETS.items():
         b = 1.0 / atm.preset(name, "etkin1961").scale_height_m
-        assert b * pl.lecture_circular_mph**2 / (bE * vE**2) == pytest.approx(table_c[name], rel=0.05)
+        assert b * pl.lecture_circular_mph**2 / (bE * vE**2) == pytest.approx(
+            table_c[name], rel=0.05
+        )
         assert b * pl.lecture_escape_mph**2 / (bE * vE**2) == pytest.approx(table_e[name], rel=0.05)
 
 
@@ -255,5 +271,7 @@ def test_lecture_fig1_circular_and_escape_speeds():
     """Fig. 1: the planets' radius and μ reproduce its circular and escape speeds
     (mph) within 1.5 % (the table rounds; Jupiter's 'surface' is a choice)."""
     for pl in PLANETS.values():
-        assert pl.circular_speed_mps() / MPH_MPS == pytest.approx(pl.lecture_circular_mph, rel=0.015)
+        assert pl.circular_speed_mps() / MPH_MPS == pytest.approx(
+            pl.lecture_circular_mph, rel=0.015
+        )
         assert pl.escape_speed_mps() / MPH_MPS == pytest.approx(pl.lecture_escape_mph, rel=0.015)
