@@ -63,8 +63,8 @@ constant trim re-flown every cycle). Every guidance cycle, from the live state:
   breaks the hard limit, u is reduced (more lift up) to the largest value
   whose predicted path lands within the targets, the hard limits if no u
   meets the targets; the result is flagged (`reason = "limits"`).
-  `limit_feedback=False` (pc_options) is the earlier scheme, the predicted
-  peaks alone held to the limits: tests/unit/test_fnpeg.py shows a steep
+  `limit_feedback=False` (pc_options) is the scheme without the feedback, the
+  predicted peaks alone held to the limits: tests/unit/test_fnpeg.py shows a steep
   dispersed entry that breaks 10 g with it and holds 9.7 g with the feedback.
 
 σf: FNPEG fixes the final bank and solves for the initial one. σf =
@@ -541,7 +541,7 @@ def steer_predictor_corrector(
     """One cycle (see the module doc). alpha_deg: the current trim α; alpha_ref: the α the
     corrector returns to (α joins the corrector, `Knob`), None for a vehicle flown at
     trim; limit_feedback: the altitude-rate limit feedback on (off: only the predicted
-    peaks reduce σ0, the earlier scheme, kept to measure the feedback against); memory:
+    peaks reduce σ0, kept to measure the feedback against); memory:
     the flight's `SteeringMemory` (the warm starts and the final speed of the last cycle)."""
     t0 = time.perf_counter() if t0 is None else t0
     memory = SteeringMemory() if memory is None else memory
@@ -557,7 +557,7 @@ def steer_predictor_corrector(
     sigf = sigma_f_deg(v)
     knob = Knob(v, alpha_deg, alpha_ref)
     m = predictor.model
-    # without the feedback: the earlier scheme, the predicted peaks held to the limits
+    # without the feedback: the predicted peaks held to the limits
     hard = (
         m.load_limit_g if m.load_limit_g > 0 else math.inf,
         m.heat_limit_wpm2 if m.heat_limit_wpm2 > 0 else math.inf,

@@ -347,7 +347,7 @@ def _steer_2d(ev, fp, vehicle, tol_m, max_iter, t0):
 # of the destination (or past it), then reverses: flown to the end from there, it lands
 # on the destination. Each reversal leaves the landing within the corridor's half-width
 # on the other side, and the corridor narrows with range to go, so the reversals
-# converge (2-4 a run). Two rules that were tried and dropped: the nearer sign every
+# converge (2-4 a run). Two simpler rules fail: the nearer sign every
 # cycle (5-12 reversals, 2-16 km across the track), and reversing when the current
 # sign's landing is past the destination by the deadband, which is true of both signs
 # whenever the destination lies between them (a destination near the track: a reversal

@@ -491,9 +491,9 @@ def _jettison_in_step(x0, k0, tau, h, t0, cl, cd, cs, sn, att, p, lnrho, k, ev, 
     step: the step is re-flown as [0, tau] with the body (the located sub-step) and
     [tau, h] without, into x1, dx1, o1 (w rows W_X1, W_DX1, W_O1); returns the new flag (0).
 
-    Left at the next step, the body was carried up to one step too long: at the
-    guidance step (2 s) that moved the UTIA landing by up to 35 km. The events of
-    the step were found on the path with the body; the load drops at the jettison
+    Left to the next step, the body would be carried up to one step too long: at the
+    guidance step (2 s) that moves the UTIA landing by up to 35 km. The events of
+    the step are found on the path with the body; the load drops at the jettison
     (the body's drag goes), so an over-limit interval still open is closed there,
     and one the clean path would open in the rest of the step is opened there
     (to within the rest of the step)."""
