@@ -63,6 +63,7 @@ from dataclasses import dataclass, field
 
 import contourpy
 import numpy as np
+from numba import njit
 
 from guidance_node.predictor import Prediction, Predictor, _get, current_trim, initial_state
 from simnode.physics.frames import great_circle_m
@@ -148,6 +149,36 @@ def _strips(segs, width):
     return np.concatenate([np.stack([a, b, c], axis=1), np.stack([a, c, e], axis=1)])
 
 
+@njit(cache=True)
+def _fill_triangles(mask, tris, lo, pix, xs, ys):
+    """Set the pixels of mask (ny, nx) whose centres (xs, ys) lie in any triangle of tris
+    (T, 3, 2), edges included to 1e-9 of the triangle's area; degenerate ones skipped."""
+    ny, nx = mask.shape
+    for t in range(tris.shape[0]):
+        x0, y0 = tris[t, 0, 0], tris[t, 0, 1]
+        x1, y1 = tris[t, 1, 0], tris[t, 1, 1]
+        x2, y2 = tris[t, 2, 0], tris[t, 2, 1]
+        area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+        if area == 0.0:
+            continue
+        i0 = max(int(math.floor((min(x0, x1, x2) - lo[0]) / pix - 0.5)), 0)
+        j0 = max(int(math.floor((min(y0, y1, y2) - lo[1]) / pix - 0.5)), 0)
+        i1 = min(int(math.ceil((max(x0, x1, x2) - lo[0]) / pix - 0.5)) + 1, nx)
+        j1 = min(int(math.ceil((max(y0, y1, y2) - lo[1]) / pix - 0.5)) + 1, ny)
+        s = 1.0 if area > 0 else -1.0
+        tol = -1e-9 * abs(area)
+        for j in range(j0, j1):
+            y = ys[j]
+            for i in range(i0, i1):
+                x = xs[i]
+                if (
+                    s * ((x1 - x0) * (y - y0) - (y1 - y0) * (x - x0)) >= tol
+                    and s * ((x2 - x1) * (y - y1) - (y2 - y1) * (x - x1)) >= tol
+                    and s * ((x0 - x2) * (y - y2) - (y0 - y2) * (x - x2)) >= tol
+                ):
+                    mask[j, i] = True
+
+
 def _rasterize(tris, res, segs=None):
     """Boolean raster of the union of triangles (T, 3, 2) and of strips 1.5 pixels wide
     around segments (S, 2, 2); and its pixel-centre axes."""
@@ -163,23 +194,7 @@ def _rasterize(tris, res, segs=None):
     xs = lo[0] + (np.arange(nx) + 0.5) * pix
     ys = lo[1] + (np.arange(ny) + 0.5) * pix
     mask = np.zeros((ny, nx), bool)
-    for t in tris:
-        ab = t[1] - t[0]
-        ac = t[2] - t[0]
-        area = ab[0] * ac[1] - ab[1] * ac[0]
-        if area == 0.0:
-            continue
-        i0, j0 = np.floor((t.min(axis=0) - lo) / pix - 0.5).astype(int)
-        i1, j1 = np.ceil((t.max(axis=0) - lo) / pix - 0.5).astype(int) + 1
-        i0, j0 = max(i0, 0), max(j0, 0)
-        X, Y = xs[None, i0:i1], ys[j0:j1, None]
-        s = 1.0 if area > 0 else -1.0
-        tol = -1e-9 * abs(area)
-        inside = np.ones((len(Y), X.shape[1]), bool)
-        for k in range(3):
-            o, q = t[k], t[(k + 1) % 3]
-            inside &= s * ((q[0] - o[0]) * (Y - o[1]) - (q[1] - o[1]) * (X - o[0])) >= tol
-        mask[j0:j1, i0:i1] |= inside
+    _fill_triangles(mask, np.ascontiguousarray(tris, dtype=np.float64), lo, pix, xs, ys)
     return mask, xs, ys, pix
 
 

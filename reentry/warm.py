@@ -15,16 +15,19 @@ from __future__ import annotations
 import sys
 import time
 
+from guidance_node.footprint import footprint
 from guidance_node.predictor import Predictor, initial_state
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 
 
 def warm(scenario) -> None:
-    """Step the sim once and run one prediction: every kernel on their paths."""
-
+    """Step the sim once, run one prediction and one footprint: every kernel on their
+    paths (the footprint's raster fill is one of guidance's own)."""
     Simulation(scenario).tick()
-    Predictor(scenario).predict(initial_state(scenario), [(scenario.alpha_deg, scenario.bank_deg)])
+    pr = Predictor(scenario)
+    pr.predict(initial_state(scenario), [(scenario.alpha_deg, scenario.bank_deg)])
+    footprint(pr, n_alpha=3, n_bank=3)
 
 
 def main() -> int:
