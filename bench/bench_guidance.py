@@ -43,7 +43,11 @@ repeats; every time is read against a baseline timed in the same run.
 
 from __future__ import annotations
 
+import cProfile
+import io
+import pstats
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -58,6 +62,7 @@ from simnode.physics.layout import K_T
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 
+ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("etkin-glider-earth", "lunar-return-capsule")
 FOOTPRINT_TARGET_MS = 100.0
 CYCLE_TARGET_MS = 20.0
@@ -83,6 +88,24 @@ def raw_kernel(pred: Predictor, state, trims, slew):
         budget_s=2.0,
     )
     return best, len(rows[0])
+
+
+def profile_top(label: str, fn, n: int = 12) -> list[str]:
+    """The top n functions by cumulative time of fn() (run 5 times), ours and numpy's:
+    where a footprint or a cycle spends its time."""
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(5):
+        fn()
+    prof.disable()
+    out = io.StringIO()
+    st = pstats.Stats(prof, stream=out)
+    st.sort_stats("cumulative").print_stats(n)
+    lines = [ln for ln in out.getvalue().splitlines() if ln.strip()]
+    head = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("ncalls"))
+    return [f"profile, {label} (5 calls, by cumulative time):"] + [
+        "  " + ln.replace(str(ROOT) + "/", "") for ln in lines[head:]
+    ]
 
 
 def nominal_loop(sc):
@@ -117,6 +140,7 @@ def main() -> None:
     sec = {k: [] for k in ("warm", "fp", "cycle", "mc")}
     notes: list[str] = []
     tables = []
+    profiles: list[str] = []
 
     def add(section, *row):
         sec[section].append(Row(*row))
@@ -185,6 +209,16 @@ def main() -> None:
             "ms",
             "the lower bound of the footprint's cost",
         )
+
+        if name == SCENARIOS[0]:
+            pf = Predictor(sc)
+            profiles += profile_top(f"{short} footprint from the start", lambda: footprint(pf))
+        else:
+            pc = Predictor(sc)
+            profiles += profile_top(
+                f"{short} command cycle at t={t_mid:.0f} s",
+                lambda: steer(pc, mid_st, dest, start=mid_warm),
+            )
 
         # ---- 2a. every cycle of the nominal closed loop
         first = cycles[0][1]
@@ -352,6 +386,8 @@ def main() -> None:
         rows,
         notes,
     )
+    print()
+    print("\n".join(profiles))
     for name, res, ol in tables:
         print()
         print(f"Monte Carlo per run: {name}, {res['n_runs']} runs, seed {res['seed']}")

@@ -59,7 +59,7 @@ from mcap.writer import CompressionType, Writer
 from contract import bus
 from contract import messages as m
 from contract.node import Node, NodeConfig
-from flightlog import END_EVENTS, WARN_EVENTS, views
+from flightlog import END_EVENTS, WARN_EVENTS
 from flightlog import foxglove as fx
 from simnode.sources import sources_digest
 
@@ -256,6 +256,10 @@ class Recorder:
         try:
             self._log.metadata("versions", versions())
             if self.rrd or self.viewer:
+                # here, not at the top: rerun and the kernels cost a recorder without
+                # --rrd half a second, and a restarted recorder rejoins within a second
+                from flightlog import views
+
                 self._rerun = views.open_output(
                     f"{self.session}-{self.node_id}", rrd=self.rrd, viewer=self.viewer, say=self.say
                 )

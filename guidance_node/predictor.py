@@ -59,6 +59,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -190,31 +191,34 @@ class Prediction:
     def __len__(self) -> int:
         return len(self.alpha_deg)
 
-    @property
+    # The masks below are read per row inside the steering's loops: each is computed
+    # once per Prediction (its arrays are not changed after it is built).
+
+    @cached_property
     def landed(self) -> np.ndarray:
         return self.outcome == OUT_LANDED
 
-    @property
+    @cached_property
     def skipped_out(self) -> np.ndarray:
         return self.outcome == OUT_SKIPPED_OUT
 
-    @property
+    @cached_property
     def over_load(self) -> np.ndarray:
         return self.peak_load_g > self.load_limit_g
 
-    @property
+    @cached_property
     def over_heat(self) -> np.ndarray:
         if self.heat_limit_wpm2 <= 0.0:
             return np.zeros(len(self), bool)
         return self.peak_heat_rate_wpm2 > self.heat_limit_wpm2
 
-    @property
+    @cached_property
     def numerical_error(self) -> np.ndarray:
         """Rows whose path went non-finite (outcome numerical_error): never valid, and
         their lat/lon is where the path was last finite, not a landing point."""
         return self.outcome == OUT_NUMERICAL_ERROR
 
-    @property
+    @cached_property
     def near_skip(self) -> np.ndarray:
         """Landed, but a climb inside the atmosphere came back up within
         SKIP_APOGEE_MARGIN_M of the entry interface: a skip-out that the 2 s step
@@ -222,7 +226,7 @@ class Prediction:
         at 121.8 km against an interface at 121.9 km)."""
         return self.landed & (self.K[:, K_APOGEE_ALT] > self.near_skip_alt_m)
 
-    @property
+    @cached_property
     def valid(self) -> np.ndarray:
         """Landed at the end of entry without breaking the load or heat limit, and not
         a near skip-out."""

@@ -34,6 +34,8 @@ LOCAL_IMPORT_MODULES = {
     "cryptography": "optional extra (secure-setup)",
     "rerun_cli": "the viewer's binary, when a viewer is asked for",
     "textual.drivers": "the terminal driver of the console's own platform",
+    "flightlog.views": "rerun and the kernels: 0.5 s of a recorder's start, which a "
+    "recorder without --rrd does not pay (a restarted one rejoins within a second)",
 }
 
 # Functions of the packages over 100 lines (as formatted), each with why it stays whole.
@@ -104,13 +106,15 @@ def test_imports_live_at_the_top_of_the_module():
                 continue
             for node in ast.walk(fn):
                 if isinstance(node, ast.ImportFrom):
-                    names = [node.module or ""]
+                    # `from a import b` imports a.b when b is a module
+                    names = [f"{node.module}.{a.name}" for a in node.names]
                 elif isinstance(node, ast.Import):
                     names = [a.name for a in node.names]
                 else:
                     continue
                 for name in names:
-                    if not any(name == m or name.startswith(m + ".") for m in LOCAL_IMPORT_MODULES):
+                    ok = any(name == m or name.startswith(m + ".") for m in LOCAL_IMPORT_MODULES)
+                    if not ok:
                         found.append(f"{rel}:{node.lineno} {fn.name}: {name}")
     assert not found, "function-local imports:\n" + "\n".join(found)
 
