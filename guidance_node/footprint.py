@@ -200,31 +200,37 @@ def _rasterize(tris, res, segs=None):
 
 def _rdp(pts, eps):
     """Ramer-Douglas-Peucker simplification of an open polyline (n, 2)."""
-    n = len(pts)
-    if n < 3:
+    if len(pts) < 3:
         return pts
-    keep = np.zeros(n, bool)
-    keep[0] = keep[-1] = True
+    return pts[_rdp_keep(np.ascontiguousarray(pts, dtype=np.float64), float(eps))]
+
+
+@njit(cache=True)
+def _rdp_keep(pts, eps):
+    """Which points of the polyline RDP keeps: the ends, and recursively the farthest
+    point from the chord while it is farther than eps (the first of equals)."""
+    n = pts.shape[0]
+    keep = np.zeros(n, np.bool_)
+    keep[0] = keep[n - 1] = True
     stack = [(0, n - 1)]
-    while stack:
+    while len(stack) > 0:
         i, j = stack.pop()
         if j <= i + 1:
             continue
-        a, b = pts[i], pts[j]
-        ab = b - a
-        L = math.hypot(ab[0], ab[1])
-        seg = pts[i + 1 : j] - a
-        if L == 0.0:
-            d = np.hypot(seg[:, 0], seg[:, 1])
-        else:
-            d = np.abs(ab[0] * seg[:, 1] - ab[1] * seg[:, 0]) / L
-        k = int(np.argmax(d))
-        if d[k] > eps:
-            m = i + 1 + k
-            keep[m] = True
-            stack.append((i, m))
-            stack.append((m, j))
-    return pts[keep]
+        ax, ay = pts[i, 0], pts[i, 1]
+        abx, aby = pts[j, 0] - ax, pts[j, 1] - ay
+        L = math.hypot(abx, aby)
+        best, k = -1.0, -1
+        for m in range(i + 1, j):
+            sx, sy = pts[m, 0] - ax, pts[m, 1] - ay
+            d = math.hypot(sx, sy) if L == 0.0 else abs(abx * sy - aby * sx) / L
+            if d > best:
+                best, k = d, m
+        if best > eps:
+            keep[k] = True
+            stack.append((i, k))
+            stack.append((k, j))
+    return keep
 
 
 def _shoelace(p):
