@@ -124,15 +124,6 @@ assert (SCRATCH_SHAPE[0] - W_PCOPY) * SCRATCH_SHAPE[1] >= NP
 # event-function kinds for `_value`; floats, not ints: numba compiles a callee once per
 # integer *literal* argument, and `_locate` would be compiled seven times
 F_ALT_EI, F_ALT_END, F_SPEED_END, F_ALT_GROUND, F_LOAD, F_HEAT, F_VR, F_LIFT = map(float, range(8))
-# the terminal events, in the order they are checked (the earliest located in a step
-# ends it): (event function, rising (1) or falling (0), outcome, event, the p slot that
-# must be > 0 for it to count (-1: always), only once inside the atmosphere (1))
-_TERMINAL_EVENTS = (
-    (F_ALT_EI, 1, OUT_SKIPPED_OUT, EV_SKIP_OUT, -1, 1),
-    (F_ALT_END, 0, OUT_LANDED, EV_END_OF_ENTRY, P_H_END, 1),
-    (F_SPEED_END, 0, OUT_LANDED, EV_END_OF_ENTRY, P_V_END, 1),
-    (F_ALT_GROUND, 0, OUT_GROUND_IMPACT, EV_GROUND_IMPACT, -1, 0),
-)
 # the over-limit intervals: (event function, tracker slot, start event, limit in p)
 _LIMIT_EVENTS = (
     (F_LOAD, K_LOAD_OVER, EV_LOAD_LIMIT_START, P_LOAD_LIMIT),
@@ -387,7 +378,10 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             _numerical_error(k, ev, t0, x1)
             return s
 
-        # --- terminal events: the earliest one located in the step ends it
+        # --- terminal events: the earliest one located in the step ends it. Spelled out,
+        # one block each: the event's kind must reach `_value` as a constant for numba to
+        # fold its branches (from a table like _LIMIT_EVENTS, or through one inlined
+        # helper, the step measured 0.435-0.457 us against 0.384 us: bench core)
         entered = k[K_ENTERED] > 0.0
         tau_end = 2.0 * dt
         outcome = OUT_FLYING
@@ -398,14 +392,29 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
                 tau = _locate(F_ALT_EI, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
                 k[K_ENTERED] = 1.0
                 _emit(k, ev, EV_ENTRY_INTERFACE, t0 + tau, o1[O_SPEED])
-        for kind, rising, out, code1, switch, once_entered in _TERMINAL_EVENTS:
-            if (once_entered == 1 and not entered) or (switch >= 0 and p[switch] <= 0.0):
-                continue
-            f0, f1 = _value(kind, o0, p), _value(kind, o1, p)
-            if _crossed(f0, f1, rising == 1):
-                tau = _locate(kind, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
+        if entered:
+            f0, f1 = _value(F_ALT_EI, o0, p), _value(F_ALT_EI, o1, p)
+            if _crossed(f0, f1, True):
+                tau = _locate(F_ALT_EI, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
                 if tau < tau_end:
-                    tau_end, outcome, code = tau, out, code1
+                    tau_end, outcome, code = tau, OUT_SKIPPED_OUT, EV_SKIP_OUT
+            if p[P_H_END] > 0.0:
+                f0, f1 = _value(F_ALT_END, o0, p), _value(F_ALT_END, o1, p)
+                if _crossed(f0, f1, False):
+                    tau = _locate(F_ALT_END, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
+                    if tau < tau_end:
+                        tau_end, outcome, code = tau, OUT_LANDED, EV_END_OF_ENTRY
+            if p[P_V_END] > 0.0:
+                f0, f1 = _value(F_SPEED_END, o0, p), _value(F_SPEED_END, o1, p)
+                if _crossed(f0, f1, False):
+                    tau = _locate(F_SPEED_END, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
+                    if tau < tau_end:
+                        tau_end, outcome, code = tau, OUT_LANDED, EV_END_OF_ENTRY
+        f0, f1 = _value(F_ALT_GROUND, o0, p), _value(F_ALT_GROUND, o1, p)
+        if _crossed(f0, f1, False):
+            tau = _locate(F_ALT_GROUND, x0, k0, f0, f1, dt, cl, cd, cs, sn, att, p, lnrho, w)
+            if tau < tau_end:
+                tau_end, outcome, code = tau, OUT_GROUND_IMPACT, EV_GROUND_IMPACT
         reflown = outcome != OUT_FLYING
         if reflown:
             _rk4_from(x0, k0, cl, cd, cs, sn, att, p, lnrho, tau_end, x1, w)
