@@ -45,7 +45,11 @@ from __future__ import annotations
 
 import cProfile
 import io
+import json
+import os
 import pstats
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -88,6 +92,44 @@ def raw_kernel(pred: Predictor, state, trims, slew):
         budget_s=2.0,
     )
     return best, len(rows[0])
+
+
+THREADS_PROBE = r"""
+import json, sys, time
+from guidance_node.footprint import footprint
+from guidance_node.predictor import Predictor
+from simnode.scenario import load
+out = {}
+for name in sys.argv[1:]:
+    sc = load(name)
+    for threads in (1, 2):
+        pr = Predictor(sc, threads=threads)
+        t0 = time.perf_counter()
+        footprint(pr)
+        first = time.perf_counter() - t0
+        best = min((lambda t: (footprint(pr), time.perf_counter() - t)[1])(time.perf_counter())
+                   for _ in range(7))
+        out[f"{name} {threads}"] = {"best_s": best, "first_s": first}
+print(json.dumps(out))
+"""
+
+
+def threads_rows(names) -> dict:
+    """The footprint from the start on 1 and 2 numba threads, in a subprocess (bench/
+    holds this process to one thread): best of 7, and the first call (which compiles
+    the threaded batch once, into the cache)."""
+    env = dict(os.environ, NUMBA_NUM_THREADS="2")
+    r = subprocess.run(
+        [sys.executable, "-c", THREADS_PROBE, *names],
+        env=env,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    if r.returncode != 0:
+        raise RuntimeError(r.stderr[-800:])
+    return json.loads(r.stdout.strip().splitlines()[-1])
 
 
 def profile_top(label: str, fn, n: int = 12) -> list[str]:
@@ -137,7 +179,7 @@ def open_loop(sc, disp, trim):
 def main() -> None:
     print(machine_line())
     t_all = time.perf_counter()
-    sec = {k: [] for k in ("warm", "fp", "cycle", "mc")}
+    sec = {k: [] for k in ("warm", "fp", "threads", "cycle", "mc")}
     notes: list[str] = []
     tables = []
     profiles: list[str] = []
@@ -373,6 +415,18 @@ def main() -> None:
                     f"deadband of the destination, or past it (steering._lateral); the "
                     f"residual above is mostly cross-track"
                 )
+    th = threads_rows(SCENARIOS)
+    for name in SCENARIOS:
+        short = name.split("-")[1] if name.startswith("etkin") else name.split("-")[-1]
+        one, two = th[f"{name} 1"], th[f"{name} 2"]
+        add(
+            "threads",
+            f"{short}: footprint from start, 2 numba threads (reentry footprint --threads 2)",
+            two["best_s"] * 1e3,
+            "ms",
+            f"1 thread {one['best_s'] * 1e3:.3g} ms: {two['best_s'] / one['best_s']:.3g}x; "
+            f"first call with 2 threads {two['first_s']:.3g} s",
+        )
     rows = [r for part in sec.values() for r in part]
     notes.append(
         f"Monte Carlo dispersions: density factor 0.7-1.3 (unknown to guidance), entry "

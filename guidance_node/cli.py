@@ -15,6 +15,7 @@ than the guidance step of 2 s).
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import sys
@@ -49,6 +50,22 @@ def add_args(ap) -> None:
         metavar="LAT,LON",
         help="destination (default the scenario's [destination])",
     )
+    ap.add_argument(
+        "--threads",
+        type=_threads,
+        default=1,
+        help="numba threads for the trims' batches (default 1; the cores are free here)",
+    )
+
+
+def _threads(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: a whole number of threads, at least 1")
+    return n
 
 
 def _fail(msg: str, code: int = 2) -> int:
@@ -88,11 +105,12 @@ def _parse_dest(text: str):
     return lat, lon
 
 
-def run(scenario, n_alpha=9, n_bank=13, bank_span_deg=None, destination=None):
+def run(scenario, n_alpha=9, n_bank=13, bank_span_deg=None, destination=None, threads=1):
     """(footprint, steering, result dict) at the scenario's start."""
-    pred = Predictor(scenario)
+    pred = Predictor(scenario, threads=threads)
     # load the compiled kernels once, so that compute_ms is the footprint's own time
-    pred.predict(initial_state(scenario), [(scenario.alpha_deg, scenario.bank_deg)], slew=False)
+    trim = (scenario.alpha_deg, scenario.bank_deg)
+    pred.predict(initial_state(scenario), [trim] * (2 if threads > 1 else 1), slew=False)
     pred.trajectories = pred.batches = 0
     fp = footprint(
         pred, None, n_alpha, n_bank, destination=destination, bank_span_deg=bank_span_deg
@@ -117,7 +135,7 @@ def footprint_main(args) -> int:
         return _fail("--n-alpha and --n-bank: at least 1 each, at most 20000 trims in all")
     if args.bank_span_deg is not None and not (0 <= args.bank_span_deg <= 180):
         return _fail("--bank-span-deg: a number from 0 to 180")
-    fp, st, out = run(sc, args.n_alpha, args.n_bank, args.bank_span_deg, dest)
+    fp, st, out = run(sc, args.n_alpha, args.n_bank, args.bank_span_deg, dest, args.threads)
     if args.png:
         try:
             draw(fp, st, args.png, title=sc.name)

@@ -61,11 +61,12 @@ import time
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import numba
 import numpy as np
 
 from simnode.physics.constants import G0_MPS2
 from simnode.physics.dynamics import observe
-from simnode.physics.integrate import propagate_batch
+from simnode.physics.integrate import propagate_batch, propagate_batch_threads
 from simnode.physics.layout import (
     A_ALPHA,
     A_BANK,
@@ -296,13 +297,17 @@ class Predictor:
         min_load_g: float = MIN_LOAD_G,
         slew: bool = True,
         density_prior: float = 1.0,
+        threads: int = 1,
     ):
+        """threads: numba threads for the batches (> 1: `propagate_batch_threads`); the
+        nodes keep 1, the core beside the sim's."""
         model = getattr(scenario, "model", scenario)
         self.scenario = scenario if model is not scenario else None
         # the world's dispersions are not the vehicle's to know
         self.model = model.with_(density_factor=1.0, wind_mps=0.0)
         self.vehicle = self.model.vehicle
         self.dt_s = float(dt_s)
+        self.threads = max(1, int(threads))
         self.tau_s = float(tau_s)
         self.min_load_g = float(min_load_g)
         self.slew = slew
@@ -503,7 +508,11 @@ class Predictor:
             tune(P)
         t_start = float(K[0, K_T])
         max_steps = int(max(0.0, self.model.t_max_s - t_start) / self.dt_s) + 10
-        propagate_batch(X, A, C, K, P, self.lnrho, self.aero, self.dt_s, max_steps)
+        if self.threads > 1 and len(X) > 1:
+            numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+            propagate_batch_threads(X, A, C, K, P, self.lnrho, self.aero, self.dt_s, max_steps)
+        else:
+            propagate_batch(X, A, C, K, P, self.lnrho, self.aero, self.dt_s, max_steps)
         self.trajectories += len(X)
         self.batches += 1
         lat, lon = landing_lat_lon(X)

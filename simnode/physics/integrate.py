@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from simnode.physics.aero import coefficients
 from simnode.physics.dynamics import _deriv, deriv_observe, deriv_observe_held, observe_held
@@ -580,6 +580,25 @@ def propagate_batch(X, A, C, K, P, lnrho, aero, dt, max_steps):
     w = np.empty(SCRATCH_SHAPE)
     ev = np.empty((16, 3))
     for i in range(n):
+        done = 0
+        while done < max_steps and K[i, K_OUTCOME] == OUT_FLYING:
+            K[i, K_NEV] = 0.0
+            done += advance(X[i], A[i], C[i], K[i], P[i], lnrho, aero, dt, max_steps - done, ev, w)
+        steps[i] = done
+    return steps
+
+
+@njit(cache=True, parallel=True)
+def propagate_batch_threads(X, A, C, K, P, lnrho, aero, dt, max_steps):
+    """`propagate_batch` with the rows shared among numba's threads (numba.set_num_threads):
+    the same numbers row by row, each row on its own scratch (zeroed: no memo carries
+    over from another row). For the commands that may use the free cores; the nodes
+    keep one thread, beside the sim."""
+    n = X.shape[0]
+    steps = np.zeros(n, dtype=np.int64)
+    for i in prange(n):
+        w = np.zeros(SCRATCH_SHAPE)
+        ev = np.empty((16, 3))
         done = 0
         while done < max_steps and K[i, K_OUTCOME] == OUT_FLYING:
             K[i, K_NEV] = 0.0
