@@ -107,8 +107,11 @@ for name in sys.argv[1:]:
         t0 = time.perf_counter()
         footprint(pr)
         first = time.perf_counter() - t0
-        best = min((lambda t: (footprint(pr), time.perf_counter() - t)[1])(time.perf_counter())
-                   for _ in range(7))
+        best = float("inf")
+        for _ in range(7):
+            t0 = time.perf_counter()
+            footprint(pr)
+            best = min(best, time.perf_counter() - t0)
         out[f"{name} {threads}"] = {"best_s": best, "first_s": first}
 print(json.dumps(out))
 """

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import signal
-import sys
 import threading
 import uuid
 from collections.abc import Callable
@@ -59,22 +58,14 @@ class NodeConfig:
 
 
 class Node:
-    def __init__(
-        self,
-        config: NodeConfig,
-        log: Callable[[str], None] | None = None,
-        on_signal: Callable[[int], None] | None = None,
-    ):
-        """log: where refused input is noted (stderr by default); on_signal(signum): called
-        on SIGINT / SIGTERM after node.stop is set."""
+    def __init__(self, config: NodeConfig, log: Callable[[str], None] | None = None):
+        """log: where refused input is noted (stderr by default)."""
         self.config = config
         self.session = config.session
         self.node_id = config.node_id
         self.stop = threading.Event()
         self.z: zenoh.Session | None = None
         self.health = InputHealth(config.role, config.node_id, log=log)
-        self._log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-        self._on_signal = on_signal
         self._status: StatusPublisher | None = None
         self._sim: bus.SimWatch | None = None
         self._token = None
@@ -102,8 +93,6 @@ class Node:
 
     def _signalled(self, signum, frame) -> None:
         self.stop.set()
-        if self._on_signal is not None:
-            self._on_signal(signum)
 
     def announce(self) -> None:
         """Declare the liveliness token: call it once the subscriptions are in place."""
@@ -176,6 +165,3 @@ class Node:
     def sim_gone(self) -> bool:
         """The session's sim went and did not come back (`bus.SimWatch`)."""
         return self._sim is not None and self._sim.gone()
-
-    def say(self, text: str) -> None:
-        self._log(text)

@@ -48,9 +48,6 @@ from simnode.sim.control import ControlGate
 from simnode.sim.simulation import Simulation
 from simnode.sources import sources_digest
 
-# the sim/event that ended a flight → Simulation.summary()'s outcome
-OUTCOME_OF_EVENT = m.TERMINAL_EVENTS
-
 
 @dataclass
 class ResimReport:
@@ -169,8 +166,8 @@ def resim(fl: Flight) -> ResimReport:
         if t == "sim/event":
             if msg.event == "reset":
                 reset_pending = True
-            elif msg.event in OUTCOME_OF_EVENT:
-                recorded_end = OUTCOME_OF_EVENT[msg.event]
+            elif msg.event in m.TERMINAL_EVENTS:
+                recorded_end = m.TERMINAL_EVENTS[msg.event]
             continue
         if t != "sim/state":
             continue

@@ -536,7 +536,8 @@ def steer_predictor_corrector(
     t0=None,
     alpha_ref=None,
     limit_feedback=True,
-    memory: SteeringMemory | None = None,
+    *,
+    memory: SteeringMemory,
 ):
     """One cycle (see the module doc). alpha_deg: the current trim α; alpha_ref: the α the
     corrector returns to (α joins the corrector, `Knob`), None for a vehicle flown at
@@ -544,7 +545,6 @@ def steer_predictor_corrector(
     peaks reduce σ0, kept to measure the feedback against); memory:
     the flight's `SteeringMemory` (the warm starts and the final speed of the last cycle)."""
     t0 = time.perf_counter() if t0 is None else t0
-    memory = SteeringMemory() if memory is None else memory
     v = predictor.vehicle
     dest = tuple(destination)
     speed = float(_get(state, "speed_mps"))

@@ -606,14 +606,14 @@ def _steer_bank(
     max_iter,
     n_scan,
     t0,
-    current_sign=0,
-    speed_mps=math.inf,
-    memory: SteeringMemory | None = None,
+    current_sign,
+    speed_mps,
+    memory: SteeringMemory,
 ):
     """Bank only at α: the constant |σ| of each sign that matches the range, and the sign
     the lateral logic picks; out of reach along the track, the valid bank nearest the
-    destination, off the edge."""
-    memory = SteeringMemory() if memory is None else memory
+    destination, off the edge. current_sign: of the σ flown (0: wings level); memory:
+    the flight's (`steer` makes one when it is given none)."""
     bmax = vehicle.bank_max_deg
     scan = _bank_scan(ev, alpha, bmax, n_scan)
     tol_along = 0.25 * tol_m

@@ -534,7 +534,7 @@ def summarize(rows: list[dict]) -> dict:
         "limits": dict(sorted(limits.items())),
         "outcomes": dict(sorted(Counter(r["outcome"] for r in rows).items())),
         "guidance_errors": sum(r["guidance"]["errors"] for r in rows),
-        # the runs whose destination is inside the true footprint (the issue's clause)
+        # the runs whose destination is inside the true footprint, the targets' population
         "inside": {
             "runs": int(ins.sum()),
             "miss_m": {
