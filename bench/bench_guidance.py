@@ -9,18 +9,21 @@ repeats; every time is read against a baseline timed in the same run.
    lunar-return-capsule, from the scenario's start (trims at rest, as
    `reentry footprint`) and from a mid-flight state (the state the guidance
    saw halfway through the nominal closed-loop run, trims slewing from the
-   live attitude, as the guidance node's footprint). Target < 100 ms.
-   Baseline: the raw `propagate_batch` of the same 118 trims from the same
-   state (rows built outside the timing), and `Predictor.predict` of them
-   (the kernel plus building the rows and the Prediction): the ratios are
-   the footprint's cost over the bare kernel. The footprint also flies its
-   edge bisections (a second batch): that is kernel time too, counted in it.
+   live attitude, as the guidance node's footprint). Baseline: the raw
+   `propagate_batch` of the same 118 trims from the same state (rows built
+   outside the timing); target <= 1.5x, and the glider's from the start
+   < 40 ms. The footprint also flies its edge bisections (a second batch):
+   the row says how much of its time is its own kernel calls, grid and
+   bisections, timed inside the predictor (`kernel_share`), so that the part
+   spent around the kernel stands apart from the part spent flying more
+   trajectories. The profile of one footprint and one capsule cycle is
+   printed after the table.
 2. Command cycle: `steer(predictor, state, destination, start=last)` as the
    guidance node calls it, warm-started from the last cycle's answer.
    a. Every cycle of the nominal closed-loop run (a command every 2 s of sim
       time, the in-process loop of `reentry.montecarlo.fly`): p50, p95
-      (target < 20 ms) and max of `Steering.compute_ms`; the first cycle
-      (no warm start: footprint + Newton) reported apart.
+      (target < 10 ms) and max (target < 30 ms) of `Steering.compute_ms`; the
+      first cycle (no warm start: footprint + Newton) reported apart.
    b. At the mid-flight state, best of repeats; baseline: the raw kernel on
       the trims steer flies there (the glider's Newton batch of 3: the trim
       and its two finite-difference neighbours; the capsule's bank scan of
@@ -39,6 +42,17 @@ repeats; every time is read against a baseline timed in the same run.
    open loop: the same dispersed worlds flown holding the trim the guidance
    recommends at the nominal start (what the dispersions do without
    guidance).
+4. Threads: the footprint from the start on 1 and 2 numba threads
+   (`reentry footprint --threads`), in a subprocess.
+5. Rates in real time: `reentry run SCENARIO --clock realtime --rate-hz 100
+   --pilot autopilot` (the sim pinned to one core, guidance and the autopilot
+   to the other), watched for ~9 s with guidance at the former rates (2 Hz
+   command, 1 Hz footprint) and at the defaults (REALTIME_COMMAND_RATE_HZ and
+   REALTIME_FOOTPRINT_RATE_HZ of contract.messages): the sim's tick jitter
+   p99 of each ~1 s sim/status window, their median (target < 1 ms at the
+   defaults, the TickClock's target of bench_bus) and the worst, and the
+   rates guidance kept
+   (messages over the span of their arrivals).
 """
 
 from __future__ import annotations
@@ -48,14 +62,19 @@ import io
 import json
 import os
 import pstats
+import signal
 import subprocess
 import sys
 import time
+import uuid
 from pathlib import Path
 
 import numpy as np
 
 from bench.common import Row, best_of, machine_line, print_table
+from contract import bus
+from contract import messages as M
+from guidance_node import predictor as predictor_mod
 from guidance_node.footprint import footprint
 from guidance_node.predictor import Predictor, current_trim, initial_state
 from guidance_node.steering import H_ALPHA_DEG, H_BANK_DEG, steer
@@ -68,8 +87,11 @@ from simnode.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("etkin-glider-earth", "lunar-return-capsule")
-FOOTPRINT_TARGET_MS = 100.0
-CYCLE_TARGET_MS = 20.0
+FOOTPRINT_RATIO_TARGET = 1.5  # the footprint over the raw batch of its grid's trims
+GLIDER_FOOTPRINT_TARGET_MS = 40.0
+CYCLE_TARGET_MS = 10.0  # p95
+CYCLE_MAX_TARGET_MS = 30.0
+CLOCK_P99_TARGET_MS = 1.0  # the sim's tick jitter (bench_bus)
 MISS_TARGET_M = mc.TARGET_MISS_M
 MC_RATE_HZ = 10.0
 MC_PERIOD_S = 2.0
@@ -94,8 +116,36 @@ def raw_kernel(pred: Predictor, state, trims, slew):
     return best, len(rows[0])
 
 
+def kernel_share(fn, repeats: int = 7) -> tuple[float, float]:
+    """(best s of fn(), the kernel's seconds in that call): `propagate_batch` timed
+    inside the predictor for the bench alone, so that the kernel time of every batch a
+    footprint flies (the grid and its edge bisections) is counted apart from the work
+    around it."""
+    spent = [0.0]
+
+    def timed(*a):
+        t0 = time.perf_counter()
+        out = kernel(*a)
+        spent[0] += time.perf_counter() - t0
+        return out
+
+    kernel = predictor_mod.propagate_batch
+    predictor_mod.propagate_batch = timed
+    try:
+        best = (float("inf"), 0.0)
+        for _ in range(repeats):
+            spent[0] = 0.0
+            t0 = time.perf_counter()
+            fn()
+            best = min(best, (time.perf_counter() - t0, spent[0]))
+    finally:
+        predictor_mod.propagate_batch = kernel
+    return best
+
+
 THREADS_PROBE = r"""
 import json, sys, time
+from guidance_node import predictor as predictor_mod
 from guidance_node.footprint import footprint
 from guidance_node.predictor import Predictor
 from simnode.scenario import load
@@ -133,6 +183,71 @@ def threads_rows(names) -> dict:
     if r.returncode != 0:
         raise RuntimeError(r.stderr[-800:])
     return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+RATES = (  # (label, command Hz, footprint Hz)
+    ("before: 2 Hz command, 1 Hz footprint", 2.0, 1.0),
+    ("after: the defaults", M.REALTIME_COMMAND_RATE_HZ, M.REALTIME_FOOTPRINT_RATE_HZ),
+)
+RATES_SIM_HZ, RATES_RUN_S, RATES_SKIP_S = 100.0, 9.0, 2.0
+
+
+def rates_run(name: str, command_hz: float, footprint_hz: float) -> dict:
+    """`reentry run NAME --clock realtime --rate-hz 100 --pilot autopilot` at the given
+    guidance rates (the sim pinned to one core, guidance and the autopilot to the other,
+    as `run` does), watched from this process for RATES_RUN_S: the sim's jitter p99 of
+    every full sim/status window after the first RATES_SKIP_S, and the rates guidance
+    kept (messages over the same span)."""
+    session = f"bg{uuid.uuid4().hex[:8]}"
+    ep, mine = bus.free_tcp_endpoint(), bus.free_tcp_endpoint()
+    cmd = [sys.executable, "-m", "reentry.cli", "run", name, "--clock", "realtime"]
+    cmd += ["--rate-hz", f"{RATES_SIM_HZ:g}", "--pilot", "autopilot", "--session", session]
+    cmd += ["--listen", ep, "--wait-for", "observer", "--connect", mine]
+    cmd += ["--command-rate-hz", f"{command_hz:g}", "--footprint-rate-hz", f"{footprint_hz:g}"]
+    got = {"sim/status": [], "guidance/command": [], "guidance/footprint": []}
+    z = bus.open_session([mine], [ep])
+    subs = [
+        z.declare_subscriber(
+            M.TOPICS[t].key(session),
+            lambda s, t=t: got[t].append((time.monotonic(), s.payload.to_bytes())),
+        )
+        for t in got
+    ]
+    token = z.liveliness().declare_token(M.alive_key(session, "observer", "bench"))
+    p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 90
+        while not got["guidance/footprint"] and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if not got["guidance/footprint"]:
+            raise RuntimeError(f"{name}: no guidance/footprint in 90 s")
+        t0 = time.monotonic() + RATES_SKIP_S
+        time.sleep(RATES_SKIP_S + RATES_RUN_S)
+        t1 = time.monotonic()
+    finally:
+        p.send_signal(signal.SIGTERM)  # as Ctrl-C (the launcher stops its nodes)
+        try:
+            p.wait(30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        token.undeclare()
+        for sub in subs:
+            sub.undeclare()
+        z.close()
+    span = {t: [b for tm, b in v if t0 <= tm <= t1] for t, v in got.items()}
+    status = [M.decode("sim/status", b) for b in span["sim/status"]][1:-1]  # full windows
+
+    def rate(topic):  # messages over the span of their own arrivals: the slope
+        t = [tm for tm, _ in got[topic] if t0 <= tm <= t1]
+        return (len(t) - 1) / (t[-1] - t[0]) if len(t) > 2 else float("nan")
+
+    return {
+        "p99_ms": [s.jitter_p99_ms for s in status],
+        "overruns": status[-1].overruns - status[0].overruns if status else 0,
+        "command_hz": rate("guidance/command"),
+        "footprint_hz": rate("guidance/footprint"),
+    }
 
 
 def profile_top(label: str, fn, n: int = 12) -> list[str]:
@@ -182,7 +297,7 @@ def open_loop(sc, disp, trim):
 def main() -> None:
     print(machine_line())
     t_all = time.perf_counter()
-    sec = {k: [] for k in ("warm", "fp", "threads", "cycle", "mc")}
+    sec = {k: [] for k in ("warm", "fp", "threads", "cycle", "mc", "rates")}
     notes: list[str] = []
     tables = []
     profiles: list[str] = []
@@ -227,17 +342,29 @@ def main() -> None:
             )
             t_raw, n = raw_kernel(p, st, trims, slew)
             t_pred, _, _ = best_of(lambda: p.predict(st, trims, slew=slew), repeats=7, budget_s=2.0)
+            t_fp, t_kern = kernel_share(lambda: footprint(p, state, destination=dest))
             add(
                 "fp",
                 f"{short}: footprint from {where} ({len(trims) - 1}+1 trims, "
-                f"{fp.trajectories} flown)",
-                best * 1e3,
-                "ms",
-                f"raw propagate_batch {n} trims {t_raw * 1e3:.3g} ms = {best / t_raw:.3g}x; "
-                f"predict {t_pred * 1e3:.3g} ms = {best / t_pred:.3g}x",
-                f"< {FOOTPRINT_TARGET_MS:g} ms",
-                best * 1e3 < FOOTPRINT_TARGET_MS,
+                f"{fp.trajectories} flown) over the raw batch of its {n} trims",
+                best / t_raw,
+                "x",
+                f"{best * 1e3:.3g} ms; raw propagate_batch {t_raw * 1e3:.3g} ms; predict "
+                f"{t_pred * 1e3:.3g} ms; its own kernel calls (grid + edge bisections) "
+                f"{t_kern * 1e3:.3g} ms = {t_fp / t_kern:.3g}x",
+                f"<= {FOOTPRINT_RATIO_TARGET:g}x",
+                best / t_raw <= FOOTPRINT_RATIO_TARGET,
             )
+            if short == "glider" and state is None:
+                add(
+                    "fp",
+                    f"{short}: footprint from {where}, one thread",
+                    best * 1e3,
+                    "ms",
+                    "",
+                    f"< {GLIDER_FOOTPRINT_TARGET_MS:g} ms",
+                    best * 1e3 < GLIDER_FOOTPRINT_TARGET_MS,
+                )
             notes.append(
                 f"{short} footprint from {where}: {int(fp.grid.valid.sum())} of "
                 f"{len(fp.grid)} grid trims valid, destination "
@@ -285,6 +412,15 @@ def main() -> None:
             f">= {CYCLE_TARGET_MS:g} ms",
             f"< {CYCLE_TARGET_MS:g} ms",
             p95 < CYCLE_TARGET_MS,
+        )
+        add(
+            "cycle",
+            f"{short}: command cycle max, nominal closed loop",
+            float(ms.max()),
+            "ms",
+            "",
+            f"< {CYCLE_MAX_TARGET_MS:g} ms",
+            float(ms.max()) < CYCLE_MAX_TARGET_MS,
         )
 
         # ---- 2b. one warm-started cycle at the mid-flight state, against the bare kernel
@@ -430,6 +566,37 @@ def main() -> None:
             f"1 thread {one['best_s'] * 1e3:.3g} ms: {two['best_s'] / one['best_s']:.3g}x; "
             f"first call with 2 threads {two['first_s']:.3g} s",
         )
+    for name in SCENARIOS:
+        short = name.split("-")[1] if name.startswith("etkin") else name.split("-")[-1]
+        before = None
+        for label, c_hz, f_hz in RATES:
+            r = rates_run(name, c_hz, f_hz)
+            p99 = r["p99_ms"]
+            med = float(np.median(p99)) if p99 else float("nan")
+            after = before is not None
+            add(
+                "rates",
+                f"{short}: sim 100 Hz jitter p99 (median of ~1 s windows), guidance {label}",
+                med,
+                "ms",
+                (f"{med / before:.3g}x before; " if after else "")
+                + f"worst window {max(p99):.3g} ms of {len(p99)}, {r['overruns']} overruns; "
+                f"guidance kept {r['command_hz']:.3g} Hz command, {r['footprint_hz']:.3g} Hz "
+                "footprint",
+                f"< {CLOCK_P99_TARGET_MS:g} ms" if after else "",
+                med < CLOCK_P99_TARGET_MS if after else None,
+            )
+            before = med
+            if after:
+                add(
+                    "rates",
+                    f"{short}: guidance rates kept in real time (footprint)",
+                    r["footprint_hz"],
+                    "Hz",
+                    f"command {r['command_hz']:.3g} Hz (>= {c_hz:g})",
+                    f">= {f_hz:g} Hz",
+                    r["footprint_hz"] >= 0.95 * f_hz and r["command_hz"] >= 0.95 * c_hz,
+                )
     rows = [r for part in sec.values() for r in part]
     notes.append(
         f"Monte Carlo dispersions: density factor 0.7-1.3 (unknown to guidance), entry "

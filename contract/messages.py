@@ -300,6 +300,11 @@ TERMINAL_EVENTS = {
 # footprint every 20 s (the launchers' and the in-process closed loop's rule).
 LOCKSTEP_COMMAND_PERIOD_S = 2.0
 LOCKSTEP_FOOTPRINT_PERIOD_S = 20.0
+# guidance's rates on a real-time (or scaled) clock: a footprint moves ~7 km of ground
+# track per second of flight, so a pilot's display needs several a second
+REALTIME_COMMAND_RATE_HZ = 5.0
+REALTIME_FOOTPRINT_RATE_HZ = 4.0
+MAX_GUIDANCE_RATE_HZ = 50.0
 
 
 def lockstep_every_steps(rate_hz: float, period_s: float = LOCKSTEP_COMMAND_PERIOD_S) -> int:

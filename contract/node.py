@@ -18,6 +18,7 @@ after the node's subscriptions, so that whoever sees it can count on them.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import signal
 import threading
@@ -165,3 +166,33 @@ class Node:
     def sim_gone(self) -> bool:
         """The session's sim went and did not come back (`bus.SimWatch`)."""
         return self._sim is not None and self._sim.gone()
+
+
+def _guidance_rate(text: str) -> float:
+    try:
+        hz = float(text)
+    except ValueError:
+        hz = float("nan")
+    if not 0.0 < hz <= M.MAX_GUIDANCE_RATE_HZ:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: a rate in Hz, above 0 and at most {M.MAX_GUIDANCE_RATE_HZ:g}"
+        )
+    return hz
+
+
+def add_guidance_rate_args(ap) -> None:
+    """--command-rate-hz and --footprint-rate-hz: guidance's rates on a real-time (or
+    scaled) clock, for the guidance node and for the launchers that start one. A
+    lockstep guidance answers fixed steps instead (its --every-steps)."""
+    ap.add_argument(
+        "--command-rate-hz",
+        type=_guidance_rate,
+        default=M.REALTIME_COMMAND_RATE_HZ,
+        help="real time: guidance/command this often (default %(default)g Hz)",
+    )
+    ap.add_argument(
+        "--footprint-rate-hz",
+        type=_guidance_rate,
+        default=M.REALTIME_FOOTPRINT_RATE_HZ,
+        help="real time: guidance/footprint this often (default %(default)g Hz)",
+    )

@@ -2,8 +2,9 @@
 
 It configures itself from the sim's `sim/scenario` queryable and runs
 `guidance.Guidance` on every `sim/state` (in order): it publishes
-`guidance/command` (≥ 2 Hz in real time) and `guidance/footprint` (≥ 1 Hz),
-in every phase (coast, entry, paused, the end: `GuidanceCommand.reason` says
+`guidance/command` and `guidance/footprint` at `--command-rate-hz` and
+`--footprint-rate-hz` in real time (5 and 4 Hz by default, as fast as the latest state
+allows when a cycle takes longer), in every phase (coast, entry, paused, the end: `GuidanceCommand.reason` says
 which). In lockstep it is deterministic: it answers each state whose step is a
 multiple of `--every-steps` (the command) and of `--footprint-every-steps`,
 once, and the final state; the sim cannot pass such a step before the
@@ -19,7 +20,7 @@ import time
 
 from contract import bus
 from contract import messages as M
-from contract.node import Node, NodeConfig
+from contract.node import Node, NodeConfig, add_guidance_rate_args
 from guidance_node.guidance import STEER_MODES, Guidance
 from simnode.scenario import from_info
 
@@ -33,8 +34,8 @@ class GuidanceNode:
         lockstep=False,
         every_steps=20,
         footprint_every_steps=200,
-        command_period_s=0.5,
-        footprint_period_s=1.0,
+        command_rate_hz=M.REALTIME_COMMAND_RATE_HZ,
+        footprint_rate_hz=M.REALTIME_FOOTPRINT_RATE_HZ,
         mode="wingrove",
         scenario_timeout_s: float = 30.0,
     ):
@@ -43,8 +44,8 @@ class GuidanceNode:
         self.node = node
         self.mode = mode
         self.lockstep = lockstep
-        self.command_period_s = command_period_s
-        self.footprint_period_s = footprint_period_s
+        self.command_period_s = 1.0 / command_rate_hz
+        self.footprint_period_s = 1.0 / footprint_rate_hz
         self._states: queue.Queue = queue.Queue()
         self.info, self.scenario = node.scenario(
             scenario_timeout_s, accept=lambda i: (i, from_info(i))
@@ -80,7 +81,7 @@ class GuidanceNode:
             )
 
     def run(self, stop: threading.Event) -> int:
-        next_cmd = next_fp = 0.0
+        next_cmd = next_fp = time.monotonic()
         g = self.guidance
         while not stop.is_set() and not self.node.sim_gone():
             try:
@@ -103,11 +104,18 @@ class GuidanceNode:
             now = time.monotonic()
             if now >= next_cmd:
                 self._cycle("command", self._command, st, paused=st.paused)
-                next_cmd = now + self.command_period_s
+                next_cmd = _next_due(next_cmd, self.command_period_s, now)
             if now >= next_fp and not st.paused:
                 self._cycle("footprint", self._footprint, st)
-                next_fp = time.monotonic() + self.footprint_period_s
+                next_fp = _next_due(next_fp, self.footprint_period_s, now)
         return 0
+
+
+def _next_due(due: float, period_s: float, now: float) -> float:
+    """On a fixed schedule, so that a cycle's own time does not lower the rate; after a
+    pause or a cycle longer than the period, the schedule starts over from `now`
+    instead of answering in a burst."""
+    return due + period_s if due + period_s > now else now + period_s
 
 
 def main(args) -> int:
@@ -118,7 +126,9 @@ def main(args) -> int:
                 args.lockstep,
                 args.every_steps,
                 args.footprint_every_steps,
-                mode=getattr(args, "mode", "wingrove"),
+                args.command_rate_hz,
+                args.footprint_rate_hz,
+                mode=args.mode,
             )
         except TimeoutError as e:
             print(f"reentry guidance: {e}", file=sys.stderr)
@@ -142,6 +152,7 @@ def add_args(ap) -> None:
         default=200,
         help="lockstep: a footprint for every N-th step",
     )
+    add_guidance_rate_args(ap)
     ap.add_argument(
         "--mode",
         default="wingrove",

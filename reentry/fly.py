@@ -21,6 +21,7 @@ import tempfile
 import uuid
 
 from contract import sessions
+from contract.node import add_guidance_rate_args
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
 from pilot_console.link import ConsoleLink
@@ -56,7 +57,14 @@ def _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd) -> None:
     )
     procs["recorder"] = spawn(rec, log, other_cpus, stderr=log, own_session=True)
     procs["guidance"] = spawn(
-        node_command("guidance", session, mesh.net("guidance"), mode=args.guidance_mode),
+        node_command(
+            "guidance",
+            session,
+            mesh.net("guidance"),
+            mode=args.guidance_mode,
+            command_rate_hz=args.command_rate_hz,
+            footprint_rate_hz=args.footprint_rate_hz,
+        ),
         log,
         other_cpus,
         stderr=log,
@@ -193,6 +201,7 @@ def add_args(ap) -> None:
     ap.add_argument(
         "--guidance-mode", default="wingrove", choices=("wingrove", "predictor-corrector")
     )
+    add_guidance_rate_args(ap)
     ap.add_argument(
         "--connect",
         action="append",

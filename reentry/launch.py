@@ -20,6 +20,7 @@ import uuid
 
 from contract import bus, sessions
 from contract import messages as M
+from contract.node import add_guidance_rate_args
 from pilot_node.registry import from_spec, needs_guidance
 from reentry.summary import print_summary
 from simnode.profile import ProfileError
@@ -196,6 +197,18 @@ def _sim_output(procs) -> tuple[bytes, bool]:
         return out, True
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def interrupt_on_terminate() -> None:
+    """SIGTERM and SIGHUP stop a launcher as Ctrl-C does (its nodes stopped in order, the
+    log closed), instead of killing it and leaving its nodes running: a supervisor, a
+    batch system or a closed terminal sends those."""
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _interrupt)
+
+
 def run(args) -> int:
     try:
         load(args.scenario).with_rate(args.rate_hz)
@@ -232,13 +245,15 @@ def run(args) -> int:
     )
     sim_cpus, other_cpus = cpu_plan(not args.no_pin)
     ensure_kernels()
+    interrupt_on_terminate()
     procs: dict[str, subprocess.Popen] = {
         "sim": spawn(sim_cmd, subprocess.PIPE, sim_cpus, zenoh_config=zc("sim"))
     }
     if recording:
         rec = node_command("recorder", session, net("recorder"), mcap=args.mcap, rrd=args.rrd)
         procs["recorder"] = spawn(rec, cpus=other_cpus, zenoh_config=zc("recorder"))
-    g_opts, p_opts = {}, {}
+    g_opts = {"command_rate_hz": args.command_rate_hz, "footprint_rate_hz": args.footprint_rate_hz}
+    p_opts = {}
     if parse_clock(args.clock)[0] == "lockstep":
         g_opts, p_opts = lockstep_options(args.rate_hz or load(args.scenario).rate_hz)
     pilot_cmd = node_command(
@@ -336,6 +351,7 @@ def add_args(ap) -> None:
         choices=("wingrove", "predictor-corrector"),
         help="with a guided pilot: constant trims (1961) or the bank predictor-corrector",
     )
+    add_guidance_rate_args(ap)
     ap.add_argument(
         "--wait-for",
         action="append",

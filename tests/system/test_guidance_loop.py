@@ -7,9 +7,11 @@ import signal
 import subprocess
 import time
 
+import numpy as np
+
 from contract import messages as M
 from tests.conftest import BIN
-from tests.system.conftest import Observer
+from tests.system.conftest import Observer, wait_for
 
 
 def _run(*extra, scenario="etkin-glider-earth"):
@@ -119,5 +121,49 @@ def test_guidance_killed_and_restarted(procs, session_net):
         assert "guidance_joined" in [m.event for _, m in obs.of("sim/event")][len(events) :]
         obs.put("sim/command", M.make(M.SimCommand, action="stop", pilot_id="operator"))
         assert sim.wait(20) == 0, sim.err
+    finally:
+        obs.close()
+
+
+def _intervals(obs, topic, since):
+    """Gaps between the arrivals of `topic` at the observer after `since`."""
+    t = np.array([t for t, _ in obs.of(topic) if t >= since])
+    return np.diff(t)
+
+
+def test_guidance_rates_in_real_time(procs, session_net):
+    """In real time guidance answers at its default rates, REALTIME_COMMAND_RATE_HZ and
+    REALTIME_FOOTPRINT_RATE_HZ, on the glider (the dearer footprint: ~30 ms a cycle on
+    one quiet core). Medians of the gaps, so that a loaded machine's stalls do not
+    decide; the band is ±40 % of the period: a schedule that adds each cycle's time to
+    the period, or answers in bursts, falls out of it."""
+    session, ep = session_net
+    obs = Observer(session, ep)
+    try:
+        procs(
+            "simnode.sim",
+            "etkin-glider-earth",
+            "--clock",
+            "realtime",
+            "--session",
+            session,
+            "--listen",
+            ep,
+            "--wait-for",
+            "pilot,guidance,observer",
+        )
+        procs("guidance_node.node", "--session", session, "--connect", ep)
+        procs("pilot_node.node", "--pilot", "autopilot", "--session", session, "--connect", ep)
+        wait_for(lambda: obs.of("guidance/footprint"), 60, "a first guidance/footprint")
+        t0 = time.monotonic() + 1.0  # past the first (cold) cycles
+        time.sleep(7.0)
+        for topic, hz in (
+            ("guidance/command", M.REALTIME_COMMAND_RATE_HZ),
+            ("guidance/footprint", M.REALTIME_FOOTPRINT_RATE_HZ),
+        ):
+            gaps = _intervals(obs, topic, t0)
+            assert len(gaps) >= 10, f"{topic}: {len(gaps) + 1} messages in 6 s"
+            med = float(np.median(gaps))
+            assert 0.6 / hz < med < 1.4 / hz, f"{topic}: median gap {med:.3f} s at {hz:g} Hz"
     finally:
         obs.close()

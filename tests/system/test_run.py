@@ -9,6 +9,7 @@ import time
 from collections import Counter
 
 import jsonschema
+import pytest
 from mcap.reader import make_reader
 
 from contract import messages as M
@@ -111,11 +112,12 @@ def test_lockstep_run_logged_to_mcap_equals_the_trajectory(tmp_path):
     } <= paths
 
 
-def test_ctrl_c_stops_every_node(tmp_path):
-    """SIGINT to `reentry run` (real time): it stops all its nodes, leaves a
-    readable MCAP, and returns 130."""
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_ctrl_c_stops_every_node(tmp_path, sig):
+    """SIGINT to `reentry run` (real time), or SIGTERM as a supervisor sends it: it stops
+    all its nodes, leaves a readable MCAP, and returns 130."""
     mcap = tmp_path / "f.mcap"
-    session = f"sigint-{os.getpid()}"
+    session = f"sig{int(sig)}-{os.getpid()}"
     p = subprocess.Popen(
         [BIN, "run", "lunar-return-capsule", "--session", session, "--mcap", str(mcap)],
         stdout=subprocess.PIPE,
@@ -130,7 +132,7 @@ def test_ctrl_c_stops_every_node(tmp_path):
             mcap.exists() and len(list(read_mcap(str(mcap), "sim/state", warn=False))) > 100
         ):
             time.sleep(0.5)
-        p.send_signal(signal.SIGINT)
+        p.send_signal(sig)
         p.wait(timeout=30)
     finally:
         if p.poll() is None:
