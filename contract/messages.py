@@ -206,6 +206,18 @@ class GuidanceCommand(_Msg):
     predicted_lat_deg: float  # where the command lands, as predicted
     predicted_lon_deg: float
     predicted_miss_m: Optional[float]  # to the destination; None without one
+    # v3: that miss split along the vehicle's ground track now (+: the landing beyond
+    # the destination, long) and across it (+: the landing right of it); None without one
+    miss_along_m: Optional[float]
+    miss_cross_m: Optional[float]
+    # v3: the trim flown now (the state's α, σ held): where it lands and its miss, the
+    # same way; None in a log from before v3, and the landing None when the trim flown
+    # does not land (skips out)
+    current_lat_deg: Optional[float]
+    current_lon_deg: Optional[float]
+    current_miss_m: Optional[float]
+    current_miss_along_m: Optional[float]
+    current_miss_cross_m: Optional[float]
     peak_load_g: float
     peak_heat_rate_wpm2: float
     time_to_go_s: float
@@ -254,11 +266,12 @@ TOPICS: dict[str, Topic] = {
         Topic("sim/command", SimCommand, 1, "pause / resume / reset / step / stop / handover"),
         Topic("pilot/control", PilotControl, 1, "attitude command"),
         Topic("guidance/footprint", GuidanceFootprint, 1, "reachable area of constant trims"),
-        # guidance/command v2: reason a closed set, predicted_miss_m None without a destination
+        # guidance/command v2: reason a closed set, predicted_miss_m None without a
+        # destination; v3: the misses along and across the track, and the trim flown's
         Topic(
             "guidance/command",
             GuidanceCommand,
-            2,
+            3,
             "recommended constant trim, or the trim held and why",
         ),
         Topic("node/status", NodeStatus, 1, "inputs received and refused by a node, ~1 Hz"),

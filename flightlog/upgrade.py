@@ -42,11 +42,28 @@ def _command_v1_to_v2(d: dict) -> dict:
     return d
 
 
+def _command_v2_to_v3(d: dict) -> dict:
+    """guidance/command v3 splits the miss along and across the track and adds the trim
+    flown's: a v2 log has neither."""
+    for k in (
+        "miss_along_m",
+        "miss_cross_m",
+        "current_lat_deg",
+        "current_lon_deg",
+        "current_miss_m",
+        "current_miss_along_m",
+        "current_miss_cross_m",
+    ):
+        d.setdefault(k, None)
+    return d
+
+
 # (topic, from_version) → the function that makes it from_version + 1
 UPGRADES: dict[tuple[str, int], Upgrade] = {
     ("sim/state", 1): _state_v1_to_v2,
     ("sim/scenario", 1): _scenario_v1_to_v2,
     ("guidance/command", 1): _command_v1_to_v2,
+    ("guidance/command", 2): _command_v2_to_v3,
 }
 
 _probe = msgspec.json.Decoder(dict)

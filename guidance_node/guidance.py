@@ -26,9 +26,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from contract import messages as M
+from guidance_node.footprint import TrackFrame, has_lift
 from guidance_node.footprint import footprint as make_footprint
-from guidance_node.footprint import has_lift
 from guidance_node.predictor import Predictor, current_trim
 from guidance_node.results import SteeringMemory
 from guidance_node.steering import auto_mode, steer
@@ -70,8 +72,51 @@ def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
     )
 
 
-def command_message(s, step: int, t_ns: int) -> M.GuidanceCommand:
-    """The guidance/command of a `results.Steering` answer."""
+@dataclass(frozen=True, kw_only=True)
+class Miss:
+    """A landing against the destination: the great circle, and the landing minus the
+    destination along the vehicle's ground track now (+: long) and across it (+: right).
+    None throughout without a destination or a landing."""
+
+    lat_deg: float | None = None
+    lon_deg: float | None = None
+    miss_m: float | None = None
+    along_m: float | None = None
+    cross_m: float | None = None
+
+
+def miss_of(st, lat_deg, lon_deg, destination, radius_m: float) -> Miss:
+    """The `Miss` of a landing at (lat, lon) seen from state `st`."""
+    if lat_deg is None or not (math.isfinite(lat_deg) and math.isfinite(lon_deg)):
+        return Miss()
+    if destination is None:
+        return Miss(lat_deg=float(lat_deg), lon_deg=float(lon_deg))
+    frame = TrackFrame.of_state(st, radius_m)
+    (a_land, a_dest), (c_land, c_dest) = frame.coords(
+        np.array([lat_deg, destination[0]]), np.array([lon_deg, destination[1]])
+    )
+    return Miss(
+        lat_deg=float(lat_deg),
+        lon_deg=float(lon_deg),
+        miss_m=float(great_circle_m(lat_deg, lon_deg, destination[0], destination[1], radius_m)),
+        along_m=float(a_land - a_dest),
+        cross_m=float(c_land - c_dest),
+    )
+
+
+def _current_fields(cur: Miss) -> dict:
+    return {
+        "current_lat_deg": cur.lat_deg,
+        "current_lon_deg": cur.lon_deg,
+        "current_miss_m": cur.miss_m,
+        "current_miss_along_m": cur.along_m,
+        "current_miss_cross_m": cur.cross_m,
+    }
+
+
+def command_message(s, step: int, t_ns: int, current: Miss) -> M.GuidanceCommand:
+    """The guidance/command of a `results.Steering` answer; `current`: where the trim
+    flown lands."""
     f = float
     return M.make(
         M.GuidanceCommand,
@@ -87,6 +132,9 @@ def command_message(s, step: int, t_ns: int) -> M.GuidanceCommand:
         predicted_lat_deg=f(s.predicted_lat_deg),
         predicted_lon_deg=f(s.predicted_lon_deg),
         predicted_miss_m=f(s.predicted_miss_m),
+        miss_along_m=f(s.along_track_miss_m),
+        miss_cross_m=f(s.cross_track_miss_m),
+        **_current_fields(current),
         peak_load_g=f(s.peak_load_g),
         peak_heat_rate_wpm2=f(s.peak_heat_rate_wpm2),
         time_to_go_s=f(s.time_to_go_s),
@@ -203,7 +251,7 @@ class Guidance:
             )
             if s.converged or s.reachable:
                 self._warm = (s.alpha_deg, s.bank_deg)
-            msg = command_message(s, st.step, st.t_ns)
+            msg = command_message(s, st.step, st.t_ns, self._current(st))
         self.last = msg
         return msg
 
@@ -217,18 +265,16 @@ class Guidance:
             return self.last.alpha_deg, self.last.bank_deg
         return current_trim(st)
 
-    def _miss_m(self, lat_deg: float, lon_deg: float) -> float | None:
-        if self.destination is None:
-            return None
-        return float(
-            great_circle_m(
-                lat_deg,
-                lon_deg,
-                self.destination[0],
-                self.destination[1],
-                self.predictor.model.planet.radius_m,
-            )
-        )
+    def _miss(self, st, lat_deg, lon_deg) -> Miss:
+        return miss_of(st, lat_deg, lon_deg, self.destination, self.predictor.model.planet.radius_m)
+
+    def _current(self, st, p=None) -> Miss:
+        """Where the trim flown lands from `st` (p: its prediction, if it was flown)."""
+        if p is None:
+            p = self.predictor.predict(st, [current_trim(st)])
+        if not p.landed[0]:
+            return Miss()
+        return self._miss(st, float(p.lat_deg[0]), float(p.lon_deg[0]))
 
     def _held(
         self, st, alpha_deg: float, bank_deg: float, reason: str, detail: str, predict: bool = True
@@ -239,14 +285,24 @@ class Guidance:
             row = p.row(0)
             lat, lon = row["landing_lat_deg"], row["landing_lon_deg"]
             load, heat, ttg = row["peak_load_g"], row["peak_heat_rate_wpm2"], row["time_to_go_s"]
+            held_is_flown = (alpha_deg, bank_deg) == current_trim(st)
             alpha_deg, bank_deg = row["alpha_deg"], row["bank_deg"]
             valid, n, ms = row["valid"], len(p), p.compute_ms
+            cur = self._current(st, p if held_is_flown else None)
         else:
             last = self.last
             lat, lon = last.predicted_lat_deg, last.predicted_lon_deg
             load, heat, ttg = last.peak_load_g, last.peak_heat_rate_wpm2, last.time_to_go_s
             valid, n, ms = last.reachable, 0, 0.0
-        miss = self._miss_m(lat, lon)
+            cur = Miss(
+                lat_deg=last.current_lat_deg,
+                lon_deg=last.current_lon_deg,
+                miss_m=last.current_miss_m,
+                along_m=last.current_miss_along_m,
+                cross_m=last.current_miss_cross_m,
+            )
+        rec = self._miss(st, lat, lon)
+        miss = rec.miss_m
         return M.make(
             M.GuidanceCommand,
             step=st.step,
@@ -261,6 +317,9 @@ class Guidance:
             predicted_lat_deg=_finite(lat),
             predicted_lon_deg=_finite(lon),
             predicted_miss_m=None if miss is None else _finite(miss),
+            miss_along_m=rec.along_m,
+            miss_cross_m=rec.cross_m,
+            **_current_fields(cur),
             peak_load_g=_finite(load),
             peak_heat_rate_wpm2=_finite(heat),
             time_to_go_s=_finite(ttg),
@@ -273,6 +332,7 @@ class Guidance:
     def _ended(self, st) -> M.GuidanceCommand:
         a, b = current_trim(st)
         miss = st.range_to_go_m
+        here = self._miss(st, st.lat_deg, st.lon_deg)
         return M.make(
             M.GuidanceCommand,
             step=st.step,
@@ -287,6 +347,9 @@ class Guidance:
             predicted_lat_deg=st.lat_deg,
             predicted_lon_deg=st.lon_deg,
             predicted_miss_m=None if miss is None else float(miss),
+            miss_along_m=here.along_m,
+            miss_cross_m=here.cross_m,
+            **_current_fields(here),
             peak_load_g=float(st.load_g),
             peak_heat_rate_wpm2=float(st.heat_rate_wpm2),
             time_to_go_s=0.0,

@@ -217,6 +217,7 @@ class ConsoleApp(App):
             outcome=snap["outcome"],
             note=snap["note"],
             sim_gone=snap["sim_gone"],
+            stray=snap["stray"],
         )
         warn = D.warnings(sit, lim)[:3]
         self._show("warnings", _text([[(f" {t} ", lvl)] for lvl, t in warn]))

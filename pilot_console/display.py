@@ -3,15 +3,17 @@
 - `footprint_cells`: the lecture's Fig. 22 in character cells: the reachable
   area (boundary), the constant-α and constant-σ lines of the trim grid, the
   destination (X), where the current trim lands (+), where the recommended
-  trim lands (o). The map is in downrange / crossrange from the vehicle's
+  trim lands (o; @ when it is on the destination's cell, * for the current). The map is in downrange / crossrange from the vehicle's
   ground track (great-circle along- and cross-track distances), downrange to
   the right and left of track up, each axis scaled to fill the box (the area
   is long and narrow: equal scales would make it a sliver), the extents given
   in the caption.
 - `instrument_lines`: altitude, speed (m/s and mph), γ, load bar with the
-  limit, heat rate, temperature, heat load, range to go, α / σ, phase, clock.
+  limit, heat rate, temperature, heat load, range to go, the miss of the trim
+  flown and of the recommended one (`miss_lines`), α / σ, phase, clock.
 - `warnings`: limit approaching or exceeded, skip-out risk, destination out
-  of the footprint, guidance lost, sim silent, who has control.
+  of the footprint, off the recommendation for STRAY_S (`StrayWatch`),
+  guidance lost, sim silent, who has control.
 
 Lines are lists of (text, style) segments; styles are names the app maps to
 colours (`STYLES`), so the logic is tested on plain text.
@@ -46,6 +48,21 @@ STYLES = {
 }
 
 
+# The miss line's colours: on target within MISS_OK_M (guidance's own tolerance is
+# 100 m; a km is what a pilot reads as "there"), a caution up to MISS_CAUTION_M.
+MISS_ON_M = 50.0  # a miss component under this is not worth a word
+MISS_OK_M = 1_000.0
+MISS_CAUTION_M = 20_000.0
+# A caution when the attitude flown strays from guidance's recommendation by more than
+# STRAY_BANK_DEG in σ or STRAY_ALPHA_DEG in α for STRAY_S of sim time or longer
+STRAY_BANK_DEG = 10.0
+STRAY_ALPHA_DEG = 5.0
+STRAY_S = 5.0
+# ... counting only while the error is not closing at this rate or faster: a reversal
+# being flown (σ swung at the vehicle's rate limit, 20°/s on the presets) is not a stray
+STRAY_CLOSING_DPS = 2.0
+
+
 @dataclass(frozen=True)
 class Limits:
     """What the instruments measure against, from the scenario."""
@@ -57,6 +74,7 @@ class Limits:
     mu_m3ps2: float = 3.986004418e14
     alpha_range_deg: tuple[float, float] = (0.0, 90.0)
     bank_max_deg: float = 180.0
+    drag_body: bool = False  # the vehicle tows a drag body it can jettison (UTIA)
 
     @classmethod
     def of(cls, scenario) -> "Limits":
@@ -73,6 +91,7 @@ class Limits:
             m.planet.mu_m3ps2,
             (v.alpha_min_deg, v.alpha_max_deg),
             v.bank_max_deg,
+            v.drag_body is not None,
         )
 
 
@@ -125,6 +144,11 @@ class CellMap:
         if 0 <= col < self.width and 0 <= row < self.height:
             if self.RANK.get(style, 1) >= self.RANK.get(self.cells[row][col][1], 0):
                 self.cells[row][col] = (ch, style)
+
+    def mark(self, col: int, row: int, ch: str, style: str) -> None:
+        """A marker that replaces whatever the cell holds."""
+        if 0 <= col < self.width and 0 <= row < self.height:
+            self.cells[row][col] = (ch, style)
 
     def text(self, col: int, row: int, s: str, style: str = "label") -> bool:
         """Write a label if every cell it needs is blank (labels never hide lines)."""
@@ -271,13 +295,29 @@ def footprint_cells(
     if rec is not None:
         cm.put(*cell(rec), "o", "rec")
     cm.put(*cell(pred), "+", "pred")
+    on = ""
     if dest is not None:
-        cm.put(*cell(dest), "X", "dest")
+        cd = cell(dest)
+        cm.put(*cd, "X", "dest")
+        # a marker on the destination's cell stays in sight: the pilot's "on target"
+        if rec is not None and cell(rec) == cd:
+            cm.mark(*cd, "@", "rec")
+            on = "  @ rec on X"
+        elif cell(pred) == cd:
+            cm.mark(*cd, "*", "pred")
+            on = "  * now on X"
     caption = (
-        f"→ {_fmt_km(x0 + padx)}-{_fmt_km(x1 - padx)} km  "
-        f"↑ {_fmt_km(y0 + pady)}…{_fmt_km(y1 - pady)} km  X dest + now o rec"
+        f"downrange {_fmt_km(x0 + padx)}…{_fmt_km(x1 - padx)} km →  "
+        f"↑ {_side_km(y1 - pady)} … {_side_km(y0 + pady)}  X dest + now o rec{on}"
     )
     return MapView(cm, caption)
+
+
+def _side_km(cross_km: float) -> str:
+    """A crossrange (km, left of the track positive) as the pilot says it."""
+    if abs(cross_km) < 0.5:
+        return "on track"
+    return f"{_fmt_km(abs(cross_km))} km {'left' if cross_km > 0 else 'right'}"
 
 
 # ---------------------------------------------------------------- instruments
@@ -357,7 +397,11 @@ def _thermal_lines(s, limits: Limits, width: int) -> list[list[tuple[str, str]]]
             (f"{_num(t_rad):>5} K", "value"),
             (f" rad-eq, sink {_num(s.heatsink_temp_k)} K", ""),
         )
-    L(("Q     ", "label"), (f"{s.heat_load_jpm2 / 1e7:6.2f} kJ/cm²", "value"))
+    L(
+        ("      ", ""),
+        (f"{s.heat_load_jpm2 / 1e7:.2f} kJ/cm²", "value"),
+        (" heat load so far", "dim"),
+    )
     return lines
 
 
@@ -407,6 +451,7 @@ def instrument_lines(
             (f"{_num(s.range_m / 1000)} km", "value"),
             (" (no destination)", "dim"),
         )
+    lines += miss_lines(command)
     rec_a = f" rec {command.alpha_deg:5.1f}" if command is not None else ""
     rec_b = f" rec {command.bank_deg:+6.1f}" if command is not None else ""
     L(
@@ -421,11 +466,12 @@ def instrument_lines(
         (f" cmd {s.bank_cmd_deg:+6.1f}", ""),
         (rec_b, "rec"),
     )
-    L(
-        ("PHASE ", "label"),
-        (f"{s.phase}", "value"),
-        (f"  drag body {'on' if s.drag_body_attached else 'off'}", ""),
+    drag = (
+        [("  drag body ", "dim"), ("towed (j drops it)" if s.drag_body_attached else "dropped", "")]
+        if limits.drag_body
+        else []
     )
+    L(("PHASE ", "label"), (f"{s.phase}", "value"), *drag)
     clock = f"  ×{status.real_time_factor:.2f} {status.clock}" if status is not None else ""
     L(
         ("T+    ", "label"),
@@ -434,6 +480,104 @@ def instrument_lines(
         *([("  PAUSED", "caution")] if s.paused else []),
     )
     return [_clip(line, width) for line in lines]
+
+
+def _km(m: float) -> str:
+    """A distance for the miss line: 0.2 km, 12.3 km, 612 km, 1,234 km."""
+    km = abs(m) / 1000.0
+    return f"{km:.1f} km" if km < 100.0 else f"{km:,.0f} km"
+
+
+def miss_words(along_m: float | None, cross_m: float | None) -> str:
+    """A landing against the destination in a pilot's words: "12.3 km long, 4.1 km left"
+    (along the ground track: long or short; across it: left or right of the destination).
+    A part under MISS_ON_M is left out; both under it: "on target"."""
+    parts = []
+    if along_m is not None and abs(along_m) >= MISS_ON_M:
+        parts.append(f"{_km(along_m)} {'long' if along_m > 0 else 'short'}")
+    if cross_m is not None and abs(cross_m) >= MISS_ON_M:
+        parts.append(f"{_km(cross_m)} {'right' if cross_m > 0 else 'left'}")
+    return ", ".join(parts) or "on target"
+
+
+def _miss_style(miss_m: float | None) -> str:
+    if miss_m is None:
+        return "dim"
+    return "ok" if miss_m <= MISS_OK_M else "caution" if miss_m <= MISS_CAUTION_M else "alert"
+
+
+def miss_lines(command) -> list[list[tuple[str, str]]]:
+    """Where the trim flown lands and where guidance's recommendation lands, against
+    the destination: "MISS  now 12.3 km long, 4.1 km left" and "      rec 0.2 km". None
+    without a command, or without a destination."""
+    if command is None or command.predicted_miss_m is None:
+        return []
+    if command.current_miss_m is not None:
+        now = [
+            ("now ", "dim"),
+            (
+                miss_words(command.current_miss_along_m, command.current_miss_cross_m),
+                _miss_style(command.current_miss_m),
+            ),
+        ]
+    elif command.current_lat_deg is None and command.schema_version >= 3:
+        now = [("now ", "dim"), ("no landing (skips out)", "alert")]
+    else:
+        now = [("now ", "dim"), ("?", "dim")]
+    rec = [
+        ("rec ", "dim"),
+        (
+            miss_words(command.miss_along_m, command.miss_cross_m),
+            _miss_style(command.predicted_miss_m),
+        ),
+    ]
+    if command.reason in M.NOT_REACHABLE_REASONS:
+        rec.append((f" ({command.reason.replace('_', ' ')})", "caution"))
+    return [[("MISS  ", "label"), *now], [("      ", ""), *rec]]
+
+
+class StrayWatch:
+    """How long (sim time) the attitude flown has been off guidance's recommendation by
+    more than the margins: σ by more than `bank_deg` or α by more than `alpha_deg`, and
+    not closing (STRAY_CLOSING_DPS: the time a reversal is being flown does not count,
+    nor reset the count). Counted only in the entry, not paused, against a steering answer (a command that
+    holds a trim, `M.HOLD_REASONS`, recommends nothing); a sim reset starts it over."""
+
+    def __init__(
+        self, bank_deg: float = STRAY_BANK_DEG, alpha_deg: float = STRAY_ALPHA_DEG, after_s=STRAY_S
+    ):
+        self.bank_deg, self.alpha_deg, self.after_s = bank_deg, alpha_deg, after_s
+        self.off_s = 0.0
+        self.d_alpha_deg = self.d_bank_deg = 0.0
+        self._t: float | None = None
+
+    @property
+    def caution(self) -> bool:
+        return self.off_s >= self.after_s
+
+    def update(self, t_s: float, state, command) -> None:
+        dt = 0.0 if self._t is None or t_s < self._t else t_s - self._t
+        self._t = t_s
+        if (
+            command is None
+            or command.reason in M.HOLD_REASONS
+            or state.phase != "entry"
+            or state.paused
+        ):
+            self.off_s = 0.0
+            return
+        da = state.alpha_deg - command.alpha_deg
+        db = (state.bank_deg - command.bank_deg + 180.0) % 360.0 - 180.0
+        closing = dt > 0.0 and (
+            abs(self.d_bank_deg) - abs(db) >= STRAY_CLOSING_DPS * dt
+            or abs(self.d_alpha_deg) - abs(da) >= STRAY_CLOSING_DPS * dt
+        )
+        self.d_alpha_deg, self.d_bank_deg = da, db
+        off = abs(db) > self.bank_deg or abs(da) > self.alpha_deg
+        if not off:
+            self.off_s = 0.0
+        elif not closing:
+            self.off_s += dt
 
 
 def _clip(segs, width):
@@ -471,6 +615,7 @@ class Situation:
     outcome: str | None = None  # the sim's terminal event, if any
     note: str = ""  # the last thing the console was told (a rejection)
     sim_gone: bool = False  # the sim's liveliness token went away
+    stray: StrayWatch | None = None  # the attitude flown against the recommendation
 
 
 GUIDANCE_LOST_S = 3.0
@@ -528,6 +673,14 @@ def warnings(sit: Situation, limits: Limits) -> list[tuple[str, str]]:
             )
         elif cmd is not None and not cmd.reachable and cmd.reason in M.NOT_REACHABLE_REASONS:
             out.append(("caution", f"destination at the footprint's edge: {cmd.reason or '?'}"))
+        st_w = sit.stray
+        if st_w is not None and st_w.caution and sit.holder == sit.me and sit.me and cmd:
+            what = (
+                f"σ {s.bank_deg:+.0f}° (rec {cmd.bank_deg:+.0f}°)"
+                if abs(st_w.d_bank_deg) > st_w.bank_deg
+                else f"α {s.alpha_deg:.0f}° (rec {cmd.alpha_deg:.0f}°)"
+            )
+            out.append(("caution", f"OFF GUIDANCE {st_w.off_s:.0f} s: {what}"))
         if sit.guidance_expected and (
             sit.command_age_s is None or sit.command_age_s > GUIDANCE_LOST_S
         ):

@@ -23,7 +23,7 @@ from contract import bus
 from contract import messages as M
 from contract.node import Node, NodeConfig
 from pilot_console.controls import Stick
-from pilot_console.display import Limits, NearLimit
+from pilot_console.display import Limits, NearLimit, StrayWatch
 from simnode.scenario import from_info
 
 
@@ -57,6 +57,7 @@ class ConsoleLink:
         self.outcome: str | None = None
         self.note = ""
         self.load_time = NearLimit(self.limits.load_g)
+        self.stray = StrayWatch()
         self.seq = 0
         self.sent = 0
         self.version = 0  # bumped on every update: the app redraws on change
@@ -120,6 +121,7 @@ class ConsoleLink:
                 self.stick.release()
             self.state, self.state_wall = st, time.monotonic()
             self.load_time.update(st.t_ns * 1e-9, st.load_g)
+            self.stray.update(st.t_ns * 1e-9, st, self.command)
             if st.phase == "ended" and self.outcome is None:
                 self.outcome = "ended"
             mine = self.holder == self.pilot_id and not self.observer
@@ -258,6 +260,7 @@ class ConsoleLink:
                 "info": self.info,
                 "sim_gone": self.sim_alive is False,
                 "load_time": self.load_time,
+                "stray": self.stray,
                 "version": self.version,
                 "state_age_s": None if self.state_wall is None else now - self.state_wall,
                 "command_age_s": None if self.command_wall is None else now - self.command_wall,

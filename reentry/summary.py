@@ -20,10 +20,10 @@ def print_summary(s: dict) -> None:
     print(f"first dip           {ft(s['first_dip_alt_m'])}")
     print(f"range               {s['range_m'] / 1000:,.1f} km ({s['range_m'] / MILE_M:,.0f} mi)")
     ne = s.get("numerical_error")
-    where = "last finite point" if ne else "landing point    "
-    print(f"{where}   {s['landing_lat_deg']:.4f}°, {s['landing_lon_deg']:.4f}°")
+    where, miss = _where(s["outcome"], ne)
+    print(f"{where:<20}{s['landing_lat_deg']:.4f}°, {s['landing_lon_deg']:.4f}°")
     if s["miss_m"] is not None:
-        print(f"miss                {s['miss_m'] / 1000:,.2f} km")
+        print(f"{miss:<20}{s['miss_m'] / 1000:,.2f} km")
     for name, d in s["limits_exceeded"].items():
         print(
             f"LIMIT EXCEEDED      {name} > {d['limit']:g} for {d['duration_s']:.1f} s "
@@ -35,3 +35,15 @@ def print_summary(s: dict) -> None:
             f"{ne['step']} (from t = {ne['t_s']:.2f} s): the flight ended at the last "
             f"finite state; the figures above are up to there"
         )
+
+
+def _where(outcome: str, numerical_error) -> tuple[str, str]:
+    """What the summary's last point is, and what its distance to the destination is
+    called: a landing and its miss only when the flight came down."""
+    if numerical_error:
+        return "last finite point", "to destination"
+    if outcome in ("landed", "ground_impact"):
+        return "landing point", "miss"
+    if outcome == "skipped_out":
+        return "skip-out point", "to destination"
+    return "position at stop", "to destination"

@@ -101,7 +101,8 @@ def test_footprint_map_marks_and_lines():
     assert "#" in text  # boundary
     assert "|" in text and "·" in text  # constant-α lines run across track here, σ along
     assert "a30" in text or "a45" in text or "a60" in text
-    assert "→ 1,668-2,780 km" in view.caption  # lon 15° .. 25° downrange
+    # lon 15° .. 25° downrange; lat ±1° (+ margins) across, left of track up
+    assert view.caption.startswith("downrange 1,668…2,780 km →  ↑ 111 km left … 111 km right")
 
 
 def test_footprint_map_styles_and_skipped_trims():
@@ -191,3 +192,141 @@ def test_warnings():
     assert w[0][1].startswith("SIM GONE")
     w = _levels(D.Situation(state=state(load_g=11.0), **{**base, "outcome": "end_of_entry"}))
     assert w == [("info", "ENTRY ENDED: end_of_entry (q quits)")]  # no alarms after the end
+
+
+def command(**kw):
+    """A guidance/command: the recommended trim and the trim flown, each with its miss."""
+    d = dict(
+        step=10,
+        t_ns=0,
+        alpha_deg=45.0,
+        bank_deg=45.6,
+        mode="alpha_bank",
+        reachable=True,
+        converged=True,
+        reason=None,
+        detail="",
+        predicted_lat_deg=0.5,
+        predicted_lon_deg=20.0,
+        predicted_miss_m=200.0,
+        miss_along_m=-150.0,
+        miss_cross_m=132.0,
+        current_lat_deg=0.4,
+        current_lon_deg=20.1,
+        current_miss_m=13_000.0,
+        current_miss_along_m=12_300.0,
+        current_miss_cross_m=-4_100.0,
+        peak_load_g=3.0,
+        peak_heat_rate_wpm2=1e6,
+        time_to_go_s=300.0,
+        density_factor=1.0,
+        iterations=1,
+        trajectories=3,
+        compute_ms=1.0,
+    )
+    d.update(kw)
+    return M.make(M.GuidanceCommand, **d)
+
+
+def test_the_miss_line_says_how_far_off_in_words():
+    """Along the ground track long / short, across it left / right; the recommendation's
+    miss beside; a part under MISS_ON_M not said; a skip-out said as such."""
+    assert D.miss_words(12_300.0, -4_100.0) == "12.3 km long, 4.1 km left"
+    assert D.miss_words(-612_000.0, 30.0) == "612 km short"
+    assert D.miss_words(10.0, -20.0) == "on target"
+    lines = D.plain(D.miss_lines(command()))
+    assert lines == ["MISS  now 12.3 km long, 4.1 km left", "      rec 0.1 km short, 0.1 km right"]
+    far = D.plain(D.miss_lines(command(reachable=False, reason="too_short")))
+    assert far[1].endswith("(too short)")
+    gone = D.plain(
+        D.miss_lines(
+            command(
+                current_lat_deg=None,
+                current_lon_deg=None,
+                current_miss_m=None,
+                current_miss_along_m=None,
+                current_miss_cross_m=None,
+            )
+        )
+    )
+    assert gone[0] == "MISS  now no landing (skips out)"
+    assert D.miss_lines(command(predicted_miss_m=None)) == []  # no destination
+    # in the instruments, under the range to go, within the panel's width
+    text = D.plain(D.instrument_lines(state(), D.Limits(), command(), width=40))
+    k = next(i for i, t in enumerate(text) if t.startswith("TO GO"))
+    assert text[k + 1].startswith("MISS  now 12.3 km long")
+
+
+def test_the_caution_comes_after_stray_s_off_the_recommendation():
+    """σ flown −6° against a recommended +45.6° (as a pilot flew it): nothing before
+    STRAY_S of sim time, the caution from then on; back on the recommendation, gone; a
+    reversal being flown (the error closing at 20°/s) does not count."""
+    w = D.StrayWatch()
+    cmd, me = command(), "pilot-1"
+    base = dict(footprint=footprint(), holder=me, me=me, state_age_s=0.01, command_age_s=0.1)
+
+    def caution(st):
+        return [
+            t
+            for lvl, t in D.warnings(
+                D.Situation(state=st, command=cmd, stray=w, **base), D.Limits()
+            )
+            if t.startswith("OFF GUIDANCE")
+        ]
+
+    for k in range(int(D.STRAY_S * 10)):
+        st = state(bank_deg=-6.0, t_ns=k * 100_000_000)
+        w.update(k * 0.1, st, cmd)
+        assert not caution(st), k
+    st = state(bank_deg=-6.0, t_ns=int(D.STRAY_S * 1e9) + 100_000_000)
+    w.update(D.STRAY_S + 0.1, st, cmd)
+    assert caution(st) == ["OFF GUIDANCE 5 s: σ -6° (rec +46°)"]
+    # another pilot's flight: not this console's caution
+    assert not [
+        t
+        for _, t in D.warnings(
+            D.Situation(state=st, command=cmd, stray=w, **{**base, "holder": "autopilot"}),
+            D.Limits(),
+        )
+        if t.startswith("OFF")
+    ]
+    w.update(D.STRAY_S + 0.2, state(bank_deg=40.0), cmd)  # within 10° of the recommendation
+    assert w.off_s == 0.0
+    # a reversal from -80° toward +45.6° at 20°/s: closing, never counted
+    r = D.StrayWatch()
+    for k in range(60):
+        b = min(-80.0 + 2.0 * k, 45.6)
+        r.update(k * 0.1, state(bank_deg=b), cmd)
+        assert not r.caution
+    # a hold reason recommends nothing
+    h = D.StrayWatch()
+    for k in range(100):
+        h.update(k * 0.1, state(bank_deg=-6.0), command(reason="coast"))
+    assert h.off_s == 0.0
+
+
+def test_the_recommended_marker_stays_visible_over_the_destination():
+    """`o` landing in the destination's cell is drawn `@` (and said in the caption), not
+    hidden under `X`; `+` there is `*`."""
+    fp = footprint(dest=(0.5, 20.0))
+    on = command(predicted_lat_deg=0.5, predicted_lon_deg=20.0)
+    view = D.footprint_cells(fp, state(), 44, 17, R, on)
+    text = "\n".join(view.cells.plain())
+    assert "@" in text and "X" not in text and "o" not in text.replace("no", "")
+    assert "@ rec on X" in view.caption
+    off = command(predicted_lat_deg=-0.8, predicted_lon_deg=16.0)
+    text = "\n".join(D.footprint_cells(fp, state(), 44, 17, R, off).cells.plain())
+    assert "X" in text and "o" in text and "@" not in text
+    fp2 = footprint(dest=(0.0, 20.0))  # the current trim lands at (0, 20)
+    text = "\n".join(D.footprint_cells(fp2, state(), 44, 17, R, off).cells.plain())
+    assert "*" in text and "X" not in text
+
+
+def test_the_heat_load_and_the_drag_body_say_what_they_are():
+    lines = D.plain(D.instrument_lines(state(), D.Limits(), None, width=50))
+    text = "\n".join(lines)
+    assert "kJ/cm² heat load so far" in text and "Q " not in text
+    assert "drag body" not in text  # a vehicle without one
+    utia = D.Limits(drag_body=True)
+    text = "\n".join(D.plain(D.instrument_lines(state(drag_body_attached=True), utia, width=50)))
+    assert "drag body towed (j drops it)" in text

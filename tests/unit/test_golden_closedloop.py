@@ -18,37 +18,37 @@ from simnode.scenario import load
 GOLDEN = {
     ("etkin-glider-earth", "autopilot", "wingrove"): {
         "sim/state": "7867:634152272cfcf4369008790b140d988c",
-        "guidance/command": "395:8439be25bc7de108df777c85171d821f",
+        "guidance/command": "395:dd4612f8203b9e29b0a193aab0523a87",
         "guidance/footprint": "40:594eccee25fe4a52fa0790633ee67488",
         "pilot/control": "7866:2bcbf137bf01bad3aa57d98b37d6c6e8",
     },
     ("etkin-glider-earth", "autopilot", "predictor-corrector"): {
         "sim/state": "7465:50e5a148fe5898a0bd0f48d7aa760191",
-        "guidance/command": "375:678e9e6abfa7c1a4858e6e52efc16ffe",
+        "guidance/command": "375:9e7da4c2f2785d85bdddb63714b86f96",
         "guidance/footprint": "38:023737a1ec280d25910e11e58e67d01a",
         "pilot/control": "7464:aa6fbf02a946909d8295ab4b5e0ea9e9",
     },
     ("lunar-return-capsule", "autopilot", "wingrove"): {
         "sim/state": "3015:636980c05d09161ac97032c7e13807ba",
-        "guidance/command": "152:12df8567225627d6be50f70ceaea9594",
+        "guidance/command": "152:4cd2521f676acc22e3087dbbee593dac",
         "guidance/footprint": "16:032409f5033e78106502cc055358d2df",
         "pilot/control": "3014:65cc62301f8c284f0de9b21f612435e9",
     },
     ("lunar-return-capsule", "autopilot", "predictor-corrector"): {
         "sim/state": "3189:d65e10fa0e4e979534c2c8a55bd4d54a",
-        "guidance/command": "161:28220b295e7453456b6161c1579953b1",
+        "guidance/command": "161:2d8c00dbf3ff920d35b95ab84bdf5ad8",
         "guidance/footprint": "16:1192000b75478ebfcd2f7db1ada62f5e",
         "pilot/control": "3188:f5583070a3dc3cc6e413f588dc6d5eee",
     },
     ("lunar-return-capsule", "human-model", "wingrove"): {
         "sim/state": "3023:5113307dafd556e6b52affe0717d5c81",
-        "guidance/command": "153:732806db5354bf5838f2fe9f147fef8f",
+        "guidance/command": "153:dc7607bfcd13a8e3eb334ab210c722cc",
         "guidance/footprint": "16:28752afe668a2192f0190bd8e5574867",
         "pilot/control": "3022:f2cdbc0da2e9dbc4b533d7cfe6107b60",
     },
     ("earth-deorbit-glider", "autopilot", "wingrove"): {
         "sim/state": "19016:9a5ab8e0185810809205b59de382a1bb",
-        "guidance/command": "952:676333a749fc378b82d3171975350ccf",
+        "guidance/command": "952:727fc9e582d3fb8a0a6e35252919c200",
         "guidance/footprint": "96:b9f6aae8e857f0367a36c0dd344ff905",
         "pilot/control": "19015:9d057d8c6e15ef79503f10f25d996a23",
     },

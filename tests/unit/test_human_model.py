@@ -1,46 +1,23 @@
 """The human pilot model in the closed loop, in-process: the capsule flown with
 `--pilot human-model` in lockstep at 10 Hz lands near its destination.
 
-The loop is the bus's in lockstep, state for state: the sim node's
-`Simulation`, the guidance node's `Predictor` fed every state and `steer` with
-its warm start every 20 steps (a command every 2 s) in the entry phase, the
-`guidance/command` message of `command_message` delivered to the pilot, and
-the pilot's answer to state k given to the sim before the tick that follows
-it. (Seed 0 here and `reentry run lunar-return-capsule --pilot human-model
---clock lockstep --rate-hz 10` land on the same point to the last digit.)
+The loop is `reentry.closedloop.fly`, the bus's lockstep state for state (a command
+every 2 s in the entry phase; seed 0 here and `reentry run lunar-return-capsule
+--pilot human-model --clock lockstep --rate-hz 10` land on the same point to the
+last digit).
 """
 
 import pytest
 
-from guidance_node.guidance import command_message
-from guidance_node.predictor import Predictor
-from guidance_node.results import SteeringMemory
-from guidance_node.steering import steer
-from pilot_node.registry import from_spec
+from reentry.closedloop import fly as fly_closed_loop
 from simnode.scenario import load
-from simnode.sim.simulation import Simulation
 
 RATE_HZ = 10
-EVERY = 20  # as `reentry run` in lockstep at 10 Hz: a command every 2 s
 
 
 def fly(name: str, pilot: str) -> dict:
     """One closed-loop flight of scenario `name`; the sim's summary."""
-    sc = load(name).with_rate(RATE_HZ)
-    sim, pred, p = Simulation(sc), Predictor(sc), from_spec(pilot, EVERY)
-    last, memory = None, SteeringMemory()
-    while True:
-        st = sim.state_message()
-        if st.phase == "ended":
-            return sim.summary()
-        pred.update(st)
-        if st.phase == "entry" and not st.paused and st.step % EVERY == 0:
-            s = steer(pred, st, sc.destination, start=last, memory=memory)
-            if s.converged or s.reachable:
-                last = (s.alpha_deg, s.bank_deg)
-            p.on_message("guidance/command", command_message(s, st.step, st.t_ns))
-        sim.command(*p.command(st))
-        sim.tick()
+    return fly_closed_loop(load(name), pilot, rate_hz=RATE_HZ).summary
 
 
 # Seeds 0, 4 and 7 missed by 54, 608 and 1,314 km (4 and 7 over the 10 g limit) when

@@ -6,6 +6,7 @@ import subprocess
 
 import pytest
 
+from reentry.summary import print_summary
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 from simnode.sim.trajectory import fly
@@ -138,3 +139,21 @@ def test_a_numerical_error_is_reported_with_its_step_and_variable(tmp_path):
     assert "last finite point" in r.stdout and "landing point" not in r.stdout
     ok = _run("etkin-glider-earth", "--json")
     assert ok.returncode == 0 and json.loads(ok.stdout)["numerical_error"] is None
+
+
+def test_a_flight_stopped_before_the_end_is_not_called_a_landing(capsys):
+    """The summary of a flight stopped mid-way (a console quit, Ctrl-C) gives the
+    position at the stop and its distance to the destination, never a "landing point"
+    and a "miss"; a landed flight keeps those words."""
+    sim = Simulation(load("etkin-glider-earth").with_rate(10.0))
+    for _ in range(3000):
+        sim.tick()
+    s = sim.summary()
+    assert s["outcome"] == "flying"
+    print_summary(s)
+    out = capsys.readouterr().out
+    assert "position at stop" in out and "to destination" in out
+    assert "landing point" not in out and "\nmiss" not in out
+    print_summary(fly(load("etkin-glider-earth").with_rate(10.0))[0])
+    out = capsys.readouterr().out
+    assert "landing point" in out and "\nmiss " in out
