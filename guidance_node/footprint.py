@@ -10,7 +10,8 @@ reachable area outlined.
 Valid trims are those that land (end of entry) without skipping out and
 without exceeding the load or the heating limit. Every grid edge between a
 valid and an invalid trim is bisected `refine` times (default once) toward
-the invalid end, keeping the last valid trim: an edge point where the limit
+the invalid end, and SKIP_EDGE_REFINE times more when that end skips out (or
+nearly), keeping the last valid trim: an edge point where the limit
 or the skip-out begins. The reachable area is the union of each grid cell's
 valid part — its valid corners and edge points (marching squares), mapped
 to the map through their landing points and fanned into triangles — and of
@@ -112,6 +113,16 @@ class TrackFrame:
         along = self.radius_m * ((ang + 0.25 * math.pi) % (2.0 * math.pi) - 0.25 * math.pi)
         cross = -self.radius_m * np.arcsin(np.clip(q @ self.n, -1.0, 1.0))
         return along, cross
+
+    def point(self, along_m, cross_m):
+        """(lat_deg, lon_deg) of track coordinates: the inverse of `coords`."""
+        a = np.asarray(along_m, float) / self.radius_m
+        c = np.asarray(cross_m, float) / self.radius_m
+        on = np.cos(a)[..., None] * self.p0 + np.sin(a)[..., None] * self.t0
+        q = np.cos(c)[..., None] * on - np.sin(c)[..., None] * self.n
+        lat = np.degrees(np.arcsin(np.clip(q[..., 2], -1.0, 1.0)))
+        lon = np.degrees(np.arctan2(q[..., 1], q[..., 0]))
+        return lat, lon
 
 
 def east_north_m(lat_deg, lon_deg, lat0_deg, lon0_deg, radius_m):
@@ -343,6 +354,7 @@ class Footprint:
     cells: np.ndarray = field(repr=False)  # valid triangles (T, 3, 2) in plane coordinates
     cell_trims: np.ndarray = field(repr=False)  # their corners' (α, σ) (T, 3, 2)
     has_lift: bool = True  # False: one trim, one landing point (`has_lift`)
+    bank_only: bool = False  # one α, |σ| flown with reversals (`bank_only_footprint`)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -364,6 +376,7 @@ class Footprint:
             "destination": list(self.destination) if self.destination else None,
             "destination_inside": self.destination_inside,
             "has_lift": self.has_lift,
+            "bank_only": self.bank_only,
             "current": self.current,
             "density_factor": self.density_factor,
             "trajectories": self.trajectories,
@@ -372,6 +385,12 @@ class Footprint:
 
 
 DEFAULT_BANK_SPAN_DEG = 90.0
+# Bisections beyond `refine` of the grid edges toward a skip-out: the long-range edge of a
+# glider (the lecture's overshoot side) lies between grid rows 10° of α apart, where the
+# range grows fastest; with one bisection the α = 10° row of etkin-glider-earth, valid at
+# |σ| ≥ 27° between skip-outs, drew two strips a pixel wide; with three, the lobes they
+# bound (out to 14,000 km downrange) are filled. 32 more trajectories from the start.
+SKIP_EDGE_REFINE = 2
 # a footprint of one landing point "holds" a destination this close to it: the
 # steering's default reachable tolerance (`steer(tol_m=100)`), twice the 50 m bound on the
 # 2 s predictor's landing error against DOP853 (tests/validation/test_convergence.py)
@@ -394,6 +413,18 @@ def has_lift(vehicle) -> bool:
         pts.append(tab[(tab > a0) & (tab < a1)])
     cl, cd = vehicle.coefficients(np.concatenate(pts))
     return bool(np.any(np.abs(cl) > _NO_LIFT_LD * np.abs(cd)))
+
+
+def held_alpha(predictor: Predictor, state, fixed_alpha_deg: float | None = None) -> float:
+    """The α a bank-steered answer (and a bank-only footprint) holds: the one given, else
+    the scenario's trim for a vehicle steered in bank only (so that a pilot's α error is
+    not handed back to him as the recommendation), else the current trim's."""
+    if fixed_alpha_deg is not None:
+        return fixed_alpha_deg
+    sc = predictor.scenario
+    if sc is not None and predictor.vehicle.steering_mode == "bank_only":
+        return float(sc.alpha_deg)
+    return current_trim(state)[0]
 
 
 def grid_axes(
@@ -511,10 +542,10 @@ def _map_lon0(grid, ok, frame, state) -> float:
     return lon0
 
 
-def _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew) -> _Edges:
+def _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew, skip_refine=0) -> _Edges:
     """Every grid edge between a valid and an invalid trim, bisected `refine` times toward
     the invalid end, keeping the last valid trim (where the limit, the skip-out or ...
-    begins)."""
+    begins); those whose invalid end skips out (or nearly), `skip_refine` times more."""
     mixed = []
     for i in range(na):
         for j in range(nb):
@@ -529,17 +560,16 @@ def _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew) -> _Edge
     e_lon = grid.lon_deg[[a for a, b in mixed]].astype(float)
     e_load = grid.peak_load_g[[a for a, b in mixed]].astype(float)
     n_traj = 0
-    for _ in range(refine if M else 0):
-        mid = 0.5 * (lo_t + hi_t)
+    skips = np.flatnonzero([grid.skipped_out[b] or grid.near_skip[b] for a, b in mixed])
+    rounds = [np.arange(M)] * (refine if M else 0) + [skips] * (skip_refine if len(skips) else 0)
+    for sel in rounds:
+        mid = 0.5 * (lo_t[sel] + hi_t[sel])
         pm = predictor.predict(state, mid, slew=slew)
         n_traj += len(pm)
         good = pm.valid
-        lo_t[good], hi_t[~good] = mid[good], mid[~good]
-        e_lat[good], e_lon[good], e_load[good] = (
-            pm.lat_deg[good],
-            pm.lon_deg[good],
-            pm.peak_load_g[good],
-        )
+        g, b = sel[good], sel[~good]
+        lo_t[g], hi_t[b] = mid[good], mid[~good]
+        e_lat[g], e_lon[g], e_load[g] = pm.lat_deg[good], pm.lon_deg[good], pm.peak_load_g[good]
     return _Edges(
         mixed=mixed,
         edge_of={frozenset(e): m for m, e in enumerate(mixed)},
@@ -625,10 +655,11 @@ def _outline(tris, segs, P_uv, plane, resolution) -> list[list[list[float]]]:
     return boundaries
 
 
-def _extremes(grid, edges: _Edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, shape, lift) -> dict:
-    """The short, long, left and right extreme valid points, each with its trim, where
-    it lands and what limits it."""
+def _extremes(grid, edges: _Edges, frame, P, shape, lift) -> dict:
+    """The short, long, left and right extreme valid points (of `_Points` P), each with
+    its trim, where it lands and what limits it."""
     out = {}
+    P_trim, P_lat, P_lon, P_lonu, P_ok = P.trim, P.lat, P.lon, P.lonu, P.ok
     if not P_ok.any():
         return out
     na, nb = shape
@@ -680,6 +711,67 @@ def _inside(destination, grid, ok, tris, plane, R) -> bool | None:
     return bool(len(tris) and _tri_contains(tris, d).any())
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Points:
+    """Every point of a footprint: the grid's nodes 0..n-1, then the edge points
+    n..n+M-1; their trims, landings (lon also unwrapped), validity and plane
+    coordinates."""
+
+    trim: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    lonu: np.ndarray
+    ok: np.ndarray
+    uv: np.ndarray
+    plane: MapPlane
+
+
+def _points(grid, edges: _Edges, A2, ok, lon0) -> _Points:
+    lat = np.concatenate([grid.lat_deg, edges.lat_deg])
+    lon = np.concatenate([grid.lon_deg, edges.lon_deg])
+    P_ok = np.concatenate([ok, np.ones(len(edges.mixed), bool)])
+    lat_v = lat[P_ok] if P_ok.any() else lat
+    plane = MapPlane(float(np.mean(lat_v)), lon0)
+    return _Points(
+        trim=np.vstack([A2, edges.lo_trims]) if edges.mixed else A2,
+        lat=lat,
+        lon=lon,
+        lonu=unwrap_lon(lon, lon0),
+        ok=P_ok,
+        uv=plane.to(lat, lon),
+        plane=plane,
+    )
+
+
+def _edge_trims(grid, edges: _Edges) -> list[dict]:
+    return [
+        {
+            "alpha_deg": float(edges.lo_trims[m, 0]),
+            "bank_deg": float(edges.lo_trims[m, 1]),
+            "landing_lat_deg": float(edges.lat_deg[m]),
+            "landing_lon_deg": float(edges.lon_deg[m]),
+            "peak_load_g": float(edges.peak_load_g[m]),
+            "beyond": _reasons(grid, edges.mixed[m][1]),
+        }
+        for m in range(len(edges.mixed))
+    ]
+
+
+def _start(predictor, state, destination, slew):
+    """(state, slew, destination): the scenario's start (trims at rest) when state is
+    None, the scenario's destination when none is given."""
+    sc = predictor.scenario
+    if state is None:
+        if sc is None:
+            raise ValueError("footprint: no state and no scenario to start from")
+        state = initial_state(sc)
+        if slew is None:
+            slew = False
+    if destination is None and sc is not None:
+        destination = sc.destination
+    return state, slew, destination
+
+
 def footprint(
     predictor: Predictor,
     state=None,
@@ -690,23 +782,19 @@ def footprint(
     slew: bool | None = None,
     refine: int = 1,
     resolution: int = 400,
+    skip_refine: int | None = None,
 ) -> Footprint:
     """The footprint of constant trims from `state` (default: the scenario's start).
+
+    refine: bisections of every valid/invalid grid edge; skip_refine: more of those
+    toward a skip-out (default SKIP_EDGE_REFINE; 0 with refine=0).
 
     destination: (lat, lon), default the scenario's. slew: see `Predictor`; at
     the scenario's start (state None) the trims start at rest, as
     `reentry trajectory --alpha-deg --bank-deg` does.
     """
     t0 = time.perf_counter()
-    sc = predictor.scenario
-    if state is None:
-        if sc is None:
-            raise ValueError("footprint: no state and no scenario to start from")
-        state = initial_state(sc)
-        if slew is None:
-            slew = False
-    if destination is None and sc is not None:
-        destination = sc.destination
+    state, slew, destination = _start(predictor, state, destination, slew)
     v = predictor.vehicle
     R = predictor.model.planet.radius_m
     cur = current_trim(state)
@@ -718,34 +806,16 @@ def footprint(
     frame = TrackFrame.of_state(state, R)
     lon0 = _map_lon0(grid, ok, frame, state)
     A2 = np.stack(np.meshgrid(alphas, banks, indexing="ij"), axis=-1).reshape(-1, 2)
-    edges = _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew)
+    if skip_refine is None:
+        skip_refine = SKIP_EDGE_REFINE if refine else 0
+    edges = _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew, skip_refine)
 
-    # the points: the grid's nodes 0..n-1, then the edge points n..n+M-1
-    P_trim = np.vstack([A2, edges.lo_trims]) if edges.mixed else A2
-    P_lat = np.concatenate([grid.lat_deg, edges.lat_deg])
-    P_lon = np.concatenate([grid.lon_deg, edges.lon_deg])
-    P_ok = np.concatenate([ok, np.ones(len(edges.mixed), bool)])
-    lat_v = P_lat[P_ok] if P_ok.any() else P_lat
-    plane = MapPlane(float(np.mean(lat_v)), lon0)
-    P_uv = plane.to(P_lat, P_lon)
-    P_lonu = unwrap_lon(P_lon, lon0)
-
-    tris, tri_trims = _cell_triangles(ok, edges.edge_of, P_uv, P_trim, na, nb)
+    P = _points(grid, edges, A2, ok, lon0)
+    tris, tri_trims = _cell_triangles(ok, edges.edge_of, P.uv, P.trim, na, nb)
     contours_alpha, contours_bank, segs = _contour_lines(
-        ok, edges.edge_of, P_lat, P_lonu, alphas, banks
+        ok, edges.edge_of, P.lat, P.lonu, alphas, banks
     )
-    boundaries = _outline(tris, segs, P_uv, plane, resolution)
-    edge_trims = [
-        {
-            "alpha_deg": float(edges.lo_trims[m, 0]),
-            "bank_deg": float(edges.lo_trims[m, 1]),
-            "landing_lat_deg": float(edges.lat_deg[m]),
-            "landing_lon_deg": float(edges.lon_deg[m]),
-            "peak_load_g": float(edges.peak_load_g[m]),
-            "beyond": _reasons(grid, edges.mixed[m][1]),
-        }
-        for m in range(len(edges.mixed))
-    ]
+    boundaries = _outline(tris, segs, P.uv, P.plane, resolution)
     return Footprint(
         alphas_deg=alphas,
         banks_deg=banks,
@@ -756,16 +826,155 @@ def footprint(
         boundaries=boundaries,
         contours_alpha=contours_alpha,
         contours_bank=contours_bank,
-        edges=_extremes(grid, edges, frame, P_trim, P_lat, P_lon, P_lonu, P_ok, (na, nb), lift),
-        edge_trims=edge_trims,
+        edges=_extremes(grid, edges, frame, P, (na, nb), lift),
+        edge_trims=_edge_trims(grid, edges),
         destination=tuple(destination) if destination else None,
-        destination_inside=_inside(destination, grid, ok, tris, plane, R),
+        destination_inside=_inside(destination, grid, ok, tris, P.plane, R),
         density_factor=pred.density_factor,
         trajectories=len(pred) + edges.trajectories,
         compute_ms=(time.perf_counter() - t0) * 1e3,
-        plane=plane,
+        plane=P.plane,
         frame=frame,
         cells=tris,
         cell_trims=tri_trims,
         has_lift=lift,
+    )
+
+
+# --------------------------------------------------------------------------- bank only
+
+
+def bank_axes(vehicle, n_bank: int) -> np.ndarray:
+    """The σ of a bank-only footprint: |σ| from 0 to bank_max in n_bank steps on each
+    side, σ = 0 once: from −bank_max to +bank_max."""
+    bmax = vehicle.bank_max_deg
+    mags = np.linspace(0.0, bmax, max(int(n_bank), 2)) if bmax > 0 else np.array([0.0])
+    return np.concatenate([-mags[:0:-1], mags])
+
+
+def _reach_runs(ok, edge_of, nb) -> list[list[tuple[int, int, float]]]:
+    """The rungs of a bank-only reach, from σ = 0 outward, in runs of consecutive levels:
+    (point on the σ < 0 side, point on the σ > 0 side, level) for every |σ| of the grid
+    that lands validly on both sides, and at the end of a run the two sides' refined edge
+    points when both sides turn invalid at the next level (points: grid nodes, then n + m
+    for edge m, as `footprint`'s). A level that one side only can fly ends the run."""
+    c = nb // 2
+    runs, run = [], []
+    for k in range(c + 1):
+        lo, hi = c - k, c + k
+        if ok[lo] and ok[hi]:
+            if not run and k > 0:  # the inner end of a run: the edges toward σ = 0
+                a, b = edge_of.get(frozenset((lo, lo + 1))), edge_of.get(frozenset((hi, hi - 1)))
+                if a is not None and b is not None:
+                    run.append((nb + a, nb + b, k - 0.5))
+            run.append((lo, hi, float(k)))
+            continue
+        if run:
+            a, b = edge_of.get(frozenset((lo, lo + 1))), edge_of.get(frozenset((hi, hi - 1)))
+            if a is not None and b is not None:
+                run.append((nb + a, nb + b, k - 0.5))
+            runs.append(run)
+            run = []
+    if run:
+        runs.append(run)
+    return runs
+
+
+def _reach_triangles(runs, P: _Points) -> tuple[np.ndarray, np.ndarray]:
+    """The quads between consecutive rungs of each run, as triangles (T, 3, 2) in plane
+    coordinates, and their corners' trims."""
+    tris, trims = [], []
+    for run in runs:
+        for (a0, b0, _), (a1, b1, _) in zip(run, run[1:]):
+            for t in ((a0, b0, b1), (a0, b1, a1)):
+                tris.append(P.uv[list(t)])
+                trims.append(P.trim[list(t)])
+    return np.array(tris, float).reshape(-1, 3, 2), np.array(trims, float).reshape(-1, 3, 2)
+
+
+def bank_only_footprint(
+    predictor: Predictor,
+    state=None,
+    destination: tuple[float, float] | None = None,
+    n_bank: int = 13,
+    alpha_deg: float | None = None,
+    slew: bool | None = None,
+    refine: int = 1,
+    resolution: int = 400,
+) -> Footprint:
+    """The footprint of a vehicle steered in bank only (the capsule): what it controls.
+
+    It flies one α (`held_alpha`, or alpha_deg) and |σ| with the lateral logic's bank
+    reversals. The trims are constant σ with each sign held, |σ| from 0 to bank_max
+    (`bank_axes`): their landings are the two constant-bank lines (σ < 0 to the left
+    of the track, σ > 0 to the right, meeting at lift up), the edge of each line
+    refined as `footprint` refines its grid's edges. A reversal at some time lands
+    anywhere between the two sides' landings (see `steering._with_reversals`), so the
+    reachable area is the union of the rungs between the two sides' landings of each
+    |σ| level, filled between consecutive levels: one region, with gaps only where a
+    level does not land validly on both sides. `contours_alpha` holds the constant-bank
+    lines (the one α's row), `contours_bank` the rungs of the grid's levels, each
+    {"bank_deg": |σ|, "lines": [[σ < 0 landing, σ > 0 landing]]}. `destination_inside`
+    here is the point test on that area; `reach.vehicle_footprint` replaces it with
+    whether guidance's recommendation reaches the destination."""
+    t0 = time.perf_counter()
+    state, slew, destination = _start(predictor, state, destination, slew)
+    v = predictor.vehicle
+    R = predictor.model.planet.radius_m
+    cur = current_trim(state)
+    a = held_alpha(predictor, state, alpha_deg)
+    alphas = np.array([min(max(a, v.alpha_min_deg), v.alpha_max_deg)])
+    banks = bank_axes(v, n_bank)
+    nb = len(banks)
+    pred, grid, current = _grid_prediction(predictor, state, alphas, banks, cur, slew)
+    ok = grid.valid.copy()
+    frame = TrackFrame.of_state(state, R)
+    lon0 = _map_lon0(grid, ok, frame, state)
+    A2 = np.stack([np.full(nb, alphas[0]), banks], axis=-1)
+    edges = _refine_edges(predictor, state, grid, ok, A2, 1, nb, refine, slew)
+    P = _points(grid, edges, A2, ok, lon0)
+
+    runs = _reach_runs(ok, edges.edge_of, nb)
+    tris, tri_trims = _reach_triangles(runs, P)
+    contours_alpha, _, segs = _contour_lines(ok, edges.edge_of, P.lat, P.lonu, alphas, banks)
+    rungs = [(lo, hi) for run in runs for lo, hi, _ in run]
+    boundaries = _outline(tris, segs + rungs, P.uv, P.plane, resolution)
+    c = nb // 2
+    contours_bank = [
+        {
+            "bank_deg": float(banks[c + int(k)]),
+            "lines": [
+                [[float(P.lat[lo]), float(P.lonu[lo])], [float(P.lat[hi]), float(P.lonu[hi])]]
+            ],
+        }
+        for run in runs
+        for lo, hi, k in run
+        if k == int(k) and k > 0
+    ]
+    extremes = _extremes(grid, edges, frame, P, (1, nb), True)
+    for e in extremes.values():  # α is not flown: the α ends of the 1-row grid bound nothing
+        e["limited_by"] = [w for w in e["limited_by"] if w not in ("alpha_min", "alpha_max")]
+    return Footprint(
+        alphas_deg=alphas,
+        banks_deg=banks,
+        grid=grid,
+        current=current,
+        current_trim=cur,
+        boundary=boundaries[0] if boundaries else [],
+        boundaries=boundaries,
+        contours_alpha=contours_alpha,
+        contours_bank=contours_bank,
+        edges=extremes,
+        edge_trims=_edge_trims(grid, edges),
+        destination=tuple(destination) if destination else None,
+        destination_inside=_inside(destination, grid, ok, tris, P.plane, R),
+        density_factor=pred.density_factor,
+        trajectories=len(pred) + edges.trajectories,
+        compute_ms=(time.perf_counter() - t0) * 1e3,
+        plane=P.plane,
+        frame=frame,
+        cells=tris,
+        cell_trims=tri_trims,
+        has_lift=True,
+        bank_only=True,
     )

@@ -30,15 +30,14 @@ import numpy as np
 
 from contract import messages as M
 from guidance_node.footprint import TrackFrame, has_lift
-from guidance_node.footprint import footprint as make_footprint
 from guidance_node.predictor import Predictor, current_trim
+from guidance_node.reach import REACHABLE_TOL_M, vehicle_footprint
 from guidance_node.results import SteeringMemory
 from guidance_node.steering import auto_mode, steer
 from simnode.physics.frames import great_circle_m
 
 # --mode: the steering mode of `steer` each guidance mode uses
 STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
-REACHABLE_TOL_M = 100.0  # steer's tolerance: a landing this close is on the destination
 
 
 def footprint_message(fp, step: int, t_ns: int) -> M.GuidanceFootprint:
@@ -257,7 +256,7 @@ class Guidance:
 
     def footprint(self, st) -> M.GuidanceFootprint:
         self._fp_step = max(self._fp_step, st.step)
-        fp = make_footprint(self.predictor, st, destination=self.destination)
+        fp = vehicle_footprint(self.predictor, st, destination=self.destination).footprint
         return footprint_message(fp, st.step, st.t_ns)
 
     def _held_trim(self, st) -> tuple[float, float]:

@@ -21,9 +21,12 @@ Two constant-trim modes (`mode="auto"` picks by vehicle):
   sign's range-matching trim would land within a deadband (that narrows with
   the range to go) of the destination, or past it, then reversed
   (Apollo-style lateral logic on the constant-trim display; wings level: the
-  nearer landing). The answer is still one constant trim of the display; the
-  cross-track residual it leaves is what the reversals of the closed loop take
-  out; it is reported as cross_track_miss_m.
+  nearer landing). The answer is one constant trim of the display, flown with
+  the reversals to come: when the destination lies across the track between the
+  two signs' range-matching landings, the reversals reach it (`_with_reversals`),
+  and the prediction is the point between them across from the destination;
+  beyond either, it is out of reach (sideways) and the prediction is the sign's
+  own landing.
 
 Out of reach: the nearest reachable point (the best valid trim's landing),
 `reachable = False` and the reason:
@@ -31,7 +34,7 @@ Out of reach: the nearest reachable point (the best valid trim's landing),
              short-range edge is the load / heating limit),
   too_long   beyond every valid landing (the long-range edge: max L/D, skip-out),
   sideways   within the along-track span but beyond the maximum manoeuvre
-             boundary (or, bank_only, off the constant-bank line),
+             boundary (bank_only: beyond both signs' constant-bank landings),
   limits     landing there is possible only by breaking the load or heat limit.
 `reachable` is `predicted_miss_m <= tol_m`.
 
@@ -52,7 +55,13 @@ import time
 import numpy as np
 
 from guidance_node.fnpeg import steer_predictor_corrector
-from guidance_node.footprint import TrackFrame, _limited_by, _tri_contains, nearest_on_polygon
+from guidance_node.footprint import (
+    TrackFrame,
+    _limited_by,
+    _tri_contains,
+    held_alpha,
+    nearest_on_polygon,
+)
 from guidance_node.footprint import footprint as make_footprint
 from guidance_node.predictor import Predictor, _get, current_trim, initial_state
 from guidance_node.results import Steering, SteeringMemory
@@ -565,6 +574,52 @@ def _out_of_reach(pr, r) -> tuple[str, str]:
     return "limits", "no bank at this α lands within the limits"
 
 
+def _with_reversals(s: Steering, per_sign: dict, ev: _Eval, tol_m: float) -> Steering:
+    """The bank-only answer `s` as flown with the lateral logic's reversals: when the
+    destination lies across the track between the two signs' range-matching landings,
+    the recommendation reaches it. A reversal at time t moves the landing continuously
+    from one sign's landing (t at the start) to the other's (t at the end), each sign's
+    |σ| re-solved for the range every cycle; so every point of the segment between them
+    is reached by some reversal. The prediction is the point of that segment across
+    from the destination (its along-track residual interpolated; the cross-track one
+    zero); the peak load and heat rate the larger of the two sides'. Out of that
+    segment `s` stays as it is: sideways."""
+    if len(per_sign) < 2:
+        return s
+    plus, minus = per_sign[+1], per_sign[-1]
+    if plus.cross_m * minus.cross_m > 0.0:
+        return s
+    t = minus.cross_m / (minus.cross_m - plus.cross_m) if plus.cross_m != minus.cross_m else 0.5
+    along = minus.along_m + t * (plus.along_m - minus.along_m)
+    lat, lon = ev.frame.point(ev.da + along, ev.dc)
+    R = ev.pr.model.planet.radius_m
+    miss = float(great_circle_m(float(lat), float(lon), ev.dest[0], ev.dest[1], R))
+    reachable = miss <= tol_m
+
+    def side(c, name):
+        return float(getattr(c.prediction, name)[c.row])
+
+    other = per_sign[-1 if s.bank_deg >= 0 else +1]
+    return dataclasses.replace(
+        s,
+        predicted_lat_deg=float(lat),
+        predicted_lon_deg=float(lon),
+        predicted_miss_m=miss,
+        along_track_miss_m=float(along),
+        cross_track_miss_m=0.0,
+        peak_load_g=max(s.peak_load_g, side(other, "peak_load_g")),
+        peak_heat_rate_wpm2=max(s.peak_heat_rate_wpm2, side(other, "peak_heat_rate_wpm2")),
+        reachable=reachable,
+        reason=None if reachable else "too_short" if along > 0 else "too_long",
+        detail=(
+            f"with bank reversals, between the constant bank of sign +1 (lands "
+            f"{plus.cross_m / 1000:+.1f} km across) and of sign -1 ({minus.cross_m / 1000:+.1f}"
+            f" km)"
+        ),
+        nearest_reachable=None if reachable else (float(lat), float(lon)),
+    )
+
+
 def _toward_the_edge(ev, alpha, scan: _BankScan, bmax):
     """The valid bank nearest the destination, refined toward its invalid neighbour
     (bisection on validity), then backed off the edge by EDGE_MARGIN_BANK_DEG:
@@ -640,10 +695,10 @@ def _steer_bank(
             detail = (
                 f"along-track matched; the constant bank of sign {c.sign:+d} (lateral "
                 f"deadband {deadband_m(ev.da) / 1000:.1f} km) lands "
-                f"{c.cross_m / 1000:+.1f} km across the track from the destination "
-                f"(bank reversals take it out)"
+                f"{c.cross_m / 1000:+.1f} km across the track from the destination, "
+                f"beyond the other sign's landing: no reversal brings it back"
             )
-        return _result(
+        s = _result(
             "bank_only",
             ev,
             p2,
@@ -657,6 +712,7 @@ def _steer_bank(
             detail,
             (float(p2.lat_deg[k]), float(p2.lon_deg[k])),
         )
+        return _with_reversals(s, per_sign, ev, tol_m) if miss > tol_m else s
     # no valid bracket: out of reach along the track
     pr, r = scan.prediction, scan.residual_m
     reason, detail = _out_of_reach(pr, r)
@@ -680,18 +736,6 @@ def _steer_bank(
 
 
 # --------------------------------------------------------------------------- entry point
-
-
-def _held_alpha(predictor: Predictor, state, fixed_alpha_deg: float | None) -> float:
-    """The α a bank-steered answer holds: the one given, else the scenario's trim for a
-    vehicle steered in bank only (so that a pilot's α error is not handed back to him as
-    the recommendation), else the current trim's."""
-    if fixed_alpha_deg is not None:
-        return fixed_alpha_deg
-    sc = predictor.scenario
-    if sc is not None and auto_mode(predictor.vehicle) == "bank_only":
-        return float(sc.alpha_deg)
-    return current_trim(state)[0]
 
 
 def _steer_alpha_bank(ev, state, start, footprint, grid, slew, v, tol_m, max_iter, t0):
@@ -732,7 +776,7 @@ def steer(
 
     footprint: a `Footprint` of this state to start from (alpha_bank); computed
     if not given (its trajectories then count in `trajectories`).
-    fixed_alpha_deg: the α of bank_only and predictor_corrector (default `_held_alpha`).
+    fixed_alpha_deg: the α of bank_only and predictor_corrector (default `footprint.held_alpha`).
     start: a trim to try Newton from first (alpha_bank; the last guidance cycle's
     answer): the footprint is flown only if that does not converge.
     pc_options: keyword arguments for `fnpeg.steer_predictor_corrector` (e.g.
@@ -760,7 +804,7 @@ def steer(
         )
     frame = TrackFrame.of_state(state, predictor.model.planet.radius_m)
     if mode == "predictor_corrector":
-        alpha = _held_alpha(predictor, state, fixed_alpha_deg)
+        alpha = held_alpha(predictor, state, fixed_alpha_deg)
         alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
         # α joins the corrector on a vehicle flown in α, about the α it was meant to fly
         # (the scenario's trim; else the first cycle's)
@@ -787,7 +831,7 @@ def steer(
         )
     ev = _Eval(predictor, state, slew, tuple(destination), frame)
     if mode == "bank_only":
-        alpha = _held_alpha(predictor, state, fixed_alpha_deg)
+        alpha = held_alpha(predictor, state, fixed_alpha_deg)
         alpha = min(max(alpha, v.alpha_min_deg), v.alpha_max_deg)
         bank_now = current_trim(state)[1]
         sign_now = 0 if abs(bank_now) < 1e-9 else int(math.copysign(1.0, bank_now))

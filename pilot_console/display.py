@@ -273,6 +273,13 @@ def footprint_cells(
             i, j = ia * nb + ib, (ia + 1) * nb + ib
             if pts[i] and pts[j]:
                 cm.line(*cell(pts[i]), *cell(pts[j]), "over" if over(i) or over(j) else "bank", "·")
+    # a bank-only footprint (one α, σ from -bank_max to +bank_max): its rungs of constant
+    # |σ|, between the two signs' landings, where the reversals land
+    mid = nb // 2
+    rungs = [(mid - k, mid + k) for k in range(1, mid + 1)] if na == 1 else []
+    for i, j in rungs:
+        if pts[i] and pts[j]:
+            cm.line(*cell(pts[i]), *cell(pts[j]), "over" if over(i) or over(j) else "bank", "·")
     for a, b in zip(boundary, boundary[1:] + boundary[:1]):
         c0, c1 = cell(a), cell(b)
         n = max(abs(c1[0] - c0[0]), abs(c1[1] - c0[1]), 1)
@@ -288,29 +295,38 @@ def footprint_cells(
         ends = [pts[ia * nb + ib] for ib in range(nb) if pts[ia * nb + ib]]
         if ends:
             _label(cm, *cell(ends[-1]), f"a{fp.alphas_deg[ia]:.0f}")
-    for ib in range(nb):
+    for ib in range(nb) if na > 1 else ():
         ends = [pts[ia * nb + ib] for ia in range(na) if pts[ia * nb + ib]]
         if ends:
             _label(cm, *cell(ends[0]), f"s{fp.banks_deg[ib]:.0f}")
-    if rec is not None:
-        cm.put(*cell(rec), "o", "rec")
-    cm.put(*cell(pred), "+", "pred")
-    on = ""
-    if dest is not None:
-        cd = cell(dest)
-        cm.put(*cd, "X", "dest")
-        # a marker on the destination's cell stays in sight: the pilot's "on target"
-        if rec is not None and cell(rec) == cd:
-            cm.mark(*cd, "@", "rec")
-            on = "  @ rec on X"
-        elif cell(pred) == cd:
-            cm.mark(*cd, "*", "pred")
-            on = "  * now on X"
+    for i, j in rungs:
+        if pts[i] and pts[j]:
+            _label(cm, *cell(pts[j]), f"±{abs(fp.banks_deg[j]):.0f}")
+    on = _markers(cm, *(None if p is None else cell(p) for p in (rec, pred, dest)))
     caption = (
         f"downrange {_fmt_km(x0 + padx)}…{_fmt_km(x1 - padx)} km →  "
         f"↑ {_side_km(y1 - pady)} … {_side_km(y0 + pady)}  X dest + now o rec{on}"
     )
     return MapView(cm, caption)
+
+
+def _markers(cm: CellMap, rec, pred, dest) -> str:
+    """The recommended landing `o`, the current one `+` and the destination `X` at their
+    cells (None: not drawn); a marker on the destination's cell stays in sight, `@` or
+    `*` (the pilot's "on target"). Returns what the caption says of it."""
+    if rec is not None:
+        cm.put(*rec, "o", "rec")
+    cm.put(*pred, "+", "pred")
+    if dest is None:
+        return ""
+    cm.put(*dest, "X", "dest")
+    if rec == dest:
+        cm.mark(*dest, "@", "rec")
+        return "  @ rec on X"
+    if pred == dest:
+        cm.mark(*dest, "*", "pred")
+        return "  * now on X"
+    return ""
 
 
 def _side_km(cross_km: float) -> str:

@@ -53,7 +53,6 @@ LONG_FUNCTIONS = {
         "simnode/scenario.py",
         "_vehicle",
     ): "one [vehicle] section: preset or custom, every field bounded where it is read",
-    ("guidance_node/cli.py", "draw"): "one matplotlib figure, drawn in layer order",
     (
         "guidance_node/fnpeg.py",
         "steer_predictor_corrector",

@@ -1,5 +1,5 @@
-"""Guidance's outputs, locked with tolerances: the footprint and the command of the six
-presets at three instants (the start, and a third and two thirds of the open-loop flight
+"""Guidance's outputs, locked with tolerances: the footprint guidance publishes
+(`reach.vehicle_footprint`) and the command of the six presets at three instants (the start, and a third and two thirds of the open-loop flight
 at the scenario's trim), against tests/golden/guidance.json.
 
 The file was taken before the footprint's Python was vectorised and compiled for speed,
@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from guidance_node.footprint import footprint
 from guidance_node.predictor import Predictor
+from guidance_node.reach import vehicle_footprint
 from guidance_node.results import SteeringMemory
 from guidance_node.steering import steer
 from simnode.physics.frames import great_circle_m
@@ -48,7 +48,7 @@ def _case(preset: str) -> list[dict]:
     out = []
     for f, st in zip(FRACTIONS, states):
         pr = Predictor(sc)
-        fp = footprint(pr, None if f == 0.0 else st)
+        fp = vehicle_footprint(pr, None if f == 0.0 else st).footprint
         row = {
             "t_s": st.t_ns * 1e-9,
             "alphas_deg": [float(a) for a in fp.alphas_deg],

@@ -294,14 +294,16 @@ def test_capsule_flies_its_trim_and_picks_the_side():
     assert abs(off.along_track_miss_m) < 100.0 and not off.reachable
     assert off.reason == "sideways" and 10_000 < abs(off.cross_track_miss_m) < 60_000
     # the scenario's own destination lies 100 km left of the entry's track, between the
-    # two constant-bank lines: from σ = +70° the left-hand plan lands ~150 km short of it
+    # two constant-bank lines: from σ = +70° the left-hand plan lands ~150 km left of it
     # (outside the reversal lead), so the sign is held; the +75° plan matches the range
-    # and lands far right of it (measured +335.7 km), flagged sideways: the reversal to
-    # come takes that out
+    # and lands far right of it (measured +335.7 km): the reversal to come reaches it, so
+    # the recommendation reaches the destination, its prediction the point between the
+    # two landings across from it
     own = steer(pr)
-    assert own.bank_deg == pytest.approx(75.4, abs=1.0) and not own.reachable
-    assert abs(own.along_track_miss_m) < 100.0 and own.reason == "sideways"
-    assert 300_000 < own.cross_track_miss_m < 370_000
+    assert own.bank_deg == pytest.approx(75.4, abs=1.0) and own.reachable
+    assert own.reason is None and own.predicted_miss_m < 100.0
+    assert abs(own.along_track_miss_m) < 100.0 and own.cross_track_miss_m == 0.0
+    assert 300_000 < own.residual_m[1] < 370_000  # the constant bank's own landing
 
 
 def _cand(cross_m, sign, miss_m=None):
