@@ -687,12 +687,127 @@ OUTCOME_COLORS = {
     "flying": "#7f8c8d",
     "numerical_error": "#000000",
 }
+# the marker of each outcome, whatever the colouring (coloured by a dispersion, the
+# outcomes stay apart by shape)
+OUTCOME_MARKERS = {
+    "landed": "o",
+    "ground_impact": "s",
+    "skipped_out": "^",
+    "timeout": "D",
+    "flying": "D",
+    "numerical_error": "X",
+}
+CAME_DOWN = ("landed", "ground_impact")  # the outcomes whose end point is a landing
+LIMIT_NAMES = {"load_g": "load", "heat_rate_wpm2": "heat-rate"}  # a row's limits_exceeded keys
+REQUIREMENT_COLOR = "#1f3b73"
+LIMIT_COLOR = "#e67e22"
+
+
+@dataclass(frozen=True)
+class ColorBy:
+    """A dispersion the landing points can be coloured by: its key in a row's
+    `dispersion`, the key of its drawn range in the result's `dispersions` (the colour bar
+    spans the range the runs were drawn from, so that two campaigns' colours compare), the
+    colour bar's label (the quantity and its unit) and its colour map."""
+
+    key: str
+    range_key: str
+    label: str
+    cmap: str
+
+
+COLOR_BY = {
+    "density": ColorBy(
+        "density_factor", "density_factor", "density factor: true / model (ratio)", "RdBu_r"
+    ),
+    "wind": ColorBy("wind_mps", "wind_mps", "wind speed (m/s, from any direction)", "viridis"),
+    "alpha_bias": ColorBy(
+        "alpha_bias_deg", "alpha_bias_deg", "α bias: α flown − α commanded (deg)", "PuOr_r"
+    ),
+    "fpa": ColorBy(
+        "fpa_delta_deg", "fpa_deg", "entry flight-path angle offset (deg, < 0: steeper)", "PiYG"
+    ),
+}
+COLOR_BY_CHOICES = ("outcome", *COLOR_BY)
+
+
+def normal_2d_within(k_sigma: float) -> float:
+    """The probability that a 2-D normal falls inside its k-σ ellipse, 1 − exp(−k²/2)
+    (the squared Mahalanobis distance of a 2-D normal is χ² with 2 degrees of freedom):
+    39.3 % at 1σ and 86.5 % at 2σ, not the 68 % and 95 % of one dimension."""
+    return 1.0 - math.exp(-0.5 * k_sigma * k_sigma)
+
+
+@dataclass(frozen=True)
+class Ellipse:
+    """The k-σ ellipse of a 2-D covariance about a centre: the points at Mahalanobis
+    distance k. Its semi-axes are k·sqrt of the covariance's eigenvalues, along their
+    eigenvectors; km in the map's frame."""
+
+    k_sigma: float
+    center_x_km: float
+    center_y_km: float
+    semi_major_km: float
+    semi_minor_km: float
+    major_axis_deg: float  # the major axis from +x toward +y, in (-90, 90]
+    probability: float  # of a 2-D normal falling inside (`normal_2d_within`)
+
+    @property
+    def area_km2(self) -> float:
+        return math.pi * self.semi_major_km * self.semi_minor_km
+
+    def outline_km(self, n: int = 181) -> tuple[np.ndarray, np.ndarray]:
+        """x, y (km) of n points around the ellipse, the first repeated last."""
+        t = np.linspace(0.0, 2.0 * math.pi, n)
+        c, s = (
+            math.cos(math.radians(self.major_axis_deg)),
+            math.sin(math.radians(self.major_axis_deg)),
+        )
+        u, v = self.semi_major_km * np.cos(t), self.semi_minor_km * np.sin(t)
+        return self.center_x_km + c * u - s * v, self.center_y_km + s * u + c * v
+
+
+def sigma_ellipse(cov_km2, k_sigma: float, center_km=(0.0, 0.0)) -> Ellipse:
+    """The k-σ ellipse of the 2×2 covariance cov_km2 (km²) about center_km (x, y km)."""
+    cov = np.asarray(cov_km2, float)
+    if cov.shape != (2, 2) or not np.all(np.isfinite(cov)) or cov[0, 1] != cov[1, 0]:
+        raise ValueError(f"a covariance is a finite symmetric 2×2 matrix, not {cov.tolist()}")
+    w, v = np.linalg.eigh(cov)  # eigenvalues ascending
+    w = np.clip(w, 0.0, None)  # a degenerate sample's round-off below zero
+    ang = math.degrees(math.atan2(v[1, 1], v[0, 1]))
+    ang = ang - 180.0 if ang > 90.0 else ang + 180.0 if ang <= -90.0 else ang
+    return Ellipse(
+        k_sigma=float(k_sigma),
+        center_x_km=float(center_km[0]),
+        center_y_km=float(center_km[1]),
+        semi_major_km=float(k_sigma * math.sqrt(w[1])),
+        semi_minor_km=float(k_sigma * math.sqrt(w[0])),
+        major_axis_deg=ang,
+        probability=normal_2d_within(k_sigma),
+    )
+
+
+def _landings_km(pts) -> np.ndarray:
+    """(n, 2) x, y (km) of the plotted points that are landings (`CAME_DOWN`)."""
+    return np.array([(x, y) for r, x, y in pts if r["outcome"] in CAME_DOWN], float).reshape(-1, 2)
+
+
+def landing_ellipses(pts, ks=(1.0, 2.0)) -> list[Ellipse]:
+    """The k-σ ellipses (1σ and 2σ) of the landings among the plotted points (runs that
+    came down, `CAME_DOWN`), from their sample covariance (n − 1) about their mean, in the
+    map's km frame (`_plot_xy_km`); none from fewer than 3 landings."""
+    xy = _landings_km(pts)
+    if len(xy) < 3:
+        return []
+    cov, c = np.cov(xy.T, ddof=1), xy.mean(axis=0)
+    return [sigma_ellipse(cov, k, (float(c[0]), float(c[1]))) for k in ks]
 
 
 def _plot_xy_km(result: dict) -> list[tuple[dict, float, float]]:
-    """(row, x, y) in km of the runs drawn: east / north of the destination, or, without
-    one, crossrange / downrange from the mean landing point; runs without a finite
-    landing are left out."""
+    """(row, x, y) in km of the runs drawn: east / north of the destination (the local
+    level frame at the destination, `east_north_m`), or, without one, crossrange /
+    downrange from the mean landing point along the nominal start's ground track; runs
+    without a finite landing are left out."""
     out = []
     if result["destination"] is not None:
         for r in result["runs"]:
@@ -716,117 +831,277 @@ def _plot_xy_km(result: dict) -> list[tuple[dict, float, float]]:
     return out
 
 
-def _plot_points(a, pts, guided, legend=True):
-    """The landing points on axes a, by outcome, those over a limit ringed."""
-    a.plot(
-        0.0,
-        0.0,
-        "+",
-        color="black",
-        ms=14,
-        mew=1.2,
-        zorder=1,
-        label=("destination" if guided else "mean landing point") if legend else None,
-    )
+@dataclass(frozen=True)
+class View:
+    """A square panel's window on the map: its centre and half-width, km."""
+
+    center_x_km: float
+    center_y_km: float
+    half_width_km: float
+
+    def contains(self, x_km: float, y_km: float) -> bool:
+        h = self.half_width_km
+        return abs(x_km - self.center_x_km) <= h and abs(y_km - self.center_y_km) <= h
+
+
+CLOSE_UP_BELOW = 0.4  # a close-up when the landings fill less of the overview than this
+CLOSE_UP_SIGMA = 3.0  # the close-up shows the points within this many σ of the landings
+
+
+def _within_sigma(pts, e: Ellipse, k_sigma: float) -> np.ndarray:
+    """Which points lie within k σ of the ellipse e's covariance (Mahalanobis distance)."""
+    xy = np.array([(x, y) for _, x, y in pts], float).reshape(-1, 2)
+    d = xy - (e.center_x_km, e.center_y_km)
+    a = math.radians(e.major_axis_deg)
+    u = d[:, 0] * math.cos(a) + d[:, 1] * math.sin(a)
+    v = -d[:, 0] * math.sin(a) + d[:, 1] * math.cos(a)
+    sa, sb = (max(s / e.k_sigma, 1e-12) for s in (e.semi_major_km, e.semi_minor_km))
+    return (u / sa) ** 2 + (v / sb) ** 2 <= k_sigma * k_sigma
+
+
+def map_views(pts, ellipses: list[Ellipse], guided: bool) -> tuple[View, View | None]:
+    """The overview (every point and the outer ellipse about the origin, with the
+    requirement circle when guided) and, when the landings fill less than `CLOSE_UP_BELOW` of its width, a
+    close-up: the outer ellipse, the points within `CLOSE_UP_SIGMA` σ of the landings
+    (every point without ellipses) and the origin, with a margin. None for the close-up
+    when the overview shows the landings well enough."""
+    xs, ys = np.array([x for _, x, _ in pts]), np.array([y for _, _, y in pts])
+    reach = [xs, ys, [1e-3, TARGET_MISS_M / 1000.0 if guided else 1e-3]]
+    if ellipses:
+        reach += list(ellipses[-1].outline_km())
+    overview = View(0.0, 0.0, 1.15 * float(np.max(np.abs(np.concatenate(reach)))))
+    if not pts:
+        return overview, None
+    if ellipses:
+        near = _within_sigma(pts, ellipses[-1], CLOSE_UP_SIGMA)
+        ex, ey = ellipses[-1].outline_km()
+        xs, ys = np.concatenate([xs[near], ex]), np.concatenate([ys[near], ey])
+    xs, ys = np.append(xs, 0.0), np.append(ys, 0.0)
+    half = 0.55 * max(float(np.ptp(xs)), float(np.ptp(ys)), 0.02)
+    if half >= CLOSE_UP_BELOW * overview.half_width_km:
+        return overview, None
+    mid = (float(xs.max() + xs.min()) / 2.0, float(ys.max() + ys.min()) / 2.0)
+    return overview, View(mid[0], mid[1], half)
+
+
+def _point_colors(result: dict, pts, color_by: str):
+    """The RGBA colour of each point, and the colour bar's mappable (None by outcome)."""
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize, to_rgba
+
+    if color_by == "outcome":
+        return [to_rgba(OUTCOME_COLORS.get(r["outcome"], "black")) for r, _, _ in pts], None
+    cb = COLOR_BY[color_by]
+    lo, hi = result["dispersions"][cb.range_key]
+    sm = ScalarMappable(Normalize(lo, hi), matplotlib.colormaps[cb.cmap])
+    return [tuple(sm.to_rgba(r["dispersion"][cb.key])) for r, _, _ in pts], sm
+
+
+def _plot_points(a, pts, colors) -> None:
+    """The landing points on axes a, each outcome its marker, those over a limit ringed."""
     for outcome in sorted({r["outcome"] for r, _, _ in pts}):
-        sel = [(x, y) for r, x, y in pts if r["outcome"] == outcome]
-        a.plot(
-            [x for x, _ in sel],
-            [y for _, y in sel],
-            "o",
-            ms=5,
-            color=OUTCOME_COLORS.get(outcome, "black"),
-            alpha=0.75,
-            mec="none",
+        sel = [i for i, (r, _, _) in enumerate(pts) if r["outcome"] == outcome]
+        a.scatter(
+            [pts[i][1] for i in sel],
+            [pts[i][2] for i in sel],
+            c=[colors[i] for i in sel],
+            marker=OUTCOME_MARKERS.get(outcome, "o"),
+            s=30,
+            edgecolors="0.2",
+            linewidths=0.4,
             zorder=3,
-            label=f"{outcome} ({len(sel)})" if legend else None,
         )
     over = [(x, y) for r, x, y in pts if r["limits_exceeded"]]
     if over:
-        a.plot(
+        a.scatter(
             [x for x, _ in over],
             [y for _, y in over],
-            "o",
-            ms=10,
-            mfc="none",
-            mec="#e67e22",
-            mew=1.5,
+            s=110,
+            facecolors="none",
+            edgecolors=LIMIT_COLOR,
+            linewidths=1.5,
             zorder=4,
-            label=f"limit exceeded ({len(over)})" if legend else None,
         )
 
 
-def draw_png(result: dict, path: str) -> None:
-    """Landing points around the destination, east/north in km, colored by outcome; runs
-    over a load or heat limit ringed; the 5 km circle. Without a destination, the landing
-    points about their mean, crossrange / downrange of the nominal ground track."""
-    import matplotlib
+ELLIPSE_STYLES = ("-", (0, (5, 2)))  # 1σ solid, 2σ dashed
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    guided = result["destination"] is not None
-    pts = _plot_xy_km(result)
-    sm = result["summary"]
-    fig, ax = plt.subplots(figsize=(7.5, 7.0))
-    r_km = TARGET_MISS_M / 1000.0
+def _draw_panel(a, view: View, pts, colors, ellipses: list[Ellipse], guided: bool) -> None:
+    """One panel of the map: the requirement circle, the origin, the ellipses, the points."""
     if guided:
         th = np.linspace(0.0, 2.0 * math.pi, 361)
-        ax.plot(
-            r_km * np.cos(th),
-            r_km * np.sin(th),
-            color="#1f3b73",
-            lw=1.2,
-            ls="--",
-            label=f"{r_km:g} km",
-        )
-
-    _plot_points(ax, pts, guided)
-    spread = max([max(abs(x), abs(y)) for _, x, y in pts] + [1e-3])
-    if guided and spread < 0.2 * r_km:
-        # all well inside the circle: a close-up of the cluster
-        ins = ax.inset_axes([0.04, 0.04, 0.34, 0.34])
-        _plot_points(ins, pts, guided, legend=False)
-        ins.set_xlim(-1.2 * spread, 1.2 * spread)
-        ins.set_ylim(-1.2 * spread, 1.2 * spread)
-        ins.set_aspect("equal", adjustable="box")
-        ins.tick_params(labelsize=6)
-        ins.grid(True, lw=0.3, color="0.85")
-        ins.set_title(f"close-up, ±{1.2 * spread:.2g} km", fontsize=7)
-    ax.set_aspect("equal", adjustable="box")
-    lim = 1.15 * max(spread, r_km if guided else 1e-3)
-    ax.set_xlim(-lim, lim)
-    ax.set_ylim(-lim, lim)
-    ax.axhline(0.0, color="0.85", lw=0.6, zorder=0)
-    ax.axvline(0.0, color="0.85", lw=0.6, zorder=0)
-    ax.grid(True, lw=0.3, color="0.85")
+        r_km = TARGET_MISS_M / 1000.0
+        a.plot(r_km * np.cos(th), r_km * np.sin(th), color=REQUIREMENT_COLOR, lw=1.3, ls="--")
+    a.plot(0.0, 0.0, "+", color="black", ms=14, mew=1.3, zorder=2)
+    for e, ls in zip(ellipses, ELLIPSE_STYLES):
+        a.plot(*e.outline_km(), color="black", lw=1.1, ls=ls, zorder=5)
+    if guided and ellipses:
+        a.plot(ellipses[0].center_x_km, ellipses[0].center_y_km, "x", color="black", zorder=6)
+    _plot_points(a, pts, colors)
+    h = view.half_width_km
+    a.set_xlim(view.center_x_km - h, view.center_x_km + h)
+    a.set_ylim(view.center_y_km - h, view.center_y_km + h)
+    a.set_aspect("equal", adjustable="box")
+    a.axhline(0.0, color="0.85", lw=0.6, zorder=0)
+    a.axvline(0.0, color="0.85", lw=0.6, zorder=0)
+    a.grid(True, lw=0.3, color="0.85")
     if guided:
-        ax.set_xlabel("east of the destination (km)")
-        ax.set_ylabel("north of the destination (km)")
-        m = sm["miss_m"]
-        ax.set_title(
-            f"{result['scenario']}: {result['n_runs']} dispersed runs, mode "
-            f"{result['mode']}, seed {result['seed']}\nmiss p50 {_km(m['p50'])}, "
-            f"p95 {_km(m['p95'])}, max {_km(m['max'])}; guidance every "
-            f"{result['guidance_period_s']:g} s",
-            fontsize=10,
-        )
+        a.set_xlabel("east of the destination (km)")
+        a.set_ylabel("north of the destination (km)")
     else:
-        ld = sm["landing"]
-        ax.set_xlabel("crossrange from the mean landing point (km, right of the ground track)")
-        ax.set_ylabel("downrange from the mean landing point (km)")
-        ax.set_title(
-            f"{result['scenario']}: {result['n_runs']} dispersed runs at the "
-            f"scenario's trim (no destination), seed {result['seed']}\n"
-            f"downrange RMS {_km(ld['downrange_rms_m'])}, crossrange RMS "
-            f"{_km(ld['crossrange_rms_m'])}, farthest from the mean "
-            f"{_km(ld['max_from_mean_m'])}",
-            fontsize=10,
+        a.set_xlabel("crossrange from the mean landing point (km, + right of the ground track)")
+        a.set_ylabel("downrange from the mean landing point (km)")
+
+
+def _mark_close_up(a, close: View) -> None:
+    """The close-up's square on the overview's axes a."""
+    from matplotlib.patches import Rectangle
+
+    h = close.half_width_km
+    a.add_patch(
+        Rectangle(
+            (close.center_x_km - h, close.center_y_km - h),
+            2.0 * h,
+            2.0 * h,
+            fill=False,
+            edgecolor="0.55",
+            lw=0.9,
+            zorder=1,
         )
-    ax.legend(fontsize=8, loc="upper right", framealpha=0.9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    )
+
+
+def _ellipse_label(e: Ellipse, first: bool) -> str:
+    p = f"{100.0 * e.probability:.0f} %"
+    return f"{e.k_sigma:g}σ ellipse ({p} of a 2-D normal)" if first else f"{e.k_sigma:g}σ ({p})"
+
+
+def _legend_handles(pts, ellipses: list[Ellipse], guided: bool, color_by: str) -> list:
+    """The legend's entries, one per kind of mark on the map."""
+    from matplotlib.lines import Line2D
+
+    def mark(label, **kw):
+        return Line2D([], [], ls=kw.pop("ls", "none"), label=label, **kw)
+
+    h = [mark("destination" if guided else "mean landing point", marker="+", color="black")]
+    if guided:
+        r_km = TARGET_MISS_M / 1000.0
+        h.append(
+            mark(f"requirement: {r_km:g} km (miss p95 target)", ls="--", color=REQUIREMENT_COLOR)
+        )
+    for outcome in sorted({r["outcome"] for r, _, _ in pts}):
+        n = sum(1 for r, _, _ in pts if r["outcome"] == outcome)
+        color = OUTCOME_COLORS.get(outcome, "black") if color_by == "outcome" else "0.6"
+        h.append(
+            mark(
+                f"{outcome} ({n})", marker=OUTCOME_MARKERS.get(outcome, "o"), color=color, mec="0.2"
+            )
+        )
+    over = sum(1 for r, _, _ in pts if r["limits_exceeded"])
+    if over:
+        kinds = sorted({LIMIT_NAMES.get(k, k) for r, _, _ in pts for k in r["limits_exceeded"]})
+        h.append(
+            mark(
+                f"over the {' or '.join(kinds)} limit ({over})",
+                marker="o",
+                mfc="none",
+                mec=LIMIT_COLOR,
+                ms=10,
+            )
+        )
+    if guided and ellipses:
+        h.append(mark("mean landing point", marker="x", color="black"))
+    for i, (e, ls) in enumerate(zip(ellipses, ELLIPSE_STYLES)):
+        h.append(mark(_ellipse_label(e, i == 0), ls=ls, color="black"))
+    return h
+
+
+def _overview_title(drawn: int, runs: int) -> str:
+    if drawn == runs:
+        return f"all {runs} runs"
+    if drawn == 0:
+        return f"none of the {runs} runs has a landing point"
+    return f"{drawn} of {runs} runs ({runs - drawn} without a landing point)"
+
+
+def _title(result: dict) -> str:
+    sm = result["summary"]
+    if result["destination"] is not None:
+        m = sm["miss_m"]
+        return (
+            f"{result['scenario']}: {result['n_runs']} dispersed runs, mode "
+            f"{result['mode']}, seed {result['seed']}, guidance every "
+            f"{result['guidance_period_s']:g} s\nmiss p50 {_km(m['p50'])}, p95 "
+            f"{_km(m['p95'])}, max {_km(m['max'])}; {sm['within_target']} of "
+            f"{result['n_runs']} within {sm['target_miss_m'] / 1000.0:g} km"
+        )
+    ld = sm["landing"]
+    return (
+        f"{result['scenario']}: {result['n_runs']} dispersed runs at the scenario's trim "
+        f"(no destination), seed {result['seed']}\ndownrange RMS "
+        f"{_km(ld['downrange_rms_m'])}, crossrange RMS {_km(ld['crossrange_rms_m'])}, "
+        f"farthest from the mean {_km(ld['max_from_mean_m'])}"
+    )
+
+
+def build_figure(result: dict, color_by: str = "outcome"):
+    """The landing dispersion map of a Monte Carlo result (`run`'s dict) as a matplotlib
+    Figure: the landing points (east / north of the destination in km, or, without one,
+    crossrange / downrange from their mean), by outcome or coloured by one dispersion
+    (`COLOR_BY`, with its colour bar), the runs over a load or heat limit ringed, the 1σ
+    and 2σ ellipses of the landings (`landing_ellipses`) and the requirement circle
+    (`TARGET_MISS_M`); beside it, when the landings are small on that scale, a close-up
+    (`map_views`). The legend is under the panels: nothing covers a label or a point."""
+    from matplotlib.figure import Figure
+
+    if color_by not in COLOR_BY_CHOICES:
+        raise ValueError(f"color_by {color_by!r}: expected one of {', '.join(COLOR_BY_CHOICES)}")
+    guided = result["destination"] is not None
+    pts = _plot_xy_km(result)
+    ellipses = landing_ellipses(pts)
+    overview, close = map_views(pts, ellipses, guided)
+    views = [overview] + ([close] if close is not None else [])
+    colors, mappable = _point_colors(result, pts, color_by)
+    bar_in = 0.5 if mappable is None else 1.5  # the width of the colour bar and its label
+    fig = Figure(figsize=(bar_in + 6.0 * len(views), 7.6), layout="constrained")
+    fig.get_layout_engine().set(h_pad=0.1, w_pad=0.1)  # inches of white between the parts
+    axes = fig.subplots(1, len(views), squeeze=False)[0]
+    for a, view in zip(axes, views):
+        _draw_panel(a, view, pts, colors, ellipses, guided)
+    axes[0].set_title(_overview_title(len(pts), result["n_runs"]), fontsize=9)
+    if close is not None:
+        _mark_close_up(axes[0], close)
+        beyond = sum(1 for _, x, y in pts if not close.contains(x, y))
+        axes[1].set_title(
+            "close-up of the grey square"
+            + (f" ({beyond} run{'s' * (beyond > 1)} beyond it, on the left)" if beyond else ""),
+            fontsize=9,
+        )
+    if mappable is not None:
+        fig.colorbar(mappable, ax=list(axes), shrink=0.8, label=COLOR_BY[color_by].label)
+    handles = _legend_handles(pts, ellipses, guided, color_by)
+    fig.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncols=min(2 + len(views), len(handles)),
+        fontsize=8,
+        frameon=False,
+        title=(
+            f"the ellipses: from the sample covariance of the {len(_landings_km(pts))} landings"
+            if ellipses
+            else None
+        ),
+        title_fontsize=8,
+    )
+    fig.suptitle(_title(result), fontsize=10)
+    return fig
+
+
+def draw_png(result: dict, path: str, color_by: str = "outcome") -> None:
+    """`build_figure(result, color_by)` written to path as a PNG."""
+    build_figure(result, color_by).savefig(path, dpi=100)
 
 
 # --------------------------------------------------------------------------- command line
@@ -850,7 +1125,20 @@ def add_args(ap) -> None:
         action="store_true",
         help="print one JSON object (settings, summary, per-run table)",
     )
-    ap.add_argument("--png", metavar="OUT", help="draw the landing dispersion map")
+    ap.add_argument(
+        "--png",
+        metavar="OUT",
+        help="draw the landing dispersion map: the landings with their 1σ and 2σ "
+        "ellipses and the 5 km requirement circle, and a close-up beside it when they "
+        "are small on that scale",
+    )
+    ap.add_argument(
+        "--color-by",
+        choices=COLOR_BY_CHOICES,
+        help="colour the --png map's points by outcome (default) or by one dispersion of "
+        "the run: density (the density factor), wind (its speed), alpha_bias (α flown "
+        "minus commanded) or fpa (the entry flight-path angle's offset), with a colour bar",
+    )
     ap.add_argument(
         "--guidance-period-s",
         type=float,
@@ -1001,6 +1289,8 @@ def main(args) -> int:
         return _fail(f"--guidance-period-s {args.guidance_period_s}: a number > 0")
     if args.seed is not None and args.seed < 0:
         return _fail(f"--seed {args.seed}: a whole number ≥ 0")
+    if args.color_by is not None and not args.png:
+        return _fail(f"--color-by {args.color_by}: colours the --png map; give --png OUT too")
     try:
         sc = load(args.scenario).with_rate(args.rate_hz)
     except ScenarioError as e:
@@ -1016,7 +1306,7 @@ def main(args) -> int:
     )
     if args.png:
         try:
-            draw_png(res, args.png)
+            draw_png(res, args.png, args.color_by or "outcome")
         except OSError as e:
             return _fail(f"--png {args.png}: {e}")
     if args.json:

@@ -9,12 +9,15 @@ Kept fast: the sim at 10 Hz (as tests/system/test_guidance_loop.py) and a comman
 import argparse
 import json
 import math
+import subprocess
 
+import matplotlib.image
 import numpy as np
 import pytest
 
 from reentry import montecarlo as mc
 from simnode.scenario import load
+from tests.conftest import BIN
 
 SCENARIO = "etkin-glider-earth"
 RUNS, SEED, PERIOD_S, RATE_HZ = 4, 1, 10.0, 10.0
@@ -168,8 +171,6 @@ def test_json_keys_and_png(result, tmp_path):
     mc.draw_png(result, str(png))
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
-    import matplotlib.image
-
     img = matplotlib.image.imread(str(png))
     assert img.shape[0] > 400 and img.shape[1] > 400
 
@@ -300,6 +301,24 @@ def test_without_a_destination_the_summary_is_the_landing_dispersion():
     assert ld["mean_lat_deg"] == pytest.approx(
         np.mean([r["landing_lat_deg"] for r in rows]), abs=1e-6
     )
+    # the map: crossrange / downrange about the mean, the ellipses of the three landings,
+    # no requirement circle (nothing to miss)
+    fig = mc.build_figure(res, "density")
+    texts = [t.get_text() for t in fig.findobj(lambda o: hasattr(o, "get_text"))]
+    assert "mean landing point" in texts and "2σ (86 %)" in texts
+    assert not any(t.startswith("requirement") for t in texts)
+    panel = fig.axes[0]
+    assert panel.get_xlabel() == (
+        "crossrange from the mean landing point (km, + right of the ground track)"
+    )
+    assert panel.get_ylabel() == "downrange from the mean landing point (km)"
+    assert "over the load limit (3)" in texts  # the 160 g of every run, ringed
+    one, two = mc.landing_ellipses(mc._plot_xy_km(res))
+    assert (one.center_x_km, one.center_y_km) == pytest.approx((0.0, 0.0), abs=1e-9)
+    # the panel holds the outer ellipse whole (it reaches beyond the three points)
+    (x0, x1), (y0, y1) = panel.get_xlim(), panel.get_ylim()
+    x, y = two.outline_km()
+    assert x0 < x.min() and x.max() < x1 and y0 < y.min() and y.max() < y1
 
 
 def test_cli_without_a_destination(tmp_path, capsys):
@@ -373,6 +392,8 @@ def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkey
     mc._print(res)
     assert "numerical_error 1" in capsys.readouterr().out
     mc.draw_png(res, str(tmp_path / "broken.png"))
+    title = mc.build_figure(res, "wind").axes[0].get_title()
+    assert title == f"{RUNS} of {RUNS + 1} runs (1 without a landing point)"
     # without one: the physics' outcome through Simulation.summary(), as the sim gives it
     from simnode.sim.simulation import Simulation
 
@@ -396,3 +417,169 @@ def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkey
     mc._print_landings(res)
     assert "no run came down" in capsys.readouterr().out
     mc.draw_png(res, str(tmp_path / "broken2.png"))
+    assert mc.build_figure(res).axes[0].get_title() == "none of the 2 runs has a landing point"
+
+
+# --------------------------------------------------------------------------- the map
+
+
+def _rot(deg):
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, -s], [s, c]])
+
+
+def test_the_ellipse_of_a_known_covariance():
+    """Semi-axes k·sqrt(eigenvalues) along the eigenvectors: a covariance of σ 3 km along
+    30° and 1 km across it gives the k-σ ellipse 3k by k km, area π·3k² km², every point of
+    its outline at Mahalanobis distance k."""
+    cov = _rot(30.0) @ np.diag([9.0, 1.0]) @ _rot(30.0).T
+    for k in (1.0, 2.0):
+        e = mc.sigma_ellipse(cov, k, (4.0, -2.0))
+        assert (e.semi_major_km, e.semi_minor_km) == pytest.approx((3.0 * k, k), rel=1e-12)
+        assert e.major_axis_deg == pytest.approx(30.0, abs=1e-9)
+        assert e.area_km2 == pytest.approx(math.pi * 3.0 * k * k, rel=1e-12)
+        x, y = e.outline_km()
+        d = np.stack([x - 4.0, y + 2.0])
+        assert np.einsum("in,ij,jn->n", d, np.linalg.inv(cov), d) == pytest.approx(k * k)
+    # the major axis along y: 90°, not -90°; a sample on a line: no minor axis
+    assert mc.sigma_ellipse(np.diag([1.0, 4.0]), 1.0).major_axis_deg == pytest.approx(90.0)
+    line = mc.sigma_ellipse([[1.0, 1.0], [1.0, 1.0]], 2.0)
+    assert line.semi_minor_km == pytest.approx(0.0, abs=1e-7)
+    assert line.semi_major_km == pytest.approx(2.0 * math.sqrt(2.0))
+    for bad in ([[1.0, 0.5], [0.0, 1.0]], [[math.nan, 0.0], [0.0, 1.0]], [1.0, 2.0]):
+        with pytest.raises(ValueError, match="symmetric 2×2"):
+            mc.sigma_ellipse(bad, 1.0)
+
+
+def test_the_ellipses_hold_what_a_2d_normal_puts_in_them():
+    """1σ: 39.3 %, 2σ: 86.5 % (1 − exp(−k²/2)), and a sample of a 2-D normal falls inside
+    the ellipses of its own sample covariance in those shares."""
+    assert mc.normal_2d_within(1.0) == pytest.approx(0.3935, abs=1e-4)
+    assert mc.normal_2d_within(2.0) == pytest.approx(0.8647, abs=1e-4)
+    rng = np.random.default_rng(5)
+    cov = _rot(-50.0) @ np.diag([0.25, 0.01]) @ _rot(-50.0).T
+    xy = rng.multivariate_normal([1.0, -0.5], cov, 20000)
+    pts = [({"outcome": "landed"}, x, y) for x, y in xy]
+    one, two = mc.landing_ellipses(pts)
+    assert (one.center_x_km, one.center_y_km) == pytest.approx((1.0, -0.5), abs=0.01)
+    assert two.semi_major_km == pytest.approx(2.0 * 0.5, rel=0.02)
+    assert two.semi_minor_km == pytest.approx(2.0 * 0.1, rel=0.02)
+    for e in (one, two):
+        share = mc._within_sigma(pts, e, e.k_sigma).mean()
+        assert share == pytest.approx(e.probability, abs=0.01)
+    # only landings count, and three at least
+    assert mc.landing_ellipses(pts[:2]) == []
+    skipped = [({"outcome": "skipped_out"}, x, y) for _, x, y in pts[:50]]
+    assert mc.landing_ellipses(skipped) == []
+
+
+def _boxes_overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def _point_colors_in_png(png, colors) -> int:
+    """How many of the points' RGB colours are among the PNG's pixels (±1/255)."""
+    img = (matplotlib.image.imread(str(png))[..., :3] * 255.0).round().reshape(-1, 3)
+    have = {tuple(p) for p in np.unique(img.astype(int), axis=0)}
+    found = 0
+    for c in colors:
+        rgb = np.round(np.array(c[:3]) * 255.0).astype(int)
+        near = [tuple(rgb + d) for d in np.ndindex(3, 3, 3)]
+        found += any(tuple(np.array(n) - 1) in have for n in near)
+    return found
+
+
+@pytest.mark.parametrize("color_by", mc.COLOR_BY_CHOICES)
+def test_the_map_for_each_color_by(result, tmp_path, color_by):
+    """Two panels side by side (the glider's landings are tens of metres apart in a 5 km
+    circle), nothing of one over the other or under the legend, a unit on every axis, the
+    requirement and the ellipses named, the colour bar naming the dispersion; the PNG, read
+    back, has the points in their colours."""
+    fig = mc.build_figure(result, color_by)
+    fig.draw_without_rendering()
+    texts = [t.get_text() for t in fig.findobj(lambda o: hasattr(o, "get_text"))]
+    assert "requirement: 5 km (miss p95 target)" in texts
+    assert "1σ ellipse (39 % of a 2-D normal)" in texts and "2σ (86 %)" in texts
+    assert f"the ellipses: from the sample covariance of the {RUNS} landings" in texts
+    panels = [a for a in fig.axes if a.get_label() != "<colorbar>"]
+    bars = [a for a in fig.axes if a.get_label() == "<colorbar>"]
+    assert len(panels) == 2 and panels[1].get_title().startswith("close-up")
+    for a in panels:
+        assert a.get_xlabel() == "east of the destination (km)"
+        assert a.get_ylabel() == "north of the destination (km)"
+    if color_by == "outcome":
+        assert bars == []
+    else:
+        assert [b.get_ylabel() for b in bars] == [mc.COLOR_BY[color_by].label]
+        assert "(" in bars[0].get_ylabel() and bars[0].get_ylabel().endswith(")")
+    boxes = [a.get_tightbbox() for a in fig.axes] + [fig.legends[0].get_window_extent()]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not _boxes_overlap(a, b), (a, b)
+    # the close-up holds every landing, the overview every point
+    pts = mc._plot_xy_km(result)
+    for a in panels:
+        (x0, x1), (y0, y1) = a.get_xlim(), a.get_ylim()
+        assert all(x0 < x < x1 and y0 < y < y1 for _, x, y in pts)
+    png = tmp_path / f"mc-{color_by}.png"
+    mc.draw_png(result, str(png), color_by)
+    img = matplotlib.image.imread(str(png))
+    w_in, h_in = fig.get_size_inches()
+    assert img.shape[:2] == (round(h_in * 100), round(w_in * 100))
+    colors, _ = mc._point_colors(result, pts, color_by)
+    assert len({c for c in colors}) == (1 if color_by == "outcome" else RUNS)
+    assert _point_colors_in_png(png, colors) == len(colors)
+
+
+def test_a_spread_wider_than_the_circle_has_one_panel(result):
+    """Landings spread over tens of km need no close-up: one panel, still its ellipses."""
+    runs = [
+        {**r, "east_km": 20.0 * (i - 1.5), "north_km": 7.0 * (-1) ** i}
+        for i, r in enumerate(result["runs"])
+    ]
+    fig = mc.build_figure({**result, "runs": runs}, "wind")
+    panels = [a for a in fig.axes if a.get_label() != "<colorbar>"]
+    assert len(panels) == 1 and panels[0].get_title() == f"all {RUNS} runs"
+    assert panels[0].get_xlim()[1] > 30.0
+    with pytest.raises(ValueError, match="color_by 'bogus'"):
+        mc.build_figure(result, "bogus")
+
+
+def test_color_by_through_the_cli(tmp_path):
+    """The real command: a wrong --color-by is argparse's one error line and exit 2;
+    --color-by without --png says so; a good one writes the PNG."""
+
+    def reentry(*argv):
+        return subprocess.run(
+            [BIN, "montecarlo", SCENARIO, "--runs", "1", *argv],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+
+    r = reentry("--color-by", "bogus", "--png", str(tmp_path / "x.png"))
+    errors = [ln for ln in r.stderr.splitlines() if "error:" in ln]
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(errors) == 1 and errors[0] == r.stderr.splitlines()[-1]
+    assert "--color-by" in errors[0] and "'bogus'" in errors[0]
+    assert all(f"'{c}'" in errors[0] for c in mc.COLOR_BY_CHOICES)
+    assert not (tmp_path / "x.png").exists()
+    r = reentry("--color-by", "wind")
+    assert r.returncode == 2
+    assert r.stderr.splitlines() == [
+        "reentry: --color-by wind: colours the --png map; give --png OUT too"
+    ]
+    png = tmp_path / "fpa.png"
+    r = reentry(
+        "--color-by",
+        "fpa",
+        "--png",
+        str(png),
+        "--rate-hz",
+        "10",
+        "--guidance-period-s",
+        "10",
+        "--no-progress",
+    )
+    assert r.returncode == 0, r.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
