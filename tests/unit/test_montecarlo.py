@@ -479,13 +479,13 @@ def _boxes_overlap(a, b) -> bool:
 
 def _point_colors_in_png(png, colors) -> int:
     """How many of the points' RGB colours are among the PNG's pixels (±1/255)."""
-    img = (matplotlib.image.imread(str(png))[..., :3] * 255.0).round().reshape(-1, 3)
-    have = {tuple(p) for p in np.unique(img.astype(int), axis=0)}
+    rgb = (matplotlib.image.imread(str(png))[..., :3] * 255.0).round().astype(int)
+    have = np.unique((rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2])
     found = 0
     for c in colors:
-        rgb = np.round(np.array(c[:3]) * 255.0).astype(int)
-        near = [tuple(rgb + d) for d in np.ndindex(3, 3, 3)]
-        found += any(tuple(np.array(n) - 1) in have for n in near)
+        r, g, b = np.round(np.array(c[:3]) * 255.0).astype(int)
+        near = [((r + i) << 16) | ((g + j) << 8) | (b + k) for i, j, k in np.ndindex(3, 3, 3)]
+        found += bool(np.isin(np.array(near) - ((1 << 16) | (1 << 8) | 1), have).any())
     return found
 
 
