@@ -1076,7 +1076,11 @@ def build_figure(result: dict, color_by: str = "outcome"):
         beyond = sum(1 for _, x, y in pts if not close.contains(x, y))
         axes[1].set_title(
             "close-up of the grey square"
-            + (f" ({beyond} run{'s' * (beyond > 1)} beyond it, on the left)" if beyond else ""),
+            + (
+                f" ({beyond} run{'s' * (beyond > 1)} beyond it: see the left panel)"
+                if beyond
+                else ""
+            ),
             fontsize=9,
         )
     if mappable is not None:
