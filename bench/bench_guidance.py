@@ -3,14 +3,18 @@
 On one core (bench/__init__.py pins numba and BLAS to one thread), best of
 repeats; every time is read against a baseline timed in the same run.
 
-1. Footprint (`guidance_node.footprint.footprint`, the default 9 α × 13 σ =
-   117 trims plus the current one, each flown to the end of entry, then one
-   bisection of every valid/invalid grid edge) on etkin-glider-earth and
-   lunar-return-capsule, from the scenario's start (trims at rest, as
-   `reentry footprint`) and from a mid-flight state (the state the guidance
-   saw halfway through the nominal closed-loop run, trims slewing from the
-   live attitude, as the guidance node's footprint). Baseline: the raw
-   `propagate_batch` of the same 118 trims from the same state (rows built
+1. Footprint: the one the guidance node publishes (`bench.bench_guidance.published`):
+   on etkin-glider-earth the grid of constant trims
+   (`guidance_node.footprint.footprint`, 9 α × 13 σ = 117 trims plus the
+   current one, each flown to the end of entry, then a bisection of every
+   valid/invalid grid edge, two more toward a skip-out); on
+   lunar-return-capsule, steered in bank only, the reach of its α and |σ|
+   with reversals (`footprint.bank_only_footprint`, 73 + 1 trims, its edges
+   bisected once). From the scenario's start (trims at rest, as `reentry
+   footprint`) and from a mid-flight state (the state the guidance saw
+   halfway through the nominal closed-loop run, trims slewing from the live
+   attitude, as the guidance node's footprint). Baseline: the raw
+   `propagate_batch` of the same grid trims from the same state (rows built
    outside the timing); target <= 1.5x, and the glider's from the start
    < 40 ms. The footprint also flies its edge bisections (a second batch):
    the row says how much of its time is its own kernel calls, grid and
@@ -75,9 +79,10 @@ from bench.common import Row, best_of, machine_line, print_table
 from contract import bus
 from contract import messages as M
 from guidance_node import predictor as predictor_mod
-from guidance_node.footprint import footprint
+from guidance_node.footprint import bank_only_footprint, footprint
 from guidance_node.predictor import Predictor, current_trim, initial_state
-from guidance_node.steering import H_ALPHA_DEG, H_BANK_DEG, steer
+from guidance_node.reach import BANK_ONLY_LEVELS, vehicle_footprint
+from guidance_node.steering import H_ALPHA_DEG, H_BANK_DEG, auto_mode, steer
 from reentry import montecarlo as mc
 from reentry.warm import warm
 from simnode.physics.integrate import propagate_batch
@@ -98,6 +103,17 @@ MC_PERIOD_S = 2.0
 MC_SEED = 0
 MC_RUNS = {"etkin-glider-earth": 6, "lunar-return-capsule": 8}
 MC_MODES = ("wingrove", "predictor-corrector")
+
+
+def published(pred: Predictor, state, dest, refine: int = 1):
+    """The footprint the guidance node publishes, without the recommendation that sets
+    its 'inside' (`reach.vehicle_footprint` runs both): the grid of constant trims, or a
+    bank-only vehicle's reach."""
+    if auto_mode(pred.vehicle) == "bank_only":
+        return bank_only_footprint(
+            pred, state, destination=dest, n_bank=BANK_ONLY_LEVELS, refine=refine
+        )
+    return footprint(pred, state, destination=dest, refine=refine)
 
 
 def raw_kernel(pred: Predictor, state, trims, slew):
@@ -146,7 +162,7 @@ def kernel_share(fn, repeats: int = 7) -> tuple[float, float]:
 THREADS_PROBE = r"""
 import json, sys, time
 from guidance_node import predictor as predictor_mod
-from guidance_node.footprint import footprint
+from guidance_node.footprint import bank_only_footprint, footprint
 from guidance_node.predictor import Predictor
 from simnode.scenario import load
 out = {}
@@ -333,16 +349,17 @@ def main() -> None:
         # ---- 1. footprint from the start and from mid-flight
         for where, state, slew in (("start", None, False), (f"t={t_mid:.0f} s", mid_st, True)):
             p = Predictor(sc)
-            best, fp, _ = best_of(
-                lambda: footprint(p, state, destination=dest), repeats=7, budget_s=3.0
-            )
+            best, fp, _ = best_of(lambda: published(p, state, dest), repeats=7, budget_s=3.0)
             st = initial_state(sc) if state is None else state
             trims = np.array(
                 [(a, b) for a in fp.alphas_deg for b in fp.banks_deg] + [current_trim(st)]
             )
             t_raw, n = raw_kernel(p, st, trims, slew)
             t_pred, _, _ = best_of(lambda: p.predict(st, trims, slew=slew), repeats=7, budget_s=2.0)
-            t_fp, t_kern = kernel_share(lambda: footprint(p, state, destination=dest))
+            t_fp, t_kern = kernel_share(lambda: published(p, state, dest))
+            t_all, r, _ = best_of(
+                lambda: vehicle_footprint(p, state, destination=dest), repeats=5, budget_s=2.0
+            )
             add(
                 "fp",
                 f"{short}: footprint from {where} ({len(trims) - 1}+1 trims, "
@@ -365,6 +382,14 @@ def main() -> None:
                     f"< {GLIDER_FOOTPRINT_TARGET_MS:g} ms",
                     best * 1e3 < GLIDER_FOOTPRINT_TARGET_MS,
                 )
+            add(
+                "fp",
+                f"{short}: footprint from {where} with the recommendation that sets its "
+                "'inside' (what the guidance node publishes)",
+                t_all * 1e3,
+                "ms",
+                f"{r.footprint.trajectories} trajectories; the footprint alone {best * 1e3:.3g} ms",
+            )
             notes.append(
                 f"{short} footprint from {where}: {int(fp.grid.valid.sum())} of "
                 f"{len(fp.grid)} grid trims valid, destination "
@@ -373,7 +398,7 @@ def main() -> None:
             )
 
         p0 = Predictor(sc)
-        best, fp, _ = best_of(lambda: footprint(p0, refine=0), repeats=7, budget_s=2.0)
+        best, fp, _ = best_of(lambda: published(p0, None, dest, refine=0), repeats=7, budget_s=2.0)
         add(
             "fp",
             f"{short}: footprint grid only, no edge refinement ({len(fp.grid)} trims)",
@@ -384,7 +409,9 @@ def main() -> None:
 
         if name == SCENARIOS[0]:
             pf = Predictor(sc)
-            profiles += profile_top(f"{short} footprint from the start", lambda: footprint(pf))
+            profiles += profile_top(
+                f"{short} footprint from the start", lambda: published(pf, None, dest)
+            )
         else:
             pc = Predictor(sc)
             profiles += profile_top(

@@ -231,21 +231,29 @@ def _edge_boxes(ax, renderer, fp: Footprint, proj: Projection, taken: list) -> N
         dx, dy = x - cx, y - cy
         n = math.hypot(dx, dy) or 1.0
         trim = f"σ {b:+.0f}°" if fp.bank_only else f"α {a:.0f}°, σ {b:+.0f}°"
-        for r in (26, 40, 54, 70):
+        # outward from the middle first, then turned toward the inside of the axes
+        ux, uy = dx / n, dy / n
+        tries = [(r * ux, r * uy) for r in (26, 40, 54)]
+        tries += [(r * ux, -r * abs(uy) if uy > 0 else r * abs(uy)) for r in (26, 40)]
+        tries += [(-r * ux, r * uy) for r in (26, 40)]
+        ax_box = ax.get_window_extent(renderer)
+        for k, (ox, oy) in enumerate(tries):
             t = ax.annotate(
                 " / ".join(dict.fromkeys(names)) + f"\n({trim})",
                 (x, y),
                 fontsize=7,
                 color=COLORS["outline"],
-                xytext=(r * dx / n, r * dy / n),
+                xytext=(ox, oy),
                 textcoords="offset points",
-                ha="left" if dx >= 0 else "right",
-                va="bottom" if dy >= 0 else "top",
+                ha="left" if ox >= 0 else "right",
+                va="bottom" if oy >= 0 else "top",
                 arrowprops=dict(arrowstyle="-", color=COLORS["outline"], lw=0.6),
                 zorder=8,
             )
             box = t.get_window_extent(renderer)
-            if not any(box.overlaps(o) for o in taken):
+            inside = ax_box.x0 <= box.x0 and box.x1 <= ax_box.x1 and ax_box.y0 <= box.y0
+            inside = inside and box.y1 <= ax_box.y1
+            if (inside and not any(box.overlaps(o) for o in taken)) or k == len(tries) - 1:
                 taken.append(box)
                 break
             t.remove()
@@ -259,7 +267,7 @@ def _frame_axes(ax, fp: Footprint, proj: Projection) -> None:
         ax.set_aspect("equal")
         # the vehicle and its heading at the origin
         ax.plot(0.0, 0.0, marker=">", color="black", ms=9, zorder=10, label="vehicle, heading")
-    ax.margins(0.08)
+    ax.margins(0.1)
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
     side = max(x1 - x0, y1 - y0, 1.0)
     # a footprint of one line or one point: each side at least 30 % of the other
