@@ -91,7 +91,7 @@ class ConsoleApp(App):
     #body { height: 1fr; }
     #left { width: 1fr; }
     #map { height: 1fr; }
-    #caption { height: 1; color: $text-muted; }
+    #caption { height: 2; color: $text-muted; }
     #instruments { width: 36; height: 1fr; padding-left: 1; }
     #warnings { height: 3; }
     #legend { height: 2; color: $text-muted; }

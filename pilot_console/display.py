@@ -303,9 +303,11 @@ def footprint_cells(
         if pts[i] and pts[j]:
             _label(cm, *cell(pts[j]), f"±{abs(fp.banks_deg[j]):.0f}")
     on = _markers(cm, *(None if p is None else cell(p) for p in (rec, pred, dest)))
+    # two lines of at most ~44 characters (the map's width in an 80-column terminal); the
+    # markers + and o are named in the miss lines of the instruments
     caption = (
-        f"downrange {_fmt_km(x0 + padx)}…{_fmt_km(x1 - padx)} km →  "
-        f"↑ {_side_km(y1 - pady)} … {_side_km(y0 + pady)}  X dest + now o rec{on}"
+        f"downrange → {_fmt_km(x0 + padx)}…{_fmt_km(x1 - padx)} km  X dest{on}\n"
+        f"across ↑ {_side_km(y1 - pady)} … {_side_km(y0 + pady)}"
     )
     return MapView(cm, caption)
 
@@ -322,10 +324,10 @@ def _markers(cm: CellMap, rec, pred, dest) -> str:
     cm.put(*dest, "X", "dest")
     if rec == dest:
         cm.mark(*dest, "@", "rec")
-        return "  @ rec on X"
+        return " @ o on X"
     if pred == dest:
         cm.mark(*dest, "*", "pred")
-        return "  * now on X"
+        return " * + on X"
     return ""
 
 
@@ -524,24 +526,25 @@ def _miss_style(miss_m: float | None) -> str:
 
 def miss_lines(command) -> list[list[tuple[str, str]]]:
     """Where the trim flown lands and where guidance's recommendation lands, against
-    the destination: "MISS  now 12.3 km long, 4.1 km left" and "      rec 0.2 km". None
+    the destination: "MISS +now 12.3 km long, 4.1 km left" and "     orec 0.1 km short" (+
+    and o: their markers on the map). None
     without a command, or without a destination."""
     if command is None or command.predicted_miss_m is None:
         return []
     if command.current_miss_m is not None:
         now = [
-            ("now ", "dim"),
+            ("+now ", "pred"),
             (
                 miss_words(command.current_miss_along_m, command.current_miss_cross_m),
                 _miss_style(command.current_miss_m),
             ),
         ]
     elif command.current_lat_deg is None and command.schema_version >= 3:
-        now = [("now ", "dim"), ("no landing (skips out)", "alert")]
+        now = [("+now ", "pred"), ("no landing (skips out)", "alert")]
     else:
-        now = [("now ", "dim"), ("?", "dim")]
+        now = [("+now ", "pred"), ("?", "dim")]
     rec = [
-        ("rec ", "dim"),
+        ("orec ", "rec"),
         (
             miss_words(command.miss_along_m, command.miss_cross_m),
             _miss_style(command.predicted_miss_m),
@@ -549,7 +552,7 @@ def miss_lines(command) -> list[list[tuple[str, str]]]:
     ]
     if command.reason in M.NOT_REACHABLE_REASONS:
         rec.append((f" ({command.reason.replace('_', ' ')})", "caution"))
-    return [[("MISS  ", "label"), *now], [("      ", ""), *rec]]
+    return [[("MISS ", "label"), *now], [("     ", ""), *rec]]
 
 
 class StrayWatch:

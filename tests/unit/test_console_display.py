@@ -102,7 +102,10 @@ def test_footprint_map_marks_and_lines():
     assert "|" in text and "·" in text  # constant-α lines run across track here, σ along
     assert "a30" in text or "a45" in text or "a60" in text
     # lon 15° .. 25° downrange; lat ±1° (+ margins) across, left of track up
-    assert view.caption.startswith("downrange 1,668…2,780 km →  ↑ 111 km left … 111 km right")
+    first, second = view.caption.split("\n")
+    assert first.startswith("downrange → 1,668…2,780 km") and "X dest" in first
+    assert second == "across ↑ 111 km left … 111 km right"
+    assert all(len(line) <= 44 for line in (first, second))
 
 
 def test_footprint_map_styles_and_skipped_trims():
@@ -235,7 +238,7 @@ def test_the_miss_line_says_how_far_off_in_words():
     assert D.miss_words(-612_000.0, 30.0) == "612 km short"
     assert D.miss_words(10.0, -20.0) == "on target"
     lines = D.plain(D.miss_lines(command()))
-    assert lines == ["MISS  now 12.3 km long, 4.1 km left", "      rec 0.1 km short, 0.1 km right"]
+    assert lines == ["MISS +now 12.3 km long, 4.1 km left", "     orec 0.1 km short, 0.1 km right"]
     far = D.plain(D.miss_lines(command(reachable=False, reason="too_short")))
     assert far[1].endswith("(too short)")
     gone = D.plain(
@@ -249,12 +252,12 @@ def test_the_miss_line_says_how_far_off_in_words():
             )
         )
     )
-    assert gone[0] == "MISS  now no landing (skips out)"
+    assert gone[0] == "MISS +now no landing (skips out)"
     assert D.miss_lines(command(predicted_miss_m=None)) == []  # no destination
     # in the instruments, under the range to go, within the panel's width
     text = D.plain(D.instrument_lines(state(), D.Limits(), command(), width=40))
     k = next(i for i, t in enumerate(text) if t.startswith("TO GO"))
-    assert text[k + 1].startswith("MISS  now 12.3 km long")
+    assert text[k + 1].startswith("MISS +now 12.3 km long")
 
 
 def test_the_caution_comes_after_stray_s_off_the_recommendation():
@@ -313,7 +316,7 @@ def test_the_recommended_marker_stays_visible_over_the_destination():
     view = D.footprint_cells(fp, state(), 44, 17, R, on)
     text = "\n".join(view.cells.plain())
     assert "@" in text and "X" not in text and "o" not in text.replace("no", "")
-    assert "@ rec on X" in view.caption
+    assert "@ o on X" in view.caption
     off = command(predicted_lat_deg=-0.8, predicted_lon_deg=16.0)
     text = "\n".join(D.footprint_cells(fp, state(), 44, 17, R, off).cells.plain())
     assert "X" in text and "o" in text and "@" not in text
