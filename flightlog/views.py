@@ -3,21 +3,36 @@
 The same `FlightViews` serves the live stream (the recorder) and the replay of
 an MCAP: it takes message objects of `contract.messages` and the sim time they
 belong to, never zenoh samples. Time is the timeline "sim_time" (a duration,
-seconds of sim time).
+seconds of sim time). The layout is flightlog/layout.py; the charts' coordinates
+flightlog/charts.py; the words flightlog/words.py.
 
-Entities (the 3D scene is in Mm, planet-fixed, z through the north pole):
+Entities:
 
-  world/planet        sphere of the scenario's planet, with a graticule
-  world/trajectory    the path so far (decimated, re-logged every `trajectory_period_s`)
-  world/vehicle       the vehicle now
-  world/destination   the destination, if the scenario has one
-  world/footprint     the reachable area's boundary (guidance/footprint)
-  plots/...           altitude, speed, flight-path angle, load factor and its limit,
-                      heat rate (and its limit), temperatures, α and σ commanded vs actual,
-                      loop jitter
-  events              sim events and commands (TextLog)
+  map/...         the ground track, in km from the first state along its heading
+                  (charts.TrackOrigin; y down = right of that track):
+                  track (the path flown), vehicle, entry, destination, footprint (the
+                  reachable area's boundary, guidance/footprint), landing/now (where the
+                  trim flown lands) and landing/recommended (guidance/command), grid
+  corridor/...    altitude against speed (charts.CorridorChart): flown, vehicle,
+                  limits/load and limits/heat (flightlog/limits.py, at the α flown),
+                  peaks (peak load and heat rate so far), grid
+  world/...       the globe in Mm, planet-fixed, z through the north pole, altitudes
+                  × layout.ALTITUDE_EXAGGERATION: planet (with a graticule), trajectory,
+                  vehicle, destination, footprint
+  plots/...       altitude, speed, predicted miss (the trim flown's and the
+                  recommendation's), flight-path angle, load factor and its limit, heat
+                  rate (and its limit), temperatures, α and σ commanded vs actual, loop
+                  jitter (real time only: a lockstep loop does not wait on a clock)
+  status          TextDocument: the predicted miss in words, the load and heat margins
+  events          sim events in words and units, commands (TextLog)
 
-Cost: per-state scalars and the vehicle point are buffered and sent with
+Paths that grow with the flight (map/track, corridor/flown, world/trajectory) get a
+point every `trajectory_point_s` of sim time and are sent every
+`trajectory_period_s`: the newest piece at the path itself, re-logged as it grows,
+and each full piece (PIECE_POINTS points) once more at `<path>/<k>`, where it stays:
+a flight of n points costs O(n) points in the recording, not O(n²).
+
+Cost: per-state scalars and the vehicle markers are buffered and sent with
 `send_columns` (one call per entity per batch: ~140 µs a call against ~45 µs for
 every `log` of one row), flushed when `batch_rows` rows are waiting or the oldest
 is `batch_latency_s` old (wall clock), so the live view lags by at most that.
@@ -33,27 +48,61 @@ import socket
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from urllib.parse import quote
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
 from contract import messages as m
-from flightlog import WARN_EVENTS
+from flightlog import WARN_EVENTS, layout, words
+from flightlog.charts import (
+    CORRIDOR_HEIGHT,
+    Axes,
+    Bounds,
+    CorridorChart,
+    TrackOrigin,
+    map_axes,
+    map_bounds,
+)
+from flightlog.limits import LimitLine, limit_lines
 from simnode.physics.planets import PLANETS
+from simnode.scenario import ScenarioError, from_info
 
 MM = 1e-6  # metres → Mm
 EARTH_RADIUS_M = 6_371_000.0  # used only when no scenario is known
+PIECE_POINTS = 64
+LIMIT_ALPHA_STEP_DEG = 1.0  # the limit lines follow the α flown by steps of this
+
+# colours that read on the viewer's dark and light themes alike
+FLOWN = (255, 170, 0)
+VEHICLE = (230, 50, 50)
+DESTINATION = (30, 170, 80)
+REACHABLE = (100, 130, 210)
+UNREACHABLE = (200, 80, 200)
+RECOMMENDED = (140, 70, 220)
+GRID = (140, 140, 140, 90)
+AXIS = (140, 140, 140, 220)
+LOAD_LIMIT = (220, 50, 50)
+HEAT_LIMIT = (230, 120, 40)
+LANDING_NOW = (0, 160, 170)
+LEGEND = (
+    (FLOWN, "flown path"),
+    (VEHICLE, "vehicle"),
+    (DESTINATION, "destination"),
+    (LANDING_NOW, "lands: trim flown now"),
+    (RECOMMENDED, "lands: guidance's recommendation"),
+    (REACHABLE, "reachable area (guidance footprint)"),
+)
 
 # time series: entity → (series names, colours)
 SERIES = {
     "plots/altitude_km": (["altitude"], [(70, 130, 230)]),
     "plots/speed_kmps": (["speed"], [(70, 130, 230)]),
+    "plots/miss_km": (["now (trim flown)", "recommended"], [LANDING_NOW, RECOMMENDED]),
     "plots/fpa_deg": (["flight-path angle"], [(70, 130, 230)]),
-    "plots/load_g": (["load factor", "limit"], [(70, 130, 230), (220, 50, 50)]),
-    "plots/heat_rate_wpcm2": (["heat rate"], [(230, 120, 40)]),
+    "plots/load_g": (["load factor", "limit"], [(70, 130, 230), LOAD_LIMIT]),
+    "plots/heat_rate_wpcm2": (["heat rate"], [HEAT_LIMIT]),
     "plots/temperature_k": (
         ["radiative equilibrium", "heat sink"],
         [(230, 80, 40), (120, 80, 200)],
@@ -61,35 +110,6 @@ SERIES = {
     "plots/alpha_deg": (["α commanded", "α"], [(150, 150, 150), (70, 130, 230)]),
     "plots/bank_deg": (["σ commanded", "σ"], [(150, 150, 150), (70, 130, 230)]),
 }
-TITLES = {
-    "plots/altitude_km": "Altitude (km)",
-    "plots/speed_kmps": "Speed (km/s)",
-    "plots/fpa_deg": "Flight-path angle (deg)",
-    "plots/load_g": "Load factor (g)",
-    "plots/heat_rate_wpcm2": "Heat rate (W/cm²)",
-    "plots/temperature_k": "Temperatures (K)",
-    "plots/alpha_deg": "Angle of attack (deg)",
-    "plots/bank_deg": "Bank angle (deg)",
-}
-
-
-def blueprint() -> rrb.Blueprint:
-    """The default layout: the 3D scene and the event log left, the time series right."""
-    plots = [rrb.TimeSeriesView(origin=f"/{path}", name=title) for path, title in TITLES.items()]
-    plots.append(rrb.TimeSeriesView(origin="/plots/loop_ms", name="Loop jitter (ms)"))
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(origin="/world", name="Flight (Mm)"),
-                rrb.TextLogView(origin="/events", name="Events"),
-                row_shares=[3, 1],
-            ),
-            rrb.Grid(*plots, grid_columns=3),
-            column_shares=[2, 3],
-        ),
-        rrb.TimePanel(timeline="sim_time"),
-        collapse_panels=True,
-    )
 
 
 def to_xyz(
@@ -102,9 +122,50 @@ def to_xyz(
     return (r * c * math.cos(lo), r * c * math.sin(lo), r * math.sin(la))
 
 
+def globe_xyz(lat_deg: float, lon_deg: float, alt_m: float, radius_m: float):
+    """A position on the globe view: to_xyz with the altitude exaggerated."""
+    return to_xyz(lat_deg, lon_deg, alt_m * layout.ALTITUDE_EXAGGERATION, radius_m)
+
+
 def planet_radius_m(planet: str) -> float:
     p = PLANETS.get(planet)
     return p.radius_m if p is not None else EARTH_RADIUS_M
+
+
+def _ui(points: float) -> np.ndarray:
+    """A radius in UI points: the same size on screen at any zoom."""
+    return rr.Radius.ui_points(points)
+
+
+class _Path:
+    """A polyline that grows with the flight, logged in pieces (see the module doc)."""
+
+    def __init__(self, rec: rr.RecordingStream, path: str, make):
+        self.rec, self.path, self.make = rec, path, make
+        self.points: list = []  # the newest piece
+        self.pieces = 0
+        self.dirty = False
+
+    def add(self, p) -> None:
+        self.points.append(p)
+        self.dirty = True
+
+    def send(self) -> None:
+        """Log the newest piece (at the recording's current time) if it grew."""
+        if not self.dirty:
+            return
+        if len(self.points) >= 2:
+            self.rec.log(self.path, self.make(self.points))
+        if len(self.points) >= PIECE_POINTS:
+            self.rec.log(f"{self.path}/{self.pieces}", self.make(self.points))
+            self.pieces += 1
+            self.points = self.points[-1:]  # the next piece starts where this one ends
+        self.dirty = False
+
+    def restart(self) -> None:
+        """A new path (the sim was reset): the pieces logged so far stay where they are."""
+        self.points = []
+        self.dirty = False
 
 
 @dataclass
@@ -113,8 +174,54 @@ class _Batch:
 
     times: list = field(default_factory=list)
     cols: dict = field(default_factory=dict)
-    vehicle: list = field(default_factory=list)
+    globe: list = field(default_factory=list)
     first_wall: float = 0.0
+
+
+@dataclass
+class _Peak:
+    value: float = -math.inf
+    t_s: float = 0.0
+    speed_mps: float = 0.0
+    alt_m: float = 0.0
+
+    def take(self, v: float, s: m.SimState) -> bool:
+        if v > self.value:
+            self.value, self.t_s, self.speed_mps, self.alt_m = (
+                v,
+                s.t_ns * 1e-9,
+                s.speed_mps,
+                s.alt_m,
+            )
+            return True
+        return False
+
+
+@dataclass(frozen=True)
+class _Start:
+    """What the first state fixes: the ground track's origin and the corridor's box."""
+
+    origin: TrackOrigin
+    chart: CorridorChart
+
+
+def _runs(xy: np.ndarray) -> list[np.ndarray]:
+    """The runs of finite rows of xy (n, 2) with two points or more."""
+    ok = np.isfinite(xy).all(axis=1)
+    out, start = [], None
+    for i, good in enumerate(np.append(ok, False)):
+        if good and start is None:
+            start = i
+        elif not good and start is not None:
+            if i - start >= 2:
+                out.append(xy[start:i])
+            start = None
+    return out
+
+
+def _bold_first_word(line: str) -> str:
+    head, _, rest = line.partition(" ")
+    return f"**{head}** {rest}"
 
 
 class FlightViews:
@@ -130,26 +237,45 @@ class FlightViews:
         batch_latency_s: float = 0.25,
         trajectory_period_s: float = 1.0,
         trajectory_point_s: float = 1.0,
-        max_trajectory_points: int = 4000,
     ):
         self.rec = rec
         self.batch_rows = batch_rows
         self.batch_latency_s = batch_latency_s
         self.trajectory_period_ns = int(trajectory_period_s * 1e9)
         self.trajectory_point_ns = int(trajectory_point_s * 1e9)
-        self.max_trajectory_points = max_trajectory_points
         self.radius_m = EARTH_RADIUS_M
         self.load_limit_g: float | None = None
         self.heat_limit_wpcm2: float | None = None
         self.scenario_info: m.ScenarioInfo | None = None
+        self.model = None  # the scenario's physics model (the limit lines); None: unknown
+        self.spec = layout.LayoutSpec()
+        self.start: _Start | None = None
         self._b = _Batch()
-        self._traj: list[tuple[float, float, float]] = []
-        self._traj_t_ns = -1  # sim time of the last trajectory point
-        self._traj_sent_ns = -1  # sim time the strip was last logged
-        self._traj_dirty = False
+        self.globe_path = _Path(
+            rec, "world/trajectory", lambda p: rr.LineStrips3D([p], colors=[FLOWN], radii=_ui(1.5))
+        )
+        self.map_path = _Path(rec, "map/track", self._strip2d)
+        self.corridor_path = _Path(rec, "corridor/flown", self._strip2d)
+        self._point_t_ns = -1  # sim time of the paths' last point
+        self._sent_t_ns = -1  # sim time the paths were last sent
+        self._last_state: m.SimState | None = None
         self._last_state_t_ns = 0
+        self._command: m.GuidanceCommand | None = None
+        self._peak_load, self._peak_heat = _Peak(), _Peak()
+        self._peaks_dirty = False
+        self._limit_key: tuple | None = None  # (α step, drag body) of the limit lines
+        self._content: np.ndarray | None = None  # the map's content box: [[x0, y0], [x1, y1]]
+        self._grid = None  # the map grid's Bounds
         self.errors = 0
         self._static()
+
+    @staticmethod
+    def _strip2d(points) -> rr.LineStrips2D:
+        return rr.LineStrips2D([points], colors=[FLOWN], radii=_ui(2.5), draw_order=5.0)
+
+    @property
+    def _paths(self) -> tuple[_Path, _Path, _Path]:
+        return (self.globe_path, self.map_path, self.corridor_path)
 
     # -- static content ----------------------------------------------------------
     def _static(self) -> None:
@@ -157,26 +283,23 @@ class FlightViews:
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for path, (names, colors) in SERIES.items():
             rec.log(path, rr.SeriesLines(names=names, colors=colors), static=True)
-        rec.log(
-            "plots/loop_ms",
-            rr.SeriesLines(names=["jitter p50", "jitter p99", "jitter max"]),
-            static=True,
-        )
-        rec.log(
-            "plots/alpha_deg/guidance",
-            rr.SeriesPoints(names="guidance", colors=(40, 170, 80), marker_sizes=2),
-            static=True,
-        )
-        rec.log(
-            "plots/bank_deg/guidance",
-            rr.SeriesPoints(names="guidance", colors=(40, 170, 80), marker_sizes=2),
-            static=True,
-        )
+        for path in ("plots/alpha_deg/guidance", "plots/bank_deg/guidance"):
+            rec.log(
+                path,
+                rr.SeriesPoints(names="guidance", colors=(40, 170, 80), marker_sizes=2),
+                static=True,
+            )
         rec.log(
             "world/vehicle",
-            rr.Points3D.from_fields(radii=0.02, colors=[(255, 80, 40)]),
+            rr.Points3D.from_fields(radii=_ui(5.0), colors=[VEHICLE]),
             static=True,
         )
+        for path in ("map/vehicle", "corridor/vehicle"):
+            rec.log(
+                path,
+                rr.Points2D.from_fields(radii=_ui(5.0), colors=[VEHICLE], draw_order=10.0),
+                static=True,
+            )
         self._planet(EARTH_RADIUS_M)
 
     def _planet(self, radius_m: float) -> None:
@@ -214,6 +337,36 @@ class FlightViews:
             static=True,
         )
 
+    def _axes(self, path: str, axes: Axes, static: bool) -> None:
+        """A chart's grid, frame, tick labels and titles under `path`."""
+        rec = self.rec
+        rec.log(
+            f"{path}/lines",
+            rr.LineStrips2D(axes.grid, colors=[GRID], radii=_ui(0.75), draw_order=-20.0),
+            static=static,
+        )
+        rec.log(
+            f"{path}/frame",
+            rr.LineStrips2D(axes.frame, colors=[AXIS], radii=_ui(1.0), draw_order=-15.0),
+            static=static,
+        )
+        for sub, xy, text in (
+            ("ticks", axes.label_xy, axes.labels),
+            ("titles", axes.title_xy, axes.titles),
+        ):
+            rec.log(
+                f"{path}/{sub}",
+                rr.Points2D(
+                    xy,
+                    labels=text,
+                    show_labels=True,
+                    radii=_ui(0.5),
+                    colors=[AXIS],
+                    draw_order=-10.0,
+                ),
+                static=static,
+            )
+
     def scenario(self, info: m.ScenarioInfo) -> None:
         """Planet, destination and limit lines of the scenario (static)."""
         self.scenario_info = info
@@ -227,9 +380,7 @@ class FlightViews:
         if heat_limit is not None:
             self.rec.log(
                 "plots/heat_rate_wpcm2",
-                rr.SeriesLines(
-                    names=["heat rate", "limit"], colors=[(230, 120, 40), (220, 50, 50)]
-                ),
+                rr.SeriesLines(names=["heat rate", "limit"], colors=[HEAT_LIMIT, LOAD_LIMIT]),
                 static=True,
             )
         self._planet(self.radius_m)
@@ -239,22 +390,140 @@ class FlightViews:
                 "world/destination",
                 rr.Points3D(
                     [p],
-                    radii=0.03,
-                    colors=[(40, 200, 80)],
+                    radii=_ui(6.0),
+                    colors=[DESTINATION],
                     labels=["destination"],
                     show_labels=True,
                 ),
                 static=True,
             )
+            self._map_destination()
+        # at sim time 0, not static: static rows of an entity hide its timed ones (every
+        # event would vanish under this line)
+        self.rec.set_time("sim_time", duration=0.0)
         self.rec.log(
-            "events",
+            "events/scenario",
             rr.TextLog(
                 f"scenario {info.name}: {info.vehicle} at {info.planet}, {info.rate_hz:g} Hz, "
                 f"seed {info.seed}",
                 level="INFO",
             ),
+        )
+        try:
+            self.model = from_info(info).model
+        except ScenarioError:
+            self.model = None  # no limit lines: the corridor marks the peaks only
+
+    def _destination_km(self) -> np.ndarray | None:
+        info = self.scenario_info
+        if self.start is None or info is None or info.destination_lat_deg is None:
+            return None
+        return self.start.origin.km(info.destination_lat_deg, info.destination_lon_deg)
+
+    def _map_destination(self) -> None:
+        d = self._destination_km()
+        if d is not None:
+            self.rec.log(
+                "map/destination",
+                rr.Points2D(
+                    d,
+                    radii=_ui(6.0),
+                    colors=[DESTINATION],
+                    labels=["destination"],
+                    show_labels=True,
+                    draw_order=9.0,
+                ),
+                static=True,
+            )
+            self._include(d)
+
+    # -- the first state fixes the charts --------------------------------------------
+    def _begin(self, s: m.SimState) -> None:
+        origin = TrackOrigin(s.lat_deg, s.lon_deg, s.heading_deg, self.radius_m)
+        chart = CorridorChart.for_entry(s.speed_mps, s.alt_m)
+        self.start = _Start(origin, chart)
+        self.rec.set_time("sim_time", duration=s.t_ns * 1e-9)
+        self.rec.log(
+            "map/entry",
+            rr.Points2D([(0.0, 0.0)], radii=_ui(4.0), colors=[AXIS]),
             static=True,
         )
+        self._axes("corridor/grid", chart.axes(), static=True)
+        self._include(np.zeros((1, 2)))
+        self._map_destination()
+        self._send_grid()
+        d = self._destination_km()
+        # the globe's camera: to the right of the track, above it and a little ahead,
+        # where the path's rise and fall shows against the planet's limb
+        p = np.array(globe_xyz(s.lat_deg, s.lon_deg, s.alt_m, self.radius_m))
+        up = p / np.linalg.norm(p)
+        _, ahead, left = origin.basis()
+        eye = p + 0.7 * self.radius_m * MM * (0.4 * ahead + 0.6 * up - 1.0 * left)
+        self._relayout(
+            map_bounds=self._frame_map(d) if d is not None else None,
+            corridor_bounds=chart.bounds(),
+            eye_position=tuple(float(v) for v in eye),
+            eye_target=tuple(float(v) for v in p),
+        )
+
+    def _frame_map(self, far_km: np.ndarray) -> Bounds:
+        """The ground track's frame: the entry and `far_km` (the destination, or without
+        one the first predicted landing), with a legend in its top left corner. The
+        footprint is left out: the first ones reach much farther than the flight."""
+        b = map_bounds(np.vstack([np.zeros((1, 2)), far_km]), layout.MAP_ASPECT)
+        w, h = b.x_max - b.x_min, b.y_max - b.y_min
+        row = 0.05 * h  # a line of text, about
+        # labels are centred on their points: the points a label's half width in
+        xy = [(b.x_min + 0.15 * w, b.y_min + row * (i + 0.8)) for i in range(len(LEGEND))]
+        self.rec.log(
+            "map/legend",
+            rr.Points2D(
+                xy,
+                colors=[c for c, _ in LEGEND],
+                labels=[t for _, t in LEGEND],
+                show_labels=True,
+                radii=_ui(4.0),
+                draw_order=12.0,
+            ),
+            static=True,
+        )
+        return b
+
+    def _relayout(self, **changes) -> None:
+        """Send the layout again if what it depends on changed."""
+        spec = replace(self.spec, **changes)
+        if spec != self.spec:
+            self.spec = spec
+            self.rec.send_blueprint(layout.blueprint(spec), make_active=True, make_default=True)
+
+    def _include(self, xy_km: np.ndarray) -> None:
+        """Grow the map's content box to hold these points (the grid follows it)."""
+        xy = np.asarray(xy_km, dtype=float).reshape(-1, 2)
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        if not len(xy):
+            return
+        box = np.array([xy.min(axis=0), xy.max(axis=0)])
+        if self._content is None:
+            self._content = box
+        else:
+            self._content = np.array(
+                [np.minimum(self._content[0], box[0]), np.maximum(self._content[1], box[1])]
+            )
+
+    def _send_grid(self) -> None:
+        """The map grid, logged again when the content has grown out of it."""
+        c = self._content
+        g = self._grid
+        if c is None or (
+            g is not None
+            and g.x_min <= c[0, 0]
+            and c[1, 0] <= g.x_max
+            and g.y_min <= c[0, 1]
+            and c[1, 1] <= g.y_max
+        ):
+            return
+        self._grid = map_bounds(c, layout.MAP_ASPECT)
+        self._axes("map/grid", map_axes(self._grid), static=False)
 
     # -- messages ------------------------------------------------------------------
     def log(self, topic: str, msg, t_ns: int | None = None) -> None:
@@ -286,9 +555,14 @@ class FlightViews:
         t_ns = s.t_ns
         if t_ns < self._last_state_t_ns:  # the sim was reset: a new path
             self.flush()
-            self._traj.clear()
-            self._traj_t_ns = self._traj_sent_ns = -1
+            for p in self._paths:
+                p.restart()
+            self._point_t_ns = self._sent_t_ns = -1
+            self._peak_load, self._peak_heat = _Peak(), _Peak()
         self._last_state_t_ns = t_ns
+        self._last_state = s
+        if self.start is None:
+            self._begin(s)
         b = self._b
         if not b.times:
             b.first_wall = time.monotonic()
@@ -311,63 +585,223 @@ class FlightViews:
             ("plots/bank_deg", [s.bank_cmd_deg, s.bank_deg]),
         ):
             c.setdefault(path, []).append(row)
-        p = to_xyz(s.lat_deg, s.lon_deg, s.alt_m, self.radius_m)
-        b.vehicle.append(p)
+        b.globe.append(globe_xyz(s.lat_deg, s.lon_deg, s.alt_m, self.radius_m))
+        self._peaks_dirty |= self._peak_load.take(s.load_g, s)
+        self._peaks_dirty |= self._peak_heat.take(s.heat_rate_wpm2, s)
         ended = s.phase == "ended"
-        if self._traj_t_ns < 0 or t_ns - self._traj_t_ns >= self.trajectory_point_ns or ended:
-            self._traj.append(p)
-            self._traj_t_ns = t_ns
-            self._traj_dirty = True
-            if len(self._traj) > self.max_trajectory_points:
-                self._traj = self._traj[::2] if len(self._traj) % 2 else self._traj[::2] + [p]
-        if self._traj_dirty and (
-            self._traj_sent_ns < 0
-            or ended
-            or t_ns - self._traj_sent_ns >= self.trajectory_period_ns
-        ):
-            self._send_trajectory(t_ns)
+        if self._point_t_ns < 0 or t_ns - self._point_t_ns >= self.trajectory_point_ns or ended:
+            self._add_point(s)
+        if self._sent_t_ns < 0 or ended or t_ns - self._sent_t_ns >= self.trajectory_period_ns:
+            self._send_paths(t_ns)
         if len(b.times) >= self.batch_rows:
             self.flush()
 
-    def _send_trajectory(self, t_ns: int) -> None:
-        if len(self._traj) >= 2:
-            self.rec.set_time("sim_time", duration=t_ns * 1e-9)
+    def _add_point(self, s: m.SimState) -> None:
+        """A point of the paths, and the charts' vehicle markers there (the globe's
+        marker moves with every state)."""
+        self._point_t_ns = s.t_ns
+        self.rec.set_time("sim_time", duration=s.t_ns * 1e-9)
+        self.globe_path.add(globe_xyz(s.lat_deg, s.lon_deg, s.alt_m, self.radius_m))
+        xy = self.start.origin.km(s.lat_deg, s.lon_deg)
+        self.map_path.add(xy[0])
+        self._include(xy)
+        vc = self.start.chart.xy(s.speed_mps, s.alt_m)
+        self.corridor_path.add(vc[0])
+        self.rec.log("map/vehicle", rr.Points2D(xy))
+        self.rec.log("corridor/vehicle", rr.Points2D(vc))
+
+    def _send_paths(self, t_ns: int) -> None:
+        """The paths, the peaks, the limit lines, the map grid and the status text, at
+        t_ns: what changes with the flight at the paths' period."""
+        self.rec.set_time("sim_time", duration=t_ns * 1e-9)
+        for p in self._paths:
+            p.send()
+        if self._peaks_dirty:
+            self._send_peaks()
+        if self._last_state is not None:
+            self._limit_lines(self._last_state)
+        self._send_grid()
+        self._send_status()
+        self._sent_t_ns = t_ns
+
+    def _send_peaks(self) -> None:
+        """The peak load and heat rate so far on the corridor, their labels set off
+        above and below the points (they are often close together)."""
+        chart = self.start.chart
+        pts, labels, at, colors = [], [], [], []
+        for peak, text, color, dy in (
+            (self._peak_load, f"peak {self._peak_load.value:.2f} g", LOAD_LIMIT, 1.0),
+            (self._peak_heat, f"peak {self._peak_heat.value / 1e4:.0f} W/cm²", HEAT_LIMIT, -1.0),
+        ):
+            if peak.value > 0:
+                xy = chart.xy(peak.speed_mps, peak.alt_m)[0]
+                pts.append(xy)
+                at.append(xy + (0.0, dy * 0.07 * CORRIDOR_HEIGHT))
+                labels.append(f"{text} at {peak.t_s:.0f} s")
+                colors.append(color)
+        if pts:
             self.rec.log(
-                "world/trajectory",
-                rr.LineStrips3D([self._traj], colors=[(255, 200, 60)], radii=0.006),
+                "corridor/peaks",
+                rr.Points2D(pts, colors=colors, radii=_ui(5.0), draw_order=8.0),
             )
-        self._traj_sent_ns = t_ns
-        self._traj_dirty = False
+            self.rec.log(
+                "corridor/peaks/labels",
+                rr.Points2D(
+                    at,
+                    labels=labels,
+                    show_labels=True,
+                    colors=colors,
+                    radii=_ui(0.5),
+                    draw_order=8.0,
+                ),
+            )
+        self._peaks_dirty = False
+
+    def _limit_lines(self, s: m.SimState) -> None:
+        """The limit lines at the α flown, again when it has moved a step."""
+        if self.model is None or self.start is None:
+            return
+        key = (round(s.alpha_deg / LIMIT_ALPHA_STEP_DEG), s.drag_body_attached)
+        if key == self._limit_key:
+            return
+        self._limit_key = key
+        chart = self.start.chart
+        lines = limit_lines(self.model, s.alpha_deg, s.drag_body_attached, chart.v_max_kmps * 1e3)
+        for line in lines:
+            self._log_limit(line, chart)
+
+    def _log_limit(self, line: LimitLine, chart: CorridorChart) -> None:
+        heat = line.what == "heat rate"
+        limit = f"{line.limit / 1e4:g} W/cm²" if heat else f"{line.limit:g} g"
+        where = "" if heat else f" at α {line.alpha_deg:.1f}°"
+        runs = _runs(chart.xy(line.speed_mps, line.alt_m))
+        self.rec.log(
+            f"corridor/limits/{'heat' if heat else 'load'}",
+            rr.LineStrips2D(
+                runs,
+                colors=[HEAT_LIMIT if heat else LOAD_LIMIT],
+                radii=_ui(1.5),
+                labels=[f"{line.what} {limit}{where}: over it below the line"] * len(runs),
+                show_labels=True,
+                draw_order=-5.0,
+            ),
+        )
+
+    def _send_status(self) -> None:
+        """The miss and the margins to the limits, in words (TextDocument)."""
+        s = self._last_state
+        if s is None:
+            return
+        lines = [words.landing_words(self._command)] if self._command is not None else []
+        lines.append(
+            words.limit_words(
+                "LOAD",
+                s.load_g,
+                self._peak_load.value,
+                self._peak_load.t_s,
+                self.load_limit_g,
+                "g",
+            )
+        )
+        hl = self.heat_limit_wpcm2
+        lines.append(
+            words.limit_words(
+                "HEAT RATE",
+                s.heat_rate_wpm2 / 1e4,
+                self._peak_heat.value / 1e4,
+                self._peak_heat.t_s,
+                hl,
+                "W/cm²",
+            )
+        )
+        text = "  \n".join(_bold_first_word(line) for line in lines)
+        self.rec.log("status", rr.TextDocument(text, media_type="text/markdown"))
 
     def event(self, e: m.SimEvent) -> None:
-        text = (
-            f"{e.event}"
-            + (f" {e.value:g}" if e.value else "")
-            + (f" ({e.detail})" if e.detail else "")
-        )
-        self._text(e.t_ns, text, "WARN" if e.event in WARN_EVENTS else "INFO")
+        level = "WARN" if e.event in WARN_EVENTS else "INFO"
+        self._text(e.t_ns, words.event_words(e), level)
 
     def status(self, s: m.SimStatus) -> None:
+        """The loop jitter, in real time only: a lockstep loop does not keep a clock."""
+        if s.clock == "lockstep":
+            return
+        if not self.spec.realtime:
+            self.rec.log(
+                "plots/loop_ms",
+                rr.SeriesLines(names=["jitter p50", "jitter p99", "jitter max"]),
+                static=True,
+            )
+            self._relayout(realtime=True)
         self.rec.set_time("sim_time", duration=s.t_ns * 1e-9)
         self.rec.log(
             "plots/loop_ms", rr.Scalars([s.jitter_p50_ms, s.jitter_p99_ms, s.jitter_max_ms])
         )
 
     def guidance(self, g: m.GuidanceCommand) -> None:
+        """The commanded trim, the predicted miss, where the trims land on the map."""
+        self._command = g
         self.rec.set_time("sim_time", duration=g.t_ns * 1e-9)
         self.rec.log("plots/alpha_deg/guidance", rr.Scalars(g.alpha_deg))
         self.rec.log("plots/bank_deg/guidance", rr.Scalars(g.bank_deg))
+        if g.predicted_miss_m is not None:
+            now = g.current_miss_m / 1e3 if g.current_miss_m is not None else math.nan
+            self.rec.log("plots/miss_km", rr.Scalars([now, g.predicted_miss_m / 1e3]))
+        if self.start is None:
+            return
+        origin = self.start.origin
+        rec_km = origin.km(g.predicted_lat_deg, g.predicted_lon_deg)
+        self.rec.log(
+            "map/landing/recommended",
+            rr.Points2D(rec_km, colors=[RECOMMENDED], radii=_ui(4.5), draw_order=8.0),
+        )
+        self._include(rec_km)
+        if self.spec.map_bounds is None and self._destination_km() is None:
+            self._relayout(map_bounds=self._frame_map(rec_km))
+        if g.current_lat_deg is not None and g.current_lon_deg is not None:
+            now_km = origin.km(g.current_lat_deg, g.current_lon_deg)
+            self.rec.log(
+                "map/landing/now",
+                rr.Points2D(now_km, colors=[LANDING_NOW], radii=_ui(4.5), draw_order=8.0),
+            )
+            self._include(now_km)
+        else:
+            self.rec.log("map/landing/now", rr.Clear(recursive=False))
 
     def footprint(self, f: m.GuidanceFootprint) -> None:
-        """The boundary as (lat_deg, lon_deg) pairs, drawn just above the surface."""
+        """The boundary as (lat_deg, lon_deg) pairs: on the map, and on the globe just
+        above the surface."""
         self.rec.set_time("sim_time", duration=f.t_ns * 1e-9)
-        pts = [to_xyz(lat, lon, 2_000.0, self.radius_m) for lat, lon in f.boundary]
-        if len(pts) >= 2:
-            pts.append(pts[0])
-            color = (40, 200, 80) if f.destination_inside else (220, 120, 40)
-            self.rec.log("world/footprint", rr.LineStrips3D([pts], colors=[color], radii=0.008))
-        else:
+        inside = f.destination_inside
+        color = REACHABLE if inside or inside is None else UNREACHABLE
+        if len(f.boundary) < 2:
             self.rec.log("world/footprint", rr.Clear(recursive=False))
+            self.rec.log("map/footprint", rr.Clear(recursive=False))
+            return
+        pts = [to_xyz(lat, lon, 2_000.0, self.radius_m) for lat, lon in f.boundary]
+        pts.append(pts[0])
+        self.rec.log("world/footprint", rr.LineStrips3D([pts], colors=[color], radii=_ui(1.5)))
+        if self.start is None:
+            return
+        lat, lon = np.asarray(f.boundary, dtype=float).T
+        km = self.start.origin.km(lat, lon)
+        label = "reachable area" + (
+            ""
+            if inside is None
+            else ": destination inside"
+            if inside
+            else ": destination out of reach"
+        )
+        self.rec.log(
+            "map/footprint",
+            rr.LineStrips2D(
+                [np.vstack([km, km[:1]])],
+                colors=[color],
+                radii=_ui(1.5),
+                labels=[label],
+                show_labels=True,
+                draw_order=-5.0,
+            ),
+        )
 
     def _text(self, t_ns: int, text: str, level: str) -> None:
         self.rec.set_time("sim_time", duration=t_ns * 1e-9)
@@ -392,23 +826,21 @@ class FlightViews:
                 cols = cols.partition(np.full(n, k))
             self.rec.send_columns(path, indexes=idx, columns=cols)
         self.rec.send_columns(
-            "world/vehicle",
-            indexes=idx,
-            columns=rr.Points3D.columns(positions=np.asarray(b.vehicle)),
+            "world/vehicle", indexes=idx, columns=rr.Points3D.columns(positions=np.asarray(b.globe))
         )
         self._b = _Batch()
 
     def close(self) -> None:
         self.flush()
-        if self._traj_dirty:
-            self._send_trajectory(self._traj_t_ns)
+        if any(p.dirty for p in self._paths) or self._peaks_dirty:
+            self._send_paths(self._last_state_t_ns)
 
 
 # ---------------------------------------------------------------------------------------
 # sinks: --rrd FILE and --viewer spawn | web | URL
 
 
-def _rerun_cli() -> list[str]:
+def viewer_command() -> list[str]:
     """The real viewer binary (the venv's `rerun` is a shim that starts it as a child)."""
     try:
         import rerun_cli
@@ -486,7 +918,7 @@ def open_output(
                 connect=False,
                 memory_limit="25%",
                 recording=rec,
-                executable_path=_rerun_cli()[0],
+                executable_path=viewer_command()[0],
             )
         except Exception as e:  # noqa: BLE001 - record anyway
             say(
@@ -499,7 +931,7 @@ def open_output(
             out.address = url
     elif viewer == "web":
         grpc_port, web_port = _free_port(), _free_port()
-        cmd = _rerun_cli() + [
+        cmd = viewer_command() + [
             "--serve-web",
             "--bind",
             "127.0.0.1",
@@ -529,7 +961,7 @@ def open_output(
         out.address = viewer
     if not sinks:  # only a viewer that failed to spawn: no Rerun at all
         return None
-    rec.set_sinks(*sinks, default_blueprint=blueprint())
+    rec.set_sinks(*sinks, default_blueprint=layout.blueprint())
     try:
         rec.send_recording_name(recording_id)
     except Exception:
