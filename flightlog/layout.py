@@ -53,9 +53,9 @@ PLOTS = {
     "/plots/load_g": "Load factor (g)",
     "/plots/heat_rate_wpcm2": "Heat rate (W/cm²)",
     "/plots/temperature_k": "Temperatures (K)",
-    "/plots/fpa_deg": "Flight-path angle (deg)",
-    "/plots/alpha_deg": "Angle of attack (deg)",
-    "/plots/bank_deg": "Bank angle (deg)",
+    "/plots/fpa_deg": "Flight path γ (deg)",
+    "/plots/alpha_deg": "Attack α (deg)",
+    "/plots/bank_deg": "Bank σ (deg)",
 }
 LOOP_NAME = "Loop jitter (ms)"
 

@@ -264,7 +264,7 @@ class Recorder:
                     f"{self.session}-{self.node_id}", rrd=self.rrd, viewer=self.viewer, say=self.say
                 )
                 if self._rerun is not None:
-                    self._views = views.FlightViews(self._rerun.rec)
+                    self._views = views.FlightViews(self._rerun.rec, live=self._rerun.live)
             # the recorder counts what it refuses in its log, and follows the sim itself:
             # it closes its file as soon as the sim goes
             node = Node(

@@ -73,7 +73,7 @@ def to_rerun(
             "no Rerun output: the native viewer could not be spawned "
             "(no display?); use --viewer web or --rrd"
         )
-    fv = views.FlightViews(out.rec)
+    fv = views.FlightViews(out.rec, live=out.live)
     n = 0
     last_state_t = 0
     try:

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 import signal
 import socket
@@ -68,6 +69,13 @@ from flightlog.charts import (
 from flightlog.limits import LimitLine, limit_lines
 from simnode.physics.planets import PLANETS
 from simnode.scenario import ScenarioError, from_info
+
+# Batches: a viewer watching live gets rows within a quarter of a second; a file only
+# (--rrd) gets big chunks, which a viewer opening it loads several times faster (the
+# web viewer takes minutes over the thousands of small chunks of a live-sized flight)
+LIVE_BATCH_ROWS, LIVE_BATCH_LATENCY_S = 50, 0.25
+FILE_BATCH_ROWS, FILE_BATCH_LATENCY_S = 4000, 2.0
+FILE_BATCHER = rr.ChunkBatcherConfig(flush_tick=FILE_BATCH_LATENCY_S, flush_num_bytes=16 << 20)
 
 MM = 1e-6  # metres → Mm
 EARTH_RADIUS_M = 6_371_000.0  # used only when no scenario is known
@@ -219,9 +227,9 @@ def _runs(xy: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def _bold_first_word(line: str) -> str:
-    head, _, rest = line.partition(" ")
-    return f"**{head}** {rest}"
+def _bold_head(line: str) -> str:
+    """Markdown: the line's leading capitals (MISS, HEAT RATE) in bold."""
+    return re.sub(r"^([A-Z]{2,}(?: [A-Z]{2,})*)\b", r"**\1**", line)
 
 
 class FlightViews:
@@ -233,14 +241,17 @@ class FlightViews:
         self,
         rec: rr.RecordingStream,
         *,
-        batch_rows: int = 50,
-        batch_latency_s: float = 0.25,
+        live: bool = True,
+        batch_rows: int | None = None,
+        batch_latency_s: float | None = None,
         trajectory_period_s: float = 1.0,
         trajectory_point_s: float = 1.0,
     ):
         self.rec = rec
-        self.batch_rows = batch_rows
-        self.batch_latency_s = batch_latency_s
+        self.batch_rows = batch_rows or (LIVE_BATCH_ROWS if live else FILE_BATCH_ROWS)
+        self.batch_latency_s = batch_latency_s or (
+            LIVE_BATCH_LATENCY_S if live else FILE_BATCH_LATENCY_S
+        )
         self.trajectory_period_ns = int(trajectory_period_s * 1e9)
         self.trajectory_point_ns = int(trajectory_point_s * 1e9)
         self.radius_m = EARTH_RADIUS_M
@@ -468,13 +479,14 @@ class FlightViews:
 
     def _frame_map(self, far_km: np.ndarray) -> Bounds:
         """The ground track's frame: the entry and `far_km` (the destination, or without
-        one the first predicted landing), with a legend in its top left corner. The
+        one the first predicted landing), with a legend in its top right corner. The
         footprint is left out: the first ones reach much farther than the flight."""
         b = map_bounds(np.vstack([np.zeros((1, 2)), far_km]), layout.MAP_ASPECT)
         w, h = b.x_max - b.x_min, b.y_max - b.y_min
         row = 0.05 * h  # a line of text, about
-        # labels are centred on their points: the points a label's half width in
-        xy = [(b.x_min + 0.15 * w, b.y_min + row * (i + 0.8)) for i in range(len(LEGEND))]
+        # top right, clear of the crossrange ticks on the left; a label is centred on
+        # its point: the points about half a label's width in
+        xy = [(b.x_max - 0.15 * w, b.y_min + row * (i + 0.8)) for i in range(len(LEGEND))]
         self.rec.log(
             "map/legend",
             rr.Points2D(
@@ -671,18 +683,31 @@ class FlightViews:
             self._log_limit(line, chart)
 
     def _log_limit(self, line: LimitLine, chart: CorridorChart) -> None:
+        """A limit line, and its label just under it (on the side that is over the
+        limit), near the middle of the speed axis."""
         heat = line.what == "heat rate"
+        name = "heat" if heat else "load"
         limit = f"{line.limit / 1e4:g} W/cm²" if heat else f"{line.limit:g} g"
-        where = "" if heat else f" at α {line.alpha_deg:.1f}°"
-        runs = _runs(chart.xy(line.speed_mps, line.alt_m))
+        xy = chart.xy(line.speed_mps, line.alt_m)
+        color = HEAT_LIMIT if heat else LOAD_LIMIT
+        trim = "" if heat else f" (α {line.alpha_deg:.1f}°)"  # the heat rate is any α's
         self.rec.log(
-            f"corridor/limits/{'heat' if heat else 'load'}",
-            rr.LineStrips2D(
-                runs,
-                colors=[HEAT_LIMIT if heat else LOAD_LIMIT],
-                radii=_ui(1.5),
-                labels=[f"{line.what} {limit}{where}: over it below the line"] * len(runs),
+            f"corridor/limits/{name}",
+            rr.LineStrips2D(_runs(xy), colors=[color], radii=_ui(1.5), draw_order=-5.0),
+        )
+        ok = np.flatnonzero(np.isfinite(xy).all(axis=1))
+        if not len(ok):
+            return
+        mid = ok[np.argmin(np.abs(line.speed_mps[ok] - 0.45 * chart.v_max_kmps * 1e3))]
+        at = xy[mid] + (0.0, (0.12 if heat else 0.07) * CORRIDOR_HEIGHT)
+        self.rec.log(
+            f"corridor/limits/{name}_label",
+            rr.Points2D(
+                [at],
+                labels=[f"{line.what} > {limit} below this line{trim}"],
                 show_labels=True,
+                colors=[color],
+                radii=_ui(0.5),
                 draw_order=-5.0,
             ),
         )
@@ -714,7 +739,7 @@ class FlightViews:
                 "W/cm²",
             )
         )
-        text = "  \n".join(_bold_first_word(line) for line in lines)
+        text = "  \n".join(_bold_head(line) for line in lines)
         self.rec.log("status", rr.TextDocument(text, media_type="text/markdown"))
 
     def event(self, e: m.SimEvent) -> None:
@@ -863,6 +888,7 @@ def _free_port() -> int:
 @dataclass
 class RerunOutput:
     rec: rr.RecordingStream
+    live: bool  # a viewer watches: send small batches often; else big ones (a file)
     address: str | None = None  # what to print: the web viewer's URL, the gRPC URL
     child: subprocess.Popen | None = None
 
@@ -904,9 +930,12 @@ def open_output(
     (rerun+http://host:port/proxy) of a running viewer/server. None if the only sink
     asked for was a native viewer that could not be spawned (a stream without sinks
     would buffer everything in memory)."""
-    rec = rr.RecordingStream(application_id, recording_id=recording_id)
+    live = viewer is not None
+    rec = rr.RecordingStream(
+        application_id, recording_id=recording_id, batcher_config=None if live else FILE_BATCHER
+    )
     sinks = []
-    out = RerunOutput(rec)
+    out = RerunOutput(rec, live)
     if rrd:
         sinks.append(rr.FileSink(rrd))
     if viewer == "spawn":

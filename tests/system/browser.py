@@ -130,8 +130,21 @@ class Chromium:
                     raise BrowserError(f"{method}: {reply['error']}")
                 return reply.get("result", {})
 
-    def open(self, url: str) -> None:
+    def open(self, url: str, timeout_s: float = 30.0) -> None:
+        """Navigate, and wait until the document has loaded (while the page changes
+        process on the way, the page answers nothing but 'not attached')."""
         self.call("Page.navigate", url=url)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                state = self.call("Runtime.evaluate", expression="document.readyState")
+                if state.get("result", {}).get("value") == "complete":
+                    return
+            except BrowserError:
+                pass
+            if time.monotonic() > deadline:
+                raise BrowserError(f"{url}: not loaded within {timeout_s:g} s")
+            time.sleep(0.2)
 
     def screenshot(self) -> Image.Image:
         data = self.call("Page.captureScreenshot", format="png")["data"]
