@@ -3,6 +3,8 @@
 - recorder.py  every topic of a session → MCAP (+ Foxglove well-known types) and Rerun
 - reader.py    read_mcap(): decoded messages back, recovering files whose writer was killed
 - views.py     the Rerun views, fed decoded messages (live and replay alike)
+- layout.py    their layout (the blueprint); charts.py, limits.py, words.py: what they
+               draw and say (the charts' coordinates, the limit lines, events and miss)
 - foxglove.py  JSON Schemas and builders of foxglove.LocationFix / GeoJSON / Log
 - upgrade.py   the schema upgrade table: old logs stay readable
 - logtool.py   a log as one object (load); `reentry log info | export`

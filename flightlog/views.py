@@ -684,7 +684,7 @@ class FlightViews:
 
     def _log_limit(self, line: LimitLine, chart: CorridorChart) -> None:
         """A limit line, and its label just under it (on the side that is over the
-        limit), near the middle of the speed axis."""
+        limit)."""
         heat = line.what == "heat rate"
         name = "heat" if heat else "load"
         limit = f"{line.limit / 1e4:g} W/cm²" if heat else f"{line.limit:g} g"
@@ -698,6 +698,10 @@ class FlightViews:
         ok = np.flatnonzero(np.isfinite(xy).all(axis=1))
         if not len(ok):
             return
+        # near the middle of the speed axis, where the line is high enough for the label
+        # to stay above the speed axis
+        high = ok[line.alt_m[ok] >= 0.3 * chart.h_max_km * 1e3]
+        ok = high if len(high) else ok
         mid = ok[np.argmin(np.abs(line.speed_mps[ok] - 0.45 * chart.v_max_kmps * 1e3))]
         at = xy[mid] + (0.0, (0.12 if heat else 0.07) * CORRIDOR_HEIGHT)
         self.rec.log(

@@ -261,23 +261,49 @@ def wait_for_picture(b: Chromium, ready, timeout_s: float, poll_s: float = 0.5):
         time.sleep(poll_s)
 
 
+def settled(b: Chromium, timeout_s: float, quiet_s: float = 6.0, poll_s: float = 2.0):
+    """Screenshots until the picture has not changed for quiet_s (the recording is
+    loaded and drawn): the last one, and whether it settled within timeout_s."""
+    deadline = time.monotonic() + timeout_s
+    prev, since = None, None
+    while True:
+        img = b.screenshot()
+        a = np.asarray(img, dtype=np.int16)
+        now = time.monotonic()
+        if prev is None or (np.abs(a - prev) > 8).any():
+            prev, since = a, now
+        elif now - since >= quiet_s:
+            return img, True
+        if now > deadline:
+            return img, False
+        time.sleep(poll_s)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("rrd")
     ap.add_argument("png")
     ap.add_argument("--size", default="1600x1000", help="WIDTHxHEIGHT in pixels")
-    ap.add_argument("--settle-s", type=float, default=8.0, help="seconds to let it draw")
+    ap.add_argument("--timeout-s", type=float, default=600.0, help="at most this long to load it")
     args = ap.parse_args(argv)
     if not os.path.isfile(args.rrd):
         print(f"{args.rrd}: no such file", file=sys.stderr)
         return 2
-    w, h = (int(x) for x in args.size.lower().split("x"))
-    with served(args.rrd) as s, chromium(w, h) as b:
-        b.open(s.url)
-        time.sleep(args.settle_s)
-        b.screenshot().save(args.png, optimize=True)
-    print(args.png)
-    return 0
+    try:
+        w, h = (int(x) for x in args.size.lower().split("x"))
+    except ValueError:
+        print(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1600x1000", file=sys.stderr)
+        return 2
+    try:
+        with served(args.rrd) as s, chromium(w, h) as b:
+            b.open(s.url)
+            img, done = settled(b, args.timeout_s)
+    except BrowserError as e:
+        print(f"screenshot: {e}", file=sys.stderr)
+        return 1
+    img.save(args.png, optimize=True)
+    print(args.png + ("" if done else f" (still changing after {args.timeout_s:g} s)"))
+    return 0 if done else 1
 
 
 if __name__ == "__main__":
