@@ -486,13 +486,14 @@ class FlightViews:
         row = 0.05 * h  # a line of text, about
         # top right, clear of the crossrange ticks on the left; a label is centred on
         # its point: the points about half a label's width in
-        xy = [(b.x_max - 0.15 * w, b.y_min + row * (i + 0.8)) for i in range(len(LEGEND))]
+        items = [it for it in LEGEND if it[0] != DESTINATION or self._destination_km() is not None]
+        xy = [(b.x_max - 0.15 * w, b.y_min + row * (i + 0.8)) for i in range(len(items))]
         self.rec.log(
             "map/legend",
             rr.Points2D(
                 xy,
-                colors=[c for c, _ in LEGEND],
-                labels=[t for _, t in LEGEND],
+                colors=[c for c, _ in items],
+                labels=[t for _, t in items],
                 show_labels=True,
                 radii=_ui(4.0),
                 draw_order=12.0,
@@ -698,12 +699,12 @@ class FlightViews:
         ok = np.flatnonzero(np.isfinite(xy).all(axis=1))
         if not len(ok):
             return
-        # near the middle of the speed axis, where the line is high enough for the label
-        # to stay above the speed axis
-        high = ok[line.alt_m[ok] >= 0.3 * chart.h_max_km * 1e3]
+        # where the line is high enough for the label to stay above the speed axis, the
+        # load's left of the middle and the heat rate's right of it (apart if both)
+        high = ok[line.alt_m[ok] >= 0.15 * chart.h_max_km * 1e3]
         ok = high if len(high) else ok
-        mid = ok[np.argmin(np.abs(line.speed_mps[ok] - 0.45 * chart.v_max_kmps * 1e3))]
-        at = xy[mid] + (0.0, (0.12 if heat else 0.07) * CORRIDOR_HEIGHT)
+        v_at = (0.6 if heat else 0.35) * chart.v_max_kmps * 1e3
+        at = xy[ok[np.argmin(np.abs(line.speed_mps[ok] - v_at))]] + (0.0, 0.07 * CORRIDOR_HEIGHT)
         self.rec.log(
             f"corridor/limits/{name}_label",
             rr.Points2D(
