@@ -583,25 +583,51 @@ def _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew, skip_ref
 
 def _cell_triangles(ok, edge_of, P_uv, P_trim, na, nb):
     """Each cell's valid part (marching squares on the valid corners and the edge
-    points), fanned into triangles: (T, 3, 2) in plane coordinates, and their trims."""
+    points), fanned into triangles: (T, 3, 2) in plane coordinates, and their trims.
+
+    Around each cell (i, j) from its corner (i, j): a valid corner, then the edge
+    point of the side that follows if that side is a refined edge; the polygon fanned
+    from its first point. Cells in row-major order, each cell's triangles in fan order
+    (the order the steering's start search meets them in)."""
     n = na * nb
-    tris, tri_trims = [], []
-    for i in range(na - 1):
-        for j in range(nb - 1):
-            c = [i * nb + j, i * nb + j + 1, (i + 1) * nb + j + 1, (i + 1) * nb + j]
-            poly = []
-            for q in range(4):
-                a, b = c[q], c[(q + 1) % 4]
-                if ok[a]:
-                    poly.append(a)
-                m = edge_of.get(frozenset((a, b)))
-                if m is not None:
-                    poly.append(n + m)
-            for q in range(1, len(poly) - 1):
-                t = (poly[0], poly[q], poly[q + 1])
-                tris.append(P_uv[list(t)])
-                tri_trims.append(P_trim[list(t)])
-    return (np.array(tris, float).reshape(-1, 3, 2), np.array(tri_trims, float).reshape(-1, 3, 2))
+    empty = np.zeros((0, 3, 2))
+    if na < 2 or nb < 2:
+        return empty, empty.copy()
+    horiz = np.full((na, nb - 1), -1)  # the edge point of side (i, j)-(i, j+1), or -1
+    vert = np.full((na - 1, nb), -1)  # of side (i, j)-(i+1, j)
+    for key, m in edge_of.items():
+        a, b = sorted(key)
+        if b - a == 1:
+            horiz[divmod(a, nb)] = n + m
+        else:
+            vert[divmod(a, nb)] = n + m
+    node = np.arange(n).reshape(na, nb)
+    okg = np.asarray(ok, bool).reshape(na, nb)
+
+    def corner(sl):
+        return np.where(okg[sl], node[sl], -1)
+
+    c0, c1 = (slice(None, -1), slice(None, -1)), (slice(None, -1), slice(1, None))
+    c2, c3 = (slice(1, None), slice(1, None)), (slice(1, None), slice(None, -1))
+    seq = np.stack(
+        [
+            corner(c0),
+            horiz[:-1, :],
+            corner(c1),
+            vert[:, 1:],
+            corner(c2),
+            horiz[1:, :],
+            corner(c3),
+            vert[:, :-1],
+        ],
+        axis=-1,
+    ).reshape(-1, 8)
+    have = seq >= 0
+    poly = np.take_along_axis(seq, np.argsort(~have, axis=1, kind="stable"), axis=1)
+    count = have.sum(axis=1)
+    cells, fans = np.nonzero(count[:, None] > np.arange(2, 8)[None, :])  # fan k = fans + 1
+    T = np.stack([poly[cells, 0], poly[cells, fans + 1], poly[cells, fans + 2]], axis=-1)
+    return P_uv[T].astype(float), P_trim[T].astype(float)
 
 
 def _contour_lines(ok, edge_of, P_lat, P_lonu, alphas, banks):

@@ -122,3 +122,47 @@ def test_the_picture_axes_are_checked():
     )
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "--axes" in r.stderr.strip().splitlines()[-1]
+
+
+def _cells_by_loop(ok, edge_of, P_uv, P_trim, na, nb):
+    """The cells' triangles, one cell at a time: the reference `_cell_triangles` holds to."""
+    n, tris, trims = na * nb, [], []
+    for i in range(na - 1):
+        for j in range(nb - 1):
+            c = [i * nb + j, i * nb + j + 1, (i + 1) * nb + j + 1, (i + 1) * nb + j]
+            poly = []
+            for q in range(4):
+                a, b = c[q], c[(q + 1) % 4]
+                if ok[a]:
+                    poly.append(a)
+                m = edge_of.get(frozenset((a, b)))
+                if m is not None:
+                    poly.append(n + m)
+            for q in range(1, len(poly) - 1):
+                t = [poly[0], poly[q], poly[q + 1]]
+                tris.append(P_uv[t])
+                trims.append(P_trim[t])
+    return np.array(tris, float).reshape(-1, 3, 2), np.array(trims, float).reshape(-1, 3, 2)
+
+
+def test_the_cells_triangles_are_the_marching_squares_of_each_cell_in_order():
+    """On random grids and validity: the same triangles, in the same order (the
+    steering's start search meets them in that order), as cell-by-cell marching squares."""
+    from guidance_node.footprint import _cell_triangles
+
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        na, nb = int(rng.integers(2, 10)), int(rng.integers(2, 14))
+        ok = rng.random(na * nb) > rng.random()
+        mixed = [
+            (i * nb + j, i2 * nb + j2)
+            for i in range(na)
+            for j in range(nb)
+            for i2, j2 in ((i, j + 1), (i + 1, j))
+            if i2 < na and j2 < nb and ok[i * nb + j] != ok[i2 * nb + j2]
+        ]
+        edge_of = {frozenset(e): m for m, e in enumerate(mixed)}
+        P, T = rng.random((na * nb + len(mixed), 2)), rng.random((na * nb + len(mixed), 2))
+        a, b = _cell_triangles(ok, edge_of, P, T, na, nb)
+        want_a, want_b = _cells_by_loop(ok, edge_of, P, T, na, nb)
+        assert np.array_equal(a, want_a) and np.array_equal(b, want_b), (na, nb)
