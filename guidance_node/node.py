@@ -3,9 +3,9 @@
 It configures itself from the sim's `sim/scenario` queryable and runs
 `guidance.Guidance` on every `sim/state` (in order): it publishes
 `guidance/command` and `guidance/footprint` at `--command-rate-hz` and
-`--footprint-rate-hz` in real time (5 and 4 Hz by default, as fast as the latest state
-allows when a cycle takes longer), in every phase (coast, entry, paused, the end: `GuidanceCommand.reason` says
-which). In lockstep it is deterministic: it answers each state whose step is a
+`--footprint-rate-hz` in real time (5 and 4 Hz by default; as fast as the latest
+state allows when a cycle takes longer), in every phase (coast, entry, paused, the
+end: `GuidanceCommand.reason` says which). In lockstep it is deterministic: it answers each state whose step is a
 multiple of `--every-steps` (the command) and of `--footprint-every-steps`,
 once, and the final state; the sim cannot pass such a step before the
 autopilot, which waits for that command, has answered it.
