@@ -890,6 +890,39 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@dataclass(frozen=True, kw_only=True)
+class WebViewer:
+    """The viewer binary serving the web viewer on 127.0.0.1 (`rerun --serve-web`)."""
+
+    command: list[str]
+    web_port: int  # the page
+    grpc_url: str  # the recordings it serves
+    page_url: str  # the page, opened on grpc_url
+
+
+def web_viewer(*more: str) -> WebViewer:
+    """The command that serves the web viewer on two free loopback ports; `more`: its
+    further arguments (a memory limit, a recording file to serve)."""
+    grpc_port, web_port = _free_port(), _free_port()
+    grpc_url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+    command = viewer_command() + [
+        "--serve-web",
+        "--bind",
+        "127.0.0.1",
+        "--port",
+        str(grpc_port),
+        "--web-viewer-port",
+        str(web_port),
+        *more,
+    ]
+    return WebViewer(
+        command=command,
+        web_port=web_port,
+        grpc_url=grpc_url,
+        page_url=f"http://127.0.0.1:{web_port}/?url={quote(grpc_url, safe='')}",
+    )
+
+
 @dataclass
 class RerunOutput:
     rec: rr.RecordingStream
@@ -964,28 +997,16 @@ def open_output(
             sinks.append(rr.GrpcSink(url))
             out.address = url
     elif viewer == "web":
-        grpc_port, web_port = _free_port(), _free_port()
-        cmd = viewer_command() + [
-            "--serve-web",
-            "--bind",
-            "127.0.0.1",
-            "--port",
-            str(grpc_port),
-            "--web-viewer-port",
-            str(web_port),
-            "--server-memory-limit",
-            memory_limit,
-        ]
+        web = web_viewer("--server-memory-limit", memory_limit)
         out.child = subprocess.Popen(
-            cmd,
+            web.command,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
             start_new_session=True,
         )
-        url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
-        sinks.append(rr.GrpcSink(url))
-        out.address = f"http://127.0.0.1:{web_port}/?url={quote(url, safe='')}"
+        sinks.append(rr.GrpcSink(web.grpc_url))
+        out.address = web.page_url
     elif viewer:
         if not viewer.startswith(("rerun://", "rerun+http://", "rerun+https://")):
             raise ValueError(

@@ -21,20 +21,18 @@ import json
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
-from urllib.parse import quote
 from urllib.request import urlopen
 
 import numpy as np
 from PIL import Image
 
-from flightlog.views import viewer_command
+from flightlog.views import web_viewer
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 CHROMIUM_FLAGS = (
@@ -180,36 +178,20 @@ def chromium(width: int = 1600, height: int = 1000):
         b.close()
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @dataclass(frozen=True)
 class Served:
     url: str  # the web viewer, with the recording's gRPC address and renderer=webgl
     viewer_port: int
-    grpc_port: int
 
 
 @contextmanager
 def served(rrd: str, timeout_s: float = 30.0):
     """The recording in the web viewer (`rerun --serve-web FILE` on 127.0.0.1)."""
-    grpc_port, web_port = _free_port(), _free_port()
+    web = web_viewer(str(rrd))
+    web_port = web.web_port
     log = tempfile.TemporaryFile()
     proc = subprocess.Popen(
-        viewer_command()
-        + [
-            "--serve-web",
-            "--bind",
-            "127.0.0.1",
-            "--port",
-            str(grpc_port),
-            "--web-viewer-port",
-            str(web_port),
-            str(rrd),
-        ],
+        web.command,
         stdin=subprocess.DEVNULL,
         stdout=log,
         stderr=log,
@@ -229,8 +211,7 @@ def served(rrd: str, timeout_s: float = 30.0):
                 log.seek(0)
                 raise BrowserError("the web viewer did not start:\n" + log.read().decode()[-2000:])
             time.sleep(0.1)
-        grpc = quote(f"rerun+http://127.0.0.1:{grpc_port}/proxy", safe="")
-        yield Served(f"http://127.0.0.1:{web_port}/?url={grpc}&renderer=webgl", web_port, grpc_port)
+        yield Served(web.page_url + "&renderer=webgl", web_port)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGTERM)
