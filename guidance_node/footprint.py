@@ -783,6 +783,96 @@ def _edge_trims(grid, edges: _Edges) -> list[dict]:
     ]
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Flown:
+    """A grid of trims flown from a state, its edges refined, its points on the map: what
+    every footprint is built from."""
+
+    destination: tuple[float, float] | None
+    current_trim: tuple[float, float]
+    alphas: np.ndarray
+    banks: np.ndarray
+    pred: Prediction  # the grid's rows and the current trim's, last
+    grid: Prediction
+    current: dict
+    ok: np.ndarray  # the grid's valid trims
+    frame: TrackFrame
+    edges: _Edges
+    P: _Points
+    radius_m: float
+    t0: float  # perf_counter at the start of the footprint
+
+    def footprint(
+        self,
+        *,
+        tris,
+        tri_trims,
+        contours_alpha,
+        contours_bank,
+        boundaries,
+        extremes,
+        lift,
+        bank_only=False,
+    ) -> Footprint:
+        return Footprint(
+            alphas_deg=self.alphas,
+            banks_deg=self.banks,
+            grid=self.grid,
+            current=self.current,
+            current_trim=self.current_trim,
+            boundary=boundaries[0] if boundaries else [],
+            boundaries=boundaries,
+            contours_alpha=contours_alpha,
+            contours_bank=contours_bank,
+            edges=extremes,
+            edge_trims=_edge_trims(self.grid, self.edges),
+            destination=tuple(self.destination) if self.destination else None,
+            destination_inside=_inside(
+                self.destination, self.grid, self.ok, tris, self.P.plane, self.radius_m
+            ),
+            density_factor=self.pred.density_factor,
+            trajectories=len(self.pred) + self.edges.trajectories,
+            compute_ms=(time.perf_counter() - self.t0) * 1e3,
+            plane=self.P.plane,
+            frame=self.frame,
+            cells=tris,
+            cell_trims=tri_trims,
+            has_lift=lift,
+            bank_only=bank_only,
+        )
+
+
+def _fly(predictor, state, destination, slew, axes, refine, skip_refine, t0) -> _Flown:
+    """The grid of trims `axes(state)` → (α, σ) flown from `state` (default the scenario's
+    start, trims at rest), and its valid/invalid edges refined (`_refine_edges`)."""
+    state, slew, destination = _start(predictor, state, destination, slew)
+    cur = current_trim(state)
+    alphas, banks = axes(state, cur)
+    na, nb = len(alphas), len(banks)
+    pred, grid, current = _grid_prediction(predictor, state, alphas, banks, cur, slew)
+    ok = grid.valid.copy()
+    R = predictor.model.planet.radius_m
+    frame = TrackFrame.of_state(state, R)
+    lon0 = _map_lon0(grid, ok, frame, state)
+    A2 = np.stack(np.meshgrid(alphas, banks, indexing="ij"), axis=-1).reshape(-1, 2)
+    edges = _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew, skip_refine)
+    return _Flown(
+        destination=destination,
+        current_trim=cur,
+        alphas=alphas,
+        banks=banks,
+        pred=pred,
+        grid=grid,
+        current=current,
+        ok=ok,
+        frame=frame,
+        edges=edges,
+        P=_points(grid, edges, A2, ok, lon0),
+        radius_m=R,
+        t0=t0,
+    )
+
+
 def _start(predictor, state, destination, slew):
     """(state, slew, destination): the scenario's start (trims at rest) when state is
     None, the scenario's destination when none is given."""
@@ -820,50 +910,34 @@ def footprint(
     `reentry trajectory --alpha-deg --bank-deg` does.
     """
     t0 = time.perf_counter()
-    state, slew, destination = _start(predictor, state, destination, slew)
     v = predictor.vehicle
-    R = predictor.model.planet.radius_m
-    cur = current_trim(state)
     lift = has_lift(v)
-    alphas, banks = grid_axes(v, n_alpha, n_bank, bank_span_deg, alpha_deg=cur[0])
-    na, nb = len(alphas), len(banks)
-    pred, grid, current = _grid_prediction(predictor, state, alphas, banks, cur, slew)
-    ok = grid.valid.copy()
-    frame = TrackFrame.of_state(state, R)
-    lon0 = _map_lon0(grid, ok, frame, state)
-    A2 = np.stack(np.meshgrid(alphas, banks, indexing="ij"), axis=-1).reshape(-1, 2)
     if skip_refine is None:
         skip_refine = SKIP_EDGE_REFINE if refine else 0
-    edges = _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew, skip_refine)
-
-    P = _points(grid, edges, A2, ok, lon0)
-    tris, tri_trims = _cell_triangles(ok, edges.edge_of, P.uv, P.trim, na, nb)
-    contours_alpha, contours_bank, segs = _contour_lines(
-        ok, edges.edge_of, P.lat, P.lonu, alphas, banks
+    f = _fly(
+        predictor,
+        state,
+        destination,
+        slew,
+        lambda st, cur: grid_axes(v, n_alpha, n_bank, bank_span_deg, alpha_deg=cur[0]),
+        refine,
+        skip_refine,
+        t0,
     )
-    boundaries = _outline(tris, segs, P.uv, P.plane, resolution)
-    return Footprint(
-        alphas_deg=alphas,
-        banks_deg=banks,
-        grid=grid,
-        current=current,
-        current_trim=cur,
-        boundary=boundaries[0] if boundaries else [],
-        boundaries=boundaries,
+    na, nb = len(f.alphas), len(f.banks)
+    edge_of, P = f.edges.edge_of, f.P
+    tris, tri_trims = _cell_triangles(f.ok, edge_of, P.uv, P.trim, na, nb)
+    contours_alpha, contours_bank, segs = _contour_lines(
+        f.ok, edge_of, P.lat, P.lonu, f.alphas, f.banks
+    )
+    return f.footprint(
+        tris=tris,
+        tri_trims=tri_trims,
         contours_alpha=contours_alpha,
         contours_bank=contours_bank,
-        edges=_extremes(grid, edges, frame, P, (na, nb), lift),
-        edge_trims=_edge_trims(grid, edges),
-        destination=tuple(destination) if destination else None,
-        destination_inside=_inside(destination, grid, ok, tris, P.plane, R),
-        density_factor=pred.density_factor,
-        trajectories=len(pred) + edges.trajectories,
-        compute_ms=(time.perf_counter() - t0) * 1e3,
-        plane=P.plane,
-        frame=frame,
-        cells=tris,
-        cell_trims=tri_trims,
-        has_lift=lift,
+        boundaries=_outline(tris, segs, P.uv, P.plane, resolution),
+        extremes=_extremes(f.grid, f.edges, f.frame, P, (na, nb), lift),
+        lift=lift,
     )
 
 
@@ -944,31 +1018,22 @@ def bank_only_footprint(
     here is the point test on that area; `reach.vehicle_footprint` replaces it with
     whether guidance's recommendation reaches the destination."""
     t0 = time.perf_counter()
-    state, slew, destination = _start(predictor, state, destination, slew)
     v = predictor.vehicle
-    R = predictor.model.planet.radius_m
-    cur = current_trim(state)
-    a = held_alpha(predictor, state, alpha_deg)
-    alphas = np.array([min(max(a, v.alpha_min_deg), v.alpha_max_deg)])
-    banks = bank_axes(v, n_bank)
-    nb = len(banks)
-    pred, grid, current = _grid_prediction(predictor, state, alphas, banks, cur, slew)
-    ok = grid.valid.copy()
-    frame = TrackFrame.of_state(state, R)
-    lon0 = _map_lon0(grid, ok, frame, state)
-    A2 = np.stack([np.full(nb, alphas[0]), banks], axis=-1)
-    edges = _refine_edges(predictor, state, grid, ok, A2, 1, nb, refine, slew)
-    P = _points(grid, edges, A2, ok, lon0)
 
+    def axes(st, cur):
+        a = held_alpha(predictor, st, alpha_deg)
+        return np.array([min(max(a, v.alpha_min_deg), v.alpha_max_deg)]), bank_axes(v, n_bank)
+
+    f = _fly(predictor, state, destination, slew, axes, refine, 0, t0)
+    nb, ok, P, edges = len(f.banks), f.ok, f.P, f.edges
     runs = _reach_runs(ok, edges.edge_of, nb)
     tris, tri_trims = _reach_triangles(runs, P)
-    contours_alpha, _, segs = _contour_lines(ok, edges.edge_of, P.lat, P.lonu, alphas, banks)
+    contours_alpha, _, segs = _contour_lines(ok, edges.edge_of, P.lat, P.lonu, f.alphas, f.banks)
     rungs = [(lo, hi) for run in runs for lo, hi, _ in run]
-    boundaries = _outline(tris, segs + rungs, P.uv, P.plane, resolution)
     c = nb // 2
     contours_bank = [
         {
-            "bank_deg": float(banks[c + int(k)]),
+            "bank_deg": float(f.banks[c + int(k)]),
             "lines": [
                 [[float(P.lat[lo]), float(P.lonu[lo])], [float(P.lat[hi]), float(P.lonu[hi])]]
             ],
@@ -977,30 +1042,16 @@ def bank_only_footprint(
         for lo, hi, k in run
         if k == int(k) and k > 0
     ]
-    extremes = _extremes(grid, edges, frame, P, (1, nb), True)
+    extremes = _extremes(f.grid, edges, f.frame, P, (1, nb), True)
     for e in extremes.values():  # α is not flown: the α ends of the 1-row grid bound nothing
         e["limited_by"] = [w for w in e["limited_by"] if w not in ("alpha_min", "alpha_max")]
-    return Footprint(
-        alphas_deg=alphas,
-        banks_deg=banks,
-        grid=grid,
-        current=current,
-        current_trim=cur,
-        boundary=boundaries[0] if boundaries else [],
-        boundaries=boundaries,
+    return f.footprint(
+        tris=tris,
+        tri_trims=tri_trims,
         contours_alpha=contours_alpha,
         contours_bank=contours_bank,
-        edges=extremes,
-        edge_trims=_edge_trims(grid, edges),
-        destination=tuple(destination) if destination else None,
-        destination_inside=_inside(destination, grid, ok, tris, P.plane, R),
-        density_factor=pred.density_factor,
-        trajectories=len(pred) + edges.trajectories,
-        compute_ms=(time.perf_counter() - t0) * 1e3,
-        plane=P.plane,
-        frame=frame,
-        cells=tris,
-        cell_trims=tri_trims,
-        has_lift=True,
+        boundaries=_outline(tris, segs + rungs, P.uv, P.plane, resolution),
+        extremes=extremes,
+        lift=True,
         bank_only=True,
     )
