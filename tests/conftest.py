@@ -4,6 +4,7 @@ import math
 import os
 import sys
 
+from contract import messages as M
 from simnode.physics import atmosphere as atm
 from simnode.physics.constants import FT_M, SLUG_KG
 from simnode.physics.model import Model
@@ -21,6 +22,41 @@ def default_sigint():
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def guidance_command(**fields) -> M.GuidanceCommand:
+    """A guidance/command for a test: a steered, reachable answer at step 10, every field
+    set; `fields` overrides any of them."""
+    d = dict(
+        step=10,
+        t_ns=1_000_000_000,
+        alpha_deg=45.0,
+        bank_deg=45.6,
+        mode="alpha_bank",
+        reachable=True,
+        converged=True,
+        reason=None,
+        detail="",
+        predicted_lat_deg=0.0,
+        predicted_lon_deg=0.0,
+        predicted_miss_m=0.0,
+        miss_along_m=0.0,
+        miss_cross_m=0.0,
+        current_lat_deg=0.0,
+        current_lon_deg=0.0,
+        current_miss_m=0.0,
+        current_miss_along_m=0.0,
+        current_miss_cross_m=0.0,
+        peak_load_g=3.0,
+        peak_heat_rate_wpm2=1e6,
+        time_to_go_s=300.0,
+        density_factor=1.0,
+        iterations=1,
+        trajectories=3,
+        compute_ms=1.0,
+    )
+    d.update(fields)
+    return M.make(M.GuidanceCommand, **d)
 
 
 def lecture_glider(cl_s_over_m_ft2pslug: float = 1.0, alpha_deg: float = 63.0):

@@ -6,6 +6,7 @@ import pytest
 
 from contract import messages as M
 from pilot_console import display as D
+from tests.conftest import guidance_command
 
 R = 6.371e6
 KM_PER_DEG = R * math.pi / 180 / 1000
@@ -200,15 +201,7 @@ def test_warnings():
 def command(**kw):
     """A guidance/command: the recommended trim and the trim flown, each with its miss."""
     d = dict(
-        step=10,
         t_ns=0,
-        alpha_deg=45.0,
-        bank_deg=45.6,
-        mode="alpha_bank",
-        reachable=True,
-        converged=True,
-        reason=None,
-        detail="",
         predicted_lat_deg=0.5,
         predicted_lon_deg=20.0,
         predicted_miss_m=200.0,
@@ -219,16 +212,9 @@ def command(**kw):
         current_miss_m=13_000.0,
         current_miss_along_m=12_300.0,
         current_miss_cross_m=-4_100.0,
-        peak_load_g=3.0,
-        peak_heat_rate_wpm2=1e6,
-        time_to_go_s=300.0,
-        density_factor=1.0,
-        iterations=1,
-        trajectories=3,
-        compute_ms=1.0,
     )
     d.update(kw)
-    return M.make(M.GuidanceCommand, **d)
+    return guidance_command(**d)
 
 
 def test_the_miss_line_says_how_far_off_in_words():

@@ -6,13 +6,13 @@ import os
 
 import pytest
 
-from contract import messages as M
 from contract import sessions
 from pilot_console import joystick
 from pilot_console.controls import Stick
 from pilot_node.humanpilot import HumanModelPilot
 from pilot_node.pilots import Bumpless, RateLimiter
 from pilot_node.registry import from_spec
+from tests.conftest import guidance_command
 from tests.unit.test_console_display import state
 
 
@@ -67,34 +67,15 @@ def test_bumpless_ramps_from_the_sims_command_then_passes_through():
 
 
 def guidance(step, alpha, bank):
-    return M.make(
-        M.GuidanceCommand,
+    return guidance_command(
         step=step,
         t_ns=0,
         alpha_deg=alpha,
         bank_deg=bank,
-        mode="alpha_bank",
-        reachable=True,
-        converged=True,
-        reason=None,
-        detail="",
-        predicted_lat_deg=0.0,
-        predicted_lon_deg=0.0,
-        predicted_miss_m=0.0,
-        miss_along_m=0.0,
-        miss_cross_m=0.0,
-        current_lat_deg=0.0,
-        current_lon_deg=0.0,
-        current_miss_m=0.0,
-        current_miss_along_m=0.0,
-        current_miss_cross_m=0.0,
         peak_load_g=1.0,
         peak_heat_rate_wpm2=0.0,
         time_to_go_s=100.0,
-        density_factor=1.0,
-        iterations=1,
         trajectories=1,
-        compute_ms=1.0,
     )
 
 

@@ -22,6 +22,7 @@ from simnode.physics.aero import newtonian_delta
 from simnode.physics.constants import G0_MPS2
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
+from tests.conftest import guidance_command
 
 
 # -- the charts -------------------------------------------------------------------------
@@ -124,15 +125,8 @@ def test_event_details_and_the_abort_line():
 
 def _command(**kw):
     fields = dict(
-        step=10,
-        t_ns=1_000_000_000,
         alpha_deg=63.0,
         bank_deg=20.0,
-        mode="alpha_bank",
-        reachable=True,
-        converged=True,
-        reason=None,
-        detail="",
         predicted_lat_deg=1.5,
         predicted_lon_deg=33.0,
         predicted_miss_m=200.0,
@@ -146,13 +140,12 @@ def _command(**kw):
         peak_load_g=2.0,
         peak_heat_rate_wpm2=6e5,
         time_to_go_s=600.0,
-        density_factor=1.0,
         iterations=3,
         trajectories=12,
         compute_ms=5.0,
     )
     fields.update(kw)
-    return m.make(m.GuidanceCommand, **fields)
+    return guidance_command(**fields)
 
 
 def test_the_miss_in_words():
