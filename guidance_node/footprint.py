@@ -554,13 +554,15 @@ def _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew, skip_ref
                     a, b = i * nb + j, i2 * nb + j2
                     mixed.append((a, b) if ok[a] else (b, a))
     M = len(mixed)
-    lo_t = A2[[a for a, b in mixed]].astype(float).reshape(M, 2)
-    hi_t = A2[[b for a, b in mixed]].astype(float).reshape(M, 2)
-    e_lat = grid.lat_deg[[a for a, b in mixed]].astype(float)
-    e_lon = grid.lon_deg[[a for a, b in mixed]].astype(float)
-    e_load = grid.peak_load_g[[a for a, b in mixed]].astype(float)
+    good_end = np.array([a for a, b in mixed], int)
+    bad_end = np.array([b for a, b in mixed], int)
+    lo_t = A2[good_end].astype(float).reshape(M, 2)
+    hi_t = A2[bad_end].astype(float).reshape(M, 2)
+    e_lat = grid.lat_deg[good_end].astype(float)
+    e_lon = grid.lon_deg[good_end].astype(float)
+    e_load = grid.peak_load_g[good_end].astype(float)
     n_traj = 0
-    skips = np.flatnonzero([grid.skipped_out[b] or grid.near_skip[b] for a, b in mixed])
+    skips = np.flatnonzero(grid.skipped_out[bad_end] | grid.near_skip[bad_end])
     rounds = [np.arange(M)] * (refine if M else 0) + [skips] * (skip_refine if len(skips) else 0)
     for sel in rounds:
         mid = 0.5 * (lo_t[sel] + hi_t[sel])
