@@ -333,6 +333,6 @@ def draw(fp: Footprint, st, path: str, title: str = "", axes: str = "track") -> 
     labels = place_labels(ax, renderer, _contour_items(fp, proj), markers)
     boxes = [t.get_window_extent(renderer) for t in labels]
     _edge_boxes(ax, renderer, fp, proj, list(boxes))
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # the legend beside the axes, whole
     plt.close(fig)
     return [(t.get_text(), b) for t, b in zip(labels, boxes)]
