@@ -62,7 +62,6 @@ import math
 import time
 from dataclasses import dataclass, field
 
-import contourpy
 import numpy as np
 from numba import njit
 
@@ -254,6 +253,9 @@ def outer_rings(tris, res=400, segs=None, min_px=6.0, eps_px=1.0):
     triangles (T, 3, 2) and thin strips around segments (S, 2, 2), largest first."""
     if len(tris) == 0 and (segs is None or len(segs) == 0):
         return []
+    # imported here: 0.13 s of a guidance node's start, before its first footprint
+    import contourpy
+
     mask, xs, ys, pix = _rasterize(np.asarray(tris, float).reshape(-1, 3, 2), res, segs)
     gen = contourpy.contour_generator(
         x=xs, y=ys, z=mask.astype(float), line_type=contourpy.LineType.Separate

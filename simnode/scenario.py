@@ -660,8 +660,10 @@ def _check_ballistic(src: str, spec: ScenarioFile, model, start: Start) -> None:
     )
 
 
-def parse(text: str, src: str = "<scenario>") -> Scenario:
-    """Validate TOML text into a Scenario, or raise ScenarioError."""
+def parse(text: str, src: str = "<scenario>", check_step: bool = True) -> Scenario:
+    """Validate TOML text into a Scenario, or raise ScenarioError. `check_step=False`
+    leaves out the one check that runs the compiled kernels (the ballistic
+    coefficient against the RK4 step), for a text the sim has already loaded."""
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -896,7 +898,8 @@ def parse(text: str, src: str = "<scenario>") -> Scenario:
                 f"({model.t_max_s:g} s), the flight's time limit: this one {took}",
             )
 
-    _check_ballistic(src, spec, model, start)
+    if check_step:
+        _check_ballistic(src, spec, model, start)
     v = veh
     alpha = (
         spec.control.alpha_deg
@@ -973,5 +976,8 @@ def preset_names() -> list[str]:
 
 def from_info(info) -> Scenario:
     """The Scenario of the sim's sim/scenario message, at the sim's control rate: what
-    every node configures itself from (ScenarioError if the text does not parse)."""
-    return parse(info.toml, info.name).with_rate(info.rate_hz)
+    every node configures itself from (ScenarioError if the text does not parse).
+    The sim has checked this text against its step: a node configured from it does
+    not load the compiled kernels before it joins (the console and the recorder never
+    load them; guidance does in its first cycle)."""
+    return parse(info.toml, info.name, check_step=False).with_rate(info.rate_hz)

@@ -18,6 +18,7 @@ path when it is decorated), and the process's setting is restored after.
 from __future__ import annotations
 
 import importlib
+import sys
 
 from numba.core import config
 
@@ -26,8 +27,29 @@ from simnode.sources import kernel_cache_dir
 _KERNEL_MODULES = ("aero", "atmosphere", "dynamics", "frames", "heating", "laws", "integrate")
 
 
-def _import_kernels() -> None:
+def _import_numpy_lowering() -> None:
+    """numba's first compile or cache load in a process imports `numba.np.arraymath`,
+    whose module-level BLAS probe imports scipy.linalg, only to learn whether a
+    compiled np.dot may call BLAS: 0.3-0.4 s of the start of every process that steps
+    the physics, a restarted guidance node's among them. These kernels call no BLAS,
+    so the module is imported here with scipy hidden from the probe (numba's np.dot
+    then uses its own loop in this process). A process that has scipy.linalg already
+    pays nothing for the probe and is left as it is."""
+    if "scipy.linalg" in sys.modules or "numba.np.arraymath" in sys.modules:
+        return
+    had = "scipy" in sys.modules
+    saved = sys.modules.get("scipy")
+    sys.modules["scipy"] = None  # an import of scipy.* raises ImportError
+    try:
+        importlib.import_module("numba.np.arraymath")
+    finally:
+        if had:
+            sys.modules["scipy"] = saved
+        else:
+            del sys.modules["scipy"]
 
+
+def _import_kernels() -> None:
     cache_dir = kernel_cache_dir()
     before = config.CACHE_DIR
     if cache_dir is not None:
@@ -40,4 +62,5 @@ def _import_kernels() -> None:
         config.CACHE_DIR = before
 
 
+_import_numpy_lowering()
 _import_kernels()

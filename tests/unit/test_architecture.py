@@ -34,6 +34,8 @@ LOCAL_IMPORT_MODULES = {
     "cryptography": "optional extra (secure-setup)",
     "rerun_cli": "the viewer's binary, when a viewer is asked for",
     "textual.drivers": "the terminal driver of the console's own platform",
+    "contourpy": "the footprint's outline: 0.13 s of a guidance node's start, before it "
+    "can join, for a footprint that comes after its first command",
     "flightlog.views": "rerun and the kernels: 0.5 s of a recorder's start, which a "
     "recorder without --rrd does not pay (a restarted one rejoins within a second)",
 }
@@ -221,8 +223,11 @@ def test_every_package_says_what_it_holds():
 
 
 def test_the_contract_covers_every_installed_package():
-    """.importlinter's root packages are exactly the packages pyproject installs."""
+    """.importlinter's root packages, and those `reentry.warm` byte-compiles, are
+    exactly the packages pyproject installs."""
     import tomllib
+
+    from reentry.warm import PACKAGES as WARMED
 
     include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
         "packages"
@@ -230,3 +235,4 @@ def test_the_contract_covers_every_installed_package():
     assert {p.rstrip("*") for p in include} == set(PACKAGES)
     roots = re.search(r"root_packages =\n((?:\s+\w+\n)+)", (ROOT / ".importlinter").read_text())
     assert set(roots.group(1).split()) == set(PACKAGES)
+    assert set(WARMED) == set(PACKAGES)
