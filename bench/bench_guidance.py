@@ -396,6 +396,18 @@ def main() -> None:
                 f"{'inside' if fp.destination_inside else 'outside'}, "
                 f"{fp.trajectories - n} edge bisections"
             )
+            if best / t_raw > FOOTPRINT_RATIO_TARGET:
+                # the footprint's time beyond the raw batch, by where it goes: the kernel
+                # flying the edge bisections (the boundary's refinement), and the Python
+                # around every batch and the outline (raster, contour, simplification)
+                notes.append(
+                    f"{short} footprint from {where}, why over {FOOTPRINT_RATIO_TARGET:g}x: "
+                    f"the edge bisections' kernel time {(t_kern - t_raw) * 1e3:.3g} ms "
+                    f"({(t_kern - t_raw) / t_raw:.2f}x the raw batch), the work around the "
+                    f"kernel (rows, outline) {(t_fp - t_kern) * 1e3:.3g} ms "
+                    f"({(t_fp - t_kern) / t_raw:.2f}x); the target leaves "
+                    f"{(FOOTPRINT_RATIO_TARGET - 1) * t_raw * 1e3:.3g} ms for both"
+                )
 
         p0 = Predictor(sc)
         best, fp, _ = best_of(lambda: published(p0, None, dest, refine=0), repeats=7, budget_s=2.0)

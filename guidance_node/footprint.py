@@ -568,7 +568,7 @@ def _refine_edges(predictor, state, grid, ok, A2, na, nb, refine, slew, skip_ref
     rounds = [np.arange(M)] * (refine if M else 0) + [skips] * (skip_refine if len(skips) else 0)
     for sel in rounds:
         mid = 0.5 * (lo_t[sel] + hi_t[sel])
-        pm = predictor.predict(state, mid, slew=slew)
+        pm = predictor.predict(state, mid, slew=slew, stop_near_skip=True)
         n_traj += len(pm)
         good = pm.valid
         g, b = sel[good], sel[~good]

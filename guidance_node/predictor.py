@@ -86,6 +86,7 @@ from simnode.physics.layout import (
     OUT_SKIPPED_OUT,
     OUTCOME_NAMES,
     P_DENS_FACTOR,
+    P_STOP_APOGEE,
     X_NAMES,
     X_Q,
     X_TS,
@@ -496,14 +497,27 @@ class Predictor:
         return X, A, C, K, P
 
     def predict(
-        self, state, trims, slew: bool | None = None, density_factor=None, tune=None
+        self,
+        state,
+        trims,
+        slew: bool | None = None,
+        density_factor=None,
+        tune=None,
+        stop_near_skip: bool = False,
     ) -> Prediction:
         """Fly every trim (rows of (α, σ), degrees) from `state` to the end of entry.
 
         density_factor: override the estimate (a number, or one per row).
-        tune(P): change the rows' parameters before they fly (e.g. a bank law)."""
+        tune(P): change the rows' parameters before they fly (e.g. a bank law).
+        stop_near_skip: a trim that climbs back within SKIP_APOGEE_MARGIN_M of the
+        interface ends there, as a skip-out (P_STOP_APOGEE). It is not valid either way
+        (a near skip-out, or a skip-out), and a search for the valid trims has no use for
+        the rest of its flight, the longest there is (a skip arc, and a glide beyond it).
+        The valid trims fly exactly as without it."""
         t0 = time.perf_counter()
         X, A, C, K, P = self.start_rows(state, trims, slew, density_factor)
+        if stop_near_skip:
+            P[:, P_STOP_APOGEE] = self.model.ei_alt_m - SKIP_APOGEE_MARGIN_M
         if tune is not None:
             tune(P)
         t_start = float(K[0, K_T])

@@ -104,6 +104,7 @@ from simnode.physics.layout import (
     P_HEAT_LIMIT,
     P_JETTISON_MODE,
     P_LOAD_LIMIT,
+    P_STOP_APOGEE,
     P_T_MAX,
     P_V_END,
     X_Q,
@@ -479,6 +480,8 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
         k[K_T] = t_stop
         k[K_STEP] += 1.0
         _peaks(k, o1, p, t_stop, dt, h == dt)
+        if outcome == OUT_FLYING and 0.0 < p[P_STOP_APOGEE] < k[K_APOGEE_ALT]:
+            outcome, code = OUT_SKIPPED_OUT, EV_SKIP_OUT
         if outcome != OUT_FLYING:
             _close_limits(k, t_stop)
             k[K_OUTCOME] = outcome

@@ -85,8 +85,13 @@ NC = 3
     P_LAW_QMAX,
     P_LAW_TAU,
     P_LAW_TAUH,
-) = range(50)
-NP = 50
+    P_STOP_APOGEE,
+) = range(51)
+NP = 51
+# P_STOP_APOGEE: > 0, a trajectory whose climb inside the atmosphere (K_APOGEE_ALT) comes
+# above this altitude (m) ends at that step, as skipped out: for a search of the trims that
+# land without coming near a skip-out, the rest of such a flight (a skip arc and a glide
+# beyond it, the longest flights there are) tells nothing. 0: off (the sim)
 
 # P_BANK_LAW: the bank command a trajectory flies (integrate.advance).
 #   BANK_LAW_OFF     the command row's C_BANK, as set (the sim; the constant-trim predictor)

@@ -50,7 +50,7 @@ def _rows(sc, n=3):
 
 
 def test_law_slots_appended_and_off_by_default(capsule):
-    assert NP == 50 and P_BANK_LAW == 40 and P_LAW_SIGN == 45 and P_LAW_TAUH == 49
+    assert NP == 51 and P_BANK_LAW == 40 and P_LAW_SIGN == 45 and P_LAW_TAUH == 49
     p = capsule.model.params()
     assert p[P_BANK_LAW] == 0.0 and np.all(p[P_BANK_LAW:] == 0.0)
 

@@ -580,3 +580,35 @@ def test_footprint_json_is_strict_json(capsys):
             }
         )
     ) == {"b": True, "i": 3, "a": [1.5, None], "t": [None, 2]}
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_stop_near_skip_ends_only_the_trims_that_are_not_valid_either_way(name):
+    """The edge bisections' early end: the valid trims fly bit for bit as without it;
+    every near skip-out or skip-out ends as a skip-out, no later than it did; no valid
+    trim is lost or gained."""
+    sc = load(name)
+    pr = Predictor(sc)
+    v = sc.model.vehicle
+    trims = np.array(
+        [
+            (a, b)
+            for a in np.linspace(v.alpha_min_deg, v.alpha_max_deg, 9)
+            for b in np.linspace(-v.bank_max_deg, v.bank_max_deg, 9)
+        ]
+    )
+    st = initial_state(sc)
+    full = pr.predict(st, trims)
+    cut = pr.predict(st, trims, stop_near_skip=True)
+    assert np.array_equal(full.valid, cut.valid)
+    ok = full.valid
+    assert np.array_equal(full.lat_deg[ok], cut.lat_deg[ok])
+    assert np.array_equal(full.lon_deg[ok], cut.lon_deg[ok])
+    assert np.array_equal(full.peak_load_g[ok], cut.peak_load_g[ok])
+    ended = full.near_skip | full.skipped_out
+    assert ended.any(), "no skip-out in the grid: the test would test nothing"
+    assert np.all(cut.skipped_out[ended])
+    assert np.all(cut.t_end_s[ended] <= full.t_end_s[ended])
+    # the near skip-outs are where the time goes: they end sooner
+    if full.near_skip.any():
+        assert np.all(cut.t_end_s[full.near_skip] < full.t_end_s[full.near_skip])
