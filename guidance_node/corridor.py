@@ -30,7 +30,8 @@ from simnode.physics.orbit import perigee_alt_m
 from simnode.scenario import ScenarioError, load
 
 
-def _fly(scenario, fpas_deg, bank_deg, alpha_deg):
+def fly_angles(scenario, fpas_deg, bank_deg, alpha_deg):
+    """The trackers (K) of the scenario flown at each entry angle, one batch."""
     sc = scenario
     rows = []
     for g in fpas_deg:
@@ -45,7 +46,7 @@ def _bisect(scenario, ok, lo, hi, bank, alpha, n_grid=48, iters=4, tol_deg=1e-4)
     grid of n_grid angles per round, in one batch each."""
     for _ in range(iters):
         g = np.linspace(lo, hi, n_grid)
-        good = ok(_fly(scenario, g, bank, alpha))
+        good = ok(fly_angles(scenario, g, bank, alpha))
         if good.all():
             return hi, False
         if not good[0]:

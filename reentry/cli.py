@@ -97,6 +97,11 @@ COMMANDS = (
         main="fly",
     ),
     Command("console", "pilot_console.cli", "attach a console to a running session"),
+    Command(
+        "figures",
+        "reentry.figures.cli",
+        "the lecture's figures from the simulator, each with its table (DIR/index.html)",
+    ),
 )
 NAMES = {c.name: c for c in COMMANDS}
 

@@ -1,15 +1,9 @@
 """Shared helpers for the test layers (unit, validation, system)."""
 
-import math
 import os
 import sys
 
 from contract import messages as M
-from simnode.physics import atmosphere as atm
-from simnode.physics.constants import FT_M, SLUG_KG
-from simnode.physics.model import Model
-from simnode.physics.planets import PLANETS
-from simnode.physics.vehicles import VEHICLES
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.path.join(os.path.dirname(sys.executable), "reentry")
@@ -57,41 +51,6 @@ def guidance_command(**fields) -> M.GuidanceCommand:
     )
     d.update(fields)
     return M.make(M.GuidanceCommand, **d)
-
-
-def lecture_glider(cl_s_over_m_ft2pslug: float = 1.0, alpha_deg: float = 63.0):
-    """The Fig. 13 glider with its mass set so that CL S/m is exactly the given value."""
-    g = VEHICLES["etkin-glider"]
-    cl = 2 * math.sin(math.radians(alpha_deg)) ** 2 * math.cos(math.radians(alpha_deg))
-    s_over_m = cl_s_over_m_ft2pslug * FT_M**2 / SLUG_KG / cl
-    return g.with_(mass_kg=g.area_m2 / s_over_m)
-
-
-def flat_model(planet="earth", vehicle=None, **kw):
-    """The lecture's flat-planet, no-gravity approximation (Figs. 6, 9):
-    a planet of radius 1e13 m (a 1,000 km path drops 0.05 m below a tangent) with gravity off."""
-    from dataclasses import replace
-
-    pl = replace(PLANETS[planet], radius_m=1e13)
-    return Model(
-        pl,
-        atm.preset(planet, "etkin1961"),
-        vehicle or lecture_glider(),
-        rotating=False,
-        gravity="none",
-        **kw,
-    )
-
-
-def lecture_model(planet="earth", vehicle=None, **kw):
-    """Full equations on the lecture's non-rotating planet and 1961 atmosphere."""
-    return Model(
-        PLANETS[planet],
-        atm.preset(planet, "etkin1961"),
-        vehicle or lecture_glider(),
-        rotating=False,
-        **kw,
-    )
 
 
 _MARK_BY_DIRECTORY = {"system": "system", "validation": "validation"}
