@@ -39,6 +39,7 @@ from simnode.physics.layout import AERO_CONSTANT, AERO_TABLE
 from simnode.physics.model import DEFAULT_END_ALT_M, Model
 from simnode.physics.orbit import coast_time_s, coast_to_interface, perigee_alt_m
 from simnode.physics.planets import PLANETS
+from simnode.physics.transition import NoMatch, glide_match_cd_area
 from simnode.physics.vehicles import VEHICLES, DragBody, Vehicle
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
@@ -77,9 +78,11 @@ class PlanetSection(_S):
 
 
 class DragBodySection(_S):
-    cd_area_m2: Pos
+    # with jettison = "glide_match" and no cd_area_m2, the body is sized for the match
+    # (simnode/physics/transition.py: the lecture's family of transition paths)
+    cd_area_m2: Optional[Pos] = None
     mass_kg: NonNeg = 0.0
-    jettison: Literal["command", "match_point"] = "command"
+    jettison: Literal["command", "match_point", "glide_match"] = "command"
 
 
 class VehicleSection(_S):
@@ -470,9 +473,18 @@ def _vehicle(src: str, v: VehicleSection) -> Vehicle:
         if v.alpha_max_deg is None:
             over["alpha_max_deg"] = alphas[-1]
     if v.drag_body is not None:
-        over["drag_body"] = DragBody(
-            v.drag_body.cd_area_m2, v.drag_body.mass_kg, v.drag_body.jettison
-        )
+        db = v.drag_body
+        if db.cd_area_m2 is None and db.jettison != "glide_match":
+            raise _err(
+                src,
+                "vehicle.drag_body.cd_area_m2",
+                None,
+                "a number > 0 (or none, with jettison = 'glide_match': the body sized "
+                "so that the transition meets the equilibrium glide)",
+            )
+        # NaN until parse sizes it, once the start and the trim are known
+        cda = math.nan if db.cd_area_m2 is None else db.cd_area_m2
+        over["drag_body"] = DragBody(cda, db.mass_kg, db.jettison)
     veh = base.with_(**over)
     if veh.nose_radius_m < NOSE_RADIUS_MIN_M:
         raise _err(
@@ -898,8 +910,6 @@ def parse(text: str, src: str = "<scenario>", check_step: bool = True) -> Scenar
                 f"({model.t_max_s:g} s), the flight's time limit: this one {took}",
             )
 
-    if check_step:
-        _check_ballistic(src, spec, model, start)
     v = veh
     alpha = (
         spec.control.alpha_deg
@@ -926,6 +936,10 @@ def parse(text: str, src: str = "<scenario>", check_step: bool = True) -> Scenar
             f"a number from {-v.bank_max_deg:g} to {v.bank_max_deg:g} "
             f"(the bank limit of vehicle {v.name!r})",
         )
+    if v.drag_body is not None and math.isnan(v.drag_body.cd_area_m2):
+        model = _sized_for_glide_match(src, spec, model, start, alpha)
+    if check_step:
+        _check_ballistic(src, spec, model, start)
     dest = (spec.destination.lat_deg, spec.destination.lon_deg) if spec.destination else None
     rate = spec.sim.rate_hz
     substeps = _substeps(rate, spec.sim.dt_max_s)
@@ -944,6 +958,27 @@ def parse(text: str, src: str = "<scenario>", check_step: bool = True) -> Scenar
         disp.seed,
         text,
     )
+
+
+def _sized_for_glide_match(src, spec, model, start, alpha_deg):
+    """The model with its drag body sized so that the transition from the start meets
+    the equilibrium glide at the match point (transition.glide_match_cd_area)."""
+    row = model.initial(
+        start.alt_m,
+        start.lat_deg,
+        start.lon_deg,
+        start.speed_mps,
+        start.fpa_deg,
+        start.heading_deg,
+        alpha_deg,
+        spec.control.bank_deg,
+    )
+    try:
+        cda = glide_match_cd_area(model, row, alpha_deg)
+    except NoMatch as e:
+        raise ScenarioError(f"{src}: vehicle.drag_body (jettison = 'glide_match'): {e}") from None
+    veh = model.vehicle
+    return replace(model, vehicle=veh.with_(drag_body=replace(veh.drag_body, cd_area_m2=cda)))
 
 
 def _substeps(rate_hz: float, dt_max_s: float) -> int:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from reentry.figures import deceleration, heating, navigation, paths, speeds
+from reentry.figures import deceleration, heating, navigation, paths, speeds, utia
 
 CHECKS = {
     "1": speeds.fig1,
@@ -18,4 +18,8 @@ CHECKS = {
     "17": heating.fig17,
     "20": navigation.fig20,
     "22": navigation.fig22,
+    "24": utia.fig24,
+    "25": utia.fig25,
+    "26": utia.fig26,
+    "27": utia.fig27,
 }

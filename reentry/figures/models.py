@@ -32,8 +32,10 @@ from simnode.physics.layout import (
     O_LAT,
     O_LOAD,
     O_LON,
+    O_RHO,
     O_SPEED,
     O_TRAD,
+    O_TS,
     OUT_FLYING,
 )
 from simnode.physics.model import Model
@@ -136,6 +138,9 @@ class History:
     fpa_deg: np.ndarray
     load_g: np.ndarray
     trad_k: np.ndarray  # radiation-equilibrium temperature at the stagnation point
+    sink_k: np.ndarray  # the heat sink's temperature (Fig. 27)
+    rho_kgpm3: np.ndarray
+    attached: np.ndarray  # the drag body still towed (bool)
     outcome: int
 
 
@@ -154,7 +159,21 @@ def history(model, v_mps, fpa_deg, alpha_deg=0.0, bank_deg=0.0, dt=0.1, alt_m=No
     t = 0.0
     while True:
         observe(x, a[A_ALPHA], a[A_BANK], k[K_ATTACHED], p, model.lnrho, model.aero, o)
-        out.append((t, o[O_ALT], o[O_LAT], o[O_LON], o[O_SPEED], o[O_FPA], o[O_LOAD], o[O_TRAD]))
+        out.append(
+            (
+                t,
+                o[O_ALT],
+                o[O_LAT],
+                o[O_LON],
+                o[O_SPEED],
+                o[O_FPA],
+                o[O_LOAD],
+                o[O_TRAD],
+                o[O_TS],
+                o[O_RHO],
+                k[K_ATTACHED],
+            )
+        )
         if k[K_OUTCOME] != OUT_FLYING:
             break
         k[K_NEV] = 0
@@ -172,6 +191,9 @@ def history(model, v_mps, fpa_deg, alpha_deg=0.0, bank_deg=0.0, dt=0.1, alt_m=No
         fpa_deg=np.degrees(h[:, 5]),
         load_g=h[:, 6],
         trad_k=h[:, 7],
+        sink_k=h[:, 8],
+        rho_kgpm3=h[:, 9],
+        attached=h[:, 10] > 0.0,
         outcome=int(k[K_OUTCOME]),
     )
 

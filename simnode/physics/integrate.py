@@ -52,6 +52,7 @@ from simnode.physics.layout import (
     EV_NUMERICAL_ERROR,
     EV_SKIP_OUT,
     EV_TIMEOUT,
+    JETTISON_GLIDE_MATCH,
     JETTISON_MATCH_POINT,
     K_APOGEE_ALT,
     K_ATTACHED,
@@ -64,6 +65,9 @@ from simnode.physics.layout import (
     K_LOAD_OVER,
     K_LOAD_PREV1,
     K_LOAD_PREV2,
+    K_MATCH_ALT,
+    K_MATCH_SPEED,
+    K_MATCH_VR,
     K_NEV,
     K_OUTCOME,
     K_PEAK_LOAD,
@@ -454,15 +458,18 @@ def advance(x, a, c, k, p, lnrho, aero, dt, nsteps, ev, w):
             # the arc comes back up
             if o1[O_VR] > 0.0 and o1[O_ALT] > k[K_APOGEE_ALT]:
                 k[K_APOGEE_ALT] = o1[O_ALT]
+            mode = p[P_JETTISON_MODE]
             if (
-                p[P_JETTISON_MODE] == JETTISON_MATCH_POINT
+                (mode == JETTISON_MATCH_POINT or mode == JETTISON_GLIDE_MATCH)
                 and att > 0.0
                 and k[K_JETT_PENDING] == 0.0
             ):
                 f0, f1 = _value(F_LIFT, o0, p), _value(F_LIFT, o1, p)
-                if _crossed(f0, f1, True):
+                if _crossed(f0, f1, mode == JETTISON_MATCH_POINT):
                     tau = _locate(F_LIFT, x0, k0, f0, f1, h, cl, cd, cs, sn, att, p, lnrho, w)
                     k[K_JETT_PENDING] = 1.0
+                    k[K_MATCH_ALT], k[K_MATCH_SPEED] = w[W_OS][O_ALT], w[W_OS][O_SPEED]
+                    k[K_MATCH_VR] = w[W_OS][O_VR]
                     _emit(k, ev, EV_MATCH_POINT, t0 + tau, w[W_OS][O_ALT])
                     if outcome == OUT_FLYING:
                         att = _jettison_in_step(

@@ -110,7 +110,11 @@ BANK_LAW_OFF, BANK_LAW_LINEAR = 0, 1
 GRAV_INVERSE_SQUARE, GRAV_CONSTANT, GRAV_NONE = 0, 1, 2
 ATM_EXPONENTIAL, ATM_TABLE, ATM_VACUUM = 0, 1, 2
 AERO_NEWTONIAN_DELTA, AERO_TABLE, AERO_CONSTANT = 0, 1, 2
-JETTISON_COMMAND, JETTISON_MATCH_POINT = 0, 1
+# the drag body goes: on command; at the match point where lift + centrifugal force comes
+# up to weight at the bottom of the first dip (the path at its steepest: the utia-transition
+# preset); or where it comes down to weight as the path levels off into the equilibrium
+# glide (the lecture's family of transition paths, Figs. 23-27)
+JETTISON_COMMAND, JETTISON_MATCH_POINT, JETTISON_GLIDE_MATCH = 0, 1, 2
 
 # --- tracker k: what one trajectory has done so far ---------------------------
 (
@@ -145,8 +149,13 @@ JETTISON_COMMAND, JETTISON_MATCH_POINT = 0, 1
     K_LON0,
     K_BAD_VAR,
     K_APOGEE_ALT,
-) = range(31)
-NK = 31
+    K_MATCH_ALT,
+    K_MATCH_SPEED,
+    K_MATCH_VR,
+) = range(34)
+NK = 34
+# K_MATCH_ALT, K_MATCH_SPEED, K_MATCH_VR: the located match point (altitude m, speed m/s,
+# radial speed m/s, at which the flight-path angle is asin(VR/V)); 0 until there
 # K_APOGEE_ALT: the highest altitude at a step's end while climbing inside the atmosphere (0
 # until it climbs): how near the entry interface a skip arc comes back up
 # K_BAD_VAR: with outcome OUT_NUMERICAL_ERROR, the index into x of the first state

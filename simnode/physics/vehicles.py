@@ -37,6 +37,7 @@ from simnode.physics.layout import (
     AERO_NEWTONIAN_DELTA,
     AERO_TABLE,
     JETTISON_COMMAND,
+    JETTISON_GLIDE_MATCH,
     JETTISON_MATCH_POINT,
     NP,
     P_AERO_MODE,
@@ -61,12 +62,18 @@ from simnode.physics.layout import (
     P_NOSE_R,
 )
 
+JETTISON_MODES = {
+    "command": JETTISON_COMMAND,
+    "match_point": JETTISON_MATCH_POINT,
+    "glide_match": JETTISON_GLIDE_MATCH,
+}
+
 
 @dataclass(frozen=True)
 class DragBody:
     cd_area_m2: float  # CD × S of the towed body
     mass_kg: float = 0.0  # dropped with it
-    jettison: str = "command"  # "command" | "match_point"
+    jettison: str = "command"  # "command" | "match_point" | "glide_match" (layout.py)
 
 
 @dataclass(frozen=True)
@@ -126,9 +133,7 @@ class Vehicle:
         db = v.drag_body
         p[P_DB_CDA] = db.cd_area_m2 if db else 0.0
         p[P_DB_MASS] = db.mass_kg if db else 0.0
-        p[P_JETTISON_MODE] = (
-            JETTISON_MATCH_POINT if db and db.jettison == "match_point" else JETTISON_COMMAND
-        )
+        p[P_JETTISON_MODE] = JETTISON_MODES[db.jettison] if db else JETTISON_COMMAND
         p[P_NOSE_R] = v.nose_radius_m
         p[P_EMISS] = v.emissivity
         p[P_HS_MCP] = v.heatsink_mass_fraction * v.mass_kg * v.heatsink_cp_jpkgk

@@ -13,6 +13,7 @@ import hashlib
 import numpy as np
 import pytest
 
+from simnode.physics.layout import K_MATCH_ALT, K_MATCH_SPEED, K_MATCH_VR
 from simnode.scenario import load, preset_names
 from simnode.sim.simulation import Simulation
 
@@ -69,6 +70,11 @@ GOLDEN = {
 }
 
 
+# the trackers the lock was taken with; those appended since (the match point's
+# altitude, speed and radial speed) are checked apart, below
+NK_LOCKED = 31
+
+
 def _final(preset: str, dt_s: float) -> tuple[str, str]:
     sc = load(preset)
     sc = dataclasses.replace(sc, dt_s=dt_s, substeps=1, rate_hz=1.0 / dt_s)
@@ -79,7 +85,7 @@ def _final(preset: str, dt_s: float) -> tuple[str, str]:
         sim.tick()
     assert sim.done, f"{preset} at {dt_s} s did not end"
     x = np.ascontiguousarray(sim.x, dtype=np.float64)
-    k = np.ascontiguousarray(sim.k, dtype=np.float64)
+    k = np.ascontiguousarray(sim.k[:NK_LOCKED], dtype=np.float64)
     return hashlib.sha256(x.tobytes()).hexdigest(), hashlib.sha256(k.tobytes()).hexdigest()
 
 
@@ -100,3 +106,17 @@ def test_final_state_and_trackers_unchanged(preset, dt_s):
         f"{preset} at a {dt_s} s step: the final state or trackers changed "
         f"(x {x_hash[:12]} k {k_hash[:12]}, locked x {want[0][:12]} k {want[1][:12]})"
     )
+
+
+@pytest.mark.parametrize("preset", sorted(preset_names()))
+def test_the_match_point_trackers_are_set_only_where_the_body_goes_there(preset):
+    sc = load(preset)
+    sim = Simulation(sc)
+    while not sim.done:
+        sim.tick()
+    match = sim.k[[K_MATCH_ALT, K_MATCH_SPEED, K_MATCH_VR]]
+    db = sc.model.vehicle.drag_body
+    if db is not None and db.jettison != "command":
+        assert match[0] > 0.0 and match[1] > 0.0
+    else:
+        assert np.all(match == 0.0)

@@ -1,6 +1,6 @@
 """The lecture's analytic results that no figure tabulates: the Allen-Eggers peak
 on the flat no-gravity planet (Fig. 6) and the speed at the first bottom (Fig. 9).
-The figures' own values are held by tests/validation/test_figures.py, through the
+The figures' own values are held by tests/validation/test_lecture_figures.py, through the
 check functions `reentry figures` draws (reentry/figures/).
 
 Each test names its source and states its tolerance and why.

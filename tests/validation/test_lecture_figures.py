@@ -40,11 +40,12 @@ def test_the_departures_are_the_documented_ones():
     new one, or one that starts to agree, changes this list on purpose."""
     departs = {
         (n, r.quantity)
-        for n, f in ((n, CHECKS[n]()) for n in ("10", "17"))
+        for n, f in ((n, CHECKS[n]()) for n in ("10", "17", "27"))
         for r in f.rows
         if r.tolerance == DEPARTS
     }
     assert departs == {
         ("10", "L/D 1/20 at that angle: its peak over the ballistic one"),
         ("17", "20 lb/ft²: peak stagnation temperature"),
+        ("27", "heat sink: peak temperature"),
     }
