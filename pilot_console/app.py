@@ -1,5 +1,5 @@
 """The pilot console: a textual App over a ConsoleLink (thin: the drawing is
-display.py, the command controls.py, the bus link.py).
+display.py, the keys' effects actions.py, the command controls.py, the bus link.py).
 
 It redraws at a bounded rate (15 Hz) from the link's latest messages, and
 only when something changed; textual repaints only the lines that differ,
@@ -20,6 +20,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Static
 
 from pilot_console import display as D
+from pilot_console.actions import Actions
 
 LEGEND = (
     "↑↓ α ±0.5°  ←→ σ ±2°  (shift: ×5; hold: repeats)  r reverse σ  j jettison",
@@ -121,6 +122,7 @@ class ConsoleApp(App):
     def __init__(self, link, title: str = "", joystick=None, exit_signals: tuple = ()):
         super().__init__()
         self.link = link
+        self.actions = Actions(link)
         self.title_text = title
         self.joystick = joystick
         self.exit_signals = tuple(exit_signals)
@@ -175,8 +177,8 @@ class ConsoleApp(App):
     def redraw(self) -> None:
         if self.joystick is not None:
             da, db, buttons = self.joystick.poll(1.0 / self.REDRAW_HZ)
-            if (da or db) and self.link.stick.move(da, db):
-                self.link.control_changed()
+            if (da or db) and self.link.holds:
+                self.actions.move(da, db)
             for b in buttons:
                 {"reverse": self.action_reverse, "jettison": self.action_jettison}[b]()
         snap = self.link.snapshot()
@@ -256,48 +258,32 @@ class ConsoleApp(App):
         self.link.tell(note)
         self.redraw()
 
-    def _fly(self, change) -> None:
-        if not self.link.holds:
-            self._say(
-                "observer: you do not hold control"
-                if self.link.observer
-                else f"control is with {self.link.holder or 'nobody'} (t: take it when free)"
-            )
-        elif not change():
-            self._say("no state yet")
-        else:
-            self.link.control_changed()
-            self._say("")
-
     def action_alpha(self, steps: int) -> None:
-        self._fly(lambda: self.link.stick.nudge(alpha_steps=steps))
+        self._say(self.actions.alpha(steps))
 
     def action_bank(self, steps: int) -> None:
-        self._fly(lambda: self.link.stick.nudge(bank_steps=steps))
+        self._say(self.actions.bank(steps))
 
     def action_reverse(self) -> None:
-        self._fly(self.link.stick.reverse)
+        self._say(self.actions.reverse())
 
     def action_jettison(self) -> None:
-        self._fly(self.link.stick.jettison_now)
+        self._say(self.actions.jettison())
 
     def action_autopilot(self) -> None:
-        self._say(self.link.toggle_autopilot())
+        self._say(self.actions.autopilot())
 
     def action_take(self) -> None:
-        self._say(self.link.take_control())
+        self._say(self.actions.take())
 
     def action_hand_over(self) -> None:
-        self._say(self.link.hand_over())
+        self._say(self.actions.hand_over())
 
     def action_pause(self) -> None:
-        st = self.link.state
-        self.link.send_command("resume" if st is not None and st.paused else "pause")
-        self._say("")
+        self._say(self.actions.pause())
 
     def action_reset(self) -> None:
-        self.link.send_command("reset")
-        self._say("reset")
+        self._say(self.actions.reset())
 
     async def action_quit(self) -> None:
         self.exit()

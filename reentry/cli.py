@@ -97,6 +97,11 @@ COMMANDS = (
         main="fly",
     ),
     Command("console", "pilot_console.cli", "attach a console to a running session"),
+    Command(
+        "station",
+        "pilot_console.station",
+        "the pilot station in a browser, attached to a running session",
+    ),
 )
 NAMES = {c.name: c for c in COMMANDS}
 

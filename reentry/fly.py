@@ -9,6 +9,12 @@ autopilot (`--on-pilot-lost autopilot`, or `hold`: the last command holds).
 Quitting (q) stops every node (the sim first, so the log has its last state),
 leaves the MCAP (and .rrd) behind and prints the summary. The nodes' output
 goes to OUT/<session>.log: the terminal belongs to the console.
+
+With `--web` the browser station (pilot_console/station.py) replaces the console: the
+terminal prints the station's URL and the nodes' output (also in the log), the sim
+waits for the first tab, which flies as `pilot-1`, and Ctrl-C stops every node.
+`--secure DIR` gives each node, and the console or the station, its role's
+credentials of `reentry secure-setup DIR` (TLS links, passwords, the ACL).
 """
 
 from __future__ import annotations
@@ -18,14 +24,25 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import uuid
 
-from contract import sessions
+from contract import bus, sessions
 from contract.node import add_guidance_rate_args
+from pilot_console import station
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
 from pilot_console.link import ConsoleLink
-from reentry.launch import Mesh, cpu_plan, ensure_kernels, last_json_line, node_command, spawn, stop
+from reentry.launch import (
+    Mesh,
+    cpu_plan,
+    ensure_kernels,
+    last_json_line,
+    node_command,
+    secure_configs,
+    spawn,
+    stop,
+)
 from reentry.summary import print_summary
 from simnode.scenario import ScenarioError, load
 from simnode.sim.clock import parse_clock
@@ -33,9 +50,47 @@ from simnode.sim.clock import parse_clock
 PILOT_ID, AUTOPILOT_ID = "pilot-1", "autopilot"
 
 
-def _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd) -> None:
+class NodeOutput:
+    """Where the nodes' output goes: the log file, and with `--web` the terminal too
+    (each line named for its node, copied by one thread per node)."""
+
+    def __init__(self, log, to_terminal: bool):
+        self.log = log
+        self.to_terminal = to_terminal
+        self._lock = threading.Lock()
+        self._threads: list[threading.Thread] = []
+
+    def target(self):
+        return subprocess.PIPE if self.to_terminal else self.log
+
+    def follow(self, name: str, p: subprocess.Popen, stream) -> None:
+        if stream is None:
+            return
+        t = threading.Thread(target=self._copy, args=(name, stream), daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    def _copy(self, name, stream):
+        for line in iter(stream.readline, b""):
+            with self._lock:
+                self.log.write(line)
+                self.log.flush()
+                try:
+                    sys.stdout.write(f"{name}: {line.decode(errors='replace')}")
+                    sys.stdout.flush()
+                except (OSError, ValueError):
+                    pass
+        stream.close()
+
+    def join(self) -> None:
+        for t in self._threads:
+            t.join(timeout=5.0)
+
+
+def _start_nodes(args, session, mesh, procs, sim_out, out: NodeOutput, mcap, rrd, zc) -> None:
     """The sim (on its own core), the recorder, guidance and the standby autopilot, each
-    out of the terminal's signals (the launcher stops them in order)."""
+    out of the terminal's signals (the launcher stops them in order). zc: a role's zenoh
+    config (None without --secure)."""
     sim_cpus, other_cpus = cpu_plan(not args.no_pin)
     sim_cmd = node_command(
         "sim",
@@ -47,46 +102,48 @@ def _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd) -> None:
         autopilot_id=AUTOPILOT_ID,
         on_pilot_lost=args.on_pilot_lost,
         wait_for=f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
-        wait_timeout_s=60,
+        # with --web the flight starts when the pilot's tab opens, however late
+        wait_timeout_s="inf" if args.web else 60,
         json=True,
         rate_hz=args.rate_hz,
     )
-    procs["sim"] = spawn(sim_cmd, sim_out, sim_cpus, stderr=log, own_session=True)
+    both = subprocess.STDOUT if args.web else out.log
+    procs["sim"] = spawn(
+        sim_cmd, sim_out, sim_cpus, stderr=out.target(), own_session=True, zenoh_config=zc("sim")
+    )
     rec = node_command(
         "recorder", session, mesh.net("recorder"), mcap=mcap, rrd=rrd, viewer=args.viewer
     )
-    procs["recorder"] = spawn(rec, log, other_cpus, stderr=log, own_session=True)
-    procs["guidance"] = spawn(
-        node_command(
-            "guidance",
-            session,
-            mesh.net("guidance"),
-            mode=args.guidance_mode,
-            command_rate_hz=args.command_rate_hz,
-            footprint_rate_hz=args.footprint_rate_hz,
-        ),
-        log,
-        other_cpus,
-        stderr=log,
-        own_session=True,
+    guidance = node_command(
+        "guidance",
+        session,
+        mesh.net("guidance"),
+        mode=args.guidance_mode,
+        command_rate_hz=args.command_rate_hz,
+        footprint_rate_hz=args.footprint_rate_hz,
     )
-    procs["autopilot"] = spawn(
-        node_command(
-            "pilot",
-            session,
-            mesh.net("autopilot"),
-            pilot="autopilot",
-            standby=True,
-            pilot_id=AUTOPILOT_ID,
-        ),
-        log,
-        other_cpus,
-        stderr=log,
-        own_session=True,
+    autopilot = node_command(
+        "pilot",
+        session,
+        mesh.net("autopilot"),
+        pilot="autopilot",
+        standby=True,
+        pilot_id=AUTOPILOT_ID,
     )
+    for name, cmd, role in (
+        ("recorder", rec, "recorder"),
+        ("guidance", guidance, "guidance"),
+        ("autopilot", autopilot, "pilot"),
+    ):
+        procs[name] = spawn(
+            cmd, out.target(), other_cpus, stderr=both, own_session=True, zenoh_config=zc(role)
+        )
+    for name, p in procs.items():
+        out.follow(name, p, p.stderr if name == "sim" else p.stdout)
 
 
-def fly(args) -> int:
+def _checked(args) -> str | None:
+    """The session id, or None when the arguments are refused (said why)."""
     try:
         load(args.scenario).with_rate(args.rate_hz)
         if parse_clock(args.clock)[0] == "lockstep":
@@ -98,23 +155,45 @@ def fly(args) -> int:
         sessions.path_of(session)
     except (ScenarioError, ValueError) as e:
         print(f"reentry fly: {e}", file=sys.stderr)
+        return None
+    if not args.web and not sys.stdout.isatty():
+        print(
+            "reentry fly: needs a terminal (stdout is not a tty); --web flies from a browser",
+            file=sys.stderr,
+        )
+        return None
+    return session
+
+
+def fly(args) -> int:
+    session = _checked(args)
+    if session is None:
         return 2
-    if not sys.stdout.isatty():
-        print("reentry fly: needs a terminal (stdout is not a tty)", file=sys.stderr)
-        return 2
+    roles = ["sim", "recorder", "guidance", "autopilot", "console"]
+    node_roles = {"sim": "sim", "recorder": "recorder", "guidance": "guidance"}
+    node_roles.update(autopilot="pilot", console="console")
+    secure = {}
+    if args.secure:
+        secure = secure_configs(args.secure, sorted(set(node_roles.values())), "reentry fly")
+        if secure is None:
+            return 2
+        # the console's (or the station's tabs') bus: this process's zenoh config
+        os.environ[bus.ZENOH_CONFIG_ENV] = secure["console"]
     os.makedirs(args.out, exist_ok=True)
     mcap = args.mcap or os.path.join(args.out, f"{session}.mcap")
     rrd = None if args.no_rrd else (args.rrd or os.path.join(args.out, f"{session}.rrd"))
     log_path = os.path.join(args.out, f"{session}.log")
-    roles = ["sim", "recorder", "guidance", "autopilot", "console"]
-    mesh = Mesh(roles, extra_connect=args.connect)
+    if args.web:
+        roles.remove("console")  # the tabs connect to every node; none listens for them
+    mesh = Mesh(roles, extra_connect=args.connect, scheme="tls" if secure else "tcp")
     ensure_kernels()  # before the console takes the terminal
     log = open(log_path, "ab")
+    out = NodeOutput(log, to_terminal=args.web)
     sim_out = tempfile.TemporaryFile()  # the sim's JSON summary
     procs: dict[str, subprocess.Popen] = {}
-    link = None
+    holder: dict = {}
     try:
-        _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd)
+        _start_nodes(args, session, mesh, procs, sim_out, out, mcap, rrd, lambda r: secure.get(r))
         sessions.write(
             session,
             {r: mesh.endpoints[r] for r in roles},
@@ -125,35 +204,14 @@ def fly(args) -> int:
             mcap=mcap,
             rrd=rrd,
         )
-        link = ConsoleLink(
-            session,
-            PILOT_ID,
-            connect=mesh.peers("console"),
-            listen=mesh.endpoints["console"],
-            autopilot_id=AUTOPILOT_ID,
-        )
-        # the terminal closed, or a kill: quit as with q, so the nodes stop in order
-        app = ConsoleApp(
-            link,
-            title=f"log {mcap}",
-            joystick=None if args.no_joystick else open_joystick(),
-            exit_signals=(signal.SIGHUP, signal.SIGTERM),
-        )
-        app.run_until_signalled()
+        if args.web:
+            _fly_from_browser(args, session, mesh, procs, log_path)
+        else:
+            _fly_from_terminal(args, session, mesh, mcap, holder)
     finally:
-        # the sim first (the recorder logs its last state and final status), then the
-        # console's link (gone first, the sim would hand control to the autopilot), then the rest
-        if procs.get("sim") and procs["sim"].poll() is None:
-            procs["sim"].send_signal(signal.SIGINT)
-        stop(procs, (("sim", 10.0),))
-        if link is not None:
-            link.close()
-        for name in ("guidance", "autopilot", "recorder"):
-            p = procs.get(name)
-            if p is not None and p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("autopilot", 5.0)))
+        _stop_nodes(procs, holder.get("link"))
         sessions.remove(session)
+        out.join()
         log.close()
     sim_out.seek(0)
     summary = last_json_line(sim_out.read())
@@ -164,6 +222,78 @@ def fly(args) -> int:
     except OSError:
         pass  # the terminal is gone (hang-up): the files are the report
     return 1 if failed else 0
+
+
+def _fly_from_terminal(args, session, mesh, mcap, holder: dict) -> None:
+    """The console in this terminal, until q (or a hang-up, or a kill). `holder["link"]`:
+    its link, closed by the caller after the sim has stopped."""
+    link = holder["link"] = ConsoleLink(
+        session,
+        PILOT_ID,
+        connect=mesh.peers("console"),
+        listen=mesh.endpoints["console"],
+        autopilot_id=AUTOPILOT_ID,
+    )
+    # the terminal closed, or a kill: quit as with q, so the nodes stop in order
+    app = ConsoleApp(
+        link,
+        title=f"log {mcap}",
+        joystick=None if args.no_joystick else open_joystick(),
+        exit_signals=(signal.SIGHUP, signal.SIGTERM),
+    )
+    app.run_until_signalled()
+
+
+def _fly_from_browser(args, session, mesh, procs, log_path) -> None:
+    """The browser station until Ctrl-C (or SIGTERM, SIGHUP): the first tab is pilot-1."""
+    config = station.StationConfig(
+        session=session,
+        connect=tuple(ep for r in mesh.roles for ep in mesh.endpoints[r]) + tuple(args.connect),
+        autopilot_id=AUTOPILOT_ID,
+        pilot_prefix="pilot",
+        observer_prefix="observer",
+        bind=args.bind,
+        port=args.port,
+        token=station.token_for(args.bind),
+    )
+    said = {}
+
+    def ready(port):
+        station.print_urls(config, port)
+        print(
+            f"the flight starts when the pilot's page opens; Ctrl-C stops every node "
+            f"(node output also in {log_path})",
+            flush=True,
+        )
+
+    def sim_over():
+        if procs["sim"].poll() is not None and not said:
+            said["sim"] = True
+            print("the sim has ended: Ctrl-C stops the station and the nodes", flush=True)
+        return False
+
+    def sim_first():
+        # the sim stops while the pilot's tab is still on the bus: the log ends on the
+        # pilot's control, not on a hand-over to the autopilot
+        _stop_nodes({"sim": procs["sim"]}, None)
+
+    station.run(config, on_ready=ready, extra_stop=sim_over, on_stop=sim_first)
+
+
+def _stop_nodes(procs, link) -> None:
+    """The sim first (the recorder logs its last state and final status), then the
+    console's link (gone first, the sim would hand control to the autopilot), then the
+    rest."""
+    if procs.get("sim") and procs["sim"].poll() is None:
+        procs["sim"].send_signal(signal.SIGINT)
+    stop(procs, (("sim", 10.0),))
+    if link is not None:
+        link.close()
+    for name in ("guidance", "autopilot", "recorder"):
+        p = procs.get(name)
+        if p is not None and p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("autopilot", 5.0)))
 
 
 def _report(summary, mcap, rrd, log_path, failed) -> None:
@@ -211,3 +341,15 @@ def add_args(ap) -> None:
     )
     ap.add_argument("--no-pin", action="store_true", help="do not pin the sim to one core")
     ap.add_argument("--no-joystick", action="store_true", help="ignore a joystick or gamepad")
+    ap.add_argument(
+        "--web",
+        action="store_true",
+        help="fly from a browser: the station's URL in place of the terminal console",
+    )
+    station.add_web_args(ap)
+    ap.add_argument(
+        "--secure",
+        metavar="DIR",
+        help="TLS links, passwords and the ACL of `reentry secure-setup DIR`: each "
+        "node, and the console, gets its role's credentials",
+    )

@@ -4,7 +4,7 @@ Each node listens on a free loopback port (peer mode, multicast scouting
 off) and connects to all the others (`Mesh`). The sim waits for them
 before t = 0, so nothing is lost at the start. The run ends with the entry
 (or Ctrl-C); the exit code is non-zero if any node failed. The helpers here
-(`spawn`, `cpu_plan`, `Mesh`, `stop`) are shared with `reentry fly`. While it
+(`spawn`, `cpu_plan`, `Mesh`, `stop`, `secure_configs`) are shared with `reentry fly`. While it
 runs, the session's endpoints are in its session file (contract.sessions), so
 `reentry console --session ID` can watch it.
 """
@@ -224,7 +224,7 @@ def run(args) -> int:
     roles = (
         ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) + ["pilot"]
     )
-    secure = _secure_configs(args.secure, roles) if args.secure else {}
+    secure = secure_configs(args.secure, roles) if args.secure else {}
     if secure is None:
         return 2
     mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect, scheme="tls" if secure else "tcp")
@@ -301,14 +301,14 @@ def run(args) -> int:
     return 1 if failed or summary is None else 0
 
 
-def _secure_configs(directory: str, roles) -> dict[str, str] | None:
+def secure_configs(directory: str, roles, prog: str = "reentry run") -> dict[str, str] | None:
     """{role: DIR/<role>.json5} of `reentry secure-setup DIR`, or None (said why)."""
     out = {}
     for r in roles:
         p = os.path.join(directory, f"{r}.json5")
         if not os.path.isfile(p):
             print(
-                f"reentry run: --secure {directory}: no {r}.json5 "
+                f"{prog}: --secure {directory}: no {r}.json5 "
                 f"(make it with `reentry secure-setup {directory}`)",
                 file=sys.stderr,
             )

@@ -4,7 +4,9 @@
 to 127.0.0.1) and gives the viewer's address; `Chromium` drives a headless Chromium
 over the DevTools protocol on a pipe (stdlib only: `--remote-debugging-pipe`, JSON
 messages ended by a NUL byte) and takes screenshots, so a test waits on what the page
-shows, not on a fixed sleep.
+shows, not on a fixed sleep. `Chromium.new_tab()` opens another page in a window of its
+own (each is visible, so each draws); a `Tab` evaluates JavaScript, types keys as a
+person does (DevTools input events) and runs a script before the page's own.
 
     python -m tests.system.browser out/demo.rrd docs/rerun-layout.png [--size 1600x1000]
 
@@ -104,13 +106,16 @@ class Chromium:
             mobile=False,
         )
         self.call("Page.enable")
+        self.first = Tab(self, self.session, target)
 
-    def call(self, method: str, timeout_s: float = 30.0, **params) -> dict:
-        """One DevTools command; its result (events in between are dropped)."""
+    def call(self, method: str, timeout_s: float = 30.0, _session=None, **params) -> dict:
+        """One DevTools command (to page `_session`, default the first page); its result
+        (events in between are dropped)."""
         self._id += 1
         msg = {"id": self._id, "method": method, "params": params}
-        if self.session is not None and not method.startswith(("Target.", "Browser.")):
-            msg["sessionId"] = self.session
+        session = _session or self.session
+        if session is not None and not method.startswith(("Target.", "Browser.")):
+            msg["sessionId"] = session
         os.write(self._cmd_w, json.dumps(msg).encode() + b"\0")
         deadline = time.monotonic() + timeout_s
         while True:
@@ -128,25 +133,26 @@ class Chromium:
                     raise BrowserError(f"{method}: {reply['error']}")
                 return reply.get("result", {})
 
+    def new_tab(self, width: int, height: int) -> "Tab":
+        """Another page, in a window of its own (a background tab would not draw)."""
+        target = self.call("Target.createTarget", url="about:blank", newWindow=True)["targetId"]
+        session = self.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+        tab = Tab(self, session, target)
+        tab.call(
+            "Emulation.setDeviceMetricsOverride",
+            width=width,
+            height=height,
+            deviceScaleFactor=1,
+            mobile=False,
+        )
+        tab.call("Page.enable")
+        return tab
+
     def open(self, url: str, timeout_s: float = 30.0) -> None:
-        """Navigate, and wait until the document has loaded (while the page changes
-        process on the way, the page answers nothing but 'not attached')."""
-        self.call("Page.navigate", url=url)
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                state = self.call("Runtime.evaluate", expression="document.readyState")
-                if state.get("result", {}).get("value") == "complete":
-                    return
-            except BrowserError:
-                pass
-            if time.monotonic() > deadline:
-                raise BrowserError(f"{url}: not loaded within {timeout_s:g} s")
-            time.sleep(0.2)
+        self.first.open(url, timeout_s)
 
     def screenshot(self) -> Image.Image:
-        data = self.call("Page.captureScreenshot", format="png")["data"]
-        return Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+        return self.first.screenshot()
 
     def close(self) -> None:
         try:
@@ -164,6 +170,69 @@ class Chromium:
             except OSError:
                 pass
         shutil.rmtree(self.profile, ignore_errors=True)
+
+
+# DevTools key events: key -> (code, Windows virtual key code, text typed)
+KEYS = {
+    "ArrowUp": ("ArrowUp", 38, ""),
+    "ArrowDown": ("ArrowDown", 40, ""),
+    "ArrowLeft": ("ArrowLeft", 37, ""),
+    "ArrowRight": ("ArrowRight", 39, ""),
+    " ": ("Space", 32, " "),
+}
+
+
+class Tab:
+    """One page of a Chromium: navigate, evaluate, type, screenshot, close."""
+
+    def __init__(self, browser: Chromium, session: str, target: str):
+        self.browser, self.session, self.target = browser, session, target
+
+    def call(self, method: str, timeout_s: float = 30.0, **params) -> dict:
+        return self.browser.call(method, timeout_s, _session=self.session, **params)
+
+    def open(self, url: str, timeout_s: float = 30.0) -> None:
+        """Navigate, and wait until the document has loaded (while the page changes
+        process on the way, the page answers nothing but 'not attached')."""
+        self.call("Page.navigate", url=url)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                if self.evaluate("document.readyState") == "complete":
+                    return
+            except BrowserError:
+                pass
+            if time.monotonic() > deadline:
+                raise BrowserError(f"{url}: not loaded within {timeout_s:g} s")
+            time.sleep(0.2)
+
+    def evaluate(self, expression: str):
+        """The value of a JavaScript expression (JSON-able), or BrowserError with the
+        page's exception."""
+        r = self.call("Runtime.evaluate", expression=expression, returnByValue=True)
+        if "exceptionDetails" in r:
+            raise BrowserError(f"{expression[:60]}: {r['exceptionDetails'].get('text')}")
+        return r.get("result", {}).get("value")
+
+    def before_each_page(self, source: str) -> None:
+        """Run `source` in every document this tab loads, before the page's own scripts."""
+        self.call("Page.addScriptToEvaluateOnNewDocument", source=source)
+
+    def press(self, key: str, shift: bool = False) -> None:
+        """A key down and up, as a keyboard sends them: "ArrowUp", " ", or a character."""
+        code, vk, text = KEYS.get(key) or (f"Key{key.upper()}", ord(key.upper()), key)
+        common = dict(key=key, code=code, windowsVirtualKeyCode=vk, nativeVirtualKeyCode=vk)
+        if shift:
+            common["modifiers"] = 8
+        self.call("Input.dispatchKeyEvent", type="keyDown", text=text, **common)
+        self.call("Input.dispatchKeyEvent", type="keyUp", **common)
+
+    def screenshot(self) -> Image.Image:
+        data = self.call("Page.captureScreenshot", format="png")["data"]
+        return Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+
+    def close(self) -> None:
+        self.browser.call("Target.closeTarget", targetId=self.target)
 
 
 @contextmanager
