@@ -42,21 +42,34 @@ class Actions:
         """A rate command's step: α and σ moved by these degrees (a stick, not a key)."""
         return self._fly(lambda: self.link.stick.move(dalpha_deg, dbank_deg))
 
+    # an observer sends no sim/command: it is told so, rather than "asked for control"
+    OBSERVER_SENDS_NOTHING = "observer: sends nothing"
+
     def autopilot(self) -> str:
+        if self.link.observer:
+            return self.OBSERVER_SENDS_NOTHING
         return self.link.toggle_autopilot()
 
     def take(self) -> str:
+        if self.link.observer:
+            return self.OBSERVER_SENDS_NOTHING
         return self.link.take_control()
 
     def hand_over(self) -> str:
+        if self.link.observer:
+            return self.OBSERVER_SENDS_NOTHING
         return self.link.hand_over()
 
     def pause(self) -> str:
+        if self.link.observer:
+            return self.OBSERVER_SENDS_NOTHING
         st = self.link.state
         self.link.send_command("resume" if st is not None and st.paused else "pause")
         return ""
 
     def reset(self) -> str:
+        if self.link.observer:
+            return self.OBSERVER_SENDS_NOTHING
         self.link.send_command("reset")
         return "reset"
 

@@ -1,0 +1,421 @@
+"""`reentry fly --web` flown from headless Chromium: real nodes, a real browser.
+
+One flight of the lecture's glider in real time, its station on a free port; a test
+peer on the bus (tests/system/conftest.py `Observer`) hears what the sim, guidance and
+the tabs say; pages are driven over the DevTools pipe (tests/system/browser.py), keys
+typed as a keyboard types them, a gamepad emulated by a script that stands in for
+`navigator.getGamepads`. The tests run in order on that one flight:
+
+- the page draws the footprint and the instruments: the lines' labels are the α and σ
+  of the footprint message, the altitude shown is that of the sim/state it names, and
+  within one tick of the tape it stands on (screenshot out/station-pilot.png);
+- keys change the commanded α and σ on the bus, and so does the emulated gamepad;
+- a second tab is its own pilot on the bus, flies once control is handed to it;
+  an observer tab cannot fly (screenshot out/station-observer.png);
+- a frozen tab (a hidden one draws nothing) is sent nothing: its frames are held, the
+  others fly on, and back it shows the latest;
+- a station bound beyond loopback refuses a wrong token, and serves the right one;
+- closing the pilot's tab leaves control to the standby autopilot; Ctrl-C stops every
+  node, and the flight log holds the tabs' controls.
+
+Without Chromium the tests skip and say why; under CI=true that is a failure (CI
+installs it: .ci/run).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import threading
+import time
+import urllib.error
+import urllib.request
+import uuid
+from pathlib import Path
+
+import pytest
+
+from contract import sessions
+from flightlog.reader import read_mcap
+from tests.conftest import BIN
+from tests.system.browser import chromium, find_chromium
+from tests.system.conftest import Observer, until
+
+pytestmark = pytest.mark.timeout(300)
+
+ROOT = Path(__file__).resolve().parents[2]
+SHOTS = ROOT / "out"
+WIDTH, HEIGHT = 1600, 1000
+NODES = r"-m (simnode\.sim|flightlog\.recorder|guidance_node\.node|pilot_node\.node) "
+FAKE_GAMEPAD = """
+window.__pad = {id: "emulated test pad", index: 0, connected: true, mapping: "standard",
+  timestamp: 0, axes: [0, 0, 0, 0],
+  buttons: Array.from({length: 16}, () => ({pressed: false, touched: false, value: 0}))};
+Object.defineProperty(navigator, "getGamepads",
+  {configurable: true, value: () => [window.__pad, null, null, null]});
+"""
+
+
+def _need_chromium() -> None:
+    if find_chromium() is not None:
+        return
+    reason = "no Chromium on PATH (apt-get install -y chromium): the station is not tested"
+    if os.environ.get("CI") == "true":
+        pytest.fail(reason + " — and CI must test it")
+    print(reason)
+    pytest.skip(reason)
+
+
+class Output:
+    """A process's output lines, read as they come."""
+
+    def __init__(self, stream):
+        self.lines: list[str] = []
+        self._t = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._t.start()
+
+    def _read(self, stream):
+        for line in iter(stream.readline, b""):
+            self.lines.append(line.decode(errors="replace"))
+
+    def find(self, pattern: str) -> str | None:
+        for line in self.lines:
+            m = re.search(pattern, line)
+            if m:
+                return m.group(1)
+        return None
+
+    def text(self) -> str:
+        return "".join(self.lines)
+
+
+class Flight:
+    def __init__(self, tmp: Path):
+        self.session = f"web-{uuid.uuid4().hex[:8]}"
+        self.run_dir, self.out = tmp / "run", tmp / "out"
+        self.env = dict(os.environ, REENTRY_RUNTIME_DIR=str(self.run_dir), PYTHONUNBUFFERED="1")
+        self.proc = subprocess.Popen(
+            [BIN, "fly", "etkin-glider-earth", "--web", "--port", "0", "--no-rrd"]
+            + ["--session", self.session, "--out", str(self.out)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=self.env,
+            start_new_session=True,
+        )
+        self.output = Output(self.proc.stdout)
+        self.url = until(lambda: self.output.find(r"station: (http://\S+/)\s*$"), 90, 0.1)
+        assert self.url, "no station URL printed:\n" + self.output.text()[-3000:]
+        os.environ["REENTRY_RUNTIME_DIR"] = str(self.run_dir)
+        try:
+            eps = sessions.connect_endpoints(sessions.read(self.session))
+        finally:
+            del os.environ["REENTRY_RUNTIME_DIR"]
+        self.bus = Observer(self.session, eps)
+
+    def states(self):
+        return [m for _, m in self.bus.of("sim/state") if m is not None]
+
+    def latest_state(self, timeout=20.0):
+        assert until(lambda: self.states(), timeout), "no sim/state on the bus"
+        return self.states()[-1]
+
+    def holder(self):
+        st = [m for _, m in self.bus.of("sim/status") if m is not None]
+        return st[-1].pilot_id if st else None
+
+    def stop(self) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            return self.proc.wait(timeout=90)
+        finally:
+            self.close_bus()
+
+    def close_bus(self) -> None:
+        if self.bus is not None:
+            self.bus.close()
+            self.bus = None
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    _need_chromium()
+    f = Flight(tmp_path_factory.mktemp("station"))
+    try:
+        with chromium(WIDTH, HEIGHT) as b:
+            f.browser = b
+            f.pilot = b.first
+            f.pilot.before_each_page(FAKE_GAMEPAD)
+            f.pilot.open(f.url)
+            yield f
+    finally:
+        if f.proc.poll() is None:
+            f.proc.send_signal(signal.SIGINT)
+            try:
+                f.proc.wait(timeout=90)
+            except subprocess.TimeoutExpired:
+                os.killpg(f.proc.pid, signal.SIGKILL)
+        f.close_bus()
+
+
+def _page(tab, expr):
+    return tab.evaluate(f"(() => {{ const s = window.station; return {expr}; }})()")
+
+
+def _wait_page(tab, expr, timeout=30.0, what=""):
+    v = until(lambda: _page(tab, expr), timeout, 0.2)
+    assert v, f"the page never showed {what or expr}"
+    return v
+
+
+def _labels(tab):
+    return tab.evaluate(
+        "Array.from(document.querySelectorAll('#footprint text.line-label'))"
+        ".map(t => [t.classList[1], t.textContent, Number(t.dataset.valueDeg)])"
+    )
+
+
+def _valid_rows(fp):
+    """The α and σ values whose line has two neighbouring valid landings (what is drawn)."""
+    na, nb = len(fp.alphas_deg), len(fp.banks_deg)
+    ok = [not (fl & 9) for fl in fp.flags]  # FLAG_SKIP | FLAG_NO_LANDING
+    alphas = [
+        a
+        for ia, a in enumerate(fp.alphas_deg)
+        if any(ok[ia * nb + k] and ok[ia * nb + k + 1] for k in range(nb - 1))
+    ]
+    banks = [
+        b
+        for ib, b in enumerate(fp.banks_deg)
+        if any(ok[k * nb + ib] and ok[(k + 1) * nb + ib] for k in range(na - 1))
+    ]
+    return alphas, banks
+
+
+def test_the_page_draws_the_footprint_and_the_instruments(flight):
+    p = flight.pilot
+    _wait_page(p, "s.fp && s.labels.length > 0 && s.last.state", 60, "a footprint and a state")
+    assert _page(p, "s.last.role") == "PILOT" and _page(p, "s.last.me") == "pilot-1"
+    # the labels drawn are those of the footprint message the page drew, from the bus
+    step = _page(p, "s.fp.step")
+    fps = until(
+        lambda: [m for _, m in flight.bus.of("guidance/footprint") if m and m.step == step], 10
+    )
+    assert fps, f"the footprint of step {step} was not heard on the bus"
+    alphas, banks = _valid_rows(fps[0])
+    drawn = _labels(p)
+    for kind, text, value in drawn:
+        sym = "α" if kind == "alpha" else "σ"
+        number = float(text.replace(sym, "").replace("°", "").strip())
+        assert text.startswith(sym) and abs(number - value) < 0.05 + 1e-9, (kind, text, value)
+    assert sorted(v for k, _, v in drawn if k == "alpha") == pytest.approx(sorted(alphas))
+    assert sorted(v for k, _, v in drawn if k == "bank") == pytest.approx(sorted(banks))
+    # the altitude shown is that of the state it names, within one tick of the tape
+    shown = p.evaluate(
+        "(() => { const r = document.getElementById('alt-readout'); return [r.textContent, "
+        "Number(r.dataset.tNs), Array.from(document.querySelectorAll('#alt-tape text.tick'))"
+        ".map(t => Number(t.dataset.value))]; })()"
+    )
+    text, t_ns, ticks = shown
+    same = until(lambda: [s for s in flight.states() if s.t_ns == t_ns], 5)
+    assert same, f"no sim/state of t_ns {t_ns} on the bus"
+    alt_km = same[0].alt_m / 1000.0
+    assert abs(float(text.replace(",", "")) - alt_km) <= 0.05 + 1e-9, (text, alt_km)
+    spacing = min(b - a for a, b in zip(ticks, ticks[1:]))
+    assert min(abs(t - alt_km) for t in ticks) <= spacing, (ticks, alt_km)
+    # the instruments, the legend, the warnings and the ground track are there
+    _wait_page(p, "s.last.status && s.last.command", 10, "the sim's status and guidance")
+    body = p.evaluate("document.body.innerText")
+    for word in ("LOAD", "HEAT RATE", "TEMP", "TO GO", "MISS", "reachable area",
+                 "constant angle of attack α", "constant roll angle σ", "destination",
+                 "control: pilot-1", "km flown", "realtime"):  # fmt: skip
+        assert word in body, word
+    assert _page(p, "document.querySelectorAll('#groundmap path.track').length") == 1
+    # frames come at the server's rate (15 Hz) as drawn by the page: the median of a few
+    # windows of a second, on a loaded machine
+    rates = []
+    for _ in range(3):
+        n0 = _page(p, "s.drawn")
+        time.sleep(1.0)
+        rates.append(_page(p, "s.drawn") - n0)
+    print(f"frames drawn per second: {rates}")
+    assert sorted(rates)[1] >= 5, rates
+    SHOTS.mkdir(exist_ok=True)
+    p.screenshot().save(SHOTS / "station-pilot.png")
+
+
+def _cmd_reaches(flight, alpha=None, bank=None, timeout=15.0):
+    def ok():
+        s = flight.states()[-1]
+        a_ok = alpha is None or abs(s.alpha_cmd_deg - alpha) < 1e-9
+        b_ok = bank is None or abs(s.bank_cmd_deg - bank) < 1e-9
+        return a_ok and b_ok
+
+    return until(ok, timeout, 0.05)
+
+
+def test_keys_move_the_commanded_trim_on_the_bus(flight):
+    p = flight.pilot
+    s0 = flight.latest_state()
+    a0, b0 = s0.alpha_cmd_deg, s0.bank_cmd_deg
+    for _ in range(4):
+        p.press("ArrowUp")
+    for _ in range(3):
+        p.press("ArrowRight")
+    assert _cmd_reaches(flight, a0 + 2.0, b0 + 6.0), (a0, b0, flight.states()[-1])
+    ctl = [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == "pilot-1"]
+    assert any(abs(m.alpha_deg - (a0 + 2.0)) < 1e-9 for m in ctl)
+    p.press("ArrowRight", shift=True)  # ×5
+    assert _cmd_reaches(flight, bank=b0 + 16.0)
+    p.press("r")  # reverse σ
+    assert _cmd_reaches(flight, bank=-(b0 + 16.0))
+    # the page shows the command it sent, as the sim flies it
+    _wait_page(p, f"Math.abs(s.last.state.bank_cmd_deg - {-(b0 + 16.0)}) < 1e-9", 10)
+
+
+def test_an_emulated_gamepad_flies_too(flight):
+    p = flight.pilot
+    _wait_page(p, "s.gamepad === 'emulated test pad'", 5, "the gamepad")
+    assert "emulated test pad" in p.evaluate("document.getElementById('gamepad').textContent")
+    s0 = flight.latest_state()
+    # stick back and right: α up, σ right, at a rate, for about a second
+    p.evaluate("window.__pad.axes = [0.6, 0.8, 0, 0]")
+    time.sleep(1.0)
+    p.evaluate("window.__pad.axes = [0, 0, 0, 0]")
+    time.sleep(0.5)
+    s1 = flight.latest_state()
+    assert s1.alpha_cmd_deg > s0.alpha_cmd_deg + 0.5, (s0.alpha_cmd_deg, s1.alpha_cmd_deg)
+    assert s1.bank_cmd_deg > s0.bank_cmd_deg + 2.0, (s0.bank_cmd_deg, s1.bank_cmd_deg)
+    # inside the deadband the stick commands nothing
+    p.evaluate("window.__pad.axes = [0.1, -0.1, 0, 0]")
+    time.sleep(0.6)
+    s2 = flight.latest_state()
+    assert (s2.alpha_cmd_deg, s2.bank_cmd_deg) == (s1.alpha_cmd_deg, s1.bank_cmd_deg)
+    # button A reverses the bank
+    p.evaluate("window.__pad.buttons[0] = {pressed: true, touched: true, value: 1}")
+    assert _cmd_reaches(flight, bank=-s2.bank_cmd_deg)
+    p.evaluate("window.__pad.buttons[0] = {pressed: false, touched: false, value: 0}")
+
+
+def test_a_second_tab_is_its_own_pilot_and_an_observer_cannot_fly(flight):
+    second = flight.browser.new_tab(WIDTH, HEIGHT)
+    second.open(flight.url)
+    _wait_page(second, "s.last && s.last.state", 30)
+    assert _page(second, "s.last.me") == "pilot-2"
+    assert _page(second, "s.last.role") == "OBSERVER"  # pilot-1 holds control
+    assert until(lambda: "pilot-2" in (flight.bus.of("sim/status")[-1][1].pilots or []), 10)
+    watcher = flight.browser.new_tab(WIDTH, HEIGHT)
+    watcher.open(flight.url + "?role=observer")
+    _wait_page(watcher, "s.last && s.last.state && s.fp", 30)
+    assert _page(watcher, "s.last.observer") is True
+    me = _page(watcher, "s.last.me")
+    before = flight.latest_state().alpha_cmd_deg
+    for key in ("ArrowUp", "ArrowUp", "t", "a"):
+        watcher.press(key)
+    _wait_page(watcher, "s.last.note.startsWith('observer')", 10, "the observer's refusal")
+    time.sleep(0.5)
+    assert flight.latest_state().alpha_cmd_deg == before
+    assert not [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == me]
+    assert not [m for _, m in flight.bus.of("sim/command") if m and m.pilot_id == me]
+    # the second tab cannot fly either until pilot-1 hands control over (h)
+    second.press("ArrowUp")
+    _wait_page(second, "s.last.note.startsWith('control is with pilot-1')", 10)
+    flight.pilot.press("h")
+    assert until(lambda: flight.holder() == "pilot-2", 10), flight.holder()
+    _wait_page(second, "s.last.role === 'PILOT'", 10)
+    a0 = flight.latest_state().alpha_cmd_deg
+    second.press("ArrowDown")
+    assert _cmd_reaches(flight, a0 - 0.5)
+    assert [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == "pilot-2"]
+    second.press("h")  # and back to pilot-1
+    assert until(lambda: flight.holder() == "pilot-1", 10), flight.holder()
+    SHOTS.mkdir(exist_ok=True)
+    watcher.screenshot().save(SHOTS / "station-observer.png")
+    flight.second, flight.watcher = second, watcher
+
+
+def test_a_frozen_tab_is_sent_nothing_and_shows_the_latest_when_back(flight):
+    w = flight.watcher
+    w.call("Page.setWebLifecycleState", state="frozen")
+    n_pilot = _page(flight.pilot, "s.drawn")
+    time.sleep(2.0)
+    # the others fly on
+    assert _page(flight.pilot, "s.drawn") > n_pilot + 5
+    held0 = _page(w, "s.last.server.held")
+    w.call("Page.setWebLifecycleState", state="active")
+    # frozen, a page is hidden too; headless Chromium shows it again as focused
+    w.call("Emulation.setFocusEmulationEnabled", enabled=True)
+    t_back = flight.latest_state().t_ns * 1e-9
+    # what was in flight is drawn first, then the latest: nothing was queued for it
+    _wait_page(w, f"s.last.state.t_s >= {t_back - 0.5}", 5, "the latest state")
+    held = _page(w, "s.last.server.held") - held0
+    print(f"frames held for a tab frozen 2 s: {held}")
+    assert held >= 10, held
+
+
+def test_a_station_bound_beyond_loopback_needs_its_token(flight):
+    proc = subprocess.Popen(
+        [BIN, "station", "--session", flight.session, "--bind", "0.0.0.0", "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        env=flight.env,
+    )
+    try:
+        out = Output(proc.stdout)
+        url = until(lambda: out.find(r"station: (http://\S+)\s*$"), 60, 0.1)
+        assert url and "?token=" in url, out.text()
+        port, token = re.search(r":(\d+)/\?token=(\S+)", url).groups()
+        base = f"http://127.0.0.1:{port}"
+        for path in ("/", "/?token=wrong", "/ws?token=wrong"):
+            with pytest.raises(urllib.error.HTTPError) as e:
+                urllib.request.urlopen(base + path, timeout=10)
+            assert e.value.code == 403, path
+        with urllib.request.urlopen(f"{base}/?token={token}", timeout=10) as r:
+            assert r.status == 200 and b"station.js" in r.read()
+        tab = flight.browser.new_tab(1024, 700)
+        tab.open(f"{base}/?token=wrong")
+        assert "wrong or missing token" in tab.evaluate("document.body.innerText")
+        tab.open(f"{base}/?token={token}")
+        _wait_page(tab, "s.last && s.last.state", 30, "frames through the token")
+        assert _page(tab, "s.last.me") == "web-1"
+        tab.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+
+
+def _nodes_left(session):
+    r = subprocess.run(
+        ["pgrep", "-f", "--", NODES + f".*{session}"], capture_output=True, text=True
+    )
+    assert r.returncode in (0, 1), r.stderr
+    return r.stdout.split()
+
+
+def test_closing_the_pilots_tab_leaves_control_to_the_autopilot(flight):
+    assert flight.holder() == "pilot-1"
+    flight.pilot.close()
+    assert until(lambda: flight.holder() == "autopilot", 15), flight.holder()
+    t = time.monotonic()
+    assert until(
+        lambda: [
+            m
+            for tm, m in flight.bus.of("pilot/control")
+            if m and m.pilot_id == "autopilot" and tm > t
+        ],
+        10,
+    )
+    _wait_page(flight.second, "s.last.role === 'AUTOPILOT'", 10)
+    rc = flight.stop()
+    assert rc == 0, flight.output.text()[-3000:]
+    assert until(lambda: _nodes_left(flight.session) == [], 30, 0.2), _nodes_left(flight.session)
+    assert "flight log" in flight.output.text()
+    mcap = flight.out / f"{flight.session}.mcap"
+    ctl = {m.pilot_id for _, _, m in read_mcap(str(mcap), "pilot/control")}
+    assert {"pilot-1", "pilot-2", "autopilot"} <= ctl, ctl
+    doc = flight.run_dir / f"{flight.session}.json"
+    assert not doc.exists()
