@@ -87,7 +87,8 @@ class ConsoleLink:
         self._sim_alive_sub = self._z.liveliness().declare_subscriber(
             f"{M.PREFIX}/{session}/alive/sim/*", self._on_sim_alive, history=True
         )
-        threading.Thread(target=self._fetch_scenario, daemon=True).start()
+        self._fetcher = threading.Thread(target=self._fetch_scenario, daemon=True)
+        self._fetcher.start()
         self.node.announce()
 
     # -- receiving -------------------------------------------------------------
@@ -271,4 +272,7 @@ class ConsoleLink:
         if self._closed:
             return
         self._closed = True
+        # the scenario's fetch stops within a query's second (no sim yet): ended before
+        # the session closes, it is never inside zenoh when the interpreter exits
+        self._fetcher.join(timeout=2.0)
         self.node.close()

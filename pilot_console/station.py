@@ -99,6 +99,7 @@ class Station:
         self.config = config
         self.tabs: set[Tab] = set()
         self._ids: set[str] = set()
+        self._closing: set[asyncio.Future] = set()
         self._log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self._last_refusal_note = -REFUSAL_NOTE_EVERY_S
         self.app = web.Application()
@@ -172,11 +173,22 @@ class Station:
             await self._receive(tab)
         finally:
             sender.cancel()
+            # the link closes whatever happens to this handler (a server shutting down
+            # cancels it): a link left open keeps its zenoh session and threads
+            closing = asyncio.ensure_future(asyncio.to_thread(link.close))
+            self._closing.add(closing)
+            closing.add_done_callback(self._closing.discard)
             self.tabs.discard(tab)
-            await asyncio.to_thread(link.close)
+            await asyncio.shield(closing)
             self._ids.discard(pilot_id)
             self._log(f"station: tab {pilot_id} left")
         return ws
+
+    async def drain(self, timeout_s: float = 10.0) -> None:
+        """Until every tab has gone and its link is closed (or the timeout)."""
+        deadline = time.monotonic() + timeout_s
+        while (self.tabs or self._closing) and time.monotonic() < deadline:
+            await asyncio.sleep(0.05)
 
     # -- frames out ----------------------------------------------------------------
     async def _send_frames(self, tab: Tab) -> None:
@@ -308,6 +320,7 @@ class Station:
         finally:
             for tab in list(self.tabs):
                 await tab.ws.close()
+            await self.drain()
             await runner.cleanup()
 
 
