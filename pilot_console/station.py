@@ -324,6 +324,22 @@ class Station:
             await runner.cleanup()
 
 
+def cannot_listen(bind: str, port: int) -> str | None:
+    """Why the station could not listen there (one line), or None: checked before a
+    launcher starts its nodes, so that a busy port costs nothing."""
+    try:
+        infos = socket.getaddrinfo(bind or None, port, type=socket.SOCK_STREAM)
+        with socket.socket(infos[0][0], socket.SOCK_STREAM) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            s.bind(infos[0][4])
+    except OSError as e:
+        return (
+            f"cannot listen on {bind}:{port}: {e.strerror or e} "
+            "(--port P picks another; 0: any free port)"
+        )
+    return None
+
+
 def token_for(bind: str) -> str | None:
     """No token on a loopback address; a fresh one elsewhere."""
     return None if is_loopback(bind) else secrets.token_urlsafe(16)
@@ -395,6 +411,10 @@ def main(args) -> int:
             autopilot_id = doc.get("autopilot_id") or autopilot_id
     except sessions.SessionError as e:
         print(f"reentry station: {e}", file=sys.stderr)
+        return 2
+    why = cannot_listen(args.bind, args.port)
+    if why is not None:
+        print(f"reentry station: {why}", file=sys.stderr)
         return 2
     config = StationConfig(
         session=args.session,

@@ -156,6 +156,10 @@ def _checked(args) -> str | None:
     except (ScenarioError, ValueError) as e:
         print(f"reentry fly: {e}", file=sys.stderr)
         return None
+    why = station.cannot_listen(args.bind, args.port) if args.web else None
+    if why is not None:
+        print(f"reentry fly: {why}", file=sys.stderr)
+        return None
     if not args.web and not sys.stdout.isatty():
         print(
             "reentry fly: needs a terminal (stdout is not a tty); --web flies from a browser",
@@ -192,6 +196,7 @@ def fly(args) -> int:
     sim_out = tempfile.TemporaryFile()  # the sim's JSON summary
     procs: dict[str, subprocess.Popen] = {}
     holder: dict = {}
+    web_rc = 0
     try:
         _start_nodes(args, session, mesh, procs, sim_out, out, mcap, rrd, lambda r: secure.get(r))
         sessions.write(
@@ -205,7 +210,7 @@ def fly(args) -> int:
             rrd=rrd,
         )
         if args.web:
-            _fly_from_browser(args, session, mesh, procs, log_path)
+            web_rc = _fly_from_browser(args, session, mesh, procs, log_path)
         else:
             _fly_from_terminal(args, session, mesh, mcap, holder)
     finally:
@@ -221,7 +226,7 @@ def fly(args) -> int:
         _report(summary, mcap, rrd, log_path, failed)
     except OSError:
         pass  # the terminal is gone (hang-up): the files are the report
-    return 1 if failed else 0
+    return web_rc or (1 if failed else 0)
 
 
 def _fly_from_terminal(args, session, mesh, mcap, holder: dict) -> None:
@@ -244,8 +249,9 @@ def _fly_from_terminal(args, session, mesh, mcap, holder: dict) -> None:
     app.run_until_signalled()
 
 
-def _fly_from_browser(args, session, mesh, procs, log_path) -> None:
-    """The browser station until Ctrl-C (or SIGTERM, SIGHUP): the first tab is pilot-1."""
+def _fly_from_browser(args, session, mesh, procs, log_path) -> int:
+    """The browser station until Ctrl-C (or SIGTERM, SIGHUP): the first tab is pilot-1.
+    Returns 0, or 2 when the station cannot listen (said why)."""
     config = station.StationConfig(
         session=session,
         connect=tuple(ep for r in mesh.roles for ep in mesh.endpoints[r]) + tuple(args.connect),
@@ -277,7 +283,7 @@ def _fly_from_browser(args, session, mesh, procs, log_path) -> None:
         # pilot's control, not on a hand-over to the autopilot
         _stop_nodes({"sim": procs["sim"]}, None)
 
-    station.run(config, on_ready=ready, extra_stop=sim_over, on_stop=sim_first)
+    return station.run(config, on_ready=ready, extra_stop=sim_over, on_stop=sim_first)
 
 
 def _stop_nodes(procs, link) -> None:

@@ -11,6 +11,7 @@ const station = (window.station = {
   fp: null, // the latest footprint view
   ground: null,
   drawn: 0, // frames drawn
+  drawMs: undefined, // the time a frame takes to draw (moving average)
   fps: 0,
   labels: [], // the footprint's line labels as drawn: {kind, text, value_deg}
   gamepad: null,
@@ -20,6 +21,7 @@ let pending = null;
 let scheduled = false;
 let fpDirty = false;
 let view = null; // the footprint panel's extents in km (kept steady between footprints)
+let groundDrawn = -1e9;
 const fpsTimes = [];
 
 // ------------------------------------------------------------------ helpers
@@ -45,9 +47,28 @@ function niceStep(span, count) {
 function clear(svg) {
   while (svg.firstChild) svg.removeChild(svg.firstChild);
 }
+// each drawing's size, measured once (and again after a resize): measuring after a
+// change to the page forces a layout, several a frame otherwise
+const sizes = new Map();
 function size(svg) {
-  const r = svg.getBoundingClientRect();
-  return [Math.max(r.width, 10), Math.max(r.height, 10)];
+  let wh = sizes.get(svg);
+  if (!wh) {
+    const r = svg.getBoundingClientRect();
+    wh = [Math.max(r.width, 10), Math.max(r.height, 10)];
+    if (r.width > 0) sizes.set(svg, wh);
+  }
+  return wh;
+}
+// text and markup set only when they change (the same text set again still costs a
+// style pass)
+function setText(e, text) {
+  if (e.textContent !== text) e.textContent = text;
+}
+function setHTML(e, html) {
+  if (e.__html !== html) {
+    e.innerHTML = html;
+    e.__html = html;
+  }
 }
 
 // ------------------------------------------------------------------ the socket
@@ -89,39 +110,49 @@ function draw(now) {
   scheduled = false;
   const f = pending;
   if (!f) return;
+  const t0 = performance.now();
   station.last = f;
-  drawHeader(f);
-  drawInstruments(f);
-  drawWarnings(f);
-  if (fpDirty || f.marks) drawFootprint(f, fpDirty);
-  if (station.ground) drawGround(f);
+  const P = (station.prof = station.prof || {});
+  const tm = (k, fn) => { const a = performance.now(); fn(); P[k] = 0.9 * (P[k] || 0) + 0.1 * (performance.now() - a); };
+  tm("header", () => drawHeader(f));
+  tm("inst", () => drawInstruments(f));
+  tm("warn", () => drawWarnings(f));
+  tm("fp", () => { if (fpDirty || f.marks) drawFootprint(f, fpDirty); });
+  // the map: at each new footprint, and its vehicle once a second in between
+  if (station.ground && (fpDirty || now - groundDrawn > 1000)) {
+    drawGround(f);
+    groundDrawn = now;
+  }
   fpDirty = false;
   station.drawn += 1;
   fpsTimes.push(now);
   while (fpsTimes.length && now - fpsTimes[0] > 2000) fpsTimes.shift();
   station.fps = fpsTimes.length > 1 ? (1000 * (fpsTimes.length - 1)) / (now - fpsTimes[0]) : 0;
+  const ms = performance.now() - t0;
+  station.drawMs = station.drawMs === undefined ? ms : 0.9 * station.drawMs + 0.1 * ms;
   send({ t: "ack", seq: f.seq });
 }
 
 // ------------------------------------------------------------------ header, warnings
 function drawHeader(f) {
-  $("scenario").textContent = f.scenario || "…";
-  $("session").textContent = `session ${f.session}`;
+  setText($("scenario"), f.scenario || "…");
+  setText($("session"), `session ${f.session}`);
   const role = $("role");
-  role.textContent = f.role;
-  role.className = "badge " + f.role;
-  $("me").textContent = f.me + (f.observer ? " (observer)" : "");
-  $("holder").textContent = `control: ${f.holder || "nobody"}`;
+  setText(role, f.role);
+  if (role.className !== "badge " + f.role) role.className = "badge " + f.role;
+  setText($("me"), f.me + (f.observer ? " (observer)" : ""));
+  setText($("holder"), `control: ${f.holder || "nobody"}`);
   const s = f.state;
-  $("phase").textContent = s ? `phase ${s.phase}` + (s.paused ? " · PAUSED" : "") : "";
+  setText($("phase"), s ? `phase ${s.phase}` + (s.paused ? " · PAUSED" : "") : "");
   const st = f.status;
-  $("clock").textContent = s
+  setText($("clock"), s
     ? `T+ ${fmt(s.t_s, 1)} s` + (st ? ` · ×${fmt(st.real_time_factor, 2)} ${st.clock}` : "")
-    : "";
+    : "");
   const sv = f.server;
-  $("linkinfo").textContent =
+  setText($("linkinfo"),
     `frames ${fmt(station.fps, 1)}/s of ${fmt(sv.frame_hz)} · held ${sv.held}` +
-    ` · tabs ${sv.tabs}`;
+    (station.drawMs !== undefined ? ` · draw ${fmt(station.drawMs)} ms` : "") +
+    ` · tabs ${sv.tabs}`);
 }
 
 function segs(parent, line) {
@@ -133,7 +164,11 @@ function segs(parent, line) {
   }
 }
 
+let warned = "";
 function drawWarnings(f) {
+  const key = JSON.stringify([f.miss, f.command && [f.command.mode, f.command.reason, f.command.detail, f.command.reachable], f.warnings]);
+  if (key === warned) return;
+  warned = key;
   const miss = $("miss");
   miss.textContent = "";
   for (const line of f.miss) {
@@ -211,7 +246,7 @@ function meter(box, value, limit, fullScale, text, peak) {
   }
   const xp = (peak / top) * w;
   el("path", { d: `M${xp - 4},0 h8 l-4,6 z`, fill: "#e6edf3", class: "peak" }, svg);
-  box.querySelector(".m-text").innerHTML = text;
+  setHTML(box.querySelector(".m-text"), text);
 }
 
 function bugs(box, lo, hi, flown, cmd, rec, digits, signed) {
@@ -242,11 +277,11 @@ function bugs(box, lo, hi, flown, cmd, rec, digits, signed) {
     el("path", { d: `M${x - 6},${mid + 13} h12 l-6,-8 z`, fill: "#ffffff", class: "bug-flown" }, svg);
   }
   const sg = (v) => (signed ? (v >= 0 ? "+" : "") : "") + fmt(v, digits) + "°";
-  box.querySelector(".m-text").innerHTML =
+  setHTML(box.querySelector(".m-text"),
     flown === null || flown === undefined
       ? ""
       : `flown <b>${sg(flown)}</b> · cmd <b class="k cmd">${sg(cmd)}</b>` +
-        (rec !== null && rec !== undefined ? ` · rec <b class="k rec">${sg(rec)}</b>` : "");
+        (rec !== null && rec !== undefined ? ` · rec <b class="k rec">${sg(rec)}</b>` : ""));
 }
 
 function drawInstruments(f) {
@@ -258,15 +293,15 @@ function drawInstruments(f) {
   r.setAttribute("id", "alt-readout");
   r.setAttribute("data-t-ns", s.t_ns);
   r.setAttribute("data-alt-m", s.alt_m);
-  $("alt-ft").textContent = `${fmt(s.alt_m / 0.3048)} ft`;
+  setText($("alt-ft"), `${fmt(s.alt_m / 0.3048)} ft`);
   tape($("speed-tape"), s.speed_mps, 100, 500, 3000, (v) => fmt(v), fmt(s.speed_mps));
-  $("speed-mph").textContent = `${fmt(s.speed_mps / 0.44704)} mph`;
-  $("gamma").textContent = `${s.fpa_deg >= 0 ? "+" : ""}${fmt(s.fpa_deg, 2)}°`;
-  $("heading").textContent = `${fmt(s.heading_deg, 1)}°`;
-  $("togo").textContent = s.range_to_go_m === null ? "no destination" : `${fmt(s.range_to_go_m / 1000)} km`;
-  $("range").textContent = `${fmt(s.range_m / 1000)} km flown`;
-  $("heatload").textContent = `${fmt(s.heat_load_jpm2 / 1e7, 2)} kJ/cm²`;
-  $("dragbody").textContent = L.drag_body ? (s.drag_body_attached ? "towed (j drops it)" : "dropped") : "none";
+  setText($("speed-mph"), `${fmt(s.speed_mps / 0.44704)} mph`);
+  setText($("gamma"), `${s.fpa_deg >= 0 ? "+" : ""}${fmt(s.fpa_deg, 2)}°`);
+  setText($("heading"), `${fmt(s.heading_deg, 1)}°`);
+  setText($("togo"), s.range_to_go_m === null ? "no destination" : `${fmt(s.range_to_go_m / 1000)} km`);
+  setText($("range"), `${fmt(s.range_m / 1000)} km flown`);
+  setText($("heatload"), `${fmt(s.heat_load_jpm2 / 1e7, 2)} kJ/cm²`);
+  setText($("dragbody"), L.drag_body ? (s.drag_body_attached ? "towed (j drops it)" : "dropped") : "none");
   const lt = f.load_time;
   const pl = peakOf("load", s.load_g, s.t_s);
   meter(
@@ -389,9 +424,13 @@ function scaleBar(svg, T, x, y) {
   }
 }
 
-function boxOf(t) {
-  const b = t.getBBox();
-  return { x0: b.x - 2, y0: b.y - 1, x1: b.x + b.width + 2, y1: b.y + b.height + 1 };
+// a label's box from the font's metrics (a canvas measures text without laying out
+// the page; getBBox on each try would force a layout per try)
+const measure = document.createElement("canvas").getContext("2d");
+function textBox(text, x, y, fs, bold) {
+  measure.font = `${bold ? "bold " : ""}${fs}px "DejaVu Sans", Arial, sans-serif`;
+  const w = measure.measureText(text).width;
+  return { x0: x - w / 2 - 2, y0: y - fs * 0.8 - 1, x1: x + w / 2 + 2, y1: y + fs * 0.25 + 1 };
 }
 function overlaps(a, b) {
   return a.x0 < b.x1 && b.x0 < a.x1 && a.y0 < b.y1 && b.y0 < a.y1;
@@ -425,16 +464,15 @@ function placeLabels(svg, T, fp, taken) {
       for (const f of fractions) {
         const [x, y] = pts.length > 1 ? at(f) : pts[0];
         for (const [dx, dy] of offsets) {
-          const t = el("text", { x: x + dx, y: y + dy + 4, "text-anchor": "middle", fill: colour, "font-size": fs, "font-weight": "bold",
-            stroke: "#161b22", "stroke-width": 3, "paint-order": "stroke" }, g);
-          t.textContent = line.label;
-          const b = boxOf(t);
+          const b = textBox(line.label, x + dx, y + dy + 4, fs, true);
           const inside = b.x0 >= area.x0 && b.x1 <= area.x1 && b.y0 >= area.y0 && b.y1 <= area.y1;
           if (inside && !boxes.some((o) => overlaps(b, o))) {
+            const t = el("text", { x: x + dx, y: y + dy + 4, "text-anchor": "middle", fill: colour, "font-size": fs, "font-weight": "bold",
+              stroke: "#161b22", "stroke-width": 3, "paint-order": "stroke" }, g);
+            t.textContent = line.label;
             placed = [t, b];
             break;
           }
-          g.removeChild(t);
         }
         if (placed) break;
       }
@@ -444,7 +482,7 @@ function placeLabels(svg, T, fp, taken) {
       const [x, y] = pts.length > 1 ? at(0.5) : pts[0];
       const t = el("text", { x, y: y + 4, "text-anchor": "middle", fill: colour, "font-size": 9, stroke: "#161b22", "stroke-width": 3, "paint-order": "stroke" }, g);
       t.textContent = line.label;
-      placed = [t, boxOf(t)];
+      placed = [t, textBox(line.label, x, y + 4, 9, false)];
     }
     placed[0].setAttribute("class", "line-label " + line.kind);
     placed[0].setAttribute("data-value-deg", line.value_deg);
@@ -614,8 +652,8 @@ function drawGround(f) {
     const p = f.marks.ground_vehicle;
     el("circle", { cx: T.X(p[0]), cy: T.Y(p[1]), r: 4, fill: "#ffd33d", stroke: "#000" }, svg);
   }
-  const t = el("text", { x: w - m.r, y: 14, "text-anchor": "end", fill: "#8b949e", "font-size": 10 }, svg);
-  t.textContent = `equal distances, grid ${fmt(step)} km`;
+  const t = el("text", { x: w - m.r - 4, y: h - m.b - 6, "text-anchor": "end", fill: "#8b949e", "font-size": 10 }, svg);
+  t.textContent = `equal distances · grid ${fmt(step)} km · ● vehicle`;
 }
 
 // ------------------------------------------------------------------ keys and gamepad
@@ -663,7 +701,7 @@ function pollGamepad() {
   const box = $("gamepad");
   if (!gp) {
     station.gamepad = null;
-    box.textContent = "no gamepad (any will do: stick = rate of α and σ, A reverses σ, B jettisons)";
+    setText(box, "no gamepad (any will do: stick = rate of α and σ, A reverses σ, B jettisons)");
     return;
   }
   const x = shaped(gp.axes[0] || 0), y = shaped(gp.axes[1] || 0);
@@ -679,5 +717,5 @@ function pollGamepad() {
   padPrev = pressed;
 }
 setInterval(pollGamepad, 50);
-window.addEventListener("resize", () => { station.fpT = null; view = null; fpDirty = true; });
+window.addEventListener("resize", () => { sizes.clear(); station.fpT = null; view = null; fpDirty = true; });
 connect();

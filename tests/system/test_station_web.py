@@ -241,7 +241,7 @@ def test_the_page_draws_the_footprint_and_the_instruments(flight):
         n0 = _page(p, "s.drawn")
         time.sleep(1.0)
         rates.append(_page(p, "s.drawn") - n0)
-    print(f"frames drawn per second: {rates}")
+    print(f"frames drawn per second: {rates}; a frame's script {_page(p, 's.drawMs'):.1f} ms")
     assert sorted(rates)[1] >= 5, rates
     SHOTS.mkdir(exist_ok=True)
     p.screenshot().save(SHOTS / "station-pilot.png")
