@@ -205,30 +205,11 @@ class ConsoleApp(App):
                 )
             ),
         )
-        sit = D.Situation(
-            state=st,
-            footprint=snap["footprint"],
-            command=snap["command"],
-            state_age_s=snap["state_age_s"],
-            command_age_s=snap["command_age_s"],
-            guidance_expected=self.link.guidance_expected,
-            holder=snap["holder"],
-            me=self.link.pilot_id,
-            autopilot_id=self.link.autopilot_id,
-            observer=self.link.observer,
-            outcome=snap["outcome"],
-            note=snap["note"],
-            sim_gone=snap["sim_gone"],
-            stray=snap["stray"],
-        )
+        sit = D.Situation.of(snap, self.link)
         warn = D.warnings(sit, lim)[:3]
         self._show("warnings", _text([[(f" {t} ", lvl)] for lvl, t in warn]))
-        if self.link.holds:
-            role = ("PILOT", "ok")
-        elif snap["holder"] == self.link.autopilot_id:
-            role = ("AUTOPILOT", "info")
-        else:
-            role = ("OBSERVER", "caution")
+        name_of = D.role_of(self.link)
+        role = (name_of, {"PILOT": "ok", "AUTOPILOT": "info", "OBSERVER": "caution"}[name_of])
         name = snap["info"].name if snap["info"] is not None else "…"
         self._show(
             "header",

@@ -636,6 +636,36 @@ class Situation:
     sim_gone: bool = False  # the sim's liveliness token went away
     stray: StrayWatch | None = None  # the attitude flown against the recommendation
 
+    @classmethod
+    def of(cls, snap: dict, link) -> "Situation":
+        """From a console link's `snapshot()` and the link's own settings (who it is)."""
+        return cls(
+            state=snap["state"],
+            footprint=snap["footprint"],
+            command=snap["command"],
+            state_age_s=snap["state_age_s"],
+            command_age_s=snap["command_age_s"],
+            guidance_expected=link.guidance_expected,
+            holder=snap["holder"],
+            me=link.pilot_id,
+            autopilot_id=link.autopilot_id,
+            observer=link.observer,
+            outcome=snap["outcome"],
+            note=snap["note"],
+            sim_gone=snap["sim_gone"],
+            stray=snap["stray"],
+        )
+
+
+def role_of(link) -> str:
+    """PILOT (this console flies), AUTOPILOT (the standby flies), OBSERVER (another does,
+    or nobody)."""
+    if link.holds:
+        return "PILOT"
+    if link.holder is not None and link.holder == link.autopilot_id:
+        return "AUTOPILOT"
+    return "OBSERVER"
+
 
 GUIDANCE_LOST_S = 3.0
 STATE_LOST_S = 2.0

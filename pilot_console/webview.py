@@ -40,6 +40,26 @@ def _xy(p) -> list[float] | None:
     return None if p is None else [round(p[0], 3), round(p[1], 3)]
 
 
+MAX_RUNGS = 12  # a bank-only footprint's rungs drawn, at most (each labelled)
+RUNG_STEPS_DEG = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0, 90.0)
+
+
+def _multiple(v: float, step: float) -> bool:
+    return step == 0.0 or abs(v / step - round(v / step)) < 1e-6
+
+
+def rung_step(banks_deg: list[float]) -> float:
+    """The step of |σ| between the rungs drawn: the finest of RUNG_STEPS_DEG that keeps
+    them to MAX_RUNGS (a capsule's footprint has one every 2.5°: 72 lines, unreadable);
+    0: every rung (finer or irregular grids)."""
+    if len(banks_deg) <= MAX_RUNGS:
+        return 0.0
+    for step in RUNG_STEPS_DEG:
+        if sum(_multiple(b, step) for b in banks_deg) <= MAX_RUNGS:
+            return step
+    return RUNG_STEPS_DEG[-1]
+
+
 def _runs(idx: list[int], pts: list) -> list[list[int]]:
     """The runs of consecutive trims (indices) whose landings are valid."""
     runs, cur = [], []
@@ -80,18 +100,21 @@ def _lines(fp, pts) -> list[dict]:
                 )
     else:
         mid = nb // 2
-        for k in range(1, mid + 1):
-            i, j = mid - k, mid + k
-            if j < nb and pts[i] is not None and pts[j] is not None:
-                b = abs(fp.banks_deg[j])
-                out.append(
-                    {
-                        "kind": "bank",
-                        "value_deg": b,
-                        "label": "|σ| " + deg_label(b),
-                        "runs": [[i, j]],
-                    }
-                )
+        rungs = [(mid - k, mid + k) for k in range(1, mid + 1) if mid + k < nb]
+        step = rung_step([abs(fp.banks_deg[j]) for _, j in rungs])
+        for i, j in rungs:
+            b = abs(fp.banks_deg[j])
+            if pts[i] is None or pts[j] is None or not _multiple(b, step):
+                continue
+            out.append(
+                {
+                    "kind": "bank",
+                    "value_deg": b,
+                    "label": "|σ| " + deg_label(b),
+                    "runs": [[i, j]],
+                    "label_at": "ends",
+                }
+            )
     return out
 
 
@@ -237,15 +260,6 @@ def _status(s) -> dict | None:
     }
 
 
-def role_of(link) -> str:
-    """PILOT (this tab flies), AUTOPILOT (the standby flies), OBSERVER (someone else)."""
-    if link.holds:
-        return "PILOT"
-    if link.holder is not None and link.holder == link.autopilot_id:
-        return "AUTOPILOT"
-    return "OBSERVER"
-
-
 class TabView:
     """One tab's frames from its link: the footprint history and the ground track it
     keeps, and which footprint it has sent (a footprint goes once, at its arrival)."""
@@ -263,22 +277,7 @@ class TabView:
             self.track = GroundTrack(lim.radius_m)
         if st is not None:
             self.track.update(st)
-        sit = D.Situation(
-            state=st,
-            footprint=snap["footprint"],
-            command=snap["command"],
-            state_age_s=snap["state_age_s"],
-            command_age_s=snap["command_age_s"],
-            guidance_expected=link.guidance_expected,
-            holder=snap["holder"],
-            me=link.pilot_id,
-            autopilot_id=link.autopilot_id,
-            observer=link.observer,
-            outcome=snap["outcome"],
-            note=snap["note"],
-            sim_gone=snap["sim_gone"],
-            stray=snap["stray"],
-        )
+        sit = D.Situation.of(snap, link)
         info = snap["info"]
         out = {
             "type": "frame",
@@ -286,7 +285,7 @@ class TabView:
             "scenario": info.name if info is not None else None,
             "me": link.pilot_id,
             "observer": link.observer,
-            "role": role_of(link),
+            "role": D.role_of(link),
             "holder": snap["holder"],
             "autopilot_id": link.autopilot_id,
             "outcome": snap["outcome"],

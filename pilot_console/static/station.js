@@ -416,7 +416,7 @@ function scaleBar(svg, T, x, y) {
   const t = el("text", { x: x + len / 2, y: y - 8, "text-anchor": "middle", fill: "#e6edf3", "font-size": 11 }, g);
   t.textContent = `${fmt(km)} km`;
   if (T.stretch !== 1) {
-    const kmy = niceStep((T.y1 - T.y0) / 3, 1);
+    const kmy = niceStep((T.y1 - T.y0) / 6, 1);
     const ly = kmy * T.sy;
     el("path", { d: `M${x + len + 28},${y} h5 v${-ly} h-5`, stroke: "#d29922", fill: "none", "stroke-width": 2 }, g);
     const ty = el("text", { x: x + len + 38, y: y - ly / 2 + 4, fill: "#d29922", "font-size": 11 }, g);
@@ -444,6 +444,8 @@ function placeLabels(svg, T, fp, taken) {
   const boxes = taken.slice();
   const area = { x0: T.m.l, y0: T.m.t, x1: T.w - T.m.r, y1: T.h - T.m.b };
   const fractions = [0.5, 0.35, 0.65, 0.2, 0.8, 0.1, 0.9, 0.0, 1.0];
+  // a rung between the two signs of σ: at its ends first, at the area's edge (Fig. 22)
+  const atEnds = [0.0, 1.0, 0.08, 0.92, 0.16, 0.84, 0.5];
   const offsets = [[0, 0], [0, -9], [0, 9], [10, 0], [-10, 0], [0, -18], [0, 18]];
   station.labels = [];
   for (const line of fp.lines) {
@@ -461,7 +463,7 @@ function placeLabels(svg, T, fp, taken) {
     const colour = line.kind === "alpha" ? "#58a6ff" : "#f0883e";
     let placed = null;
     for (const fs of [12, 11, 10]) {
-      for (const f of fractions) {
+      for (const f of line.label_at === "ends" ? atEnds : fractions) {
         const [x, y] = pts.length > 1 ? at(f) : pts[0];
         for (const [dx, dy] of offsets) {
           const b = textBox(line.label, x + dx, y + dy + 4, fs, true);
@@ -547,9 +549,10 @@ function drawFootprint(f, fresh) {
     placeLabels(g, T, fp, taken);
     station.fpMarks = el("g", { class: "moving" }, g);
     scaleBar(svg, T, T.m.l + 14, T.h - T.m.b - 12);
-    $("fp-note").textContent =
-      (T.stretch !== 1 ? `axes not of equal distance: crossrange stretched ×${fmt(T.stretch, 1)} · ` : "equal distances on both axes · ") +
-      `footprint at T+ ${fmt(fp.t_s, 1)} s, ${fp.alphas_deg.length}×${fp.banks_deg.length} trims, density ×${fmt(fp.density_factor, 2)}`;
+    setText($("fp-note"), T.stretch !== 1 ? `NOT equal distances: crossrange stretched ×${fmt(T.stretch, 1)}` : "equal distances on both axes");
+    setText($("fp-title"),
+      `Footprint at T+${fmt(fp.t_s, 1)} s: where the vehicle can land (${fp.alphas_deg.length}×${fp.banks_deg.length} constant trims; ` +
+      `density ×${fmt(fp.density_factor, 2)}; lecture Fig. 22)`);
     drawLegend(fp);
   }
   const T = station.fpT;

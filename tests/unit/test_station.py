@@ -7,6 +7,8 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import socket
+import subprocess
 
 import pytest
 from aiohttp.test_utils import TestClient, TestServer
@@ -14,6 +16,7 @@ from aiohttp.test_utils import TestClient, TestServer
 from contract import messages as M
 from pilot_console import station as S
 from pilot_console import webview as W
+from tests.conftest import BIN
 
 R_EARTH = 6.371e6
 KM_PER_DEG = R_EARTH * math.pi / 180 / 1000
@@ -112,6 +115,23 @@ def test_a_bank_only_footprint_has_its_rungs_of_constant_bank():
     assert v["bank_only"]
     labels = sorted(ln["label"] for ln in v["lines"])
     assert labels == ["|σ| 30°", "|σ| 60°", "α 25°"]
+
+
+def test_a_capsules_many_rungs_are_thinned_to_a_readable_few():
+    banks = [-180.0 + 5.0 * k for k in range(73)]  # every 5°, from -180° to +180°
+    fp = _footprint(
+        alphas_deg=[20.0],
+        banks_deg=banks,
+        landing_lat_deg=[-b / 90.0 for b in banks],
+        landing_lon_deg=[12.0 - abs(b) / 180.0 for b in banks],
+        peak_load_g=[3.0] * 73,
+        flags=[0] * 73,
+    )
+    v = W.footprint_view(fp, W.D.track_frame(0.0, 0.0, 90.0, R_EARTH))
+    rungs = [ln["value_deg"] for ln in v["lines"] if ln["kind"] == "bank"]
+    assert 6 <= len(rungs) <= W.MAX_RUNGS
+    assert rungs == sorted(rungs) and all(r % 15 == 0 for r in rungs), rungs
+    assert all(ln["label_at"] == "ends" for ln in v["lines"] if ln["kind"] == "bank")
 
 
 def test_the_ground_track_keeps_a_point_every_few_km_and_starts_over_on_a_reset():
@@ -254,3 +274,26 @@ def test_a_tab_that_draws_nothing_is_sent_nothing_more():
         await ws.close()
 
     asyncio.run(_with_station(_config(), body))
+
+
+def test_wrong_input_on_the_command_line_is_one_line():
+    r = subprocess.run(
+        [BIN, "station", "--session", "no-such-session-here"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2 and "no running session" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        r = subprocess.run(
+            [BIN, "fly", "etkin-glider-earth", "--web", "--port", str(port)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert r.returncode == 2 and "Address already in use" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
