@@ -221,6 +221,10 @@ class Station:
                 await tab.ws.send_str(json.dumps(frame, allow_nan=False))
         except (ConnectionResetError, asyncio.CancelledError):
             pass
+        except Exception as e:  # noqa: BLE001 - a frame that cannot be built: said, not hidden
+            self._log(f"station: no more frames for {tab.link.pilot_id}: {e!r}")
+            await tab.ws.send_str(json.dumps({"type": "error", "text": f"station error: {e!r}"}))
+            await tab.ws.close()
 
     # -- input in ------------------------------------------------------------------
     async def _receive(self, tab: Tab) -> None:

@@ -48,6 +48,7 @@ from simnode.scenario import ScenarioError, load
 from simnode.sim.clock import parse_clock
 
 PILOT_ID, AUTOPILOT_ID = "pilot-1", "autopilot"
+NOT_JOINED_EXIT = 3  # the sim's exit code when a node it waits for never joined
 
 
 class NodeOutput:
@@ -75,8 +76,11 @@ class NodeOutput:
             with self._lock:
                 self.log.write(line)
                 self.log.flush()
+                text = line.decode(errors="replace")
+                if not text.startswith(name + ":"):  # the sim names itself already
+                    text = f"{name}: {text}"
                 try:
-                    sys.stdout.write(f"{name}: {line.decode(errors='replace')}")
+                    sys.stdout.write(text)
                     sys.stdout.flush()
                 except (OSError, ValueError):
                     pass
@@ -222,6 +226,11 @@ def fly(args) -> int:
     summary = last_json_line(sim_out.read())
     sim_out.close()
     failed = {n: p.returncode for n, p in procs.items() if p.returncode not in (0, -2, 130)}
+    if args.web and failed.get("sim") == NOT_JOINED_EXIT:
+        # Ctrl-C while the sim waited for the pilot's page: stopped, not failed
+        del failed["sim"]
+        summary = None
+        print("reentry fly: stopped before the pilot's page opened: nothing was flown")
     try:
         _report(summary, mcap, rrd, log_path, failed)
     except OSError:
