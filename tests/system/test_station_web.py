@@ -1,8 +1,9 @@
 """`reentry fly --web` flown from headless Chromium: real nodes, a real browser.
 
-One flight of the lecture's glider in real time, its station on a free port; a test
-peer on the bus (tests/system/conftest.py `Observer`) hears what the sim, guidance and
-the tabs say; pages are driven over the DevTools pipe (tests/system/browser.py), keys
+One flight of the lecture's glider in real time, its station on a free port, its bus
+secured (`--secure`: TLS links, passwords and the ACL of `reentry secure-setup`, the
+tabs with the console's credentials); a test peer on the bus (tests/system/conftest.py
+`Observer`, with the observer's) hears what the sim, guidance and the tabs say; pages are driven over the DevTools pipe (tests/system/browser.py), keys
 typed as a keyboard types them, a gamepad emulated by a script that stands in for
 `navigator.getGamepads`. The tests run in order on that one flight:
 
@@ -94,11 +95,15 @@ class Output:
 class Flight:
     def __init__(self, tmp: Path):
         self.session = f"web-{uuid.uuid4().hex[:8]}"
-        self.run_dir, self.out = tmp / "run", tmp / "out"
+        self.run_dir, self.out, self.creds = tmp / "run", tmp / "out", tmp / "creds"
         self.env = dict(os.environ, REENTRY_RUNTIME_DIR=str(self.run_dir), PYTHONUNBUFFERED="1")
+        r = subprocess.run(
+            [BIN, "secure-setup", str(self.creds)], capture_output=True, text=True, timeout=60
+        )
+        assert r.returncode == 0, r.stderr
         self.proc = subprocess.Popen(
             [BIN, "fly", "etkin-glider-earth", "--web", "--port", "0", "--no-rrd"]
-            + ["--session", self.session, "--out", str(self.out)],
+            + ["--session", self.session, "--out", str(self.out), "--secure", str(self.creds)],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
@@ -113,7 +118,8 @@ class Flight:
             eps = sessions.connect_endpoints(sessions.read(self.session))
         finally:
             del os.environ["REENTRY_RUNTIME_DIR"]
-        self.bus = Observer(self.session, eps)
+        assert all(ep.startswith("tls/") for ep in eps), eps
+        self.bus = Observer(self.session, eps, zenoh_config=str(self.creds / "observer.json5"))
 
     def states(self):
         return [m for _, m in self.bus.of("sim/state") if m is not None]
@@ -362,7 +368,7 @@ def test_a_station_bound_beyond_loopback_needs_its_token(flight):
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         stdin=subprocess.DEVNULL,
-        env=flight.env,
+        env=dict(flight.env, REENTRY_ZENOH_CONFIG=str(flight.creds / "console.json5")),
     )
     try:
         out = Output(proc.stdout)
