@@ -112,15 +112,20 @@ function draw(now) {
   if (!f) return;
   const t0 = performance.now();
   station.last = f;
+  // each part's time (ms, moving average) in station.prof: where a slow page spends it
   const P = (station.prof = station.prof || {});
-  const tm = (k, fn) => { const a = performance.now(); fn(); P[k] = 0.9 * (P[k] || 0) + 0.1 * (performance.now() - a); };
+  const tm = (k, fn) => {
+    const a = performance.now();
+    fn();
+    P[k] = 0.9 * (P[k] || 0) + 0.1 * (performance.now() - a);
+  };
   tm("header", () => drawHeader(f));
   tm("inst", () => drawInstruments(f));
   tm("warn", () => drawWarnings(f));
   tm("fp", () => { if (fpDirty || f.marks) drawFootprint(f, fpDirty); });
   // the map: at each new footprint, and its vehicle once a second in between
   if (station.ground && (fpDirty || now - groundDrawn > 1000)) {
-    drawGround(f);
+    tm("ground", () => drawGround(f));
     groundDrawn = now;
   }
   fpDirty = false;
