@@ -72,7 +72,7 @@ class StationConfig:
     connect: tuple[str, ...] = ()
     autopilot_id: str = "autopilot"
     guidance_expected: bool = True
-    pilot_prefix: str = "web"  # tab pilot ids: <prefix>-1, -2, ... (the lowest free)
+    pilot_prefix: str = "web"  # tab pilot ids: <prefix>-1, -2, ... in the order they come
     observer_prefix: str = "web-observer"
     bind: str = "127.0.0.1"
     port: int = DEFAULT_PORT
@@ -98,7 +98,7 @@ class Station:
     def __init__(self, config: StationConfig, log=None):
         self.config = config
         self.tabs: set[Tab] = set()
-        self._ids: set[str] = set()
+        self._counts: dict[str, int] = {}
         self._closing: set[asyncio.Future] = set()
         self._log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self._last_refusal_note = -REFUSAL_NOTE_EVERY_S
@@ -133,11 +133,11 @@ class Station:
         return urlsplit(origin).netloc == request.host
 
     def _new_id(self, observer: bool) -> str:
+        """The next id of its kind, never one this station gave before: the sim refuses a
+        pilot's controls numbered below the last it took from that id (`stale_seq`), and
+        a tab's link numbers its own from 1."""
         prefix = self.config.observer_prefix if observer else self.config.pilot_prefix
-        n = 1
-        while f"{prefix}-{n}" in self._ids:
-            n += 1
-        self._ids.add(f"{prefix}-{n}")
+        self._counts[prefix] = n = self._counts.get(prefix, 0) + 1
         return f"{prefix}-{n}"
 
     async def _socket(self, request):
@@ -161,7 +161,6 @@ class Station:
                 guidance_expected=c.guidance_expected,
             )
         except Exception as e:  # noqa: BLE001 - zenoh's own errors: one line to the page
-            self._ids.discard(pilot_id)
             await ws.send_str(json.dumps({"type": "error", "text": f"cannot join: {e}"}))
             await ws.close()
             return ws
@@ -180,7 +179,6 @@ class Station:
             closing.add_done_callback(self._closing.discard)
             self.tabs.discard(tab)
             await asyncio.shield(closing)
-            self._ids.discard(pilot_id)
             self._log(f"station: tab {pilot_id} left")
         return ws
 
@@ -420,13 +418,16 @@ def main(args) -> int:
     if why is not None:
         print(f"reentry station: {why}", file=sys.stderr)
         return 2
+    # a station's own ids (web-3fa-1, ...): another station on the session, or this one
+    # restarted, never reuses one the sim has numbered controls from
+    prefix = args.id_prefix or f"web-{secrets.token_hex(2)[:3]}"
     config = StationConfig(
         session=args.session,
         connect=tuple(eps),
         autopilot_id=autopilot_id,
         guidance_expected=guidance_expected,
-        pilot_prefix=args.id_prefix,
-        observer_prefix=f"{args.id_prefix}-observer",
+        pilot_prefix=prefix,
+        observer_prefix=f"{prefix}-observer",
         bind=args.bind,
         port=args.port,
         token=token_for(args.bind),
@@ -463,5 +464,6 @@ def add_args(ap) -> None:
     add_web_args(ap)
     ap.add_argument("--autopilot-id", default="autopilot", help="the session's standby autopilot")
     ap.add_argument(
-        "--id-prefix", default="web", help="the tabs' pilot ids: PREFIX-1, PREFIX-2, ..."
+        "--id-prefix",
+        help="the tabs' pilot ids: PREFIX-1, PREFIX-2, ... (default web-XXX, XXX random)",
     )

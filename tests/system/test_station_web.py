@@ -16,8 +16,8 @@ typed as a keyboard types them, a gamepad emulated by a script that stands in fo
 - a frozen tab (a hidden one draws nothing) is sent nothing: its frames are held, the
   others fly on, and back it shows the latest;
 - a station bound beyond loopback refuses a wrong token, and serves the right one;
-- closing the pilot's tab leaves control to the standby autopilot; Ctrl-C stops every
-  node, and the flight log holds the tabs' controls.
+- closing the pilot's tab leaves control to the standby autopilot, and a new tab takes
+  it back (`a`); Ctrl-C stops every node, and the flight log holds the tabs' controls.
 
 Without Chromium the tests skip and say why; under CI=true that is a failure (CI
 installs it: .ci/run).
@@ -387,7 +387,7 @@ def test_a_station_bound_beyond_loopback_needs_its_token(flight):
         assert "wrong or missing token" in tab.evaluate("document.body.innerText")
         tab.open(f"{base}/?token={token}")
         _wait_page(tab, "s.last && s.last.state", 30, "frames through the token")
-        assert _page(tab, "s.last.me") == "web-1"
+        assert re.fullmatch(r"web-[0-9a-f]{3}-1", _page(tab, "s.last.me"))
         tab.close()
     finally:
         proc.send_signal(signal.SIGINT)
@@ -416,12 +416,24 @@ def test_closing_the_pilots_tab_leaves_control_to_the_autopilot(flight):
         10,
     )
     _wait_page(flight.second, "s.last.role === 'AUTOPILOT'", 10)
+    # the pilot comes back (a new tab: a new id) and takes control from the autopilot
+    back = flight.browser.new_tab(WIDTH, HEIGHT)
+    back.open(flight.url)
+    _wait_page(back, "s.last && s.last.role === 'AUTOPILOT' && s.last.state", 30)
+    me = _page(back, "s.last.me")
+    assert me not in ("pilot-1", "pilot-2"), me
+    back.press("a")
+    assert until(lambda: flight.holder() == me, 10), flight.holder()
+    _wait_page(back, "s.last.role === 'PILOT'", 10)
+    a0 = flight.latest_state().alpha_cmd_deg
+    back.press("ArrowUp")
+    assert _cmd_reaches(flight, a0 + 0.5), (a0, flight.states()[-1].alpha_cmd_deg)
     rc = flight.stop()
     assert rc == 0, flight.output.text()[-3000:]
     assert until(lambda: _nodes_left(flight.session) == [], 30, 0.2), _nodes_left(flight.session)
     assert "flight log" in flight.output.text()
     mcap = flight.out / f"{flight.session}.mcap"
     ctl = {m.pilot_id for _, _, m in read_mcap(str(mcap), "pilot/control")}
-    assert {"pilot-1", "pilot-2", "autopilot"} <= ctl, ctl
+    assert {"pilot-1", "pilot-2", "autopilot", me} <= ctl, ctl
     doc = flight.run_dir / f"{flight.session}.json"
     assert not doc.exists()
