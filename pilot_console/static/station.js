@@ -364,7 +364,7 @@ function steadyView(e) {
 function transformFor(svg, v) {
   const [w, h] = size(svg);
   // the legend's column on the right when the panel is wide enough for it
-  const m = { l: 58, r: w > 900 ? 286 : 12, t: 26, b: 40 };
+  const m = { l: 58, r: w > 700 ? 256 : 12, t: 26, b: 40 };
   const W = w - m.l - m.r, H = h - m.t - m.b;
   let sx = W / (v[1] - v[0]), sy = H / (v[3] - v[2]);
   let stretch = 1;
@@ -591,9 +591,12 @@ function vehicle(g, T, p) {
   if (inside) {
     el("path", { d: `M${x + 12},${y} L${x - 8},${y - 7} L${x - 4},${y} L${x - 8},${y + 7} Z`, fill: "#e6edf3", stroke: "#000", class: "mark-vehicle" }, g);
   } else {
-    const cx = Math.max(T.m.l + 4, Math.min(T.w - T.m.r - 4, x)), cy = Math.max(T.m.t + 4, Math.min(T.h - T.m.b - 4, y));
-    const t = el("text", { x: cx + 4, y: cy + 4, fill: "#e6edf3", "font-size": 11, class: "mark-vehicle" }, g);
-    t.textContent = `◀ vehicle ${fmt(Math.abs(p[0] - (T.x0 + T.x1) / 2))} km`;
+    // out of the view: said in its top corner on the vehicle's side, clear of the lines
+    const left = x < T.m.l;
+    const t = el("text", { x: left ? T.m.l + 6 : T.w - T.m.r - 6, y: T.m.t + 14, "text-anchor": left ? "start" : "end",
+      fill: "#e6edf3", "font-size": 11, class: "mark-vehicle" }, g);
+    const km = left ? T.x0 - p[0] : p[0] - T.x1;
+    t.textContent = left ? `◀ vehicle ${fmt(km)} km back` : `vehicle ${fmt(km)} km on ▶`;
   }
 }
 
@@ -709,7 +712,7 @@ function pollGamepad() {
   const box = $("gamepad");
   if (!gp) {
     station.gamepad = null;
-    setText(box, "no gamepad (any will do: stick = rate of α and σ, A reverses σ, B jettisons)");
+    setText(box, "no gamepad (any: stick α/σ rate, A reverse, B jettison)");
     return;
   }
   const x = shaped(gp.axes[0] || 0), y = shaped(gp.axes[1] || 0);
