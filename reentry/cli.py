@@ -102,6 +102,11 @@ COMMANDS = (
         "reentry.figures.cli",
         "the lecture's figures from the simulator, each with its table (DIR/index.html)",
     ),
+    Command(
+        "station",
+        "pilot_console.station",
+        "the pilot station in a browser, attached to a running session",
+    ),
 )
 NAMES = {c.name: c for c in COMMANDS}
 
