@@ -77,7 +77,7 @@ class ResimReport:
         return asdict(self)
 
 
-def _scenario(fl: Flight):
+def recorded_scenario(fl: Flight):
     info = fl.scenario
     toml = info.toml if info is not None else fl.metadata.get("scenario", {}).get("toml")
     if not toml:
@@ -103,7 +103,7 @@ def _scenario(fl: Flight):
 
 def resim(fl: Flight) -> ResimReport:
     """Re-fly `fl` and compare; LogError if it cannot be done at all."""
-    sc = _scenario(fl)
+    sc = recorded_scenario(fl)
     rep = ResimReport(fl.path, scenario=sc.name, complete=fl.report.complete)
     rep.notes += fl.notes()
     statuses = fl.of("sim/status")
