@@ -164,7 +164,9 @@ def resim(fl: Flight) -> ResimReport:
     segment = 0
     for i, (t, _, _, msg) in enumerate(fl.records):
         if t == "sim/event":
-            if msg.event == "reset":
+            # the sim may publish the fresh flight's first state before its reset event
+            # (the event names the step after it): that reset is already seen
+            if msg.event == "reset" and sim.tick_index > msg.step:
                 reset_pending = True
             elif msg.event in m.TERMINAL_EVENTS:
                 recorded_end = m.TERMINAL_EVENTS[msg.event]

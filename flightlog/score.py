@@ -4,9 +4,8 @@ sim/state and sim/event messages alone.
     flights = segments(load("f.mcap"))            # the states and events of each flight
     scores = [score(s, limits_of(fl)) for s in flights]
 
-A segment starts at the log's first state and again at every `reset` sim/event (or
-where the step goes back: a reset whose event was lost), as `reentry resim` splits
-them. Times near and over a limit are sim time: the interval from one state to the
+A segment starts at the log's first state and again where the step goes back or at a
+`reset` sim/event (a reset whose first state was lost), as `reentry resim` splits them. Times near and over a limit are sim time: the interval from one state to the
 next counts when the value at the next is at or above 90 % of the limit (near) or
 above it (over), the pilot console's rule (pilot_console.display.NearLimit), so the
 report and the console say the same. The heat-rate limit is the scenario's, when it
@@ -111,7 +110,9 @@ def segments(fl: Flight) -> list[Segment]:
     cur = fresh()
     for topic, _, _, msg in fl.records:
         if topic == "sim/event":
-            if msg.event == "reset" and cur["states"]:
+            # the sim may publish the fresh flight's first state before its reset event
+            # (the event names the step after it): that flight has already begun
+            if msg.event == "reset" and any(s.step > msg.step for s in cur["states"]):
                 close(True)
                 cur = fresh()
             cur["events"].append(msg)

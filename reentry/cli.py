@@ -91,6 +91,11 @@ COMMANDS = (
     ),
     Command("log", "flightlog.logtool", "flight log info, export (CSV, Parquet)"),
     Command(
+        "report",
+        "flightlog.report",
+        "the debrief of flight logs: scores, ground track, limits, attitude (one HTML file)",
+    ),
+    Command(
         "fly",
         "reentry.fly",
         "fly an entry yourself: sim, guidance, recorder and the console",

@@ -144,6 +144,20 @@ class Chromium:
                 raise BrowserError(f"{url}: not loaded within {timeout_s:g} s")
             time.sleep(0.2)
 
+    def evaluate(self, expression: str, timeout_s: float = 30.0):
+        """The value of a JavaScript expression in the page (a promise awaited), or
+        BrowserError with the exception it threw."""
+        r = self.call(
+            "Runtime.evaluate",
+            timeout_s=timeout_s,
+            expression=expression,
+            returnByValue=True,
+            awaitPromise=True,
+        )
+        if "exceptionDetails" in r:
+            raise BrowserError(f"{expression[:60]}...: {r['exceptionDetails'].get('text')}")
+        return r.get("result", {}).get("value")
+
     def screenshot(self) -> Image.Image:
         data = self.call("Page.captureScreenshot", format="png")["data"]
         return Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")

@@ -58,7 +58,7 @@ def event(step, t_s, name, value=0.0, detail=""):
 
 
 # flight 1: a load that rises through 9 g to 11 g and back; σ +30, through 0, −30, +2
-# (inside the dead band: no sign), +40: two reversals. Reset at step 8.
+# (inside the dead band: no sign), +40: two reversals. Then a reset.
 LOADS_1 = [2.0, 5.0, 8.9, 9.0, 10.5, 11.0, 9.5, 4.0, 3.0]
 BANKS_1 = [30.0, 30.0, 0.0, -30.0, -30.0, 2.0, 40.0, 40.0, 40.0]
 # flight 2: the autopilot takes over at step 3 (named by the states' control), lands
@@ -80,8 +80,9 @@ def log(tmp_path_factory):
         put("sim/state", state(k, k * DT_S, load_g=g, bank_deg=b))
         if k == 4:
             put("sim/event", event(k, k * DT_S, "load_limit_start", 10.0))
-    put("sim/event", event(8, 8 * DT_S, "reset"))
     for k, (g, b, q) in enumerate(zip(LOADS_2, BANKS_2, HEAT_2)):
+        if k == 1:  # as the sim sends it: after the fresh flight's first state, its step 1
+            put("sim/event", event(1, DT_S, "reset"))
         pid = "autopilot" if k >= 3 else "pilot-1"
         ended = k == len(LOADS_2) - 1
         put(
@@ -138,6 +139,22 @@ def test_each_flight_scores_what_its_states_hold(log):
     assert s2.peak_heatsink_temp_k == 300.0 + len(LOADS_2) - 1
     # who flew: the intervals to states 1-2 under pilot-1's controls, 3-4 the autopilot's
     assert s2.flown_by_s == {"pilot-1": 2 * DT_S, "autopilot": 2 * DT_S}
+
+
+def test_a_reset_event_before_the_fresh_flight_splits_there(tmp_path):
+    path = str(tmp_path / "before.mcap")
+    w = McapLog(path, "unit")
+    for st in (state(j, j * DT_S, load_g=1.0, bank_deg=10.0) for j in (0, 1, 2)):
+        w.add("sim/state", EPOCH + st.t_ns, EPOCH + st.t_ns, M.encode(st))
+    ev = event(0, 0.0, "reset")
+    w.add("sim/event", EPOCH + 3, EPOCH + 3, M.encode(ev))
+    for j in (0, 1):
+        st = state(j, j * DT_S, load_g=1.0, bank_deg=10.0)
+        w.add("sim/state", EPOCH + 4 + j, EPOCH + 4 + j, M.encode(st))
+    w.close()
+    segs = segments(load(path))
+    assert [len(s.states) for s in segs] == [3, 2]
+    assert [e.event for e in segs[1].events] == ["reset"]
 
 
 def test_a_reset_whose_event_was_lost_still_splits(tmp_path):
