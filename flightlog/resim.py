@@ -112,19 +112,23 @@ def resim(fl: Flight) -> ResimReport:
     gate = ControlGate((veh.alpha_min_deg, veh.alpha_max_deg), veh.bank_max_deg, None)
     radius = sc.model.planet.radius_m
 
-    # the controls by identity, with their place in the file (an id may recur, e.g. a
-    # pilot restarted: the one received last before the state that names it wins)
+    # the controls by identity, with their place in the file. An id recurs when a pilot
+    # restarts, or numbers afresh after a reset: this flight's controls first (one may be
+    # recorded just after the state that names it), then the one received last before
+    # the state that names it
     controls: dict[tuple[str, int], list] = {}
     for i, (t, _, _, msg) in enumerate(fl.records):
         if t == "pilot/control":
             controls.setdefault((msg.pilot_id, msg.seq), []).append((i, msg))
+    flight_start = 0  # the record where the flight being compared begins
 
     def control(cid, at):
         got = controls.get(cid)
         if not got:
             return None
-        before = [c for i, c in got if i <= at]
-        return before[-1] if before else got[0][1]
+        mine = [(i, c) for i, c in got if i >= flight_start] or got
+        before = [c for i, c in mine if i <= at]
+        return before[-1] if before else mine[0][1]
 
     sim = Simulation(sc)
     applied = None
@@ -168,6 +172,7 @@ def resim(fl: Flight) -> ResimReport:
             # (the event names the step after it): that reset is already seen
             if msg.event == "reset" and sim.tick_index > msg.step:
                 reset_pending = True
+                flight_start = i
             elif msg.event in m.TERMINAL_EVENTS:
                 recorded_end = m.TERMINAL_EVENTS[msg.event]
             continue
@@ -175,6 +180,8 @@ def resim(fl: Flight) -> ResimReport:
             continue
         st = msg
         if first_state or reset_pending or st.step < sim.tick_index:
+            if not reset_pending:
+                flight_start = i
             if not first_state:
                 sim = Simulation(sc)
                 applied = None

@@ -31,6 +31,7 @@ from simnode.sources import kernels_cached
 PY = sys.executable
 SIM_STOP_GRACE_S = 15.0
 ABORTED_EXIT = 4  # the session ended before the flight did (summary outcome "aborted")
+PILOT_ID, AUTOPILOT_ID = "pilot-1", "autopilot"  # as `reentry fly` names them
 
 
 NODE_MODULES = {
@@ -220,9 +221,14 @@ def run(args) -> int:
         print(f"reentry run: {e}", file=sys.stderr)
         return 2
     recording = bool(args.mcap or args.rrd)
-    guided = needs_guidance(args.pilot)
+    standby = args.standby_autopilot
+    guided = needs_guidance(args.pilot) or standby
     roles = (
-        ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) + ["pilot"]
+        ["sim"]
+        + (["recorder"] if recording else [])
+        + (["guidance"] if guided else [])
+        + ["pilot"]
+        + (["autopilot"] if standby else [])
     )
     secure = _secure_configs(args.secure, roles) if args.secure else {}
     if secure is None:
@@ -230,7 +236,10 @@ def run(args) -> int:
     mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect, scheme="tls" if secure else "tcp")
     net = mesh.net
     zc = secure.get  # a role's zenoh config, None without --secure
-    wait_for = [r for r in roles if r != "sim"] + [r for r in args.wait_for if r not in roles]
+    # the pilots by id (a role of the mesh is not a node's role on the bus)
+    node_roles = {"pilot": f"pilot/{PILOT_ID}", "autopilot": f"pilot/{AUTOPILOT_ID}"}
+    wait_for = [node_roles.get(r, r) for r in roles if r != "sim"]
+    wait_for += [r for r in args.wait_for if r not in roles]
 
     sim_cmd = node_command(
         "sim",
@@ -238,7 +247,9 @@ def run(args) -> int:
         net("sim"),
         args.scenario,
         clock=args.clock,
-        authority="pilot-1",
+        authority=PILOT_ID,
+        autopilot_id=AUTOPILOT_ID if standby else None,
+        on_pilot_lost="autopilot" if standby else None,
         wait_for=",".join(wait_for),
         json=True,
         rate_hz=args.rate_hz,
@@ -261,8 +272,8 @@ def run(args) -> int:
         session,
         net("pilot"),
         pilot=args.pilot,
-        pilot_id="pilot-1",
-        **(p_opts if guided else {}),
+        pilot_id=PILOT_ID,
+        **(p_opts if needs_guidance(args.pilot) else {}),
     )
     if guided:
         g_cmd = node_command(
@@ -270,13 +281,31 @@ def run(args) -> int:
         )
         procs["guidance"] = spawn(g_cmd, cpus=other_cpus, zenoh_config=zc("guidance"))
     procs["pilot"] = spawn(pilot_cmd, cpus=other_cpus, zenoh_config=zc("pilot"))
+    if standby:
+        ap_cmd = node_command(
+            "pilot",
+            session,
+            net("autopilot"),
+            pilot="autopilot",
+            pilot_id=AUTOPILOT_ID,
+            standby=True,
+            **p_opts,
+        )
+        procs["autopilot"] = spawn(ap_cmd, cpus=other_cpus, zenoh_config=zc("pilot"))
     sessions.write(
-        session, mesh.endpoints, launcher="run", scenario=args.scenario, authority="pilot-1"
+        session,
+        mesh.endpoints,
+        launcher="run",
+        scenario=args.scenario,
+        authority=PILOT_ID,
+        **({"autopilot_id": AUTOPILOT_ID} if standby else {}),
     )
     try:
         out, interrupted = _sim_output(procs)
         # the recorder ends by itself on the end of entry; the pilot with the sim
-        stopped_by_us = stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0)))
+        stopped_by_us = stop(
+            procs, (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0), ("autopilot", 3.0))
+        )
     finally:
         sessions.remove(session)
     failed = {
@@ -341,6 +370,12 @@ def add_args(ap) -> None:
         default=[],
         metavar="ENDPOINT",
         help="also connect to this endpoint (a router or another peer)",
+    )
+    ap.add_argument(
+        "--standby-autopilot",
+        action="store_true",
+        help=f"also start a standby autopilot ({AUTOPILOT_ID!r}, with guidance): a "
+        f"sim/command handover to it flies it, and control goes to it if {PILOT_ID} leaves",
     )
     ap.add_argument("--mcap", help="write the flight log here")
     ap.add_argument("--rrd", help="write the Rerun recording here")

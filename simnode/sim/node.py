@@ -420,6 +420,10 @@ class SimNode:
                 # the reset (in flight during the wait) cannot land on the fresh start
                 clock.wait()
             self._handle_commands()
+            if lockstep:
+                # what the commands changed goes out before the wait: a standby pilot
+                # handed control answers only once the `authority` event has reached it
+                self._flush_notes()
             stepping = not self.paused or self._single_step
             if lockstep and stepping:
                 if not self._await_answer(self.sim.tick_index):

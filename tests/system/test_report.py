@@ -1,6 +1,7 @@
-"""`reentry report` of a recorded session: a lockstep capsule flight (sim, guidance,
-autopilot, recorder as processes) that the test resets at 60 s of sim time, so the log
-holds two flights.
+"""`reentry report` of a recorded session: a lockstep capsule flight (sim, guidance, the
+human model as pilot-1, a standby autopilot, recorder as processes) that the test hands
+to the autopilot at 30 s and resets at 60 s of sim time, so the log holds two flights,
+the first flown by both pilots.
 
 The report must parse as HTML and hold its pictures as PNG data: URIs; its scores (the
 JSON in the page) must equal what this test computes itself from the log's states,
@@ -33,6 +34,7 @@ from tests.system.conftest import Observer
 
 pytestmark = pytest.mark.timeout(240)
 
+HANDOVER_AT_S = 30.0
 RESET_AT_S = 60.0
 SESSION = "report-test"
 LOAD_LIMIT_G = 10.0  # the capsule preset's
@@ -81,17 +83,25 @@ def report(*args):
 
 @pytest.fixture(scope="module")
 def session_log(tmp_path_factory):
-    """A lockstep flight reset once at RESET_AT_S: (mcap path, run's summary)."""
+    """A lockstep flight handed over at HANDOVER_AT_S and reset at RESET_AT_S: (mcap
+    path, run's summary)."""
     tmp = tmp_path_factory.mktemp("report")
     mcap = tmp / "flight.mcap"
     ep = bus.free_tcp_endpoint()
     obs = Observer(SESSION, [], listen=[ep])
     sent = threading.Event()
 
+    def reached(t_s):
+        return any(m is not None and m.t_ns * 1e-9 >= t_s for _, m in obs.of("sim/state"))
+
     def watch():
+        handed = False
         while not sent.is_set():
-            if any(m is not None and m.t_ns * 1e-9 >= RESET_AT_S for _, m in obs.of("sim/state")):
-                obs.command("reset", pilot_id="pilot-1")
+            if not handed and reached(HANDOVER_AT_S):
+                obs.command("handover", target="autopilot")
+                handed = True
+            if reached(RESET_AT_S):
+                obs.command("reset")
                 sent.set()
             sent.wait(0.01)
 
@@ -107,7 +117,8 @@ def session_log(tmp_path_factory):
                 "--rate-hz",
                 "2",
                 "--pilot",
-                "autopilot",
+                "human-model",
+                "--standby-autopilot",
                 "--session",
                 SESSION,
                 "--connect",
@@ -211,7 +222,15 @@ def test_the_report_scores_each_flight_between_resets(session_log, report_html):
     for flight, score in zip(flights, scores):
         assert got(score) == expected(flight)
     assert [s["outcome"] for s in scores] == ["reset", "landed"]
-    assert scores[0]["flown_by_s"].keys() == {"pilot-1"}
+    # who flew: pilot-1 to the hand-over, the autopilot from there, and after the reset
+    handover = next(s for s in flights[0] if s.control_pilot_id == "autopilot")
+    assert handover.t_ns * 1e-9 >= HANDOVER_AT_S
+    t0 = flights[0][0].t_ns * 1e-9
+    by = scores[0]["flown_by_s"]
+    assert by.keys() == {"pilot-1", "autopilot"}
+    assert by["pilot-1"] == pytest.approx(handover.t_ns * 1e-9 - 0.5 - t0, abs=1e-9)
+    assert by["pilot-1"] + by["autopilot"] == pytest.approx(scores[0]["t_end_s"] - t0)
+    assert scores[1]["flown_by_s"].keys() == {"autopilot"}
 
     # the last flight is the one the sim summarised; resim splits the log the same way
     last = scores[-1]
