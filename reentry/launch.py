@@ -210,6 +210,41 @@ def interrupt_on_terminate() -> None:
         signal.signal(sig, _interrupt)
 
 
+def _start_guided(args, session, net, zc, cpus, procs, guided, standby) -> None:
+    """Guidance (for a guided pilot or the standby autopilot), the pilot, and the standby
+    autopilot, into procs; in lockstep guidance answers fixed steps and the pilots flying
+    its commands wait for each."""
+    g_opts = {"command_rate_hz": args.command_rate_hz, "footprint_rate_hz": args.footprint_rate_hz}
+    p_opts = {}
+    if parse_clock(args.clock)[0] == "lockstep":
+        g_opts, p_opts = lockstep_options(args.rate_hz or load(args.scenario).rate_hz)
+    if guided:
+        g_cmd = node_command(
+            "guidance", session, net("guidance"), mode=args.guidance_mode, **g_opts
+        )
+        procs["guidance"] = spawn(g_cmd, cpus=cpus, zenoh_config=zc("guidance"))
+    pilot_cmd = node_command(
+        "pilot",
+        session,
+        net("pilot"),
+        pilot=args.pilot,
+        pilot_id=PILOT_ID,
+        **(p_opts if needs_guidance(args.pilot) else {}),
+    )
+    procs["pilot"] = spawn(pilot_cmd, cpus=cpus, zenoh_config=zc("pilot"))
+    if standby:
+        ap_cmd = node_command(
+            "pilot",
+            session,
+            net("autopilot"),
+            pilot="autopilot",
+            pilot_id=AUTOPILOT_ID,
+            standby=True,
+            **p_opts,
+        )
+        procs["autopilot"] = spawn(ap_cmd, cpus=cpus, zenoh_config=zc("pilot"))
+
+
 def run(args) -> int:
     try:
         load(args.scenario).with_rate(args.rate_hz)
@@ -263,35 +298,7 @@ def run(args) -> int:
     if recording:
         rec = node_command("recorder", session, net("recorder"), mcap=args.mcap, rrd=args.rrd)
         procs["recorder"] = spawn(rec, cpus=other_cpus, zenoh_config=zc("recorder"))
-    g_opts = {"command_rate_hz": args.command_rate_hz, "footprint_rate_hz": args.footprint_rate_hz}
-    p_opts = {}
-    if parse_clock(args.clock)[0] == "lockstep":
-        g_opts, p_opts = lockstep_options(args.rate_hz or load(args.scenario).rate_hz)
-    pilot_cmd = node_command(
-        "pilot",
-        session,
-        net("pilot"),
-        pilot=args.pilot,
-        pilot_id=PILOT_ID,
-        **(p_opts if needs_guidance(args.pilot) else {}),
-    )
-    if guided:
-        g_cmd = node_command(
-            "guidance", session, net("guidance"), mode=args.guidance_mode, **g_opts
-        )
-        procs["guidance"] = spawn(g_cmd, cpus=other_cpus, zenoh_config=zc("guidance"))
-    procs["pilot"] = spawn(pilot_cmd, cpus=other_cpus, zenoh_config=zc("pilot"))
-    if standby:
-        ap_cmd = node_command(
-            "pilot",
-            session,
-            net("autopilot"),
-            pilot="autopilot",
-            pilot_id=AUTOPILOT_ID,
-            standby=True,
-            **p_opts,
-        )
-        procs["autopilot"] = spawn(ap_cmd, cpus=other_cpus, zenoh_config=zc("pilot"))
+    _start_guided(args, session, net, zc, other_cpus, procs, guided, standby)
     sessions.write(
         session,
         mesh.endpoints,
