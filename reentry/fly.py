@@ -14,6 +14,7 @@ goes to OUT/<session>.log: the terminal belongs to the console.
 from __future__ import annotations
 
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -22,6 +23,7 @@ import uuid
 
 from contract import sessions
 from contract.node import add_guidance_rate_args
+from flightlog.report import default_out as report_out
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
 from pilot_console.link import ConsoleLink
@@ -173,8 +175,15 @@ def _report(summary, mcap, rrd, log_path, failed) -> None:
         print_summary(summary)
     print(f"flight log          {mcap}" + (f"  (Rerun: {rrd})" if rrd else ""))
     print(f"node output         {log_path}")
+    if os.path.isfile(mcap):
+        print(f"debrief             {report_command(mcap)}")
     for n, rc in failed.items():
         print(f"reentry fly: node {n} exited with {rc} (see {log_path})", file=sys.stderr)
+
+
+def report_command(mcap: str) -> str:
+    """The command that writes the flight's report (`reentry report`), beside the log."""
+    return f"reentry report {shlex.quote(mcap)} --out {shlex.quote(report_out(mcap))}"
 
 
 def add_args(ap) -> None:

@@ -17,6 +17,7 @@ import base64
 import io
 import json
 import os
+import shlex
 import shutil
 import subprocess
 import threading
@@ -28,6 +29,7 @@ from PIL import Image
 from contract import bus
 from flightlog.reader import read_mcap
 from reentry import cli
+from reentry.fly import report_command
 from tests.conftest import BIN
 from tests.system.browser import chromium, find_chromium
 from tests.system.conftest import Observer
@@ -193,13 +195,16 @@ def got(score: dict) -> dict:
 
 
 @pytest.fixture(scope="module")
-def report_html(session_log, tmp_path_factory):
-    """`reentry report` of the session's log: the HTML file's path."""
+def report_html(session_log):
+    """The session's report, made by the command `reentry fly` prints as it ends: the
+    HTML file's path (beside the log)."""
     mcap, _ = session_log
-    out = tmp_path_factory.mktemp("html") / "r.html"
-    r = report(mcap, "--out", out)
+    cmd = shlex.split(report_command(str(mcap)))
+    assert cmd[:2] == ["reentry", "report"]
+    r = subprocess.run([BIN, *cmd[1:]], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert r.stdout.strip() == str(out)
+    out = mcap.with_suffix(".html")
+    assert r.stdout.strip() == str(out) and out.is_file()
     assert "drawing the ground track" in r.stderr  # it says what it is doing
     return out
 
