@@ -10,6 +10,9 @@
 - logtool.py   a log as one object (load); `reentry log info | export`
 - replay.py    `reentry replay`: a log into Rerun (the views above) or back onto the bus
 - resim.py     `reentry resim`: re-fly a log from its recorded inputs, compare bit for bit
+- score.py     a flight's figures per segment between resets (miss, limits, reversals)
+- report.py    `reentry report`: the debrief of logs as one HTML file; report_figures.py
+               its matplotlib pictures
 """
 
 from contract.messages import TERMINAL_EVENTS

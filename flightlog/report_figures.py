@@ -57,6 +57,7 @@ MARKED_EVENTS = frozenset(
     }
 )
 FOOTPRINTS_SHOWN = 3
+CLOSE_UP_MIN_KM, CLOSE_UP_MAX_KM = 2.0, 200.0  # the destination's close-up: half its width
 
 
 @dataclass(frozen=True)
@@ -103,14 +104,18 @@ def _footprints(seg: Segment, n: int = FOOTPRINTS_SHOWN) -> list:
 def ground_track(runs: list[Run], destination, radius_m: float, title: str):
     """Downrange against crossrange (km, left of the entry's track up) from the first
     run's first state; the destination, and the longest run's footprints at a few
-    moments with where the vehicle was then."""
+    moments with where the vehicle was then. With a destination, a close-up of it
+    beside: where each flight ended against it, at one scale for both axes."""
     from matplotlib.figure import Figure
 
     first = runs[0].segment.states[0]
     origin = TrackOrigin(first.lat_deg, first.lon_deg, first.heading_deg, radius_m)
     longest = max(runs, key=lambda r: len(r.segment.states))
-    fig = Figure(figsize=(10.0, 5.2), layout="constrained")
-    ax = fig.subplots()
+    fig = Figure(figsize=(12.0, 5.2), layout="constrained")
+    if destination is None:
+        ax, close = fig.subplots(), None
+    else:
+        ax, close = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2.3, 1]})
     for i, f in enumerate(_footprints(longest.segment)):
         lat, lon = zip(*f.boundary)
         xy = origin.km(lat, lon)
@@ -122,21 +127,48 @@ def ground_track(runs: list[Run], destination, radius_m: float, title: str):
         if at is not None:
             p = origin.km(at.lat_deg, at.lon_deg)[0]
             ax.plot(p[0], -p[1], "o", color=grey, ms=6, mec="black", mew=0.6)
+    ends = []
     for r in runs:
         st = r.segment.states
         xy = origin.km([s.lat_deg for s in st], [s.lon_deg for s in st])
-        ax.plot(xy[:, 0], -xy[:, 1], lw=1.8, label=r.label, **_style(r))
-        ax.plot(xy[-1, 0], -xy[-1, 1], "s", color=_style(r)["color"], ms=5)
-    if destination is not None:
+        for a in (ax, close) if close is not None else (ax,):
+            a.plot(xy[:, 0], -xy[:, 1], lw=1.8, label=r.label if a is ax else None, **_style(r))
+            a.plot(xy[-1, 0], -xy[-1, 1], "s", color=_style(r)["color"], ms=6, mec="black")
+        ends.append(xy[-1])
+    ax.set_title(title + " (squares: where each flight ended; dots: the vehicle at each footprint)")
+    if close is not None:
         d = origin.km(*destination)[0]
-        ax.plot(d[0], -d[1], "X", color="black", ms=11, label="destination", zorder=5)
+        for a in (ax, close):
+            a.plot(
+                d[0],
+                -d[1],
+                "X",
+                color="black",
+                ms=11,
+                zorder=5,
+                label=None if a is close else "destination",
+            )
+        _close_up(close, d, np.array(ends))
     _track_frame(ax)
     ax.set_xlabel("downrange along the entry's ground track (km)")
     ax.set_ylabel("crossrange (km, left of the track +)")
-    ax.set_title(title + " (squares: where each flight ended; dots: the vehicle at each footprint)")
     ax.grid(True, lw=0.3, color="0.85")
-    fig.legend(loc="outside lower center", ncols=3, fontsize=8, frameon=False)
+    fig.legend(loc="outside lower center", ncols=4, fontsize=8, frameon=False)
     return fig
+
+
+def _close_up(ax, dest_km, ends_km) -> None:
+    """The destination's surroundings: the flights' ends within the frame (at least
+    ±CLOSE_UP_MIN_KM, at most ±CLOSE_UP_MAX_KM: a flight beyond is off the frame)."""
+    far = float(np.max(np.abs(ends_km - dest_km))) if len(ends_km) else 0.0
+    half = min(max(1.3 * far, CLOSE_UP_MIN_KM), CLOSE_UP_MAX_KM)
+    ax.set_xlim(dest_km[0] - half, dest_km[0] + half)
+    ax.set_ylim(-dest_km[1] - half, -dest_km[1] + half)
+    ax.set_aspect("equal", adjustable="box")
+    ax.grid(True, lw=0.3, color="0.85")
+    ax.set_xlabel("downrange (km)")
+    ax.set_ylabel("crossrange (km, left +)")
+    ax.set_title(f"close-up of the destination (±{half:,.1f} km)", fontsize=9)
 
 
 def _track_frame(ax) -> None:

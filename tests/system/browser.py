@@ -7,8 +7,10 @@ messages ended by a NUL byte) and takes screenshots, so a test waits on what the
 shows, not on a fixed sleep.
 
     python -m tests.system.browser out/demo.rrd docs/rerun-layout.png [--size 1600x1000]
+    python -m tests.system.browser out/report.html docs/report.png --size 1200x1700
 
-takes the picture of the README (the whole flight: the time cursor at the end).
+takes the pictures of the README: the whole flight in the viewer (the time cursor at
+the end), or the top of a page (a `reentry report`) as a browser shows it.
 """
 
 from __future__ import annotations
@@ -276,7 +278,7 @@ def settled(b: Chromium, timeout_s: float, quiet_s: float = 6.0, poll_s: float =
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("rrd")
+    ap.add_argument("rrd", help="a recording (.rrd), or a page (.html)")
     ap.add_argument("png")
     ap.add_argument("--size", default="1600x1000", help="WIDTHxHEIGHT in pixels")
     ap.add_argument("--timeout-s", type=float, default=600.0, help="at most this long to load it")
@@ -290,9 +292,14 @@ def main(argv=None) -> int:
         print(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1600x1000", file=sys.stderr)
         return 2
     try:
-        with served(args.rrd) as s, chromium(w, h) as b:
-            b.open(s.url)
-            img, done = settled(b, args.timeout_s)
+        if args.rrd.endswith(".html"):
+            with chromium(w, h) as b:
+                b.open("file://" + os.path.abspath(args.rrd))
+                img, done = settled(b, args.timeout_s, quiet_s=1.0, poll_s=0.5)
+        else:
+            with served(args.rrd) as s, chromium(w, h) as b:
+                b.open(s.url)
+                img, done = settled(b, args.timeout_s)
     except BrowserError as e:
         print(f"screenshot: {e}", file=sys.stderr)
         return 1
