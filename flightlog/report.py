@@ -6,7 +6,7 @@ For each log: a header (scenario, pilots, date, versions with the physics hash, 
 and what a truncated log lost), then one score per flight between resets (score.py),
 side by side with the other logs' flights; the pictures (report_figures.py) overlay
 every flight: the ground track with the destination and footprints, the time series
-against the limits; and, per flight, α and σ flown / commanded / recommended with who
+against the limits, altitude against speed with the limit lines; and, per flight, α and σ flown / commanded / recommended with who
 flew and the events. Images are inline (data: URIs): the file needs no network and no
 other file. The scores are also in the page as JSON (`<script id="scores">`), the
 dataclasses' fields in SI, for a program to read.
@@ -24,7 +24,15 @@ import time
 from dataclasses import dataclass
 
 from flightlog.logtool import Flight, LogError, load
-from flightlog.report_figures import Run, attitude, data_uri, event_rows, ground_track, time_series
+from flightlog.report_figures import (
+    Run,
+    attitude,
+    corridor,
+    data_uri,
+    event_rows,
+    ground_track,
+    time_series,
+)
 from flightlog.resim import recorded_scenario
 from flightlog.score import NEAR_FRACTION, LimitScore, score, segments
 from flightlog.words import km_words
@@ -49,24 +57,33 @@ class LogDebrief:
     pilots: tuple  # who held control or sent it, in order of appearance
     destination: tuple | None  # (lat_deg, lon_deg)
     limits: Limits
+    model: object  # the scenario's physics model (None: the log's scenario does not load)
     runs: tuple  # Run per flight
 
 
-def _limits(fl: Flight, notes: list) -> Limits:
+def _limits(fl: Flight, notes: list) -> tuple[Limits, object]:
+    """The limits the flights are scored against, and the scenario's model (None when
+    the log's scenario does not load here: the limits are then the scenario message's)."""
     try:
-        return Limits.of(recorded_scenario(fl))
+        sc = recorded_scenario(fl)
+        return Limits.of(sc), sc.model
     except LogError as e:
         info = fl.scenario
         if info is None:
             notes.append(f"{e}: the limits drawn are the defaults ({Limits().load_g:g} g)")
-            return Limits()
+            return Limits(), None
         notes.append(f"{e}: the limits are the scenario message's")
-        return Limits(load_g=info.load_limit_g, heat_wpm2=info.heat_limit_wpm2)
+        return Limits(load_g=info.load_limit_g, heat_wpm2=info.heat_limit_wpm2), None
 
 
 def _pilots(fl: Flight) -> tuple:
-    seen = [e.detail for e in fl.of("sim/event") if e.event == "authority" and e.detail]
-    seen += [s.control_pilot_id for s in fl.of("sim/state") if s.control_pilot_id]
+    """Who held control (authority events) or flew (the states' controls), in order."""
+    seen = []
+    for topic, _, _, msg in fl.records:
+        if topic == "sim/event" and msg.event == "authority" and msg.detail:
+            seen.append(msg.detail)
+        elif topic == "sim/state" and msg.control_pilot_id:
+            seen.append(msg.control_pilot_id)
     return tuple(dict.fromkeys(seen))
 
 
@@ -74,7 +91,7 @@ def debrief(path: str, first_style: int = 0) -> LogDebrief:
     """Read and score one log; LogError if it cannot be used at all."""
     fl = load(path)
     notes = list(fl.notes())
-    limits = _limits(fl, notes)
+    limits, model = _limits(fl, notes)
     segs = segments(fl)
     if not segs:
         raise LogError(f"{path}: no sim/state in the log: no flight to report")
@@ -116,6 +133,7 @@ def debrief(path: str, first_style: int = 0) -> LogDebrief:
         pilots=_pilots(fl),
         destination=dest,
         limits=limits,
+        model=model,
         runs=runs,
     )
 
@@ -273,6 +291,9 @@ def page(debriefs: list[LogDebrief], progress=None) -> str:
     say("drawing the time series")
     series = time_series(runs, "The flights against sim time, with the limits")
     parts.append("<h2>Against the limits</h2>" + _img(series, "time series"))
+    say("drawing the corridor")
+    alt_speed = corridor(runs, first.model, "Altitude against speed, with the limits")
+    parts.append(_img(alt_speed, "altitude against speed"))
     parts.append("<h2>Attitude, who flew, events</h2>")
     for r in runs:
         say(f"drawing the attitude of {r.label}")

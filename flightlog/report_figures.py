@@ -1,6 +1,7 @@
 """The flight report's pictures, as matplotlib Figures (no pyplot: no backend, no
-display): the ground track, the time series against the limits, and the attitude
-flown against commanded against recommended with who flew and the events.
+display): the ground track, the time series against the limits, altitude against
+speed with the limit lines, and the attitude flown against commanded against
+recommended with who flew and the events.
 
 Every flight drawn is a `Run` (one segment of one log). Runs overlaid are told apart
 by line style as well as colour (STYLES: the Okabe–Ito palette, which also survives
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flightlog.charts import TrackOrigin
+from flightlog.limits import limit_lines
 from flightlog.score import NEAR_FRACTION, Segment, SegmentScore
 from flightlog.words import event_words
 from pilot_console.display import Limits
@@ -244,6 +246,70 @@ def _limit_lines(ax, runs: list[Run], attr: str, scale: float) -> None:
         ax.set_ylim(lo, top)
         # over the (lowest) limit: the zone a flight should stay out of
         ax.axhspan(values[0] * scale, top, color=LIMIT_COLOR, alpha=0.08, lw=0)
+
+
+# -- corridor -------------------------------------------------------------------------------
+def corridor(runs: list[Run], model, title: str):
+    """Altitude against speed, every run overlaid, with the model's load (and heat-rate)
+    limit lines at the first run's typical α (flightlog.limits: the sim's own forces
+    and heating in still air; below a line the vehicle is over that limit); the peak
+    load of each run marked. model None (a log without a loadable scenario): no lines."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10.0, 5.6), layout="constrained")
+    ax = fig.subplots()
+    v_max = max(s.speed_mps for r in runs for s in r.segment.states)
+    h_max = max(s.alt_m for r in runs for s in r.segment.states)
+    for r in runs:
+        st = r.segment.states
+        ax.plot(
+            [s.speed_mps / 1e3 for s in st],
+            [s.alt_m / 1e3 for s in st],
+            lw=1.8,
+            label=r.label,
+            **_style(r),
+        )
+        k = max(range(len(st)), key=lambda i: st[i].load_g)
+        ax.plot(
+            st[k].speed_mps / 1e3,
+            st[k].alt_m / 1e3,
+            "v",
+            color=_style(r)["color"],
+            mec="black",
+            ms=7,
+        )
+    if model is not None:
+        first = runs[0].segment.states
+        alpha = float(np.median([s.alpha_deg for s in first]))
+        attached = first[0].drag_body_attached
+        for line, ls in zip(limit_lines(model, alpha, attached, 1.05 * v_max), ("--", "-.")):
+            unit = f"{line.limit:g} g" if line.what == "load" else f"{line.limit / 1e4:g} W/cm²"
+            ax.plot(
+                line.speed_mps / 1e3,
+                line.alt_m / 1e3,
+                color=LIMIT_COLOR,
+                lw=1.3,
+                ls=ls,
+                label=f"{line.what} limit {unit} at α {alpha:.0f}° (over it below the line)",
+            )
+            # the zone over the limit, as on the time series
+            ok = np.isfinite(line.alt_m)
+            ax.fill_between(
+                line.speed_mps[ok] / 1e3,
+                0.0,
+                line.alt_m[ok] / 1e3,
+                color=LIMIT_COLOR,
+                alpha=0.07,
+                lw=0,
+            )
+    ax.set_xlim(0.0, 1.05 * v_max / 1e3)
+    ax.set_ylim(0.0, 1.05 * h_max / 1e3)
+    ax.set_xlabel("speed (km/s)")
+    ax.set_ylabel("altitude (km)")
+    ax.set_title(title + " (triangles: each flight's peak load)", fontsize=10)
+    ax.grid(True, lw=0.3, color="0.85")
+    ax.legend(loc="upper left", fontsize=8)
+    return fig
 
 
 # -- attitude --------------------------------------------------------------------------------

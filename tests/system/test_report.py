@@ -212,8 +212,8 @@ def report_html(session_log):
 def test_the_report_scores_each_flight_between_resets(session_log, report_html):
     mcap, summary = session_log
     page = parse(report_html)
-    # the pictures: ground track, time series, and one attitude picture per flight
-    assert len(page.imgs) == 4
+    # the pictures: ground track, time series, corridor, and one attitude picture per flight
+    assert len(page.imgs) == 5
     for img in page.imgs:
         assert img["src"].startswith("data:image/png;base64,"), img.get("alt")
         png = Image.open(io.BytesIO(base64.b64decode(img["src"].split(",", 1)[1])))
@@ -275,7 +275,7 @@ def test_a_truncated_log_reports_what_it_holds_beside_the_whole(session_log, tmp
     assert [s["steps"] for s in part] == [len(f) for f in held]
     assert got(part[0]) == expected(held[0])
     assert part[-1]["steps"] < whole[len(part) - 1]["steps"]
-    assert len(page.imgs) == 2 + len(whole) + len(part)
+    assert len(page.imgs) == 3 + len(whole) + len(part)
 
 
 def test_bad_input_is_one_line(tmp_path, capsys):
@@ -336,6 +336,6 @@ def test_every_image_of_the_report_shows_in_chromium(report_html, tmp_path):
     moved.parent.mkdir()
     shutil.copy(report_html, moved)
     imgs = images_in_chromium(moved)
-    assert len(imgs) == 4
+    assert len(imgs) == 5
     for img in imgs:
         assert img["width"] > 0 and img["ink"] > 0.05, img
