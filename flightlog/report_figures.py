@@ -171,6 +171,16 @@ def _close_up(ax, dest_km, ends_km) -> None:
     ax.set_xlabel("downrange (km)")
     ax.set_ylabel("crossrange (km, left +)")
     ax.set_title(f"close-up of the destination (±{half:,.1f} km)", fontsize=9)
+    beyond = int(np.sum(np.max(np.abs(ends_km - dest_km), axis=1) > half)) if len(ends_km) else 0
+    if beyond:
+        ax.text(
+            0.5,
+            0.04,
+            f"{beyond} flight{'s' * (beyond > 1)} ended beyond this frame",
+            transform=ax.transAxes,
+            ha="center",
+            fontsize=8,
+        )
 
 
 def _track_frame(ax) -> None:
