@@ -34,8 +34,8 @@ from flightlog.report_figures import (
     time_series,
 )
 from flightlog.resim import recorded_scenario
-from flightlog.score import NEAR_FRACTION, LimitScore, score, segments
-from flightlog.words import km_words
+from flightlog.score import NEAR_FRACTION, LimitScore, SegmentScore, score, segments
+from flightlog.words import km_words, miss_words
 from pilot_console.display import Limits
 
 
@@ -95,24 +95,24 @@ def debrief(path: str, first_style: int = 0) -> LogDebrief:
     segs = segments(fl)
     if not segs:
         raise LogError(f"{path}: no sim/state in the log: no flight to report")
+    info = fl.scenario
+    dest = None
+    if info is not None and info.destination_lat_deg is not None:
+        dest = (info.destination_lat_deg, info.destination_lon_deg)
     stem = os.path.splitext(os.path.basename(path))[0]
     runs = tuple(
         Run(
             stem if len(segs) == 1 else f"{stem} · flight {s.index}",
             s,
-            score(s, limits),
+            score(s, limits, dest),
             limits,
             first_style + k,
         )
         for k, s in enumerate(segs)
     )
-    info = fl.scenario
     meta = fl.metadata.get("scenario", {})
     epoch = info.epoch_ns if info is not None else int(meta.get("epoch_ns", 0) or 0)
     statuses = fl.of("sim/status")
-    dest = None
-    if info is not None and info.destination_lat_deg is not None:
-        dest = (info.destination_lat_deg, info.destination_lon_deg)
     if not fl.report.complete:
         last = runs[-1].score
         notes.insert(0, f"the report holds the log up to sim time {last.t_end_s:.1f} s")
@@ -172,13 +172,16 @@ def _near_cell(s: LimitScore) -> str:
     return f'<span class="over">{_e(text)}</span>' if s.over_s > 0 else _e(text)
 
 
+def _miss_cell(s: SegmentScore) -> str:
+    if s.miss_m is None:
+        return "no destination"
+    return _e(f"{km_words(s.miss_m)}: {miss_words(s.miss_along_m, s.miss_cross_m)}")
+
+
 SCORE_ROWS = (
     ("outcome", lambda s: _e(s.outcome)),
     ("time of flight", lambda s: f"{s.time_of_flight_s:.1f} s"),
-    (
-        "miss (range to go at the end)",
-        lambda s: "no destination" if s.miss_m is None else km_words(s.miss_m),
-    ),
+    ("miss (range to go at the end)", _miss_cell),
     ("peak load", lambda s: _limit_cell(s.load, 1.0, "g", 2)),
     (f"load: time near (≥ {NEAR_FRACTION:.0%}) / over the limit", lambda s: _near_cell(s.load)),
     ("peak heat rate", lambda s: _limit_cell(s.heat_rate, 1e-4, "W/cm²", 0)),

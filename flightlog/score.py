@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from contract import messages as m
+from flightlog.charts import TrackOrigin
 from flightlog.logtool import Flight
 from pilot_console.display import Limits, NearLimit
 
@@ -71,6 +72,10 @@ class SegmentScore:
     steps: int  # states in the flight
     paused_states: int
     miss_m: float | None  # last state's range to go to the destination; None without one
+    # that miss along the vehicle's ground track at the end (+: beyond the destination,
+    # long) and across it (+: right of it), as the console says it; None without one
+    miss_along_m: float | None
+    miss_cross_m: float | None
     final_alt_m: float
     final_speed_mps: float
     range_m: float
@@ -167,13 +172,25 @@ def _flown_by(states, t_s) -> dict:
     return out
 
 
-def score(seg: Segment, limits: Limits) -> SegmentScore:
-    """The figures of one flight against the scenario's limits."""
+def miss_parts(last: m.SimState, destination, radius_m: float) -> tuple:
+    """(along, across) of the last position against the destination, in m, along the
+    ground track at the end (+: long) and across it (+: right); (None, None) without one."""
+    if destination is None:
+        return None, None
+    frame = TrackOrigin(last.lat_deg, last.lon_deg, last.heading_deg, radius_m)
+    ahead_km, right_km = frame.km(*destination)[0]
+    return -1e3 * float(ahead_km), -1e3 * float(right_km)
+
+
+def score(seg: Segment, limits: Limits, destination=None) -> SegmentScore:
+    """The figures of one flight against the scenario's limits; destination (lat_deg,
+    lon_deg) for the miss's parts."""
     st = seg.states
     t = np.array([s.t_ns for s in st], dtype=float) * 1e-9
     col = lambda name: np.array([getattr(s, name) for s in st], dtype=float)
     dip = next((e.value for e in seg.events if e.event == "first_dip"), None)
     last = st[-1]
+    along_cross = miss_parts(last, destination, limits.radius_m)
     return SegmentScore(
         index=seg.index,
         outcome=_outcome(seg),
@@ -182,6 +199,7 @@ def score(seg: Segment, limits: Limits) -> SegmentScore:
         steps=len(st),
         paused_states=sum(1 for s in st if s.paused),
         miss_m=last.range_to_go_m,
+        **dict(zip(("miss_along_m", "miss_cross_m"), along_cross)),
         final_alt_m=last.alt_m,
         final_speed_mps=last.speed_mps,
         range_m=last.range_m,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import base64
 import io
 import json
+import math
 import os
 import shlex
 import shutil
@@ -242,6 +243,9 @@ def test_the_report_scores_each_flight_between_resets(session_log, report_html):
     assert last["heat_load_jpm2"] == summary["heat_load_jpm2"]
     assert last["miss_m"] == summary["miss_m"]
     assert last["t_end_s"] == pytest.approx(summary["time_of_flight_s"], abs=1e-9)
+    # the miss's parts along and across the track make up the range to go (a small arc)
+    parts = math.hypot(last["miss_along_m"], last["miss_cross_m"])
+    assert parts == pytest.approx(last["miss_m"], rel=0.01, abs=1.0)
     rs = subprocess.run([BIN, "resim", str(mcap), "--json"], capture_output=True, text=True)
     assert rs.returncode == 0, rs.stderr[-2000:]
     resim = json.loads(rs.stdout)

@@ -11,7 +11,7 @@ import pytest
 from contract import messages as M
 from flightlog.logtool import load
 from flightlog.recorder import McapLog
-from flightlog.score import bank_reversals, score, segments
+from flightlog.score import Segment, bank_reversals, score, segments
 from pilot_console.display import Limits
 
 EPOCH = 1_700_000_000_000_000_000
@@ -188,3 +188,28 @@ def test_no_limit_means_no_time_near_it(log):
     s = score(segments(load(log))[1], Limits(load_g=10.0))
     assert s.heat_rate.limit is None and s.heat_rate.near_s == 0.0
     assert s.heat_rate.peak_share is None and math.isfinite(s.heat_rate.peak)
+
+
+@pytest.mark.parametrize(
+    "dest,along_m,cross_m",
+    [
+        ((0.0, 0.01), -1.0, 0.0),  # straight ahead: short
+        ((0.0, -0.01), 1.0, 0.0),  # behind: long
+        ((0.01, 0.0), 0.0, 1.0),  # north of an eastbound track: left of it, so the landing is right
+        ((-0.01, 0.0), 0.0, -1.0),
+    ],
+)
+def test_the_miss_in_parts_along_and_across_the_track(dest, along_m, cross_m):
+    """The last state on the equator heading east; the destination 0.01° away: the
+    miss's parts are ±R · 0.01° (a great circle's arc), the other part zero."""
+    arc_m = 6.371e6 * math.radians(0.01)
+    st = [state(0, 0.0, load_g=1.0, bank_deg=0.0, lon_deg=0.0, heading_deg=90.0)]
+    seg = segments_of(st)
+    s = score(seg, Limits(radius_m=6.371e6), destination=dest)
+    assert s.miss_along_m == pytest.approx(along_m * arc_m, abs=1e-3)
+    assert s.miss_cross_m == pytest.approx(cross_m * arc_m, abs=1e-3)
+    assert score(seg, LIMITS).miss_along_m is None
+
+
+def segments_of(states):
+    return Segment(1, tuple(states), (), (), (), False)
