@@ -324,6 +324,11 @@ def main(args: argparse.Namespace) -> int:
     if not os.path.isdir(d):
         print(f"reentry report: --out {out}: no directory {d}", file=sys.stderr)
         return 2
+    if os.path.isdir(out):
+        print(
+            f"reentry report: --out {out}: a directory (give the HTML file's name)", file=sys.stderr
+        )
+        return 2
     say = lambda s: print(f"reentry report: {s}", file=sys.stderr, flush=True)
     debriefs = []
     try:

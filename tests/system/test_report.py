@@ -22,6 +22,7 @@ import shlex
 import shutil
 import subprocess
 import threading
+import uuid
 from html.parser import HTMLParser
 
 import pytest
@@ -39,7 +40,7 @@ pytestmark = pytest.mark.timeout(240)
 
 HANDOVER_AT_S = 30.0
 RESET_AT_S = 60.0
-SESSION = "report-test"
+SESSION = f"report-{uuid.uuid4().hex[:8]}"  # its own session file, whatever else runs
 LOAD_LIMIT_G = 10.0  # the capsule preset's
 HEAT_LIMIT_WPM2 = 5e6
 
@@ -291,6 +292,7 @@ def test_bad_input_is_one_line(tmp_path, capsys):
         ([tmp_path / "nope.mcap"], "no such file"),
         ([junk], "not a readable MCAP"),
         ([junk, "--out", tmp_path / "no" / "dir.html"], "no directory"),
+        ([junk, "--out", tmp_path], "a directory"),
     ):
         assert cli.main(["report", *map(str, args)]) == 2, args
         err = capsys.readouterr().err
