@@ -37,6 +37,7 @@ from flightlog.resim import recorded_scenario
 from flightlog.score import NEAR_FRACTION, LimitScore, SegmentScore, score, segments
 from flightlog.words import km_words, miss_words
 from pilot_console.display import Limits
+from simnode.sources import sources_digest
 
 
 @dataclass(frozen=True)
@@ -113,6 +114,12 @@ def debrief(path: str, first_style: int = 0) -> LogDebrief:
     meta = fl.metadata.get("scenario", {})
     epoch = info.epoch_ns if info is not None else int(meta.get("epoch_ns", 0) or 0)
     statuses = fl.of("sim/status")
+    recorded = fl.metadata.get("versions", {}).get("physics")
+    if recorded is not None and recorded != sources_digest():
+        notes.append(
+            f"recorded with other physics (sources {recorded}, these are {sources_digest()}): "
+            "the limit lines of altitude against speed are this reentry's model"
+        )
     if not fl.report.complete:
         last = runs[-1].score
         notes.insert(0, f"the report holds the log up to sim time {last.t_end_s:.1f} s")

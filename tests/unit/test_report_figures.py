@@ -61,9 +61,11 @@ def state(k: int, pid: str) -> M.SimState:
     )
 
 
-def write_log(path, pid="pilot-1", handover_at=None):
+def write_log(path, pid="pilot-1", handover_at=None, physics=None):
     sc = load_scenario(SCENARIO)
     w = McapLog(str(path), "unit")
+    if physics is not None:
+        w.metadata("versions", {"physics": physics})
     put = lambda topic, msg, t: w.add(topic, EPOCH + t, EPOCH + t, M.encode(msg))
     put("sim/scenario", sc.info(EPOCH), 0)
     for k in range(101):
@@ -92,7 +94,7 @@ def logs(tmp_path_factory):
     d = tmp_path_factory.mktemp("figs")
     a, b = d / "person.mcap", d / "auto.mcap"
     write_log(a, handover_at=60)
-    write_log(b, pid="autopilot")
+    write_log(b, pid="autopilot", physics="0123456789abcdef")
     return str(a), str(b)
 
 
@@ -186,3 +188,6 @@ def test_the_page_holds_a_picture_each_and_the_scores(logs):
     assert [s["file"] for s in scores] == list(logs)
     assert scores[0]["load"]["over_s"] > 0 and scores[0]["bank_reversals"] == 1
     assert "pilot-1, autopilot" in text  # the header's pilots, in order
+    # the second log says it was recorded with other physics; the first says nothing
+    assert text.count("recorded with other physics (sources 0123456789abcdef") == 1
+    assert text.count("This log is incomplete") == 0
