@@ -2,15 +2,17 @@
 sim/state and sim/event messages alone.
 
     flights = segments(load("f.mcap"))            # the states and events of each flight
-    scores = [score(s, limits_of(fl)) for s in flights]
+    scores = [score(s, Limits.of(recorded_scenario(fl)), destination) for s in flights]
 
-A segment starts at the log's first state and again where the step goes back or at a
-`reset` sim/event (a reset whose first state was lost), as `reentry resim` splits them. Times near and over a limit are sim time: the interval from one state to the
+A segment starts at the log's first state and again where the step goes back, or at a
+`reset` sim/event (a reset whose fresh first state was lost), as `reentry resim` splits
+them. Times near and over a limit are sim time: the interval from one state to the
 next counts when the value at the next is at or above 90 % of the limit (near) or
 above it (over), the pilot console's rule (pilot_console.display.NearLimit), so the
 report and the console say the same. The heat-rate limit is the scenario's, when it
 has one; the temperature's is the radiation-equilibrium temperature at that heat rate
-(pilot_console.display.Limits, as the console shows it).
+(pilot_console.display.Limits, as the console shows it). The miss's parts are along
+the ground track at the end and across it, the console's long / short, left / right.
 
 A bank reversal is a change of the flown σ's sign; σ within REVERSAL_DEADBAND_DEG of
 zero (lift up, or rolling through it) has no sign, so a roll through zero counts once.
