@@ -77,7 +77,7 @@ class ResimReport:
         return asdict(self)
 
 
-def _scenario(fl: Flight):
+def recorded_scenario(fl: Flight):
     info = fl.scenario
     toml = info.toml if info is not None else fl.metadata.get("scenario", {}).get("toml")
     if not toml:
@@ -103,7 +103,7 @@ def _scenario(fl: Flight):
 
 def resim(fl: Flight) -> ResimReport:
     """Re-fly `fl` and compare; LogError if it cannot be done at all."""
-    sc = _scenario(fl)
+    sc = recorded_scenario(fl)
     rep = ResimReport(fl.path, scenario=sc.name, complete=fl.report.complete)
     rep.notes += fl.notes()
     statuses = fl.of("sim/status")
@@ -112,19 +112,23 @@ def resim(fl: Flight) -> ResimReport:
     gate = ControlGate((veh.alpha_min_deg, veh.alpha_max_deg), veh.bank_max_deg, None)
     radius = sc.model.planet.radius_m
 
-    # the controls by identity, with their place in the file (an id may recur, e.g. a
-    # pilot restarted: the one received last before the state that names it wins)
+    # the controls by identity, with their place in the file. An id recurs when a pilot
+    # restarts, or numbers afresh after a reset: this flight's controls first (one may be
+    # recorded just after the state that names it), then the one received last before
+    # the state that names it
     controls: dict[tuple[str, int], list] = {}
     for i, (t, _, _, msg) in enumerate(fl.records):
         if t == "pilot/control":
             controls.setdefault((msg.pilot_id, msg.seq), []).append((i, msg))
+    flight_start = 0  # the record where the flight being compared begins
 
     def control(cid, at):
         got = controls.get(cid)
         if not got:
             return None
-        before = [c for i, c in got if i <= at]
-        return before[-1] if before else got[0][1]
+        mine = [(i, c) for i, c in got if i >= flight_start] or got
+        before = [c for i, c in mine if i <= at]
+        return before[-1] if before else mine[0][1]
 
     sim = Simulation(sc)
     applied = None
@@ -164,8 +168,11 @@ def resim(fl: Flight) -> ResimReport:
     segment = 0
     for i, (t, _, _, msg) in enumerate(fl.records):
         if t == "sim/event":
-            if msg.event == "reset":
+            # the sim may publish the fresh flight's first state before its reset event
+            # (the event names the step after it): that reset is already seen
+            if msg.event == "reset" and sim.tick_index > msg.step:
                 reset_pending = True
+                flight_start = i
             elif msg.event in m.TERMINAL_EVENTS:
                 recorded_end = m.TERMINAL_EVENTS[msg.event]
             continue
@@ -173,6 +180,8 @@ def resim(fl: Flight) -> ResimReport:
             continue
         st = msg
         if first_state or reset_pending or st.step < sim.tick_index:
+            if not reset_pending:
+                flight_start = i
             if not first_state:
                 sim = Simulation(sc)
                 applied = None

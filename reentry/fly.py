@@ -20,6 +20,7 @@ credentials of `reentry secure-setup DIR` (TLS links, passwords, the ACL).
 from __future__ import annotations
 
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -29,6 +30,7 @@ import uuid
 
 from contract import bus, sessions
 from contract.node import add_guidance_rate_args
+from flightlog.report import default_out as report_out
 from pilot_console import station
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
@@ -318,8 +320,15 @@ def _report(summary, mcap, rrd, log_path, failed) -> None:
         print_summary(summary)
     print(f"flight log          {mcap}" + (f"  (Rerun: {rrd})" if rrd else ""))
     print(f"node output         {log_path}")
+    if os.path.isfile(mcap):
+        print(f"debrief             {report_command(mcap)}")
     for n, rc in failed.items():
         print(f"reentry fly: node {n} exited with {rc} (see {log_path})", file=sys.stderr)
+
+
+def report_command(mcap: str) -> str:
+    """The command that writes the flight's report (`reentry report`), beside the log."""
+    return f"reentry report {shlex.quote(mcap)} --out {shlex.quote(report_out(mcap))}"
 
 
 def add_args(ap) -> None:
