@@ -452,6 +452,11 @@ def _peek_version(payload: bytes):
     return v if isinstance(v, int) else None
 
 
+# the draft msgspec writes (a tuple is `prefixItems` with `items: false`, which a
+# draft-07 validator reads as "no items"): declared, so a tool picks the right validator
+JSON_SCHEMA_DRAFT = "https://json-schema.org/draft/2020-12/schema"
+
+
 def schema_of(topic: str) -> dict:
-    """JSON Schema (Draft 2020-12) of a topic's message type."""
-    return msgspec.json.schema(TOPICS[topic].type)
+    """JSON Schema (Draft 2020-12, declared in `$schema`) of a topic's message type."""
+    return {"$schema": JSON_SCHEMA_DRAFT, **msgspec.json.schema(TOPICS[topic].type)}

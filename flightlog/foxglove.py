@@ -12,6 +12,8 @@ import math
 
 import msgspec
 
+from contract.messages import JSON_SCHEMA_DRAFT
+
 _TIME = {
     "type": "object",
     "title": "time",
@@ -98,7 +100,15 @@ LOG = {
     "required": ["timestamp", "level", "message", "name", "file", "line"],
 }
 
-SCHEMAS = {"foxglove.LocationFix": LOCATION_FIX, "foxglove.GeoJSON": GEOJSON, "foxglove.Log": LOG}
+# each declares its draft, as our own topics' schemas do (contract.messages.schema_of)
+SCHEMAS = {
+    name: {"$schema": JSON_SCHEMA_DRAFT, **schema}
+    for name, schema in (
+        ("foxglove.LocationFix", LOCATION_FIX),
+        ("foxglove.GeoJSON", GEOJSON),
+        ("foxglove.Log", LOG),
+    )
+}
 
 _enc = msgspec.json.Encoder()
 _ZERO9 = [0.0] * 9

@@ -266,7 +266,8 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
     (sc_rec,) = got["sim/scenario"]
     assert m.decode("sim/scenario", sc_rec[2].data) == info and sc_rec[2].log_time == epoch
 
-    # every message valid against its channel's JSON Schema
+    # every message valid against its channel's JSON Schema, with the validator the
+    # schema's own `$schema` names (what a tool that reads the log picks)
     validators = {}
     n_valid = 0
     for topic, recs in got.items():
@@ -276,8 +277,10 @@ def test_recorder_writes_every_message_and_stops_after_the_entry(tmp_path):
             v = validators.get(schema.id)
             if v is None:
                 js = json.loads(schema.data)
-                jsonschema.Draft202012Validator.check_schema(js)
-                v = validators[schema.id] = jsonschema.Draft202012Validator(js)
+                cls = jsonschema.validators.validator_for(js, default=None)
+                assert cls is jsonschema.Draft202012Validator, (schema.name, js.get("$schema"))
+                cls.check_schema(js)
+                v = validators[schema.id] = cls(js)
             v.validate(json.loads(message.data))
             n_valid += 1
     assert n_valid >= sum(len(v) for v in sent.values())

@@ -85,8 +85,9 @@ def test_lockstep_run_logged_to_mcap_equals_the_trajectory(tmp_path):
             counts[channel.topic] += 1
             if schema is None or schema.encoding != "jsonschema":
                 continue
+            js = json.loads(schema.data)
             v = validators.setdefault(
-                channel.id, jsonschema.Draft202012Validator(json.loads(schema.data))
+                channel.id, jsonschema.validators.validator_for(js, default=None)(js)
             )
             doc = json.loads(message.data)
             v.validate(doc)
