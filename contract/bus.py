@@ -5,16 +5,24 @@ multicast scouting off, listening on a loopback port; the launcher gives each
 node its own port and has it connect to all the others, a full mesh (zenoh
 peers do not forward for each other: a message from the pilot reaches the
 recorder only over a link between those two). `--listen` / `--connect` take any zenoh endpoint, so nodes on other
-hosts, a router (zenohd) or an outside tool join the same way.
+hosts, a router or an outside tool join the same way.
+
+With `--router EP` (or $REENTRY_ZENOH_ROUTER) a node is a zenoh *client* of the
+router at EP instead: it listens on nothing, and the router forwards between its
+clients (`reentry router`, a session opened in mode "router"). A client waits for
+its router (a line on stderr says so) up to ROUTER_WAIT_S, and reconnects on its
+own when a cut link returns.
 """
 
 from __future__ import annotations
 
+import argparse
 import functools
 import json
 import os
 import random
 import socket
+import sys
 import time
 
 import zenoh
@@ -76,8 +84,17 @@ def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
 ZENOH_CONFIG_ENV = "REENTRY_ZENOH_CONFIG"
 
 
+ROUTER_ENV = "REENTRY_ZENOH_ROUTER"
+ROUTER_WAIT_S = 60.0  # a client waits this long for its router to answer
+_CLIENT_ATTEMPT_MS = 1000  # one connection attempt (Python handles signals between them)
+DEFAULT_ROUTER_PORT = 7447  # zenoh's own
+
+
 class BusConfigError(ValueError):
-    """A zenoh configuration file that cannot be used; str() says which and why."""
+    """A zenoh configuration file that cannot be used, or a router that does not
+    answer; str() says which and why (the command line prints it as one line)."""
+
+    user_error = True
 
 
 def _base(zenoh_config: str | None) -> tuple[zenoh.Config, bool]:
@@ -99,25 +116,51 @@ def _base(zenoh_config: str | None) -> tuple[zenoh.Config, bool]:
     return c, secure
 
 
+def router_endpoint() -> str | None:
+    """The router this process's nodes are clients of (`--router`), or None: peers."""
+    return os.environ.get(ROUTER_ENV) or None
+
+
 def config(
     listen: list[str] | None = None,
     connect: list[str] | None = None,
     lease_ms: int | None = None,
     extra_json5: dict | None = None,
     zenoh_config: str | None = None,
+    mode: str | None = None,
 ) -> zenoh.Config:
-    """A peer config: the given endpoints, no multicast scouting, fast reconnect, on top
-    of the node's zenoh config file if it has one (TLS, authentication, ACL: see
-    reentry.security). With TLS set up there, the default listener is tls/ too."""
+    """A session's config on top of the node's zenoh config file if it has one (TLS,
+    authentication, ACL: see reentry.security): the given endpoints, no multicast
+    scouting, fast reconnect. mode: "peer" (the default), "client" (the default when
+    `router_endpoint()` names a router: connected to it first, listening on nothing)
+    or "router". With TLS set up, the default listener is tls/ too."""
     c, secure = _base(zenoh_config)
-    if listen is None or not list(listen):
-        listen = [f"{'tls' if secure else 'tcp'}/127.0.0.1:0"]
-    c.insert_json5("mode", json.dumps("peer"))
+    scheme = "tls" if secure else "tcp"
+    router = router_endpoint()
+    mode = mode or ("client" if router else "peer")
+    connect = list(connect or [])
+    if mode == "client":
+        # a client listens on nothing: its router forwards for it
+        listen = []
+        if router and router not in connect:
+            connect.insert(0, router)
+        c.insert_json5("connect/timeout_ms", str(_CLIENT_ATTEMPT_MS))
+    elif listen is None or not list(listen):
+        # every peer listens (an ephemeral loopback port unless told otherwise): peers do
+        # not route for each other, so the gossiped mesh needs a listener on each of them;
+        # a router's default is zenoh's port on every interface
+        listen = [
+            f"{scheme}/0.0.0.0:{DEFAULT_ROUTER_PORT}"
+            if mode == "router"
+            else f"{scheme}/127.0.0.1:0"
+        ]
+    c.insert_json5("mode", json.dumps(mode))
+    if mode == "router":
+        # its own admin space says where it listens (reentry router prints it)
+        c.insert_json5("adminspace", json.dumps({"enabled": True, "permissions": {"read": True}}))
     c.insert_json5("scouting/multicast/enabled", "false")
-    # every peer listens (an ephemeral loopback port unless told otherwise): peers do not
-    # route for each other, so the gossiped mesh needs a listener on each of them
     c.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    c.insert_json5("connect/endpoints", json.dumps(list(connect or [])))
+    c.insert_json5("connect/endpoints", json.dumps(connect))
     # connect to a listener that starts later, retrying every 100 ms (stack-notes)
     c.insert_json5(
         "connect/retry",
@@ -132,19 +175,47 @@ def config(
 
 
 def open_session(
-    listen=None, connect=None, lease_ms=None, zenoh_config: str | None = None
+    listen=None,
+    connect=None,
+    lease_ms=None,
+    zenoh_config: str | None = None,
+    mode: str | None = None,
+    stop=None,
 ) -> zenoh.Session:
-    return zenoh.open(config(listen, connect, lease_ms, zenoh_config=zenoh_config))
+    """The session of `config(...)`. A client waits for its router: an attempt a second
+    (signals are handled between them) until it answers, stop() is true (KeyboardInterrupt)
+    or ROUTER_WAIT_S pass (BusConfigError)."""
+    c = config(listen, connect, lease_ms, zenoh_config=zenoh_config, mode=mode)
+    if json.loads(c.get_json("mode")) != "client":
+        return zenoh.open(c)
+    where = ", ".join(json.loads(c.get_json("connect/endpoints")))
+    deadline = time.monotonic() + ROUTER_WAIT_S
+    said = False
+    while True:
+        try:
+            return zenoh.open(c)
+        except zenoh.ZError:
+            if stop is not None and stop():
+                raise KeyboardInterrupt from None
+            if time.monotonic() > deadline:
+                raise BusConfigError(
+                    f"no zenoh router answered at {where} within {ROUTER_WAIT_S:g} s"
+                ) from None
+            if not said:
+                print(f"waiting for the zenoh router at {where} ...", file=sys.stderr, flush=True)
+                said = True
 
 
 class SimWatch:
     """Whether the session's sim is gone: its liveliness token went and did not come
-    back within SIM_GONE_GRACE_S. A node frozen past its lease and thawed sees every peer
+    back within grace_s (SIM_GONE_GRACE_S; `--sim-gone-grace-s`, longer than a link
+    cut the node must sit out). A node frozen past its lease and thawed sees every peer
     "go" while its links are rebuilt, and must fly on, not end; a sim killed, or at the
     end of the session, is gone for good. (The recorder does not wait: it closes its file
     as soon as the sim goes.)"""
 
-    def __init__(self, z: zenoh.Session, session: str):
+    def __init__(self, z: zenoh.Session, session: str, grace_s: float = SIM_GONE_GRACE_S):
+        self.grace_s = grace_s
         self._seen = False
         self._gone_at: float | None = None
         self._sub = z.liveliness().declare_subscriber(
@@ -160,7 +231,7 @@ class SimWatch:
 
     def gone(self) -> bool:
         t = self._gone_at
-        return t is not None and time.monotonic() - t > SIM_GONE_GRACE_S
+        return t is not None and time.monotonic() - t > self.grace_s
 
 
 def scenario_info(
@@ -202,15 +273,44 @@ def scenario_info(
     return None
 
 
-def _use_zenoh_config(path: str) -> str:
+def use_zenoh_config(path: str) -> str:
     """--zenoh-config: the file is this process's bus configuration, for every session it
     opens (set through the environment, so the nodes need not pass it down)."""
     os.environ[ZENOH_CONFIG_ENV] = path
     return path
 
 
+def _use_router(endpoint: str) -> str:
+    """--router: every session this process opens (and the nodes it starts, through the
+    environment) is a client of this router."""
+    os.environ[ROUTER_ENV] = endpoint
+    return endpoint
+
+
+def add_router_arg(ap) -> None:
+    ap.add_argument(
+        "--router",
+        metavar="ENDPOINT",
+        default=None,
+        type=_use_router,
+        help="join as a zenoh client of the router at ENDPOINT (see `reentry router`) "
+        f"instead of a peer of the mesh (default ${ROUTER_ENV})",
+    )
+
+
+def _grace_s(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not 0.0 <= v <= 3600.0:
+        raise argparse.ArgumentTypeError(f"{text!r}: seconds, from 0 to 3600")
+    return v
+
+
 def add_bus_args(ap) -> None:
-    """--listen / --connect / --session for every command that joins a session."""
+    """--listen / --connect / --router / --session ... for every command that joins a
+    session."""
     ap.add_argument(
         "--listen",
         action="append",
@@ -225,6 +325,7 @@ def add_bus_args(ap) -> None:
         metavar="ENDPOINT",
         help="zenoh endpoint to connect to (repeatable)",
     )
+    add_router_arg(ap)
     ap.add_argument("--session", default="default", help="session id (topics reentry/<id>/...)")
     ap.add_argument(
         "--lease-ms",
@@ -236,7 +337,15 @@ def add_bus_args(ap) -> None:
         "--zenoh-config",
         metavar="FILE",
         default=None,
-        type=_use_zenoh_config,
+        type=use_zenoh_config,
         help="a zenoh config file under ours: TLS, authentication, access control "
         f"(see `reentry secure-setup`; default ${ZENOH_CONFIG_ENV})",
+    )
+    ap.add_argument(
+        "--sim-gone-grace-s",
+        type=_grace_s,
+        default=SIM_GONE_GRACE_S,
+        metavar="S",
+        help="the sim's token gone this long ends the node (default %(default)g s): make it "
+        "longer than a network cut the node must fly through",
     )

@@ -43,6 +43,9 @@ class NodeConfig:
     status: bool = True  # publish node/status (the sim has sim/status instead)
     watch_sim: bool = True  # follow the sim's token (the sim does not)
     signals: bool = True  # SIGINT / SIGTERM set node.stop (main thread only)
+    # zenoh mode: None is a peer, or a client of `--router` when one is named; "router"
+    mode: str | None = None
+    sim_gone_grace_s: float = bus.SIM_GONE_GRACE_S  # see bus.SimWatch
 
     @classmethod
     def from_args(cls, role: str, args, node_id: str | None = None, **kw) -> "NodeConfig":
@@ -54,6 +57,7 @@ class NodeConfig:
             listen=tuple(args.listen or ()),
             connect=tuple(args.connect or ()),
             lease_ms=args.lease_ms,
+            sim_gone_grace_s=getattr(args, "sim_gone_grace_s", bus.SIM_GONE_GRACE_S),
             **kw,
         )
 
@@ -79,11 +83,13 @@ class Node:
         if c.signals and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._previous_handlers[sig] = signal.signal(sig, self._signalled)
-        self.z = bus.open_session(list(c.listen) or None, list(c.connect), c.lease_ms)
+        self.z = bus.open_session(
+            list(c.listen) or None, list(c.connect), c.lease_ms, mode=c.mode, stop=self.stop.is_set
+        )
         if c.status:
             self._status = StatusPublisher(self.z, c.session, self.health)
         if c.watch_sim:
-            self._sim = bus.SimWatch(self.z, c.session)
+            self._sim = bus.SimWatch(self.z, c.session, c.sim_gone_grace_s)
         return self
 
     def __enter__(self) -> "Node":

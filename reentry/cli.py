@@ -97,6 +97,11 @@ COMMANDS = (
         main="fly",
     ),
     Command("console", "pilot_console.cli", "attach a console to a running session"),
+    Command(
+        "router",
+        "reentry.router",
+        "a zenoh router that joins the hosts of a session (nodes take --router EP)",
+    ),
 )
 NAMES = {c.name: c for c in COMMANDS}
 
@@ -125,6 +130,13 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except Exception as e:
+        # an error the user can fix (a zenoh config, a router that does not answer): one
+        # line, not a traceback
+        if getattr(e, "user_error", False):
+            print(f"reentry {args.cmd}: {e}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ import sys
 import tempfile
 import uuid
 
-from contract import sessions
+from contract import bus, sessions
 from contract.node import add_guidance_rate_args
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
@@ -107,7 +107,7 @@ def fly(args) -> int:
     rrd = None if args.no_rrd else (args.rrd or os.path.join(args.out, f"{session}.rrd"))
     log_path = os.path.join(args.out, f"{session}.log")
     roles = ["sim", "recorder", "guidance", "autopilot", "console"]
-    mesh = Mesh(roles, extra_connect=args.connect)
+    mesh = Mesh(roles, extra_connect=args.connect, router=args.router)
     ensure_kernels()  # before the console takes the terminal
     log = open(log_path, "ab")
     sim_out = tempfile.TemporaryFile()  # the sim's JSON summary
@@ -117,7 +117,7 @@ def fly(args) -> int:
         _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd)
         sessions.write(
             session,
-            {r: mesh.endpoints[r] for r in roles},
+            mesh.session_endpoints(),
             launcher="fly",
             scenario=args.scenario,
             authority=PILOT_ID,
@@ -209,5 +209,6 @@ def add_args(ap) -> None:
         metavar="ENDPOINT",
         help="also connect every node to this endpoint (a router or another peer)",
     )
+    bus.add_router_arg(ap)
     ap.add_argument("--no-pin", action="store_true", help="do not pin the sim to one core")
     ap.add_argument("--no-joystick", action="store_true", help="ignore a joystick or gamepad")

@@ -111,7 +111,9 @@ def cpu_plan(pin: bool) -> tuple[set[int] | None, set[int] | None]:
 
 class Mesh:
     """A full mesh on loopback: each role listens on its own free port (or the
-    given endpoints) and connects to every other role (peers do not forward)."""
+    given endpoints) and connects to every other role (peers do not forward).
+    With a router, no mesh: every role is a client of the router (`--router`), and
+    the session's only endpoint is the router's."""
 
     def __init__(
         self,
@@ -119,19 +121,34 @@ class Mesh:
         listen: dict[str, list[str]] | None = None,
         extra_connect=(),
         scheme: str = "tcp",
+        router: str | None = None,
     ):
         self.roles = list(roles)
+        self.router = router
         free = lambda: bus.free_tcp_endpoint().replace("tcp/", f"{scheme}/", 1)
-        self.endpoints = {r: list((listen or {}).get(r) or [free()]) for r in self.roles}
+        if router:
+            self.endpoints = {r: [] for r in self.roles}
+        else:
+            self.endpoints = {r: list((listen or {}).get(r) or [free()]) for r in self.roles}
         self.extra_connect = list(extra_connect)
 
+    def session_endpoints(self) -> dict[str, list[str]]:
+        """What the session file lists for others to join: the router, or every node."""
+        return {"router": [self.router]} if self.router else dict(self.endpoints)
+
     def peers(self, role: str) -> list[str]:
+        if self.router:
+            return [self.router] + self.extra_connect
         return [
             ep for r in self.roles if r != role for ep in self.endpoints[r]
         ] + self.extra_connect
 
     def net(self, role: str) -> list[str]:
-        """--listen / --connect arguments of a role."""
+        """--listen / --connect (or --router) arguments of a role."""
+        if self.router:
+            return ["--router", self.router] + [
+                a for ep in self.extra_connect for a in ("--connect", ep)
+            ]
         out = [a for ep in self.endpoints[role] for a in ("--listen", ep)]
         return out + [a for ep in self.peers(role) for a in ("--connect", ep)]
 
@@ -227,7 +244,13 @@ def run(args) -> int:
     secure = _secure_configs(args.secure, roles) if args.secure else {}
     if secure is None:
         return 2
-    mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect, scheme="tls" if secure else "tcp")
+    mesh = Mesh(
+        roles,
+        {"sim": list(args.listen)},
+        args.connect,
+        scheme="tls" if secure else "tcp",
+        router=args.router,
+    )
     net = mesh.net
     zc = secure.get  # a role's zenoh config, None without --secure
     wait_for = [r for r in roles if r != "sim"] + [r for r in args.wait_for if r not in roles]
@@ -271,7 +294,11 @@ def run(args) -> int:
         procs["guidance"] = spawn(g_cmd, cpus=other_cpus, zenoh_config=zc("guidance"))
     procs["pilot"] = spawn(pilot_cmd, cpus=other_cpus, zenoh_config=zc("pilot"))
     sessions.write(
-        session, mesh.endpoints, launcher="run", scenario=args.scenario, authority="pilot-1"
+        session,
+        mesh.session_endpoints(),
+        launcher="run",
+        scenario=args.scenario,
+        authority="pilot-1",
     )
     try:
         out, interrupted = _sim_output(procs)
@@ -342,6 +369,7 @@ def add_args(ap) -> None:
         metavar="ENDPOINT",
         help="also connect to this endpoint (a router or another peer)",
     )
+    bus.add_router_arg(ap)
     ap.add_argument("--mcap", help="write the flight log here")
     ap.add_argument("--rrd", help="write the Rerun recording here")
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object")

@@ -12,12 +12,17 @@ What it writes in DIR:
 
 The ACL (zenoh access_control, default deny) is the same on every node and is
 enforced by each node on what it receives (peers do not forward, so the
-receiver is where a message is judged). A subject is a role: its certificate's
+receiver is where a message is judged). Through a router (`reentry router
+--zenoh-config DIR/router.json5`, nodes with `--router EP`) every message
+arrives on the router's link, so the router judges it on the sending client's
+certificate, and the nodes accept from the `router` subject what it forwards.
+A subject is a role: its certificate's
 CN (the user/password must also match to open a link). Allowed to publish:
 - `sim`: `sim/state`, `sim/event`, `sim/status`, and the replies of the
   queryables `sim/scenario` and `sim/event`;
 - `pilot`, `console`: `pilot/control` and `sim/command`;
 - `guidance`: `guidance/*`;
+- `router`: what it forwards (the topics above);
 - every role: `node/status`, liveliness tokens, subscriptions, queries.
 Everything else is refused: an `observer` may watch but publish nothing, and a
 peer without credentials cannot open a link at all.
@@ -37,7 +42,7 @@ import secrets
 import sys
 from pathlib import Path
 
-ROLES = ("sim", "pilot", "console", "guidance", "recorder", "observer", "replay")
+ROLES = ("sim", "pilot", "console", "guidance", "recorder", "observer", "replay", "router")
 _ALL_KEYS = "reentry/**"
 _WATCH = [
     "declare_subscriber",
@@ -87,6 +92,12 @@ def _acl(roles=ROLES) -> dict:
         {"id": "sim", "rules": ["sim-publishes"], "subjects": ["sim", "replay"]},
         {"id": "pilots", "rules": ["pilot-commands"], "subjects": ["pilot", "console"]},
         {"id": "guidance", "rules": ["guidance-publishes"], "subjects": ["guidance", "replay"]},
+        # the router has judged each message on its sender's certificate before it forwards
+        {
+            "id": "router-forwards",
+            "rules": ["sim-publishes", "pilot-commands", "guidance-publishes"],
+            "subjects": ["router"],
+        },
     ]
     return {
         "enabled": True,

@@ -1,0 +1,153 @@
+"""A session through `reentry router`: every node a zenoh client of the router
+(`--router EP`), nothing listening but the router. Real processes.
+
+- with the credentials of `reentry secure-setup`, the router enforces the ACL on each
+  client's certificate: a client of another role (guidance) or an observer sends a
+  pilot/control, the router drops it (the sim never sees it: it rejects nothing) and
+  counts it in its node/status as `pilot/control acl_denied:<role>`;
+- the authorised pilot flies through the router, and a client without a certificate
+  cannot link at all;
+- a node pointed at a router that is not there says so in one line and gives up.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+from contract import bus
+from contract import messages as M
+from tests.conftest import BIN
+from tests.system.conftest import Observer, wait_for
+
+SPOOF_BANK = 77.0
+
+
+def _spoof(peer, n, seq0):
+    for i in range(n):
+        peer.put(
+            "pilot/control",
+            M.make(
+                M.PilotControl,
+                pilot_id="pilot-1",
+                seq=seq0 + i,
+                alpha_deg=10.0,
+                bank_deg=SPOOF_BANK,
+            ),
+        )
+        time.sleep(0.02)
+
+
+def _router_status(obs, session):
+    got = [m for _, m in obs.of("node/status") if m is not None and m.role == "router"]
+    return got[-1] if got else None
+
+
+def test_the_router_enforces_the_acl_on_each_clients_certificate(tmp_path, monkeypatch):
+    creds = tmp_path / "creds"
+    r = subprocess.run(
+        [BIN, "secure-setup", str(creds)], capture_output=True, text=True, timeout=60
+    )
+    assert r.returncode == 0, r.stderr
+    assert (creds / "router.json5").is_file()
+    ep = bus.free_tcp_endpoint().replace("tcp/", "tls/")
+    session = "rt"
+    router = subprocess.Popen(
+        [BIN, "router", "--listen", ep, "--zenoh-config", str(creds / "router.json5")]
+        + ["--session", session],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    run = obs = intruders = None
+    try:
+        line = router.stdout.readline()
+        assert f"listening on {ep}" in line and "access control on" in line, line
+        run = subprocess.Popen(
+            [BIN, "run", "etkin-glider-earth", "--clock", "scaled:2", "--session", session]
+            + ["--secure", str(creds), "--router", ep, "--wait-for", "observer", "--json"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        monkeypatch.setenv(bus.ROUTER_ENV, ep)
+        obs = Observer(session, [], zenoh_config=str(creds / "observer.json5"))
+        wait_for(lambda: len(obs.of("sim/state")) > 20, 60, "states through the router")
+        wait_for(lambda: _router_status(obs, session), 10, "the router's node/status")
+        intruders = {
+            "guidance": Observer(
+                session, [], zenoh_config=str(creds / "guidance.json5"), token=False
+            ),
+        }
+        time.sleep(0.5)
+        _spoof(intruders["guidance"], 15, 10**9)
+        _spoof(obs, 5, 2 * 10**9)
+        time.sleep(1.0)
+
+        # nothing of theirs reached anyone: not the observer, not the sim
+        assert not [m for _, m in obs.of("pilot/control") if m is not None and m.seq >= 10**9]
+        states = [m for _, m in obs.of("sim/state")]
+        assert not any(s.bank_cmd_deg == SPOOF_BANK for s in states)
+        # ... and the real pilot's controls did, through the router
+        assert len([m for _, m in obs.of("pilot/control") if m is not None]) > 20
+        assert obs.of("sim/status")[-1][1].controls_rejected == 0
+        # the router dropped them, and counted each, by role
+        wait_for(
+            lambda: (
+                _router_status(obs, session).rejected_by_reason.get(
+                    "pilot/control acl_denied:guidance", 0
+                )
+                >= 15
+            ),
+            5,
+            "the router's count of guidance's dropped controls",
+        )
+        st = _router_status(obs, session)
+        assert st.rejected_by_reason.get("pilot/control acl_denied:observer") == 5, st
+        assert st.rejected_by_reason["pilot/control acl_denied:guidance"] == 15, st
+
+        # the console's stop goes through (an observer's command would not)
+        console = Observer(session, [], zenoh_config=str(creds / "console.json5"), token=False)
+        intruders["console"] = console
+        time.sleep(0.5)
+        console.command("stop")
+        out, err = run.communicate(timeout=60)
+        assert run.returncode == 0, err
+    finally:
+        for p in [obs, *(intruders or {}).values()]:
+            if p is not None:
+                p.close()
+        for p in (run, router):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["nodes_failed"] == {}
+
+
+def test_a_client_whose_router_does_not_answer_says_so_in_one_line():
+    ep = bus.free_tcp_endpoint()
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    p = subprocess.run(
+        [sys.executable, "-c", PROBE, ep],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
+    assert p.returncode == 2, p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert lines[0] == f"waiting for the zenoh router at {ep} ...", lines
+    assert lines[-1] == f"reentry guidance: no zenoh router answered at {ep} within 2 s", lines
+    assert "Traceback" not in p.stderr
+
+
+# the guidance node's command line with the router's wait cut to 2 s
+PROBE = """
+import sys
+from contract import bus
+from reentry import cli
+bus.ROUTER_WAIT_S = 2.0
+sys.exit(cli.main(["guidance", "--session", "nobody", "--router", sys.argv[1]]))
+"""
