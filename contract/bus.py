@@ -280,7 +280,7 @@ def use_zenoh_config(path: str) -> str:
     return path
 
 
-def _use_router(endpoint: str) -> str:
+def use_router(endpoint: str) -> str:
     """--router: every session this process opens (and the nodes it starts, through the
     environment) is a client of this router."""
     os.environ[ROUTER_ENV] = endpoint
@@ -292,7 +292,7 @@ def add_router_arg(ap) -> None:
         "--router",
         metavar="ENDPOINT",
         default=None,
-        type=_use_router,
+        type=use_router,
         help="join as a zenoh client of the router at ENDPOINT (see `reentry router`) "
         f"instead of a peer of the mesh (default ${ROUTER_ENV})",
     )

@@ -91,6 +91,15 @@ class SimStatus(_Msg):
     pilot_id: Optional[str]  # who holds control authority
     pilots: list[str]  # pilots whose liveliness token is up
     pilot_silent: bool  # holding the last command: the pilot said nothing in time
+    # v2, real time: the round trip of a state to the pilot and of its answer back (the
+    # state's publication to the control's arrival, over the last ROUND_TRIP_WINDOW
+    # controls; None before any), and the controls that came more than a tick period
+    # after the state they answer (taken all the same: the sim does not wait for them)
+    controls_late: int = 0
+    round_trip_p50_ms: Optional[float] = None
+    round_trip_p99_ms: Optional[float] = None
+    round_trip_max_ms: Optional[float] = None
+    round_trip_jitter_ms: Optional[float] = None  # mean change between successive ones
 
 
 class ScenarioInfo(_Msg):
@@ -261,7 +270,8 @@ TOPICS: dict[str, Topic] = {
         Topic(
             "sim/event", SimEvent, 1, "events, at their located time (queryable: the events so far)"
         ),
-        Topic("sim/status", SimStatus, 1, "loop health, ~1 Hz"),
+        # sim/status v2: late controls and the pilot's round trip
+        Topic("sim/status", SimStatus, 2, "loop health, ~1 Hz"),
         Topic("sim/scenario", ScenarioInfo, 2, "queryable: the scenario"),  # v2: lockstep_timeout_s
         Topic("sim/command", SimCommand, 1, "pause / resume / reset / step / stop / handover"),
         Topic("pilot/control", PilotControl, 1, "attitude command"),
@@ -285,6 +295,7 @@ BY_TYPE = {t.type: t for t in TOPICS.values()}
 # holds its last command after guidance_wait_s of it, so that the sim never gives up
 # first: one timeout derived from the other, whatever the sim is given.
 LOCKSTEP_TIMEOUT_S = 10.0
+ROUND_TRIP_WINDOW = 1000  # sim/status's round-trip figures: over this many controls
 GUIDANCE_WAIT_FRACTION = 0.4
 
 

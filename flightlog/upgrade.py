@@ -59,7 +59,14 @@ def _command_v2_to_v3(d: dict) -> dict:
 
 
 # (topic, from_version) → the function that makes it from_version + 1
+def _status_v1_to_v2(d: dict) -> dict:
+    """sim/status v2 counts late controls and the round trip; a v1 log has neither."""
+    d.setdefault("controls_late", 0)
+    return d
+
+
 UPGRADES: dict[tuple[str, int], Upgrade] = {
+    ("sim/status", 1): _status_v1_to_v2,
     ("sim/state", 1): _state_v1_to_v2,
     ("sim/scenario", 1): _scenario_v1_to_v2,
     ("guidance/command", 1): _command_v1_to_v2,

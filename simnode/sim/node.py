@@ -38,6 +38,7 @@ PILOT_GONE_GRACE_S = 1.0
 LOCKSTEP_RESEND_S = 1.0
 EVENT_HISTORY = 10_000  # events kept for late joiners (queryable sim/event)
 EVENTS_PER_S_MAX = 20  # rejected/clamped control events published at most this often
+STATE_TIMES_KEPT = 512  # steps whose publication times are kept for the round trip
 
 
 def node_config(args, **kw) -> NodeConfig:
@@ -67,6 +68,7 @@ class SimNode:
         self.session_id = node.session
         self.clock_text = clock
         self.mode, self.factor = parse_clock(clock)
+        self._period_s = 1.0 / (scenario.rate_hz * self.factor)
         self.sim = Simulation(scenario)
         # load the compiled kernels now, not on the first tick of the clock
         Simulation(scenario).tick()
@@ -96,6 +98,11 @@ class SimNode:
         self.pilot_silent = False
         self._applied_seq = None
         self.resent = 0  # lockstep states published again, unanswered
+        # real time: when each recent step's state went out, for the round trip of the
+        # control that answers it (a ring by step: a control answers a recent state)
+        self._sent_wall = [(-1, 0.0)] * STATE_TIMES_KEPT
+        self._round_trips: collections.deque = collections.deque(maxlen=M.ROUND_TRIP_WINDOW)
+        self.controls_late = 0
         self.abort: dict | None = None  # why the session ended early (node, step, reason)
         self._z = node.z
         self._declare()
@@ -142,10 +149,39 @@ class SimNode:
                 self._answered_step = max(self._answered_step, d.msg.step)
                 self._last_control_wall = time.monotonic()
                 self._lock.notify_all()
+                if self.mode != "lockstep":
+                    self._time_answer(d.msg.step, self._last_control_wall)
         if not d.accepted:
             self._note("control_rejected", detail=f"{d.reason}: {d.detail}"[:300], limited=True)
         elif d.reason == "clamped":
             self._note("control_clamped", detail=d.detail, limited=True)
+
+    def _time_answer(self, step: int, now: float) -> None:
+        """The round trip of the state `step` answered; late beyond one tick period."""
+        k, sent = self._sent_wall[step % STATE_TIMES_KEPT] if step >= 0 else (-1, 0.0)
+        if k != step:
+            return
+        rtt = now - sent
+        self._round_trips.append(rtt)
+        if rtt > self._period_s:
+            self.controls_late += 1
+
+    def _round_trip_ms(self) -> dict:
+        with self._lock:
+            in_order = list(self._round_trips)
+        if not in_order:
+            return {}
+        rtts = sorted(in_order)
+        # jitter as RFC 3550 has it: the mean change from one round trip to the next
+        steps = [abs(b - a) for a, b in zip(in_order, in_order[1:])]
+        jitter = sum(steps) / len(steps) if steps else 0.0
+        pick = lambda q: 1e3 * rtts[min(len(rtts) - 1, int(q * len(rtts)))]
+        return {
+            "round_trip_p50_ms": pick(0.5),
+            "round_trip_p99_ms": pick(0.99),
+            "round_trip_max_ms": 1e3 * rtts[-1],
+            "round_trip_jitter_ms": 1e3 * jitter,
+        }
 
     def _on_command(self, sample):
         try:
@@ -206,9 +242,11 @@ class SimNode:
 
     def _publish_state(self):
         seq = self._applied_seq if self._applied_seq is not None else -1
-        self._pub["sim/state"].put(
-            M.encode(self.sim.state_message(self.paused, seq, self._applied_id or ""))
-        )
+        k = self.sim.tick_index
+        msg = M.encode(self.sim.state_message(self.paused, seq, self._applied_id or ""))
+        # before the put: on loopback the answer may come back before put() returns
+        self._sent_wall[k % STATE_TIMES_KEPT] = (k, time.monotonic())
+        self._pub["sim/state"].put(msg)
 
     def _publish_event(self, event, value=0.0, detail="", t_ns=None):
         msg = M.make(
@@ -255,6 +293,8 @@ class SimNode:
             pilot_id=g.authority,
             pilots=pilots,
             pilot_silent=self.pilot_silent,
+            controls_late=self.controls_late,
+            **self._round_trip_ms(),
         )
         self._pub["sim/status"].put(M.encode(msg))
         return msg

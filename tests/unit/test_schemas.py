@@ -9,6 +9,7 @@ import pytest
 
 from contract import messages as m
 from flightlog import foxglove as fx
+from flightlog import upgrade
 
 
 def _named_validator(schema: dict):
@@ -60,3 +61,29 @@ def test_a_footprint_validates_under_its_declared_draft_and_not_under_draft_07()
     # why the declaration matters: the draft-07 reading of the same schema refuses it
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.Draft7Validator(schema).validate(doc)
+
+
+def test_a_v1_sim_status_reads_as_v2_with_no_late_controls_and_no_round_trip():
+    v1 = {
+        "schema_version": 1,
+        "step": 5,
+        "t_ns": 100_000_000,
+        "clock": "realtime",
+        "rate_hz": 50.0,
+        "paused": False,
+        "overruns": 0,
+        "jitter_p50_ms": 0.1,
+        "jitter_p99_ms": 0.3,
+        "jitter_max_ms": 0.5,
+        "real_time_factor": 1.0,
+        "controls_accepted": 5,
+        "controls_rejected": 0,
+        "controls_clamped": 0,
+        "rejected_by_reason": {},
+        "pilot_id": "pilot-1",
+        "pilots": ["pilot-1"],
+        "pilot_silent": False,
+    }
+    msg, old = upgrade.decode("sim/status", json.dumps(v1).encode())
+    assert old == 1 and msg.schema_version == m.TOPICS["sim/status"].version == 2
+    assert msg.controls_late == 0 and msg.round_trip_p50_ms is None
