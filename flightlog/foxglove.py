@@ -13,6 +13,7 @@ import math
 import msgspec
 
 from contract.messages import JSON_SCHEMA_DRAFT
+from flightlog import WARN_EVENTS
 
 _TIME = {
     "type": "object",
@@ -179,3 +180,58 @@ def log(log_time_ns: int, level: int, message: str, name: str = "sim") -> bytes:
             "line": 0,
         }
     )
+
+
+# the channels of Foxglove's own types that a session's messages give, and their schemas
+TOPICS = {
+    "foxglove/vehicle": "foxglove.LocationFix",
+    "foxglove/destination": "foxglove.GeoJSON",
+    "foxglove/footprint": "foxglove.GeoJSON",
+    "foxglove/events": "foxglove.Log",
+}
+FIX_PERIOD_NS = 200_000_000  # foxglove.LocationFix at ~5 Hz of sim time
+
+
+class Derived:
+    """The Foxglove messages of a session's messages, for the MCAP and the live server
+    alike: each call returns [(foxglove topic, payload)] for one message of ours, at
+    `log_time` (ns since the Unix epoch)."""
+
+    def __init__(self):
+        self.scenario = None
+        self._last_fix_t: int | None = None
+
+    def _destination(self) -> list[dict]:
+        info = self.scenario
+        if info is None or info.destination_lat_deg is None or info.destination_lon_deg is None:
+            return []
+        return [
+            point_feature(info.destination_lat_deg, info.destination_lon_deg, name="destination")
+        ]
+
+    def scenario_info(self, info) -> list[tuple[str, bytes]]:
+        self.scenario = info
+        dest = self._destination()
+        return [("foxglove/destination", geojson(dest))] if dest else []
+
+    def message(self, name: str, msg, log_time: int) -> list[tuple[str, bytes]]:
+        if name == "sim/state":
+            t_ns, lf = msg.t_ns, self._last_fix_t
+            if lf is None or t_ns - lf >= FIX_PERIOD_NS or t_ns < lf or msg.phase == "ended":
+                self._last_fix_t = t_ns
+                fix = location_fix(log_time, msg.lat_deg, msg.lon_deg, msg.alt_m, msg.heading_deg)
+                return [("foxglove/vehicle", fix)]
+        elif name == "sim/event":
+            text = f"{msg.event} value={msg.value:g}" + (f" ({msg.detail})" if msg.detail else "")
+            level = LOG_WARNING if msg.event in WARN_EVENTS else LOG_INFO
+            return [("foxglove/events", log(log_time, level, text))]
+        elif name == "guidance/footprint":
+            feats = []
+            if len(msg.boundary) >= 3:
+                feats.append(
+                    polygon_feature(
+                        msg.boundary, name="footprint", destination_inside=msg.destination_inside
+                    )
+                )
+            return [("foxglove/footprint", geojson(feats + self._destination()))]
+        return []

@@ -59,19 +59,13 @@ from mcap.writer import CompressionType, Writer
 from contract import bus
 from contract import messages as m
 from contract.node import Node, NodeConfig
-from flightlog import END_EVENTS, WARN_EVENTS
+from flightlog import END_EVENTS
 from flightlog import foxglove as fx
 from simnode.sources import sources_digest
 
-FIX_PERIOD_NS = 200_000_000  # foxglove.LocationFix at ~5 Hz of sim time
 REJECTED_ENCODING = "application/octet-stream"
 REJECTED_KEEP_BYTES = 4096  # of a refused payload, the head is kept in <topic>/rejected
-FOXGLOVE_TOPICS = {
-    "foxglove/vehicle": "foxglove.LocationFix",
-    "foxglove/destination": "foxglove.GeoJSON",
-    "foxglove/footprint": "foxglove.GeoJSON",
-    "foxglove/events": "foxglove.Log",
-}
+FOXGLOVE_TOPICS = fx.TOPICS
 _DISTRIBUTIONS = {
     "reentry": "reentry",
     "zenoh": "eclipse-zenoh",
@@ -219,7 +213,7 @@ class Recorder:
         self._last_rx = time.monotonic()
         self._last_flush = time.monotonic()
         self._last_state_t = 0
-        self._last_fix_t: int | None = None
+        self._foxglove = fx.Derived()
         self._auto_reason: str | None = None
         self._auto_at = 0.0
         self._sims: set[str] = set()
@@ -512,19 +506,8 @@ class Recorder:
             },
         )
         self._log.add("sim/scenario", self.epoch_ns, recv_ns, data)
-        if info.destination_lat_deg is not None and info.destination_lon_deg is not None:
-            self._log.add(
-                "foxglove/destination",
-                self.epoch_ns,
-                recv_ns,
-                fx.geojson(
-                    [
-                        fx.point_feature(
-                            info.destination_lat_deg, info.destination_lon_deg, name="destination"
-                        )
-                    ]
-                ),
-            )
+        for topic, payload in self._foxglove.scenario_info(info):
+            self._log.add(topic, self.epoch_ns, recv_ns, payload)
         if self._views is not None:
             self._view(self._views.scenario, info)
         self._drain_pending()
@@ -556,40 +539,8 @@ class Recorder:
             self.rejected[(name, reason)] += 1
             return
         lg.add(name, log_time, recv_ns, payload)
-        if name == "sim/state":
-            lf = self._last_fix_t
-            if lf is None or t_ns - lf >= FIX_PERIOD_NS or t_ns < lf or msg.phase == "ended":
-                lg.add(
-                    "foxglove/vehicle",
-                    log_time,
-                    recv_ns,
-                    fx.location_fix(log_time, msg.lat_deg, msg.lon_deg, msg.alt_m, msg.heading_deg),
-                )
-                self._last_fix_t = t_ns
-        elif name == "sim/event":
-            text = f"{msg.event} value={msg.value:g}" + (f" ({msg.detail})" if msg.detail else "")
-            level = fx.LOG_WARNING if msg.event in WARN_EVENTS else fx.LOG_INFO
-            lg.add("foxglove/events", log_time, recv_ns, fx.log(log_time, level, text))
-        elif name == "guidance/footprint":
-            feats = []
-            if len(msg.boundary) >= 3:
-                feats.append(
-                    fx.polygon_feature(
-                        msg.boundary, name="footprint", destination_inside=msg.destination_inside
-                    )
-                )
-            info = self.scenario
-            if (
-                info is not None
-                and info.destination_lat_deg is not None
-                and info.destination_lon_deg is not None
-            ):
-                feats.append(
-                    fx.point_feature(
-                        info.destination_lat_deg, info.destination_lon_deg, name="destination"
-                    )
-                )
-            lg.add("foxglove/footprint", log_time, recv_ns, fx.geojson(feats))
+        for topic, derived in self._foxglove.message(name, msg, log_time):
+            lg.add(topic, log_time, recv_ns, derived)
         if self._views is not None:
             self._view(self._views.log, name, msg, t_ns)
 

@@ -98,6 +98,11 @@ COMMANDS = (
     ),
     Command("console", "pilot_console.cli", "attach a console to a running session"),
     Command(
+        "foxglove",
+        "flightlog.live",
+        "serve a live session to Foxglove (WebSocket), with the MCAP's channels",
+    ),
+    Command(
         "router",
         "reentry.router",
         "a zenoh router that joins the hosts of a session (nodes take --router EP)",

@@ -25,7 +25,16 @@ from contract.node import add_guidance_rate_args
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
 from pilot_console.link import ConsoleLink
-from reentry.launch import Mesh, cpu_plan, ensure_kernels, last_json_line, node_command, spawn, stop
+from reentry.launch import (
+    Mesh,
+    add_foxglove_arg,
+    cpu_plan,
+    ensure_kernels,
+    last_json_line,
+    node_command,
+    spawn,
+    stop,
+)
 from reentry.summary import print_summary
 from simnode.scenario import ScenarioError, load
 from simnode.sim.clock import parse_clock
@@ -46,7 +55,8 @@ def _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd) -> None:
         authority=PILOT_ID,
         autopilot_id=AUTOPILOT_ID,
         on_pilot_lost=args.on_pilot_lost,
-        wait_for=f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
+        wait_for=f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}"
+        + (",foxglove" if args.foxglove is not None else ""),
         wait_timeout_s=60,
         json=True,
         rate_hz=args.rate_hz,
@@ -70,6 +80,9 @@ def _start_nodes(args, session, mesh, procs, sim_out, log, mcap, rrd) -> None:
         stderr=log,
         own_session=True,
     )
+    if args.foxglove is not None:
+        live = node_command("foxglove", session, mesh.net("foxglove"), port=args.foxglove)
+        procs["foxglove"] = spawn(live, log, other_cpus, stderr=log, own_session=True)
     procs["autopilot"] = spawn(
         node_command(
             "pilot",
@@ -107,6 +120,7 @@ def fly(args) -> int:
     rrd = None if args.no_rrd else (args.rrd or os.path.join(args.out, f"{session}.rrd"))
     log_path = os.path.join(args.out, f"{session}.log")
     roles = ["sim", "recorder", "guidance", "autopilot", "console"]
+    roles += ["foxglove"] if args.foxglove is not None else []
     mesh = Mesh(roles, extra_connect=args.connect, router=args.router)
     ensure_kernels()  # before the console takes the terminal
     log = open(log_path, "ab")
@@ -148,11 +162,11 @@ def fly(args) -> int:
         stop(procs, (("sim", 10.0),))
         if link is not None:
             link.close()
-        for name in ("guidance", "autopilot", "recorder"):
+        for name in ("guidance", "autopilot", "recorder", "foxglove"):
             p = procs.get(name)
             if p is not None and p.poll() is None:
                 p.send_signal(signal.SIGINT)
-        stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("autopilot", 5.0)))
+        stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("autopilot", 5.0), ("foxglove", 5.0)))
         sessions.remove(session)
         log.close()
     sim_out.seek(0)
@@ -210,5 +224,6 @@ def add_args(ap) -> None:
         help="also connect every node to this endpoint (a router or another peer)",
     )
     bus.add_router_arg(ap)
+    add_foxglove_arg(ap)
     ap.add_argument("--no-pin", action="store_true", help="do not pin the sim to one core")
     ap.add_argument("--no-joystick", action="store_true", help="ignore a joystick or gamepad")

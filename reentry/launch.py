@@ -38,7 +38,21 @@ NODE_MODULES = {
     "recorder": "flightlog.recorder",
     "guidance": "guidance_node.node",
     "pilot": "pilot_node.node",
+    "foxglove": "flightlog.live",
 }
+
+
+def add_foxglove_arg(ap) -> None:
+    ap.add_argument(
+        "--foxglove",
+        nargs="?",
+        type=int,
+        const=8765,
+        default=None,
+        metavar="PORT",
+        help="also serve the session live to Foxglove on ws://127.0.0.1:PORT "
+        "(default port %(const)s; see reentry foxglove)",
+    )
 
 
 def node_command(role: str, session: str, net: list[str], *positional: str, **options) -> list[str]:
@@ -240,8 +254,10 @@ def run(args) -> int:
     guided = needs_guidance(args.pilot)
     roles = (
         ["sim"] + (["recorder"] if recording else []) + (["guidance"] if guided else []) + ["pilot"]
-    )
-    secure = _secure_configs(args.secure, roles) if args.secure else {}
+    ) + (["foxglove"] if args.foxglove is not None else [])
+    # the live server watches with an observer's credentials
+    creds = ["observer" if r == "foxglove" else r for r in roles]
+    secure = _secure_configs(args.secure, creds) if args.secure else {}
     if secure is None:
         return 2
     mesh = Mesh(
@@ -275,6 +291,9 @@ def run(args) -> int:
     if recording:
         rec = node_command("recorder", session, net("recorder"), mcap=args.mcap, rrd=args.rrd)
         procs["recorder"] = spawn(rec, cpus=other_cpus, zenoh_config=zc("recorder"))
+    if args.foxglove is not None:
+        live = node_command("foxglove", session, net("foxglove"), port=args.foxglove)
+        procs["foxglove"] = spawn(live, cpus=other_cpus, zenoh_config=zc("observer"))
     g_opts = {"command_rate_hz": args.command_rate_hz, "footprint_rate_hz": args.footprint_rate_hz}
     p_opts = {}
     if parse_clock(args.clock)[0] == "lockstep":
@@ -303,7 +322,9 @@ def run(args) -> int:
     try:
         out, interrupted = _sim_output(procs)
         # the recorder ends by itself on the end of entry; the pilot with the sim
-        stopped_by_us = stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0)))
+        stopped_by_us = stop(
+            procs, (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0), ("foxglove", 5.0))
+        )
     finally:
         sessions.remove(session)
     failed = {
@@ -370,6 +391,7 @@ def add_args(ap) -> None:
         help="also connect to this endpoint (a router or another peer)",
     )
     bus.add_router_arg(ap)
+    add_foxglove_arg(ap)
     ap.add_argument("--mcap", help="write the flight log here")
     ap.add_argument("--rrd", help="write the Rerun recording here")
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object")
