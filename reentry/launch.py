@@ -330,7 +330,11 @@ def run(args) -> int:
     failed = {
         n: p.returncode for n, p in procs.items() if p.returncode != 0 and n not in stopped_by_us
     }
-    summary = last_json_line(out)
+    return _report(args, session, last_json_line(out), failed, interrupted)
+
+
+def _report(args, session: str, summary: dict | None, failed: dict, interrupted: bool) -> int:
+    """The summary (one JSON object with --json), a line per failed node; the exit code."""
     if summary is not None:
         summary["session"] = session
         summary["nodes_failed"] = failed
