@@ -2,7 +2,8 @@
 
 The session is found through its session file (contract.sessions: the
 endpoints of every node, written by `reentry fly` / `reentry run`), or
-`--connect EP` (repeatable). The console joins as a pilot that does not hold
+`--connect EP` (repeatable), or `--router EP` (a client of the session's router,
+`reentry router`). The console joins as a pilot that does not hold
 control (an observer until the holder hands over, `h` on its console, or
 until control is free: `t` takes it), or `--observer` (never flies).
 Quitting leaves the session running. textual is imported only when it runs.
@@ -13,7 +14,7 @@ from __future__ import annotations
 import signal
 import sys
 
-from contract import sessions
+from contract import bus, sessions
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
 from pilot_console.link import ConsoleLink
@@ -48,11 +49,12 @@ def attach(
 
 def main(args) -> int:
     try:
-        if not args.connect:
+        connect = list(args.connect) + ([args.router] if args.router else [])
+        if not connect:
             sessions.read(args.session)
         if not sys.stdout.isatty():
             raise sessions.SessionError("needs a terminal (stdout is not a tty)")
-        link = attach(args.session, args.connect, args.pilot_id, args.observer, args.autopilot_id)
+        link = attach(args.session, connect, args.pilot_id, args.observer, args.autopilot_id)
     except sessions.SessionError as e:
         print(f"reentry console: {e}", file=sys.stderr)
         return 2
@@ -76,6 +78,7 @@ def add_args(ap) -> None:
         metavar="ENDPOINT",
         help="connect here instead of the session file's endpoints (repeatable)",
     )
+    bus.add_router_arg(ap)
     ap.add_argument("--pilot-id", help="this console's pilot id (default console-<random>)")
     ap.add_argument(
         "--observer",
