@@ -204,6 +204,7 @@ def open_session(
             if not said:
                 print(f"waiting for the zenoh router at {where} ...", file=sys.stderr, flush=True)
                 said = True
+            time.sleep(0.2)  # a refused connection fails at once: no busy loop
 
 
 class SimWatch:

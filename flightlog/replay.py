@@ -3,6 +3,7 @@
     reentry replay FILE.mcap --rrd OUT | --viewer spawn|web|URL
     reentry replay FILE.mcap --bus [--speed N|max] [--session ID] [--loop]
                    [--timing sim|wall] [--paused] [--wait-for ROLES] [--listen EP] [--connect EP]
+                   [--router EP]
 
 Into Rerun: every message, in the order the recorder received it, through
 `views.FlightViews` — the recorder's own view code — so the replayed recording
@@ -349,6 +350,21 @@ def _stdin_usable() -> bool:
 
 
 # -- the command -----------------------------------------------------------------------------
+def _say_where(rp, session: str) -> None:
+    """Where others join the replayed session: its router, or the replayer's listener."""
+    router = bus.router_endpoint()
+    if router:
+        _say(
+            f"replay: a client of the router at {router}  (e.g. reentry console "
+            f"--session {session} --router {router})"
+        )
+    else:
+        _say(
+            f"replay: listening on {' '.join(rp.listen)}  (e.g. reentry console --session "
+            f"{session} --connect {rp.listen[0]})"
+        )
+
+
 def add_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("file", help="flight log (.mcap) written by `reentry record`")
     ap.add_argument("--rrd", metavar="OUT", help="write the Rerun views of the log to this .rrd")
@@ -394,6 +410,7 @@ def add_args(ap: argparse.ArgumentParser) -> None:
         metavar="ENDPOINT",
         help="bus: zenoh endpoint to connect to (repeatable)",
     )
+    bus.add_router_arg(ap)
     ap.add_argument(
         "--session", help="bus: session id to publish under (default replay-<recorded session>)"
     )
@@ -484,10 +501,7 @@ def main(args: argparse.Namespace) -> int:
             + (", looping" if args.loop else "")
             + (", paused" if args.paused else "")
         )
-        _say(
-            f"replay: listening on {' '.join(rp.listen)}  (e.g. reentry console --session "
-            f"{session} --connect {rp.listen[0]})"
-        )
+        _say_where(rp, session)
         _say(
             "replay: pause/resume/step/stop: sim/command on the session"
             + (", or Enter / p r s q on stdin" if _stdin_usable() else "")

@@ -35,17 +35,25 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-async def _connect(port, max_queue=64):
+async def _connect(port, max_queue=64, stalled=False):
+    """A client; stalled: it holds one message and reads no more, through a 4 KiB
+    receive buffer (the server's writes to it back up at once)."""
     deadline = time.monotonic() + 60
     while True:
+        sock = socket.socket()
+        if stalled:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
         try:
+            sock.connect(("127.0.0.1", port))
             return await websockets.connect(
                 f"ws://127.0.0.1:{port}",
+                sock=sock,
                 subprotocols=[SUBPROTOCOL],
-                max_queue=max_queue,
+                max_queue=1 if stalled else max_queue,
                 max_size=None,
             )
         except OSError:
+            sock.close()
             if time.monotonic() > deadline:
                 raise
             await asyncio.sleep(0.2)
@@ -95,9 +103,9 @@ async def _watch(port):
     chans = await _channels(good)
     subs = await _subscribe(good, chans, ["sim/state", "foxglove/vehicle", "foxglove/events"])
     got: list = []
-    await _read(good, subs, got, 2.0)
+    await _read(good, subs, got, 1.5)
     # a client that never reads, and one that vanishes without closing
-    slow = await _connect(port, max_queue=1)
+    slow = await _connect(port, stalled=True)
     slow_chans = await _channels(slow)
     await _subscribe(slow, slow_chans, list(slow_chans))
     gone = await _connect(port)
@@ -106,7 +114,7 @@ async def _watch(port):
     await asyncio.sleep(0.5)
     gone.transport.abort()
     t_slow = time.monotonic()
-    await _read(good, subs, got, 5.0)
+    await _read(good, subs, got, 4.0)
     await good.close()
     slow.transport.abort()
     return chans, got, t_slow
@@ -146,7 +154,7 @@ def test_a_foxglove_client_watches_the_live_session(tmp_path):
     # the states the client got are the bus's, byte for byte, and none is missing
     bus_states = {m.step: m for _, m in obs.of("sim/state") if m is not None}
     states = [(t, M.decode("sim/state", p)) for topic, _, t, p in got if topic == "sim/state"]
-    assert len(states) > 200, len(states)
+    assert len(states) > 150, len(states)  # about 5 s at 50 Hz, less the wait for t = 0
     for _, s in states:
         assert bus_states[s.step] == s
     steps = [s.step for _, s in states]
