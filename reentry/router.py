@@ -90,20 +90,29 @@ class AclDrops:
             self.judge(line)
 
     def judge(self, line: str) -> bool:
-        """Count one line of the access control's log if it is a dropped message: the
-        permissions it caches for a subscription's key (wildcards, or the session's
-        prefix alone) are not messages."""
-        m = _DENIED.search(line)
-        if m is None:
-            return False
-        key = m["key"]
-        parts = key.split("/")
-        if "*" in key or len(parts) < 3 or parts[0] != M.PREFIX:
+        """Count one line of the access control's log if it is a dropped message."""
+        got = denied(line)
+        if got is None:
             return False
         self.denied += 1
-        who = _SUBJECT.search(line)
-        self.on_denied(who["cn"] if who else "unknown", key, f"{m['action']} {m['flow']}")
+        self.on_denied(*got)
         return True
+
+
+def denied(line: str) -> tuple[str, str, str] | None:
+    """(the sender's role, the key, "<action> <flow>") of a message zenoh's access control
+    dropped, from one line of its log; None for any other line. The permissions it
+    caches for a subscription's key (wildcards, or the session's prefix alone) are not
+    messages."""
+    m = _DENIED.search(_ANSI.sub("", line))
+    if m is None:
+        return None
+    key = m["key"]
+    parts = key.split("/")
+    if "*" in key or len(parts) < 3 or parts[0] != M.PREFIX:
+        return None
+    who = _SUBJECT.search(line)
+    return (who["cn"] if who else "unknown", key, f"{m['action']} {m['flow']}")
 
 
 def _locators(z: zenoh.Session) -> list[str]:
