@@ -147,8 +147,9 @@ class Mesh:
         self.extra_connect = list(extra_connect)
 
     def session_endpoints(self) -> dict[str, list[str]]:
-        """What the session file lists for others to join: the router, or every node."""
-        return {"router": [self.router]} if self.router else dict(self.endpoints)
+        """What the session file lists for others to join: every node's endpoints (none
+        for a router's clients) and the router's."""
+        return {**self.endpoints, "router": [self.router]} if self.router else dict(self.endpoints)
 
     def peers(self, role: str) -> list[str]:
         if self.router:
