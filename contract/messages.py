@@ -241,7 +241,7 @@ class NodeStatus(_Msg):
     what it received and what it refused, so that hostile or broken input is
     visible on the bus and in the log, not only in a node's stderr."""
 
-    role: str  # pilot | guidance | recorder | console | replay
+    role: str  # pilot | guidance | recorder | console | replay | router | foxglove
     node_id: str
     uptime_s: float
     received: int  # payloads taken off the bus

@@ -30,7 +30,6 @@ import threading
 import time
 
 import foxglove
-from foxglove.websocket import ServerListener
 
 from contract import bus
 from contract import messages as m
@@ -41,17 +40,6 @@ QUEUE_MAX = 5000  # samples waiting for the writer thread (~2 s of a 50 Hz sessi
 BACKLOG = 1024  # messages buffered per client by the server
 
 
-class _Listener(ServerListener):
-    def __init__(self):
-        self.subscriptions = 0
-
-    def on_subscribe(self, client, channel) -> None:
-        self.subscriptions += 1
-
-    def on_unsubscribe(self, client, channel) -> None:
-        self.subscriptions -= 1
-
-
 class LiveServer:
     """Our topics and the Foxglove types on a WebSocket server, fed from a zenoh session."""
 
@@ -59,13 +47,11 @@ class LiveServer:
         self.node = node
         self.session = node.session
         self.ctx = foxglove.Context()
-        self.listener = _Listener()
         self.server = foxglove.start_server(
             name=f"reentry {self.session}",
             host=host,
             port=port,
             context=self.ctx,
-            server_listener=self.listener,
             message_backlog_size=BACKLOG,
         )
         self.channels = {
