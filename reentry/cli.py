@@ -112,6 +112,16 @@ COMMANDS = (
         "pilot_console.station",
         "the pilot station in a browser, attached to a running session",
     ),
+    Command(
+        "foxglove",
+        "flightlog.live",
+        "serve a live session to Foxglove (WebSocket), with the MCAP's channels",
+    ),
+    Command(
+        "router",
+        "reentry.router",
+        "a zenoh router that joins the hosts of a session (nodes take --router EP)",
+    ),
 )
 NAMES = {c.name: c for c in COMMANDS}
 
@@ -140,6 +150,13 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except Exception as e:
+        # an error the user can fix (a zenoh config, a router that does not answer): one
+        # line, not a traceback
+        if getattr(e, "user_error", False):
+            print(f"reentry {args.cmd}: {e}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

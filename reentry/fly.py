@@ -37,6 +37,7 @@ from pilot_console.joystick import open_joystick
 from pilot_console.link import ConsoleLink
 from reentry.launch import (
     Mesh,
+    add_foxglove_arg,
     cpu_plan,
     ensure_kernels,
     last_json_line,
@@ -107,7 +108,8 @@ def _start_nodes(args, session, mesh, procs, sim_out, out: NodeOutput, mcap, rrd
         authority=PILOT_ID,
         autopilot_id=AUTOPILOT_ID,
         on_pilot_lost=args.on_pilot_lost,
-        wait_for=f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}",
+        wait_for=f"recorder,guidance,pilot/{PILOT_ID},pilot/{AUTOPILOT_ID}"
+        + (",foxglove" if args.foxglove is not None else ""),
         # with --web the flight starts when the pilot's tab opens, however late
         wait_timeout_s="inf" if args.web else 60,
         json=True,
@@ -136,11 +138,13 @@ def _start_nodes(args, session, mesh, procs, sim_out, out: NodeOutput, mcap, rrd
         standby=True,
         pilot_id=AUTOPILOT_ID,
     )
-    for name, cmd, role in (
-        ("recorder", rec, "recorder"),
-        ("guidance", guidance, "guidance"),
-        ("autopilot", autopilot, "pilot"),
-    ):
+    nodes = [("recorder", rec, "recorder"), ("guidance", guidance, "guidance")]
+    nodes.append(("autopilot", autopilot, "pilot"))
+    if args.foxglove is not None:
+        # the live server watches with an observer's credentials
+        live = node_command("foxglove", session, mesh.net("foxglove"), port=args.foxglove)
+        nodes.append(("foxglove", live, "observer"))
+    for name, cmd, role in nodes:
         procs[name] = spawn(
             cmd, out.target(), other_cpus, stderr=both, own_session=True, zenoh_config=zc(role)
         )
@@ -182,6 +186,9 @@ def fly(args) -> int:
     roles = ["sim", "recorder", "guidance", "autopilot", "console"]
     node_roles = {"sim": "sim", "recorder": "recorder", "guidance": "guidance"}
     node_roles.update(autopilot="pilot", console="console")
+    if args.foxglove is not None:
+        roles.append("foxglove")
+        node_roles["foxglove"] = "observer"
     secure = {}
     if args.secure:
         secure = secure_configs(args.secure, sorted(set(node_roles.values())), "reentry fly")
@@ -195,7 +202,9 @@ def fly(args) -> int:
     log_path = os.path.join(args.out, f"{session}.log")
     if args.web:
         roles.remove("console")  # the tabs connect to every node; none listens for them
-    mesh = Mesh(roles, extra_connect=args.connect, scheme="tls" if secure else "tcp")
+    mesh = Mesh(
+        roles, extra_connect=args.connect, scheme="tls" if secure else "tcp", router=args.router
+    )
     ensure_kernels()  # before the console takes the terminal
     log = open(log_path, "ab")
     out = NodeOutput(log, to_terminal=args.web)
@@ -207,7 +216,7 @@ def fly(args) -> int:
         _start_nodes(args, session, mesh, procs, sim_out, out, mcap, rrd, lambda r: secure.get(r))
         sessions.write(
             session,
-            {r: mesh.endpoints[r] for r in roles},
+            mesh.session_endpoints(),
             launcher="fly",
             scenario=args.scenario,
             authority=PILOT_ID,
@@ -306,11 +315,11 @@ def _stop_nodes(procs, link) -> None:
     stop(procs, (("sim", 10.0),))
     if link is not None:
         link.close()
-    for name in ("guidance", "autopilot", "recorder"):
+    for name in ("guidance", "autopilot", "recorder", "foxglove"):
         p = procs.get(name)
         if p is not None and p.poll() is None:
             p.send_signal(signal.SIGINT)
-    stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("autopilot", 5.0)))
+    stop(procs, (("recorder", 15.0), ("guidance", 5.0), ("autopilot", 5.0), ("foxglove", 5.0)))
 
 
 def _report(summary, mcap, rrd, log_path, failed) -> None:
@@ -363,6 +372,8 @@ def add_args(ap) -> None:
         metavar="ENDPOINT",
         help="also connect every node to this endpoint (a router or another peer)",
     )
+    bus.add_router_arg(ap)
+    add_foxglove_arg(ap)
     ap.add_argument("--no-pin", action="store_true", help="do not pin the sim to one core")
     ap.add_argument("--no-joystick", action="store_true", help="ignore a joystick or gamepad")
     ap.add_argument(

@@ -39,7 +39,21 @@ NODE_MODULES = {
     "recorder": "flightlog.recorder",
     "guidance": "guidance_node.node",
     "pilot": "pilot_node.node",
+    "foxglove": "flightlog.live",
 }
+
+
+def add_foxglove_arg(ap) -> None:
+    ap.add_argument(
+        "--foxglove",
+        nargs="?",
+        type=int,
+        const=8765,
+        default=None,
+        metavar="PORT",
+        help="also serve the session live to Foxglove on ws://127.0.0.1:PORT "
+        "(default port %(const)s; see reentry foxglove)",
+    )
 
 
 def node_command(role: str, session: str, net: list[str], *positional: str, **options) -> list[str]:
@@ -112,7 +126,9 @@ def cpu_plan(pin: bool) -> tuple[set[int] | None, set[int] | None]:
 
 class Mesh:
     """A full mesh on loopback: each role listens on its own free port (or the
-    given endpoints) and connects to every other role (peers do not forward)."""
+    given endpoints) and connects to every other role (peers do not forward).
+    With a router, no mesh: every role is a client of the router (`--router`), and
+    the session's only endpoint is the router's."""
 
     def __init__(
         self,
@@ -120,19 +136,35 @@ class Mesh:
         listen: dict[str, list[str]] | None = None,
         extra_connect=(),
         scheme: str = "tcp",
+        router: str | None = None,
     ):
         self.roles = list(roles)
+        self.router = router
         free = lambda: bus.free_tcp_endpoint().replace("tcp/", f"{scheme}/", 1)
-        self.endpoints = {r: list((listen or {}).get(r) or [free()]) for r in self.roles}
+        if router:
+            self.endpoints = {r: [] for r in self.roles}
+        else:
+            self.endpoints = {r: list((listen or {}).get(r) or [free()]) for r in self.roles}
         self.extra_connect = list(extra_connect)
 
+    def session_endpoints(self) -> dict[str, list[str]]:
+        """What the session file lists for others to join: every node's endpoints (none
+        for a router's clients) and the router's."""
+        return {**self.endpoints, "router": [self.router]} if self.router else dict(self.endpoints)
+
     def peers(self, role: str) -> list[str]:
+        if self.router:
+            return [self.router] + self.extra_connect
         return [
             ep for r in self.roles if r != role for ep in self.endpoints[r]
         ] + self.extra_connect
 
     def net(self, role: str) -> list[str]:
-        """--listen / --connect arguments of a role."""
+        """--listen / --connect (or --router) arguments of a role."""
+        if self.router:
+            return ["--router", self.router] + [
+                a for ep in self.extra_connect for a in ("--connect", ep)
+            ]
         out = [a for ep in self.endpoints[role] for a in ("--listen", ep)]
         return out + [a for ep in self.peers(role) for a in ("--connect", ep)]
 
@@ -264,11 +296,20 @@ def run(args) -> int:
         + (["guidance"] if guided else [])
         + ["pilot"]
         + (["autopilot"] if standby else [])
+        + (["foxglove"] if args.foxglove is not None else [])
     )
-    secure = secure_configs(args.secure, roles) if args.secure else {}
+    # the live server watches with an observer's credentials
+    creds = ["observer" if r == "foxglove" else r for r in roles]
+    secure = secure_configs(args.secure, creds) if args.secure else {}
     if secure is None:
         return 2
-    mesh = Mesh(roles, {"sim": list(args.listen)}, args.connect, scheme="tls" if secure else "tcp")
+    mesh = Mesh(
+        roles,
+        {"sim": list(args.listen)},
+        args.connect,
+        scheme="tls" if secure else "tcp",
+        router=args.router,
+    )
     net = mesh.net
     zc = secure.get  # a role's zenoh config, None without --secure
     # the pilots by id (a role of the mesh is not a node's role on the bus)
@@ -298,10 +339,13 @@ def run(args) -> int:
     if recording:
         rec = node_command("recorder", session, net("recorder"), mcap=args.mcap, rrd=args.rrd)
         procs["recorder"] = spawn(rec, cpus=other_cpus, zenoh_config=zc("recorder"))
+    if args.foxglove is not None:
+        live = node_command("foxglove", session, net("foxglove"), port=args.foxglove)
+        procs["foxglove"] = spawn(live, cpus=other_cpus, zenoh_config=zc("observer"))
     _start_guided(args, session, net, zc, other_cpus, procs, guided, standby)
     sessions.write(
         session,
-        mesh.endpoints,
+        mesh.session_endpoints(),
         launcher="run",
         scenario=args.scenario,
         authority=PILOT_ID,
@@ -311,14 +355,25 @@ def run(args) -> int:
         out, interrupted = _sim_output(procs)
         # the recorder ends by itself on the end of entry; the pilot with the sim
         stopped_by_us = stop(
-            procs, (("recorder", 15.0), ("guidance", 5.0), ("pilot", 3.0), ("autopilot", 3.0))
+            procs,
+            (
+                ("recorder", 15.0),
+                ("guidance", 5.0),
+                ("pilot", 3.0),
+                ("autopilot", 3.0),
+                ("foxglove", 5.0),
+            ),
         )
     finally:
         sessions.remove(session)
     failed = {
         n: p.returncode for n, p in procs.items() if p.returncode != 0 and n not in stopped_by_us
     }
-    summary = last_json_line(out)
+    return _report(args, session, last_json_line(out), failed, interrupted)
+
+
+def _report(args, session: str, summary: dict | None, failed: dict, interrupted: bool) -> int:
+    """The summary (one JSON object with --json), a line per failed node; the exit code."""
     if summary is not None:
         summary["session"] = session
         summary["nodes_failed"] = failed
@@ -384,6 +439,8 @@ def add_args(ap) -> None:
         help=f"also start a standby autopilot ({AUTOPILOT_ID!r}, with guidance): a "
         f"sim/command handover to it flies it, and control goes to it if {PILOT_ID} leaves",
     )
+    bus.add_router_arg(ap)
+    add_foxglove_arg(ap)
     ap.add_argument("--mcap", help="write the flight log here")
     ap.add_argument("--rrd", help="write the Rerun recording here")
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object")
