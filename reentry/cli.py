@@ -57,7 +57,11 @@ COMMANDS = (
         "the entry corridor: overshoot to undershoot (Fig. 20)",
         main="corridor_main",
     ),
-    Command("montecarlo", "reentry.montecarlo", "dispersed closed-loop runs of the guidance"),
+    Command(
+        "montecarlo",
+        "reentry.montecarlo_cli",
+        "dispersed runs of the guidance (or open loop) on Dask, to Parquet",
+    ),
     Command(
         "fuzz",
         "reentry.fuzz",

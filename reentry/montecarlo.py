@@ -48,7 +48,7 @@ i, not on how many runs there are), all uniform:
 
 They replace whatever the scenario's [dispersions] table says (the seed
 defaults to its `seed`). Everything is deterministic: the same seed gives
-identical runs, whatever `--workers`.
+identical runs, whatever the number of workers and the chunk size.
 
 `--mode`: `wingrove` (the footprint of constant trims and the constant-trim
 steering of `guidance_node.steering`, re-flown every guidance period) or
@@ -81,22 +81,18 @@ the physics ends as `numerical_error` is counted as such); a run whose miss
 or landing point is not a finite number counts as a miss beyond every
 target and is left out of the landing dispersion.
 
-The lead wires the command into reentry/cli.py:
-
-    from reentry import montecarlo
-    s = sub.add_parser("montecarlo", help="dispersed closed-loop runs of the guidance")
-    montecarlo.add_args(s)
-    s.set_defaults(func=montecarlo.main)
+This module flies one run (`fly`), a campaign's runs one after the other in this
+process (`run`), summarizes a table of rows and draws its landing map; the campaign
+engine on Dask is `reentry.campaign`, its files `reentry.runstore`, the command
+`reentry.montecarlo_cli`.
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import sys
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 
 import msgspec
@@ -107,12 +103,10 @@ from rich.progress import (
     MofNCompleteColumn,
     TextColumn,
     TimeElapsedColumn,
-    TimeRemainingColumn,
 )
 from rich.progress import Progress as RP
 
 from contract import messages as M
-from guidance_node.cli import dumps
 from guidance_node.fnpeg import one_sign_reach
 from guidance_node.footprint import TrackFrame, east_north_m
 from guidance_node.predictor import Predictor, initial_state
@@ -120,13 +114,13 @@ from guidance_node.results import SteeringMemory
 from guidance_node.steering import auto_mode, steer
 from reentry.warm import warm
 from simnode.physics.layout import P_WIND_E, P_WIND_N
-from simnode.scenario import ScenarioError, load
 from simnode.sim.simulation import Simulation
 
 MODES = ("wingrove", "predictor-corrector")
 IMPLEMENTED_MODES = ("wingrove", "predictor-corrector")
 STEER_MODES = {"wingrove": "auto", "predictor-corrector": "predictor_corrector"}
 TARGET_MISS_M = 5000.0  # the target: p95 miss < 5 km
+OPEN_LOOP = "open-loop"  # the result's mode of an open-loop campaign (reentry.openloop)
 
 
 @dataclass(frozen=True)
@@ -332,7 +326,9 @@ def fly(
         "landing_lat_deg": sm["landing_lat_deg"],
         "landing_lon_deg": sm["landing_lon_deg"],
         "peak_load_g": sm["peak_load_g"],
+        "t_peak_load_s": sm["t_peak_load_s"],
         "peak_heat_rate_wpm2": sm["peak_heat_rate_wpm2"],
+        "heat_load_jpm2": sm["heat_load_jpm2"],
         "limits_exceeded": sm["limits_exceeded"],
         "time_of_flight_s": sm["time_of_flight_s"],
         # the destination inside the true footprint (laterally; `destination_inside`)
@@ -388,7 +384,9 @@ def _row_without_destination(scenario, truth, d: Dispersion, sm: dict, t_wall: f
         "landing_lat_deg": lat,
         "landing_lon_deg": lon,
         "peak_load_g": sm["peak_load_g"],
+        "t_peak_load_s": sm["t_peak_load_s"],
         "peak_heat_rate_wpm2": sm["peak_heat_rate_wpm2"],
+        "heat_load_jpm2": sm["heat_load_jpm2"],
         "limits_exceeded": sm["limits_exceeded"],
         "time_of_flight_s": sm["time_of_flight_s"],
         "destination_inside": None,
@@ -419,32 +417,32 @@ def _row_without_destination(scenario, truth, d: Dispersion, sm: dict, t_wall: f
 
 # --------------------------------------------------------------------------- many runs
 
-_WORKER: dict = {}
-
-
-def _init_worker(scenario, guidance_period_s, mode="wingrove"):
-    _WORKER.update(scenario=scenario, period=guidance_period_s, mode=mode)
-
-
-def _fly_in_worker(d: Dispersion) -> dict:
-    return fly(_WORKER["scenario"], d, _WORKER["period"], mode=_WORKER["mode"])
-
 
 class Progress:
-    """A progress line on stderr: rich's bar on a terminal if rich is installed, else a
-    carriage-return line; off a terminal, a line at every tenth of the runs."""
+    """A progress line on stderr: done/total runs, runs/s and the ETA (from this
+    session's runs: a resumed campaign starts at the runs already done), with the miss
+    so far; rich's bar on a terminal, else a carriage-return line; off a terminal, a
+    line at every tenth of the runs."""
 
-    def __init__(self, total: int, label: str = "montecarlo", stream=None, enabled: bool = True):
-        self.total, self.label, self.n = total, label, 0
+    def __init__(
+        self,
+        total: int,
+        label: str = "montecarlo",
+        stream=None,
+        enabled: bool = True,
+        done: int = 0,
+    ):
+        self.total, self.label, self.n, self.done0 = total, label, done, done
         self.stream = stream or sys.stderr
         self.enabled = enabled and total > 0
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.t0 = time.perf_counter()
         self.misses: list[float] = []
         self._rich = None
+        self._next_line = done + max(1, total // 10)
 
     def start(self) -> None:
-        """Show the bar (rich starts a refresh thread: after any fork, not before)."""
+        """Show the bar (rich starts a refresh thread)."""
         self.t0 = time.perf_counter()
         if not (self.enabled and self.tty) or self._rich is not None:
             return
@@ -453,13 +451,11 @@ class Progress:
             BarColumn(),
             MofNCompleteColumn(),
             TimeElapsedColumn(),
-            TextColumn("eta"),
-            TimeRemainingColumn(),
             TextColumn("{task.fields[info]}"),
             console=Console(file=self.stream),
             transient=True,
         )
-        self._task = self._rich.add_task(self.label, total=self.total, info="")
+        self._task = self._rich.add_task(self.label, total=self.total, completed=self.n, info="")
         self._rich.start()
 
     def _info(self) -> str:
@@ -468,25 +464,37 @@ class Progress:
             return ""
         return f"miss p50 {np.percentile(m, 50) / 1e3:.2f} km, max {max(m) / 1e3:.2f} km"
 
+    def rate_eta(self) -> tuple[float, float]:
+        """Runs per second of this session, and the seconds left at that rate."""
+        el = max(time.perf_counter() - self.t0, 1e-9)
+        rate = (self.n - self.done0) / el
+        return rate, (self.total - self.n) / rate if rate > 0 else math.inf
+
     def advance(self, row: dict) -> None:
-        self.n += 1
-        self.misses.append(row.get("miss_m"))
+        self.advance_many([row])
+
+    def advance_many(self, rows: list[dict]) -> None:
+        """Count the rows of a finished chunk."""
+        self.n += len(rows)
+        if len(self.misses) < 10_000:  # the p50 of the first ten thousand says enough
+            self.misses.extend(r.get("miss_m") for r in rows)
         if not self.enabled:
             return
+        rate, eta = self.rate_eta()
+        speed = f"{rate:.3g} runs/s, eta {_duration(eta)}"
+        info = "; ".join(x for x in (speed, self._info()) if x)
         if self._rich is not None:
-            self._rich.update(self._task, advance=1, info=self._info())
+            self._rich.update(self._task, completed=self.n, info=info)
             return
         el = time.perf_counter() - self.t0
-        eta = el / self.n * (self.total - self.n)
-        line = f"{self.label}: {self.n}/{self.total} runs, {el:.0f} s, eta {eta:.0f} s" + (
-            f"; {self._info()}" if self._info() else ""
-        )
+        line = f"{self.label}: {self.n}/{self.total} runs, {el:.0f} s, {info}"
         if self.tty:
             w = 30
             k = round(w * self.n / self.total)
             self.stream.write(f"\r[{'#' * k}{'.' * (w - k)}] {line}\033[K")
             self.stream.flush()
-        elif self.n == self.total or self.n % max(1, self.total // 10) == 0:
+        elif self.n >= self._next_line or self.n == self.total:
+            self._next_line = self.n + max(1, self.total // 10)
             print(line, file=self.stream, flush=True)
 
     def close(self) -> None:
@@ -497,6 +505,16 @@ class Progress:
         elif self.tty:
             self.stream.write("\r\033[K")
             self.stream.flush()
+
+
+def _duration(s: float) -> str:
+    if not math.isfinite(s):
+        return "-"
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.0f} min"
+    return f"{s / 3600:.1f} h"
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -616,59 +634,62 @@ def run(
     runs: int,
     seed: int | None = None,
     guidance_period_s: float = 2.0,
-    workers: int = 1,
     mode: str = "wingrove",
     bounds: Bounds = BOUNDS,
     progress: bool | Progress = False,
 ) -> dict:
     """`runs` dispersed closed-loop runs of `scenario` (its rate as given: see
-    `Scenario.with_rate`). Returns the result: settings, summary, per-run table."""
+    `Scenario.with_rate`), one after the other in this process (the campaign engine,
+    `reentry.campaign`, flies them on Dask workers). Returns the result: settings,
+    summary, per-run table."""
     if mode not in IMPLEMENTED_MODES:
         raise ValueError(refusal(mode))
     seed = scenario.seed if seed is None else int(seed)
     t0 = time.perf_counter()
     disp = draw(runs, seed, bounds)
-    warm(scenario)  # the kernels loaded once, before timing or forking
+    warm(scenario)  # the kernels loaded once, before timing
     bar = progress if isinstance(progress, Progress) else Progress(runs, enabled=bool(progress))
     rows: list[dict] = []
     try:
-        if workers <= 1 or runs <= 1:
-            bar.start()
-            for d in disp:
-                rows.append(fly(scenario, d, guidance_period_s, mode=mode))
-                bar.advance(rows[-1])
-        else:
-            ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-            with ProcessPoolExecutor(
-                min(workers, runs),
-                mp_context=ctx,
-                initializer=_init_worker,
-                initargs=(scenario, guidance_period_s, mode),
-            ) as ex:
-                futs = [ex.submit(_fly_in_worker, d) for d in disp]
-                bar.start()  # the workers are forked by now
-                for f in as_completed(futs):
-                    rows.append(f.result())
-                    bar.advance(rows[-1])
-            rows.sort(key=lambda r: r["run"])
+        bar.start()
+        for d in disp:
+            rows.append(fly(scenario, d, guidance_period_s, mode=mode))
+            bar.advance(rows[-1])
     finally:
         bar.close()
+    return assemble(scenario, rows, seed, guidance_period_s, mode, bounds, 1, t0)
+
+
+def assemble(
+    scenario,
+    rows: list[dict],
+    seed: int,
+    guidance_period_s: float,
+    mode: str,
+    bounds: Bounds,
+    workers: int,
+    t0: float,
+) -> dict:
+    """The result of a campaign's rows (in run order): its settings, summary and table;
+    wall_s from t0 (`time.perf_counter`)."""
     every = M.lockstep_every_steps(scenario.rate_hz, guidance_period_s)
+    # open loop nothing steers to the destination: the landing dispersion is the summary
+    guided = scenario.destination is not None and mode != OPEN_LOOP
     return {
         "scenario": scenario.name,
         "mode": mode,
         "seed": seed,
-        "n_runs": runs,
+        "n_runs": len(rows),
         "guidance_period_s": every / scenario.rate_hz,
         "rate_hz": scenario.rate_hz,
         "every_steps": every,
-        "destination": list(scenario.destination) if scenario.destination else None,
+        "destination": list(scenario.destination) if guided else None,
         "dispersions": bounds.to_dict(),
         "load_limit_g": scenario.model.load_limit_g,
         "heat_limit_wpm2": scenario.model.heat_limit_wpm2 or None,
-        "summary": summarize(rows) if scenario.destination else summarize_landings(rows),
+        "summary": summarize(rows) if guided else summarize_landings(rows),
         "runs": rows,
-        "workers": max(1, min(workers, runs)),
+        "workers": max(1, workers),
         "wall_s": time.perf_counter() - t0,
     }
 
@@ -1038,9 +1059,10 @@ def _title(result: dict) -> str:
             f"{result['n_runs']} within {sm['target_miss_m'] / 1000.0:g} km"
         )
     ld = sm["landing"]
+    why = "open loop" if result["mode"] == OPEN_LOOP else "no destination"
     return (
         f"{result['scenario']}: {result['n_runs']} dispersed runs at the scenario's trim "
-        f"(no destination), seed {result['seed']}\ndownrange RMS "
+        f"({why}), seed {result['seed']}\ndownrange RMS "
         f"{_km(ld['downrange_rms_m'])}, crossrange RMS {_km(ld['crossrange_rms_m'])}, "
         f"farthest from the mean {_km(ld['max_from_mean_m'])}"
     )
@@ -1108,64 +1130,7 @@ def draw_png(result: dict, path: str, color_by: str = "outcome") -> None:
     build_figure(result, color_by).savefig(path, dpi=100)
 
 
-# --------------------------------------------------------------------------- command line
-
-
-def add_args(ap) -> None:
-    ap.add_argument("scenario", help="scenario file or preset name (see `reentry scenarios`)")
-    ap.add_argument("--runs", type=int, required=True, help="number of dispersed runs")
-    ap.add_argument(
-        "--mode",
-        default="wingrove",
-        choices=MODES,
-        help="guidance: wingrove (footprint + constant-trim steering) or "
-        "predictor-corrector (bank profile corrected every cycle)",
-    )
-    ap.add_argument(
-        "--seed", type=int, help="dispersion seed (default the scenario's [dispersions] seed)"
-    )
-    ap.add_argument(
-        "--json",
-        action="store_true",
-        help="print one JSON object (settings, summary, per-run table)",
-    )
-    ap.add_argument(
-        "--png",
-        metavar="OUT",
-        help="draw the landing dispersion map: the landings with their 1σ and 2σ "
-        "ellipses and the 5 km requirement circle, and a close-up beside it when they "
-        "are small on that scale",
-    )
-    ap.add_argument(
-        "--color-by",
-        choices=COLOR_BY_CHOICES,
-        help="colour the --png map's points by outcome (default) or by one dispersion of "
-        "the run: density (the density factor), wind (its speed), alpha_bias (α flown "
-        "minus commanded) or fpa (the entry flight-path angle's offset), with a colour bar",
-    )
-    ap.add_argument(
-        "--guidance-period-s",
-        type=float,
-        default=2.0,
-        help="sim time between guidance commands (default 2 s)",
-    )
-    ap.add_argument(
-        "--workers",
-        type=int,
-        default=1,
-        help="processes flying runs side by side (default 1; results identical)",
-    )
-    ap.add_argument(
-        "--rate-hz",
-        type=float,
-        help="the sim's control rate (default the scenario's, as the sim node)",
-    )
-    ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
-
-
-def _fail(msg: str, code: int = 2) -> int:
-    print(f"reentry: {msg}", file=sys.stderr)
-    return code
+# --------------------------------------------------------------------------- the text
 
 
 def _km(m) -> str:
@@ -1243,8 +1208,9 @@ def _print_landings(res: dict) -> None:
     """The text summary of runs without a destination: the landing dispersion."""
     sm = res["summary"]
     b = res["dispersions"]
+    why = "open loop" if res["mode"] == OPEN_LOOP else "no destination"
     print(
-        f"scenario            {res['scenario']} (no destination: each run holds the "
+        f"scenario            {res['scenario']} ({why}: each run holds the "
         f"scenario's trim; seed {res['seed']})"
     )
     print(
@@ -1280,53 +1246,3 @@ def _print_landings(res: dict) -> None:
         return math.hypot(r["downrange_m"] - mean[0], r["crossrange_m"] - mean[1])
 
     _print_runs("farthest runs", "from mean", res["runs"], off, 9)
-
-
-def main(args) -> int:
-    if args.mode not in IMPLEMENTED_MODES:
-        return _fail(refusal(args.mode))
-    if args.runs < 1:
-        return _fail(f"--runs {args.runs}: at least 1")
-    if args.workers < 1:
-        return _fail(f"--workers {args.workers}: at least 1")
-    if not (math.isfinite(args.guidance_period_s) and args.guidance_period_s > 0):
-        return _fail(f"--guidance-period-s {args.guidance_period_s}: a number > 0")
-    if args.seed is not None and args.seed < 0:
-        return _fail(f"--seed {args.seed}: a whole number ≥ 0")
-    if args.color_by is not None and not args.png:
-        return _fail(f"--color-by {args.color_by}: colours the --png map; give --png OUT too")
-    try:
-        sc = load(args.scenario).with_rate(args.rate_hz)
-    except ScenarioError as e:
-        return _fail(str(e))
-    res = run(
-        sc,
-        args.runs,
-        args.seed,
-        args.guidance_period_s,
-        args.workers,
-        args.mode,
-        progress=not args.no_progress,
-    )
-    if args.png:
-        try:
-            draw_png(res, args.png, args.color_by or "outcome")
-        except OSError as e:
-            return _fail(f"--png {args.png}: {e}")
-    if args.json:
-        print(dumps(res))
-    elif res["destination"] is None:
-        _print_landings(res)
-    else:
-        _print(res)
-    return 0
-
-
-if __name__ == "__main__":
-    import argparse
-
-    ap = argparse.ArgumentParser(
-        prog="python -m reentry.montecarlo", description=__doc__.splitlines()[0]
-    )
-    add_args(ap)
-    sys.exit(main(ap.parse_args()))

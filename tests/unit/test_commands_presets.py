@@ -38,7 +38,8 @@ COMMANDS = {
     "footprint": ([], ("guidance_node", "schemas/footprint.schema.json")),
     "corridor": ([], ("guidance_node", "schemas/corridor.schema.json")),
     "montecarlo": (
-        ["--runs", "2", "--rate-hz", "2", "--guidance-period-s", "10", "--no-progress"],
+        # one worker a campaign: two cases run side by side
+        "--runs 2 --rate-hz 2 --guidance-period-s 10 --no-progress --workers 1".split(),
         ("reentry", "schemas/montecarlo.schema.json"),
     ),
 }

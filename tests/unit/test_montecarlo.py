@@ -15,7 +15,9 @@ import matplotlib.image
 import numpy as np
 import pytest
 
+from guidance_node.cli import dumps
 from reentry import montecarlo as mc
+from reentry import montecarlo_cli
 from simnode.scenario import load
 from tests.conftest import BIN
 
@@ -71,9 +73,10 @@ def test_the_runs_are_dispersed_and_guidance_estimates_the_density(result):
     assert len({r["landing_lat_deg"] for r in result["runs"]}) == RUNS
 
 
-def test_same_seed_same_runs_whatever_the_workers(scenario, result):
-    again = mc.run(scenario, RUNS, SEED, PERIOD_S, workers=2)
-    assert again["workers"] == 2
+def test_same_seed_same_runs(scenario, result):
+    """(Across worker counts and chunk sizes on Dask: tests/system/test_campaign.py.)"""
+    again = mc.run(scenario, RUNS, SEED, PERIOD_S)
+    assert again["workers"] == 1
     assert _physics(again["runs"]) == _physics(result["runs"])
     assert again["summary"] == result["summary"]
 
@@ -176,14 +179,15 @@ def test_json_keys_and_png(result, tmp_path):
 
 
 def _args(*argv):
+    """The command's arguments, on a LocalCluster of one worker (these are a run or two)."""
     ap = argparse.ArgumentParser()
-    mc.add_args(ap)
-    return ap.parse_args(list(argv))
+    montecarlo_cli.add_args(ap)
+    return ap.parse_args([*argv, "--workers", "1"])
 
 
 def test_cli(tmp_path, capsys):
     png = tmp_path / "cli.png"
-    code = mc.main(
+    code = montecarlo_cli.main(
         _args(
             SCENARIO,
             "--runs",
@@ -205,7 +209,7 @@ def test_cli(tmp_path, capsys):
     assert out["n_runs"] == 1 and out["runs"][0]["outcome"] == "landed"
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert (
-        mc.main(
+        montecarlo_cli.main(
             _args(
                 SCENARIO,
                 "--runs",
@@ -225,7 +229,7 @@ def test_cli(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["mode"] == "predictor-corrector"
     assert out["runs"][0]["guidance"]["steer_mode"] == "predictor_corrector"
-    assert mc.main(_args(SCENARIO, "--runs", "0")) == 2
+    assert montecarlo_cli.main(_args(SCENARIO, "--runs", "0")) == 2
     with pytest.raises(SystemExit):
         _args(SCENARIO, "--runs", "3", "--mode", "nonsense")
 
@@ -324,7 +328,7 @@ def test_without_a_destination_the_summary_is_the_landing_dispersion():
 def test_cli_without_a_destination(tmp_path, capsys):
     png = tmp_path / "nodest.png"
     assert (
-        mc.main(
+        montecarlo_cli.main(
             _args(
                 "ballistic-plunge",
                 "--runs",
@@ -344,7 +348,10 @@ def test_cli_without_a_destination(tmp_path, capsys):
     assert out["summary"]["landing"]["runs"] == 2
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert (
-        mc.main(_args("ballistic-plunge", "--runs", "2", "--rate-hz", "10", "--no-progress")) == 0
+        montecarlo_cli.main(
+            _args("ballistic-plunge", "--runs", "2", "--rate-hz", "10", "--no-progress")
+        )
+        == 0
     )
     text = capsys.readouterr().out
     assert "landing dispersion  2 run(s) down" in text and "downrange RMS" in text
@@ -387,7 +394,7 @@ def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkey
     assert sm["within_target"] == RUNS and sm["miss_m"]["max"] == math.inf
     assert sm["peak_load_g"]["max"] == max(r["peak_load_g"] for r in result["runs"])
     res = {**result, "runs": rows, "n_runs": RUNS + 1, "summary": sm}
-    d = _strict(mc.dumps(res))
+    d = _strict(dumps(res))
     assert d["summary"]["miss_m"]["max"] is None and d["runs"][-1]["miss_m"] is None
     mc._print(res)
     assert "numerical_error 1" in capsys.readouterr().out
@@ -413,7 +420,7 @@ def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkey
     sm = res["summary"]
     assert sm["outcomes"] == {"numerical_error": 2} and sm["landing"]["runs"] == 0
     assert sm["landing"]["max_from_mean_m"] is None
-    _strict(mc.dumps(res))
+    _strict(dumps(res))
     mc._print_landings(res)
     assert "no run came down" in capsys.readouterr().out
     mc.draw_png(res, str(tmp_path / "broken2.png"))
