@@ -14,7 +14,8 @@ the same.
   name and its chunk's dispersions: a few hundred bytes, whatever the scenario.
 - The draws are the client's: `montecarlo.draw(n, seed)`, run i's dispersion from the
   seed and i only, so the rows are the same for any worker count and chunk size.
-- Workers return rows; the client writes them (`execute`'s `on_rows`). A worker never
+- Workers return rows, a chunk's as one table; the client writes them (`execute`'s
+  `on_part`). A worker never
   needs the campaign's directory.
 - A worker that dies (killed, its host lost) takes its running task with it; the
   scheduler gives that task to another worker, and its rows arrive once, from the
@@ -35,10 +36,11 @@ import time
 import uuid
 from dataclasses import dataclass
 
+import pyarrow as pa
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
 
 from reentry import montecarlo as mc
-from reentry import openloop
+from reentry import openloop, runstore
 from reentry.warm import warm
 from simnode.sources import sources_digest
 
@@ -98,15 +100,19 @@ class CampaignPlugin(WorkerPlugin):
         self.setup_s = time.perf_counter() - t0
 
 
-def fly_chunk(plugin_name: str, dispersions: tuple) -> list[dict]:
-    """A task: the rows of one chunk's runs, flown on this worker."""
+def fly_chunk(plugin_name: str, dispersions: tuple) -> pa.Table:
+    """A task: the rows of one chunk's runs, flown on this worker, as one table
+    (`runstore.SCHEMA`: a few hundred bytes a run on the wire, and the client writes it
+    as it comes)."""
     plugin = get_worker().plugins[plugin_name]
     if plugin.refusal:
         raise EngineError(plugin.refusal)
     c = plugin.campaign
     if c.open_loop:
-        return openloop.fly_batch(c.scenario, list(dispersions))
-    return [mc.fly(c.scenario, d, c.guidance_period_s, mode=c.mode) for d in dispersions]
+        return openloop.fly_table(c.scenario, list(dispersions))
+    return runstore.table(
+        [mc.fly(c.scenario, d, c.guidance_period_s, mode=c.mode) for d in dispersions]
+    )
 
 
 @contextlib.contextmanager
@@ -173,9 +179,10 @@ def chunks(dispersions: list, size: int) -> list[tuple]:
     return [tuple(dispersions[i : i + size]) for i in range(0, len(dispersions), size)]
 
 
-def execute(client, campaign: Campaign, dispersions: list, chunk: int, on_rows) -> int:
+def execute(client, campaign: Campaign, dispersions: list, chunk: int, on_part) -> int:
     """Fly the runs of `dispersions` on the client's cluster, `chunk` runs a task; call
-    on_rows(rows) with each finished chunk's rows, in the order they finish. Returns
+    on_part(table) with each finished chunk's rows (`fly_chunk`), in the order they
+    finish. Returns
     the number of runs flown. EngineError when no worker joins within WORKER_WAIT_S or
     a task fails."""
     if not dispersions:
@@ -197,14 +204,14 @@ def execute(client, campaign: Campaign, dispersions: list, chunk: int, on_rows) 
     try:
         for f in as_completed(futures, loop=client.loop):
             try:
-                rows = f.result()
+                part = f.result()
             except EngineError:
                 raise
             except Exception as e:  # noqa: BLE001
                 raise EngineError(f"task {f.key} failed on the cluster: {e!r}") from None
             f.release()
-            flown += len(rows)
-            on_rows(rows)
+            flown += len(part)
+            on_part(part)
     finally:
         client.cancel([f for f in futures if not f.done()])
     return flown

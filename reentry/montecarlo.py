@@ -471,13 +471,13 @@ class Progress:
         return rate, (self.total - self.n) / rate if rate > 0 else math.inf
 
     def advance(self, row: dict) -> None:
-        self.advance_many([row])
+        self.advance_by(1, [row.get("miss_m")])
 
-    def advance_many(self, rows: list[dict]) -> None:
-        """Count the rows of a finished chunk."""
-        self.n += len(rows)
+    def advance_by(self, n: int, misses=()) -> None:
+        """Count n more runs done (a finished chunk's), with their misses (m or None)."""
+        self.n += n
         if len(self.misses) < 10_000:  # the p50 of the first ten thousand says enough
-            self.misses.extend(r.get("miss_m") for r in rows)
+            self.misses.extend(misses)
         if not self.enabled:
             return
         rate, eta = self.rate_eta()

@@ -23,11 +23,13 @@ import sys
 import time
 from pathlib import Path
 
+import pyarrow as pa
+
 from guidance_node.cli import dumps
 from reentry import campaign_picture, openloop
 from reentry import montecarlo as mc
 from reentry.campaign import Campaign, EngineError, default_chunk, engine, execute, has_dashboard
-from reentry.runstore import RunStore, StoreError, versions
+from reentry.runstore import RunStore, StoreError, rows_of, versions
 from simnode.scenario import ScenarioError, load
 
 
@@ -215,19 +217,19 @@ def _campaign(args, sc, mine: dict, store: RunStore | None) -> int:
     chunk = args.chunk or default_chunk(c)
     done = store.done_runs() if store is not None else set()
     todo = [d for d in mc.draw(mine["runs"], mine["seed"]) if d.run not in done]
-    kept: list[dict] = []
+    kept: list = []  # the chunks' tables, without --out
     bar = mc.Progress(mine["runs"], enabled=not args.no_progress, done=len(done))
     doc = {"status": "running", "settings": mine, "engine": _engine_doc(args, chunk)}
     doc.update(versions=versions(), scenario_toml=sc.toml_text)
     if store is not None:
         store.write_summary(doc)
 
-    def on_rows(rows):
+    def on_part(part):
         if store is not None:
-            store.write_part(rows)
+            store.write_part(part)
         else:
-            kept.extend(rows)
-        bar.advance_many(rows)
+            kept.append(part)
+        bar.advance_by(len(part), part.column("miss_m").to_pylist())
 
     workers = args.workers or cores()
     try:
@@ -236,7 +238,7 @@ def _campaign(args, sc, mine: dict, store: RunStore | None) -> int:
                 print(f"dask dashboard: {client.dashboard_link}", file=sys.stderr)
             workers = len(client.scheduler_info().get("workers", {})) or workers
             bar.start()
-            execute(client, c, todo, chunk, on_rows)
+            execute(client, c, todo, chunk, on_part)
     except KeyboardInterrupt:
         bar.close()
         return _interrupted(store, doc, bar.n, mine["runs"])
@@ -244,7 +246,10 @@ def _campaign(args, sc, mine: dict, store: RunStore | None) -> int:
         bar.close()
         return _fail(str(e), 1)
     bar.close()
-    rows = store.rows() if store is not None else sorted(kept, key=lambda r: r["run"])
+    if store is not None:
+        rows = store.rows()
+    else:
+        rows = rows_of(pa.concat_tables(kept).sort_by("run")) if kept else []
     res = mc.assemble(
         sc, rows, mine["seed"], args.guidance_period_s, mine["mode"], mc.BOUNDS, workers, t0
     )

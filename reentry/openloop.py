@@ -20,14 +20,15 @@ that much from these rows, not more.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
+import pyarrow as pa
 
 from guidance_node.footprint import TrackFrame
 from guidance_node.predictor import GUIDANCE_DT_S, landing_lat_lon
 from reentry.montecarlo import OPEN_LOOP, truth_scenario
+from reentry.runstore import SCHEMA, unflatten
 from simnode.physics.integrate import propagate_batch
 from simnode.physics.layout import (
     K_HEAT_OVER_MAX_S,
@@ -59,10 +60,11 @@ def start_rows(scenario, dispersions: list) -> tuple:
     return X, A, C, K, np.array(params, dtype=float)
 
 
-def fly_batch(scenario, dispersions: list, dt_s: float = GUIDANCE_DT_S) -> list[dict]:
-    """The rows of the runs of `dispersions`, flown as one batch."""
+def fly_table(scenario, dispersions: list, dt_s: float = GUIDANCE_DT_S) -> pa.Table:
+    """The runs of `dispersions`, flown as one batch: their rows as one table of
+    `runstore.SCHEMA`, built column by column from the kernel's arrays."""
     if not dispersions:
-        return []
+        return SCHEMA.empty_table()
     t0 = time.perf_counter()
     X, A, C, K, P = start_rows(scenario, dispersions)
     m = scenario.model
@@ -70,85 +72,59 @@ def fly_batch(scenario, dispersions: list, dt_s: float = GUIDANCE_DT_S) -> list[
     propagate_batch(X, A, C, K, P, m.lnrho, m.aero, dt_s, max_steps)
     lat, lon = landing_lat_lon(X)
     st = scenario.start
-    along, cross = TrackFrame(st.lat_deg, st.lon_deg, st.heading_deg, m.planet.radius_m).coords(
-        lat, lon
+    frame = TrackFrame(st.lat_deg, st.lon_deg, st.heading_deg, m.planet.radius_m)
+    along, cross = (np.asarray(v, float) for v in frame.coords(lat, lon))
+    found = np.isfinite(lat) & np.isfinite(lon) & np.isfinite(along) & np.isfinite(cross)
+    n = len(dispersions)
+    wall = (time.perf_counter() - t0) / n
+    d = np.array(
+        [
+            (x.density_factor, x.fpa_delta_deg, x.alpha_bias_deg, x.wind_mps, x.wind_from_deg)
+            for x in dispersions
+        ],
+        float,
     )
-    wall = (time.perf_counter() - t0) / len(dispersions)
-    return [
-        _row(scenario, d, K[i], float(X[i, X_Q]), lat[i], lon[i], along[i], cross[i], wall)
-        for i, d in enumerate(dispersions)
-    ]
-
-
-def _limits(k, model) -> dict:
-    out = {}
-    if k[K_LOAD_OVER_S] > 0:
-        out["load_g"] = {
-            "limit": model.load_limit_g,
-            "duration_s": float(k[K_LOAD_OVER_S]),
-            "longest_s": float(k[K_LOAD_OVER_MAX_S]),
-        }
-    if k[K_HEAT_OVER_S] > 0:
-        out["heat_rate_wpm2"] = {
-            "limit": model.heat_limit_wpm2,
-            "duration_s": float(k[K_HEAT_OVER_S]),
-            "longest_s": float(k[K_HEAT_OVER_MAX_S]),
-        }
-    return out
-
-
-def _finite_or_none(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
-def _row(scenario, d, k, heat_load, lat, lon, along, cross, wall_s) -> dict:
-    lat, lon = float(lat), float(lon)
-    landed = math.isfinite(lat) and math.isfinite(lon)
-    return {
-        "run": d.run,
-        "dispersion": {
-            "density_factor": d.density_factor,
-            "fpa_delta_deg": d.fpa_delta_deg,
-            "alpha_bias_deg": d.alpha_bias_deg,
-            "wind_mps": d.wind_mps,
-            "wind_from_deg": d.wind_from_deg,
-            "entry_fpa_deg": scenario.start.fpa_deg + d.fpa_delta_deg,
-        },
-        "outcome": OUTCOME_NAMES[int(k[K_OUTCOME])],
-        "miss_m": None,
-        "east_km": None,
-        "north_km": None,
-        "downrange_m": _finite_or_none(along) if landed else None,
-        "crossrange_m": _finite_or_none(cross) if landed else None,
+    names = np.array(OUTCOME_NAMES)
+    cols = {
+        "run": [x.run for x in dispersions],
+        "density_factor": d[:, 0],
+        "fpa_delta_deg": d[:, 1],
+        "alpha_bias_deg": d[:, 2],
+        "wind_mps": d[:, 3],
+        "wind_from_deg": d[:, 4],
+        "entry_fpa_deg": st.fpa_deg + d[:, 1],
+        "outcome": names[K[:, K_OUTCOME].astype(int)].tolist(),
+        "downrange_m": pa.array(along, mask=~found),
+        "crossrange_m": pa.array(cross, mask=~found),
         "landing_lat_deg": lat,
         "landing_lon_deg": lon,
-        "peak_load_g": float(k[K_PEAK_LOAD]),
-        "t_peak_load_s": float(k[K_T_PEAK_LOAD]),
-        "peak_heat_rate_wpm2": float(k[K_PEAK_Q]),
-        "heat_load_jpm2": float(heat_load),
-        "limits_exceeded": _limits(k, scenario.model),
-        "time_of_flight_s": float(k[K_T]),
-        "destination_inside": None,
-        "reach": None,
-        "guidance": {
-            "steer_mode": None,
-            "cycles": 0,
-            "unconverged_cycles": 0,
-            "errors": 0,
-            "first_error": None,
-            "bank_reversals": 0,
-            "last_predicted_miss_m": None,
-            "last_along_track_m": None,
-            "last_cross_track_m": None,
-            "last_reason": REASON,
-            "density_estimate": None,
-            "alpha_bias_estimate_deg": None,
-        },
-        "timing": {
-            "wall_s": wall_s,
-            "steer_ms_mean": 0.0,
-            "steer_ms_p95": 0.0,
-            "steer_ms_max": 0.0,
-        },
+        "peak_load_g": K[:, K_PEAK_LOAD],
+        "t_peak_load_s": K[:, K_T_PEAK_LOAD],
+        "peak_heat_rate_wpm2": K[:, K_PEAK_Q],
+        "heat_load_jpm2": X[:, X_Q],
+        "time_of_flight_s": K[:, K_T],
+        "guidance_cycles": np.zeros(n, np.int64),
+        "unconverged_cycles": np.zeros(n, np.int64),
+        "guidance_errors": np.zeros(n, np.int64),
+        "bank_reversals": np.zeros(n, np.int64),
+        "last_reason": [REASON] * n,
+        "wall_s": np.full(n, wall),
+        "steer_ms_mean": np.zeros(n),
+        "steer_ms_p95": np.zeros(n),
+        "steer_ms_max": np.zeros(n),
     }
+    for stem, over, longest, limit in (
+        ("load", K_LOAD_OVER_S, K_LOAD_OVER_MAX_S, m.load_limit_g),
+        ("heat_rate", K_HEAT_OVER_S, K_HEAT_OVER_MAX_S, m.heat_limit_wpm2),
+    ):
+        cols[f"{stem}_over_s"] = K[:, over]
+        cols[f"{stem}_over_longest_s"] = np.where(K[:, over] > 0, K[:, longest], 0.0)
+        cols[f"{stem}_limit"] = np.where(K[:, over] > 0, float(limit), 0.0)
+    return pa.table(
+        [cols[f.name] if f.name in cols else pa.nulls(n, f.type) for f in SCHEMA], schema=SCHEMA
+    )
+
+
+def fly_batch(scenario, dispersions: list, dt_s: float = GUIDANCE_DT_S) -> list[dict]:
+    """The rows (`montecarlo.fly`'s keys) of the runs of `dispersions`, as one batch."""
+    return [unflatten(r) for r in fly_table(scenario, dispersions, dt_s).to_pylist()]

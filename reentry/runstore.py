@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.dataset as pads
 import pyarrow.parquet as pq
 
@@ -153,6 +154,11 @@ def table(rows: list[dict]) -> pa.Table:
     return pa.Table.from_pylist(recs, schema=SCHEMA)
 
 
+def rows_of(t: pa.Table) -> list[dict]:
+    """The nested rows of a table of `SCHEMA`, in its order."""
+    return [unflatten(r) for r in t.to_pylist()]
+
+
 @dataclass(frozen=True)
 class RunStore:
     """The files of a campaign in `root` (DIR)."""
@@ -188,15 +194,15 @@ class RunStore:
             return []
         return sorted(p for p in self.runs_dir.glob("part-*.parquet"))
 
-    def write_part(self, rows: list[dict]) -> Path:
-        """One finished chunk's rows as a part, whole or not at all."""
-        first = min(r["run"] for r in rows)
-        name = f"part-{first:09d}-{len(rows):06d}.parquet"
+    def write_part(self, part: pa.Table) -> Path:
+        """One finished chunk's rows (a table of `SCHEMA`) as a part, whole or not at all."""
+        first = pc.min(part.column("run")).as_py()
+        name = f"part-{first:09d}-{len(part):06d}.parquet"
         path = self.runs_dir / name
         if path.exists():
             raise StoreError(f"{path} exists already: its runs are done")
         tmp = self.runs_dir / f".{name}.{os.getpid()}.tmp"
-        pq.write_table(table(rows), tmp)
+        pq.write_table(part, tmp)
         os.replace(tmp, path)
         return path
 
@@ -221,7 +227,7 @@ class RunStore:
 
     def rows(self) -> list[dict]:
         """The nested rows of every run in the parts, in run order."""
-        return [unflatten(r) for r in self.read().to_pylist()]
+        return rows_of(self.read())
 
     def read_summary(self) -> dict:
         try:

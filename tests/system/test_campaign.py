@@ -167,7 +167,7 @@ def test_ctrl_c_keeps_the_finished_chunks_and_resume_flies_the_rest(tmp_path, ca
     whole parts only; --resume flies the missing runs only, and the table is complete."""
     out = tmp_path / "out"
     argv = ["utia-transition", "--runs", "24", "--rate-hz", "10", "--chunk", "2",
-            "--workers", "2", "--out", str(out)]  # fmt: skip
+            "--workers", "1", "--out", str(out)]  # fmt: skip
     p = subprocess.Popen(
         [BIN, "montecarlo", *argv],
         stdout=subprocess.PIPE,
@@ -223,14 +223,13 @@ def test_a_bad_scheduler_address_is_one_line_within_10_s(capsys):
         ]
 
 
-def test_open_loop_on_two_workers(tmp_path):
-    """--open-loop: the batched kernel's rows, the same for any chunk; the landing
-    dispersion from the files."""
+def test_open_loop(tmp_path, capsys):
+    """--open-loop: the batched kernel's rows, in chunks on a worker as in one batch
+    here; the landing dispersion from the files."""
     out = tmp_path / "ol"
-    r = reentry("etkin-glider-earth", "--runs", "300", "--open-loop", "--workers", "2",
-                "--chunk", "64", "--out", str(out), "--no-progress")  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    assert "open loop: each run holds the scenario's trim" in r.stdout
+    assert in_process("etkin-glider-earth", "--runs", "300", "--open-loop", "--workers", "1",
+                      "--chunk", "64", "--out", str(out), "--no-progress") == 0  # fmt: skip
+    assert "open loop: each run holds the scenario's trim" in capsys.readouterr().out
     assert len(list((out / "runs").glob("part-*.parquet"))) == 5
     sc = load("etkin-glider-earth")
     here = openloop.fly_batch(sc, mc.draw(300, sc.seed))

@@ -10,7 +10,7 @@ import pytest
 
 from reentry import montecarlo as mc
 from reentry import openloop
-from reentry.runstore import COLUMNS, RunStore, StoreError, flatten, unflatten
+from reentry.runstore import COLUMNS, RunStore, StoreError, flatten, table, unflatten
 from simnode.scenario import load
 
 
@@ -50,8 +50,8 @@ def test_parts_read_back_as_one_table(rows, tmp_path):
     store = RunStore(tmp_path / "c")
     store.create(resume=False)
     guided = [dict(r, run=i) for i, r in enumerate(rows[:2])]
-    store.write_part(guided[1:])
-    store.write_part(guided[:1])
+    store.write_part(table(guided[1:]))
+    store.write_part(table(guided[:1]))
     assert [p.name for p in store.parts()] == [
         "part-000000000-000001.parquet",
         "part-000000001-000001.parquet",
@@ -63,8 +63,8 @@ def test_parts_read_back_as_one_table(rows, tmp_path):
     with pytest.raises(StoreError, match="give --resume"):
         store.create(resume=False)
     with pytest.raises(StoreError, match="exists already"):
-        store.write_part([guided[1]])
-    store.write_part([dict(guided[0], run=5), dict(guided[1], run=1)])  # doubles run 1
+        store.write_part(table([guided[1]]))
+    store.write_part(table([dict(guided[0], run=5), dict(guided[1], run=1)]))  # doubles run 1
     with pytest.raises(StoreError, match="run 1 is in more than one part"):
         store.read()
 
