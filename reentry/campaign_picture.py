@@ -134,7 +134,8 @@ def _cdf_panel(ax, res: dict) -> None:
     if guided:
         r_km = mc.TARGET_MISS_M / 1e3
         ax.axvline(r_km, color=mc.REQUIREMENT_COLOR, lw=1.4, label=f"requirement {r_km:g} km")
-    ax.set_xlim(0.0, None)
+    top = max([*finite[-1:], mc.TARGET_MISS_M / 1e3 if guided else 0.0, 1e-3])
+    ax.set_xlim(0.0, 1.08 * top)
     ax.set_ylim(0.0, 1.02)
     ax.set_xlabel(what)
     ax.set_ylabel("fraction of the runs (-)")

@@ -65,6 +65,9 @@ def test_the_rows_are_the_same_for_any_workers_and_chunk(tmp_path, capsys):
     ra = reentry("lunar-return-capsule", "--runs", "8", *FAST, "--workers", "1", "--chunk", "1",
                  "--out", str(a), "--json")  # fmt: skip
     assert ra.returncode == 0, ra.stderr
+    # progress off a terminal: a line at every tenth, done/total, runs/s and the ETA
+    last = [ln for ln in ra.stderr.splitlines() if ln.startswith("montecarlo: ")][-1]
+    assert last.startswith("montecarlo: 8/8 runs, ") and " runs/s, eta 0 s" in last, ra.stderr
     assert in_process("lunar-return-capsule", "--runs", "8", *FAST, "--workers", "2",
                       "--chunk", "7", "--out", str(b), "--no-progress") == 0  # fmt: skip
     assert len(list((a / "runs").glob("part-*.parquet"))) == 8
