@@ -484,7 +484,7 @@ def main() -> None:
         s0 = steer(Predictor(sc), None, dest)  # the trim recommended at the start
         ol = open_loop(sc, disp, (s0.alpha_deg, s0.bank_deg))
         for mode in MC_MODES:
-            res = mc.run(sc, n_runs, MC_SEED, MC_PERIOD_S, workers=1, mode=mode)
+            res = mc.run(sc, n_runs, MC_SEED, MC_PERIOD_S, mode=mode)
             sm = res["summary"]
             m = sm["miss_m"]
             tag = f"{short} {mode}"
