@@ -1,8 +1,9 @@
-"""`reentry montecarlo SCENARIO --runs N`: dispersed closed-loop runs of the guidance.
+"""Dispersed closed-loop runs of the guidance (`reentry montecarlo`): one run, the
+summary of a table of runs, the landing map.
 
 Each run flies the scenario to the end of entry with the guidance in the
 loop, as `reentry run SCENARIO --clock lockstep --pilot autopilot` does, but
-in this process:
+in one process:
 
 - the truth is `simnode.sim.simulation.Simulation`, the object the sim node steps
   (`tick()`, `command()`, `state_message()`, `summary()`), on a dispersed

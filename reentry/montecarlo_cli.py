@@ -314,5 +314,4 @@ def summary_main(args) -> int:
     res["summary"] = (
         mc.summarize(rows) if res["destination"] is not None else mc.summarize_landings(rows)
     )
-    args.png = getattr(args, "png", None)
     return _report(args, res)

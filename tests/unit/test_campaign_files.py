@@ -9,7 +9,7 @@ import pyarrow.dataset as pads
 import pytest
 
 from reentry import montecarlo as mc
-from reentry import openloop
+from reentry import montecarlo_cli, openloop
 from reentry.runstore import COLUMNS, RunStore, StoreError, flatten, table, unflatten
 from simnode.scenario import load
 
@@ -92,3 +92,21 @@ def test_open_loop_lands_where_the_sim_flies_the_trim():
     split = openloop.fly_batch(sc, d[:1]) + openloop.fly_batch(sc, d[1:])
     strip = [{k: v for k, v in r.items() if k != "timing"} for r in batch]
     assert [{k: v for k, v in r.items() if k != "timing"} for r in split] == strip
+
+
+def test_resume_needs_the_same_settings_and_may_grow(rows, tmp_path):
+    """A resumed campaign: the settings that fix the rows must match; --runs may grow
+    (run i depends on the seed and i only), not shrink below a run flown."""
+    sc = load("lunar-return-capsule").with_rate(5.0)
+    mine = montecarlo_cli.settings(sc, 6, 4, "wingrove", 20.0)
+    store = RunStore(tmp_path / "c")
+    store.create(resume=False)
+    store.write_summary({"status": "interrupted", "settings": mine})
+    store.write_part(table([dict(rows[0], run=5)]))
+    assert montecarlo_cli._resumable(store, mine) is None
+    assert montecarlo_cli._resumable(store, {**mine, "runs": 40}) is None
+    assert "holds run 5 already" in montecarlo_cli._resumable(store, {**mine, "runs": 5})
+    other = montecarlo_cli.settings(sc.with_rate(10.0), 6, 4, "predictor-corrector", 20.0)
+    why = montecarlo_cli._resumable(store, other)
+    assert why.startswith(f"--resume: {store.root} holds a campaign with other settings (")
+    assert "mode 'wingrove'" in why and "rate_hz 5.0" in why
