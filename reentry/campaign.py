@@ -142,6 +142,7 @@ def engine(workers: int | None = None, scheduler: str | None = None):
     LocalCluster of `workers` single-threaded processes. EngineError when the scheduler
     does not answer within CONNECT_TIMEOUT_S."""
     cluster = None
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
     if scheduler is not None:
         if not ADDRESS.fullmatch(scheduler):
             raise EngineError(
@@ -162,8 +163,11 @@ def engine(workers: int | None = None, scheduler: str | None = None):
                 n_workers=workers,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=":0" if has_dashboard() else None,
-                silence_logs=logging.ERROR,
+                dashboard_address=":0",  # a free port: another cluster may hold 8787
+                # a worker whose heartbeat meets a scheduler already closed logs an
+                # ERROR with a traceback at every shutdown under load: the engine says
+                # what went wrong itself (a task's failure, a lost cluster), in one line
+                silence_logs=logging.CRITICAL,
             )
         client = Client(cluster, set_as_default=False)
     try:
