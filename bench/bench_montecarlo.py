@@ -27,6 +27,7 @@ same run:
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -231,9 +232,11 @@ def main() -> None:
     notes: list[str] = []
     closed_loop(rows, notes)
     open_loop(rows, notes)
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     notes.append(
         f"closed loop: {CLOSED} at {RATE_HZ:g} Hz, a command every {PERIOD_S:g} s; "
-        "the machine is shared: the load above is everyone's"
+        f"the machine is shared: the load (everyone's) {load} at the end, the first line's "
+        "at the start; above 2, the workers do not have the two cores, and the ratios say so"
     )
     print_table("Monte Carlo campaigns on Dask", rows, notes)
 
