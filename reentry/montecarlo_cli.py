@@ -40,9 +40,8 @@ def add_args(ap) -> None:
     ap.add_argument("--runs", type=int, help="number of dispersed runs")
     ap.add_argument(
         "--mode",
-        default="wingrove",
         choices=mc.MODES,
-        help="guidance: wingrove (footprint + constant-trim steering) or "
+        help="guidance: wingrove (the default: footprint + constant-trim steering) or "
         "predictor-corrector (bank profile corrected every cycle)",
     )
     ap.add_argument(
@@ -133,7 +132,11 @@ def _refusal(args) -> str | None:
     if args.runs is None:
         return "--runs N: how many runs"
     checks = (
-        (args.mode not in mc.IMPLEMENTED_MODES, mc.refusal(args.mode)),
+        (args.mode is not None and args.mode not in mc.IMPLEMENTED_MODES, mc.refusal(args.mode)),
+        (
+            args.open_loop and args.mode is not None,
+            f"--open-loop flies no guidance: --mode {args.mode} has nothing to steer",
+        ),
         (args.runs < 1, f"--runs {args.runs}: at least 1"),
         (args.workers is not None and args.workers < 1, f"--workers {args.workers}: at least 1"),
         (args.chunk is not None and args.chunk < 1, f"--chunk {args.chunk}: at least 1"),
@@ -191,7 +194,7 @@ def main(args) -> int:
         sc = load(args.scenario).with_rate(args.rate_hz)
     except ScenarioError as e:
         return _fail(str(e))
-    mode = openloop.MODE if args.open_loop else args.mode
+    mode = openloop.MODE if args.open_loop else (args.mode or mc.MODES[0])
     seed = sc.seed if args.seed is None else args.seed
     mine = settings(sc, args.runs, seed, mode, args.guidance_period_s)
     store = RunStore(Path(args.out)) if args.out else None

@@ -233,6 +233,10 @@ def test_open_loop(tmp_path, capsys):
     assert in_process("etkin-glider-earth", "--runs", "300", "--open-loop", "--workers", "1",
                       "--chunk", "64", "--out", str(out), "--no-progress") == 0  # fmt: skip
     assert "open loop: each run holds the scenario's trim" in capsys.readouterr().out
+    assert in_process("etkin-glider-earth", "--runs", "3", "--open-loop", "--mode", "wingrove") == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "reentry: --open-loop flies no guidance: --mode wingrove has nothing to steer"
+    ]
     assert len(list((out / "runs").glob("part-*.parquet"))) == 5
     sc = load("etkin-glider-earth")
     here = openloop.fly_batch(sc, mc.draw(300, sc.seed))
