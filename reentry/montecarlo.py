@@ -161,23 +161,20 @@ class Dispersion:
 
 
 def draw(n: int, seed: int, bounds: Bounds = BOUNDS) -> list[Dispersion]:
-    """n dispersions from Generator(PCG64(seed)), five uniform numbers per run in run order."""
+    """n dispersions from Generator(PCG64(seed)), five uniform numbers per run in run
+    order. Drawn as one (n, 5) array: the generator gives the same doubles in one call
+    as in n calls of five (tested), and a campaign of 10^5 runs draws in milliseconds."""
     rng = np.random.Generator(np.random.PCG64(seed))
-    out = []
+    u = rng.random((n, 5))
     lo, hi = bounds.density_factor
-    for i in range(n):
-        u = rng.random(5)
-        out.append(
-            Dispersion(
-                run=i,
-                density_factor=float(lo + (hi - lo) * u[0]),
-                fpa_delta_deg=float(bounds.fpa_deg * (2.0 * u[1] - 1.0)),
-                alpha_bias_deg=float(bounds.alpha_bias_deg * (2.0 * u[2] - 1.0)),
-                wind_mps=float(bounds.wind_max_mps * u[3]),
-                wind_from_deg=float(360.0 * u[4]),
-            )
-        )
-    return out
+    cols = (
+        lo + (hi - lo) * u[:, 0],
+        bounds.fpa_deg * (2.0 * u[:, 1] - 1.0),
+        bounds.alpha_bias_deg * (2.0 * u[:, 2] - 1.0),
+        bounds.wind_max_mps * u[:, 3],
+        360.0 * u[:, 4],
+    )
+    return [Dispersion(i, *v) for i, v in enumerate(zip(*(c.tolist() for c in cols)))]
 
 
 def truth_scenario(scenario, d: Dispersion):

@@ -81,6 +81,31 @@ def test_same_seed_same_runs(scenario, result):
     assert again["summary"] == result["summary"]
 
 
+def test_the_draws_are_five_numbers_a_run_in_run_order():
+    """`draw` as it was written first, run by run, five numbers each: the README's
+    100-run tables were drawn so, and hold."""
+
+    def by_run(n, seed):
+        rng = np.random.Generator(np.random.PCG64(seed))
+        out = []
+        for i in range(n):
+            u = rng.random(5)
+            out.append(
+                mc.Dispersion(
+                    i,
+                    float(0.7 + (1.3 - 0.7) * u[0]),
+                    float(0.2 * (2.0 * u[1] - 1.0)),
+                    float(1.0 * (2.0 * u[2] - 1.0)),
+                    float(50.0 * u[3]),
+                    float(360.0 * u[4]),
+                )
+            )
+        return out
+
+    for seed in (0, 1, 7, 2**40 + 3):
+        assert mc.draw(3000, seed) == by_run(3000, seed)
+
+
 def test_dispersions_from_the_seed():
     a, b = mc.draw(50, 7), mc.draw(50, 7)
     assert a == b
