@@ -18,7 +18,9 @@ same run:
 2. Open loop (`reentry.openloop`, `--open-loop`): 10^5 dispersed glider entries on 2
    local workers, the rows written as Parquet parts as the command does. Target:
    under 60 s; reported against the one-process batched kernel (`openloop.fly_table`
-   in this process, on a tenth of them, before and after: the load moves).
+   in this process, on a tenth of them, before and after: the load moves), and against
+   two plain processes flying a tenth each at once (what two cores give the kernel on
+   this machine, Dask or not).
 3. What binds at scale, for the README's extrapolation: the client's draws of 10^5
    runs, and its write of one part (a closed-loop chunk of 2 rows; an open-loop chunk
    of 5000).
@@ -192,6 +194,7 @@ def open_loop(rows_out: list[Row], notes: list[str]) -> None:
             _warm_up(client, c, 2)
             wall, rows = _dask_campaign(client, c, disp, OPEN_CHUNK, store)
         after = one_process()
+        two = side_by_side(n_base)
         base = 0.5 * (before + after)
         base_rows = openloop.fly_batch(sc, disp[:n_base])
         t_read, back, _ = best_of(store.read, repeats=1)
@@ -208,6 +211,9 @@ def open_loop(rows_out: list[Row], notes: list[str]) -> None:
             f"{rate / base:.2f}x one process ({rate:.0f} entries/s, {parts} parts); "
             f"the workers in their batches {busy:.0%} of the time",
             f"< {OPEN_TARGET_S:g} s", wall < OPEN_TARGET_S),
+        Row("open loop, two plain processes side by side (no Dask)", two, "entries/s",
+            f"{two / base:.2f}x one process: what two cores give the kernel here; "
+            f"Dask's 2 workers {rate / two:.2f}x this"),
         Row(f"client: draw {N_OPEN} runs' dispersions", draw_s, "s"),
         Row("client: write one part of 2 closed-loop rows", w_closed * 1e3, "ms"),
         Row(f"client: write one part of {OPEN_CHUNK} open-loop rows", w_open * 1e3, "ms"),
@@ -215,6 +221,35 @@ def open_loop(rows_out: list[Row], notes: list[str]) -> None:
     ]  # fmt: skip
     ok = _physics(rows)[:n_base] == _physics(base_rows)
     notes.append(f"open-loop rows identical to the one-process batch's: {ok}")
+
+
+# one process flying a batch of open-loop entries, its rate on stdout (the kernels
+# loaded and a small batch flown before the timing)
+_ONE_BATCH = """
+import sys, time
+from simnode.scenario import load
+from reentry import montecarlo as mc, openloop
+sc = load(sys.argv[1]); mc.warm(sc)
+d = mc.draw(int(sys.argv[2]), int(sys.argv[3]))
+openloop.fly_table(sc, d[:200])
+t0 = time.perf_counter()
+openloop.fly_table(sc, d)
+print(len(d) / (time.perf_counter() - t0))
+"""
+
+
+def side_by_side(n: int) -> float:
+    """Entries/s of two plain processes (no Dask) flying n entries each at once: what
+    two cores of this machine give the batched kernel."""
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _ONE_BATCH, OPEN, str(n), str(seed)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for seed in (1, 2)
+    ]
+    return sum(float(p.communicate(timeout=600)[0]) for p in procs)
 
 
 _WRITES = iter(range(10**9))
