@@ -11,7 +11,7 @@ the same.
   guidance period) and loads the compiled kernels in its `setup`, once per worker, from
   that host's own kernel cache (`simnode.sources.kernel_cache_dir`: beside the installed
   package, so each host keeps its own) or compiles them there. A task is the plugin's
-  name and its chunk's dispersions: a few hundred bytes, whatever the scenario.
+  name and its chunk's dispersions (`pack`: six numbers a run), whatever the scenario.
 - The draws are the client's: `montecarlo.draw(n, seed)`, run i's dispersion from the
   seed and i only, so the rows are the same for any worker count and chunk size.
 - Workers return rows, a chunk's as one table; the client writes them (`execute`'s
@@ -36,6 +36,7 @@ import time
 import uuid
 from dataclasses import dataclass
 
+import numpy as np
 import pyarrow as pa
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
 
@@ -100,16 +101,42 @@ class CampaignPlugin(WorkerPlugin):
         self.setup_s = time.perf_counter() - t0
 
 
-def fly_chunk(plugin_name: str, dispersions: tuple) -> pa.Table:
-    """A task: the rows of one chunk's runs, flown on this worker, as one table
+def pack(dispersions) -> np.ndarray:
+    """A chunk's dispersions as one (n, 6) array, the run index first: Dask looks
+    through a task's arguments for futures and collections, object by object (2.3 s for
+    40,000 dataclasses here), and not into an array. The floats go through unchanged."""
+    return np.array(
+        [
+            (
+                d.run,
+                d.density_factor,
+                d.fpa_delta_deg,
+                d.alpha_bias_deg,
+                d.wind_mps,
+                d.wind_from_deg,
+            )
+            for d in dispersions
+        ],
+        float,
+    ).reshape(-1, 6)
+
+
+def unpack(a: np.ndarray) -> list:
+    """The dispersions of `pack`'s array."""
+    return [mc.Dispersion(int(r[0]), *(float(x) for x in r[1:])) for r in a.tolist()]
+
+
+def fly_chunk(plugin_name: str, packed: np.ndarray) -> pa.Table:
+    """A task: the rows of one chunk's runs (`pack`), flown on this worker, as one table
     (`runstore.SCHEMA`: a few hundred bytes a run on the wire, and the client writes it
     as it comes)."""
+    dispersions = unpack(packed)
     plugin = get_worker().plugins[plugin_name]
     if plugin.refusal:
         raise EngineError(plugin.refusal)
     c = plugin.campaign
     if c.open_loop:
-        return openloop.fly_table(c.scenario, list(dispersions))
+        return openloop.fly_table(c.scenario, dispersions)
     return runstore.table(
         [mc.fly(c.scenario, d, c.guidance_period_s, mode=c.mode) for d in dispersions]
     )
@@ -203,7 +230,8 @@ def execute(client, campaign: Campaign, dispersions: list, chunk: int, on_part) 
     parts = chunks(dispersions, chunk)
     token = plugin.name.rsplit("-", 1)[1]
     keys = [f"montecarlo-runs-{p[0].run}-{p[-1].run}-{token}" for p in parts]
-    futures = client.map(fly_chunk, [plugin.name] * len(parts), parts, key=keys)
+    packed = [pack(p) for p in parts]
+    futures = client.map(fly_chunk, [plugin.name] * len(parts), packed, key=keys)
     flown = 0
     try:
         for f in as_completed(futures, loop=client.loop):
