@@ -22,6 +22,10 @@ the same.
   future the client holds for it.
 - A worker with other physics than the client (another version of the package on a
   host) refuses the campaign's tasks: the client stops with one line saying so.
+
+A script that starts a LocalCluster (`engine(workers=K)`) does it under
+`if __name__ == "__main__":`: the worker processes are spawned, and each imports the
+script's main module again.
 """
 
 from __future__ import annotations
