@@ -21,8 +21,8 @@ import pyarrow.dataset as pads
 import pytest
 from distributed import Client
 
+from reentry import campaign, montecarlo_cli, openloop
 from reentry import montecarlo as mc
-from reentry import montecarlo_cli, openloop
 from reentry.runstore import TIMING_COLUMNS, RunStore
 from simnode.scenario import load
 from tests.conftest import BIN, default_sigint
@@ -246,3 +246,14 @@ def test_open_loop(tmp_path, capsys):
     doc = json.loads((out / "summary.json").read_text())
     assert doc["settings"]["mode"] == "open-loop" and doc["result"]["destination"] is None
     assert doc["result"]["summary"]["landing"]["runs"] == 300
+
+
+def test_a_worker_with_other_physics_refuses_the_campaign(monkeypatch, capsys):
+    """The client's physics hash differs from the worker's (another install on a host):
+    the worker refuses the chunk, the command says so in one line, exit 1."""
+    monkeypatch.setattr(campaign, "sources_digest", lambda: "0" * 16)
+    assert in_process("utia-transition", "--runs", "2", "--workers", "1", "--no-progress") == 1
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("reentry: worker tcp://127.0.0.1:") and line.endswith(
+        f"the campaign {'0' * 16}: install the same reentry on every host"
+    )
