@@ -217,9 +217,8 @@ def chunks(dispersions: list, size: int) -> list[tuple]:
 def execute(client, campaign: Campaign, dispersions: list, chunk: int, on_part) -> int:
     """Fly the runs of `dispersions` on the client's cluster, `chunk` runs a task; call
     on_part(table) with each finished chunk's rows (`fly_chunk`), in the order they
-    finish. Returns
-    the number of runs flown. EngineError when no worker joins within WORKER_WAIT_S or
-    a task fails."""
+    finish. Returns the number of runs flown. EngineError when no worker joins within
+    WORKER_WAIT_S or a task fails."""
     if not dispersions:
         return 0
     try:
@@ -250,4 +249,7 @@ def execute(client, campaign: Campaign, dispersions: list, chunk: int, on_part) 
             on_part(part)
     finally:
         client.cancel([f for f in futures if not f.done()])
+        # a long-lived cluster keeps no campaign's scenario after the campaign
+        with contextlib.suppress(Exception):
+            client.unregister_worker_plugin(plugin.name)
     return flown
