@@ -29,7 +29,7 @@ TREES = PACKAGES + ("bench", "tests", "tools")
 LOCAL_IMPORT_FILES = {"reentry/cli.py": "the command table imports a command when it runs"}
 LOCAL_IMPORT_MODULES = {
     "matplotlib": "pictures only (--png): ~0.3 s and a backend choice at import",
-    "pyarrow": "optional: Parquet export only",
+    "pyarrow": "Parquet (the log export, the campaigns' runs): an import the other commands do not pay",
     "evdev": "optional extra (joystick), Linux only",
     "cryptography": "optional extra (secure-setup)",
     "rerun_cli": "the viewer's binary, when a viewer is asked for",

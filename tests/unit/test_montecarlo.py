@@ -15,7 +15,9 @@ import matplotlib.image
 import numpy as np
 import pytest
 
+from guidance_node.cli import dumps
 from reentry import montecarlo as mc
+from reentry import montecarlo_cli
 from simnode.scenario import load
 from tests.conftest import BIN
 
@@ -71,11 +73,37 @@ def test_the_runs_are_dispersed_and_guidance_estimates_the_density(result):
     assert len({r["landing_lat_deg"] for r in result["runs"]}) == RUNS
 
 
-def test_same_seed_same_runs_whatever_the_workers(scenario, result):
-    again = mc.run(scenario, RUNS, SEED, PERIOD_S, workers=2)
-    assert again["workers"] == 2
+def test_same_seed_same_runs(scenario, result):
+    """(Across worker counts and chunk sizes on Dask: tests/system/test_campaign.py.)"""
+    again = mc.run(scenario, RUNS, SEED, PERIOD_S)
+    assert again["workers"] == 1
     assert _physics(again["runs"]) == _physics(result["runs"])
     assert again["summary"] == result["summary"]
+
+
+def test_the_draws_are_five_numbers_a_run_in_run_order():
+    """`draw` as it was written first, run by run, five numbers each: the README's
+    100-run tables were drawn so, and hold."""
+
+    def by_run(n, seed):
+        rng = np.random.Generator(np.random.PCG64(seed))
+        out = []
+        for i in range(n):
+            u = rng.random(5)
+            out.append(
+                mc.Dispersion(
+                    i,
+                    float(0.7 + (1.3 - 0.7) * u[0]),
+                    float(0.2 * (2.0 * u[1] - 1.0)),
+                    float(1.0 * (2.0 * u[2] - 1.0)),
+                    float(50.0 * u[3]),
+                    float(360.0 * u[4]),
+                )
+            )
+        return out
+
+    for seed in (0, 1, 7, 2**40 + 3):
+        assert mc.draw(3000, seed) == by_run(3000, seed)
 
 
 def test_dispersions_from_the_seed():
@@ -176,14 +204,15 @@ def test_json_keys_and_png(result, tmp_path):
 
 
 def _args(*argv):
+    """The command's arguments, on a LocalCluster of one worker (these are a run or two)."""
     ap = argparse.ArgumentParser()
-    mc.add_args(ap)
-    return ap.parse_args(list(argv))
+    montecarlo_cli.add_args(ap)
+    return ap.parse_args([*argv, "--workers", "1"])
 
 
 def test_cli(tmp_path, capsys):
     png = tmp_path / "cli.png"
-    code = mc.main(
+    code = montecarlo_cli.main(
         _args(
             SCENARIO,
             "--runs",
@@ -205,7 +234,7 @@ def test_cli(tmp_path, capsys):
     assert out["n_runs"] == 1 and out["runs"][0]["outcome"] == "landed"
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert (
-        mc.main(
+        montecarlo_cli.main(
             _args(
                 SCENARIO,
                 "--runs",
@@ -225,7 +254,7 @@ def test_cli(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["mode"] == "predictor-corrector"
     assert out["runs"][0]["guidance"]["steer_mode"] == "predictor_corrector"
-    assert mc.main(_args(SCENARIO, "--runs", "0")) == 2
+    assert montecarlo_cli.main(_args(SCENARIO, "--runs", "0")) == 2
     with pytest.raises(SystemExit):
         _args(SCENARIO, "--runs", "3", "--mode", "nonsense")
 
@@ -324,7 +353,7 @@ def test_without_a_destination_the_summary_is_the_landing_dispersion():
 def test_cli_without_a_destination(tmp_path, capsys):
     png = tmp_path / "nodest.png"
     assert (
-        mc.main(
+        montecarlo_cli.main(
             _args(
                 "ballistic-plunge",
                 "--runs",
@@ -344,7 +373,10 @@ def test_cli_without_a_destination(tmp_path, capsys):
     assert out["summary"]["landing"]["runs"] == 2
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert (
-        mc.main(_args("ballistic-plunge", "--runs", "2", "--rate-hz", "10", "--no-progress")) == 0
+        montecarlo_cli.main(
+            _args("ballistic-plunge", "--runs", "2", "--rate-hz", "10", "--no-progress")
+        )
+        == 0
     )
     text = capsys.readouterr().out
     assert "landing dispersion  2 run(s) down" in text and "downrange RMS" in text
@@ -387,7 +419,7 @@ def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkey
     assert sm["within_target"] == RUNS and sm["miss_m"]["max"] == math.inf
     assert sm["peak_load_g"]["max"] == max(r["peak_load_g"] for r in result["runs"])
     res = {**result, "runs": rows, "n_runs": RUNS + 1, "summary": sm}
-    d = _strict(mc.dumps(res))
+    d = _strict(dumps(res))
     assert d["summary"]["miss_m"]["max"] is None and d["runs"][-1]["miss_m"] is None
     mc._print(res)
     assert "numerical_error 1" in capsys.readouterr().out
@@ -413,7 +445,7 @@ def test_a_numerical_error_is_counted_not_fatal(result, tmp_path, capsys, monkey
     sm = res["summary"]
     assert sm["outcomes"] == {"numerical_error": 2} and sm["landing"]["runs"] == 0
     assert sm["landing"]["max_from_mean_m"] is None
-    _strict(mc.dumps(res))
+    _strict(dumps(res))
     mc._print_landings(res)
     assert "no run came down" in capsys.readouterr().out
     mc.draw_png(res, str(tmp_path / "broken2.png"))
