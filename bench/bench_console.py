@@ -34,7 +34,7 @@ from __future__ import annotations
 import asyncio
 import time
 
-from bench.common import Row, best_of, machine_line, print_table
+from bench.common import Row, machine_line, per_call_ms, print_table
 from contract import messages as M
 from guidance_node.footprint import footprint
 from guidance_node.guidance import footprint_message
@@ -67,15 +67,6 @@ class _Link:
         return self.snap
 
 
-def _per_call_ms(fn, n):
-    def run():
-        for _ in range(n):
-            fn()
-
-    best, _, _ = best_of(run, repeats=5)
-    return best / n * 1e3
-
-
 def main() -> None:
     sc = load("etkin-glider-earth")
     sim = Simulation(sc)
@@ -91,10 +82,10 @@ def main() -> None:
     limits = D.Limits.of(sc)
     payload = M.encode(st)
     rows: list[Row] = []
-    decode_us = _per_call_ms(lambda: M.decode("sim/state", payload), 20000) * 1e3
+    decode_us = per_call_ms(lambda: M.decode("sim/state", payload), 20000) * 1e3
     rows.append(Row("decode one sim/state (baseline)", decode_us, "µs", "baseline"))
     for w, h in ((44, 17), (164, 53)):
-        ms = _per_call_ms(lambda: D.footprint_cells(fp, st, w, h, limits.radius_m).cells.rows(), 50)
+        ms = per_call_ms(lambda: D.footprint_cells(fp, st, w, h, limits.radius_m).cells.rows(), 50)
         rows.append(
             Row(
                 f"footprint map {w}×{h}",
@@ -104,7 +95,7 @@ def main() -> None:
             )
         )
     nl = D.NearLimit(limits.load_g)
-    ms = _per_call_ms(
+    ms = per_call_ms(
         lambda: (
             D.instrument_lines(st, limits, None, nl),
             D.warnings(D.Situation(state=st, footprint=fp), limits),

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import json
 
-from bench.common import Row, best_of, machine_line, print_table
+from bench.common import Row, machine_line, per_call_ms, print_table
 from contract import messages as M
 from guidance_node.footprint import footprint
 from guidance_node.guidance import footprint_message
@@ -41,15 +41,6 @@ class _Link:
 
     session, pilot_id, autopilot_id = "bench", "pilot-1", "autopilot"
     observer, guidance_expected, holder, holds = False, True, "pilot-1", True
-
-
-def _per_call_ms(fn, n):
-    def run():
-        for _ in range(n):
-            fn()
-
-    best, _, _ = best_of(run, repeats=5)
-    return best / n * 1e3
 
 
 def main() -> None:
@@ -96,10 +87,10 @@ def main() -> None:
 
     payload = M.encode(st)
     rows: list[Row] = []
-    decode_us = _per_call_ms(lambda: M.decode("sim/state", payload), 20000) * 1e3
+    decode_us = per_call_ms(lambda: M.decode("sim/state", payload), 20000) * 1e3
     rows.append(Row("decode one sim/state (baseline)", decode_us, "µs", "baseline"))
     frame(True)
-    ms = _per_call_ms(lambda: frame(False), 2000)
+    ms = per_call_ms(lambda: frame(False), 2000)
     budget_ms = 1000.0 / station.FRAME_HZ
     rows.append(
         Row(
@@ -111,7 +102,7 @@ def main() -> None:
             ms < FRAME_TARGET_MS,
         )
     )
-    ms_fp = _per_call_ms(lambda: frame(True), 200)
+    ms_fp = per_call_ms(lambda: frame(True), 200)
     rows.append(
         Row("frame with a new footprint", ms_fp, "ms", f"{ms_fp * 1e3 / decode_us:.0f}× decode")
     )

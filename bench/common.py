@@ -50,6 +50,17 @@ class Row:
         return "" if self.ok is None else ("PASS" if self.ok else "MISS")
 
 
+def per_call_ms(fn, n: int) -> float:
+    """ms per call of fn(), from the best of 5 rounds of n calls."""
+
+    def run():
+        for _ in range(n):
+            fn()
+
+    best, _, _ = best_of(run, repeats=5)
+    return best / n * 1e3
+
+
 def fmt(v: float | None) -> str:
     """3 significant digits; whole numbers from 100 up; e-notation beyond 1e6 or below 1e-3."""
     if v is None:

@@ -17,7 +17,7 @@ import sys
 from contract import bus, sessions
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
-from pilot_console.link import ConsoleLink
+from pilot_console.link import ConsoleLink, add_attach_args
 
 
 def attach(
@@ -70,14 +70,7 @@ def main(args) -> int:
 
 
 def add_args(ap) -> None:
-    ap.add_argument("--session", required=True, help="the session to attach to (its id)")
-    ap.add_argument(
-        "--connect",
-        action="append",
-        default=[],
-        metavar="ENDPOINT",
-        help="connect here instead of the session file's endpoints (repeatable)",
-    )
+    add_attach_args(ap)
     bus.add_router_arg(ap)
     ap.add_argument("--pilot-id", help="this console's pilot id (default console-<random>)")
     ap.add_argument(

@@ -276,3 +276,15 @@ class ConsoleLink:
         # the session closes, it is never inside zenoh when the interpreter exits
         self._fetcher.join(timeout=2.0)
         self.node.close()
+
+
+def add_attach_args(ap) -> None:
+    """--session and --connect of a console or a station attaching to a running session."""
+    ap.add_argument("--session", required=True, help="the session to attach to (its id)")
+    ap.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="connect here instead of the session file's endpoints (repeatable)",
+    )

@@ -41,7 +41,7 @@ from aiohttp import WSMsgType, web
 
 from contract import sessions
 from pilot_console.actions import Actions
-from pilot_console.link import ConsoleLink
+from pilot_console.link import ConsoleLink, add_attach_args
 from pilot_console.webview import TabView
 
 STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
@@ -453,14 +453,7 @@ def add_web_args(ap) -> None:
 
 
 def add_args(ap) -> None:
-    ap.add_argument("--session", required=True, help="the session to attach to (its id)")
-    ap.add_argument(
-        "--connect",
-        action="append",
-        default=[],
-        metavar="ENDPOINT",
-        help="connect here instead of the session file's endpoints (repeatable)",
-    )
+    add_attach_args(ap)
     add_web_args(ap)
     ap.add_argument("--autopilot-id", default="autopilot", help="the session's standby autopilot")
     ap.add_argument(

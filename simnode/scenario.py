@@ -202,6 +202,19 @@ class Start:
     fpa_deg: float
     heading_deg: float
 
+    def initial(self, model, alpha_deg: float, bank_deg: float):
+        """(x, a, c, k) rows of model at this start, at the trim given."""
+        return model.initial(
+            self.alt_m,
+            self.lat_deg,
+            self.lon_deg,
+            self.speed_mps,
+            self.fpa_deg,
+            self.heading_deg,
+            alpha_deg,
+            bank_deg,
+        )
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -221,14 +234,8 @@ class Scenario:
 
     def initial(self, alpha_deg: float | None = None, bank_deg: float | None = None):
         """(x, a, c, k) rows at the start, at the scenario's trim or the one given."""
-        s = self.start
-        return self.model.initial(
-            s.alt_m,
-            s.lat_deg,
-            s.lon_deg,
-            s.speed_mps,
-            s.fpa_deg,
-            s.heading_deg,
+        return self.start.initial(
+            self.model,
             self.alpha_deg if alpha_deg is None else alpha_deg,
             self.bank_deg if bank_deg is None else bank_deg,
         )
@@ -963,16 +970,7 @@ def parse(text: str, src: str = "<scenario>", check_step: bool = True) -> Scenar
 def _sized_for_glide_match(src, spec, model, start, alpha_deg):
     """The model with its drag body sized so that the transition from the start meets
     the equilibrium glide at the match point (transition.glide_match_cd_area)."""
-    row = model.initial(
-        start.alt_m,
-        start.lat_deg,
-        start.lon_deg,
-        start.speed_mps,
-        start.fpa_deg,
-        start.heading_deg,
-        alpha_deg,
-        spec.control.bank_deg,
-    )
+    row = start.initial(model, alpha_deg, spec.control.bank_deg)
     try:
         cda = glide_match_cd_area(model, row, alpha_deg)
     except NoMatch as e:

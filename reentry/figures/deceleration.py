@@ -115,28 +115,18 @@ def fig7() -> Figure:
     ae10_m = math.degrees(math.asin(10.0 / allen_eggers_peak_g("mars", V_CIRC_MARS_MPS, 90.0)))
     full10_m = angle_for_peak(mars, V_CIRC_MARS_MPS, 10.0, 20.0, 89.0)
     fine = np.linspace(0.5, 90.0, 180)
-    curves = (
-        Curve.of(
-            "Earth, Allen-Eggers (Fig. 6)",
-            fine,
-            [allen_eggers_peak_g("earth", V_CIRC_EARTH_MPS, a) for a in fine],
-            dashed=True,
-        ),
-        Curve.of(
-            "Earth, full equations",
-            FIG7_ANGLES_DEG,
-            _peaks(earth, V_CIRC_EARTH_MPS, FIG7_ANGLES_DEG),
-        ),
-        Curve.of(
-            "Mars, Allen-Eggers (Fig. 6)",
-            fine,
-            [allen_eggers_peak_g("mars", V_CIRC_MARS_MPS, a) for a in fine],
-            dashed=True,
-        ),
-        Curve.of(
-            "Mars, full equations", FIG7_ANGLES_DEG, _peaks(mars, V_CIRC_MARS_MPS, FIG7_ANGLES_DEG)
-        ),
-    )
+    curves = ()
+    for planet, v, model in (("earth", V_CIRC_EARTH_MPS, earth), ("mars", V_CIRC_MARS_MPS, mars)):
+        name = planet.title()
+        curves += (
+            Curve.of(
+                f"{name}, Allen-Eggers (Fig. 6)",
+                fine,
+                [allen_eggers_peak_g(planet, v, a) for a in fine],
+                dashed=True,
+            ),
+            Curve.of(f"{name}, full equations", FIG7_ANGLES_DEG, _peaks(model, v, FIG7_ANGLES_DEG)),
+        )
     rows = _fig7_rows(ae_vert, full_vert, ae10_e, full10_e, ae10_m, full10_m)
     return Figure(
         "7",

@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from reentry.figures.figure import Curve, Figure, Mark, Panel, between, departs, within
-from reentry.figures.models import history, lecture_glider, lecture_model
-from simnode.physics.constants import FT_M, G0_MPS2, LBF_N
+from reentry.figures.models import glider_at_wing_loading, history, lecture_model
+from simnode.physics.constants import FT_M
 
 FIG17_SPEED_MPS = 25_900 * FT_M
 FIG17_FPA_DEG = 1.0
@@ -28,9 +28,7 @@ def _fahrenheit(t_k):
 
 
 def _flight(wing_loading_psf: float):
-    g = lecture_glider()
-    mass = wing_loading_psf * LBF_N / FT_M**2 * g.area_m2 / G0_MPS2
-    m = lecture_model(vehicle=g.with_(mass_kg=mass))
+    m = lecture_model(vehicle=glider_at_wing_loading(wing_loading_psf))
     return history(m, FIG17_SPEED_MPS, -FIG17_FPA_DEG, alpha_deg=FIG17_ALPHA_DEG, dt=0.5)
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from simnode.physics import atmosphere as atm
-from simnode.physics.constants import FT_M, G0_MPS2, MPH_MPS, SLUG_KG
+from simnode.physics.constants import FT_M, G0_MPS2, LBF_N, MPH_MPS, SLUG_KG
 from simnode.physics.dynamics import observe
 from simnode.physics.integrate import SCRATCH_SHAPE, advance, fly_rows
 from simnode.physics.layout import (
@@ -64,6 +64,12 @@ def lecture_glider(cl_s_over_m_ft2pslug: float = 1.0, alpha_deg: float = 63.0):
     g = VEHICLES["etkin-glider"]
     s_over_m = cl_s_over_m_ft2pslug * FT_M**2 / SLUG_KG / glider_cl(alpha_deg)
     return g.with_(mass_kg=g.area_m2 / s_over_m)
+
+
+def glider_at_wing_loading(wing_loading_psf: float):
+    """The Fig. 13 glider with its mass set for this wing loading W/S (lb/ft²)."""
+    g = VEHICLES["etkin-glider"]
+    return g.with_(mass_kg=wing_loading_psf * LBF_N / FT_M**2 * g.area_m2 / G0_MPS2)
 
 
 def flat_model(planet: str = "earth", vehicle=None, **kw) -> Model:

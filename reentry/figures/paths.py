@@ -19,6 +19,7 @@ from reentry.figures.models import (
     at_speed,
     flat_model,
     fly_one,
+    glider_at_wing_loading,
     glider_cd,
     glider_cl,
     history,
@@ -27,7 +28,7 @@ from reentry.figures.models import (
     scale_height_m,
 )
 from simnode.physics import atmosphere as atm
-from simnode.physics.constants import FT_M, G0_MPS2, LBF_N, MILE_M, MPH_MPS
+from simnode.physics.constants import FT_M, MILE_M, MPH_MPS
 from simnode.physics.layout import K_DIP_ALT, K_DIP_FOUND, OUT_LANDED, OUT_SKIPPED_OUT
 
 X_MI, Y_KFT = "distance flown (miles)", "altitude (thousands of ft)"
@@ -233,10 +234,8 @@ def fig12() -> Figure:
 
 
 def fig13() -> Figure:
-    g = lecture_glider()
     # the figure's vehicle: its wing loading, whatever α
-    mass = FIG13_WING_LOADING_PSF * LBF_N / FT_M**2 * g.area_m2 / G0_MPS2
-    m = lecture_model(vehicle=g.with_(mass_kg=mass))
+    m = lecture_model(vehicle=glider_at_wing_loading(FIG13_WING_LOADING_PSF))
     rows, curves = [], []
     for alpha, ld, cl in FIG13_TABLE:
         ld_model = glider_cl(alpha) / glider_cd(alpha)

@@ -14,6 +14,7 @@ family on Fig. 24.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 
@@ -141,7 +142,9 @@ def vehicle_share(sc, h) -> float:
     return work_at_vehicle / (0.5 * (v.mass_kg + db.mass_kg) * h.speed_mps[0] ** 2)
 
 
+@functools.cache
 def _flown(fpa_deg: float):
+    """The family's flight at this angle, step by step (Figs. 25-27 share the 4° one)."""
     sc = family(fpa_deg)
     return sc, history(sc.model, sc.start.speed_mps, sc.start.fpa_deg, sc.alpha_deg, dt=0.1)
 

@@ -10,17 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from reentry.warm import PACKAGES  # the packages pyproject installs, byte-compiled at install
+
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
-PACKAGES = (
-    "contract",
-    "simnode",
-    "guidance_node",
-    "pilot_node",
-    "pilot_console",
-    "flightlog",
-    "reentry",
-)
 TREES = PACKAGES + ("bench", "tests", "tools")
 
 # Function-local imports stay only where importing at the top would cost every user for
@@ -223,11 +216,9 @@ def test_every_package_says_what_it_holds():
 
 
 def test_the_contract_covers_every_installed_package():
-    """.importlinter's root packages, and those `reentry.warm` byte-compiles, are
-    exactly the packages pyproject installs."""
+    """.importlinter's root packages, and those `reentry.warm` byte-compiles (the
+    PACKAGES this file checks), are exactly the packages pyproject installs."""
     import tomllib
-
-    from reentry.warm import PACKAGES as WARMED
 
     include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
         "packages"
@@ -235,4 +226,3 @@ def test_the_contract_covers_every_installed_package():
     assert {p.rstrip("*") for p in include} == set(PACKAGES)
     roots = re.search(r"root_packages =\n((?:\s+\w+\n)+)", (ROOT / ".importlinter").read_text())
     assert set(roots.group(1).split()) == set(PACKAGES)
-    assert set(WARMED) == set(PACKAGES)
