@@ -41,12 +41,14 @@ def _ballistic(planet: str, end_speed_mps: float, ld: float = 0.0):
     )
 
 
-def _peaks(model, v_mps, angles_deg):
-    """Peak load (g) of each entry angle; NaN where the path skips out."""
+def _peaks(model, v_mps, angles_deg, skips: bool = False):
+    """Peak load (g) of each entry angle; where the path skips out, NaN, or with skips
+    the peak of the pass it made (Fig. 10's lifting paths at 35,000 ft/s)."""
     out = []
     for a in angles_deg:
         _, k = fly_one(model, v_mps, -a, dt=0.05)
-        out.append(math.nan if k[K_OUTCOME] == OUT_SKIPPED_OUT else k[K_PEAK_LOAD])
+        skipped = k[K_OUTCOME] == OUT_SKIPPED_OUT
+        out.append(math.nan if skipped and not skips else k[K_PEAK_LOAD])
     return np.array(out)
 
 
@@ -154,7 +156,7 @@ def fig7() -> Figure:
 
 def fig10() -> Figure:
     peaks = {
-        ld: _peaks(_ballistic("earth", 100.0, ld), FIG10_SPEED_MPS, FIG10_ANGLES_DEG)
+        ld: _peaks(_ballistic("earth", 100.0, ld), FIG10_SPEED_MPS, FIG10_ANGLES_DEG, skips=True)
         for ld in FIG10_LD
     }
     a10 = angle_for_peak(_ballistic("earth", 100.0), FIG10_SPEED_MPS, 10.0, 0.5, 20.0)
@@ -190,7 +192,8 @@ def fig10() -> Figure:
             "g",
             0.0,
             10.0,
-            note="'moderate': under the 10 g tolerance",
+            note="'moderate': under the 10 g tolerance (this path skips out after its "
+            "pass, at 35,000 ft/s)",
         ),
     )
     curves = tuple(
@@ -201,7 +204,8 @@ def fig10() -> Figure:
         "10",
         "Peak deceleration against entry angle and L/D",
         "Earth, 35,000 ft/s at 400,000 ft (an interplanetary return), the full equations "
-        "to the ground, lift up; the paths that skip out are left out.",
+        "to the ground, lift up; a path that skips out (with lift, most of them at this "
+        "speed) is drawn with the peak of its pass.",
         (
             Panel(
                 "Peak deceleration, with lift",
