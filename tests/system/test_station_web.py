@@ -265,6 +265,12 @@ def _cmd_reaches(flight, alpha=None, bank=None, timeout=15.0):
 
 def test_keys_move_the_commanded_trim_on_the_bus(flight):
     p = flight.pilot
+
+    def controls():
+        return [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == "pilot-1"]
+
+    # the test's peer hears the station's controls over its own link, found by gossip
+    assert until(controls, 20), "the test's peer never heard the station's pilot/control"
     s0 = flight.latest_state()
     a0, b0 = s0.alpha_cmd_deg, s0.bank_cmd_deg
     for _ in range(4):
@@ -272,8 +278,8 @@ def test_keys_move_the_commanded_trim_on_the_bus(flight):
     for _ in range(3):
         p.press("ArrowRight")
     assert _cmd_reaches(flight, a0 + 2.0, b0 + 6.0), (a0, b0, flight.states()[-1])
-    ctl = [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == "pilot-1"]
-    assert any(abs(m.alpha_deg - (a0 + 2.0)) < 1e-9 for m in ctl)
+    # the sim's state can come in before the control it answers: two links, two senders
+    assert until(lambda: any(abs(m.alpha_deg - (a0 + 2.0)) < 1e-9 for m in controls()), 5)
     p.press("ArrowRight", shift=True)  # ×5
     assert _cmd_reaches(flight, bank=b0 + 16.0)
     p.press("r")  # reverse σ
@@ -335,7 +341,9 @@ def test_a_second_tab_is_its_own_pilot_and_an_observer_cannot_fly(flight):
     a0 = flight.latest_state().alpha_cmd_deg
     second.press("ArrowDown")
     assert _cmd_reaches(flight, a0 - 0.5)
-    assert [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == "pilot-2"]
+    assert until(
+        lambda: [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == "pilot-2"], 5
+    )
     second.press("h")  # and back to pilot-1
     assert until(lambda: flight.holder() == "pilot-1", 10), flight.holder()
     SHOTS.mkdir(exist_ok=True)
