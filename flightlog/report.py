@@ -340,8 +340,10 @@ def main(args: argparse.Namespace) -> int:
     debriefs = []
     try:
         for f in args.files:
-            say(f"reading {f}")
             debriefs.append(debrief(f, sum(len(x.runs) for x in debriefs)))
+            # said once read: a log that cannot be used gets its one line, nothing before
+            n = len(debriefs[-1].runs)
+            say(f"read {f}: {n} flight{'s' if n != 1 else ''}")
     except LogError as e:
         print(f"reentry report: {e}", file=sys.stderr)
         return 2

@@ -297,8 +297,8 @@ def test_bad_input_is_one_line(tmp_path, capsys):
         assert cli.main(["report", *map(str, args)]) == 2, args
         err = capsys.readouterr().err
         lines = err.strip().splitlines()
-        assert what in lines[-1] and "Traceback" not in err, err
-        assert lines[-1].startswith("reentry report: ")
+        assert len(lines) == 1 and what in lines[0], err
+        assert lines[0].startswith("reentry report: ")
 
 
 IMAGES_JS = """(async () => {
