@@ -299,6 +299,17 @@ def add_router_arg(ap) -> None:
     )
 
 
+def add_zenoh_config_arg(ap) -> None:
+    ap.add_argument(
+        "--zenoh-config",
+        metavar="FILE",
+        default=None,
+        type=use_zenoh_config,
+        help="a zenoh config file under ours: TLS, authentication, access control "
+        f"(see `reentry secure-setup`; default ${ZENOH_CONFIG_ENV})",
+    )
+
+
 def _grace_s(text: str) -> float:
     try:
         v = float(text)
@@ -334,14 +345,7 @@ def add_bus_args(ap) -> None:
         help="zenoh link lease: how soon others see this node gone if it freezes "
         f"(default {DEFAULT_LEASE_MS} ms)",
     )
-    ap.add_argument(
-        "--zenoh-config",
-        metavar="FILE",
-        default=None,
-        type=use_zenoh_config,
-        help="a zenoh config file under ours: TLS, authentication, access control "
-        f"(see `reentry secure-setup`; default ${ZENOH_CONFIG_ENV})",
-    )
+    add_zenoh_config_arg(ap)
     ap.add_argument(
         "--sim-gone-grace-s",
         type=_grace_s,

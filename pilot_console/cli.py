@@ -14,10 +14,10 @@ from __future__ import annotations
 import signal
 import sys
 
-from contract import bus, sessions
+from contract import sessions
 from pilot_console.app import ConsoleApp
 from pilot_console.joystick import open_joystick
-from pilot_console.link import ConsoleLink, add_attach_args
+from pilot_console.link import ConsoleLink, add_attach_args, attach_endpoints
 
 
 def attach(
@@ -49,7 +49,7 @@ def attach(
 
 def main(args) -> int:
     try:
-        connect = list(args.connect) + ([args.router] if args.router else [])
+        connect = attach_endpoints(args)
         if not connect:
             sessions.read(args.session)
         if not sys.stdout.isatty():
@@ -71,7 +71,6 @@ def main(args) -> int:
 
 def add_args(ap) -> None:
     add_attach_args(ap)
-    bus.add_router_arg(ap)
     ap.add_argument("--pilot-id", help="this console's pilot id (default console-<random>)")
     ap.add_argument(
         "--observer",

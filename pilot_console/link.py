@@ -279,7 +279,8 @@ class ConsoleLink:
 
 
 def add_attach_args(ap) -> None:
-    """--session and --connect of a console or a station attaching to a running session."""
+    """--session, --connect, --router and --zenoh-config of a console or a station
+    attaching to a running session."""
     ap.add_argument("--session", required=True, help="the session to attach to (its id)")
     ap.add_argument(
         "--connect",
@@ -288,3 +289,11 @@ def add_attach_args(ap) -> None:
         metavar="ENDPOINT",
         help="connect here instead of the session file's endpoints (repeatable)",
     )
+    bus.add_router_arg(ap)
+    bus.add_zenoh_config_arg(ap)
+
+
+def attach_endpoints(args) -> list[str]:
+    """Where a console or a station attaching with `add_attach_args` connects: --connect
+    and the router; none means the session file's endpoints."""
+    return list(args.connect) + ([args.router] if args.router else [])

@@ -17,8 +17,9 @@ Bound to a loopback address the page is open to this machine only; bound elsewhe
 the page and its WebSocket need the session's token (printed in the URL at start, as
 Jupyter does). A WebSocket from a page of another origin is refused either way.
 
-`reentry station --session ID` attaches to a running session (its session file, or
-`--connect`); `reentry fly SCENARIO --web` runs it in place of the terminal console.
+`reentry station --session ID` attaches to a running session (its session file,
+`--connect`, or `--router` from another host, with `--zenoh-config` for a secured
+session); `reentry fly SCENARIO --web` runs it in place of the terminal console.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from aiohttp import WSMsgType, web
 
 from contract import sessions
 from pilot_console.actions import Actions
-from pilot_console.link import ConsoleLink, add_attach_args
+from pilot_console.link import ConsoleLink, add_attach_args, attach_endpoints
 from pilot_console.webview import TabView
 
 STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
@@ -404,7 +405,7 @@ def print_urls(config: StationConfig, port: int) -> None:
 # -- `reentry station` -----------------------------------------------------------------
 def main(args) -> int:
     try:
-        eps = list(args.connect)
+        eps = attach_endpoints(args)
         guidance_expected, autopilot_id = True, args.autopilot_id
         if not eps:
             doc = sessions.read(args.session)

@@ -10,8 +10,10 @@
 - a node pointed at a router that is not there says so in one line and gives up.
 """
 
+import asyncio
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -151,3 +153,98 @@ from reentry import cli
 bus.ROUTER_WAIT_S = 2.0
 sys.exit(cli.main(["guidance", "--session", "nobody", "--router", sys.argv[1]]))
 """
+
+
+def test_a_station_on_another_host_joins_a_secured_session_through_the_router(tmp_path):
+    """`reentry station --router EP --zenoh-config console.json5` where no session file is
+    (the host of the pilot, not of the sim): its tab gets the sim's states through the
+    router, and the sim counts the tab among its pilots; Ctrl-C ends the station."""
+    creds = tmp_path / "creds"
+    r = subprocess.run(
+        [BIN, "secure-setup", str(creds)], capture_output=True, text=True, timeout=60
+    )
+    assert r.returncode == 0, r.stderr
+    ep = bus.free_tcp_endpoint().replace("tcp/", "tls/")
+    session = "rt-station"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env.pop(bus.ROUTER_ENV, None)
+    elsewhere = dict(env, REENTRY_RUNTIME_DIR=str(tmp_path / "another-host"))
+    procs = []
+
+    def start(*args, e=env):
+        p = subprocess.Popen(
+            [BIN, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=e
+        )
+        procs.append(p)
+        return p
+
+    obs = None
+    try:
+        router = start("router", "--listen", ep, "--zenoh-config", str(creds / "router.json5"))
+        assert f"listening on {ep}" in router.stdout.readline()
+        start(
+            "run", "etkin-glider-earth", "--clock", "scaled:2", "--session", session,
+            "--secure", str(creds), "--router", ep, "--wait-for", "observer",
+        )  # fmt: skip
+        station = start(
+            "station", "--session", session, "--router", ep, "--port", "0",
+            "--zenoh-config", str(creds / "console.json5"), "--id-prefix", "far",
+            e=elsewhere,
+        )  # fmt: skip
+        url = station.stdout.readline()
+        assert url.startswith("station: http://127.0.0.1:"), url
+        obs = _client(session, ep, creds / "observer.json5")
+
+        def pilots():
+            st = [m for _, m in obs.of("sim/status") if m is not None]
+            return st[-1].pilots if st else []
+
+        # the tab is a pilot on the bus while its page is open
+        frames = asyncio.run(
+            _tab_frames(url.split()[1].rstrip("/") + "/ws", 3, lambda: "far-1" in pilots())
+        )
+        assert frames[0]["me"] == "far-1", frames[0]
+        ts = [f["state"]["t_ns"] for f in frames]
+        assert ts == sorted(ts) and ts[-1] > ts[0], ts
+        assert "far-1" in pilots(), pilots()
+        station.send_signal(signal.SIGINT)
+        assert station.wait(timeout=30) == 0, station.stdout.read()
+    finally:
+        if obs is not None:
+            obs.close()
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+
+def _client(session, ep, config):
+    """A test peer that is a client of the router at `ep`."""
+    old = os.environ.get(bus.ROUTER_ENV)
+    os.environ[bus.ROUTER_ENV] = ep
+    try:
+        return Observer(session, [], zenoh_config=str(config))
+    finally:
+        if old is None:
+            del os.environ[bus.ROUTER_ENV]
+        else:
+            os.environ[bus.ROUTER_ENV] = old
+
+
+async def _tab_frames(ws_url, n, also=lambda: True, timeout=60.0):
+    """The first `n` frames with a sim/state that a tab of the station is sent (each
+    answered, as the page answers what it draws), the tab kept open until `also()`."""
+    import aiohttp
+
+    got = []
+    deadline = time.monotonic() + timeout
+    async with aiohttp.ClientSession() as http, http.ws_connect(ws_url) as ws:
+        while len(got) < n or not also():
+            assert time.monotonic() < deadline, f"{len(got)} frames with a state in {timeout} s"
+            m = await asyncio.wait_for(ws.receive_json(), timeout)
+            if m.get("type") != "frame":
+                continue
+            await ws.send_json({"t": "ack", "seq": m["seq"]})
+            if m["state"] is not None:
+                got.append(m)
+    return got
