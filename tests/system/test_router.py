@@ -171,9 +171,14 @@ def test_a_station_on_another_host_joins_a_secured_session_through_the_router(tm
     elsewhere = dict(env, REENTRY_RUNTIME_DIR=str(tmp_path / "another-host"))
     procs = []
 
-    def start(*args, e=env):
+    def start(*args, e=env, out=subprocess.PIPE):
         p = subprocess.Popen(
-            [BIN, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=e
+            [BIN, *args],
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=e,
+            start_new_session=True,
         )
         procs.append(p)
         return p
@@ -185,6 +190,7 @@ def test_a_station_on_another_host_joins_a_secured_session_through_the_router(tm
         start(
             "run", "etkin-glider-earth", "--clock", "scaled:2", "--session", session,
             "--secure", str(creds), "--router", ep, "--wait-for", "observer",
+            out=(tmp_path / "run.log").open("w"),
         )  # fmt: skip
         station = start(
             "station", "--session", session, "--router", ep, "--port", "0",
@@ -212,10 +218,14 @@ def test_a_station_on_another_host_joins_a_secured_session_through_the_router(tm
     finally:
         if obs is not None:
             obs.close()
-        for p in reversed(procs):
+        for p in reversed(procs):  # the station, the run (its nodes with it), the router
             if p.poll() is None:
-                p.kill()
-                p.wait()
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    os.killpg(p.pid, signal.SIGKILL)
+                    p.wait()
 
 
 def _client(session, ep, config):
