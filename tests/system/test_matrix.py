@@ -13,12 +13,15 @@ coasts 13 min to the interface first; the ballistic plunge lands at ~167 g
 (no lift: nothing to steer; it says `no_lift`); the UTIA transition drops its
 drag body at the match point. The capsule flying the bank profile skips out.
 
-The matrix takes about 10 minutes on the 2-core machine (the deorbit glider's
-32-minute flight and the capsule's predictor-corrector are the longest cells).
+The cells fly two at a time (a lockstep session keeps about one core busy), in the
+background of the tests, each test waiting for its own cell: about 5 minutes on the
+2-core machine (the deorbit glider's 32-minute flight and the gliders' guided cells
+are the longest).
 """
 
 import json
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -76,25 +79,47 @@ def _json(text):
     return json.loads(text.strip().splitlines()[-1])
 
 
-@pytest.mark.parametrize("pilot", PILOTS)
-@pytest.mark.parametrize("preset", sorted(EXPECTED))
-def test_cell(preset, pilot, tmp_path):
+def _fly(preset, pilot, tmp):
+    """(the lockstep run, the open-loop trajectory of the same pilot or None)."""
     r = subprocess.run(
-        [
-            BIN,
-            "run",
-            preset,
-            "--clock",
-            "lockstep",
-            "--rate-hz",
-            "10",
-            "--json",
-            *_spec(pilot, tmp_path, preset),
-        ],
+        [BIN, "run", preset, "--clock", "lockstep", "--rate-hz", "10", "--json"]
+        + _spec(pilot, tmp, preset),
         capture_output=True,
         text=True,
         timeout=600,
     )
+    t = None
+    if pilot in ("hold", "profile"):
+        extra = ["--profile", _profile(tmp, preset)] if pilot == "profile" else []
+        t = subprocess.run(
+            [BIN, "trajectory", preset, "--rate-hz", "10", "--json", *extra],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+    return r, t
+
+
+CELLS = [(preset, pilot) for preset in sorted(EXPECTED) for pilot in PILOTS]
+WORKERS = 2  # the machine's cores: a lockstep cell keeps about one of them busy
+
+
+@pytest.fixture(scope="module")
+def flights(tmp_path_factory):
+    """Every cell flown in the background, two at a time, in the tests' order: each
+    test waits for its own cell only."""
+    tmp = tmp_path_factory.mktemp("matrix")
+    ex = ThreadPoolExecutor(WORKERS)
+    try:
+        yield {cell: ex.submit(_fly, *cell, tmp) for cell in CELLS}
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+@pytest.mark.parametrize("cell", CELLS, ids=lambda c: f"{c[0]}-{c[1]}")
+def test_cell(cell, flights):
+    preset, pilot = cell
+    r, t = flights[cell].result(timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "Traceback" not in r.stderr and "holding" not in r.stderr, r.stderr[-3000:]
     s = _json(r.stdout)
@@ -102,14 +127,7 @@ def test_cell(preset, pilot, tmp_path):
     assert s["outcome"] == EXPECTED[preset][pilot], s["outcome"]
     if (preset, pilot) in MISS_MAX_M:
         assert s["miss_m"] < MISS_MAX_M[preset, pilot], s["miss_m"]
-    if pilot in ("hold", "profile"):
-        extra = ["--profile", _profile(tmp_path, preset)] if pilot == "profile" else []
-        t = subprocess.run(
-            [BIN, "trajectory", preset, "--rate-hz", "10", "--json", *extra],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
+    if t is not None:
         assert t.returncode == 0, t.stderr
         open_loop = _json(t.stdout)
         assert {k: v for k, v in s.items() if k not in RUN_ONLY} == open_loop
