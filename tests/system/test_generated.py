@@ -1,7 +1,7 @@
 """Scenarios nobody here wrote: 20 generated (`reentry.scenariogen`), flown closed loop.
 
-17 in process through the nodes' own objects (`reentry.closedloop`), 3 over the
-bus as processes (`reentry run FILE --clock lockstep`), whose summaries must
+17 in process through the nodes' own objects (`reentry.closedloop`, two worker
+processes at a time), 3 over the bus as processes (`reentry run FILE --clock lockstep`), whose summaries must
 equal the in-process flight's bit for bit. Every one must complete: end as a
 flight ends (landed, skipped out, ground impact: not aborted, not a numerical
 error), guidance answering every step it owes (a command per 20 steps and
@@ -11,7 +11,9 @@ contract. The miss targets are the bench's (`python -m bench scenarios`).
 
 import functools
 import json
+import multiprocessing
 import subprocess
+from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
@@ -50,11 +52,30 @@ def test_the_seeds_cover_the_space():
     assert scenariogen.generate(19).toml == gs[19].toml
 
 
-@pytest.mark.parametrize("seed", [s for s in SEEDS if s not in OVER_THE_BUS])
-def test_generated_in_process(seed):
+IN_PROCESS = [s for s in SEEDS if s not in OVER_THE_BUS]
+WORKERS = 2  # the machine's cores
+
+
+def _mode(seed):
+    return "wingrove" if seed % 2 == 0 else "predictor-corrector"
+
+
+@pytest.fixture(scope="module")
+def in_process():
+    """Every in-process flight in the background, two worker processes (fresh
+    interpreters: nothing of this one's threads forked), each test waiting for its own."""
+    ex = ProcessPoolExecutor(WORKERS, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        yield {seed: ex.submit(scenariogen.fly, _gen(seed), _mode(seed)) for seed in IN_PROCESS}
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+@pytest.mark.parametrize("seed", IN_PROCESS)
+def test_generated_in_process(seed, in_process):
     g = _gen(seed)
-    mode = "wingrove" if seed % 2 == 0 else "predictor-corrector"
-    r = scenariogen.fly(g, mode)
+    mode = _mode(seed)
+    r = in_process[seed].result(timeout=600)
     _check(g, r, mode)
     print(seed, g.planet, g.vehicle, g.kind, r.outcome, r.miss_m, r.reasons)
 
