@@ -1,8 +1,8 @@
 """A reset clears every node's memory: after `sim/command reset` a lockstep flight
 with guidance and the autopilot is the fresh flight, message for message.
 
-Two sessions of real processes (`reentry run ... --clock lockstep --pilot
-autopilot --mcap`): one reset by a test peer once the sim passes 300 s, one
+Two sessions of real processes side by side (`reentry run ... --clock lockstep
+--pilot autopilot --mcap`): one reset by a test peer once the sim passes 300 s, one
 fresh. In the first MCAP, what follows the reset (sim/state and
 guidance/command from the step that goes back, pilot/control from the seq
 that does) must equal the fresh MCAP's, field by field, all but compute_ms.
@@ -14,6 +14,7 @@ the reset is never flown after it.
 import json
 import subprocess
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import msgspec
 
@@ -85,14 +86,18 @@ def test_after_a_reset_the_flight_is_the_fresh_flight(tmp_path):
             sent.wait(0.01)
 
     threading.Thread(target=watch, daemon=True).start()
-    try:
-        reset_summary, reset_mcap = _run(
-            tmp_path, "reset", "--session", "reset-test", "--connect", ep, "--wait-for", "observer"
-        )
-    finally:
-        sent.set()
-        obs.close()
-    fresh_summary, fresh_mcap = _run(tmp_path, "fresh")
+    # the fresh flight is its own session, flown beside the other (a core each)
+    with ThreadPoolExecutor(1) as ex:
+        fresh = ex.submit(_run, tmp_path, "fresh")
+        try:
+            reset_summary, reset_mcap = _run(
+                tmp_path, "reset", "--session", "reset-test", "--connect", ep,
+                "--wait-for", "observer",
+            )  # fmt: skip
+        finally:
+            sent.set()
+            obs.close()
+        fresh_summary, fresh_mcap = fresh.result()
     a, b = _by_topic(reset_mcap), _by_topic(fresh_mcap)
     states = _after_last_drop(a["sim/state"], "step")
     # the reset happened, past 300 s, and the path before it is in the log
