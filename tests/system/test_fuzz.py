@@ -50,10 +50,8 @@ def _states(path):
 
 
 def test_lockstep_flight_under_fuzz_is_the_clean_flight(tmp_path):
+    # the clean flight is its own session, flown beside the fuzzed one
     clean = _run(tmp_path, "clean", "fz-clean", bus.free_tcp_endpoint(), False)
-    out, err = clean.communicate(timeout=300)
-    assert clean.returncode == 0, err
-
     session, ep = "fz-hostile", bus.free_tcp_endpoint()
     run = _run(tmp_path, "fuzzed", session, ep, True)
     # a console watching the session (its bus half: what the display reads)
@@ -86,6 +84,8 @@ def test_lockstep_flight_under_fuzz_is_the_clean_flight(tmp_path):
     sent = json.loads(fz.stdout.strip().splitlines()[-1])
     out2, err2 = run.communicate(timeout=300)
     run_s = time.monotonic() - t0
+    _, err = clean.communicate(timeout=300)
+    assert clean.returncode == 0, err
     time.sleep(0.5)
     console_health, console_state = console.health.status(), console.state
     console.close()
