@@ -15,6 +15,9 @@ import msgspec
 from contract.messages import JSON_SCHEMA_DRAFT
 from flightlog import WARN_EVENTS
 
+# Foxglove's own default for a WebSocket connection (its app opens ws://localhost:8765)
+DEFAULT_PORT = 8765
+
 _TIME = {
     "type": "object",
     "title": "time",

@@ -43,7 +43,7 @@ BACKLOG = 1024  # messages buffered per client by the server
 class LiveServer:
     """Our topics and the Foxglove types on a WebSocket server, fed from a zenoh session."""
 
-    def __init__(self, node: Node, host: str = "127.0.0.1", port: int = 8765):
+    def __init__(self, node: Node, host: str = "127.0.0.1", port: int = fx.DEFAULT_PORT):
         self.node = node
         self.session = node.session
         self.ctx = foxglove.Context()
@@ -158,7 +158,7 @@ def main(args) -> int:
 def add_args(ap) -> None:
     bus.add_bus_args(ap)
     ap.add_argument(
-        "--port", type=int, default=8765, help="WebSocket port (default %(default)s; 0: any)"
+        "--port", type=int, default=fx.DEFAULT_PORT, help="WebSocket port (default %(default)s; 0: any)"
     )
     ap.add_argument(
         "--bind",

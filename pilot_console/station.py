@@ -49,7 +49,7 @@ STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
 FRAME_HZ = 15.0
 MAX_IN_FLIGHT = 2  # frames sent and not yet drawn by the page
 IDLE_FRAME_S = 1.0  # with nothing new, a frame this often still (ages, warnings)
-DEFAULT_PORT = 8765
+DEFAULT_PORT = 8766  # beside Foxglove's 8765: `fly --web --foxglove` serves both
 MAX_INPUT_BYTES = 4096
 # a rate command's step from a gamepad, at most (the page sends ~20 a second)
 MAX_MOVE_ALPHA_DEG, MAX_MOVE_BANK_DEG = 5.0, 20.0

@@ -21,6 +21,7 @@ import uuid
 from contract import bus, sessions
 from contract import messages as M
 from contract.node import add_guidance_rate_args
+from flightlog.foxglove import DEFAULT_PORT as FOXGLOVE_PORT
 from pilot_node.registry import from_spec, needs_guidance
 from reentry.summary import print_summary
 from simnode.profile import ProfileError
@@ -48,7 +49,7 @@ def add_foxglove_arg(ap) -> None:
         "--foxglove",
         nargs="?",
         type=int,
-        const=8765,
+        const=FOXGLOVE_PORT,
         default=None,
         metavar="PORT",
         help="also serve the session live to Foxglove on ws://127.0.0.1:PORT "

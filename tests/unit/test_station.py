@@ -297,3 +297,25 @@ def test_wrong_input_on_the_command_line_is_one_line():
         )
     assert r.returncode == 2 and "Address already in use" in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_the_station_and_foxglove_never_share_a_port():
+    """Their defaults differ (`fly --web --foxglove` serves both), and one port given to
+    both is refused in one line before any node starts."""
+    from flightlog import foxglove as fx
+
+    assert S.DEFAULT_PORT != fx.DEFAULT_PORT
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    r = subprocess.run(
+        [BIN, "fly", "etkin-glider-earth", "--web", "--port", str(port), "--foxglove", str(port)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip().splitlines() == [
+        f"reentry fly: --port {port} and --foxglove {port}: the station and Foxglove's "
+        "server need a port each"
+    ]
