@@ -1,6 +1,7 @@
 """Real processes on a real zenoh network (loopback), for the system tests."""
 
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -65,6 +66,44 @@ def procs():
     yield start
     for pr in started:
         pr.kill()
+
+
+class Output:
+    """A process's output lines, read as they come."""
+
+    def __init__(self, stream):
+        self.lines: list[str] = []
+        self._t = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._t.start()
+
+    def _read(self, stream):
+        for line in iter(stream.readline, b""):
+            self.lines.append(line.decode(errors="replace"))
+
+    def find(self, pattern: str) -> str | None:
+        for line in self.lines:
+            m = re.search(pattern, line)
+            if m:
+                return m.group(1)
+        return None
+
+    def text(self) -> str:
+        return "".join(self.lines)
+
+
+# the node processes of a launcher (reentry.launch.NODE_MODULES), by their command line
+NODES = (
+    r"-m (simnode\.sim|flightlog\.recorder|flightlog\.live|guidance_node\.node|pilot_node\.node) "
+)
+
+
+def nodes_left(session):
+    """The pids of the session's node processes still running."""
+    r = subprocess.run(
+        ["pgrep", "-f", "--", NODES + f".*{session}"], capture_output=True, text=True
+    )
+    assert r.returncode in (0, 1), r.stderr
+    return r.stdout.split()
 
 
 class Observer:

@@ -12,116 +12,41 @@ with the `websockets` package) watch it. Real processes.
 
 import asyncio
 import json
-import socket
-import struct
 import subprocess
 import time
-
-import pytest
 
 from contract import bus
 from contract import messages as M
 from flightlog import foxglove as fx
 from tests.conftest import BIN
 from tests.system.conftest import Observer
-
-websockets = pytest.importorskip("websockets")
-SUBPROTOCOL = "foxglove.sdk.v1"  # the SDK 0.30 server's name of the Foxglove WebSocket protocol
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-async def _connect(port, max_queue=64, stalled=False):
-    """A client; stalled: it holds one message and reads no more, through a 4 KiB
-    receive buffer (the server's writes to it back up at once)."""
-    deadline = time.monotonic() + 60
-    while True:
-        sock = socket.socket()
-        if stalled:
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-        try:
-            sock.connect(("127.0.0.1", port))
-            return await websockets.connect(
-                f"ws://127.0.0.1:{port}",
-                sock=sock,
-                subprotocols=[SUBPROTOCOL],
-                max_queue=1 if stalled else max_queue,
-                max_size=None,
-            )
-        except OSError:
-            sock.close()
-            if time.monotonic() > deadline:
-                raise
-            await asyncio.sleep(0.2)
-
-
-async def _channels(ws) -> dict[str, dict]:
-    """serverInfo, then the advertised channels by topic."""
-    out = {}
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        msg = json.loads(await asyncio.wait_for(ws.recv(), 30))
-        if msg["op"] == "advertise":
-            out.update({c["topic"]: c for c in msg["channels"]})
-            if set(M.TOPICS) | set(fx.TOPICS) <= set(out):
-                return out
-    raise AssertionError(f"advertised only {sorted(out)}")
-
-
-async def _subscribe(ws, chans, topics):
-    subs = {i + 1: t for i, t in enumerate(topics)}
-    await ws.send(
-        json.dumps(
-            {
-                "op": "subscribe",
-                "subscriptions": [{"id": i, "channelId": chans[t]["id"]} for i, t in subs.items()],
-            }
-        )
-    )
-    return subs
-
-
-async def _read(ws, subs, got, seconds):
-    """Binary message data: opcode 1, subscription id (u32), log time (u64), payload."""
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        try:
-            frame = await asyncio.wait_for(ws.recv(), max(0.05, end - time.monotonic()))
-        except asyncio.TimeoutError:
-            break
-        if isinstance(frame, bytes) and frame[0] == 1:
-            sid, log_time = struct.unpack_from("<IQ", frame, 1)
-            got.append((subs[sid], log_time, time.monotonic(), frame[13:]))
+from tests.system.foxglove_client import channels, connect, free_port, read, subscribe
 
 
 async def _watch(port):
-    good = await _connect(port)
-    chans = await _channels(good)
-    subs = await _subscribe(good, chans, ["sim/state", "foxglove/vehicle", "foxglove/events"])
+    good = await connect(port)
+    chans = await channels(good)
+    subs = await subscribe(good, chans, ["sim/state", "foxglove/vehicle", "foxglove/events"])
     got: list = []
-    await _read(good, subs, got, 1.5)
+    await read(good, subs, got, 1.5)
     # a client that never reads, and one that vanishes without closing
-    slow = await _connect(port, stalled=True)
-    slow_chans = await _channels(slow)
-    await _subscribe(slow, slow_chans, list(slow_chans))
-    gone = await _connect(port)
-    gone_chans = await _channels(gone)
-    await _subscribe(gone, gone_chans, list(gone_chans))
+    slow = await connect(port, stalled=True)
+    slow_chans = await channels(slow)
+    await subscribe(slow, slow_chans, list(slow_chans))
+    gone = await connect(port)
+    gone_chans = await channels(gone)
+    await subscribe(gone, gone_chans, list(gone_chans))
     await asyncio.sleep(0.5)
     gone.transport.abort()
     t_slow = time.monotonic()
-    await _read(good, subs, got, 4.0)
+    await read(good, subs, got, 4.0)
     await good.close()
     slow.transport.abort()
     return chans, got, t_slow
 
 
 def test_a_foxglove_client_watches_the_live_session(tmp_path):
-    port, sid, ep = _free_port(), f"fx-{int(time.time())}", bus.free_tcp_endpoint()
+    port, sid, ep = free_port(), f"fx-{int(time.time())}", bus.free_tcp_endpoint()
     run = subprocess.Popen(
         [BIN, "run", "lunar-return-capsule", "--clock", "realtime", "--session", sid]
         + ["--listen", ep, "--foxglove", str(port), "--wait-for", "observer", "--json"],

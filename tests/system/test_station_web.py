@@ -29,7 +29,6 @@ import os
 import re
 import signal
 import subprocess
-import threading
 import time
 import urllib.error
 import urllib.request
@@ -42,14 +41,13 @@ from contract import sessions
 from flightlog.reader import read_mcap
 from tests.conftest import BIN
 from tests.system.browser import chromium, find_chromium
-from tests.system.conftest import Observer, until
+from tests.system.conftest import Observer, Output, nodes_left, until
 
 pytestmark = pytest.mark.timeout(300)
 
 ROOT = Path(__file__).resolve().parents[2]
 SHOTS = ROOT / "out"
 WIDTH, HEIGHT = 1600, 1000
-NODES = r"-m (simnode\.sim|flightlog\.recorder|guidance_node\.node|pilot_node\.node) "
 FAKE_GAMEPAD = """
 window.__pad = {id: "emulated test pad", index: 0, connected: true, mapping: "standard",
   timestamp: 0, axes: [0, 0, 0, 0],
@@ -67,29 +65,6 @@ def _need_chromium() -> None:
         pytest.fail(reason + " — and CI must test it")
     print(reason)
     pytest.skip(reason)
-
-
-class Output:
-    """A process's output lines, read as they come."""
-
-    def __init__(self, stream):
-        self.lines: list[str] = []
-        self._t = threading.Thread(target=self._read, args=(stream,), daemon=True)
-        self._t.start()
-
-    def _read(self, stream):
-        for line in iter(stream.readline, b""):
-            self.lines.append(line.decode(errors="replace"))
-
-    def find(self, pattern: str) -> str | None:
-        for line in self.lines:
-            m = re.search(pattern, line)
-            if m:
-                return m.group(1)
-        return None
-
-    def text(self) -> str:
-        return "".join(self.lines)
 
 
 class Flight:
@@ -402,14 +377,6 @@ def test_a_station_bound_beyond_loopback_needs_its_token(flight):
         assert proc.wait(timeout=30) == 0
 
 
-def _nodes_left(session):
-    r = subprocess.run(
-        ["pgrep", "-f", "--", NODES + f".*{session}"], capture_output=True, text=True
-    )
-    assert r.returncode in (0, 1), r.stderr
-    return r.stdout.split()
-
-
 def test_closing_the_pilots_tab_leaves_control_to_the_autopilot(flight):
     assert flight.holder() == "pilot-1"
     flight.pilot.close()
@@ -438,7 +405,7 @@ def test_closing_the_pilots_tab_leaves_control_to_the_autopilot(flight):
     assert _cmd_reaches(flight, a0 + 0.5), (a0, flight.states()[-1].alpha_cmd_deg)
     rc = flight.stop()
     assert rc == 0, flight.output.text()[-3000:]
-    assert until(lambda: _nodes_left(flight.session) == [], 30, 0.2), _nodes_left(flight.session)
+    assert until(lambda: nodes_left(flight.session) == [], 30, 0.2), nodes_left(flight.session)
     assert "flight log" in flight.output.text()
     mcap = flight.out / f"{flight.session}.mcap"
     ctl = {m.pilot_id for _, _, m in read_mcap(str(mcap), "pilot/control")}
