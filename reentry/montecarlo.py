@@ -493,7 +493,10 @@ class Progress:
             self.stream.flush()
         elif self.n >= self._next_line or self.n == self.total:
             self._next_line = self.n + max(1, self.total // 10)
-            print(line, file=self.stream, flush=True)
+            # one write: a Ctrl-C between a line and its newline (print's two writes)
+            # glued the interruption's message onto the progress line
+            self.stream.write(line + "\n")
+            self.stream.flush()
 
     def close(self) -> None:
         if not self.enabled:

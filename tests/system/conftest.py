@@ -90,6 +90,11 @@ class Output:
     def text(self) -> str:
         return "".join(self.lines)
 
+    def all(self, timeout=30.0) -> str:
+        """Everything, once the process has closed its end (or after timeout s)."""
+        self._t.join(timeout)
+        return self.text()
+
 
 # the node processes of a launcher (reentry.launch.NODE_MODULES), by their command line
 NODES = (

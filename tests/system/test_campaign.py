@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+import urllib.request
 from pathlib import Path
 
 import pyarrow.dataset as pads
@@ -26,7 +27,7 @@ from reentry import montecarlo as mc
 from reentry.runstore import TIMING_COLUMNS, RunStore
 from simnode.scenario import load
 from tests.conftest import BIN, default_sigint
-from tests.system.conftest import wait_for
+from tests.system.conftest import Output, until, wait_for
 
 pytestmark = pytest.mark.system
 
@@ -167,23 +168,30 @@ def test_a_killed_worker_loses_no_run_and_doubles_none(cluster, tmp_path):
 
 def test_ctrl_c_keeps_the_finished_chunks_and_resume_flies_the_rest(tmp_path, capsys):
     """Ctrl-C at the terminal (SIGINT to the whole process group): one line, exit 130,
-    whole parts only; --resume flies the missing runs only, and the table is complete."""
+    whole parts only; --resume flies the missing runs only, and the table is complete.
+    While it runs, the Dask dashboard answers at the address it printed (bokeh, a test
+    dependency, is there)."""
     out = tmp_path / "out"
     argv = ["utia-transition", "--runs", "24", "--rate-hz", "10", "--chunk", "2",
             "--workers", "1", "--out", str(out)]  # fmt: skip
     p = subprocess.Popen(
         [BIN, "montecarlo", *argv],
-        stdout=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
-        text=True,
         env=ENV,
         start_new_session=True,
         preexec_fn=default_sigint,
     )
+    err = Output(p.stderr)
     try:
+        url = until(lambda: err.find(r"^dask dashboard: (http://\S+)"), 60, 0.1)
+        assert url, err.text()
+        with urllib.request.urlopen(url, timeout=20) as page:
+            assert page.status == 200 and b"Dask" in page.read()
         wait_for(lambda: len(list((out / "runs").glob("part-*.parquet"))) >= 2, 120, "2 parts")
         os.killpg(p.pid, signal.SIGINT)
-        stdout, stderr = p.communicate(timeout=60)
+        p.wait(timeout=60)
+        stderr = err.all()
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)

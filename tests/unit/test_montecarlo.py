@@ -7,6 +7,7 @@ Kept fast: the sim at 10 Hz (as tests/system/test_guidance_loop.py) and a comman
 """
 
 import argparse
+import io
 import json
 import math
 import subprocess
@@ -615,3 +616,24 @@ def test_color_by_through_the_cli(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_progress_line_is_whole_when_ctrl_c_comes_after_it():
+    """Off a terminal each progress line goes out with its newline in one write: a Ctrl-C
+    (KeyboardInterrupt) that comes right after it leaves no line open for the
+    interruption's message to be glued onto."""
+
+    class Interrupted(io.StringIO):
+        def write(self, s):
+            if self.tell() > 0:  # the signal lands after the first write
+                raise KeyboardInterrupt
+            return super().write(s)
+
+    stream = Interrupted()
+    bar = mc.Progress(10, stream=stream)
+    try:
+        bar.advance({"miss_m": 100.0})
+    except KeyboardInterrupt:
+        pass
+    text = stream.getvalue()
+    assert text.startswith("montecarlo: 1/10 runs") and text.endswith("\n"), repr(text)
