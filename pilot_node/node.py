@@ -47,8 +47,10 @@ class PilotNode:
         self.pilot_id = node.node_id
         self.seq = 0
         self._last_step: int | None = None
+        self._last_answer: bytes | None = None  # the control that answered _last_step
         self.done = threading.Event()
         self.answered = 0
+        self.repeated = 0
         self.last_state_wall = time.monotonic()
         self._pub = node.publisher("pilot/control", express=True)
         self._work: queue.Queue | None = None
@@ -82,6 +84,8 @@ class PilotNode:
         holds = holder == self.pilot_id
         if holds and not self.holds:
             self.pilot.engage()
+        if holds != self.holds:
+            self._last_answer = None  # a step answered before the hand-over is not ours now
         self.holds = holds
 
     def _on_event(self, sample):
@@ -115,25 +119,31 @@ class PilotNode:
             self._answer(self._work.get())
 
     def _answer(self, st):
+        if st.step == self._last_step and self._last_answer is not None:
+            # a state said again (a lockstep sim repeats one unanswered for a second; a
+            # paused sim, its last): the same answer, under the same seq, so that a first
+            # answer that was only slow leaves the flight as if the state came once
+            self._pub.put(self._last_answer)
+            self.repeated += 1
+            return
         if self._last_step is not None and st.step < self._last_step:
             self.seq = 0  # the sim was reset: its gate forgot our sequence too
         self._last_step = st.step
         a, b, j = self.pilot.command(st)
         self.seq += 1
-        self._pub.put(
-            M.encode(
-                M.make(
-                    M.PilotControl,
-                    pilot_id=self.pilot_id,
-                    seq=self.seq,
-                    step=st.step,
-                    alpha_deg=a,
-                    bank_deg=b,
-                    jettison=j,
-                    source=getattr(self.pilot, "source", self.pilot.name),
-                )
+        self._last_answer = M.encode(
+            M.make(
+                M.PilotControl,
+                pilot_id=self.pilot_id,
+                seq=self.seq,
+                step=st.step,
+                alpha_deg=a,
+                bank_deg=b,
+                jettison=j,
+                source=getattr(self.pilot, "source", self.pilot.name),
             )
         )
+        self._pub.put(self._last_answer)
         self.answered += 1
 
     def wait(self, timeout_s: float | None = None) -> bool:

@@ -18,7 +18,7 @@ from contract import messages as M
 @dataclass
 class Decision:
     accepted: bool
-    reason: str = ""  # rejection reason, or "clamped"
+    reason: str = ""  # rejection reason, "clamped", or "repeat" (not a rejection)
     detail: str = ""
     msg: M.PilotControl | None = None
 
@@ -35,6 +35,8 @@ class ControlGate:
         self.rejected_by_reason: collections.Counter = collections.Counter()
         self.latest: M.PilotControl | None = None
         self._last_seq: dict[str, int] = {}
+        self._last_payload: dict[str, bytes] = {}
+        self.repeats = 0  # the last accepted control again, byte for byte: ignored
 
     @property
     def rejected(self) -> int:
@@ -61,6 +63,10 @@ class ControlGate:
             )
         last = self._last_seq.get(msg.pilot_id)
         if last is not None and msg.seq <= last:
+            if msg.seq == last and payload == self._last_payload.get(msg.pilot_id):
+                # a pilot answering a state the sim said again: nothing new, nothing wrong
+                self.repeats += 1
+                return Decision(False, "repeat", f"seq {msg.seq} again")
             return self._reject("stale_seq", f"seq {msg.seq} after {last}")
         if current_step is not None and not late_ok and 0 <= msg.step < current_step:
             return self._reject("stale_step", f"answers step {msg.step}, sim is at {current_step}")
@@ -69,6 +75,7 @@ class ControlGate:
             # would let the sim run ahead of its pilot; after a reset it answers the old path
             return self._reject("future_step", f"answers step {msg.step}, sim is at {current_step}")
         self._last_seq[msg.pilot_id] = msg.seq
+        self._last_payload[msg.pilot_id] = bytes(payload)
         msg, notes = self.clamp(msg)
         if notes:
             self.clamped += 1

@@ -151,7 +151,7 @@ class SimNode:
                 self._lock.notify_all()
                 if self.mode != "lockstep":
                     self._time_answer(d.msg.step, self._last_control_wall)
-        if not d.accepted:
+        if not d.accepted and d.reason != "repeat":
             self._note("control_rejected", detail=f"{d.reason}: {d.detail}"[:300], limited=True)
         elif d.reason == "clamped":
             self._note("control_clamped", detail=d.detail, limited=True)

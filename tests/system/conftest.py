@@ -96,6 +96,13 @@ class Output:
         return self.text()
 
 
+def said_once(msgs: list) -> list:
+    """The messages without those equal to the one before them: a lockstep sim says a
+    state again when no answer came within a second (under load: a slow first answer),
+    and its pilot answers it again with the same control. The flight is the same."""
+    return [m for i, m in enumerate(msgs) if i == 0 or m != msgs[i - 1]]
+
+
 # the node processes of a launcher (reentry.launch.NODE_MODULES), by their command line
 NODES = (
     r"-m (simnode\.sim|flightlog\.recorder|flightlog\.live|guidance_node\.node|pilot_node\.node) "

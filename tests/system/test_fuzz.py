@@ -17,6 +17,7 @@ from contract import bus
 from contract import messages as M
 from flightlog.reader import read_mcap
 from tests.conftest import BIN
+from tests.system.conftest import said_once
 
 PER_TOPIC = 10_000
 
@@ -46,7 +47,7 @@ def _run(tmp_path, name, session, endpoint, wait_for_fuzz):
 
 
 def _states(path):
-    return [(m.step, M.encode(m)) for _, _, m in read_mcap(str(path), "sim/state")]
+    return said_once([(m.step, M.encode(m)) for _, _, m in read_mcap(str(path), "sim/state")])
 
 
 def test_lockstep_flight_under_fuzz_is_the_clean_flight(tmp_path):

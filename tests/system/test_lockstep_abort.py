@@ -90,18 +90,30 @@ def test_a_silent_pilot_aborts_the_session_after_the_timeout(procs):
 
 
 def test_an_autopilot_without_guidance_holds_before_a_short_sim_timeout(procs):
-    """The sim waits 2 s; the autopilot, told so by sim/scenario, waits 0.8 s for the
-    guidance that never comes, then 0.04 s a step: the flight lands, nothing aborts."""
+    """The sim waits 5 s; the autopilot, told so by sim/scenario, waits 2 s for the
+    guidance that never comes, then 0.04 s a step: the flight lands, nothing aborts.
+    Meanwhile the sim says the first state again (unanswered for a second): the pilot
+    answers it again with the same control, which the sim takes as a repeat, so that
+    every later control keeps its number (seq = step + 1) and nothing is refused."""
     session, ep = "abort-derived", bus.free_tcp_endpoint()
     obs = Observer(session, ep)
     try:
-        sim = _sim(procs, session, ep, "--lockstep-timeout-s", "2", scenario="ballistic-plunge")
+        sim = _sim(procs, session, ep, "--lockstep-timeout-s", "5", scenario="ballistic-plunge")
         pilot = _pilot(procs, session, ep, "--pilot", "autopilot", "--every-steps", "20")
         assert sim.wait(300) == 0, sim.err
         s = _summary(sim)
         assert s["outcome"] == "landed" and s["abort"] is None
         assert pilot.wait(30) == 0
-        assert "autopilot: no guidance for step 0 within 0.8 s" in pilot.err
-        assert any(m.source == "autopilot:holding" for _, m in obs.of("pilot/control"))
+        assert "autopilot: no guidance for step 0 within 2 s" in pilot.err
+        controls = [m for _, m in obs.of("pilot/control") if m is not None]
+        assert any(m.source == "autopilot:holding" for m in controls)
+        states = [m for _, m in obs.of("sim/state") if m is not None]
+        assert sum(st.step == 0 for st in states) >= 2, "the sim never said a state again"
+        first = [m for m in controls if m.step == 0]
+        assert len(first) >= 2 and all(m == first[0] for m in first), first
+        assert all(m.seq == m.step + 1 for m in controls), "a control numbered out of step"
+        assert all(st.control_seq in (-1, st.step) for st in states if st.step > 0)
+        status = [m for _, m in obs.of("sim/status") if m is not None][-1]
+        assert status.controls_rejected == 0, status
     finally:
         obs.close()

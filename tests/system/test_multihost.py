@@ -36,6 +36,7 @@ import pytest
 from flightlog.reader import read_mcap
 from reentry.launch import lockstep_options, node_command
 from tests.system import netns
+from tests.system.conftest import said_once
 from tests.unit.test_golden_closedloop import GOLDEN
 
 PORT, RELAY_PORT = 7447, 7448
@@ -108,7 +109,7 @@ def _hashes(mcap) -> dict[str, str]:
     out = {}
     for topic in ("sim/state", "guidance/command", "guidance/footprint", "pilot/control"):
         h = hashlib.sha256()
-        msgs = [m for _, _, m in read_mcap(str(mcap), topic)]
+        msgs = said_once([m for _, _, m in read_mcap(str(mcap), topic)])
         for m in msgs:
             d = msgspec.to_builtins(m)
             d.pop("compute_ms", None)
@@ -168,7 +169,7 @@ def test_lockstep_across_hosts_equals_one_host(hosts, tmp_path):
     got = _hashes(mcap)
     assert got == GOLDEN[(preset, "autopilot", "wingrove")], got
     # the observer on the third host saw every state the recorder logged
-    assert seen["counts"]["sim/state"] == int(got["sim/state"].split(":")[0])
+    assert seen["counts"]["sim/state"] == len(list(read_mcap(str(mcap), "sim/state")))
 
 
 def test_realtime_across_a_slow_link_and_a_cut(hosts, tmp_path):

@@ -21,7 +21,7 @@ import msgspec
 from contract import bus
 from flightlog.reader import read_mcap
 from tests.conftest import BIN
-from tests.system.conftest import Observer
+from tests.system.conftest import Observer, said_once
 
 RESET_AT_S = 300.0
 TOPICS = ("sim/state", "pilot/control", "guidance/command")
@@ -57,7 +57,7 @@ def _by_topic(path):
     out = {t: [] for t in TOPICS}
     for topic, _, msg in read_mcap(path, list(TOPICS), order="file"):
         out[topic].append(msgspec.to_builtins(msg))
-    return out
+    return {t: said_once(rows) for t, rows in out.items()}
 
 
 def _after_last_drop(rows, key):

@@ -44,7 +44,7 @@ def test_rejects_garbage_with_a_reason(gate, payload, reason):
 def test_rejects_without_authority_and_stale(gate):
     assert gate.submit(ctl(pilot_id="intruder", bank_deg=60.0)).reason == "no_authority"
     assert gate.submit(ctl(seq=5)).accepted
-    assert gate.submit(ctl(seq=5)).reason == "stale_seq"
+    assert gate.submit(ctl(seq=5, bank_deg=1.0)).reason == "stale_seq"
     assert gate.submit(ctl(seq=4)).reason == "stale_seq"
     assert gate.submit(ctl(seq=6, step=3), current_step=7).reason == "stale_step"
     gate.handover("p2")
@@ -69,3 +69,17 @@ def test_real_time_takes_a_late_answer_and_refuses_one_from_the_future(gate):
     assert not d.accepted and d.reason == "future_step"
     assert gate.submit(ctl(seq=3, step=3), current_step=7).reason == "stale_step"
     assert gate.latest.bank_deg == 5.0
+
+
+def test_the_last_control_again_is_a_repeat_not_a_rejection(gate):
+    """A pilot answers a state the sim says again (lockstep, unanswered for a second)
+    with the same control: ignored, and not counted as refused; the same seq with other
+    contents is still stale."""
+    first = ctl(seq=3, step=0, bank_deg=10.0)
+    assert gate.submit(first, current_step=0).accepted
+    d = gate.submit(first, current_step=1)
+    assert not d.accepted and d.reason == "repeat"
+    assert gate.repeats == 1 and gate.rejected == 0 and gate.accepted == 1
+    assert gate.submit(ctl(seq=3, step=0, bank_deg=11.0)).reason == "stale_seq"
+    assert gate.submit(ctl(seq=4, step=1, bank_deg=12.0), current_step=1).accepted
+    assert gate.submit(first).reason == "stale_seq"  # not the last one: old
