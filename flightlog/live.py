@@ -158,7 +158,10 @@ def main(args) -> int:
 def add_args(ap) -> None:
     bus.add_bus_args(ap)
     ap.add_argument(
-        "--port", type=int, default=fx.DEFAULT_PORT, help="WebSocket port (default %(default)s; 0: any)"
+        "--port",
+        type=int,
+        default=fx.DEFAULT_PORT,
+        help="WebSocket port (default %(default)s; 0: any)",
     )
     ap.add_argument(
         "--bind",
