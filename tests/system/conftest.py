@@ -1,7 +1,9 @@
 """Real processes on a real zenoh network (loopback), for the system tests."""
 
+import asyncio
 import os
 import re
+import signal
 import subprocess
 import sys
 import threading
@@ -96,6 +98,32 @@ class Output:
         return self.text()
 
 
+def interrupt(p, timeout=30.0) -> None:
+    """Ctrl-C to a process started with start_new_session, and wait for it; its whole
+    group killed if it has not ended within timeout s."""
+    if p.poll() is not None:
+        return
+    p.send_signal(signal.SIGINT)
+    try:
+        p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
+
+
+async def station_frames(ws, timeout=60.0):
+    """The frames a station sends a tab on WebSocket `ws`, each answered as the page
+    answers what it draws; AssertionError once timeout s have passed in all."""
+    deadline = time.monotonic() + timeout
+    while True:
+        left = deadline - time.monotonic()
+        assert left > 0, f"the station's frames for {timeout:g} s and no end"
+        m = await asyncio.wait_for(ws.receive_json(), left)
+        if m.get("type") == "frame":
+            await ws.send_json({"t": "ack", "seq": m["seq"]})
+            yield m
+
+
 def said_once(msgs: list) -> list:
     """The messages without those equal to the one before them: a lockstep sim says a
     state again when no answer came within a second (under load: a slow first answer),
@@ -122,7 +150,8 @@ class Observer:
     """A test's own zenoh peer: records every message of a session, in order,
     and holds a liveliness token of role 'observer' (the sim can wait for it)."""
 
-    def __init__(self, session, connect, zenoh_config=None, listen=None, token=True):
+    def __init__(self, session, connect, zenoh_config=None, listen=None, token=True, mode=None):
+        """mode "client": a client of the router in `connect` (else the process's mode)."""
         import zenoh
 
         self.session = session
@@ -130,6 +159,7 @@ class Observer:
             listen=listen,
             connect=[connect] if isinstance(connect, str) else connect,
             zenoh_config=zenoh_config,
+            mode=mode,
         )
         self.lock = threading.Lock()
         self.msgs: list[tuple[float, str, object]] = []

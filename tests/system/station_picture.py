@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import signal
 import subprocess
 import sys
 import tempfile
@@ -23,6 +22,7 @@ import time
 
 from tests.conftest import BIN
 from tests.system.browser import BrowserError, chromium
+from tests.system.conftest import interrupt
 
 
 def _url(proc, timeout_s: float) -> str | None:
@@ -96,12 +96,7 @@ def main(argv=None) -> int:
         print(f"station picture: {e}", file=sys.stderr)
         return 1
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+        interrupt(proc, timeout=60)
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ import asyncio
 import os
 import signal
 import subprocess
+import time
 import uuid
 
 import aiohttp
@@ -21,49 +22,34 @@ from contract import bus
 from contract import messages as M
 from tests.conftest import BIN
 from tests.system import foxglove_client as fox
-from tests.system.conftest import Observer, Output, nodes_left, until, wait_for
-
-
-def _client_of(router, session):
-    old = os.environ.get(bus.ROUTER_ENV)
-    os.environ[bus.ROUTER_ENV] = router
-    try:
-        return Observer(session, [])
-    finally:
-        if old is None:
-            del os.environ[bus.ROUTER_ENV]
-        else:
-            os.environ[bus.ROUTER_ENV] = old
+from tests.system.conftest import (
+    Observer,
+    Output,
+    interrupt,
+    nodes_left,
+    station_frames,
+    until,
+    wait_for,
+)
 
 
 async def _fly_a_key(ws_url, obs):
-    """The tab's first frame with a state, then one α key; the commanded α the sim flies
-    after it, as the bus says."""
+    """The tab's first frame with a state, then one α key; whether the sim flies the
+    commanded α it asks for within 15 s, as the bus says (the tab answering its frames
+    meanwhile)."""
     async with aiohttp.ClientSession() as http, http.ws_connect(ws_url) as ws:
         first = None
-        while first is None:
-            m = await asyncio.wait_for(ws.receive_json(), 60)
-            if m.get("type") == "frame":
-                await ws.send_json({"t": "ack", "seq": m["seq"]})
-                if m["state"] is not None and m["role"] == "PILOT":
-                    first = m
-        a0 = first["state"]["alpha_cmd_deg"]
-        await ws.send_json({"t": "key", "action": "alpha", "steps": 1})
-
-        def moved():
+        async for f in station_frames(ws, timeout=90.0):
+            if first is None:
+                if f["state"] is not None and f["role"] == "PILOT":
+                    first, t_key = f, time.monotonic()
+                    a0 = first["state"]["alpha_cmd_deg"]
+                    await ws.send_json({"t": "key", "action": "alpha", "steps": 1})
+                continue
             st = [s for _, s in obs.of("sim/state") if s is not None]
-            return st and abs(st[-1].alpha_cmd_deg - (a0 + 0.5)) < 1e-9
-
-        for _ in range(150):  # the tab stays open (and answers its frames) meanwhile
-            if moved():
-                break
-            try:
-                m = await asyncio.wait_for(ws.receive_json(), 0.1)
-                if m.get("type") == "frame":
-                    await ws.send_json({"t": "ack", "seq": m["seq"]})
-            except asyncio.TimeoutError:
-                pass
-        return first, a0, moved()
+            moved = bool(st) and abs(st[-1].alpha_cmd_deg - (a0 + 0.5)) < 1e-9
+            if moved or time.monotonic() > t_key + 15.0:
+                return first, a0, moved
 
 
 async def _foxglove_states(port):
@@ -108,7 +94,7 @@ def test_fly_from_a_browser_through_a_router_and_live_into_foxglove(tmp_path):
         out = Output(fly.stdout)
         url = until(lambda: out.find(r"station: (http://\S+/)\s*$"), 90, 0.1)
         assert url, "no station URL printed:\n" + out.text()[-3000:]
-        obs = _client_of(ep, session)
+        obs = Observer(session, [ep], mode="client")
         first, a0, moved = asyncio.run(_fly_a_key(url + "ws", obs))
         assert first["me"] == "pilot-1", first
         assert moved, (a0, [s.alpha_cmd_deg for _, s in obs.of("sim/state") if s][-3:])
@@ -123,10 +109,5 @@ def test_fly_from_a_browser_through_a_router_and_live_into_foxglove(tmp_path):
         if obs is not None:
             obs.close()
         for p in (fly, router):
-            if p is not None and p.poll() is None:
-                p.send_signal(signal.SIGINT)
-                try:
-                    p.wait(timeout=30)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, signal.SIGKILL)
-                    p.wait()
+            if p is not None:
+                interrupt(p)

@@ -21,7 +21,7 @@ import time
 from contract import bus
 from contract import messages as M
 from tests.conftest import BIN
-from tests.system.conftest import Observer, wait_for
+from tests.system.conftest import Observer, interrupt, station_frames, wait_for
 
 SPOOF_BANK = 77.0
 
@@ -199,16 +199,14 @@ def test_a_station_on_another_host_joins_a_secured_session_through_the_router(tm
         )  # fmt: skip
         url = station.stdout.readline()
         assert url.startswith("station: http://127.0.0.1:"), url
-        obs = _client(session, ep, creds / "observer.json5")
+        obs = Observer(session, [ep], zenoh_config=str(creds / "observer.json5"), mode="client")
 
         def pilots():
             st = [m for _, m in obs.of("sim/status") if m is not None]
             return st[-1].pilots if st else []
 
         # the tab is a pilot on the bus while its page is open
-        frames = asyncio.run(
-            _tab_frames(url.split()[1].rstrip("/") + "/ws", 3, lambda: "far-1" in pilots())
-        )
+        frames = asyncio.run(_tab(url.split()[1] + "ws", lambda: "far-1" in pilots()))
         assert frames[0]["me"] == "far-1", frames[0]
         ts = [f["state"]["t_ns"] for f in frames]
         assert ts == sorted(ts) and ts[-1] > ts[0], ts
@@ -219,42 +217,18 @@ def test_a_station_on_another_host_joins_a_secured_session_through_the_router(tm
         if obs is not None:
             obs.close()
         for p in reversed(procs):  # the station, the run (its nodes with it), the router
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-                try:
-                    p.wait(timeout=30)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, signal.SIGKILL)
-                    p.wait()
+            interrupt(p)
 
 
-def _client(session, ep, config):
-    """A test peer that is a client of the router at `ep`."""
-    old = os.environ.get(bus.ROUTER_ENV)
-    os.environ[bus.ROUTER_ENV] = ep
-    try:
-        return Observer(session, [], zenoh_config=str(config))
-    finally:
-        if old is None:
-            del os.environ[bus.ROUTER_ENV]
-        else:
-            os.environ[bus.ROUTER_ENV] = old
-
-
-async def _tab_frames(ws_url, n, also=lambda: True, timeout=60.0):
-    """The first `n` frames with a sim/state that a tab of the station is sent (each
-    answered, as the page answers what it draws), the tab kept open until `also()`."""
+async def _tab(ws_url, also):
+    """Three frames with a sim/state that a tab of the station is sent, the tab kept
+    open until `also()`."""
     import aiohttp
 
     got = []
-    deadline = time.monotonic() + timeout
     async with aiohttp.ClientSession() as http, http.ws_connect(ws_url) as ws:
-        while len(got) < n or not also():
-            assert time.monotonic() < deadline, f"{len(got)} frames with a state in {timeout} s"
-            m = await asyncio.wait_for(ws.receive_json(), timeout)
-            if m.get("type") != "frame":
-                continue
-            await ws.send_json({"t": "ack", "seq": m["seq"]})
-            if m["state"] is not None:
-                got.append(m)
-    return got
+        async for f in station_frames(ws):
+            if f["state"] is not None:
+                got.append(f)
+            if len(got) >= 3 and also():
+                return got

@@ -41,7 +41,7 @@ from contract import sessions
 from flightlog.reader import read_mcap
 from tests.conftest import BIN
 from tests.system.browser import chromium, find_chromium
-from tests.system.conftest import Observer, Output, nodes_left, until
+from tests.system.conftest import Observer, Output, interrupt, nodes_left, until
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -133,12 +133,7 @@ def flight(tmp_path_factory):
             f.pilot.open(f.url)
             yield f
     finally:
-        if f.proc.poll() is None:
-            f.proc.send_signal(signal.SIGINT)
-            try:
-                f.proc.wait(timeout=90)
-            except subprocess.TimeoutExpired:
-                os.killpg(f.proc.pid, signal.SIGKILL)
+        interrupt(f.proc, timeout=90)
         f.close_bus()
 
 
