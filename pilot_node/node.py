@@ -49,8 +49,6 @@ class PilotNode:
         self._last_step: int | None = None
         self._last_answer: bytes | None = None  # the control that answered _last_step
         self.done = threading.Event()
-        self.answered = 0
-        self.repeated = 0
         self.last_state_wall = time.monotonic()
         self._pub = node.publisher("pilot/control", express=True)
         self._work: queue.Queue | None = None
@@ -124,7 +122,6 @@ class PilotNode:
             # paused sim, its last): the same answer, under the same seq, so that a first
             # answer that was only slow leaves the flight as if the state came once
             self._pub.put(self._last_answer)
-            self.repeated += 1
             return
         if self._last_step is not None and st.step < self._last_step:
             self.seq = 0  # the sim was reset: its gate forgot our sequence too
@@ -144,7 +141,6 @@ class PilotNode:
             )
         )
         self._pub.put(self._last_answer)
-        self.answered += 1
 
     def wait(self, timeout_s: float | None = None) -> bool:
         if self.node.sim_gone():  # the session ended, or its sim was killed

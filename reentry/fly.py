@@ -166,12 +166,14 @@ def _checked(args) -> str | None:
     except (ScenarioError, ValueError) as e:
         print(f"reentry fly: {e}", file=sys.stderr)
         return None
-    why = station.cannot_listen(args.bind, args.port) if args.web else None
+    why = None
     if args.web and args.foxglove is not None and args.foxglove == args.port != 0:
         why = (
             f"--port {args.port} and --foxglove {args.foxglove}: the station and "
             "Foxglove's server need a port each"
         )
+    elif args.web:
+        why = station.cannot_listen(args.bind, args.port)
     if why is not None:
         print(f"reentry fly: {why}", file=sys.stderr)
         return None
