@@ -1,12 +1,12 @@
 """Scenarios nobody here wrote: 20 generated (`reentry.scenariogen`), flown closed loop.
 
 17 in process through the nodes' own objects (`reentry.closedloop`, two worker
-processes at a time), 3 over the bus as processes (`reentry run FILE --clock lockstep`), whose summaries must
-equal the in-process flight's bit for bit. Every one must complete: end as a
-flight ends (landed, skipped out, ground impact: not aborted, not a numerical
-error), guidance answering every step it owes (a command per 20 steps and
-the end; the pilot never holding for want of it), in the reasons of the
-contract. The miss targets are the bench's (`python -m bench scenarios`).
+processes at a time), 3 over the bus as processes (`reentry run FILE --clock
+lockstep`), whose summaries must equal the in-process flight's bit for bit.
+Every one must complete: end as a flight ends (landed, skipped out, ground
+impact: not aborted, not a numerical error), guidance answering every step it
+owes (a command per 20 steps and the end; the pilot never holding for want of
+it), in the reasons of the contract. The miss targets are the bench's (`python -m bench scenarios`).
 """
 
 import functools
