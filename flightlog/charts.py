@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from simnode.physics import samebits
+
 CORRIDOR_WIDTH = 160.0  # chart units across the speed axis
 CORRIDOR_HEIGHT = 100.0  # chart units up the altitude axis
 
@@ -51,10 +53,10 @@ class TrackOrigin:
         lo = np.radians(np.atleast_1d(np.asarray(lon_deg, dtype=float)))
         q = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1)
         p0, t0, left = self.basis()
-        ang = np.arctan2(q @ t0, q @ p0)
+        ang = samebits.atan2(samebits.dot(q, t0), samebits.dot(q, p0))
         r_km = self.radius_m / 1e3
         along = r_km * ((ang + 0.25 * math.pi) % (2.0 * math.pi) - 0.25 * math.pi)
-        right = -r_km * np.arcsin(np.clip(q @ left, -1.0, 1.0))
+        right = -r_km * samebits.asin(np.clip(samebits.dot(q, left), -1.0, 1.0))
         return np.stack([along, right], axis=-1)
 
 

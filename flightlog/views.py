@@ -67,6 +67,7 @@ from flightlog.charts import (
     map_bounds,
 )
 from flightlog.limits import LimitLine, limit_lines
+from simnode.physics import samebits
 from simnode.physics.planets import PLANETS
 from simnode.scenario import ScenarioError, from_info
 
@@ -467,7 +468,7 @@ class FlightViews:
         # the globe's camera: to the right of the track, above it and a little ahead,
         # where the path's rise and fall shows against the planet's limb
         p = np.array(globe_xyz(s.lat_deg, s.lon_deg, s.alt_m, self.radius_m))
-        up = p / np.linalg.norm(p)
+        up = p / samebits.norm3(p)
         _, ahead, left = origin.basis()
         eye = p + 0.7 * self.radius_m * MM * (0.4 * ahead + 0.6 * up - 1.0 * left)
         self._relayout(

@@ -121,6 +121,7 @@ from simnode.physics.layout import (
     X_VX,
     X_VZ,
 )
+from simnode.physics.samebits import Singular, norm3, solve2
 
 SIGMA_F_DEG = 60.0
 VF_DEFAULT_MPS = 1200.0
@@ -508,8 +509,8 @@ def _terminal(
             break
         J = np.stack([(r[1] - r[0]) / h[0], (r[2] - r[0]) / h[1]], axis=1)
         try:
-            step = -np.linalg.solve(J, r[0])
-        except np.linalg.LinAlgError:
+            step = -solve2(J, r[0])
+        except Singular:
             break
         x_new = np.clip(x + np.clip(step, -TERMINAL_MAX_STEP, TERMINAL_MAX_STEP), lo, hi)
         if np.allclose(x_new, x):
@@ -639,7 +640,7 @@ def steer_predictor_corrector(
                 conv = conv or math.hypot(f, c) <= tol_m
                 terminal = True
     if p.outcome[i] == OUT_LANDED:
-        memory.pc_final_speed_mps = float(np.linalg.norm(p.X[i, X_VX : X_VZ + 1]))
+        memory.pc_final_speed_mps = norm3(p.X[i, X_VX : X_VZ + 1])
     bank_cmd = live_bank_deg(predictor, state, alpha_u, sig0_u, sign, sigf, speed, vf, limits)
     R = predictor.model.planet.radius_m
     miss = float(great_circle_m(p.lat_deg[i], p.lon_deg[i], dest[0], dest[1], R))

@@ -66,6 +66,7 @@ import numpy as np
 from numba import njit
 
 from guidance_node.predictor import Prediction, Predictor, _get, current_trim, initial_state
+from simnode.physics import samebits
 from simnode.physics.frames import great_circle_m
 
 # --------------------------------------------------------------------------- geometry
@@ -108,9 +109,9 @@ class TrackFrame:
         """(along, cross) in m; along from −45° to 315° of arc ahead (an entry may fly more
         than halfway round the planet)."""
         q = _unit(lat_deg, lon_deg)
-        ang = np.arctan2(q @ self.t0, q @ self.p0)
+        ang = samebits.atan2(samebits.dot(q, self.t0), samebits.dot(q, self.p0))
         along = self.radius_m * ((ang + 0.25 * math.pi) % (2.0 * math.pi) - 0.25 * math.pi)
-        cross = -self.radius_m * np.arcsin(np.clip(q @ self.n, -1.0, 1.0))
+        cross = -self.radius_m * samebits.asin(np.clip(samebits.dot(q, self.n), -1.0, 1.0))
         return along, cross
 
     def point(self, along_m, cross_m):
@@ -119,8 +120,8 @@ class TrackFrame:
         c = np.asarray(cross_m, float) / self.radius_m
         on = np.cos(a)[..., None] * self.p0 + np.sin(a)[..., None] * self.t0
         q = np.cos(c)[..., None] * on - np.sin(c)[..., None] * self.n
-        lat = np.degrees(np.arcsin(np.clip(q[..., 2], -1.0, 1.0)))
-        lon = np.degrees(np.arctan2(q[..., 1], q[..., 0]))
+        lat = np.degrees(samebits.asin(np.clip(q[..., 2], -1.0, 1.0)))
+        lon = np.degrees(samebits.atan2(q[..., 1], q[..., 0]))
         return lat, lon
 
 

@@ -64,6 +64,7 @@ from functools import cached_property
 import numba
 import numpy as np
 
+from simnode.physics import samebits
 from simnode.physics.constants import G0_MPS2
 from simnode.physics.dynamics import observe
 from simnode.physics.integrate import propagate_batch, propagate_batch_threads
@@ -278,8 +279,8 @@ def wind_weight(speed_mps: float) -> float:
 def landing_lat_lon(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Geocentric latitude and longitude (deg) of final states, as `frames.to_flight`."""
     r = np.sqrt(np.sum(X[:, :3] ** 2, axis=1))
-    lat = np.degrees(np.arcsin(np.clip(X[:, 2] / r, -1.0, 1.0)))
-    lon = np.degrees(np.arctan2(X[:, 1], X[:, 0]))
+    lat = np.degrees(samebits.asin(np.clip(X[:, 2] / r, -1.0, 1.0)))
+    lon = np.degrees(samebits.atan2(X[:, 1], X[:, 0]))
     return lat, lon
 
 

@@ -66,6 +66,7 @@ from guidance_node.footprint import footprint as make_footprint
 from guidance_node.predictor import Predictor, _get, current_trim, initial_state
 from guidance_node.results import Steering, SteeringMemory
 from simnode.physics.frames import great_circle_m
+from simnode.physics.samebits import Singular, dot, lstsq_rank1, solve2
 
 MAX_D_ALPHA_DEG = 10.0
 MAX_D_BANK_DEG = 20.0
@@ -179,12 +180,13 @@ def _newton(ev: _Eval, p0, vehicle, tol_m, max_iter):
             converged = True
             break
         it += 1
-        JtJ = J.T @ J
-        g = J.T @ r[0]
+        c0, c1 = J[:, 0], J[:, 1]
+        JtJ = np.array([[dot(c0, c0), dot(c0, c1)], [dot(c1, c0), dot(c1, c1)]])
+        g = np.array([dot(c0, r[0]), dot(c1, r[0])])
         try:
-            d = -np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ) + 1e-12), g)
-        except np.linalg.LinAlgError:
-            d = -np.linalg.lstsq(J, r[0], rcond=None)[0]
+            d = -solve2(JtJ + lam * np.diag(np.diag(JtJ) + 1e-12), g)
+        except Singular:
+            d = -lstsq_rank1(J, r[0])
         s = max(abs(d[0]) / MAX_D_ALPHA_DEG, abs(d[1]) / MAX_D_BANK_DEG, 1.0)
         d = d / s
         pn = np.array([min(max(p[0] + d[0], amin), amax), min(max(p[1] + d[1], -bmax), bmax)])
@@ -217,11 +219,11 @@ def _starts(fp, dest, n=3):
                 [[t[0, 0] - t[2, 0], t[1, 0] - t[2, 0]], [t[0, 1] - t[2, 1], t[1, 1] - t[2, 1]]]
             )
             try:
-                w01 = np.linalg.solve(M, d - t[2])
-            except np.linalg.LinAlgError:
+                w01 = solve2(M, d - t[2])
+            except Singular:
                 continue
             w = np.array([w01[0], w01[1], 1.0 - w01.sum()])
-            out.append(tuple(w @ tr))
+            out.append((float(dot(w, tr[:, 0])), float(dot(w, tr[:, 1]))))
     g = fp.grid
     idx = np.flatnonzero(g.valid)
     if len(idx):

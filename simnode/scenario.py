@@ -556,7 +556,7 @@ def _check_planet(src: str, pl: PlanetSection, planet) -> None:
             f"({ESCAPE_MAX_MPS / 1000:,.0f} km/s; this one's: {v_esc / 1000:,.0f} km/s): "
             f"the model's gravity is Newtonian, off by (v/c)² beyond",
         )
-    period = 2.0 * math.pi * math.sqrt(planet.radius_m**3 / planet.mu_m3ps2)
+    period = 2.0 * math.pi * math.sqrt(math.pow(planet.radius_m, 3) / planet.mu_m3ps2)
     if period < SURFACE_PERIOD_MIN_S:
         raise _err(
             src,

@@ -24,7 +24,16 @@ from numba.core import config
 
 from simnode.sources import kernel_cache_dir
 
-_KERNEL_MODULES = ("aero", "atmosphere", "dynamics", "frames", "heating", "laws", "integrate")
+_KERNEL_MODULES = (
+    "samebits",
+    "aero",
+    "atmosphere",
+    "dynamics",
+    "frames",
+    "heating",
+    "laws",
+    "integrate",
+)
 
 
 def _import_numpy_lowering() -> None:

@@ -61,4 +61,4 @@ def _coefficients_vec(alpha, p, tab):
 def newtonian_delta(alpha_rad, cd0: float = 0.03):
     """Fig. 13 coefficients for an array of α (rad), in plain numpy (for tables, plots)."""
     s = np.sin(alpha_rad)
-    return 2.0 * s**2 * np.cos(alpha_rad), cd0 + 2.0 * s**3
+    return 2.0 * s**2 * np.cos(alpha_rad), cd0 + 2.0 * s * s * s

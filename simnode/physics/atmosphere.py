@@ -30,6 +30,7 @@ from importlib import resources
 import numpy as np
 from numba import njit
 
+from simnode.physics import samebits
 from simnode.physics.constants import FT_M, SLUGPFT3_KGPM3
 from simnode.physics.layout import (
     ATM_EXPONENTIAL,
@@ -146,7 +147,7 @@ def us1976() -> Atmosphere:
         float(t[0, 3]),
         1.0,
         400_000.0 * FT_M,
-        np.log(t[:, 3]).copy(),
+        samebits.log(t[:, 3]),
         float(t[0, 0]),
         step,
     )

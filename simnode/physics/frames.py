@@ -12,6 +12,8 @@ import math
 import numpy as np
 from numba import njit
 
+from simnode.physics import samebits
+
 
 @njit(cache=True)
 def local_basis(rx, ry, rz):
@@ -75,4 +77,4 @@ def great_circle_m(lat1_deg, lon1_deg, lat2_deg, lon2_deg, radius_m):
     dlat = la2 - la1
     dlon = np.radians(np.asarray(lon2_deg) - np.asarray(lon1_deg))
     a = np.sin(dlat / 2) ** 2 + np.cos(la1) * np.cos(la2) * np.sin(dlon / 2) ** 2
-    return 2.0 * radius_m * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
+    return 2.0 * radius_m * samebits.asin(np.sqrt(np.clip(a, 0.0, 1.0)))

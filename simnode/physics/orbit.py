@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from simnode.physics import samebits
 from simnode.physics.atmosphere import VACUUM
 from simnode.physics.frames import from_flight, to_flight
 from simnode.physics.integrate import propagate_batch
@@ -31,14 +32,14 @@ def perigee_alt_m(x6, model) -> float:
     r = np.asarray(x6[:3], float)
     v = inertial_velocity(x6, omega)
     mu = model.planet.mu_m3ps2
-    rn = np.linalg.norm(r)
+    rn = samebits.norm3(r)
     h = np.cross(r, v)
     e_vec = np.cross(v, h) / mu - r / rn
-    e = np.linalg.norm(e_vec)
-    energy = 0.5 * v @ v - mu / rn
-    p = (h @ h) / mu
+    e = samebits.norm3(e_vec)
+    energy = 0.5 * float(samebits.dot(v, v)) - mu / rn
+    p = float(samebits.dot(h, h)) / mu
     rp = p / (1.0 + e)
-    if energy >= 0.0 and r @ v >= 0.0:
+    if energy >= 0.0 and samebits.dot(r, v) >= 0.0:
         return math.inf
     return rp - model.planet.radius_m
 
@@ -63,7 +64,7 @@ def coast_to_interface(
     unit = from_flight(orbit_alt_m, lat_deg, lon_deg, 1.0, 0.0, heading_deg, pl.radius_m)
     r = unit[:3]
     that = unit[3:6]
-    up = r / np.linalg.norm(r)
+    up = r / samebits.norm3(r)
     pt = math.radians(pitch_deg)
     v_in = vc * that + dv_mps * (-math.cos(pt) * that - math.sin(pt) * up)
     v_rel = v_in - np.cross([0.0, 0.0, omega], r)
@@ -72,7 +73,7 @@ def coast_to_interface(
         atmosphere=VACUUM,
         end_alt_m=model.ei_alt_m,
         end_speed_mps=0.0,
-        t_max_s=3 * 2 * math.pi * math.sqrt(r0**3 / pl.mu_m3ps2),
+        t_max_s=3 * 2 * math.pi * math.sqrt(math.pow(r0, 3) / pl.mu_m3ps2),
     )
     x, a, c, k = coast.initial(
         orbit_alt_m, lat_deg, lon_deg, 1.0, 0.0, heading_deg, 0.0, 0.0, attached=False
@@ -98,11 +99,11 @@ def coast_time_s(x6, model, alt_m: float) -> float | None:
     r = np.asarray(x6[:3], float)
     v = inertial_velocity(x6, omega)
     rt = model.planet.radius_m + alt_m
-    r0 = float(np.linalg.norm(r))
+    r0 = samebits.norm3(r)
     if r0 <= rt:
         return 0.0
-    rv = float(r @ v)
-    v2 = float(v @ v)
+    rv = float(samebits.dot(r, v))
+    v2 = float(samebits.dot(v, v))
     if model.gravity == "none":
         disc = rv * rv - v2 * (r0 * r0 - rt * rt)
         if v2 == 0.0 or disc < 0.0 or rv >= 0.0:
@@ -111,13 +112,14 @@ def coast_time_s(x6, model, alt_m: float) -> float | None:
     mu = model.planet.mu_m3ps2
     energy = 0.5 * v2 - mu / r0
     hv = np.cross(r, v)
-    e = math.sqrt(max(0.0, 1.0 + 2.0 * energy * float(hv @ hv) / mu**2))
-    p = float(hv @ hv) / mu
+    h2 = float(samebits.dot(hv, hv))
+    e = math.sqrt(max(0.0, 1.0 + 2.0 * energy * h2 / mu**2))
+    p = h2 / mu
     if p / (1.0 + e) >= rt or e == 0.0:  # the perigee is above alt_m
         return math.inf
     if energy < 0.0:  # ellipse: eccentric anomaly E
         a = -mu / (2.0 * energy)
-        n = math.sqrt(mu / a**3)
+        n = math.sqrt(mu / math.pow(a, 3))
         e0 = math.acos(min(1.0, max(-1.0, (1.0 - r0 / a) / e)))
         if rv < 0.0:
             e0 = 2.0 * math.pi - e0  # inbound: past the apoapsis
@@ -126,7 +128,7 @@ def coast_time_s(x6, model, alt_m: float) -> float | None:
     if rv >= 0.0:  # hyperbola (or parabola), outbound
         return math.inf
     a = mu / (2.0 * max(energy, 1e-300))  # hyperbolic anomaly F < 0 inbound
-    n = math.sqrt(mu / a**3)
+    n = math.sqrt(mu / math.pow(a, 3))
     f0 = -math.acosh(max(1.0, (1.0 + r0 / a) / e))
     f1 = -math.acosh(max(1.0, (1.0 + rt / a) / e))
     return ((e * math.sinh(f1) - f1) - (e * math.sinh(f0) - f0)) / n

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from simnode.physics import samebits
 from simnode.physics.integrate import fly_rows
 from simnode.physics.layout import K_ATTACHED, K_MATCH_ALT, K_MATCH_SPEED, K_MATCH_VR, P_DB_CDA
 
@@ -70,7 +71,7 @@ def glide_match_cd_area(model, row, alpha_deg: float, dt: float = SIZING_DT_S) -
         raise NoMatch(f"the vehicle has no lift at α {alpha_deg:g}°: there is no glide to meet")
     lo, hi = (math.log(s) for s in SIZE_RANGE_M2)
     for _ in range(ROUNDS):
-        sizes = np.exp(np.linspace(lo, hi, BATCH))
+        sizes = samebits.exp(np.linspace(lo, hi, BATCH))
         d = _mismatch(model, row, sizes, dt, ld)
         # climbing at M (d > 0) for light bodies, diving (d < 0) for heavy ones
         i = next((j for j in range(BATCH - 1) if d[j] > 0.0 and d[j + 1] <= 0.0), None)

@@ -7,7 +7,7 @@
 Every node is a zenoh client of the router (`--router`), on the address of its own
 host (tests/system/netns.py: veth pairs, 198.18.0.0/15, torn down at the end).
 
-- lockstep: the flight equals the one-host flight message for message (the hashes of
+- lockstep: the flight equals the one-host flight message for message (the lock of
   tests/unit/test_golden_closedloop.py, whose flights equal the bus's bit for bit);
 - real time with 20 ± 5 ms on the pilot's link (a userspace relay, tests/system/relay.py:
   the kernel here has no netem): the sim's round trip to the pilot is ≥ 40 ms (the relay
@@ -22,7 +22,6 @@ Under CI=true it runs (CI is root); elsewhere it skips, saying why, when namespa
 cannot be made. The figures measured are printed (`pytest -s`).
 """
 
-import hashlib
 import json
 import os
 import queue
@@ -30,14 +29,14 @@ import signal
 import threading
 import time
 
-import msgspec
 import pytest
 
 from flightlog.reader import read_mcap
 from reentry.launch import lockstep_options, node_command
+from tests import locks
 from tests.system import netns
 from tests.system.conftest import said_once
-from tests.unit.test_golden_closedloop import GOLDEN
+from tests.unit.test_golden_closedloop import lock_path
 
 PORT, RELAY_PORT = 7447, 7448
 LEASE = "1000"
@@ -104,18 +103,10 @@ def _ep(h, host, port=PORT):
     return ["--router", f"tcp/{h.router_ip(host)}:{port}"]
 
 
-def _hashes(mcap) -> dict[str, str]:
-    """The golden test's hashes, of the messages the recorder logged."""
-    out = {}
-    for topic in ("sim/state", "guidance/command", "guidance/footprint", "pilot/control"):
-        h = hashlib.sha256()
-        msgs = said_once([m for _, _, m in read_mcap(str(mcap), topic)])
-        for m in msgs:
-            d = msgspec.to_builtins(m)
-            d.pop("compute_ms", None)
-            h.update(msgspec.json.encode(d, order="sorted"))
-        out[topic] = f"{len(msgs)}:{h.hexdigest()[:32]}"
-    return out
+def _logged(mcap) -> dict[str, list]:
+    """The messages of the golden test's topics the recorder logged, each said once."""
+    topics = ("sim/state", "guidance/command", "guidance/footprint", "pilot/control")
+    return {t: said_once([m for _, _, m in read_mcap(str(mcap), t)]) for t in topics}
 
 
 def _errors(p) -> str:
@@ -166,8 +157,8 @@ def test_lockstep_across_hosts_equals_one_host(hosts, tmp_path):
         f"lockstep across hosts: {seen['counts'].get('sim/state')} states in {flight_s:.1f} s, "
         f"outcome {summary['outcome']}"
     )
-    got = _hashes(mcap)
-    assert got == GOLDEN[(preset, "autopilot", "wingrove")], got
+    got = locks.differences(locks.load(lock_path(preset, "autopilot", "wingrove")), _logged(mcap))
+    assert not got, "\n".join(got)
     # the observer on the third host saw every state the recorder logged
     assert seen["counts"]["sim/state"] == len(list(read_mcap(str(mcap), "sim/state")))
 

@@ -24,9 +24,23 @@ from guidance_node.steering import steer
 from simnode.physics.frames import great_circle_m
 from simnode.scenario import load, preset_names
 from simnode.sim.simulation import Simulation
+from tests.locks import field_differences
 
 GOLDEN = Path(__file__).resolve().parents[1] / "golden" / "guidance.json"
 FRACTIONS = (0.0, 1 / 3, 2 / 3)
+# exact: the grid's trims and the kernel's landings, outcomes and edges
+EXACT = (
+    "alphas_deg",
+    "banks_deg",
+    "landing_lat_deg",
+    "landing_lon_deg",
+    "outcome",
+    "destination_inside",
+    "edges",
+)
+# held to a tolerance that speed work must meet (the module's doc): the outline is
+# traced, simplified and refined in other orders of operations as it gets faster,
+# and the commands are solved from it
 BOUNDARY_TOL_M = 1.0
 COMMAND_TOL_DEG = 1e-9
 
@@ -93,12 +107,10 @@ def test_guidance_outputs_unchanged(preset, golden):
     radius_m = load(preset).model.planet.radius_m
     for w, g in zip(want, got, strict=True):
         at = f"{preset} t={w['t_s']:.1f} s"
-        assert g["alphas_deg"] == w["alphas_deg"] and g["banks_deg"] == w["banks_deg"], at
-        assert g["landing_lat_deg"] == w["landing_lat_deg"], at
-        assert g["landing_lon_deg"] == w["landing_lon_deg"], at
-        assert g["outcome"] == w["outcome"], at
-        assert g["destination_inside"] == w["destination_inside"], at
-        assert g["edges"] == w["edges"], at
+        exact = [k for k in EXACT if g[k] != w[k]]
+        assert not exact, f"{at}: " + "; ".join(
+            f"{k}{line}" for k in exact for line in field_differences(w[k], g[k])
+        )
         assert len(g["boundaries"]) == len(w["boundaries"]), at
         for rg, rw in zip(g["boundaries"], w["boundaries"]):
             d = max(_ring_distance_m(rg, rw, radius_m), _ring_distance_m(rw, rg, radius_m))

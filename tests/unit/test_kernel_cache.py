@@ -7,6 +7,7 @@ inlines), run again in a new process. With numba's own per-file check the
 second process would load the stale machine code and print the old heat rate.
 """
 
+import re
 import shutil
 import subprocess
 import sys
@@ -108,6 +109,6 @@ def test_every_module_with_cached_kernels_is_decorated_under_the_hashed_dir():
     with_njit = sorted(
         f.stem
         for f in folder.glob("*.py")
-        if f.stem != "__init__" and "@njit(cache=True)" in f.read_text()
+        if f.stem != "__init__" and re.search(r"^@\w+\(.*cache=True", f.read_text(), re.M)
     )
     assert with_njit == sorted(physics._KERNEL_MODULES)
