@@ -1,11 +1,19 @@
 """`reentry fly --web` flown from headless Chromium: real nodes, a real browser.
 
-One flight of the lecture's glider in real time, its station on a free port, its bus
+A flight of the lecture's glider in real time, its station on a free port, its bus
 secured (`--secure`: TLS links, passwords and the ACL of `reentry secure-setup`, the
 tabs with the console's credentials); a test peer on the bus (tests/system/conftest.py
-`Observer`, with the observer's) hears what the sim, guidance and the tabs say; pages are driven over the DevTools pipe (tests/system/browser.py), keys
-typed as a keyboard types them, a gamepad emulated by a script that stands in for
-`navigator.getGamepads`. The tests run in order on that one flight:
+`Observer`, with the observer's) hears what the sim, guidance and the tabs say; pages
+are driven over the DevTools pipe (tests/system/browser.py), keys typed as a keyboard
+types them, a gamepad emulated by a script that stands in for `navigator.getGamepads`.
+
+One Chromium serves the module, and one flight at a time flies in it. The tests that
+leave their flight flying share one, its pilot's tab (pilot-1, holding control) open
+from the start; each test opens the other tabs it needs and closes them, and reads
+nothing another test made (the controls said since it began, what its own tabs show
+or send). Before each test the shared flight is checked (flying, pilot-1 in control)
+and replaced by a new one if it is not; the test that ends a flight flies one of its
+own. So each test passes alone, and in any order:
 
 - the page draws the footprint and the instruments: the lines' labels are the α and σ
   of the footprint message, the altitude shown is that of the sim/state it names, and
@@ -14,7 +22,7 @@ typed as a keyboard types them, a gamepad emulated by a script that stands in fo
 - a second tab is its own pilot on the bus, flies once control is handed to it;
   an observer tab cannot fly (screenshot out/station-observer.png);
 - a frozen tab (a hidden one draws nothing) is sent nothing: its frames are held, the
-  others fly on, and back it shows the latest;
+  others fly on, and back it draws the latest;
 - a station bound beyond loopback refuses a wrong token, and serves the right one;
 - closing the pilot's tab leaves control to the standby autopilot, and a new tab takes
   it back (`a`); Ctrl-C stops every node, and the flight log holds the tabs' controls.
@@ -25,6 +33,7 @@ installs it: .ci/run).
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -33,6 +42,7 @@ import time
 import urllib.error
 import urllib.request
 import uuid
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import pytest
@@ -40,7 +50,7 @@ import pytest
 from contract import sessions
 from flightlog.reader import read_mcap
 from tests.conftest import BIN
-from tests.system.browser import chromium, find_chromium
+from tests.system.browser import BrowserError, chromium, find_chromium
 from tests.system.conftest import Observer, Output, interrupt, nodes_left, until
 
 pytestmark = pytest.mark.timeout(300)
@@ -55,6 +65,10 @@ window.__pad = {id: "emulated test pad", index: 0, connected: true, mapping: "st
 Object.defineProperty(navigator, "getGamepads",
   {configurable: true, value: () => [window.__pad, null, null, null]});
 """
+PAD_AT_REST = (
+    "window.__pad.axes = [0, 0, 0, 0]; window.__pad.buttons.forEach((b, i) => "
+    "{ window.__pad.buttons[i] = {pressed: false, touched: false, value: 0}; })"
+)
 
 
 def _need_chromium() -> None:
@@ -68,7 +82,13 @@ def _need_chromium() -> None:
 
 
 class Flight:
-    def __init__(self, tmp: Path):
+    """One `reentry fly --web` and the test's peer on its bus; `fly()` opens its pilot's tab
+    (pilot-1, the emulated gamepad in it) and waits until that tab flies."""
+
+    def __init__(self, tmp: Path, browser):
+        self.browser = browser
+        self.pilot = None
+        self.bus = None
         self.session = f"web-{uuid.uuid4().hex[:8]}"
         self.run_dir, self.out, self.creds = tmp / "run", tmp / "out", tmp / "creds"
         self.env = dict(os.environ, REENTRY_RUNTIME_DIR=str(self.run_dir), PYTHONUNBUFFERED="1")
@@ -86,15 +106,41 @@ class Flight:
             start_new_session=True,
         )
         self.output = Output(self.proc.stdout)
-        self.url = until(lambda: self.output.find(r"station: (http://\S+/)\s*$"), 90, 0.1)
-        assert self.url, "no station URL printed:\n" + self.output.text()[-3000:]
-        os.environ["REENTRY_RUNTIME_DIR"] = str(self.run_dir)
         try:
-            eps = sessions.connect_endpoints(sessions.read(self.session))
-        finally:
-            del os.environ["REENTRY_RUNTIME_DIR"]
-        assert all(ep.startswith("tls/") for ep in eps), eps
-        self.bus = Observer(self.session, eps, zenoh_config=str(self.creds / "observer.json5"))
+            self.url = until(lambda: self.output.find(r"station: (http://\S+/)\s*$"), 90, 0.1)
+            assert self.url, "no station URL printed:\n" + self.output.text()[-3000:]
+            os.environ["REENTRY_RUNTIME_DIR"] = str(self.run_dir)
+            try:
+                eps = sessions.connect_endpoints(sessions.read(self.session))
+            finally:
+                del os.environ["REENTRY_RUNTIME_DIR"]
+            assert all(ep.startswith("tls/") for ep in eps), eps
+            self.bus = Observer(self.session, eps, zenoh_config=str(self.creds / "observer.json5"))
+        except BaseException:
+            interrupt(self.proc, timeout=90)
+            raise
+
+    def fly(self, timeout=60.0) -> None:
+        self.pilot = self.browser.new_tab(WIDTH, HEIGHT)
+        self.pilot.before_each_page(FAKE_GAMEPAD)
+        self.pilot.open(self.url)
+        assert until(lambda: self.holder() == "pilot-1", timeout), (
+            f"pilot-1 never held control (holder {self.holder()})"
+        )
+        _wait_page(self.pilot, "s.last && s.last.state && s.last.role === 'PILOT'", timeout)
+
+    def flying(self) -> str:
+        """'' while the flight is as its tests leave it (running, pilot-1 in control and
+        its page showing it), else what is not."""
+        if self.proc.poll() is not None:
+            return f"fly ended ({self.proc.returncode})"
+        if self.holder() != "pilot-1":
+            return f"control is with {self.holder()}"
+        try:
+            role = _page(self.pilot, "s.last && s.last.role")
+        except BrowserError as e:
+            return f"the pilot's tab: {e}"
+        return "" if role == "PILOT" else f"the pilot's tab shows {role}"
 
     def states(self):
         return [m for _, m in self.bus.of("sim/state") if m is not None]
@@ -106,6 +152,10 @@ class Flight:
     def holder(self):
         st = [m for _, m in self.bus.of("sim/status") if m is not None]
         return st[-1].pilot_id if st else None
+
+    def pilots(self):
+        st = [m for _, m in self.bus.of("sim/status") if m is not None]
+        return list(st[-1].pilots or []) if st else []
 
     def stop(self) -> int:
         if self.proc.poll() is None:
@@ -120,21 +170,92 @@ class Flight:
             self.bus.close()
             self.bus = None
 
+    def end(self) -> None:
+        """Its pilot's tab closed, every node stopped, the bus closed, whatever is left."""
+        try:
+            if self.pilot is not None:
+                self.pilot.close()
+        except BrowserError:
+            pass  # closed already
+        finally:
+            interrupt(self.proc, timeout=90)
+            self.close_bus()
+
+
+class Flights:
+    """The module's Chromium and its flights, one flying at a time."""
+
+    def __init__(self, tmp_path_factory, browser):
+        self.tmp, self.browser = tmp_path_factory, browser
+        self.current: Flight | None = None
+
+    def _new(self) -> Flight:
+        f = Flight(self.tmp.mktemp("station"), self.browser)
+        try:
+            f.fly()
+        except BaseException:
+            f.end()
+            raise
+        return f
+
+    def shared(self) -> Flight:
+        """The flight the tests share: this one if it is as they leave it, else a new one."""
+        if self.current is not None:
+            wrong = self.current.flying()
+            if not wrong:
+                return self.current
+            print(f"the shared flight {self.current.session}: {wrong}; a new one")
+            self.end()
+        self.current = self._new()
+        return self.current
+
+    def own(self) -> Flight:
+        """A new flight for one test alone (the shared one ended first: one flies at a time)."""
+        self.end()
+        return self._new()
+
+    def end(self) -> None:
+        if self.current is not None:
+            f, self.current = self.current, None
+            f.end()
+
 
 @pytest.fixture(scope="module")
-def flight(tmp_path_factory):
+def flights(tmp_path_factory):
     _need_chromium()
-    f = Flight(tmp_path_factory.mktemp("station"))
+    with chromium(WIDTH, HEIGHT) as b:
+        fl = Flights(tmp_path_factory, b)
+        try:
+            yield fl
+        finally:
+            fl.end()
+
+
+@pytest.fixture
+def flight(flights):
+    """The shared flight, its pilot-1 in control."""
+    return flights.shared()
+
+
+@pytest.fixture
+def own_flight(flights):
+    """A flight of the test's own, which it may end; ended after the test whatever happens."""
+    f = flights.own()
     try:
-        with chromium(WIDTH, HEIGHT) as b:
-            f.browser = b
-            f.pilot = b.first
-            f.pilot.before_each_page(FAKE_GAMEPAD)
-            f.pilot.open(f.url)
-            yield f
+        yield f
     finally:
-        interrupt(f.proc, timeout=90)
-        f.close_bus()
+        f.end()
+
+
+@contextmanager
+def _tab(flight, url=None, width=WIDTH, height=HEIGHT):
+    """A new tab (a window of its own) on `url` (the flight's station), closed after."""
+    tab = flight.browser.new_tab(width, height)
+    try:
+        tab.open(url or flight.url)
+        yield tab
+    finally:
+        tab.close()
 
 
 def _page(tab, expr):
@@ -233,11 +354,29 @@ def _cmd_reaches(flight, alpha=None, bank=None, timeout=15.0):
     return until(ok, timeout, 0.05)
 
 
+def _hand_over(flight, tab, me, to):
+    """`h` in `tab` (pilot `me`, holding control) once its page lists `to` as the only other
+    pilot console (`h` gives control to the first in the sim's list); `to` holds it after."""
+    others = (
+        f"s.last.status.pilots.filter(p => p !== {json.dumps(me)} && p !== s.last.autopilot_id)"
+    )
+    _wait_page(tab, f"s.last.status && {others}.join() === {json.dumps(to)}", 10, f"{to} listed")
+    tab.press("h")
+    assert until(lambda: flight.holder() == to, 10), flight.holder()
+
+
+def _controls_of(flight, pilot_id, since):
+    return [
+        m for tm, m in flight.bus.of("pilot/control") if m and m.pilot_id == pilot_id and tm > since
+    ]
+
+
 def test_keys_move_the_commanded_trim_on_the_bus(flight):
     p = flight.pilot
+    t0 = time.monotonic()
 
     def controls():
-        return [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == "pilot-1"]
+        return _controls_of(flight, "pilot-1", t0)
 
     # the test's peer hears the station's controls over its own link, found by gossip
     assert until(controls, 20), "the test's peer never heard the station's pilot/control"
@@ -260,84 +399,87 @@ def test_keys_move_the_commanded_trim_on_the_bus(flight):
 
 def test_an_emulated_gamepad_flies_too(flight):
     p = flight.pilot
-    _wait_page(p, "s.gamepad === 'emulated test pad'", 5, "the gamepad")
-    assert "emulated test pad" in p.evaluate("document.getElementById('gamepad').textContent")
-    s0 = flight.latest_state()
-    # stick back and right: α up, σ right, at a rate, for about a second
-    p.evaluate("window.__pad.axes = [0.6, 0.8, 0, 0]")
-    time.sleep(1.0)
-    p.evaluate("window.__pad.axes = [0, 0, 0, 0]")
-    time.sleep(0.5)
-    s1 = flight.latest_state()
-    assert s1.alpha_cmd_deg > s0.alpha_cmd_deg + 0.5, (s0.alpha_cmd_deg, s1.alpha_cmd_deg)
-    assert s1.bank_cmd_deg > s0.bank_cmd_deg + 2.0, (s0.bank_cmd_deg, s1.bank_cmd_deg)
-    # inside the deadband the stick commands nothing
-    p.evaluate("window.__pad.axes = [0.1, -0.1, 0, 0]")
-    time.sleep(0.6)
-    s2 = flight.latest_state()
-    assert (s2.alpha_cmd_deg, s2.bank_cmd_deg) == (s1.alpha_cmd_deg, s1.bank_cmd_deg)
-    # button A reverses the bank
-    p.evaluate("window.__pad.buttons[0] = {pressed: true, touched: true, value: 1}")
-    assert _cmd_reaches(flight, bank=-s2.bank_cmd_deg)
-    p.evaluate("window.__pad.buttons[0] = {pressed: false, touched: false, value: 0}")
+    try:
+        _wait_page(p, "s.gamepad === 'emulated test pad'", 5, "the gamepad")
+        assert "emulated test pad" in p.evaluate("document.getElementById('gamepad').textContent")
+        s0 = flight.latest_state()
+        # stick back and right: α up, σ right, at a rate, for about a second
+        p.evaluate("window.__pad.axes = [0.6, 0.8, 0, 0]")
+        time.sleep(1.0)
+        p.evaluate("window.__pad.axes = [0, 0, 0, 0]")
+        time.sleep(0.5)
+        s1 = flight.latest_state()
+        assert s1.alpha_cmd_deg > s0.alpha_cmd_deg + 0.5, (s0.alpha_cmd_deg, s1.alpha_cmd_deg)
+        assert s1.bank_cmd_deg > s0.bank_cmd_deg + 2.0, (s0.bank_cmd_deg, s1.bank_cmd_deg)
+        # inside the deadband the stick commands nothing
+        p.evaluate("window.__pad.axes = [0.1, -0.1, 0, 0]")
+        time.sleep(0.6)
+        s2 = flight.latest_state()
+        assert (s2.alpha_cmd_deg, s2.bank_cmd_deg) == (s1.alpha_cmd_deg, s1.bank_cmd_deg)
+        # button A reverses the bank
+        p.evaluate("window.__pad.buttons[0] = {pressed: true, touched: true, value: 1}")
+        assert _cmd_reaches(flight, bank=-s2.bank_cmd_deg)
+    finally:
+        p.evaluate(PAD_AT_REST)
 
 
 def test_a_second_tab_is_its_own_pilot_and_an_observer_cannot_fly(flight):
-    second = flight.browser.new_tab(WIDTH, HEIGHT)
-    second.open(flight.url)
-    _wait_page(second, "s.last && s.last.state", 30)
-    assert _page(second, "s.last.me") == "pilot-2"
-    assert _page(second, "s.last.role") == "OBSERVER"  # pilot-1 holds control
-    assert until(lambda: "pilot-2" in (flight.bus.of("sim/status")[-1][1].pilots or []), 10)
-    watcher = flight.browser.new_tab(WIDTH, HEIGHT)
-    watcher.open(flight.url + "?role=observer")
-    _wait_page(watcher, "s.last && s.last.state && s.fp", 30)
-    assert _page(watcher, "s.last.observer") is True
-    me = _page(watcher, "s.last.me")
-    before = flight.latest_state().alpha_cmd_deg
-    for key in ("ArrowUp", "ArrowUp", "t", "a"):
-        watcher.press(key)
-    _wait_page(watcher, "s.last.note.startsWith('observer')", 10, "the observer's refusal")
-    time.sleep(0.5)
-    assert flight.latest_state().alpha_cmd_deg == before
-    assert not [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == me]
-    assert not [m for _, m in flight.bus.of("sim/command") if m and m.pilot_id == me]
-    # the second tab cannot fly either until pilot-1 hands control over (h)
-    second.press("ArrowUp")
-    _wait_page(second, "s.last.note.startsWith('control is with pilot-1')", 10)
-    flight.pilot.press("h")
-    assert until(lambda: flight.holder() == "pilot-2", 10), flight.holder()
-    _wait_page(second, "s.last.role === 'PILOT'", 10)
-    a0 = flight.latest_state().alpha_cmd_deg
-    second.press("ArrowDown")
-    assert _cmd_reaches(flight, a0 - 0.5)
-    assert until(
-        lambda: [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == "pilot-2"], 5
-    )
-    second.press("h")  # and back to pilot-1
-    assert until(lambda: flight.holder() == "pilot-1", 10), flight.holder()
-    SHOTS.mkdir(exist_ok=True)
-    watcher.screenshot().save(SHOTS / "station-observer.png")
-    flight.second, flight.watcher = second, watcher
+    with ExitStack() as tabs:
+        second = tabs.enter_context(_tab(flight))
+        _wait_page(second, "s.last && s.last.state", 30)
+        two = _page(second, "s.last.me")
+        assert re.fullmatch(r"pilot-\d+", two) and two != "pilot-1", two
+        assert _page(second, "s.last.role") == "OBSERVER"  # pilot-1 holds control
+        assert until(lambda: two in flight.pilots(), 10), flight.pilots()
+        watcher = tabs.enter_context(_tab(flight, flight.url + "?role=observer"))
+        _wait_page(watcher, "s.last && s.last.state && s.fp", 30)
+        assert _page(watcher, "s.last.observer") is True
+        me = _page(watcher, "s.last.me")
+        before = flight.latest_state().alpha_cmd_deg
+        for key in ("ArrowUp", "ArrowUp", "t", "a"):
+            watcher.press(key)
+        _wait_page(watcher, "s.last.note.startsWith('observer')", 10, "the observer's refusal")
+        time.sleep(0.5)
+        assert flight.latest_state().alpha_cmd_deg == before
+        assert not [m for _, m in flight.bus.of("pilot/control") if m and m.pilot_id == me]
+        assert not [m for _, m in flight.bus.of("sim/command") if m and m.pilot_id == me]
+        # the second tab cannot fly either until pilot-1 hands control over (h)
+        second.press("ArrowUp")
+        _wait_page(second, "s.last.note.startsWith('control is with pilot-1')", 10)
+        _hand_over(flight, flight.pilot, "pilot-1", two)
+        _wait_page(second, "s.last.role === 'PILOT'", 10)
+        a0 = flight.latest_state().alpha_cmd_deg
+        second.press("ArrowDown")
+        assert _cmd_reaches(flight, a0 - 0.5)
+        assert until(lambda: _controls_of(flight, two, 0.0), 5)
+        _hand_over(flight, second, two, "pilot-1")  # and back
+        SHOTS.mkdir(exist_ok=True)
+        watcher.screenshot().save(SHOTS / "station-observer.png")
 
 
 def test_a_frozen_tab_is_sent_nothing_and_shows_the_latest_when_back(flight):
-    w = flight.watcher
-    w.call("Page.setWebLifecycleState", state="frozen")
-    n_pilot = _page(flight.pilot, "s.drawn")
-    time.sleep(2.0)
-    # the others fly on
-    assert _page(flight.pilot, "s.drawn") > n_pilot + 5
-    held0 = _page(w, "s.last.server.held")
-    w.call("Page.setWebLifecycleState", state="active")
-    # frozen, a page is hidden too; headless Chromium shows it again as focused
-    w.call("Emulation.setFocusEmulationEnabled", enabled=True)
-    t_back = flight.latest_state().t_ns * 1e-9
-    # what was in flight is drawn first, then the latest: nothing was queued for it
-    _wait_page(w, f"s.last.state.t_s >= {t_back - 0.5}", 5, "the latest state")
-    held = _page(w, "s.last.server.held") - held0
-    print(f"frames held for a tab frozen 2 s: {held}")
-    assert held >= 10, held
+    with _tab(flight, flight.url + "?role=observer") as w:
+        _wait_page(w, "s.last && s.last.state && s.last.server", 30, "frames")
+        w.call("Page.setWebLifecycleState", state="frozen")
+        n_pilot = _page(flight.pilot, "s.drawn")
+        time.sleep(2.0)
+        # the others fly on
+        assert _page(flight.pilot, "s.drawn") > n_pilot + 5
+        drawn0, held0 = _page(w, "[s.drawn, s.last.server.held]")
+        w.call("Page.setWebLifecycleState", state="active")
+        # frozen, a page is hidden too; headless Chromium shows it again as focused
+        w.call("Emulation.setFocusEmulationEnabled", enabled=True)
+        t_back = flight.latest_state().t_ns * 1e-9
+        # what was in flight is drawn first, then the latest: nothing was queued for it. A
+        # frame the page has drawn since (its count past that when frozen) shows the latest
+        # state, however long a loaded machine takes to draw again
+        latest = f"s.drawn > {drawn0} && s.last.state.t_s >= {t_back - 0.5}"
+        back = until(lambda: _page(w, f"{latest} && [s.last.server.held]"), 60, 0.2)
+        seen = _page(w, "[s.drawn, s.last.state.t_s, document.visibilityState]")
+        assert back, f"the page never drew the latest state ({t_back:.1f} s): {seen}"
+        held = back[0] - held0
+        print(f"frames held for a tab frozen 2 s: {held}; drawn back: {seen[0] - drawn0}")
+        assert held >= 10, held
 
 
 def test_a_station_bound_beyond_loopback_needs_its_token(flight):
@@ -360,45 +502,45 @@ def test_a_station_bound_beyond_loopback_needs_its_token(flight):
             assert e.value.code == 403, path
         with urllib.request.urlopen(f"{base}/?token={token}", timeout=10) as r:
             assert r.status == 200 and b"station.js" in r.read()
-        tab = flight.browser.new_tab(1024, 700)
-        tab.open(f"{base}/?token=wrong")
-        assert "wrong or missing token" in tab.evaluate("document.body.innerText")
-        tab.open(f"{base}/?token={token}")
-        _wait_page(tab, "s.last && s.last.state", 30, "frames through the token")
-        assert re.fullmatch(r"web-[0-9a-f]{3}-1", _page(tab, "s.last.me"))
-        tab.close()
+        with _tab(flight, f"{base}/?token=wrong", 1024, 700) as tab:
+            assert "wrong or missing token" in tab.evaluate("document.body.innerText")
+            tab.open(f"{base}/?token={token}")
+            _wait_page(tab, "s.last && s.last.state", 30, "frames through the token")
+            assert re.fullmatch(r"web-[0-9a-f]{3}-1", _page(tab, "s.last.me"))
     finally:
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
 
 
-def test_closing_the_pilots_tab_leaves_control_to_the_autopilot(flight):
-    assert flight.holder() == "pilot-1"
-    flight.pilot.close()
-    assert until(lambda: flight.holder() == "autopilot", 15), flight.holder()
-    t = time.monotonic()
-    assert until(
-        lambda: [
-            m
-            for tm, m in flight.bus.of("pilot/control")
-            if m and m.pilot_id == "autopilot" and tm > t
-        ],
-        10,
-    )
-    _wait_page(flight.second, "s.last.role === 'AUTOPILOT'", 10)
-    # the pilot comes back (a new tab: a new id) and takes control from the autopilot
-    back = flight.browser.new_tab(WIDTH, HEIGHT)
-    back.open(flight.url)
-    _wait_page(back, "s.last && s.last.role === 'AUTOPILOT' && s.last.state", 30)
-    me = _page(back, "s.last.me")
-    assert me not in ("pilot-1", "pilot-2"), me
-    back.press("a")
-    assert until(lambda: flight.holder() == me, 10), flight.holder()
-    _wait_page(back, "s.last.role === 'PILOT'", 10)
-    a0 = flight.latest_state().alpha_cmd_deg
-    back.press("ArrowUp")
-    assert _cmd_reaches(flight, a0 + 0.5), (a0, flight.states()[-1].alpha_cmd_deg)
-    rc = flight.stop()
+def test_closing_the_pilots_tab_leaves_control_to_the_autopilot(own_flight):
+    flight = own_flight
+    with ExitStack() as tabs:
+        # a second pilot, which flies a moment (its controls are in the flight log) and
+        # watches
+        second = tabs.enter_context(_tab(flight))
+        _wait_page(second, "s.last && s.last.state", 30)
+        assert _page(second, "s.last.me") == "pilot-2"
+        _hand_over(flight, flight.pilot, "pilot-1", "pilot-2")
+        assert until(lambda: _controls_of(flight, "pilot-2", 0.0), 5)
+        _hand_over(flight, second, "pilot-2", "pilot-1")
+        assert flight.holder() == "pilot-1"
+        flight.pilot.close()
+        assert until(lambda: flight.holder() == "autopilot", 15), flight.holder()
+        t = time.monotonic()
+        assert until(lambda: _controls_of(flight, "autopilot", t), 10)
+        _wait_page(second, "s.last.role === 'AUTOPILOT'", 10)
+        # the pilot comes back (a new tab: a new id) and takes control from the autopilot
+        back = tabs.enter_context(_tab(flight))
+        _wait_page(back, "s.last && s.last.role === 'AUTOPILOT' && s.last.state", 30)
+        me = _page(back, "s.last.me")
+        assert me not in ("pilot-1", "pilot-2"), me
+        back.press("a")
+        assert until(lambda: flight.holder() == me, 10), flight.holder()
+        _wait_page(back, "s.last.role === 'PILOT'", 10)
+        a0 = flight.latest_state().alpha_cmd_deg
+        back.press("ArrowUp")
+        assert _cmd_reaches(flight, a0 + 0.5), (a0, flight.states()[-1].alpha_cmd_deg)
+        rc = flight.stop()
     assert rc == 0, flight.output.text()[-3000:]
     assert until(lambda: nodes_left(flight.session) == [], 30, 0.2), nodes_left(flight.session)
     assert "flight log" in flight.output.text()
