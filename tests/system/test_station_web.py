@@ -128,6 +128,11 @@ class Flight:
             f"pilot-1 never held control (holder {self.holder()})"
         )
         _wait_page(self.pilot, "s.last && s.last.state && s.last.role === 'PILOT'", timeout)
+        # the test's peer hears the station's controls over a link of its own, found by
+        # gossip: the tests read that link, so it must exist before they do
+        assert until(lambda: _controls_of(self, "pilot-1", 0.0), 20), (
+            "the test's peer never heard the station's pilot/control"
+        )
 
     def flying(self) -> str:
         """'' while the flight is as its tests leave it (running, pilot-1 in control and
