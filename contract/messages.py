@@ -180,7 +180,8 @@ class GuidanceFootprint(_Msg):
 #   limits      reachable only by breaking the load or heat limit
 # Nothing to steer (the command holds a trim; the prediction is that trim's):
 #   coast           above the entry interface: no air to steer with yet (holds the trim flown)
-#   no_destination  the scenario has none (holds the scenario's trim)
+#   no_destination  the scenario has none (the trim flown while it lands within the limits,
+#                   else the nearest trim that does)
 #   no_lift         the vehicle has no lift to steer with (holds the trim flown)
 #   paused          the sim is paused (real time; holds the last command)
 #   ended           the entry is over (the last answer of the session)

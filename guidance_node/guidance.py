@@ -12,7 +12,8 @@ Every state it is asked about gets an answer (`command`), in every phase:
 - above the entry interface: `coast`, the trim flown held, its prediction
   from the coasting state (no air to steer with yet);
 - a vehicle without lift: `no_lift`, the trim flown held;
-- no destination: `no_destination`, the scenario's trim held;
+- no destination: `no_destination`, the trim nearest to the one flown that lands
+  within the limits (`landing.landing_trim`: the trim flown while it does);
 - the entry over: `ended`.
 
 A state whose step is lower than the last one's is a sim reset: every memory
@@ -23,6 +24,7 @@ over, so a flight after a reset is the fresh flight's.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -30,6 +32,7 @@ import numpy as np
 
 from contract import messages as M
 from guidance_node.footprint import TrackFrame, has_lift
+from guidance_node.landing import landing_trim
 from guidance_node.predictor import Predictor, current_trim
 from guidance_node.reach import REACHABLE_TOL_M, vehicle_footprint
 from guidance_node.results import SteeringMemory
@@ -172,6 +175,7 @@ class Guidance:
         self.destination = scenario.destination
         v = scenario.model.vehicle
         self.lift = has_lift(v)
+        self.flies_alpha = auto_mode(v) == "alpha_bank"
         self.steer_mode = "predictor_corrector" if mode == "predictor-corrector" else auto_mode(v)
         self.resets = 0
         self._clear()
@@ -230,14 +234,17 @@ class Guidance:
                 "the vehicle has no lift to steer with: holding the trim flown",
             )
         elif self.destination is None:
-            sc = self.scenario
-            msg = self._held(
-                st,
-                sc.alpha_deg,
-                sc.bank_deg,
-                "no_destination",
-                "the scenario has no destination: holding its trim",
-            )
+            flown = current_trim(st)
+            t = landing_trim(self.predictor, st, *flown, self.flies_alpha)
+            if t.held:
+                detail = "no destination: holding the trim flown" + (
+                    ", which lands within the limits" if t.valid else ": no trim lands"
+                )
+            else:
+                detail = "no destination: the trim nearest to the one flown that lands" + (
+                    " within the limits" if t.valid else " (none within the limits)"
+                )
+            msg = self._held(st, t.alpha_deg, t.bank_deg, "no_destination", detail)
         else:
             s = steer(
                 self.predictor,
@@ -250,6 +257,8 @@ class Guidance:
             )
             if s.converged or s.reachable:
                 self._warm = (s.alpha_deg, s.bank_deg)
+            if s.outcome != "landed":
+                s = self._landing_instead(st, s)
             msg = command_message(s, st.step, st.t_ns, self._current(st))
         self.last = msg
         return msg
@@ -258,6 +267,38 @@ class Guidance:
         self._fp_step = max(self._fp_step, st.step)
         fp = vehicle_footprint(self.predictor, st, destination=self.destination).footprint
         return footprint_message(fp, st.step, st.t_ns)
+
+    def _landing_instead(self, st, s):
+        """The steering's answer when it lands; when it does not (its plan skips out,
+        out of reach), the trim nearest to the one flown that lands within the limits,
+        with the steering's reason: a skip-out is the pilot's choice, never guidance's
+        recommendation while a trim lands."""
+        t = landing_trim(self.predictor, st, *current_trim(st), self.flies_alpha)
+        row = t.prediction.row(t.row)
+        if row["outcome"] != "landed":
+            return s
+        m = self._miss(st, row["landing_lat_deg"], row["landing_lon_deg"])
+        return dataclasses.replace(
+            s,
+            alpha_deg=t.alpha_deg,
+            bank_deg=t.bank_deg,
+            predicted_lat_deg=m.lat_deg,
+            predicted_lon_deg=m.lon_deg,
+            predicted_miss_m=m.miss_m,
+            along_track_miss_m=m.along_m,
+            cross_track_miss_m=m.cross_m,
+            peak_load_g=row["peak_load_g"],
+            peak_heat_rate_wpm2=row["peak_heat_rate_wpm2"],
+            outcome="landed",
+            time_to_go_s=row["time_to_go_s"],
+            reachable=False,
+            converged=False,
+            reason=s.reason or ("too_long" if s.outcome == "skipped_out" else "too_short"),
+            detail=f"{s.detail}; its plan does not land ({s.outcome.replace('_', ' ')}): "
+            + ("the trim flown lands" if t.held else "the nearest trim that lands")
+            + ("" if t.valid else " (none within the limits)"),
+            trajectories=s.trajectories + len(t.prediction),
+        )
 
     def _held_trim(self, st) -> tuple[float, float]:
         if self.last is not None:

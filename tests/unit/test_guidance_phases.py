@@ -2,14 +2,19 @@
 a reset forgets everything. Pure logic (guidance_node.guidance, pilot_node.pilots),
 on the presets' own states from `Simulation`."""
 
+import dataclasses
 import math
 
 import msgspec
+import numpy as np
 import pytest
 
 from contract import messages as M
+from guidance_node import landing
 from guidance_node.guidance import Guidance
+from guidance_node.predictor import Predictor
 from pilot_node.pilots import AutopilotPilot
+from reentry import closedloop
 from simnode.scenario import load
 from simnode.sim.simulation import Simulation
 
@@ -92,12 +97,50 @@ def test_coast_above_the_interface_is_answered_from_the_coasting_state():
     )
 
 
-def test_no_destination_holds_the_scenarios_trim():
+def test_no_destination_holds_the_trim_flown_where_it_lands_within_the_limits():
     c = _wire(_answer("mars-etkin-glider"))
     sc = load("mars-etkin-glider")
     assert c.reason == "no_destination" and not c.reachable
     assert (c.alpha_deg, c.bank_deg) == (sc.alpha_deg, sc.bank_deg)
+    assert c.detail == "no destination: holding the trim flown, which lands within the limits"
     assert c.predicted_miss_m is None and c.time_to_go_s > 0
+
+
+def _capsule_lift_up_nowhere():
+    """The lunar-return capsule with no destination, lift up (σ 0): it skips out."""
+    return dataclasses.replace(
+        load("lunar-return-capsule").with_rate(10.0), destination=None, bank_deg=0.0
+    )
+
+
+def test_no_destination_recommends_the_nearest_trim_that_lands_within_the_limits():
+    sc = _capsule_lift_up_nowhere()
+    st = Simulation(sc).state_message()
+    pr = Predictor(sc)
+    assert pr.predict(st, [(sc.alpha_deg, 0.0)]).skipped_out[0]
+    c = _wire(Guidance(sc).command(st))
+    assert c.reason == "no_destination" and c.alpha_deg == sc.alpha_deg
+    assert c.detail.startswith("no destination: the trim nearest to the one flown that lands")
+    rec = pr.predict(st, [(c.alpha_deg, c.bank_deg)])
+    assert rec.valid[0] and rec.landed[0] and c.peak_load_g <= sc.model.load_limit_g
+    # nearer to the trim flown by the search's resolution, no trim lands within the limits
+    step = c.bank_deg / landing.SEGMENT_STEPS / 2**landing.BISECTIONS
+    assert 0.0 < step < 2.0, step
+    nearer = c.bank_deg - 1.01 * step * np.arange(1, 4)
+    assert not np.any(pr.predict(st, np.stack([np.full(3, c.alpha_deg), nearer], 1)).valid)
+
+
+@pytest.mark.parametrize("mode", ["wingrove", "predictor-corrector"])
+def test_the_autopilot_flies_it_and_lands_instead_of_skipping_out(mode):
+    sc = _capsule_lift_up_nowhere()
+    sim = Simulation(sc)
+    while not sim.done:
+        sim.tick()
+    assert sim.summary()["outcome"] == "skipped_out"  # the trim held, open loop
+    f = closedloop.fly(sc, "autopilot", mode=mode, rate_hz=10.0)
+    assert f.summary["outcome"] == "landed", f.summary["outcome"]
+    assert not f.summary["limits_exceeded"], f.summary["limits_exceeded"]
+    assert set(f.reasons) <= {"no_destination", "coast", "ended"}, f.reasons
 
 
 def test_a_body_without_lift_gets_no_lift_and_a_one_point_footprint():
@@ -249,3 +292,17 @@ def test_bank_only_guidance_holds_the_trim_alpha_not_the_pilots_error():
         c = Guidance(sc, mode).command(st)
         assert c.mode in ("bank_only", "predictor_corrector")
         assert c.alpha_deg == sc.alpha_deg == 20.0, mode
+
+
+def test_a_plan_that_does_not_land_is_never_the_recommendation():
+    """Generated seed 59, a lifting body (L/D 1.3) flown by the predictor-corrector:
+    its plan answers `too_short` and skips out; the trim nearest to the one flown that
+    lands is recommended instead, and the autopilot lands."""
+    from reentry import scenariogen
+
+    g = scenariogen.generate(59)
+    assert g.vehicle == "custom-lifting" and g.kind == "inside"
+    f = closedloop.fly(g.scenario(), "autopilot", mode="predictor-corrector", rate_hz=10.0)
+    assert f.summary["outcome"] == "landed", f.summary["outcome"]
+    assert not f.summary["limits_exceeded"], f.summary["limits_exceeded"]
+    assert f.reasons.get("too_short", 0) > 0  # out of reach, and said so
