@@ -677,6 +677,7 @@ def steer_predictor_corrector(
         peak_load_g=float(p.peak_load_g[i]),
         peak_heat_rate_wpm2=float(p.peak_heat_rate_wpm2[i]),
         outcome=p.outcome_name(i),
+        near_skip=bool(p.near_skip[i]),
         time_to_go_s=float(p.time_to_go_s[i]),
         reachable=reachable,
         converged=converged,

@@ -257,7 +257,7 @@ class Guidance:
             )
             if s.converged or s.reachable:
                 self._warm = (s.alpha_deg, s.bank_deg)
-            if s.outcome != "landed":
+            if s.outcome != "landed" or s.near_skip:
                 s = self._landing_instead(st, s)
             msg = command_message(s, st.step, st.t_ns, self._current(st))
         self.last = msg
@@ -269,13 +269,14 @@ class Guidance:
         return footprint_message(fp, st.step, st.t_ns)
 
     def _landing_instead(self, st, s):
-        """The steering's answer when it lands; when it does not (its plan skips out,
-        out of reach), the trim nearest to the one flown that lands within the limits,
+        """The steering's answer when it lands; when it does not (its plan skips out or
+        all but skips out, out of reach), the trim nearest to the one flown that lands
+        within the limits,
         with the steering's reason: a skip-out is the pilot's choice, never guidance's
         recommendation while a trim lands."""
         t = landing_trim(self.predictor, st, *current_trim(st), self.flies_alpha)
         row = t.prediction.row(t.row)
-        if row["outcome"] != "landed":
+        if row["outcome"] != "landed" or t.prediction.near_skip[t.row]:
             return s
         m = self._miss(st, row["landing_lat_deg"], row["landing_lon_deg"])
         return dataclasses.replace(
@@ -290,6 +291,7 @@ class Guidance:
             peak_load_g=row["peak_load_g"],
             peak_heat_rate_wpm2=row["peak_heat_rate_wpm2"],
             outcome="landed",
+            near_skip=bool(t.prediction.near_skip[t.row]),
             time_to_go_s=row["time_to_go_s"],
             reachable=False,
             converged=False,

@@ -25,6 +25,7 @@ class Steering:
     peak_load_g: float  # on the recommended path
     peak_heat_rate_wpm2: float
     outcome: str
+    near_skip: bool  # the path climbs back to within a margin of the interface first
     time_to_go_s: float
     reachable: bool
     converged: bool

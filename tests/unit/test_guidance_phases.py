@@ -294,15 +294,22 @@ def test_bank_only_guidance_holds_the_trim_alpha_not_the_pilots_error():
         assert c.alpha_deg == sc.alpha_deg == 20.0, mode
 
 
-def test_a_plan_that_does_not_land_is_never_the_recommendation():
-    """Generated seed 59, a lifting body (L/D 1.3) flown by the predictor-corrector:
-    its plan answers `too_short` and skips out; the trim nearest to the one flown that
-    lands is recommended instead, and the autopilot lands."""
+@pytest.mark.parametrize(
+    "seed,vehicle,kind,reason",
+    [(59, "custom-lifting", "inside", "too_short"), (43, "glider", "outside", "too_long")],
+)
+def test_a_plan_that_does_not_land_is_never_the_recommendation(seed, vehicle, kind, reason):
+    """Generated scenarios flown by the predictor-corrector. Seed 59, a lifting body
+    (L/D 1.3): its plan answers `too_short` and skips out. Seed 43, the glider with its
+    destination out of reach: its longest plan all but skips out (its apogee within the
+    near-skip margin of the interface), and the vehicle, flying it, climbed out from
+    44 km. The trim nearest to the one flown that lands is recommended instead, and the
+    autopilot lands."""
     from reentry import scenariogen
 
-    g = scenariogen.generate(59)
-    assert g.vehicle == "custom-lifting" and g.kind == "inside"
+    g = scenariogen.generate(seed)
+    assert g.vehicle == vehicle and g.kind == kind
     f = closedloop.fly(g.scenario(), "autopilot", mode="predictor-corrector", rate_hz=10.0)
     assert f.summary["outcome"] == "landed", f.summary["outcome"]
     assert not f.summary["limits_exceeded"], f.summary["limits_exceeded"]
-    assert f.reasons.get("too_short", 0) > 0  # out of reach, and said so
+    assert f.reasons.get(reason, 0) > 0  # out of reach, and said so
