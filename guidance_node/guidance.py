@@ -24,9 +24,8 @@ over, so a flight after a reset is the fresh flight's.
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -244,7 +243,7 @@ class Guidance:
                 detail = "no destination: the trim nearest to the one flown that lands" + (
                     " within the limits" if t.valid else " (none within the limits)"
                 )
-            msg = self._held(st, t.alpha_deg, t.bank_deg, "no_destination", detail)
+            msg = self._held(st, t.alpha_deg, t.bank_deg, "no_destination", detail, landing=t)
         else:
             s = steer(
                 self.predictor,
@@ -257,9 +256,10 @@ class Guidance:
             )
             if s.converged or s.reachable:
                 self._warm = (s.alpha_deg, s.bank_deg)
+            flown = None
             if s.outcome != "landed" or s.near_skip:
-                s = self._landing_instead(st, s)
-            msg = command_message(s, st.step, st.t_ns, self._current(st))
+                s, flown = self._landing_instead(st, s)
+            msg = command_message(s, st.step, st.t_ns, self._current(st, flown))
         self.last = msg
         return msg
 
@@ -269,17 +269,17 @@ class Guidance:
         return footprint_message(fp, st.step, st.t_ns)
 
     def _landing_instead(self, st, s):
-        """The steering's answer when it lands; when it does not (its plan skips out or
-        all but skips out, out of reach), the trim nearest to the one flown that lands
-        within the limits,
-        with the steering's reason: a skip-out is the pilot's choice, never guidance's
-        recommendation while a trim lands."""
+        """For a steering answer whose plan does not land (it skips out or all but skips
+        out, out of reach): the trim nearest to the one flown that lands within the
+        limits, with the steering's reason (a skip-out is the pilot's choice, never
+        guidance's recommendation while a trim lands); the steering's answer if no trim
+        lands. With the trim flown's prediction."""
         t = landing_trim(self.predictor, st, *current_trim(st), self.flies_alpha)
         row = t.prediction.row(t.row)
         if row["outcome"] != "landed" or t.prediction.near_skip[t.row]:
-            return s
+            return s, t.flown
         m = self._miss(st, row["landing_lat_deg"], row["landing_lon_deg"])
-        return dataclasses.replace(
+        return replace(
             s,
             alpha_deg=t.alpha_deg,
             bank_deg=t.bank_deg,
@@ -291,7 +291,7 @@ class Guidance:
             peak_load_g=row["peak_load_g"],
             peak_heat_rate_wpm2=row["peak_heat_rate_wpm2"],
             outcome="landed",
-            near_skip=bool(t.prediction.near_skip[t.row]),
+            near_skip=False,
             time_to_go_s=row["time_to_go_s"],
             reachable=False,
             converged=False,
@@ -299,8 +299,8 @@ class Guidance:
             detail=f"{s.detail}; its plan does not land ({s.outcome.replace('_', ' ')}): "
             + ("the trim flown lands" if t.held else "the nearest trim that lands")
             + ("" if t.valid else " (none within the limits)"),
-            trajectories=s.trajectories + len(t.prediction),
-        )
+            trajectories=s.trajectories + t.trajectories,
+        ), t.flown
 
     def _held_trim(self, st) -> tuple[float, float]:
         if self.last is not None:
@@ -319,19 +319,18 @@ class Guidance:
         return self._miss(st, float(p.lat_deg[0]), float(p.lon_deg[0]))
 
     def _held(
-        self, st, alpha_deg: float, bank_deg: float, reason: str, detail: str, predict: bool = True
+        self,
+        st,
+        alpha_deg: float,
+        bank_deg: float,
+        reason: str,
+        detail: str,
+        predict: bool = True,
+        landing=None,
     ) -> M.GuidanceCommand:
-        """A command holding (α, σ), with that trim's predicted landing from `st`."""
-        if predict or self.last is None:
-            p = self.predictor.predict(st, [(alpha_deg, bank_deg)])
-            row = p.row(0)
-            lat, lon = row["landing_lat_deg"], row["landing_lon_deg"]
-            load, heat, ttg = row["peak_load_g"], row["peak_heat_rate_wpm2"], row["time_to_go_s"]
-            held_is_flown = (alpha_deg, bank_deg) == current_trim(st)
-            alpha_deg, bank_deg = row["alpha_deg"], row["bank_deg"]
-            valid, n, ms = row["valid"], len(p), p.compute_ms
-            cur = self._current(st, p if held_is_flown else None)
-        else:
+        """A command holding (α, σ), with that trim's predicted landing from `st`;
+        landing: the `landing.LandingTrim` that found (α, σ), whose predictions serve."""
+        if landing is None and not predict and self.last is not None:
             last = self.last
             lat, lon = last.predicted_lat_deg, last.predicted_lon_deg
             load, heat, ttg = last.peak_load_g, last.peak_heat_rate_wpm2, last.time_to_go_s
@@ -343,6 +342,20 @@ class Guidance:
                 along_m=last.current_miss_along_m,
                 cross_m=last.current_miss_cross_m,
             )
+        else:
+            if landing is not None:
+                p, i, flown = landing.prediction, landing.row, landing.flown
+                n, ms = landing.trajectories, landing.compute_ms
+            else:
+                p, i = self.predictor.predict(st, [(alpha_deg, bank_deg)]), 0
+                n, ms = len(p), p.compute_ms
+                flown = p if (alpha_deg, bank_deg) == current_trim(st) else None
+            row = p.row(i)
+            lat, lon = row["landing_lat_deg"], row["landing_lon_deg"]
+            load, heat, ttg = row["peak_load_g"], row["peak_heat_rate_wpm2"], row["time_to_go_s"]
+            alpha_deg, bank_deg = row["alpha_deg"], row["bank_deg"]
+            valid = row["valid"]
+            cur = self._current(st, flown)
         rec = self._miss(st, lat, lon)
         miss = rec.miss_m
         return M.make(

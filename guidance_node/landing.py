@@ -33,8 +33,8 @@ BISECTIONS = 3
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class LandingTrim:
-    """The recommended trim, its prediction (row `row` of `prediction`), and whether it
-    is the trim flown."""
+    """The recommended trim, its prediction (row `row` of `prediction`), whether it is
+    the trim flown, and what the search flew."""
 
     alpha_deg: float
     bank_deg: float
@@ -42,10 +42,14 @@ class LandingTrim:
     row: int
     valid: bool  # lands within the limits
     held: bool  # the trim flown
+    flown: Prediction  # the trim flown's (one row)
+    trajectories: int  # flown by the search, the trim flown's included
+    compute_ms: float  # the search's predictions
 
 
 def scan(vehicle, alpha_deg: float, bank_deg: float, flies_alpha: bool) -> np.ndarray:
-    """(N, 2) trims (α, σ) of the scan about the trim flown (row 0 is that trim)."""
+    """(N, 2) trims (α, σ) of the scan: every α (flown in α) or the α flown, by every |σ|
+    with the sign of the σ flown."""
     sign = -1.0 if bank_deg < 0.0 else 1.0
     banks = sign * np.linspace(0.0, vehicle.bank_max_deg, BANK_STEPS)
     alphas = (
@@ -53,9 +57,7 @@ def scan(vehicle, alpha_deg: float, bank_deg: float, flies_alpha: bool) -> np.nd
         if flies_alpha and vehicle.alpha_max_deg > vehicle.alpha_min_deg
         else np.array([alpha_deg])
     )
-    grid = [(alpha_deg, bank_deg)]
-    grid += [(float(a), float(b)) for a in alphas for b in banks]
-    return np.array(grid)
+    return np.array([(float(a), float(b)) for a in alphas for b in banks])
 
 
 def distance(vehicle, trims: np.ndarray, alpha_deg: float, bank_deg: float) -> np.ndarray:
@@ -70,22 +72,43 @@ def landing_trim(predictor, state, alpha_deg: float, bank_deg: float, flies_alph
     `state`: (α, σ) itself if it does. None of them lands within the limits: the one
     that lands (not a skip-out) nearest to it, flagged not valid; none lands at all: (α, σ)."""
     v = predictor.vehicle
-    held = predictor.predict(state, [(alpha_deg, bank_deg)])
-    if held.valid[0]:
-        return _trim(held, 0, held=True)
-    trims = scan(v, alpha_deg, bank_deg, flies_alpha)[1:]
-    p = predictor.predict(state, trims)
-    d = distance(v, trims, alpha_deg, bank_deg)
-    for ok in (p.valid, p.landed & ~p.near_skip):
-        if np.any(ok):
-            k = int(np.flatnonzero(ok)[np.argmin(d[ok])])
-            return _nearer(predictor, state, alpha_deg, bank_deg, p, k, ok is p.valid)
-    return _trim(held, 0, held=True)
+    flew = []
+
+    def predict(trims):
+        q = predictor.predict(state, trims)
+        flew.append(q)
+        return q
+
+    held = predict([(alpha_deg, bank_deg)])
+    best = (held, 0)
+    if not held.valid[0]:
+        trims = scan(v, alpha_deg, bank_deg, flies_alpha)
+        p = predict(trims)
+        d = distance(v, trims, alpha_deg, bank_deg)
+        for ok in (p.valid, p.landed & ~p.near_skip):
+            if np.any(ok):
+                k = int(np.flatnonzero(ok)[np.argmin(d[ok])])
+                best = _nearer(predict, alpha_deg, bank_deg, p, k, ok is p.valid)
+                break
+    q, i = best
+    row = q.row(i)
+    return LandingTrim(
+        alpha_deg=float(row["alpha_deg"]),
+        bank_deg=float(row["bank_deg"]),
+        prediction=q,
+        row=i,
+        valid=bool(row["valid"]),
+        held=q is held,
+        flown=held,
+        trajectories=sum(len(f) for f in flew),
+        compute_ms=sum(f.compute_ms for f in flew),
+    )
 
 
-def _nearer(predictor, state, alpha_deg, bank_deg, p, k, want_valid):
-    """The first trim along the segment from the trim flown to the scan's row k that is
-    as good as row k (within the limits, or landing): the scan's steps are coarse."""
+def _nearer(predict, alpha_deg, bank_deg, p, k, want_valid):
+    """(prediction, row) of the first trim along the segment from the trim flown to the
+    scan's row k that is as good as row k (within the limits, or landing): the scan's
+    steps are coarse."""
     a_k, b_k = float(p.row(k)["alpha_deg"]), float(p.row(k)["bank_deg"])
 
     def at(t):
@@ -96,7 +119,7 @@ def _nearer(predictor, state, alpha_deg, bank_deg, p, k, want_valid):
         return q.valid if want_valid else q.landed & ~q.near_skip
 
     ts = np.arange(1, SEGMENT_STEPS) / SEGMENT_STEPS
-    q = predictor.predict(state, at(ts))
+    q = predict(at(ts))
     ok = good(q)
     best, i = (p, k), 1.0
     if np.any(ok):
@@ -105,21 +128,9 @@ def _nearer(predictor, state, alpha_deg, bank_deg, p, k, want_valid):
     lo, hi = i - 1.0 / SEGMENT_STEPS, i
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        q = predictor.predict(state, at(mid))
+        q = predict(at(mid))
         if good(q)[0]:
             best, hi = (q, 0), mid
         else:
             lo = mid
-    return _trim(*best, held=False)
-
-
-def _trim(p: Prediction, i: int, held: bool) -> LandingTrim:
-    row = p.row(i)
-    return LandingTrim(
-        alpha_deg=float(row["alpha_deg"]),
-        bank_deg=float(row["bank_deg"]),
-        prediction=p,
-        row=i,
-        valid=bool(row["valid"]),
-        held=held,
-    )
+    return best
